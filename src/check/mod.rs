@@ -1,0 +1,251 @@
+//! The accuracy gate: every registered validation case computes its quantities, compares
+//! each with a reference (an exact solution, a committed record, or a live run of the
+//! external code) within a tolerance, and reports a verdict. `mrbench check` exits 1 when
+//! any quantity fails or any case cannot run.
+//!
+//! Cases are registered in one place, [`registry`]; each family adds its own module.
+
+mod mesh_cases;
+
+use crate::error::Result;
+use crate::reference::{LoadedRecord, Tolerance};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Model families, for `--family`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Family {
+    /// gmsh mesh I/O, which all mesh-based solvers stand on.
+    Mesh,
+    Field,
+    Flow,
+    Dem,
+}
+
+impl Family {
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Mesh => "mesh",
+            Family::Field => "field",
+            Family::Flow => "flow",
+            Family::Dem => "dem",
+        }
+    }
+}
+
+/// Where a reference value came from.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "kind", content = "id")]
+pub enum Source {
+    /// An exact solution or exact invariant.
+    Exact,
+    /// A committed reference record, by id.
+    Record(String),
+    /// A live run of the external code, by program name.
+    Live(String),
+}
+
+impl std::fmt::Display for Source {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Source::Exact => f.write_str("exact"),
+            Source::Record(id) => write!(f, "record {id}"),
+            Source::Live(p) => write!(f, "live {p}"),
+        }
+    }
+}
+
+/// One compared quantity.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub case: String,
+    pub family: Family,
+    pub quantity: String,
+    pub unit: String,
+    pub value: f64,
+    pub reference: f64,
+    /// |value − reference|.
+    pub error: f64,
+    /// Largest allowed |value − reference|.
+    pub tolerance: f64,
+    /// Where the tolerance comes from.
+    pub why: String,
+    pub source: Source,
+    pub pass: bool,
+}
+
+/// A case that could not run (missing file, stale record): it fails the gate.
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseError {
+    pub case: String,
+    pub family: Family,
+    pub message: String,
+}
+
+/// Everything a check run found.
+#[derive(Clone, Debug, Serialize)]
+pub struct CheckReport {
+    pub rows: Vec<Row>,
+    pub errors: Vec<CaseError>,
+    /// Notes such as "live cross-check skipped: gmsh not installed".
+    pub notes: Vec<String>,
+}
+
+impl CheckReport {
+    pub fn passed(&self) -> bool {
+        self.errors.is_empty() && self.rows.iter().all(|r| r.pass)
+    }
+
+    pub fn failures(&self) -> usize {
+        self.errors.len() + self.rows.iter().filter(|r| !r.pass).count()
+    }
+}
+
+/// What a case runs with.
+pub struct Ctx {
+    /// Project root (holds `gmsh/` and `reference/`).
+    pub root: PathBuf,
+    /// Re-run external codes when they are installed.
+    pub live: bool,
+}
+
+/// Builds [`Row`]s for one case.
+pub struct Rows<'a> {
+    case: &'a Case,
+    pub rows: Vec<Row>,
+    pub notes: Vec<String>,
+}
+
+impl Rows<'_> {
+    /// Compares `value` with `reference` within `tol`; a non-finite value always fails.
+    pub fn compare(
+        &mut self,
+        quantity: &str,
+        unit: &str,
+        value: f64,
+        reference: f64,
+        tol: &Tolerance,
+        source: Source,
+    ) {
+        let error = (value - reference).abs();
+        let bound = tol.bound(reference);
+        self.rows.push(Row {
+            case: self.case.name.to_string(),
+            family: self.case.family,
+            quantity: quantity.to_string(),
+            unit: unit.to_string(),
+            value,
+            reference,
+            error,
+            tolerance: bound,
+            why: tol.why.clone(),
+            source,
+            pass: value.is_finite() && error <= bound,
+        });
+    }
+
+    /// Compares against the value stored in a record, under the record's tolerance.
+    pub fn compare_record(
+        &mut self,
+        record: &LoadedRecord,
+        quantity: &str,
+        unit: &str,
+        value: f64,
+    ) -> Result<()> {
+        let (reference, tol) = record.value(quantity)?;
+        let tol = tol.clone();
+        self.compare(
+            quantity,
+            unit,
+            value,
+            reference,
+            &tol,
+            Source::Record(record.id.clone()),
+        );
+        Ok(())
+    }
+}
+
+/// A registered validation case.
+pub struct Case {
+    /// `"<family>/<name>"`.
+    pub name: &'static str,
+    pub family: Family,
+    pub description: &'static str,
+    pub run: fn(&Ctx, &mut Rows) -> Result<()>,
+}
+
+/// Every validation case, in report order.
+pub fn registry() -> Vec<Case> {
+    let mut cases = Vec::new();
+    cases.extend(mesh_cases::cases());
+    cases
+}
+
+/// Runs the cases of `family` (all when `None`).
+pub fn run(ctx: &Ctx, family: Option<Family>) -> CheckReport {
+    let cases: Vec<Case> = registry()
+        .into_iter()
+        .filter(|c| family.is_none_or(|f| f == c.family))
+        .collect();
+    run_with(ctx, &cases, |_| {})
+}
+
+/// Runs `cases` in order, calling `done` with each case's name after it ran.
+pub fn run_with(ctx: &Ctx, cases: &[Case], mut done: impl FnMut(&str)) -> CheckReport {
+    let mut report = CheckReport {
+        rows: Vec::new(),
+        errors: Vec::new(),
+        notes: Vec::new(),
+    };
+    for case in cases {
+        let mut rows = Rows {
+            case,
+            rows: Vec::new(),
+            notes: Vec::new(),
+        };
+        let result = (case.run)(ctx, &mut rows);
+        report.rows.append(&mut rows.rows);
+        report.notes.extend(
+            rows.notes
+                .into_iter()
+                .map(|n| format!("{}: {n}", case.name)),
+        );
+        if let Err(e) = result {
+            report.errors.push(CaseError {
+                case: case.name.to_string(),
+                family: case.family,
+                message: e.to_string(),
+            });
+        }
+        done(case.name);
+    }
+    report
+}
+
+/// Loads a record and fails when any of its inputs or outputs changed since it was made:
+/// a stale reference must be regenerated, not trusted.
+pub fn fresh_record(root: &Path, id: &str) -> Result<LoadedRecord> {
+    let rec = LoadedRecord::load(root, id)?;
+    let bad: Vec<String> = rec
+        .verify(root)
+        .into_iter()
+        .filter(|s| !s.is_match())
+        .map(|s| match s {
+            crate::reference::HashStatus::Changed { path, .. } => format!("{path} changed"),
+            crate::reference::HashStatus::Missing { path } => format!("{path} missing"),
+            crate::reference::HashStatus::Match { .. } => unreachable!(),
+        })
+        .collect();
+    if !bad.is_empty() {
+        return Err(crate::Error::input(
+            &rec.path,
+            format!(
+                "stale record ({}); run `mrbench reference regen {id}`",
+                bad.join(", ")
+            ),
+        ));
+    }
+    Ok(rec)
+}

@@ -1,0 +1,241 @@
+//! The command line: the only place where names typed by a user become types. Exit codes:
+//! 0 success, 1 a check failed, 2 bad usage or bad input (including unknown names, which are
+//! rejected with the list of valid ones).
+
+mod commands;
+pub mod output;
+
+use clap::{Args, Parser, Subcommand};
+use output::Format;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Exit code of a failed check.
+pub const EXIT_CHECK_FAILED: u8 = 1;
+/// Exit code of bad usage or bad input.
+pub const EXIT_BAD_INPUT: u8 = 2;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "mrbench",
+    version,
+    about = "Validation and benchmark harness for magnetorheological (MR) fluid models",
+    long_about = "mrbench runs Rust solvers for MR devices — 2D finite-element magnetics, Buckingham/Bingham valve flow, \
+dipole particle chains — side by side with established codes (gmsh, GetDP, LAMMPS), exact solutions and measurements, \
+and reports how accurate each model is, what it costs, and where it breaks.\n\n\
+All quantities are SI (m, s, kg, A, T, Pa) unless a flag or key names its unit.\n\n\
+Exit codes: 0 ok, 1 a check failed, 2 bad usage or bad input.",
+    after_help = "Examples:\n  mrbench mesh info gmsh/valve.msh\n  mrbench check --family mesh\n  mrbench report"
+)]
+pub struct Cli {
+    #[command(flatten)]
+    pub common: Common,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Flags every subcommand takes.
+#[derive(Args, Debug, Clone)]
+pub struct Common {
+    /// Folder for files written by the command [default: reports/<command>]
+    #[arg(long, global = true, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// How results are printed on stdout
+    #[arg(long, global = true, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+    /// No progress bars and no notes on stderr (errors are still printed)
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    /// Project root holding gmsh/ and reference/ [default: the current folder]
+    #[arg(long, global = true, value_name = "DIR", default_value = ".")]
+    pub root: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Read, inspect and convert gmsh meshes (MSH 2.2 and 4.1, ASCII and binary)
+    #[command(subcommand)]
+    Mesh(MeshCommand),
+    /// 2D magnetostatics on a gmsh mesh (not built yet: issue #3)
+    #[command(
+        long_about = "Computes the magnetic vector potential A_z (planar) or A_φ (axisymmetric) on a gmsh mesh with \
+linear and nonlinear B–H materials and coil sources, and B (T), H (A/m), flux (Wb), energy (J) and force (N) from it.\n\n\
+Not built yet (issue #3): the command exits 2 and says so.",
+        after_help = "Example (once built):\n  mrbench field scenes/valve_field.toml --current 2.0 --format json"
+    )]
+    Field(Pending),
+    /// Valve flow models: Buckingham slit, modified Buckingham, 2D duct Bingham (not built yet: issue #4)
+    #[command(
+        long_about = "Pressure drop Δp (Pa) against flow rate Q (m³/s) of a Bingham fluid in a slit or duct, with \
+constant or field-dependent yield stress τ0 (Pa) and plastic viscosity μ (Pa·s).\n\nNot built yet (issue #4): the command exits 2 and says so.",
+        after_help = "Example (once built):\n  mrbench flow slit --gap 1e-3 --width 3e-3 --length 20e-3 --viscosity 0.1 --yield-stress 10e3 --dp 1e6 --format json"
+    )]
+    Flow(Pending),
+    /// Discrete-element chains of magnetised spheres (not built yet: issue #5)
+    #[command(
+        long_about = "Dipole DEM of magnetised spheres in a fluid: pair forces (N), chains, cluster statistics, against \
+LAMMPS on the same start and exact two-body forces.\n\nNot built yet (issue #5): the command exits 2 and says so.",
+        after_help = "Example (once built):\n  mrbench dem pair --radius 2.5e-6 --separation 5e-6 --angle-deg 0 --field 2e5 --format json"
+    )]
+    Dem(Pending),
+    /// The valve end to end: field → yield stress → Δp(Q) for each model, against data (issue #6)
+    #[command(
+        long_about = "The main job: the paper's MR valve redone — magnetic field across the gap per coil current (T), \
+yield stress from a fluid law (Pa), Δp(Q) (Pa against m³/s) for the model ladder (Buckingham, modified Buckingham, 2D duct), \
+against measurements, with the cheapest adequate model named.\n\nUntil issue #6 lands it prints what it will do and what is \
+built so far, and exits 0.",
+        after_help = "Example:\n  mrbench valve"
+    )]
+    Valve(Pending),
+    /// Run the accuracy gate: every validation case against its reference; exit 1 on any failure
+    #[command(
+        long_about = "Runs every registered validation case, compares each quantity with its reference (exact solution, \
+committed reference record, or a live run of the external code) within its tolerance, prints a table (case, quantity, \
+value, reference, error, tolerance, verdict), writes <out>/check.json, and exits 1 if anything fails. Call it from CI.",
+        after_help = "Examples:\n  mrbench check\n  mrbench check --family mesh --format json\n  mrbench check --live   # re-run gmsh/GetDP/LAMMPS where installed"
+    )]
+    Check(CheckArgs),
+    /// Build the HTML report (reports/index.html and one page per family)
+    #[command(
+        long_about = "Runs the checks and writes a self-contained HTML report: reports/index.html (check table), one page \
+per family (meshes, field, flow, particles), plots as inline SVG with PNG files beside them, stamped with date, git \
+revision and machine.",
+        after_help = "Example:\n  mrbench report && xdg-open reports/index.html"
+    )]
+    Report,
+    /// Measure speed: mrbench against the external codes on the same inputs, as ratios
+    #[command(
+        long_about = "Times mrbench's mesh reader on the committed gmsh meshes and a generated 200k-node mesh, and gmsh \
+loading and re-saving the same files (when installed), reporting medians (s) and ratios. The family issues add solver \
+timings against GetDP and LAMMPS.",
+        after_help = "Example:\n  mrbench bench --format json"
+    )]
+    Bench(BenchArgs),
+    /// List, verify and regenerate the reference records under reference/
+    #[command(subcommand)]
+    Reference(ReferenceCommand),
+}
+
+/// Arguments of a subcommand that is not built yet.
+#[derive(Args, Debug)]
+pub struct Pending {
+    /// Arguments for the future command (ignored until it is built)
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+    pub args: Vec<String>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum MeshCommand {
+    /// Print format, node count, element counts, regions (with area or length) and bounding box
+    #[command(after_help = "Example:\n  mrbench mesh info gmsh/valve.msh --format json")]
+    Info {
+        /// gmsh mesh file (MSH 2.2 or 4.1, ASCII or binary)
+        file: PathBuf,
+        /// Metres per mesh unit (1e-3 for a mesh drawn in mm)
+        #[arg(long, default_value_t = 1.0, value_name = "M")]
+        length_unit: f64,
+    },
+    /// Convert a mesh: to MSH 2.2 ASCII (.msh, for GetDP and gmsh) or VTK (.vtu, for ParaView)
+    #[command(after_help = "Example:\n  mrbench mesh convert gmsh/valve_41_bin.msh valve.vtu")]
+    Convert {
+        input: PathBuf,
+        /// Output file; the extension (.msh or .vtu) picks the format
+        output: PathBuf,
+        /// Metres per mesh unit of the input
+        #[arg(long, default_value_t = 1.0, value_name = "M")]
+        length_unit: f64,
+    },
+    /// Which triangle holds a point (x, y in metres), with barycentric coordinates and region
+    #[command(after_help = "Example:\n  mrbench mesh locate gmsh/valve.msh --point 0,0")]
+    Locate {
+        file: PathBuf,
+        /// x,y in metres
+        #[arg(long, value_name = "X,Y", value_parser = parse_point)]
+        point: [f64; 2],
+        #[arg(long, default_value_t = 1.0, value_name = "M")]
+        length_unit: f64,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct CheckArgs {
+    /// Only the cases of one family
+    #[arg(long, value_enum)]
+    pub family: Option<FamilyArg>,
+    /// Re-run the external codes (gmsh, GetDP, LAMMPS) where installed, besides the records
+    #[arg(long)]
+    pub live: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Repetitions per timing (the median is reported)
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub repeat: u32,
+    /// Nodes of the generated large mesh
+    #[arg(long, default_value_t = 200_000, value_parser = clap::value_parser!(u64).range(4..=20_000_000))]
+    pub nodes: u64,
+}
+
+/// `--family` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FamilyArg {
+    Mesh,
+    Field,
+    Flow,
+    Dem,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum ReferenceCommand {
+    /// Show every record, its code and version, and whether its inputs and outputs still match their hashes
+    List,
+    /// Show one record in full
+    Show {
+        /// Record id, e.g. gmsh/valve
+        case: String,
+    },
+    /// Re-run the external code of a case and rewrite its record (the only way records change)
+    #[command(after_help = "Example:\n  mrbench reference regen gmsh/valve")]
+    Regen {
+        /// Record id, e.g. gmsh/valve; `all` regenerates every case
+        case: String,
+    },
+}
+
+fn parse_point(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 2 {
+        return Err(format!("expected X,Y (two numbers in metres), got '{s}'"));
+    }
+    let v = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("'{t}' is not a finite number"))
+    };
+    Ok([v(parts[0])?, v(parts[1])?])
+}
+
+/// Parses arguments and runs; returns the process exit code.
+pub fn main_with_args<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { EXIT_BAD_INPUT } else { 0 });
+        }
+    };
+    match commands::run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("mrbench: error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
+}

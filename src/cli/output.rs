@@ -1,0 +1,87 @@
+//! Results on stdout as an aligned table, CSV or JSON (`--format`).
+
+use crate::error::{Error, Result};
+use serde::Serialize;
+
+/// Output format of results on stdout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned columns for a person.
+    Table,
+    /// Comma-separated values with a header row.
+    Csv,
+    /// One JSON document.
+    Json,
+}
+
+/// A table of strings, printed aligned or as CSV.
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    pub fn new(header: &[&str]) -> Table {
+        Table {
+            header: header.iter().map(|s| s.to_string()).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    pub fn row(&mut self, cells: Vec<String>) {
+        self.rows.push(cells);
+    }
+
+    pub fn aligned(&self) -> String {
+        let n = self.header.len();
+        let mut w = vec![0; n];
+        for r in std::iter::once(&self.header).chain(&self.rows) {
+            for (k, c) in r.iter().enumerate().take(n) {
+                w[k] = w[k].max(c.chars().count());
+            }
+        }
+        let mut out = String::new();
+        let line = |r: &Vec<String>, out: &mut String| {
+            let cells: Vec<String> = r
+                .iter()
+                .enumerate()
+                .map(|(k, c)| format!("{c:<width$}", width = w[k]))
+                .collect();
+            out.push_str(cells.join("  ").trim_end());
+            out.push('\n');
+        };
+        line(&self.header, &mut out);
+        line(&w.iter().map(|&k| "-".repeat(k)).collect(), &mut out);
+        for r in &self.rows {
+            line(r, &mut out);
+        }
+        out
+    }
+
+    pub fn csv(&self) -> Result<String> {
+        let mut wtr = csv::Writer::from_writer(Vec::new());
+        wtr.write_record(&self.header)
+            .map_err(|e| Error::External(e.to_string()))?;
+        for r in &self.rows {
+            wtr.write_record(r)
+                .map_err(|e| Error::External(e.to_string()))?;
+        }
+        let bytes = wtr
+            .into_inner()
+            .map_err(|e| Error::External(e.to_string()))?;
+        Ok(String::from_utf8_lossy(&bytes).into_owned())
+    }
+}
+
+/// Prints `value` as JSON, or `table` as a table or CSV.
+pub fn emit<T: Serialize>(format: Format, value: &T, table: &Table) -> Result<()> {
+    match format {
+        Format::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(value).map_err(|e| Error::External(e.to_string()))?
+        ),
+        Format::Csv => print!("{}", table.csv()?),
+        Format::Table => print!("{}", table.aligned()),
+    }
+    Ok(())
+}

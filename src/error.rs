@@ -1,0 +1,113 @@
+//! Errors. Every error names where the bad input is (file and line, byte offset, CLI flag or
+//! TOML key) and what was expected there; the CLI maps them to exit code 2.
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// Where in a file an error was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Location {
+    /// 1-based line of an ASCII file.
+    Line(usize),
+    /// 0-based byte offset in a binary file.
+    Byte(usize),
+    /// The file as a whole.
+    File,
+}
+
+/// A mesh file that could not be read.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{path}{at}: {kind}")]
+pub struct MeshError {
+    pub path: String,
+    pub at: Location,
+    pub kind: MeshErrorKind,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Location::Line(l) => write!(f, ":{l}"),
+            Location::Byte(b) => write!(f, ": byte {b}"),
+            Location::File => Ok(()),
+        }
+    }
+}
+
+/// What was wrong with a mesh file.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MeshErrorKind {
+    #[error("cannot read: {0}")]
+    Io(String),
+    #[error("unexpected end of file; expected {0}")]
+    Truncated(&'static str),
+    #[error("expected {what} ({expected}), found '{found}'")]
+    Expected {
+        what: &'static str,
+        expected: &'static str,
+        found: String,
+    },
+    #[error("missing {marker}: found '{found}' instead")]
+    MissingEnd { marker: &'static str, found: String },
+    #[error("no {0} section in the file")]
+    MissingSection(&'static str),
+    #[error("unsupported MSH version {0}; mrbench reads 2.2 and 4.1 (gmsh -format msh22 or msh41)")]
+    UnsupportedVersion(String),
+    #[error("unknown element type {0}; gmsh defines no such type")]
+    UnknownElementType(i64),
+    #[error(
+        "unsupported element type {code} ({name}); mrbench reads points, 2- and 3-node lines, 3- and 6-node triangles and 4-node quadrangles"
+    )]
+    UnsupportedElementType { code: i64, name: &'static str },
+    #[error("element {element} refers to node {node}, which $Nodes does not define")]
+    NodeOutOfRange { element: u64, node: i64 },
+    #[error("duplicate node tag {0}")]
+    DuplicateNode(u64),
+    #[error("node {node}: coordinate {axis} is {value}, not a finite number")]
+    NonFinite {
+        node: u64,
+        axis: &'static str,
+        value: f64,
+    },
+    #[error("physical name \"{name}\" (dimension {dim}, tag {tag}) refers to no element")]
+    UnusedPhysicalName { dim: u8, tag: i32, name: String },
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Errors of the library outside mesh parsing.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// A file that could not be read or written.
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
+    /// A well-formed file whose content is wrong (unknown key, bad value, hash mismatch).
+    #[error("{path}: {message}")]
+    Input { path: PathBuf, message: String },
+    /// A bad command-line value; names the flag.
+    #[error("{0}")]
+    Usage(String),
+    /// An external code could not be run.
+    #[error("{0}")]
+    External(String),
+}
+
+impl Error {
+    pub fn io(path: impl Into<PathBuf>, e: impl fmt::Display) -> Self {
+        Error::Io {
+            path: path.into(),
+            message: e.to_string(),
+        }
+    }
+
+    pub fn input(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        Error::Input {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

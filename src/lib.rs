@@ -1,0 +1,30 @@
+//! # mrbench
+//!
+//! A validation and benchmark harness for magnetorheological (MR) fluid models: Rust solvers
+//! for finite-element magnetics, Bingham valve flow and dipole DEM, run side by side with
+//! established codes (GetDP on gmsh meshes, LAMMPS) and with exact limits and measurements,
+//! reporting accuracy, cost and failure.
+//!
+//! ## Conventions
+//! * **SI units inside**, always: metres, seconds, kilograms, amperes, tesla, pascals.
+//!   Inputs state their units in key or flag names (`current_A`, `length_unit` in metres per
+//!   mesh unit) and are converted once, at the boundary ([`units`]).
+//! * Names from input files and the command line become types in one place, `cli`; the
+//!   solver code never matches strings.
+//! * Iterative solvers have a `Params` (with `Default`), an `Info` and a typed error.
+//! * Every external reference is a self-describing record ([`reference`]), rewritten only by
+//!   `mrbench reference regen`.
+//! * Files are written atomically ([`io`]): a failed run never leaves a half-written output
+//!   over a good one.
+
+pub mod check;
+pub mod cli;
+pub mod error;
+pub mod io;
+pub mod mesh;
+pub mod reference;
+pub mod report;
+pub mod toml_file;
+pub mod units;
+
+pub use error::{Error, Result};

@@ -1,0 +1,225 @@
+//! Reference records: what an external code (gmsh, GetDP, LAMMPS) produced, and how.
+//!
+//! Each case lives in `reference/<code>/<case>/record.toml`:
+//!
+//! ```toml
+//! schema = 1
+//! code = "gmsh"                     # the external code
+//! version = "4.8.4"                 # as the code reports it
+//! package = "gmsh"                  # Debian package that provides it
+//! command = "gmsh -2 -format msh22 gmsh/square.geo -o gmsh/square.msh"
+//! date = "2026-12-13T02:00:00Z"     # UTC, when the command ran
+//! description = "…"
+//!
+//! [[inputs]]                        # every input, sha256 of its bytes
+//! path = "gmsh/square.geo"          # relative to the project root
+//! sha256 = "…"
+//!
+//! [[outputs]]                       # every output kept, sha256 of its bytes
+//! path = "gmsh/square.msh"
+//! sha256 = "…"
+//!
+//! [tolerances]                      # per quantity, with the reason
+//! "b_mid" = { rel = 1e-6, why = "solver tolerance 1e-10 on the residual" }
+//!
+//! [values]                          # reference numbers read from the outputs
+//! "b_mid" = 0.5
+//! ```
+//!
+//! Records are written only by [`regen`] (the `mrbench reference regen` command), never by
+//! a test. Loading checks the schema (unknown keys are errors); [`Record::verify`] checks
+//! every hash.
+
+mod recipes;
+
+pub use recipes::{GMSH_VARIANTS, Made, Recipe, installed, recipes, regen, version_of};
+
+use crate::error::{Error, Result};
+use crate::io::sha256_file;
+use crate::toml_file::read_toml;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One file of a record with its hash.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FileHash {
+    /// Path relative to the project root.
+    pub path: String,
+    pub sha256: String,
+}
+
+/// Allowed difference between a value and its reference: passes when
+/// |value − reference| ≤ max(abs, rel·|reference|). `why` says where the number comes from.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerance {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub abs: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rel: Option<f64>,
+    pub why: String,
+}
+
+impl Tolerance {
+    /// The bound for a given reference value.
+    pub fn bound(&self, reference: f64) -> f64 {
+        self.abs
+            .unwrap_or(0.0)
+            .max(self.rel.unwrap_or(0.0) * reference.abs())
+    }
+}
+
+/// A reference record, as stored in `record.toml`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Record {
+    pub schema: u32,
+    pub code: String,
+    pub version: String,
+    pub package: String,
+    pub command: String,
+    pub date: String,
+    pub description: String,
+    pub inputs: Vec<FileHash>,
+    pub outputs: Vec<FileHash>,
+    #[serde(default)]
+    pub tolerances: BTreeMap<String, Tolerance>,
+    #[serde(default)]
+    pub values: BTreeMap<String, f64>,
+}
+
+/// A record with where it was found.
+#[derive(Clone, Debug)]
+pub struct LoadedRecord {
+    /// `"<code>/<case>"`.
+    pub id: String,
+    pub path: PathBuf,
+    pub record: Record,
+}
+
+/// Whether a file still has the bytes the record says.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum HashStatus {
+    Match {
+        path: String,
+    },
+    Changed {
+        path: String,
+        expected: String,
+        found: String,
+    },
+    Missing {
+        path: String,
+    },
+}
+
+impl HashStatus {
+    pub fn is_match(&self) -> bool {
+        matches!(self, HashStatus::Match { .. })
+    }
+}
+
+pub const SCHEMA: u32 = 1;
+
+impl LoadedRecord {
+    /// Loads `<root>/reference/<id>/record.toml`.
+    pub fn load(root: &Path, id: &str) -> Result<LoadedRecord> {
+        let path = root.join("reference").join(id).join("record.toml");
+        if !path.exists() {
+            return Err(Error::input(
+                &path,
+                format!("no reference record \"{id}\"; `mrbench reference list` shows the records"),
+            ));
+        }
+        let record: Record = read_toml(&path)?;
+        if record.schema != SCHEMA {
+            return Err(Error::input(
+                &path,
+                format!(
+                    "schema {} is not the supported schema {SCHEMA}",
+                    record.schema
+                ),
+            ));
+        }
+        for k in record.values.keys() {
+            if !record.tolerances.contains_key(k) {
+                return Err(Error::input(
+                    &path,
+                    format!("value \"{k}\" has no tolerance in [tolerances]"),
+                ));
+            }
+        }
+        Ok(LoadedRecord {
+            id: id.to_string(),
+            path,
+            record,
+        })
+    }
+
+    /// Checks every input and output hash against the files under `root`.
+    pub fn verify(&self, root: &Path) -> Vec<HashStatus> {
+        self.record
+            .inputs
+            .iter()
+            .chain(&self.record.outputs)
+            .map(|f| {
+                let p = root.join(&f.path);
+                match sha256_file(&p) {
+                    Ok(h) if h == f.sha256 => HashStatus::Match {
+                        path: f.path.clone(),
+                    },
+                    Ok(h) => HashStatus::Changed {
+                        path: f.path.clone(),
+                        expected: f.sha256.clone(),
+                        found: h,
+                    },
+                    Err(_) => HashStatus::Missing {
+                        path: f.path.clone(),
+                    },
+                }
+            })
+            .collect()
+    }
+
+    /// The reference value and tolerance of `quantity`, or an error naming the record.
+    pub fn value(&self, quantity: &str) -> Result<(f64, &Tolerance)> {
+        match (
+            self.record.values.get(quantity),
+            self.record.tolerances.get(quantity),
+        ) {
+            (Some(v), Some(t)) => Ok((*v, t)),
+            _ => Err(Error::input(
+                &self.path,
+                format!("no value \"{quantity}\" in [values]"),
+            )),
+        }
+    }
+}
+
+/// Ids (`<code>/<case>`) of all records under `<root>/reference`, sorted.
+pub fn discover(root: &Path) -> Result<Vec<String>> {
+    let base = root.join("reference");
+    let mut ids = Vec::new();
+    let Ok(codes) = std::fs::read_dir(&base) else {
+        return Ok(ids);
+    };
+    for code in codes.flatten().filter(|e| e.path().is_dir()) {
+        for case in std::fs::read_dir(code.path())
+            .map_err(|e| Error::io(code.path(), e))?
+            .flatten()
+        {
+            if case.path().join("record.toml").is_file() {
+                ids.push(format!(
+                    "{}/{}",
+                    code.file_name().to_string_lossy(),
+                    case.file_name().to_string_lossy()
+                ));
+            }
+        }
+    }
+    ids.sort();
+    Ok(ids)
+}

@@ -1,0 +1,207 @@
+//! How each reference record is made: one [`Recipe`] per case, registered in [`recipes`].
+//! `mrbench reference regen <case>` runs the recipe's external code in a temporary folder,
+//! moves the outputs into place and rewrites `record.toml`. Nothing else writes records.
+
+use super::{FileHash, Record, SCHEMA, Tolerance};
+use crate::error::{Error, Result};
+use crate::io::{sha256_file, write_atomic};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// What a recipe produced in its temporary folder.
+pub struct Made {
+    /// The command line(s) as a user would type them from the project root.
+    pub command: String,
+    /// Inputs, relative to the project root.
+    pub inputs: Vec<String>,
+    /// (file in the temporary folder, destination relative to the project root).
+    pub outputs: Vec<(PathBuf, String)>,
+    pub values: BTreeMap<String, f64>,
+    pub tolerances: BTreeMap<String, Tolerance>,
+}
+
+/// A registered way to (re)make one reference record.
+pub struct Recipe {
+    /// `"<code>/<case>"`: the record lives in `reference/<id>/`.
+    pub id: &'static str,
+    /// Program that must be on PATH.
+    pub program: &'static str,
+    /// Debian package providing it.
+    pub package: &'static str,
+    pub description: &'static str,
+    /// Runs the external code: (project root, temporary folder).
+    pub run: fn(&Path, &Path) -> Result<Made>,
+}
+
+/// Every recipe. The family issues add theirs here.
+pub fn recipes() -> Vec<Recipe> {
+    vec![
+        Recipe {
+            id: "gmsh/square",
+            program: "gmsh",
+            package: "gmsh",
+            description: "Two unit squares side by side (regions left, right, outer, corner): the small mesh of the reader tests, in MSH 2.2 and 4.1, ASCII and binary, first and second order.",
+            run: |root, tmp| gmsh_variants(root, tmp, "square"),
+        },
+        Recipe {
+            id: "gmsh/valve",
+            program: "gmsh",
+            package: "gmsh",
+            description: "Planar cross-section of the paper's valve magnetic circuit (C-core, 3 mm pole gap, 140-turn coil, air box): the mesh the field scene and GetDP share, in MSH 2.2 and 4.1, ASCII and binary.",
+            run: |root, tmp| gmsh_variants(root, tmp, "valve"),
+        },
+    ]
+}
+
+/// The encodings every gmsh reference mesh is written in: (file suffix, gmsh flags).
+pub const GMSH_VARIANTS: [(&str, &[&str]); 5] = [
+    ("", &["-format", "msh22"]),
+    ("_bin", &["-format", "msh22", "-bin"]),
+    ("_41", &["-format", "msh41"]),
+    ("_41_bin", &["-format", "msh41", "-bin"]),
+    ("_p2", &["-format", "msh22", "-order", "2"]),
+];
+
+fn gmsh_variants(root: &Path, tmp: &Path, name: &str) -> Result<Made> {
+    let geo = format!("gmsh/{name}.geo");
+    let mut commands = Vec::new();
+    let mut outputs = Vec::new();
+    for (suffix, flags) in GMSH_VARIANTS {
+        let dest = format!("gmsh/{name}{suffix}.msh");
+        let out = tmp.join(format!("{name}{suffix}.msh"));
+        let mut args: Vec<String> = vec!["-2".into()];
+        args.extend(flags.iter().map(|s| s.to_string()));
+        args.push(geo.clone());
+        args.push("-o".into());
+        run(root, "gmsh", &args, &out)?;
+        commands.push(format!("gmsh {} {dest}", args.join(" ")));
+        outputs.push((out, dest));
+    }
+    Ok(Made {
+        command: commands.join(" && "),
+        inputs: vec![geo],
+        outputs,
+        values: BTreeMap::new(),
+        tolerances: BTreeMap::new(),
+    })
+}
+
+/// Runs `program args… last` in `cwd`, with `last` appended (the output path).
+fn run(cwd: &Path, program: &str, args: &[String], last: &Path) -> Result<()> {
+    let out = Command::new(program)
+        .args(args)
+        .arg(last)
+        .current_dir(cwd)
+        .output()
+        .map_err(|e| Error::External(format!("cannot run {program}: {e}")))?;
+    if !out.status.success() {
+        return Err(Error::External(format!(
+            "{program} {} failed ({}):\n{}",
+            args.join(" "),
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        )));
+    }
+    Ok(())
+}
+
+/// Whether `program` is on PATH.
+pub fn installed(program: &str) -> bool {
+    std::env::var_os("PATH")
+        .map(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file()))
+        .unwrap_or(false)
+}
+
+/// The version an external code reports, e.g. `"4.8.4"` for gmsh.
+pub fn version_of(program: &str) -> Result<String> {
+    let args: &[&str] = match program {
+        "lmp" => &["-h"],
+        _ => &["--version"],
+    };
+    let out = Command::new(program)
+        .args(args)
+        .output()
+        .map_err(|e| Error::External(format!("cannot run {program}: {e}")))?;
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = match program {
+        "lmp" => text
+            .lines()
+            .find(|l| l.starts_with("LAMMPS ("))
+            .unwrap_or("")
+            .trim()
+            .to_string(),
+        _ => text
+            .lines()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("")
+            .trim()
+            .to_string(),
+    };
+    if line.is_empty() {
+        return Err(Error::External(format!("{program} printed no version")));
+    }
+    Ok(line)
+}
+
+/// Re-runs the recipe `id` and rewrites its record and outputs. Fails, saying which Debian
+/// package to install, when the external code is missing.
+pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
+    let all = recipes();
+    let Some(r) = all.iter().find(|r| r.id == id) else {
+        let names: Vec<&str> = all.iter().map(|r| r.id).collect();
+        return Err(Error::Usage(format!(
+            "no reference case \"{id}\"; cases: {}",
+            names.join(", ")
+        )));
+    };
+    if !installed(r.program) {
+        return Err(Error::External(format!(
+            "{} is not installed: `apt-get install -y {}` provides it; the committed record is unchanged",
+            r.program, r.package
+        )));
+    }
+    let version = version_of(r.program)?;
+    let tmp = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+    let made = (r.run)(root, tmp.path())?;
+    let hash = |rel: &str| -> Result<FileHash> {
+        Ok(FileHash {
+            path: rel.to_string(),
+            sha256: sha256_file(&root.join(rel))?,
+        })
+    };
+    let inputs = made
+        .inputs
+        .iter()
+        .map(|p| hash(p))
+        .collect::<Result<Vec<_>>>()?;
+    let mut outputs = Vec::new();
+    for (src, dest) in &made.outputs {
+        let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
+        write_atomic(&root.join(dest), &bytes)?;
+        outputs.push(hash(dest)?);
+    }
+    let record = Record {
+        schema: SCHEMA,
+        code: r.program.to_string(),
+        version,
+        package: r.package.to_string(),
+        command: made.command,
+        date: chrono::Utc::now().format("%Y-%m-%dT%H:%M:%SZ").to_string(),
+        description: r.description.to_string(),
+        inputs,
+        outputs,
+        tolerances: made.tolerances,
+        values: made.values,
+    };
+    let text = toml::to_string_pretty(&record)
+        .map_err(|e| Error::External(format!("cannot serialise record: {e}")))?;
+    let path = root.join("reference").join(id).join("record.toml");
+    let header = format!("# Written by `mrbench reference regen {id}`; do not edit by hand.\n");
+    write_atomic(&path, format!("{header}{text}").as_bytes())?;
+    Ok(path)
+}

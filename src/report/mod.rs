@@ -1,0 +1,284 @@
+//! The HTML report: `reports/index.html` (overview and the check table) and one page per
+//! family, self-contained (inline CSS, inline SVG plots, each plot also as a PNG beside the
+//! page), stamped with the date, the git revision and the machine.
+
+pub mod html;
+pub mod plot;
+
+use crate::check::{CheckReport, Row};
+use crate::error::Result;
+use crate::io::write_atomic;
+use crate::mesh::{ElementKind, Mesh, ReadOptions, read_msh};
+use html::{Page, esc};
+use plot::{Chart, MeshColour, MeshMap, Style};
+use std::path::{Path, PathBuf};
+
+/// Where and on what the report was made.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Stamp {
+    pub date: String,
+    pub revision: String,
+    pub machine: String,
+}
+
+impl Stamp {
+    pub fn now(root: &Path) -> Stamp {
+        let git = |args: &[&str]| {
+            std::process::Command::new("git")
+                .args(args)
+                .current_dir(root)
+                .output()
+                .ok()
+                .filter(|o| o.status.success())
+                .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        };
+        let revision = match git(&["rev-parse", "--short=12", "HEAD"]) {
+            Some(r) => {
+                let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+                    .is_some_and(|s| !s.is_empty());
+                if dirty {
+                    format!("{r} (with uncommitted changes)")
+                } else {
+                    r
+                }
+            }
+            None => "unknown (not a git checkout)".into(),
+        };
+        Stamp {
+            date: chrono::Utc::now().format("%Y-%m-%d %H:%M UTC").to_string(),
+            revision,
+            machine: machine(),
+        }
+    }
+}
+
+/// "host, N threads, CPU model".
+pub fn machine() -> String {
+    let host = std::fs::read_to_string("/etc/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "unknown host".into());
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    format!("{host}, {threads} threads, {cpu}")
+}
+
+/// Builds the report under `out` from the project at `root`; returns the index path.
+pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
+    std::fs::create_dir_all(out).map_err(|e| crate::Error::io(out, e))?;
+    let stamp = Stamp::now(root);
+    let pages = [
+        ("index.html", "Overview"),
+        ("mesh.html", "Meshes"),
+        ("field.html", "Field"),
+        ("flow.html", "Flow"),
+        ("dem.html", "Particles"),
+    ];
+    let nav: Vec<(&str, &str)> = pages.to_vec();
+
+    let mut index = Page::new("mrbench report", &stamp, &nav);
+    index.para("mrbench holds MR-fluid models — magnetic field, valve flow, particle chains — against exact solutions, established codes (gmsh, GetDP, LAMMPS) and measurements, and reports accuracy, cost and where each model breaks.");
+    check_section(&mut index, check);
+    write_atomic(&out.join("index.html"), index.finish().as_bytes())?;
+
+    let mut mesh = Page::new("Meshes", &stamp, &nav);
+    mesh_page(&mut mesh, root, out)?;
+    write_atomic(&out.join("mesh.html"), mesh.finish().as_bytes())?;
+
+    for (file, title, issue, what) in [
+        (
+            "field.html",
+            "Field",
+            3,
+            "2D magnetostatics (planar and axisymmetric, nonlinear B–H) against GetDP on the same gmsh mesh and against exact solutions; B across the valve gap per current.",
+        ),
+        (
+            "flow.html",
+            "Flow",
+            4,
+            "Buckingham, modified Buckingham and 2D duct Bingham flow against exact limits and measured Δp(Q).",
+        ),
+        (
+            "dem.html",
+            "Particles",
+            5,
+            "Dipole DEM chains against LAMMPS on the same initial configuration and two-body exact forces.",
+        ),
+    ] {
+        let mut p = Page::new(title, &stamp, &nav);
+        let rows: Vec<&Row> = check
+            .rows
+            .iter()
+            .filter(|r| r.family.name() == file.trim_end_matches(".html"))
+            .collect();
+        if rows.is_empty() {
+            p.para(&format!("This family's solver is not built yet (issue #{issue}). When it lands this page shows: {what}"));
+        } else {
+            p.heading("Checks");
+            p.check_table(&rows);
+        }
+        write_atomic(&out.join(file), p.finish().as_bytes())?;
+    }
+    Ok(out.join("index.html"))
+}
+
+fn check_section(page: &mut Page, check: &CheckReport) {
+    page.heading("Accuracy gate");
+    let verdict = if check.passed() {
+        "all checks pass"
+    } else {
+        "some checks FAIL"
+    };
+    page.para(&format!(
+        "{} quantities in {} cases: {verdict} ({} failing). The same table is written by <code>mrbench check</code> to <code>reports/check/check.json</code>.",
+        check.rows.len(),
+        {
+            let mut c: Vec<&str> = check.rows.iter().map(|r| r.case.as_str()).collect();
+            c.dedup();
+            c.len()
+        },
+        check.failures()
+    ));
+    let rows: Vec<&Row> = check.rows.iter().collect();
+    page.check_table(&rows);
+    for e in &check.errors {
+        page.para(&format!(
+            "<b class=fail>case {} could not run:</b> {}",
+            esc(&e.case),
+            esc(&e.message)
+        ));
+    }
+    for n in &check.notes {
+        page.para(&esc(n));
+    }
+}
+
+fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
+    page.para("The committed gmsh meshes (<code>gmsh/*.geo</code> with the <code>.msh</code> gmsh 4.8.4 made from them), as mrbench reads them.");
+    for (name, zoom) in [
+        ("valve", Some([-8e-3, 8e-3, -8e-3, 8e-3])),
+        ("square", None),
+    ] {
+        let rel = format!("gmsh/{name}.msh");
+        let mesh = read_msh(&root.join(&rel), ReadOptions::default())?;
+        page.heading(&format!("{rel}"));
+        info_table(page, &mesh);
+        let tri = mesh.triangles().map_err(crate::Error::Usage)?;
+        let regions = MeshMap {
+            mesh: &mesh,
+            block: tri,
+            title: format!("{name}: regions"),
+            colour: MeshColour::Regions,
+            view: None,
+            edges: name == "square",
+            width: 900,
+        };
+        page.figure(
+            &regions.svg()?,
+            &format!("mesh_{name}_regions.png"),
+            "Physical groups of the 2D elements.",
+        );
+        regions.png(&out.join(format!("mesh_{name}_regions.png")))?;
+        let size: Vec<f64> = (0..tri.len())
+            .map(|e| (2.0 * mesh.element_measure(tri, e)).sqrt())
+            .collect();
+        if let Some(v) = zoom {
+            let m = MeshMap {
+                mesh: &mesh,
+                block: tri,
+                title: format!("{name}: element size near the gap"),
+                colour: MeshColour::Scalar {
+                    values: &size,
+                    label: "h = √(2A) (m)",
+                    log: true,
+                },
+                view: Some(v),
+                edges: true,
+                width: 900,
+            };
+            page.figure(
+                &m.svg()?,
+                &format!("mesh_{name}_size.png"),
+                "Element size h = √(2·area), log colour scale, around the pole gap.",
+            );
+            m.png(&out.join(format!("mesh_{name}_size.png")))?;
+        }
+        let mut sorted = size.clone();
+        sorted.sort_by(f64::total_cmp);
+        let n = sorted.len() as f64;
+        let cdf: Vec<(f64, f64)> = sorted
+            .iter()
+            .enumerate()
+            .map(|(i, &h)| (h, (i + 1) as f64 / n))
+            .collect();
+        let mut c = Chart::new(
+            &format!("{name}: distribution of element sizes"),
+            "element size h = √(2A) (m)",
+            "fraction of elements with size ≤ h (1)",
+        )
+        .series(&format!("{} triangles", tri.len()), cdf, Style::Line);
+        c.log_x = true;
+        page.figure(
+            &c.svg()?,
+            &format!("mesh_{name}_sizes.png"),
+            "Cumulative distribution of element sizes.",
+        );
+        c.png(&out.join(format!("mesh_{name}_sizes.png")))?;
+    }
+    Ok(())
+}
+
+fn info_table(page: &mut Page, mesh: &Mesh) {
+    let counts: Vec<String> = mesh
+        .element_counts()
+        .iter()
+        .map(|(k, n)| format!("{n} {k}"))
+        .collect();
+    page.para(&format!(
+        "MSH {} {}, {} nodes, elements: {}.",
+        esc(&mesh.format.version),
+        if mesh.format.binary {
+            "binary"
+        } else {
+            "ASCII"
+        },
+        mesh.nodes.len(),
+        counts.join(", ")
+    ));
+    let rows: Vec<Vec<String>> = mesh
+        .group_summaries()
+        .iter()
+        .map(|g| {
+            let unit = match g.dim {
+                1 => "m",
+                2 => "m²",
+                _ => "",
+            };
+            vec![
+                esc(g.name.as_deref().unwrap_or("")),
+                g.tag.to_string(),
+                g.dim.to_string(),
+                g.elements.to_string(),
+                if g.dim == 0 {
+                    "—".into()
+                } else {
+                    format!("{:.6e} {unit}", g.measure)
+                },
+            ]
+        })
+        .collect();
+    page.table(
+        &["region", "tag", "dim", "elements", "length or area"],
+        &rows,
+    );
+    let _ = ElementKind::Tri3;
+}

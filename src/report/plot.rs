@@ -1,0 +1,606 @@
+//! Plot helpers on plotters with an embedded font (DejaVu Sans, `assets/`), so PNG and SVG
+//! output needs no system fonts: line and scatter charts with linear or log axes, legends,
+//! axis labels with units and error bands; maps of a scalar or of regions on a triangle
+//! mesh with a colour bar. Every plot renders to a PNG file and to an SVG string.
+
+use crate::error::{Error, Result};
+use crate::mesh::{ElementBlock, Mesh};
+use plotters::coord::Shift;
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+/// Registers the embedded font as "sans-serif" (all styles used here). Idempotent.
+pub fn register_fonts() {
+    REGISTER.call_once(|| {
+        for style in [
+            FontStyle::Normal,
+            FontStyle::Bold,
+            FontStyle::Italic,
+            FontStyle::Oblique,
+        ] {
+            // the bytes are a valid TrueType font, checked by the plot tests
+            let _ = plotters::style::register_font("sans-serif", style, FONT);
+        }
+    });
+}
+
+/// Colours for series and regions, distinguishable and print-safe (Tableau 10).
+pub const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Style {
+    Line,
+    Points,
+    LinePoints,
+}
+
+/// One data series, with an optional band (x, low, high) drawn shaded behind it.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    pub style: Style,
+    pub band: Option<Vec<(f64, f64, f64)>>,
+}
+
+/// An x–y chart. Axis labels must carry units, e.g. `"flow rate Q (m³/s)"`.
+#[derive(Clone, Debug)]
+pub struct Chart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub series: Vec<Series>,
+    pub size: (u32, u32),
+}
+
+impl Chart {
+    pub fn new(title: &str, x_label: &str, y_label: &str) -> Chart {
+        Chart {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            log_x: false,
+            log_y: false,
+            series: Vec::new(),
+            size: (800, 520),
+        }
+    }
+
+    pub fn series(mut self, name: &str, points: Vec<(f64, f64)>, style: Style) -> Chart {
+        self.series.push(Series {
+            name: name.into(),
+            points,
+            style,
+            band: None,
+        });
+        self
+    }
+
+    /// Writes the chart as PNG.
+    pub fn png(&self, path: &Path) -> Result<()> {
+        register_fonts();
+        let tmp = tmp_png(path);
+        {
+            let root = BitMapBackend::new(&tmp, self.size).into_drawing_area();
+            self.draw(&root).map_err(|e| Error::io(path, e))?;
+            root.present().map_err(|e| Error::io(path, e))?;
+        }
+        finish_png(&tmp, path)
+    }
+
+    /// Renders the chart as an SVG document.
+    pub fn svg(&self) -> Result<String> {
+        register_fonts();
+        let mut s = String::new();
+        {
+            let root = SVGBackend::with_string(&mut s, self.size).into_drawing_area();
+            self.draw(&root)
+                .map_err(|e| Error::External(format!("svg: {e}")))?;
+            root.present()
+                .map_err(|e| Error::External(format!("svg: {e}")))?;
+        }
+        Ok(s)
+    }
+
+    fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let pts = || {
+            self.series.iter().flat_map(|s| {
+                s.points.iter().copied().chain(
+                    s.band
+                        .iter()
+                        .flatten()
+                        .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)]),
+                )
+            })
+        };
+        let ok = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
+        let mut x = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut y = (f64::INFINITY, f64::NEG_INFINITY);
+        for (px, py) in pts() {
+            if ok(px, self.log_x) && ok(py, self.log_y) {
+                x = (x.0.min(px), x.1.max(px));
+                y = (y.0.min(py), y.1.max(py));
+            }
+        }
+        (pad(x, self.log_x), pad(y, self.log_y))
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), String> {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let ((x0, x1), (y0, y1)) = self.ranges();
+        match (self.log_x, self.log_y) {
+            (false, false) => self.draw_in(root, x0..x1, y0..y1),
+            (true, false) => self.draw_in(root, (x0..x1).log_scale(), y0..y1),
+            (false, true) => self.draw_in(root, x0..x1, (y0..y1).log_scale()),
+            (true, true) => self.draw_in(root, (x0..x1).log_scale(), (y0..y1).log_scale()),
+        }
+    }
+
+    fn draw_in<DB, X, Y>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        xs: X,
+        ys: Y,
+    ) -> std::result::Result<(), String>
+    where
+        DB: DrawingBackend,
+        X: AsRangedCoord<Value = f64>,
+        Y: AsRangedCoord<Value = f64>,
+        X::CoordDescType: ValueFormatter<f64>,
+        Y::CoordDescType: ValueFormatter<f64>,
+    {
+        let e = |e: &dyn std::fmt::Display| e.to_string();
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 20))
+            .margin(14)
+            .x_label_area_size(48)
+            .y_label_area_size(78)
+            .build_cartesian_2d(xs, ys)
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 15))
+            .x_label_formatter(&|v| fmt_tick(*v))
+            .y_label_formatter(&|v| fmt_tick(*v))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|x| e(&x))?;
+        let keep = |&(x, y): &(f64, f64)| {
+            x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0)
+        };
+        for (i, s) in self.series.iter().enumerate() {
+            let c = PALETTE[i % PALETTE.len()];
+            if let Some(band) = &s.band {
+                let mut poly: Vec<(f64, f64)> = band.iter().map(|&(x, _, hi)| (x, hi)).collect();
+                poly.extend(band.iter().rev().map(|&(x, lo, _)| (x, lo)));
+                poly.retain(keep);
+                chart
+                    .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.18).filled())))
+                    .map_err(|x| e(&x))?;
+            }
+            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(keep).collect();
+            if s.style == Style::LinePoints {
+                chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
+                    .map_err(|x| e(&x))?;
+            }
+            let anno = match s.style {
+                Style::Line | Style::LinePoints => chart
+                    .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
+                    .map_err(|x| e(&x))?,
+                Style::Points => chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
+                    .map_err(|x| e(&x))?,
+            };
+            anno.label(s.name.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            });
+        }
+        if self.series.iter().any(|s| !s.name.is_empty()) {
+            chart
+                .configure_series_labels()
+                .label_font(("sans-serif", 14))
+                .border_style(BLACK.mix(0.4))
+                .background_style(WHITE.mix(0.85))
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .map_err(|x| e(&x))?;
+        }
+        Ok(())
+    }
+}
+
+fn pad((lo, hi): (f64, f64), log: bool) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        let (a, b) = (lo.log10(), hi.log10());
+        let m = ((b - a) * 0.05).max(0.05);
+        (10f64.powf(a - m), 10f64.powf(b + m))
+    } else {
+        let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+        (lo - 0.05 * span, hi + 0.05 * span)
+    }
+}
+
+/// Tick labels: plain for moderate magnitudes, scientific otherwise, 3 significant digits.
+pub fn fmt_tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if (1e-2..1e4).contains(&a) {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        let s = format!("{v:.2e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = m.trim_end_matches('0').trim_end_matches('.');
+        format!("{m}e{e}")
+    }
+}
+
+/// What a mesh map colours each triangle by.
+#[derive(Clone, Debug)]
+pub enum MeshColour<'a> {
+    /// One scalar per triangle, on a continuous colour bar labelled with the given text.
+    Scalar {
+        values: &'a [f64],
+        label: &'a str,
+        log: bool,
+    },
+    /// The physical group of each triangle, with a legend of group names.
+    Regions,
+}
+
+/// A map of a triangle mesh, coloured per element, in true aspect ratio.
+pub struct MeshMap<'a> {
+    pub mesh: &'a Mesh,
+    pub block: &'a ElementBlock,
+    pub title: String,
+    pub colour: MeshColour<'a>,
+    /// Part of the plane to show, metres: [x0, x1, y0, y1]; the bounding box by default.
+    pub view: Option<[f64; 4]>,
+    /// Draw element edges.
+    pub edges: bool,
+    /// Width of the plot in pixels; the height follows the view's aspect ratio.
+    pub width: u32,
+}
+
+impl MeshMap<'_> {
+    pub fn png(&self, path: &Path) -> Result<()> {
+        register_fonts();
+        let tmp = tmp_png(path);
+        {
+            let root = BitMapBackend::new(&tmp, self.size()).into_drawing_area();
+            self.draw(&root).map_err(|e| Error::io(path, e))?;
+            root.present().map_err(|e| Error::io(path, e))?;
+        }
+        finish_png(&tmp, path)
+    }
+
+    pub fn svg(&self) -> Result<String> {
+        register_fonts();
+        let mut s = String::new();
+        {
+            let root = SVGBackend::with_string(&mut s, self.size()).into_drawing_area();
+            self.draw(&root)
+                .map_err(|e| Error::External(format!("svg: {e}")))?;
+            root.present()
+                .map_err(|e| Error::External(format!("svg: {e}")))?;
+        }
+        Ok(s)
+    }
+
+    fn view(&self) -> [f64; 4] {
+        self.view.unwrap_or_else(|| {
+            let b = self.mesh.bounding_box();
+            [b.min[0], b.max[0], b.min[1], b.max[1]]
+        })
+    }
+
+    /// Plot area is placed left; 190 px on the right hold the colour bar or legend.
+    fn size(&self) -> (u32, u32) {
+        let v = self.view();
+        let aspect = ((v[3] - v[2]) / (v[1] - v[0]).max(f64::MIN_POSITIVE)).clamp(0.2, 3.0);
+        let plot_w = self.width.saturating_sub(190 + 90).max(200) as f64;
+        (self.width, (plot_w * aspect) as u32 + 110)
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), String> {
+        let e = |e: &dyn std::fmt::Display| e.to_string();
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let (w, _) = root.dim_in_pixel();
+        let (main, side) = root.split_horizontally(w.saturating_sub(190));
+        let v = self.view();
+        let mut chart = ChartBuilder::on(&main)
+            .caption(&self.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(78)
+            .build_cartesian_2d(v[0]..v[1], v[2]..v[3])
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 15))
+            .x_label_formatter(&|v| fmt_tick(*v))
+            .y_label_formatter(&|v| fmt_tick(*v))
+            .x_labels(6)
+            .draw()
+            .map_err(|x| e(&x))?;
+        let groups: Vec<i32> = {
+            let mut g: Vec<i32> = self.block.physical.clone();
+            g.sort_unstable();
+            g.dedup();
+            g
+        };
+        let scalar = match &self.colour {
+            MeshColour::Scalar { values, log, .. } => {
+                Some((*values, scalar_range(values, *log), *log))
+            }
+            MeshColour::Regions => None,
+        };
+        let mut polys = Vec::with_capacity(self.block.len());
+        for el in 0..self.block.len() {
+            let n = self.block.element(el);
+            let tri: Vec<(f64, f64)> = n[..3]
+                .iter()
+                .map(|&i| {
+                    (
+                        self.mesh.nodes[i as usize][0],
+                        self.mesh.nodes[i as usize][1],
+                    )
+                })
+                .collect();
+            let clipped = clip_to(&tri, v);
+            if clipped.len() < 3 {
+                continue;
+            }
+            let colour = match scalar {
+                Some((vals, (lo, hi), log)) => colormap(normalise(vals[el], lo, hi, log)),
+                None => {
+                    let k = groups
+                        .iter()
+                        .position(|&g| g == self.block.physical[el])
+                        .unwrap_or(0);
+                    PALETTE[k % PALETTE.len()]
+                }
+            };
+            polys.push((clipped, colour));
+        }
+        chart
+            .draw_series(
+                polys
+                    .iter()
+                    .map(|(p, c)| Polygon::new(p.clone(), c.filled())),
+            )
+            .map_err(|x| e(&x))?;
+        if self.edges {
+            chart
+                .draw_series(polys.iter().map(|(p, _)| {
+                    let mut q = p.clone();
+                    q.push(p[0]);
+                    PathElement::new(q, BLACK.mix(0.35).stroke_width(1))
+                }))
+                .map_err(|x| e(&x))?;
+        }
+        // side panel: colour bar or region legend
+        let font = ("sans-serif", 14).into_font();
+        match (&self.colour, scalar) {
+            (MeshColour::Scalar { label, .. }, Some((_, (lo, hi), log))) => {
+                let (x0, y0, bh) = (20, 60, 260);
+                for k in 0..bh {
+                    let t = 1.0 - k as f64 / (bh - 1) as f64;
+                    side.draw(&Rectangle::new(
+                        [(x0, y0 + k), (x0 + 22, y0 + k + 1)],
+                        colormap(t).filled(),
+                    ))
+                    .map_err(|x| e(&x))?;
+                }
+                side.draw(&Rectangle::new(
+                    [(x0, y0), (x0 + 22, y0 + bh)],
+                    BLACK.stroke_width(1),
+                ))
+                .map_err(|x| e(&x))?;
+                for k in 0..=4 {
+                    let t = k as f64 / 4.0;
+                    let val = if log {
+                        10f64.powf(lo.log10() + t * (hi.log10() - lo.log10()))
+                    } else {
+                        lo + t * (hi - lo)
+                    };
+                    let y = y0 + ((1.0 - t) * (bh - 1) as f64) as i32;
+                    side.draw(&Text::new(fmt_tick(val), (x0 + 28, y - 7), font.clone()))
+                        .map_err(|x| e(&x))?;
+                }
+                side.draw(&Text::new(label.to_string(), (8, 30), font.clone()))
+                    .map_err(|x| e(&x))?;
+            }
+            _ => {
+                for (k, g) in groups.iter().enumerate() {
+                    let y = 60 + 24 * k as i32;
+                    side.draw(&Rectangle::new(
+                        [(16, y), (34, y + 16)],
+                        PALETTE[k % PALETTE.len()].filled(),
+                    ))
+                    .map_err(|x| e(&x))?;
+                    let name = self
+                        .mesh
+                        .groups
+                        .iter()
+                        .find(|p| p.dim == 2 && p.tag == *g)
+                        .and_then(|p| p.name.clone())
+                        .unwrap_or_else(|| format!("tag {g}"));
+                    side.draw(&Text::new(name, (42, y + 1), font.clone()))
+                        .map_err(|x| e(&x))?;
+                }
+                side.draw(&Text::new("region".to_string(), (16, 30), font.clone()))
+                    .map_err(|x| e(&x))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn scalar_range(values: &[f64], log: bool) -> (f64, f64) {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for &v in values
+        .iter()
+        .filter(|v| v.is_finite() && (!log || **v > 0.0))
+    {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi <= lo {
+        hi = lo + lo.abs().max(1.0) * 1e-9;
+    }
+    (lo, hi)
+}
+
+fn normalise(v: f64, lo: f64, hi: f64, log: bool) -> f64 {
+    let t = if log {
+        (v.max(lo).log10() - lo.log10()) / (hi.log10() - lo.log10())
+    } else {
+        (v - lo) / (hi - lo)
+    };
+    if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// Viridis, linearly interpolated between 9 stops; t in [0, 1].
+pub fn colormap(t: f64) -> RGBColor {
+    const STOPS: [(u8, u8, u8); 9] = [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ];
+    let x = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let mix = |a: u8, b: u8| (a as f64 + f * (b as f64 - a as f64)).round() as u8;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Sutherland–Hodgman clipping of a convex polygon to the rectangle [x0, x1] × [y0, y1].
+fn clip_to(poly: &[(f64, f64)], v: [f64; 4]) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = poly.to_vec();
+    let edges: [(usize, f64, bool); 4] = [
+        (0, v[0], true),
+        (0, v[1], false),
+        (1, v[2], true),
+        (1, v[3], false),
+    ];
+    for (axis, bound, keep_above) in edges {
+        let inside = |p: &(f64, f64)| {
+            let c = if axis == 0 { p.0 } else { p.1 };
+            if keep_above { c >= bound } else { c <= bound }
+        };
+        let input = std::mem::take(&mut out);
+        for i in 0..input.len() {
+            let (a, b) = (input[i], input[(i + 1) % input.len()]);
+            let (ia, ib) = (inside(&a), inside(&b));
+            if ia {
+                out.push(a);
+            }
+            if ia != ib {
+                let (ca, cb) = if axis == 0 { (a.0, b.0) } else { (a.1, b.1) };
+                let t = (bound - ca) / (cb - ca);
+                out.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+            }
+        }
+        if out.is_empty() {
+            break;
+        }
+    }
+    out
+}
+
+fn tmp_png(path: &Path) -> std::path::PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp{}.png", std::process::id()))
+}
+
+fn finish_png(tmp: &Path, path: &Path) -> Result<()> {
+    std::fs::rename(tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(tmp);
+        Error::io(path, e)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_short() {
+        assert_eq!(fmt_tick(0.0), "0");
+        assert_eq!(fmt_tick(0.25), "0.25");
+        assert_eq!(fmt_tick(1500.0), "1500");
+        assert_eq!(fmt_tick(2.5e-5), "2.5e-5");
+        assert_eq!(fmt_tick(-3e6), "-3e6");
+    }
+
+    #[test]
+    fn clipping_keeps_inside_and_cuts_outside() {
+        let tri = [(0.0, 0.0), (2.0, 0.0), (0.0, 2.0)];
+        assert_eq!(clip_to(&tri, [-1.0, 3.0, -1.0, 3.0]).len(), 3);
+        let c = clip_to(&tri, [0.0, 1.0, 0.0, 1.0]);
+        assert!(c.iter().all(|p| p.0 <= 1.0 + 1e-15 && p.1 <= 1.0 + 1e-15));
+        assert!(clip_to(&tri, [5.0, 6.0, 5.0, 6.0]).is_empty());
+    }
+
+    #[test]
+    fn colormap_ends() {
+        assert_eq!(colormap(0.0), RGBColor(68, 1, 84));
+        assert_eq!(colormap(1.0), RGBColor(253, 231, 37));
+    }
+}
