@@ -297,6 +297,7 @@ impl<'a> Cursor<'a> {
         if self.binary {
             self.bin_size(what)
         } else {
+            self.skip_ws();
             let at = self.here();
             let v = self.int(what)?;
             u64::try_from(v).map_err(|_| {
@@ -452,6 +453,7 @@ impl<'a> Reader<'a> {
     }
 
     fn mesh_format(&mut self) -> Result<(), MeshError> {
+        self.c.skip_ws();
         let at = self.c.here();
         let v = self.c.token("format version")?;
         let version = match v {
@@ -933,5 +935,92 @@ impl Cursor<'_> {
         if !self.binary {
             self.skip_ws();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const V41: &str = "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n2\n2 1 \"a\"\n2 2 \"b c\"\n$EndPhysicalNames\n\
+$Entities\n0 0 1 0\n7 0 0 0 1 1 0 2 1 -2 0\n$EndEntities\n\
+$Nodes\n1 4 1 40\n2 7 0 4\n10\n20\n30\n40\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n$EndNodes\n\
+$Elements\n1 2 1 2\n2 7 2 2\n1 10 20 30\n2 10 30 40\n$EndElements\n";
+
+    fn read(s: &str) -> Result<Mesh, MeshError> {
+        read_msh_bytes(s.as_bytes(), "t.msh", ReadOptions::default())
+    }
+
+    #[test]
+    fn entity_in_two_groups_gives_one_record_per_group() {
+        let m = read(V41).unwrap();
+        let t = m.block(ElementKind::Tri3).unwrap();
+        assert_eq!(t.len(), 4);
+        assert_eq!(t.physical, vec![1, 2, 1, 2]);
+        assert_eq!(m.groups.len(), 2);
+        assert_eq!(
+            m.groups[1].name.as_deref(),
+            Some("b c"),
+            "names may hold spaces"
+        );
+        assert_eq!(
+            m.node_tags,
+            vec![10, 20, 30, 40],
+            "sparse tags map to dense indices"
+        );
+        let s = m.group_summaries();
+        assert!((s[0].measure - 1.0).abs() < 1e-15 && (s[1].measure - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn crlf_line_ends_read_the_same() {
+        let a = read(V41).unwrap();
+        let b = read(&V41.replace('\n', "\r\n")).unwrap();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn unknown_sections_are_skipped_and_lines_still_counted() {
+        // three comment lines before $Nodes move element 2 from line 29 to line 32
+        let s = V41.replace(
+            "$Nodes\n",
+            "$Comments\nanything $Nodes here\n$EndComments\n$Nodes\n",
+        );
+        assert!(read(&s).is_ok());
+        let broken = s.replace("10 30 40", "10 30 41");
+        let e = read(&broken).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.msh:32: element 2 refers to node 41, which $Nodes does not define"
+        );
+    }
+
+    #[test]
+    fn elements_without_physical_group_have_tag_zero_and_no_region() {
+        let s = V41
+            .replace("7 0 0 0 1 1 0 2 1 -2 0", "7 0 0 0 1 1 0 0 0")
+            .replace("2\n2 1 \"a\"\n2 2 \"b c\"\n", "0\n");
+        let m = read(&s).unwrap();
+        assert_eq!(m.block(ElementKind::Tri3).unwrap().physical, vec![0, 0]);
+        assert!(m.groups.is_empty());
+    }
+
+    #[test]
+    fn quads_are_read() {
+        let s = V41.replace(
+            "1 2 1 2\n2 7 2 2\n1 10 20 30\n2 10 30 40\n",
+            "1 1 1 1\n2 7 3 1\n1 10 20 30 40\n",
+        );
+        let m = read(&s).unwrap();
+        assert_eq!(m.block(ElementKind::Quad4).unwrap().len(), 2);
+        assert!(m.triangles().unwrap_err().contains("quadrangles"));
+        assert!((m.group_summaries()[0].measure - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn huge_counts_are_rejected_before_allocating() {
+        let s = V41.replace("$Nodes\n1 4 1 40", "$Nodes\n1 99999999999999 1 40");
+        let e = read(&s).unwrap_err();
+        assert!(e.to_string().contains("no larger than the file"), "{e}");
     }
 }
