@@ -12,7 +12,7 @@
 //! * Names from input files and the command line become types in one place, `cli`; the
 //!   solver code never matches strings.
 //! * Iterative solvers have a `Params` (with `Default`), an `Info` and a typed error.
-//! * Every external reference is a self-describing record ([`reference`]), rewritten only by
+//! * Every external reference is a self-describing record ([`mod@reference`]), rewritten only by
 //!   `mrbench reference regen`.
 //! * Files are written atomically ([`io`]): a failed run never leaves a half-written output
 //!   over a good one.
@@ -20,6 +20,8 @@
 pub mod check;
 pub mod cli;
 pub mod error;
+pub mod fem;
+pub mod flow;
 pub mod io;
 pub mod mesh;
 pub mod reference;

@@ -37,7 +37,7 @@ pub struct Cli {
 /// Flags every subcommand takes.
 #[derive(Args, Debug, Clone)]
 pub struct Common {
-    /// Folder for files written by the command [default: reports/<command>]
+    /// Folder for files written by the command [default: reports/COMMAND]
     #[arg(long, global = true, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// How results are printed on stdout

@@ -27,7 +27,7 @@
 //! ```
 //!
 //! Records are written only by [`regen`] (the `mrbench reference regen` command), never by
-//! a test. Loading checks the schema (unknown keys are errors); [`Record::verify`] checks
+//! a test. Loading checks the schema (unknown keys are errors); [`LoadedRecord::verify`] checks
 //! every hash.
 
 mod recipes;

@@ -1,0 +1,160 @@
+//! Sparse assembly of symmetric matrices over the free DOFs of a [`Space`], with the pattern
+//! built once and reused (Newton steps, augmented-Lagrangian iterations, current sweeps).
+//! Local matrices are computed in parallel (rayon) and added in element order, so results do
+//! not depend on the number of threads.
+
+use super::space::Space;
+use rayon::prelude::*;
+
+/// Lower-triangular CSC pattern of the matrix on the free DOFs, and where each element's
+/// local entries land.
+#[derive(Clone, Debug)]
+pub struct Pattern {
+    /// Free index of each DOF, or u32::MAX for a fixed (Dirichlet) DOF.
+    pub free: Vec<u32>,
+    pub n_free: usize,
+    pub col_ptr: Vec<u32>,
+    pub row_idx: Vec<u32>,
+    /// For element e, local (a, b): position in `values` (u32::MAX if not stored: upper
+    /// triangle or a fixed DOF).
+    slots: Vec<u32>,
+    nloc: usize,
+}
+
+/// A symmetric matrix on the free DOFs: lower triangle in CSC, with its pattern.
+#[derive(Clone, Debug)]
+pub struct SparseSym {
+    pub values: Vec<f64>,
+}
+
+impl Pattern {
+    /// Pattern for `space` with the DOFs in `fixed` (sorted or not) eliminated.
+    pub fn new(space: &Space, fixed: &[u32]) -> Pattern {
+        let mut free = vec![0u32; space.n_dofs];
+        for &d in fixed {
+            free[d as usize] = u32::MAX;
+        }
+        let mut n_free = 0u32;
+        for f in free.iter_mut() {
+            if *f != u32::MAX {
+                *f = n_free;
+                n_free += 1;
+            }
+        }
+        let nloc = space.order.nodes();
+        let ne = space.n_elements();
+        // column lists of rows ≥ col
+        let mut cols: Vec<Vec<u32>> = vec![Vec::new(); n_free as usize];
+        for e in 0..ne {
+            let d = space.element_dofs(e);
+            for &a in d {
+                for &b in d {
+                    let (i, j) = (free[a as usize], free[b as usize]);
+                    if i != u32::MAX && j != u32::MAX && i >= j {
+                        cols[j as usize].push(i);
+                    }
+                }
+            }
+        }
+        let mut col_ptr = Vec::with_capacity(n_free as usize + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0u32);
+        for c in cols.iter_mut() {
+            c.sort_unstable();
+            c.dedup();
+            row_idx.extend_from_slice(c);
+            col_ptr.push(row_idx.len() as u32);
+        }
+        let mut slots = vec![u32::MAX; ne * nloc * nloc];
+        for e in 0..ne {
+            let d = space.element_dofs(e);
+            for (la, &a) in d.iter().enumerate() {
+                for (lb, &b) in d.iter().enumerate() {
+                    let (i, j) = (free[a as usize], free[b as usize]);
+                    if i != u32::MAX && j != u32::MAX && i >= j {
+                        let (s, t) = (
+                            col_ptr[j as usize] as usize,
+                            col_ptr[j as usize + 1] as usize,
+                        );
+                        let k = s + row_idx[s..t]
+                            .binary_search(&i)
+                            .expect("pattern holds every pair");
+                        slots[(e * nloc + la) * nloc + lb] = k as u32;
+                    }
+                }
+            }
+        }
+        Pattern {
+            free,
+            n_free: n_free as usize,
+            col_ptr,
+            row_idx,
+            slots,
+            nloc,
+        }
+    }
+
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Assembles Σₑ Kₑ from `local(e, &mut Kₑ)` (row-major nloc × nloc, symmetric), and the
+    /// right-hand-side lift −Σₑ Kₑ u_fixed over the free DOFs, `fixed_values[d]` giving the
+    /// value of every DOF d (only fixed DOFs are read).
+    pub fn assemble(
+        &self,
+        space: &Space,
+        local: impl Fn(usize, &mut [f64]) + Sync,
+        fixed_values: Option<&[f64]>,
+    ) -> (SparseSym, Vec<f64>) {
+        let n = self.nloc;
+        let ne = space.n_elements();
+        let mut locals = vec![0.0; ne * n * n];
+        locals
+            .par_chunks_mut(n * n)
+            .enumerate()
+            .for_each(|(e, k)| local(e, k));
+        let mut values = vec![0.0; self.nnz()];
+        let mut lift = vec![0.0; self.n_free];
+        for e in 0..ne {
+            let k = &locals[e * n * n..(e + 1) * n * n];
+            let slots = &self.slots[e * n * n..(e + 1) * n * n];
+            for (s, v) in slots.iter().zip(k) {
+                if *s != u32::MAX {
+                    values[*s as usize] += v;
+                }
+            }
+            if let Some(u) = fixed_values {
+                let d = space.element_dofs(e);
+                for (la, &a) in d.iter().enumerate() {
+                    let i = self.free[a as usize];
+                    if i == u32::MAX {
+                        continue;
+                    }
+                    for (lb, &b) in d.iter().enumerate() {
+                        if self.free[b as usize] == u32::MAX {
+                            lift[i as usize] -= k[la * n + lb] * u[b as usize];
+                        }
+                    }
+                }
+            }
+        }
+        (SparseSym { values }, lift)
+    }
+
+    /// y = K x for the assembled lower-triangular symmetric matrix.
+    pub fn mul(&self, k: &SparseSym, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; self.n_free];
+        for j in 0..self.n_free {
+            for p in self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize {
+                let i = self.row_idx[p] as usize;
+                let v = k.values[p];
+                y[i] += v * x[j];
+                if i != j {
+                    y[j] += v * x[i];
+                }
+            }
+        }
+        y
+    }
+}
