@@ -249,3 +249,21 @@ pub fn fresh_record(root: &Path, id: &str) -> Result<LoadedRecord> {
     }
     Ok(rec)
 }
+
+/// Least-squares slope of log(error) against log(h): the observed convergence rate.
+pub fn fitted_rate(h: &[f64], err: &[f64]) -> f64 {
+    let pts: Vec<(f64, f64)> = h
+        .iter()
+        .zip(err)
+        .filter(|(a, b)| **a > 0.0 && **b > 0.0)
+        .map(|(a, b)| (a.ln(), b.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}

@@ -23,7 +23,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Mesh(m) => mesh(c, m),
         Command::Field(_) => pending("field", 3),
-        Command::Flow(_) => pending("flow", 4),
+        Command::Flow(f) => super::flow_cmd::run(c, f),
         Command::Dem(_) => pending("dem", 5),
         Command::Valve(_) => valve(c),
         Command::Check(a) => check_cmd(c, a),

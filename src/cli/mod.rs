@@ -3,6 +3,7 @@
 //! rejected with the list of valid ones).
 
 mod commands;
+mod flow_cmd;
 pub mod output;
 
 use clap::{Args, Parser, Subcommand};
@@ -64,13 +65,9 @@ Not built yet (issue #3): the command exits 2 and says so.",
         after_help = "Example (once built):\n  mrbench field scenes/valve_field.toml --current 2.0 --format json"
     )]
     Field(Pending),
-    /// Valve flow models: Buckingham slit, modified Buckingham, 2D duct Bingham (not built yet: issue #4)
-    #[command(
-        long_about = "Pressure drop Δp (Pa) against flow rate Q (m³/s) of a Bingham fluid in a slit or duct, with \
-constant or field-dependent yield stress τ0 (Pa) and plastic viscosity μ (Pa·s).\n\nNot built yet (issue #4): the command exits 2 and says so.",
-        after_help = "Example (once built):\n  mrbench flow slit --gap 1e-3 --width 3e-3 --length 20e-3 --viscosity 0.1 --yield-stress 10e3 --dp 1e6 --format json"
-    )]
-    Flow(Pending),
+    /// Valve flow models: Buckingham and modified Buckingham slit, 2D duct Bingham flow
+    #[command(subcommand)]
+    Flow(FlowCommand),
     /// Discrete-element chains of magnetised spheres (not built yet: issue #5)
     #[command(
         long_about = "Dipole DEM of magnetised spheres in a fluid: pair forces (N), chains, cluster statistics, against \
@@ -122,6 +119,120 @@ pub struct Pending {
     /// Arguments for the future command (ignored until it is built)
     #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
     pub args: Vec<String>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum FlowCommand {
+    /// Δp(Q) of a Bingham fluid between parallel plates: Buckingham (constant τ0) or modified
+    /// Buckingham (τ0 varying across the gap); exact
+    #[command(
+        long_about = "Flow rate Q (m³/s) at a pressure drop Δp (Pa), or Δp at a flow rate, of a Bingham fluid between \
+parallel plates of gap H, width W and length L (m) with plastic viscosity μ (Pa·s). With --yield-stress only, the yield \
+stress τ0 (Pa) is constant across the gap (Buckingham–Reiner); with --yield-quadratic or --yield-profile it varies with \
+the distance s from the mid-plane (modified Buckingham). Exact for any profile: Q = (2W/μ)∫₀^{H/2} s (G s − τ0(s))₊ ds, \
+G = Δp/L.",
+        after_help = "Examples:\n  mrbench flow slit --gap 1e-3 --width 3e-3 --length 20e-3 --viscosity 0.1 --yield-stress 10e3 --dp 1e6 --format json\n  \
+mrbench flow slit --gap 1e-3 --width 3e-3 --length 20e-3 --viscosity 0.1 --yield-quadratic 8e3,14e3 --flow-rate 1e-5"
+    )]
+    Slit(SlitArgs),
+    /// Fully developed Bingham flow in a rectangular duct cross-section (ALG2 augmented Lagrangian, FE)
+    #[command(
+        long_about = "Flow rate Q (m³/s) at a pressure drop Δp (Pa), or Δp at a flow rate, of a Bingham fluid in a W × H \
+rectangular duct of length L (m), plastic viscosity μ (Pa·s), yield stress τ0 (Pa), no slip on the walls. Solves the \
+variational inequality by the augmented Lagrangian ALG2 (Fortin–Glowinski) with P1 or P2 finite elements; reports the \
+unyielded (plug and dead-zone) area fraction, iterations and the strain-rate residual.",
+        after_help = "Example:\n  mrbench flow duct --width 3e-3 --height 1e-3 --length 20e-3 --viscosity 0.1 --yield-stress 2e3 --dp 2e5 --format json"
+    )]
+    Duct(DuctArgs),
+}
+
+/// Flow-model inputs shared by slit and duct.
+#[derive(Args, Debug)]
+pub struct FlowCommon {
+    /// Length L of the active region along the flow, m
+    #[arg(long, allow_hyphen_values = true, value_name = "L")]
+    pub length: f64,
+    /// Plastic viscosity μ, Pa·s
+    #[arg(long, allow_hyphen_values = true, value_name = "MU")]
+    pub viscosity: f64,
+    /// Pressure drop Δp over the length, Pa (gives Q)
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_name = "DP",
+        required_unless_present = "flow_rate",
+        conflicts_with = "flow_rate"
+    )]
+    pub dp: Option<f64>,
+    /// Flow rate Q, m³/s (gives Δp)
+    #[arg(long, allow_hyphen_values = true, value_name = "Q")]
+    pub flow_rate: Option<f64>,
+}
+
+#[derive(Args, Debug)]
+pub struct SlitArgs {
+    /// Gap H between the plates (along the field), m
+    #[arg(long, allow_hyphen_values = true, value_name = "H")]
+    pub gap: f64,
+    /// Width W of the plates, m
+    #[arg(long, allow_hyphen_values = true, value_name = "W")]
+    pub width: f64,
+    #[command(flatten)]
+    pub flow: FlowCommon,
+    /// Constant yield stress τ0, Pa (0: Newtonian)
+    #[arg(long, allow_hyphen_values = true, value_name = "TAU", default_value_t = 0.0, conflicts_with_all = ["yield_profile", "yield_quadratic"])]
+    pub yield_stress: f64,
+    /// Yield stress across the half gap from a CSV with header s_m,tau0_Pa (s from the mid-plane)
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_name = "FILE.csv",
+        conflicts_with = "yield_quadratic"
+    )]
+    pub yield_profile: Option<PathBuf>,
+    /// Quadratic yield profile τ0(s) = τc + (τw − τc)(2s/H)²: centre and wall values, Pa
+    #[arg(long, allow_hyphen_values = true, value_name = "TAU_CENTRE,TAU_WALL", value_parser = parse_point)]
+    pub yield_quadratic: Option<[f64; 2]>,
+    /// Also print the velocity profile at this many points across the gap
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_name = "N",
+        default_value_t = 0
+    )]
+    pub profile_points: usize,
+}
+
+#[derive(Args, Debug)]
+pub struct DuctArgs {
+    /// Duct width W (across the field), m
+    #[arg(long, allow_hyphen_values = true, value_name = "W")]
+    pub width: f64,
+    /// Duct height H (along the field), m
+    #[arg(long, allow_hyphen_values = true, value_name = "H")]
+    pub height: f64,
+    #[command(flatten)]
+    pub flow: FlowCommon,
+    /// Yield stress τ0, Pa
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_name = "TAU",
+        default_value_t = 0.0
+    )]
+    pub yield_stress: f64,
+    /// Element size, m [default: min(W, H)/16]
+    #[arg(long, allow_hyphen_values = true, value_name = "h")]
+    pub mesh_size: Option<f64>,
+    /// Finite-element order, 1 or 2
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(1..=2))]
+    pub order: u8,
+    /// ALG2 tolerance (estimated velocity error and strain-rate residual, relative)
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1e-6)]
+    pub tolerance: f64,
+    /// ALG2 iteration cap
+    #[arg(long, default_value_t = 50_000)]
+    pub max_iterations: usize,
 }
 
 #[derive(Subcommand, Debug)]

@@ -51,6 +51,13 @@ pub fn recipes() -> Vec<Recipe> {
             description: "Planar cross-section of the paper's valve magnetic circuit (C-core, 3 mm pole gap, 140-turn coil, air box): the mesh the field scene and GetDP share, in MSH 2.2 and 4.1, ASCII and binary.",
             run: |root, tmp| gmsh_variants(root, tmp, "valve"),
         },
+        Recipe {
+            id: "gmsh/duct_square",
+            program: "gmsh",
+            package: "gmsh",
+            description: "Unstructured mesh (h = a/32) of a 1 mm square duct cross-section: the Bingham arrest (Mosolov–Miasnikov) check.",
+            run: |root, tmp| gmsh_variants(root, tmp, "duct_square"),
+        },
     ]
 }
 
