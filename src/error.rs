@@ -42,11 +42,7 @@ pub enum MeshErrorKind {
     #[error("unexpected end of file; expected {0}")]
     Truncated(&'static str),
     #[error("expected {what} ({expected}), found '{found}'")]
-    Expected {
-        what: &'static str,
-        expected: &'static str,
-        found: String,
-    },
+    Expected { what: &'static str, expected: &'static str, found: String },
     #[error("missing {marker}: found '{found}' instead")]
     MissingEnd { marker: &'static str, found: String },
     #[error("no {0} section in the file")]
@@ -64,11 +60,7 @@ pub enum MeshErrorKind {
     #[error("duplicate node tag {0}")]
     DuplicateNode(u64),
     #[error("node {node}: coordinate {axis} is {value}, not a finite number")]
-    NonFinite {
-        node: u64,
-        axis: &'static str,
-        value: f64,
-    },
+    NonFinite { node: u64, axis: &'static str, value: f64 },
     #[error("physical name \"{name}\" (dimension {dim}, tag {tag}) refers to no element")]
     UnusedPhysicalName { dim: u8, tag: i32, name: String },
     #[error("{0}")]
@@ -96,17 +88,11 @@ pub enum Error {
 
 impl Error {
     pub fn io(path: impl Into<PathBuf>, e: impl fmt::Display) -> Self {
-        Error::Io {
-            path: path.into(),
-            message: e.to_string(),
-        }
+        Error::Io { path: path.into(), message: e.to_string() }
     }
 
     pub fn input(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
-        Error::Input {
-            path: path.into(),
-            message: message.into(),
-        }
+        Error::Input { path: path.into(), message: message.into() }
     }
 }
 

@@ -12,19 +12,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Runs `fill` on a buffered writer to a temporary file beside `path`, then renames it over
 /// `path`. If `fill` fails, the temporary file is removed and `path` is untouched.
-pub fn write_atomic_with(
-    path: &Path,
-    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<()> {
+pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
     let result = (|| {
         let file = std::fs::File::create(&tmp)?;
@@ -71,18 +65,55 @@ mod tests {
         });
         assert!(r.is_err());
         assert_eq!(std::fs::read(&p).unwrap(), b"good");
-        assert_eq!(
-            std::fs::read_dir(dir.path()).unwrap().count(),
-            1,
-            "temporary file removed"
-        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporary file removed");
     }
 
     #[test]
     fn sha256_known_vector() {
-        assert_eq!(
-            sha256_hex(b"abc"),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
-        );
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
     }
+}
+
+/// A two-column numeric CSV: the header must be exactly `header`; blank lines and lines
+/// starting with `#` are skipped, and a `# source: …` comment is returned. Errors name the
+/// file and line.
+pub fn read_two_columns(path: &Path, header: [&str; 2]) -> Result<(Vec<(f64, f64)>, Option<String>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut points = Vec::new();
+    let mut source = None;
+    let mut seen_header = false;
+    for (i, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if let Some(c) = l.strip_prefix('#') {
+            if let Some(s) = c.trim().strip_prefix("source:") {
+                source = Some(s.trim().to_string());
+            }
+            continue;
+        }
+        if l.is_empty() {
+            continue;
+        }
+        let cols: Vec<&str> = l.split(',').map(str::trim).collect();
+        if !seen_header {
+            if cols != header {
+                return Err(Error::input(path, format!("line {}: expected the header {}, found '{l}'", i + 1, header.join(","))));
+            }
+            seen_header = true;
+            continue;
+        }
+        let num = |k: usize| cols.get(k).and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite());
+        match (cols.len(), num(0), num(1)) {
+            (2, Some(a), Some(b)) => points.push((a, b)),
+            _ => {
+                return Err(Error::input(
+                    path,
+                    format!("line {}: expected two finite numbers {}, found '{l}'", i + 1, header.join(",")),
+                ));
+            }
+        }
+    }
+    if !seen_header {
+        return Err(Error::input(path, format!("no header line {}", header.join(","))));
+    }
+    Ok((points, source))
 }

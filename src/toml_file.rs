@@ -27,10 +27,7 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before
-        .rfind('\n')
-        .map_or(before.len(), |i| before.len() - i - 1)
-        + 1;
+    let col = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
     (line, col)
 }
 
@@ -48,11 +45,7 @@ mod tests {
 
     #[test]
     fn unknown_key_names_key_file_and_line() {
-        let e = parse_toml::<Scene>(
-            "mesh = \"a.msh\"\ndepth = 0.02\ndepht = 1\n",
-            Path::new("scene.toml"),
-        )
-        .unwrap_err();
+        let e = parse_toml::<Scene>("mesh = \"a.msh\"\ndepth = 0.02\ndepht = 1\n", Path::new("scene.toml")).unwrap_err();
         let s = e.to_string();
         assert!(s.starts_with("scene.toml: line 3, column 1:"), "{s}");
         assert!(s.contains("unknown field `depht`"), "{s}");
@@ -60,8 +53,7 @@ mod tests {
 
     #[test]
     fn wrong_type_names_key() {
-        let e = parse_toml::<Scene>("mesh = \"a.msh\"\ndepth = \"deep\"\n", Path::new("s.toml"))
-            .unwrap_err();
+        let e = parse_toml::<Scene>("mesh = \"a.msh\"\ndepth = \"deep\"\n", Path::new("s.toml")).unwrap_err();
         assert!(e.to_string().contains("line 2"), "{e}");
     }
 }

@@ -8,12 +8,7 @@ fn root() -> PathBuf {
 }
 
 fn mrbench(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mrbench"))
-        .args(args)
-        .current_dir(cwd)
-        .env("CI", "true")
-        .output()
-        .unwrap()
+    Command::new(env!("CARGO_BIN_EXE_mrbench")).args(args).current_dir(cwd).env("CI", "true").output().unwrap()
 }
 
 fn stdout(o: &Output) -> String {
@@ -29,17 +24,7 @@ fn every_subcommand_has_help_with_an_example() {
     let top = mrbench(&["--help"], &root());
     assert!(top.status.success());
     let text = stdout(&top);
-    for sub in [
-        "mesh",
-        "field",
-        "flow",
-        "dem",
-        "valve",
-        "check",
-        "report",
-        "bench",
-        "reference",
-    ] {
+    for sub in ["mesh", "field", "flow", "dem", "valve", "check", "report", "bench", "reference"] {
         assert!(text.contains(sub), "top-level help lists {sub}");
         let o = mrbench(&[sub, "--help"], &root());
         assert!(o.status.success(), "{sub} --help");
@@ -49,12 +34,9 @@ fn every_subcommand_has_help_with_an_example() {
             assert!(h.contains("Example"), "{sub} --help has an example:\n{h}");
         }
     }
-    for sub in [
-        ["mesh", "info"],
-        ["mesh", "convert"],
-        ["mesh", "locate"],
-        ["reference", "regen"],
-    ] {
+    for sub in
+        [["mesh", "info"], ["mesh", "convert"], ["mesh", "locate"], ["reference", "regen"], ["flow", "slit"], ["flow", "duct"]]
+    {
         let h = stdout(&mrbench(&[sub[0], sub[1], "--help"], &root()));
         assert!(h.contains("Example"), "{sub:?} --help has an example:\n{h}");
     }
@@ -72,19 +54,12 @@ fn bad_usage_exits_2() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
     }
     let o = mrbench(&["check", "--family", "magic"], &root());
-    assert!(
-        stderr(&o).contains("mesh") && stderr(&o).contains("field"),
-        "lists valid names: {}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains("mesh") && stderr(&o).contains("field"), "lists valid names: {}", stderr(&o));
 }
 
 #[test]
 fn bad_mesh_exits_2_naming_file_and_line() {
-    let o = mrbench(
-        &["mesh", "info", "tests/inputs/bad/node_out_of_range.msh"],
-        &root(),
-    );
+    let o = mrbench(&["mesh", "info", "tests/inputs/bad/node_out_of_range.msh"], &root());
     assert_eq!(o.status.code(), Some(2));
     assert_eq!(
         stderr(&o).trim(),
@@ -97,10 +72,7 @@ fn bad_mesh_exits_2_naming_file_and_line() {
 
 #[test]
 fn mesh_info_json() {
-    let o = mrbench(
-        &["mesh", "info", "gmsh/valve_41_bin.msh", "--format", "json"],
-        &root(),
-    );
+    let o = mrbench(&["mesh", "info", "gmsh/valve_41_bin.msh", "--format", "json"], &root());
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["format"]["version"], "4.1");
@@ -108,119 +80,47 @@ fn mesh_info_json() {
     assert!(v["nodes"].as_u64().unwrap() > 1000);
     let regions = v["regions"].as_array().unwrap();
     let names: Vec<&str> = regions.iter().filter_map(|r| r["name"].as_str()).collect();
-    for n in [
-        "core",
-        "mr",
-        "aluminium",
-        "coil_plus",
-        "coil_minus",
-        "air",
-        "outer",
-    ] {
+    for n in ["core", "mr", "aluminium", "coil_plus", "coil_minus", "air", "outer"] {
         assert!(names.contains(&n), "{n} in {names:?}");
     }
     assert!(v["bounding_box_m"]["min"][0].as_f64().unwrap() < 0.0);
-    let csv = stdout(&mrbench(
-        &["mesh", "info", "gmsh/square.msh", "--format", "csv"],
-        &root(),
-    ));
-    assert!(
-        csv.starts_with("region,tag,dim,elements,measure,unit\n"),
-        "{csv}"
-    );
+    let csv = stdout(&mrbench(&["mesh", "info", "gmsh/square.msh", "--format", "csv"], &root()));
+    assert!(csv.starts_with("region,tag,dim,elements,measure,unit\n"), "{csv}");
 }
 
 #[test]
 fn mesh_locate_and_convert() {
-    let o = mrbench(
-        &[
-            "mesh",
-            "locate",
-            "gmsh/valve.msh",
-            "--point",
-            "0,0",
-            "--format",
-            "json",
-        ],
-        &root(),
-    );
+    let o = mrbench(&["mesh", "locate", "gmsh/valve.msh", "--point", "0,0", "--format", "json"], &root());
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["region"], "mr");
-    let o = mrbench(
-        &["mesh", "locate", "gmsh/valve.msh", "--point", "5,5"],
-        &root(),
-    );
+    let o = mrbench(&["mesh", "locate", "gmsh/valve.msh", "--point", "5,5"], &root());
     assert_eq!(o.status.code(), Some(2));
     let dir = tempfile::tempdir().unwrap();
     for ext in ["msh", "vtu"] {
         let out = dir.path().join(format!("v.{ext}"));
-        let o = mrbench(
-            &[
-                "mesh",
-                "convert",
-                "gmsh/valve_41.msh",
-                out.to_str().unwrap(),
-            ],
-            &root(),
-        );
+        let o = mrbench(&["mesh", "convert", "gmsh/valve_41.msh", out.to_str().unwrap()], &root());
         assert!(o.status.success(), "{}", stderr(&o));
         assert!(out.metadata().unwrap().len() > 10_000);
     }
-    let o = mrbench(
-        &[
-            "mesh",
-            "convert",
-            "gmsh/valve_41.msh",
-            dir.path().join("v.obj").to_str().unwrap(),
-        ],
-        &root(),
-    );
+    let o = mrbench(&["mesh", "convert", "gmsh/valve_41.msh", dir.path().join("v.obj").to_str().unwrap()], &root());
     assert_eq!(o.status.code(), Some(2));
 }
 
 #[test]
 fn check_passes_and_writes_json() {
     let dir = tempfile::tempdir().unwrap();
-    let o = mrbench(
-        &[
-            "check",
-            "--out",
-            dir.path().to_str().unwrap(),
-            "--format",
-            "json",
-        ],
-        &root(),
-    );
+    let o = mrbench(&["check", "--out", dir.path().to_str().unwrap(), "--format", "json"], &root());
     assert_eq!(o.status.code(), Some(0), "{}\n{}", stdout(&o), stderr(&o));
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("check.json")).unwrap())
-            .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("check.json")).unwrap()).unwrap();
     let rows = v["rows"].as_array().unwrap();
     assert!(rows.len() >= 40);
     assert!(rows.iter().all(|r| r["pass"] == true));
-    for key in [
-        "case",
-        "quantity",
-        "value",
-        "reference",
-        "error",
-        "tolerance",
-        "source",
-    ] {
+    for key in ["case", "quantity", "value", "reference", "error", "tolerance", "source"] {
         assert!(rows[0].get(key).is_some(), "{key}");
     }
     // a family with no case yet runs and passes, saying so
-    let o = mrbench(
-        &[
-            "check",
-            "--family",
-            "dem",
-            "--out",
-            dir.path().to_str().unwrap(),
-        ],
-        &root(),
-    );
+    let o = mrbench(&["check", "--family", "dem", "--out", dir.path().to_str().unwrap()], &root());
     assert_eq!(o.status.code(), Some(0));
     assert!(stderr(&o).contains("no validation case"), "{}", stderr(&o));
 }
@@ -238,22 +138,11 @@ fn check_exits_1_on_a_stale_record() {
     let geo = dir.path().join("gmsh/valve.geo");
     let text = std::fs::read_to_string(&geo).unwrap() + "// edited\n";
     std::fs::write(&geo, text).unwrap();
-    let o = mrbench(
-        &[
-            "check",
-            "--root",
-            dir.path().to_str().unwrap(),
-            "--out",
-            dir.path().join("out").to_str().unwrap(),
-        ],
-        &root(),
-    );
+    let o =
+        mrbench(&["check", "--root", dir.path().to_str().unwrap(), "--out", dir.path().join("out").to_str().unwrap()], &root());
     assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
     assert!(stderr(&o).contains("stale record"), "{}", stderr(&o));
-    let list = mrbench(
-        &["reference", "list", "--root", dir.path().to_str().unwrap()],
-        &root(),
-    );
+    let list = mrbench(&["reference", "list", "--root", dir.path().to_str().unwrap()], &root());
     assert!(stdout(&list).contains("STALE"), "{}", stdout(&list));
 }
 
@@ -262,30 +151,16 @@ fn reference_list_and_show() {
     let o = mrbench(&["reference", "list", "--format", "json"], &root());
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
-    let ids: Vec<&str> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r["id"].as_str().unwrap())
-        .collect();
+    let ids: Vec<&str> = v.as_array().unwrap().iter().map(|r| r["id"].as_str().unwrap()).collect();
     assert!(ids.contains(&"gmsh/valve") && ids.contains(&"gmsh/square"));
-    assert!(
-        v.as_array()
-            .unwrap()
-            .iter()
-            .all(|r| r["stale"].as_array().unwrap().is_empty())
-    );
+    assert!(v.as_array().unwrap().iter().all(|r| r["stale"].as_array().unwrap().is_empty()));
     let o = mrbench(&["reference", "show", "gmsh/valve"], &root());
     assert!(stdout(&o).contains("version = \"4.8.4\""));
     let o = mrbench(&["reference", "show", "gmsh/nothing"], &root());
     assert_eq!(o.status.code(), Some(2));
     let o = mrbench(&["reference", "regen", "gmsh/nothing"], &root());
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("gmsh/valve"),
-        "lists the cases: {}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains("gmsh/valve"), "lists the cases: {}", stderr(&o));
 }
 
 #[test]
@@ -294,36 +169,27 @@ fn a_record_with_an_unknown_key_is_rejected_naming_key_and_file() {
     let d = dir.path().join("reference/gmsh/square");
     std::fs::create_dir_all(&d).unwrap();
     let text = std::fs::read_to_string(root().join("reference/gmsh/square/record.toml")).unwrap();
-    std::fs::write(
-        d.join("record.toml"),
-        text.replace("package = ", "packag = "),
-    )
-    .unwrap();
-    let o = mrbench(
-        &[
-            "reference",
-            "show",
-            "gmsh/square",
-            "--root",
-            dir.path().to_str().unwrap(),
-        ],
-        &root(),
-    );
+    std::fs::write(d.join("record.toml"), text.replace("package = ", "packag = ")).unwrap();
+    let o = mrbench(&["reference", "show", "gmsh/square", "--root", dir.path().to_str().unwrap()], &root());
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
-    assert!(
-        e.contains("record.toml") && e.contains("unknown field `packag`") && e.contains("line"),
-        "{e}"
-    );
+    assert!(e.contains("record.toml") && e.contains("unknown field `packag`") && e.contains("line"), "{e}");
 }
 
 #[test]
 fn pending_families_say_so_and_valve_describes_itself() {
-    for (sub, issue) in [("field", "#3"), ("flow", "#4"), ("dem", "#5")] {
+    for (sub, issue) in [("field", "#3"), ("dem", "#5")] {
         let o = mrbench(&[sub, "anything"], &root());
         assert_eq!(o.status.code(), Some(2));
         assert!(stderr(&o).contains(issue));
     }
+    for (args, issue) in [(["bench", "field"], "#3"), (["bench", "dem"], "#5")] {
+        let o = mrbench(&args, &root());
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains(issue), "{}", stderr(&o));
+    }
+    let o = mrbench(&["flow", "anything"], &root());
+    assert_eq!(o.status.code(), Some(2), "an unknown flow model is bad usage");
     let o = mrbench(&["valve"], &root());
     assert!(o.status.success());
     assert!(stdout(&o).contains("issue #6"));
@@ -335,36 +201,18 @@ fn report_writes_pages_with_real_plots() {
     let o = mrbench(&["report", "--out", dir.path().to_str().unwrap()], &root());
     assert!(o.status.success(), "{}", stderr(&o));
     let index = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
-    assert!(
-        index.contains("revision")
-            && index.contains("Accuracy gate")
-            && index.contains("mesh/valve_measures")
-    );
+    assert!(index.contains("revision") && index.contains("Accuracy gate") && index.contains("mesh/valve_measures"));
     let mesh = std::fs::read_to_string(dir.path().join("mesh.html")).unwrap();
     assert!(mesh.matches("<svg").count() >= 4);
-    for png in [
-        "mesh_valve_regions.png",
-        "mesh_valve_size.png",
-        "mesh_valve_sizes.png",
-        "mesh_square_regions.png",
-    ] {
+    for png in ["mesh_valve_regions.png", "mesh_valve_size.png", "mesh_valve_sizes.png", "mesh_square_regions.png"] {
         let bytes = std::fs::read(dir.path().join(png)).unwrap();
         assert_eq!(&bytes[1..4], b"PNG", "{png}");
     }
     let mut layout = Vec::new();
-    for page in [
-        "index.html",
-        "mesh.html",
-        "field.html",
-        "flow.html",
-        "dem.html",
-    ] {
+    for page in ["index.html", "mesh.html", "field.html", "flow.html", "dem.html"] {
         let html = std::fs::read_to_string(dir.path().join(page)).unwrap();
         let grab = |open: &str, close: &str| -> Vec<String> {
-            html.split(open)
-                .skip(1)
-                .map(|s| s.split(close).next().unwrap().to_string())
-                .collect()
+            html.split(open).skip(1).map(|s| s.split(close).next().unwrap().to_string()).collect()
         };
         layout.push(format!(
             "{page}: h1 {:?} h2 {:?} figures {}",
@@ -380,17 +228,7 @@ fn report_writes_pages_with_real_plots() {
 fn bench_times_mrbench_and_writes_json() {
     let dir = tempfile::tempdir().unwrap();
     let o = mrbench(
-        &[
-            "bench",
-            "--repeat",
-            "1",
-            "--nodes",
-            "2000",
-            "--out",
-            dir.path().to_str().unwrap(),
-            "--format",
-            "json",
-        ],
+        &["bench", "mesh", "--repeat", "1", "--nodes", "2000", "--out", dir.path().to_str().unwrap(), "--format", "json"],
         &root(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -398,4 +236,24 @@ fn bench_times_mrbench_and_writes_json() {
     let rows = v.as_array().unwrap();
     assert!(rows.len() >= 5);
     assert!(rows.iter().all(|r| r["mrbench_s"].as_f64().unwrap() > 0.0));
+    assert!(dir.path().join("bench.json").exists());
+}
+
+#[test]
+fn bench_flow_reports_time_and_accuracy() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = mrbench(&["bench", "flow", "--repeat", "1", "--out", dir.path().to_str().unwrap(), "--format", "json"], &root());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rows = v.as_array().unwrap();
+    let slit: Vec<_> = rows.iter().filter(|r| r["task"].as_str().unwrap().starts_with("slit")).collect();
+    let duct: Vec<_> = rows.iter().filter(|r| r["task"].as_str().unwrap().starts_with("duct")).collect();
+    assert_eq!((slit.len(), duct.len()), (3, 3));
+    // the slit round trip is exact to round-off amplified by the cubic's conditioning
+    assert!(slit.iter().all(|r| r["mrbench_error"].as_f64().unwrap() < 1e-12), "{slit:?}");
+    // every duct row reaches the accuracy its mesh gives (the report's ladder: ≤ 1e-3)
+    for r in &duct {
+        assert!(r["mrbench_error"].as_f64().unwrap() < 1e-3, "{r}");
+        assert!(r["external_s"].as_f64().unwrap() > 0.0 && r["speedup"].as_f64().unwrap() > 0.0, "{r}");
+    }
 }

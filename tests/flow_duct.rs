@@ -24,14 +24,8 @@ fn newtonian_error(order: Order, n: usize) -> (f64, f64) {
 
 #[test]
 fn newtonian_flow_rate_converges_at_the_expected_rates() {
-    let (h1, e1): (Vec<f64>, Vec<f64>) = [4, 8, 16, 32]
-        .iter()
-        .map(|&n| newtonian_error(Order::P1, n))
-        .unzip();
-    let (h2, e2): (Vec<f64>, Vec<f64>) = [4, 8, 16]
-        .iter()
-        .map(|&n| newtonian_error(Order::P2, n))
-        .unzip();
+    let (h1, e1): (Vec<f64>, Vec<f64>) = [4, 8, 16, 32].iter().map(|&n| newtonian_error(Order::P1, n)).unzip();
+    let (h2, e2): (Vec<f64>, Vec<f64>) = [4, 8, 16].iter().map(|&n| newtonian_error(Order::P2, n)).unzip();
     let (r1, r2) = (fitted_rate(&h1, &e1), fitted_rate(&h2, &e2));
     // Q is a linear functional: P1 converges as h², P2 as h⁴ less the r² log r corner terms
     assert!((1.9..2.1).contains(&r1), "P1 rate {r1}: {e1:?}");
@@ -41,104 +35,46 @@ fn newtonian_flow_rate_converges_at_the_expected_rates() {
 
 #[test]
 fn bingham_flow_stops_at_the_mosolov_miasnikov_gradient() {
-    let mesh = read_msh(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("gmsh/duct_square.msh"),
-        ReadOptions::default(),
-    )
-    .unwrap();
+    let mesh = read_msh(&Path::new(env!("CARGO_MANIFEST_DIR")).join("gmsh/duct_square.msh"), ReadOptions::default()).unwrap();
     let a = 1e-3;
     let tau_c = 1.0; // Pa; G_c from the exact Cheeger constant
     let gc = rectangle_arrest_gradient(a, a, tau_c);
     assert!((tau_c / (gc * a) - 1.0 / (2.0 + std::f64::consts::PI.sqrt())).abs() < 1e-15);
     let qn = rectangle_newtonian_flow_rate(a, a, gc, MU);
-    let params = Alg2Params {
-        tolerance: 1e-7,
-        ..Default::default()
-    };
+    let params = Alg2Params { tolerance: 1e-7, ..Default::default() };
     let q = |f: f64| {
-        let d = Duct::new(
-            &mesh,
-            Order::P1,
-            Viscous::Bingham { viscosity: MU },
-            move |_, _| f * tau_c,
-        )
-        .unwrap();
+        let d = Duct::new(&mesh, Order::P1, Viscous::Bingham { viscosity: MU }, move |_, _| f * tau_c).unwrap();
         d.solve_alg2(gc, &params, None).unwrap()
     };
     let above = q(1.05);
     // arrested: Q is zero to the solver tolerance (relative to the Newtonian flow)
-    assert!(
-        above.flow_rate <= 10.0 * params.tolerance * qn,
-        "Q/QN = {}",
-        above.flow_rate / qn
-    );
+    assert!(above.flow_rate <= 10.0 * params.tolerance * qn, "Q/QN = {}", above.flow_rate / qn);
     let below = q(0.95);
-    assert!(
-        below.flow_rate >= 1e-3 * qn,
-        "Q/QN = {}",
-        below.flow_rate / qn
-    );
+    assert!(below.flow_rate >= 1e-3 * qn, "Q/QN = {}", below.flow_rate / qn);
     assert!(below.unyielded_fraction > 0.5 && below.unyielded_fraction < 1.0);
 }
 
 #[test]
 fn wide_duct_tends_to_the_slit_with_a_side_wall_correction_linear_in_aspect() {
     // Newtonian: Q_duct/Q_slit = 1 − (192/π⁵) ζ_odd(5) a/b + O(e^{−πb/a}) = 1 − 0.6302 a/b
-    let c_exact = 192.0 / std::f64::consts::PI.powi(5)
-        * (1..200)
-            .step_by(2)
-            .map(|n| 1.0 / (n as f64).powi(5))
-            .sum::<f64>();
+    let c_exact = 192.0 / std::f64::consts::PI.powi(5) * (1..200).step_by(2).map(|n| 1.0 / (n as f64).powi(5)).sum::<f64>();
     let g = 1e7;
     let tau = 0.2 * g * H;
     let mut coeff = Vec::new();
     for aspect in [20.0, 40.0] {
         let b = aspect * H;
         let mesh = Mesh::structured_rectangle(b, H, (aspect as usize) * 8, 8);
-        let slit = Slit {
-            gap: H,
-            width: b,
-            length: 1.0,
-            viscosity: MU,
-        };
-        let dn = Duct::new(
-            &mesh,
-            Order::P2,
-            Viscous::Bingham { viscosity: MU },
-            |_, _| 0.0,
-        )
-        .unwrap();
+        let slit = Slit { gap: H, width: b, length: 1.0, viscosity: MU };
+        let dn = Duct::new(&mesh, Order::P2, Viscous::Bingham { viscosity: MU }, |_, _| 0.0).unwrap();
         let qn = dn.flow_rate_of(&dn.newtonian(g, MU).unwrap());
         let cn = (1.0 - qn / slit.flow_rate(&YieldProfile::constant(0.0), g)) * aspect;
-        assert!(
-            (cn - c_exact).abs() < 1e-3,
-            "Newtonian side-wall coefficient {cn} vs {c_exact}"
-        );
-        let db = Duct::new(
-            &mesh,
-            Order::P2,
-            Viscous::Bingham { viscosity: MU },
-            move |_, _| tau,
-        )
-        .unwrap();
-        let qb = db
-            .solve_alg2(
-                g,
-                &Alg2Params {
-                    tolerance: 1e-8,
-                    ..Default::default()
-                },
-                None,
-            )
-            .unwrap()
-            .flow_rate;
+        assert!((cn - c_exact).abs() < 1e-3, "Newtonian side-wall coefficient {cn} vs {c_exact}");
+        let db = Duct::new(&mesh, Order::P2, Viscous::Bingham { viscosity: MU }, move |_, _| tau).unwrap();
+        let qb = db.solve_alg2(g, &Alg2Params { tolerance: 1e-8, ..Default::default() }, None).unwrap().flow_rate;
         coeff.push((1.0 - qb / slit.flow_rate(&YieldProfile::constant(tau), g)) * aspect);
     }
     // the Bingham correction is linear in a/b too: the coefficient settles between 20 and 40
-    assert!(
-        (coeff[0] - coeff[1]).abs() < 0.02 * coeff[1],
-        "Bingham side-wall coefficients {coeff:?}"
-    );
+    assert!((coeff[0] - coeff[1]).abs() < 0.02 * coeff[1], "Bingham side-wall coefficients {coeff:?}");
 }
 
 #[test]
@@ -146,60 +82,23 @@ fn papanastasiou_error_against_alg2_falls_as_m_grows() {
     let mesh = Mesh::structured_rectangle(W, H, 24, 8);
     let g = 1e7;
     let tau = 0.2 * g * H;
-    let d = Duct::new(
-        &mesh,
-        Order::P2,
-        Viscous::Bingham { viscosity: MU },
-        move |_, _| tau,
-    )
-    .unwrap();
-    let exact = d
-        .solve_alg2(
-            g,
-            &Alg2Params {
-                tolerance: 1e-7,
-                ..Default::default()
-            },
-            None,
-        )
-        .unwrap()
-        .flow_rate;
+    let d = Duct::new(&mesh, Order::P2, Viscous::Bingham { viscosity: MU }, move |_, _| tau).unwrap();
+    let exact = d.solve_alg2(g, &Alg2Params { tolerance: 1e-7, ..Default::default() }, None).unwrap().flow_rate;
     let mut errs = Vec::new();
     for m in [1e-3, 1e-2, 1e-1] {
-        let law = Papanastasiou {
-            viscosity: MU,
-            yield_stress: tau,
-            m,
-        };
+        let law = Papanastasiou { viscosity: MU, yield_stress: tau, m };
         let s = solve_regularised(&d, &law, g, &PicardParams::default()).unwrap();
         errs.push((s.flow_rate - exact).abs() / exact);
     }
     assert!(errs[0] > errs[1] && errs[1] > errs[2], "{errs:?}");
-    assert!(
-        errs[2] > 1e-5,
-        "the errors stay above the ALG2 tolerance, so the comparison measures them: {errs:?}"
-    );
+    assert!(errs[2] > 1e-5, "the errors stay above the ALG2 tolerance, so the comparison measures them: {errs:?}");
 }
 
 #[test]
 fn iteration_cap_returns_the_last_residuals() {
     let mesh = Mesh::structured_rectangle(W, H, 12, 4);
-    let d = Duct::new(
-        &mesh,
-        Order::P1,
-        Viscous::Bingham { viscosity: MU },
-        |_, _| 2e3,
-    )
-    .unwrap();
-    match d.solve_alg2(
-        1e7,
-        &Alg2Params {
-            tolerance: 1e-14,
-            max_iterations: 5,
-            ..Default::default()
-        },
-        None,
-    ) {
+    let d = Duct::new(&mesh, Order::P1, Viscous::Bingham { viscosity: MU }, |_, _| 2e3).unwrap();
+    match d.solve_alg2(1e7, &Alg2Params { tolerance: 1e-14, max_iterations: 5, ..Default::default() }, None) {
         Err(DuctError::NotConverged { info, last, .. }) => {
             assert_eq!(info.iterations, 5);
             assert!(info.residual.is_finite() && last.flow_rate > 0.0);

@@ -4,12 +4,7 @@
 use mrbench::flow::slit::{Slit, YieldProfile, Zone};
 
 fn slit() -> Slit {
-    Slit {
-        gap: 1e-3,
-        width: 3e-3,
-        length: 20e-3,
-        viscosity: 0.1,
-    }
+    Slit { gap: 1e-3, width: 3e-3, length: 20e-3, viscosity: 0.1 }
 }
 
 /// Reference Q: split [0, h/2] at `knots` and at every sign change of G s − τ0(s) (found by
@@ -19,11 +14,7 @@ fn reference_q(s: &Slit, tau: &dyn Fn(f64) -> f64, dp: f64, knots: &[f64]) -> f6
     let g = dp / s.length;
     let half = 0.5 * s.gap;
     let f = |x: f64| g * x - tau(x);
-    let mut cuts: Vec<f64> = knots
-        .iter()
-        .copied()
-        .filter(|k| *k > 0.0 && *k < half)
-        .collect();
+    let mut cuts: Vec<f64> = knots.iter().copied().filter(|k| *k > 0.0 && *k < half).collect();
     cuts.push(0.0);
     cuts.push(half);
     let n = 20_000;
@@ -35,11 +26,7 @@ fn reference_q(s: &Slit, tau: &dyn Fn(f64) -> f64, dp: f64, knots: &[f64]) -> f6
             let (mut lo, mut hi) = (a, b);
             for _ in 0..200 {
                 let m = 0.5 * (lo + hi);
-                if f(m).signum() == f(lo).signum() {
-                    lo = m
-                } else {
-                    hi = m
-                }
+                if f(m).signum() == f(lo).signum() { lo = m } else { hi = m }
             }
             cuts.push(0.5 * (lo + hi));
         }
@@ -58,20 +45,8 @@ fn reference_q(s: &Slit, tau: &dyn Fn(f64) -> f64, dp: f64, knots: &[f64]) -> f6
 }
 
 fn gauss_legendre_10() -> ([f64; 10], [f64; 10]) {
-    let p = [
-        0.1488743389816312,
-        0.4333953941292472,
-        0.6794095682990244,
-        0.8650633666889845,
-        0.9739065285171717,
-    ];
-    let w = [
-        0.2955242247147529,
-        0.2692667193099963,
-        0.2190863625159820,
-        0.1494513491505806,
-        0.0666713443086881,
-    ];
+    let p = [0.1488743389816312, 0.4333953941292472, 0.6794095682990244, 0.8650633666889845, 0.9739065285171717];
+    let w = [0.2955242247147529, 0.2692667193099963, 0.2190863625159820, 0.1494513491505806, 0.0666713443086881];
     let mut xs = [0.0; 10];
     let mut ws = [0.0; 10];
     for i in 0..5 {
@@ -99,18 +74,9 @@ fn closed_forms_match_quadrature() {
         let k = (1.4e4 - 6e3) / (0.5 * s.gap).powi(2);
         let r = reference_q(&s, &|x| 6e3 + k * x * x, dp, &[]);
         let q = s.flow_rate(&quad, dp);
-        assert!(
-            (q - r).abs() <= REL * r.max(1e-300),
-            "quadratic dp={dp}: {q} vs {r}"
-        );
+        assert!((q - r).abs() <= REL * r.max(1e-300), "quadratic dp={dp}: {q} vs {r}");
 
-        let pts = [
-            (0.0, 1.2e4),
-            (1e-4, 1.1e4),
-            (2.5e-4, 6e3),
-            (4e-4, 9e3),
-            (5e-4, 1.6e4),
-        ];
+        let pts = [(0.0, 1.2e4), (1e-4, 1.1e4), (2.5e-4, 6e3), (4e-4, 9e3), (5e-4, 1.6e4)];
         let table = YieldProfile::table(&pts).unwrap();
         let lin = |x: f64| {
             let w = pts.windows(2).find(|w| x <= w[1].0).unwrap();
@@ -119,44 +85,27 @@ fn closed_forms_match_quadrature() {
         let knots: Vec<f64> = pts.iter().map(|p| p.0).collect();
         let r = reference_q(&s, &lin, dp, &knots);
         let q = s.flow_rate(&table, dp);
-        assert!(
-            (q - r).abs() <= REL * r.max(1e-300),
-            "table dp={dp}: {q} vs {r}"
-        );
+        assert!((q - r).abs() <= REL * r.max(1e-300), "table dp={dp}: {q} vs {r}");
     }
 }
 
 #[test]
 fn inverse_is_exact_over_twelve_decades_of_flow_rate() {
     let s = slit();
-    for profile in [
-        YieldProfile::constant(1e4),
-        YieldProfile::quadratic(6e3, 1.4e4, s.gap),
-        YieldProfile::constant(0.0),
-    ] {
+    for profile in [YieldProfile::constant(1e4), YieldProfile::quadratic(6e3, 1.4e4, s.gap), YieldProfile::constant(0.0)] {
         let onset = s.onset_pressure_drop(&profile);
         let mut decades = (f64::INFINITY, 0.0f64);
         // Δp from just above onset to far above it: Q spans > 12 decades
         for k in 0..60 {
-            let dp = if onset > 0.0 {
-                onset * (1.0 + 10f64.powf(-7.0 + 0.2 * k as f64))
-            } else {
-                10f64.powf(-2.0 + 0.25 * k as f64)
-            };
+            let dp =
+                if onset > 0.0 { onset * (1.0 + 10f64.powf(-7.0 + 0.2 * k as f64)) } else { 10f64.powf(-2.0 + 0.25 * k as f64) };
             let q = s.flow_rate(&profile, dp);
             assert!(q > 0.0);
             decades = (decades.0.min(q), decades.1.max(q));
             let back = s.pressure_drop(&profile, q).unwrap();
-            assert!(
-                (back - dp).abs() <= REL * dp,
-                "{profile:?} dp {dp} → Q {q} → dp {back}"
-            );
+            assert!((back - dp).abs() <= REL * dp, "{profile:?} dp {dp} → Q {q} → dp {back}");
         }
-        assert!(
-            decades.1 / decades.0 > 1e12,
-            "span {:e}",
-            decades.1 / decades.0
-        );
+        assert!(decades.1 / decades.0 > 1e12, "span {:e}", decades.1 / decades.0);
     }
 }
 
@@ -206,16 +155,8 @@ fn velocity_profile_zones() {
 
 #[test]
 fn bad_profiles_are_rejected_with_the_row() {
-    assert!(
-        YieldProfile::table(&[(0.0, 1.0)])
-            .unwrap_err()
-            .contains("at least 2")
-    );
-    assert!(
-        YieldProfile::table(&[(1e-4, 1.0), (2e-4, 1.0)])
-            .unwrap_err()
-            .contains("s = 0")
-    );
+    assert!(YieldProfile::table(&[(0.0, 1.0)]).unwrap_err().contains("at least 2"));
+    assert!(YieldProfile::table(&[(1e-4, 1.0), (2e-4, 1.0)]).unwrap_err().contains("s = 0"));
     let e = YieldProfile::table(&[(0.0, 1.0), (2e-4, 1.0), (1e-4, 2.0)]).unwrap_err();
     assert!(e.contains("row 3"), "{e}");
     let e = YieldProfile::table(&[(0.0, 1.0), (2e-4, f64::NAN)]).unwrap_err();

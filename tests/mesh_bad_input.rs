@@ -37,12 +37,7 @@ fn the_good_file_they_come_from_reads() {
 #[test]
 fn every_truncation_is_an_error_not_a_panic() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for f in [
-        "tests/inputs/good_v22.msh",
-        "gmsh/square_bin.msh",
-        "gmsh/square_41_bin.msh",
-        "gmsh/square_41.msh",
-    ] {
+    for f in ["tests/inputs/good_v22.msh", "gmsh/square_bin.msh", "gmsh/square_41_bin.msh", "gmsh/square_41.msh"] {
         let bytes = std::fs::read(root.join(f)).unwrap();
         let step = (bytes.len() / 400).max(1);
         for cut in (0..bytes.len().saturating_sub(16)).step_by(step) {

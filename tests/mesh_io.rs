@@ -1,16 +1,11 @@
 //! The reader on real gmsh 4.8.4 output (gmsh/*.msh), the writers' round trips, and point
 //! location.
 
-use mrbench::mesh::{
-    DataLocation, ElementKind, Mesh, PointLocator, ReadOptions, ResultView, read_msh, write_msh22,
-    write_vtu,
-};
+use mrbench::mesh::{DataLocation, ElementKind, Mesh, PointLocator, ReadOptions, ResultView, read_msh, write_msh22, write_vtu};
 use std::path::{Path, PathBuf};
 
 fn gmsh(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("gmsh")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("gmsh").join(name)
 }
 
 fn read(name: &str) -> Mesh {
@@ -25,21 +20,10 @@ fn all_encodings_are_one_mesh() {
         for suffix in ["_bin", "_41", "_41_bin"] {
             let other = read(&format!("{name}{suffix}.msh"));
             let d = base.diff(&other);
-            assert_eq!(
-                (d.count_mismatches, d.element_mismatches, d.group_mismatches),
-                (0, 0, 0),
-                "{name}{suffix}"
-            );
-            assert!(
-                d.max_coordinate_difference <= ulp,
-                "{name}{suffix}: {}",
-                d.max_coordinate_difference
-            );
+            assert_eq!((d.count_mismatches, d.element_mismatches, d.group_mismatches), (0, 0, 0), "{name}{suffix}");
+            assert!(d.max_coordinate_difference <= ulp, "{name}{suffix}: {}", d.max_coordinate_difference);
             assert_eq!(other.format.binary, suffix.ends_with("bin"));
-            assert_eq!(
-                other.format.version,
-                if suffix.contains("41") { "4.1" } else { "2.2" }
-            );
+            assert_eq!(other.format.version, if suffix.contains("41") { "4.1" } else { "2.2" });
         }
     }
 }
@@ -73,16 +57,9 @@ fn second_order_mesh_has_six_node_triangles_with_edge_midpoints() {
     for e in 0..t.len() {
         let n = t.element(e);
         for (k, (a, b)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
-            let (pa, pb, pm) = (
-                m.nodes[n[a] as usize],
-                m.nodes[n[b] as usize],
-                m.nodes[n[3 + k] as usize],
-            );
+            let (pa, pb, pm) = (m.nodes[n[a] as usize], m.nodes[n[b] as usize], m.nodes[n[3 + k] as usize]);
             for d in 0..2 {
-                assert!(
-                    (0.5 * (pa[d] + pb[d]) - pm[d]).abs() <= tol * 2.0,
-                    "element {e} edge {k}"
-                );
+                assert!((0.5 * (pa[d] + pb[d]) - pm[d]).abs() <= tol * 2.0, "element {e} edge {k}");
             }
         }
     }
@@ -93,10 +70,7 @@ fn second_order_mesh_has_six_node_triangles_with_edge_midpoints() {
 fn length_unit_scales_coordinates_and_measures() {
     let m = read_msh(&gmsh("square.msh"), ReadOptions { length_unit: 1e-3 }).unwrap();
     let s = m.group_summaries();
-    let left = s
-        .iter()
-        .find(|g| g.name.as_deref() == Some("left"))
-        .unwrap();
+    let left = s.iter().find(|g| g.name.as_deref() == Some("left")).unwrap();
     assert!((left.measure - 1e-6).abs() <= 1e-6 * 1e-12);
     assert!(read_msh(&gmsh("square.msh"), ReadOptions { length_unit: -1.0 }).is_err());
 }
@@ -113,41 +87,20 @@ fn msh22_writer_round_trips_exactly_with_views() {
         &p,
         &m,
         &[
-            ResultView {
-                name: "phi",
-                location: DataLocation::Node,
-                components: 1,
-                values: &nodal,
-            },
-            ResultView {
-                name: "b",
-                location: DataLocation::Element,
-                components: 3,
-                values: &per_el,
-            },
+            ResultView { name: "phi", location: DataLocation::Node, components: 1, values: &nodal },
+            ResultView { name: "b", location: DataLocation::Element, components: 3, values: &per_el },
         ],
     )
     .unwrap();
     let back = read_msh(&p, ReadOptions::default()).unwrap();
     let d = m.diff(&back);
-    assert_eq!(
-        d.max_coordinate_difference, 0.0,
-        "shortest round-trip formatting is exact"
-    );
-    assert_eq!(
-        (d.count_mismatches, d.element_mismatches, d.group_mismatches),
-        (0, 0, 0)
-    );
+    assert_eq!(d.max_coordinate_difference, 0.0, "shortest round-trip formatting is exact");
+    assert_eq!((d.count_mismatches, d.element_mismatches, d.group_mismatches), (0, 0, 0));
     let text = std::fs::read_to_string(&p).unwrap();
     assert_eq!(text.matches("$NodeData").count(), 1);
     assert_eq!(text.matches("$ElementData").count(), 1);
     // a view of the wrong length is an error, and the good file stays
-    let bad = [ResultView {
-        name: "short",
-        location: DataLocation::Node,
-        components: 1,
-        values: &nodal[..3],
-    }];
+    let bad = [ResultView { name: "short", location: DataLocation::Node, components: 1, values: &nodal[..3] }];
     assert!(write_msh22(&p, &m, &bad).is_err());
     assert_eq!(std::fs::read_to_string(&p).unwrap(), text);
 }
@@ -159,35 +112,11 @@ fn vtu_has_every_surface_cell() {
     let p = dir.path().join("out.vtu");
     let tri = m.triangles().unwrap();
     let area: Vec<f64> = (0..tri.len()).map(|e| m.element_measure(tri, e)).collect();
-    write_vtu(
-        &p,
-        &m,
-        &[ResultView {
-            name: "area",
-            location: DataLocation::Element,
-            components: 1,
-            values: &area,
-        }],
-    )
-    .unwrap();
+    write_vtu(&p, &m, &[ResultView { name: "area", location: DataLocation::Element, components: 1, values: &area }]).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
-    assert!(text.contains(&format!(
-        "NumberOfPoints=\"{}\" NumberOfCells=\"{}\"",
-        m.nodes.len(),
-        tri.len()
-    )));
-    let types = text
-        .split("Name=\"types\" format=\"ascii\">")
-        .nth(1)
-        .unwrap()
-        .split("</DataArray>")
-        .next()
-        .unwrap();
-    assert_eq!(
-        types.split_whitespace().filter(|t| *t == "22").count(),
-        tri.len(),
-        "VTK quadratic triangles"
-    );
+    assert!(text.contains(&format!("NumberOfPoints=\"{}\" NumberOfCells=\"{}\"", m.nodes.len(), tri.len())));
+    let types = text.split("Name=\"types\" format=\"ascii\">").nth(1).unwrap().split("</DataArray>").next().unwrap();
+    assert_eq!(types.split_whitespace().filter(|t| *t == "22").count(), tri.len(), "VTK quadratic triangles");
 }
 
 #[test]
@@ -198,9 +127,7 @@ fn every_centroid_locates_to_its_own_triangle() {
     for e in 0..t.len() {
         let n = t.element(e);
         let c = [0, 1].map(|d| n.iter().map(|&i| m.nodes[i as usize][d]).sum::<f64>() / 3.0);
-        let l = loc
-            .locate(c)
-            .unwrap_or_else(|| panic!("centroid of {e} not found"));
+        let l = loc.locate(c).unwrap_or_else(|| panic!("centroid of {e} not found"));
         assert_eq!(l.element, e);
         for k in 0..3 {
             assert!((l.barycentric[k] - 1.0 / 3.0).abs() < 1e-9);
@@ -219,11 +146,7 @@ fn gap_centre_lies_in_the_mr_channel() {
     let m = read("valve.msh");
     let t = m.triangles().unwrap();
     let l = PointLocator::new(&m, t).locate([0.0, 0.0]).unwrap();
-    let g = m
-        .groups
-        .iter()
-        .find(|g| g.dim == 2 && g.tag == t.physical[l.element])
-        .unwrap();
+    let g = m.groups.iter().find(|g| g.dim == 2 && g.tag == t.physical[l.element]).unwrap();
     assert_eq!(g.name.as_deref(), Some("mr"));
 }
 
@@ -231,12 +154,7 @@ fn gap_centre_lies_in_the_mr_channel() {
 fn structured_mesh_reads_back_after_writing() {
     let m = Mesh::structured_rectangle(2.0, 1.0, 20, 10);
     assert_eq!(m.nodes.len(), 21 * 11);
-    let area: f64 = m
-        .group_summaries()
-        .iter()
-        .filter(|g| g.dim == 2)
-        .map(|g| g.measure)
-        .sum();
+    let area: f64 = m.group_summaries().iter().filter(|g| g.dim == 2).map(|g| g.measure).sum();
     assert!((area - 2.0).abs() < 1e-13);
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("s.msh");

@@ -10,21 +10,12 @@ fn root() -> PathBuf {
 
 #[test]
 fn every_registered_case_passes() {
-    let report = check::run(
-        &Ctx {
-            root: root(),
-            live: false,
-        },
-        None,
-    );
+    let report = check::run(&Ctx { root: root(), live: false }, None);
     for e in &report.errors {
         eprintln!("{}: {}", e.case, e.message);
     }
     for r in report.rows.iter().filter(|r| !r.pass) {
-        eprintln!(
-            "FAIL {} {}: {} vs {} (tol {})",
-            r.case, r.quantity, r.value, r.reference, r.tolerance
-        );
+        eprintln!("FAIL {} {}: {} vs {} (tol {})", r.case, r.quantity, r.value, r.reference, r.tolerance);
     }
     assert!(report.passed());
     assert!(report.rows.len() >= 40);
@@ -47,35 +38,13 @@ fn a_changed_mesh_makes_its_record_stale_and_the_gate_fail() {
     let dir = tempfile::tempdir().unwrap();
     copy_project(dir.path());
     let p = dir.path().join("gmsh/square_41.msh");
-    let text = std::fs::read_to_string(&p).unwrap().replacen(
-        "0.2000000000000003 0 0",
-        "0.2000000000000004 0 0",
-        1,
-    );
+    let text = std::fs::read_to_string(&p).unwrap().replacen("0.2000000000000003 0 0", "0.2000000000000004 0 0", 1);
     std::fs::write(&p, text).unwrap();
-    let report = check::run(
-        &Ctx {
-            root: dir.path().to_path_buf(),
-            live: false,
-        },
-        None,
-    );
+    let report = check::run(&Ctx { root: dir.path().to_path_buf(), live: false }, None);
     assert!(!report.passed());
-    let e = report
-        .errors
-        .iter()
-        .find(|e| e.case == "mesh/square_encodings")
-        .expect("stale record reported");
-    assert!(
-        e.message.contains("gmsh/square_41.msh changed"),
-        "{}",
-        e.message
-    );
-    assert!(
-        e.message.contains("mrbench reference regen gmsh/square"),
-        "{}",
-        e.message
-    );
+    let e = report.errors.iter().find(|e| e.case == "mesh/square_encodings").expect("stale record reported");
+    assert!(e.message.contains("gmsh/square_41.msh changed"), "{}", e.message);
+    assert!(e.message.contains("mrbench reference regen gmsh/square"), "{}", e.message);
 }
 
 #[test]
@@ -87,12 +56,8 @@ fn a_wrong_region_area_fails_its_quantity() {
     let p = dir.path().join("gmsh/square.msh");
     let text = std::fs::read_to_string(&p).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
-    let k = lines
-        .iter()
-        .position(|l| {
-            l.split_whitespace().nth(1) == Some("2") && l.split_whitespace().nth(3) == Some("1")
-        })
-        .unwrap();
+    let k =
+        lines.iter().position(|l| l.split_whitespace().nth(1) == Some("2") && l.split_whitespace().nth(3) == Some("1")).unwrap();
     let mut f: Vec<&str> = lines[k].split_whitespace().collect();
     f[3] = "2";
     lines[k] = f.join(" ");
@@ -100,21 +65,9 @@ fn a_wrong_region_area_fails_its_quantity() {
     let rec = dir.path().join("reference/gmsh/square/record.toml");
     let new_hash = mrbench::io::sha256_file(&p).unwrap();
     let old_hash = mrbench::io::sha256_file(&root().join("gmsh/square.msh")).unwrap();
-    let r = std::fs::read_to_string(&rec)
-        .unwrap()
-        .replace(&old_hash, &new_hash);
+    let r = std::fs::read_to_string(&rec).unwrap().replace(&old_hash, &new_hash);
     std::fs::write(&rec, r).unwrap();
-    let report = check::run(
-        &Ctx {
-            root: dir.path().to_path_buf(),
-            live: false,
-        },
-        Some(check::Family::Mesh),
-    );
-    let left = report
-        .rows
-        .iter()
-        .find(|r| r.case == "mesh/square_measures" && r.quantity == "measure left")
-        .unwrap();
+    let report = check::run(&Ctx { root: dir.path().to_path_buf(), live: false }, Some(check::Family::Mesh));
+    let left = report.rows.iter().find(|r| r.case == "mesh/square_measures" && r.quantity == "measure left").unwrap();
     assert!(!left.pass, "area {} passed against 1", left.value);
 }

@@ -5,6 +5,7 @@
 //!
 //! Cases are registered in one place, [`registry`]; each family adds its own module.
 
+mod flow_cases;
 mod mesh_cases;
 
 use crate::error::Result;
@@ -119,17 +120,23 @@ pub struct Rows<'a> {
 
 impl Rows<'_> {
     /// Compares `value` with `reference` within `tol`; a non-finite value always fails.
-    pub fn compare(
-        &mut self,
-        quantity: &str,
-        unit: &str,
-        value: f64,
-        reference: f64,
-        tol: &Tolerance,
-        source: Source,
-    ) {
+    pub fn compare(&mut self, quantity: &str, unit: &str, value: f64, reference: f64, tol: &Tolerance, source: Source) {
         let error = (value - reference).abs();
         let bound = tol.bound(reference);
+        let pass = value.is_finite() && error <= bound;
+        self.push(quantity, unit, [value, reference, error, bound], &tol.why, source, pass);
+    }
+
+    /// A lower bound: passes when `value ≥ bound` (error = shortfall, tolerance 0).
+    pub fn at_least(&mut self, quantity: &str, unit: &str, value: f64, bound: f64, why: &str, source: Source) {
+        let pass = value.is_finite() && value >= bound;
+        self.push(quantity, unit, [value, bound, (bound - value).max(0.0), 0.0], why, source, pass);
+    }
+
+    /// One row: `[value, reference, error, tolerance]`.
+    #[allow(clippy::too_many_arguments)]
+    fn push(&mut self, quantity: &str, unit: &str, v: [f64; 4], why: &str, source: Source, pass: bool) {
+        let [value, reference, error, tolerance] = v;
         self.rows.push(Row {
             case: self.case.name.to_string(),
             family: self.case.family,
@@ -138,31 +145,18 @@ impl Rows<'_> {
             value,
             reference,
             error,
-            tolerance: bound,
-            why: tol.why.clone(),
+            tolerance,
+            why: why.to_string(),
             source,
-            pass: value.is_finite() && error <= bound,
+            pass,
         });
     }
 
     /// Compares against the value stored in a record, under the record's tolerance.
-    pub fn compare_record(
-        &mut self,
-        record: &LoadedRecord,
-        quantity: &str,
-        unit: &str,
-        value: f64,
-    ) -> Result<()> {
+    pub fn compare_record(&mut self, record: &LoadedRecord, quantity: &str, unit: &str, value: f64) -> Result<()> {
         let (reference, tol) = record.value(quantity)?;
         let tol = tol.clone();
-        self.compare(
-            quantity,
-            unit,
-            value,
-            reference,
-            &tol,
-            Source::Record(record.id.clone()),
-        );
+        self.compare(quantity, unit, value, reference, &tol, Source::Record(record.id.clone()));
         Ok(())
     }
 }
@@ -180,44 +174,26 @@ pub struct Case {
 pub fn registry() -> Vec<Case> {
     let mut cases = Vec::new();
     cases.extend(mesh_cases::cases());
+    cases.extend(flow_cases::cases());
     cases
 }
 
 /// Runs the cases of `family` (all when `None`).
 pub fn run(ctx: &Ctx, family: Option<Family>) -> CheckReport {
-    let cases: Vec<Case> = registry()
-        .into_iter()
-        .filter(|c| family.is_none_or(|f| f == c.family))
-        .collect();
+    let cases: Vec<Case> = registry().into_iter().filter(|c| family.is_none_or(|f| f == c.family)).collect();
     run_with(ctx, &cases, |_| {})
 }
 
 /// Runs `cases` in order, calling `done` with each case's name after it ran.
 pub fn run_with(ctx: &Ctx, cases: &[Case], mut done: impl FnMut(&str)) -> CheckReport {
-    let mut report = CheckReport {
-        rows: Vec::new(),
-        errors: Vec::new(),
-        notes: Vec::new(),
-    };
+    let mut report = CheckReport { rows: Vec::new(), errors: Vec::new(), notes: Vec::new() };
     for case in cases {
-        let mut rows = Rows {
-            case,
-            rows: Vec::new(),
-            notes: Vec::new(),
-        };
+        let mut rows = Rows { case, rows: Vec::new(), notes: Vec::new() };
         let result = (case.run)(ctx, &mut rows);
         report.rows.append(&mut rows.rows);
-        report.notes.extend(
-            rows.notes
-                .into_iter()
-                .map(|n| format!("{}: {n}", case.name)),
-        );
+        report.notes.extend(rows.notes.into_iter().map(|n| format!("{}: {n}", case.name)));
         if let Err(e) = result {
-            report.errors.push(CaseError {
-                case: case.name.to_string(),
-                family: case.family,
-                message: e.to_string(),
-            });
+            report.errors.push(CaseError { case: case.name.to_string(), family: case.family, message: e.to_string() });
         }
         done(case.name);
     }
@@ -241,10 +217,7 @@ pub fn fresh_record(root: &Path, id: &str) -> Result<LoadedRecord> {
     if !bad.is_empty() {
         return Err(crate::Error::input(
             &rec.path,
-            format!(
-                "stale record ({}); run `mrbench reference regen {id}`",
-                bad.join(", ")
-            ),
+            format!("stale record ({}); run `mrbench reference regen {id}`", bad.join(", ")),
         ));
     }
     Ok(rec)
@@ -252,17 +225,9 @@ pub fn fresh_record(root: &Path, id: &str) -> Result<LoadedRecord> {
 
 /// Least-squares slope of log(error) against log(h): the observed convergence rate.
 pub fn fitted_rate(h: &[f64], err: &[f64]) -> f64 {
-    let pts: Vec<(f64, f64)> = h
-        .iter()
-        .zip(err)
-        .filter(|(a, b)| **a > 0.0 && **b > 0.0)
-        .map(|(a, b)| (a.ln(), b.ln()))
-        .collect();
+    let pts: Vec<(f64, f64)> = h.iter().zip(err).filter(|(a, b)| **a > 0.0 && **b > 0.0).map(|(a, b)| (a.ln(), b.ln())).collect();
     let n = pts.len() as f64;
-    let (mx, my) = (
-        pts.iter().map(|p| p.0).sum::<f64>() / n,
-        pts.iter().map(|p| p.1).sum::<f64>() / n,
-    );
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
     let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
     sxy / sxx

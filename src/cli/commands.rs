@@ -1,22 +1,16 @@
 //! What each subcommand does, on top of the library.
 
 use super::output::{Format, Table, emit};
-use super::{
-    BenchArgs, CheckArgs, Cli, Command, Common, EXIT_BAD_INPUT, EXIT_CHECK_FAILED, FamilyArg,
-    MeshCommand, ReferenceCommand,
-};
+use super::{CheckArgs, Cli, Command, Common, EXIT_BAD_INPUT, EXIT_CHECK_FAILED, FamilyArg, MeshCommand, ReferenceCommand};
 use crate::check::{self, CheckReport, Family};
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
-use crate::mesh::{
-    BoundingBox, GroupSummary, Mesh, PointLocator, ReadOptions, read_msh, write_msh22, write_vtu,
-};
+use crate::mesh::{BoundingBox, GroupSummary, Mesh, PointLocator, ReadOptions, read_msh, write_msh22, write_vtu};
 use crate::reference::{self, HashStatus, LoadedRecord};
 use serde::Serialize;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
     let c = &cli.common;
@@ -28,32 +22,28 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Valve(_) => valve(c),
         Command::Check(a) => check_cmd(c, a),
         Command::Report => report(c),
-        Command::Bench(a) => bench(c, a),
+        Command::Bench(a) => super::bench_cmd::run(c, a),
         Command::Reference(r) => reference_cmd(c, r),
     }
 }
 
-fn out_dir(c: &Common, command: &str) -> PathBuf {
-    c.out
-        .clone()
-        .unwrap_or_else(|| c.root.join("reports").join(command))
+pub(super) fn out_dir(c: &Common, command: &str) -> PathBuf {
+    c.out.clone().unwrap_or_else(|| c.root.join("reports").join(command))
 }
 
-fn note(c: &Common, msg: &str) {
+pub(super) fn note(c: &Common, msg: &str) {
     if !c.quiet {
         eprintln!("{msg}");
     }
 }
 
 /// A progress bar on a terminal, nothing otherwise (CI, pipes, `--quiet`).
-fn progress(c: &Common, len: u64, what: &str) -> indicatif::ProgressBar {
+pub(super) fn progress(c: &Common, len: u64, what: &str) -> indicatif::ProgressBar {
     if c.quiet || !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
     }
     let pb = indicatif::ProgressBar::new(len);
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} {elapsed}")
-    {
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} {elapsed}") {
         pb.set_style(style.progress_chars("=> "));
     }
     pb.set_message(what.to_string());
@@ -61,9 +51,7 @@ fn progress(c: &Common, len: u64, what: &str) -> indicatif::ProgressBar {
 }
 
 fn pending(name: &str, issue: u32) -> Result<ExitCode> {
-    eprintln!(
-        "mrbench {name}: not built yet (issue #{issue}); `mrbench {name} --help` says what it will compute."
-    );
+    eprintln!("mrbench {name}: not built yet (issue #{issue}); `mrbench {name} --help` says what it will compute.");
     Ok(ExitCode::from(EXIT_BAD_INPUT))
 }
 
@@ -96,9 +84,7 @@ struct MeshInfo<'a> {
 
 fn read_mesh(file: &Path, length_unit: f64) -> Result<Mesh> {
     if !(length_unit.is_finite() && length_unit > 0.0) {
-        return Err(Error::Usage(format!(
-            "--length-unit must be a positive number of metres per mesh unit, got {length_unit}"
-        )));
+        return Err(Error::Usage(format!("--length-unit must be a positive number of metres per mesh unit, got {length_unit}")));
     }
     Ok(read_msh(file, ReadOptions { length_unit })?)
 }
@@ -111,11 +97,7 @@ fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
                 file: file.display().to_string(),
                 format: &mesh.format,
                 nodes: mesh.nodes.len(),
-                elements: mesh
-                    .element_counts()
-                    .into_iter()
-                    .map(|(k, n)| (k.name().to_string(), n))
-                    .collect(),
+                elements: mesh.element_counts().into_iter().map(|(k, n)| (k.name().to_string(), n)).collect(),
                 regions: mesh.group_summaries(),
                 bounding_box_m: mesh.bounding_box(),
             };
@@ -131,22 +113,10 @@ fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
                 ]);
             }
             if c.format == Format::Table {
-                let counts: Vec<String> = info
-                    .elements
-                    .iter()
-                    .map(|(k, n)| format!("{n} {k}"))
-                    .collect();
+                let counts: Vec<String> = info.elements.iter().map(|(k, n)| format!("{n} {k}")).collect();
                 let b = info.bounding_box_m;
                 println!("file      {}", info.file);
-                println!(
-                    "format    MSH {} {}",
-                    mesh.format.version,
-                    if mesh.format.binary {
-                        "binary"
-                    } else {
-                        "ASCII"
-                    }
-                );
+                println!("format    MSH {} {}", mesh.format.version, if mesh.format.binary { "binary" } else { "ASCII" });
                 println!("nodes     {}", info.nodes);
                 println!("elements  {}", counts.join(", "));
                 println!(
@@ -156,11 +126,7 @@ fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
             }
             emit(c.format, &info, &t)?;
         }
-        MeshCommand::Convert {
-            input,
-            output,
-            length_unit,
-        } => {
+        MeshCommand::Convert { input, output, length_unit } => {
             let mesh = read_mesh(&input, length_unit)?;
             match output.extension().and_then(|e| e.to_str()) {
                 Some("msh") => write_msh22(&output, &mesh, &[])?,
@@ -174,11 +140,7 @@ fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
             }
             note(c, &format!("wrote {}", output.display()));
         }
-        MeshCommand::Locate {
-            file,
-            point,
-            length_unit,
-        } => {
+        MeshCommand::Locate { file, point, length_unit } => {
             let mesh = read_mesh(&file, length_unit)?;
             let tri = mesh.triangles().map_err(|e| Error::input(&file, e))?;
             let loc = PointLocator::new(&mesh, tri);
@@ -191,22 +153,13 @@ fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
                 barycentric: [f64; 3],
             }
             let Some(l) = loc.locate(point) else {
-                return Err(Error::Usage(format!(
-                    "--point {},{}: outside the mesh {}",
-                    point[0],
-                    point[1],
-                    file.display()
-                )));
+                return Err(Error::Usage(format!("--point {},{}: outside the mesh {}", point[0], point[1], file.display())));
             };
             let phys = tri.physical[l.element];
             let found = Found {
                 point_m: point,
                 element_tag: tri.tags[l.element],
-                region: mesh
-                    .groups
-                    .iter()
-                    .find(|g| g.dim == 2 && g.tag == phys)
-                    .and_then(|g| g.name.clone()),
+                region: mesh.groups.iter().find(|g| g.dim == 2 && g.tag == phys).and_then(|g| g.name.clone()),
                 physical_tag: phys,
                 barycentric: l.barycentric,
             };
@@ -215,10 +168,7 @@ fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
                 point[0].to_string(),
                 point[1].to_string(),
                 found.element_tag.to_string(),
-                found
-                    .region
-                    .clone()
-                    .unwrap_or_else(|| format!("tag {phys}")),
+                found.region.clone().unwrap_or_else(|| format!("tag {phys}")),
                 format!("{:.6}", l.barycentric[0]),
                 format!("{:.6}", l.barycentric[1]),
                 format!("{:.6}", l.barycentric[2]),
@@ -241,14 +191,8 @@ fn family_of(f: FamilyArg) -> Family {
 }
 
 fn run_checks(c: &Common, family: Option<Family>, live: bool) -> CheckReport {
-    let ctx = check::Ctx {
-        root: c.root.clone(),
-        live,
-    };
-    let cases: Vec<_> = check::registry()
-        .into_iter()
-        .filter(|k| family.is_none_or(|f| f == k.family))
-        .collect();
+    let ctx = check::Ctx { root: c.root.clone(), live };
+    let cases: Vec<_> = check::registry().into_iter().filter(|k| family.is_none_or(|f| f == k.family)).collect();
     let pb = progress(c, cases.len() as u64, "checks");
     let report = check::run_with(&ctx, &cases, |name| {
         pb.set_message(name.to_string());
@@ -259,16 +203,7 @@ fn run_checks(c: &Common, family: Option<Family>, live: bool) -> CheckReport {
 }
 
 fn check_table(report: &CheckReport) -> Table {
-    let mut t = Table::new(&[
-        "case",
-        "quantity",
-        "value",
-        "reference",
-        "error",
-        "tolerance",
-        "unit",
-        "verdict",
-    ]);
+    let mut t = Table::new(&["case", "quantity", "value", "reference", "error", "tolerance", "unit", "verdict"]);
     for r in &report.rows {
         t.row(vec![
             r.case.clone(),
@@ -304,10 +239,7 @@ fn check_cmd(c: &Common, a: CheckArgs) -> Result<ExitCode> {
     write_atomic(&out.join("check.json"), json.as_bytes())?;
     emit(c.format, &report, &check_table(&report))?;
     for e in &report.errors {
-        eprintln!(
-            "mrbench check: case {} could not run: {}",
-            e.case, e.message
-        );
+        eprintln!("mrbench check: case {} could not run: {}", e.case, e.message);
     }
     for n in &report.notes {
         note(c, n);
@@ -316,19 +248,8 @@ fn check_cmd(c: &Common, a: CheckArgs) -> Result<ExitCode> {
         note(c, "no validation case is registered for this family yet");
     }
     let failed = report.failures();
-    note(
-        c,
-        &format!(
-            "{} quantities checked, {failed} failing; wrote {}",
-            report.rows.len(),
-            out.join("check.json").display()
-        ),
-    );
-    Ok(if report.passed() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(EXIT_CHECK_FAILED)
-    })
+    note(c, &format!("{} quantities checked, {failed} failing; wrote {}", report.rows.len(), out.join("check.json").display()));
+    Ok(if report.passed() { ExitCode::SUCCESS } else { ExitCode::from(EXIT_CHECK_FAILED) })
 }
 
 // ---------------------------------------------------------------- report
@@ -338,141 +259,6 @@ fn report(c: &Common) -> Result<ExitCode> {
     let out = c.out.clone().unwrap_or_else(|| c.root.join("reports"));
     let index = crate::report::build(&c.root, &out, &checks)?;
     note(c, &format!("wrote {}", index.display()));
-    Ok(ExitCode::SUCCESS)
-}
-
-// ---------------------------------------------------------------- bench
-
-#[derive(Serialize)]
-struct Timing {
-    task: String,
-    input: String,
-    nodes: usize,
-    mrbench_s: f64,
-    external: Option<String>,
-    external_s: Option<f64>,
-    /// external_s / mrbench_s: how many times faster mrbench is.
-    speedup: Option<f64>,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-fn time_it(repeat: u32, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
-    let mut t = Vec::new();
-    for _ in 0..repeat {
-        let s = Instant::now();
-        f()?;
-        t.push(s.elapsed().as_secs_f64());
-    }
-    Ok(median(t))
-}
-
-fn bench(c: &Common, a: BenchArgs) -> Result<ExitCode> {
-    let out = out_dir(c, "bench");
-    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
-    let side = ((a.nodes as f64).sqrt().round() as usize).max(2) - 1;
-    let big = out.join(format!("generated_{}k.msh", (side + 1) * (side + 1) / 1000));
-    write_msh22(&big, &Mesh::structured_rectangle(1.0, 1.0, side, side), &[])?;
-    let mut inputs: Vec<PathBuf> = [
-        "valve.msh",
-        "valve_bin.msh",
-        "valve_41.msh",
-        "valve_41_bin.msh",
-    ]
-    .iter()
-    .map(|f| c.root.join("gmsh").join(f))
-    .filter(|p| p.exists())
-    .collect();
-    inputs.push(big.clone());
-    let gmsh = reference::installed("gmsh");
-    if !gmsh {
-        note(
-            c,
-            "gmsh is not installed (apt-get install -y gmsh): timing mrbench alone",
-        );
-    }
-    let pb = progress(c, inputs.len() as u64, "bench");
-    let mut rows = Vec::new();
-    for input in &inputs {
-        let mut nodes = 0;
-        let ours = time_it(a.repeat, || {
-            nodes = read_msh(input, ReadOptions::default())?.nodes.len();
-            Ok(())
-        })?;
-        let ext = if gmsh {
-            let tmp = tempfile::Builder::new()
-                .suffix(".msh")
-                .tempfile()
-                .map_err(|e| Error::io(std::env::temp_dir(), e))?;
-            Some(time_it(a.repeat, || {
-                let s = std::process::Command::new("gmsh")
-                    .arg(input)
-                    .args(["-0", "-format", "msh22", "-o"])
-                    .arg(tmp.path())
-                    .output()
-                    .map_err(|e| Error::External(format!("gmsh: {e}")))?;
-                if !s.status.success() {
-                    return Err(Error::External(format!(
-                        "gmsh failed on {}",
-                        input.display()
-                    )));
-                }
-                Ok(())
-            })?)
-        } else {
-            None
-        };
-        rows.push(Timing {
-            task: "read mesh".into(),
-            input: input.display().to_string(),
-            nodes,
-            mrbench_s: ours,
-            external: gmsh.then(|| "gmsh -0 (load and re-save MSH 2.2)".into()),
-            external_s: ext,
-            speedup: ext.map(|e| e / ours),
-        });
-        pb.inc(1);
-    }
-    pb.finish_and_clear();
-    let mut t = Table::new(&[
-        "task",
-        "input",
-        "nodes",
-        "mrbench (s)",
-        "external",
-        "external (s)",
-        "ratio",
-    ]);
-    for r in &rows {
-        t.row(vec![
-            r.task.clone(),
-            r.input.clone(),
-            r.nodes.to_string(),
-            format!("{:.4e}", r.mrbench_s),
-            r.external.clone().unwrap_or_else(|| "—".into()),
-            r.external_s
-                .map(|v| format!("{v:.4e}"))
-                .unwrap_or_else(|| "—".into()),
-            r.speedup
-                .map(|v| format!("{v:.1}×"))
-                .unwrap_or_else(|| "—".into()),
-        ]);
-    }
-    let json = serde_json::to_string_pretty(&rows).map_err(|e| Error::External(e.to_string()))?;
-    write_atomic(&out.join("bench.json"), json.as_bytes())?;
-    let _ = std::fs::remove_file(&big);
-    emit(c.format, &rows, &t)?;
-    note(
-        c,
-        &format!(
-            "medians of {} runs; the ratio is external time / mrbench time; wrote {}",
-            a.repeat,
-            out.join("bench.json").display()
-        ),
-    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -492,30 +278,18 @@ fn reference_cmd(c: &Common, r: ReferenceCommand) -> Result<ExitCode> {
     match r {
         ReferenceCommand::List => {
             let mut listed = Vec::new();
-            let mut t = Table::new(&[
-                "record",
-                "code",
-                "version",
-                "date",
-                "files",
-                "inputs and outputs",
-            ]);
+            let mut t = Table::new(&["record", "code", "version", "date", "files", "inputs and outputs"]);
             for id in reference::discover(&c.root)? {
                 let rec = LoadedRecord::load(&c.root, &id)?;
                 let status = rec.verify(&c.root);
-                let stale: Vec<HashStatus> =
-                    status.iter().filter(|s| !s.is_match()).cloned().collect();
+                let stale: Vec<HashStatus> = status.iter().filter(|s| !s.is_match()).cloned().collect();
                 t.row(vec![
                     id.clone(),
                     rec.record.code.clone(),
                     rec.record.version.clone(),
                     rec.record.date.clone(),
                     status.len().to_string(),
-                    if stale.is_empty() {
-                        "match".into()
-                    } else {
-                        format!("STALE: {} changed or missing", stale.len())
-                    },
+                    if stale.is_empty() { "match".into() } else { format!("STALE: {} changed or missing", stale.len()) },
                 ]);
                 listed.push(Listed {
                     id,
@@ -544,23 +318,15 @@ fn reference_cmd(c: &Common, r: ReferenceCommand) -> Result<ExitCode> {
             let rec = LoadedRecord::load(&c.root, &case)?;
             let text = std::fs::read_to_string(&rec.path).map_err(|e| Error::io(&rec.path, e))?;
             match c.format {
-                Format::Json => println!(
-                    "{}",
-                    serde_json::to_string_pretty(&rec.record)
-                        .map_err(|e| Error::External(e.to_string()))?
-                ),
+                Format::Json => {
+                    println!("{}", serde_json::to_string_pretty(&rec.record).map_err(|e| Error::External(e.to_string()))?)
+                }
                 _ => print!("{text}"),
             }
         }
         ReferenceCommand::Regen { case } => {
-            let ids: Vec<String> = if case == "all" {
-                reference::recipes()
-                    .iter()
-                    .map(|r| r.id.to_string())
-                    .collect()
-            } else {
-                vec![case]
-            };
+            let ids: Vec<String> =
+                if case == "all" { reference::recipes().iter().map(|r| r.id.to_string()).collect() } else { vec![case] };
             for id in ids {
                 let path = reference::regen(&c.root, &id)?;
                 note(c, &format!("regenerated {id}: wrote {}", path.display()));

@@ -5,8 +5,10 @@ use super::{Common, DuctArgs, FlowCommand, FlowCommon, SlitArgs};
 use crate::error::{Error, Result};
 use crate::fem::Order;
 use crate::flow::duct::{Alg2Params, Duct, DuctError, Viscous};
+use crate::flow::fluid::{CarlsonJolly, TableLaw, YieldLaw};
 use crate::flow::slit::{ProfileKind, ProfilePoint, Slit, YieldProfile};
 use crate::mesh::Mesh;
+use crate::mesh::{DataLocation, ReadOptions, ResultView, read_msh, write_msh22, write_vtu};
 use serde::Serialize;
 use std::path::Path;
 use std::process::ExitCode;
@@ -22,9 +24,7 @@ fn positive(name: &str, v: f64) -> Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(Error::Usage(format!(
-            "--{name} must be a positive finite number (SI units), got {v}"
-        )))
+        Err(Error::Usage(format!("--{name} must be a positive finite number (SI units), got {v}")))
     }
 }
 
@@ -32,9 +32,7 @@ fn non_negative(name: &str, v: f64) -> Result<f64> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
-        Err(Error::Usage(format!(
-            "--{name} must be a finite number ≥ 0 (SI units), got {v}"
-        )))
+        Err(Error::Usage(format!("--{name} must be a finite number ≥ 0 (SI units), got {v}")))
     }
 }
 
@@ -48,9 +46,7 @@ fn given(f: &FlowCommon) -> Result<Given> {
     match (f.dp, f.flow_rate) {
         (Some(dp), None) => Ok(Given::Dp(non_negative("dp", dp)?)),
         (None, Some(q)) => Ok(Given::Q(non_negative("flow-rate", q)?)),
-        _ => Err(Error::Usage(
-            "give exactly one of --dp and --flow-rate".into(),
-        )),
+        _ => Err(Error::Usage("give exactly one of --dp and --flow-rate".into())),
     }
 }
 
@@ -65,44 +61,28 @@ struct SlitOut {
     velocity_profile: Vec<ProfilePoint>,
 }
 
-/// Reads a yield profile CSV: header s_m,tau0_Pa; `#` lines are comments.
-pub fn read_profile(path: &Path) -> Result<YieldProfile> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut points = Vec::new();
-    let mut header = false;
-    for (i, line) in text.lines().enumerate() {
-        let l = line.trim();
-        if l.is_empty() || l.starts_with('#') {
-            continue;
-        }
-        let cols: Vec<&str> = l.split(',').map(str::trim).collect();
-        if !header {
-            if cols != ["s_m", "tau0_Pa"] {
-                return Err(Error::input(
-                    path,
-                    format!(
-                        "line {}: expected the header s_m,tau0_Pa, found '{l}'",
-                        i + 1
-                    ),
-                ));
+/// The fluid law a `--fluid` name stands for.
+pub fn fluid_law(name: &str) -> Result<Box<dyn YieldLaw>> {
+    Ok(match name {
+        "mrf-132dg" => Box::new(CarlsonJolly::MRF_132DG),
+        "mrf-140cg" => Box::new(CarlsonJolly::MRF_140CG),
+        "mrf-122eg" => Box::new(CarlsonJolly::MRF_122EG),
+        other => match other.strip_prefix("table:") {
+            Some(file) => Box::new(TableLaw::read(Path::new(file))?),
+            None => {
+                return Err(Error::Usage(format!(
+                    "--fluid {other}: unknown fluid; valid: mrf-132dg, mrf-140cg, mrf-122eg, table:FILE.csv"
+                )));
             }
-            header = true;
-            continue;
-        }
-        let num = |k: usize| cols.get(k).and_then(|v| v.parse::<f64>().ok());
-        match (cols.len(), num(0), num(1)) {
-            (2, Some(s), Some(t)) => points.push((s, t)),
-            _ => {
-                return Err(Error::input(
-                    path,
-                    format!(
-                        "line {}: expected two numbers s_m,tau0_Pa, found '{l}'",
-                        i + 1
-                    ),
-                ));
-            }
-        }
-    }
+        },
+    })
+}
+
+/// Reads a profile across the half gap: header `s_m,<column>`; `#` lines are comments. With
+/// a law, the column is B in T and is turned into τ0; without, it is τ0 in Pa.
+pub fn read_profile(path: &Path, column: &str, law: Option<&dyn YieldLaw>) -> Result<YieldProfile> {
+    let (points, _) = crate::io::read_two_columns(path, ["s_m", column])?;
+    let points: Vec<(f64, f64)> = points.into_iter().map(|(s, v)| (s, law.map_or(v, |l| l.yield_stress(v)))).collect();
     YieldProfile::table(&points).map_err(|e| Error::input(path, e))
 }
 
@@ -113,14 +93,16 @@ fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
         length: positive("length", a.flow.length)?,
         viscosity: positive("viscosity", a.flow.viscosity)?,
     };
-    let profile = match (&a.yield_profile, a.yield_quadratic) {
-        (Some(p), _) => read_profile(p)?,
-        (None, Some([tc, tw])) => YieldProfile::quadratic(
-            non_negative("yield-quadratic", tc)?,
-            non_negative("yield-quadratic", tw)?,
-            s.gap,
-        ),
-        (None, None) => YieldProfile::constant(non_negative("yield-stress", a.yield_stress)?),
+    let profile = match (&a.yield_profile, a.yield_quadratic, &a.field_profile) {
+        (Some(p), _, _) => read_profile(p, "tau0_Pa", None)?,
+        (None, Some([tc, tw]), _) => {
+            YieldProfile::quadratic(non_negative("yield-quadratic", tc)?, non_negative("yield-quadratic", tw)?, s.gap)
+        }
+        (None, None, Some(p)) => {
+            let law = fluid_law(&a.fluid)?;
+            read_profile(p, "B_T", Some(law.as_ref()))?
+        }
+        (None, None, None) => YieldProfile::constant(non_negative("yield-stress", a.yield_stress)?),
     };
     let (q, dp) = match given(&a.flow)? {
         Given::Dp(dp) => (s.flow_rate(&profile, dp), dp),
@@ -138,19 +120,9 @@ fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
         pressure_drop_pa: dp,
         plug_fraction: s.plug_fraction(&profile, dp),
         onset_pressure_drop_pa: s.onset_pressure_drop(&profile),
-        velocity_profile: if a.profile_points > 0 {
-            s.velocity_profile(&profile, dp, a.profile_points)
-        } else {
-            Vec::new()
-        },
+        velocity_profile: if a.profile_points > 0 { s.velocity_profile(&profile, dp, a.profile_points) } else { Vec::new() },
     };
-    let mut t = Table::new(&[
-        "model",
-        "flow_rate_m3_s",
-        "pressure_drop_pa",
-        "plug_fraction",
-        "onset_pressure_drop_pa",
-    ]);
+    let mut t = Table::new(&["model", "flow_rate_m3_s", "pressure_drop_pa", "plug_fraction", "onset_pressure_drop_pa"]);
     t.row(vec![
         out.model.into(),
         format!("{:.12e}", out.flow_rate_m3_s),
@@ -168,6 +140,7 @@ struct DuctOut {
     flow_rate_m3_s: f64,
     pressure_drop_pa: f64,
     plug_fraction: f64,
+    /// ALG2 iterations in all (over every solve of a flow-rate target).
     iterations: usize,
     residual: f64,
     estimated_error: f64,
@@ -178,48 +151,49 @@ struct DuctOut {
 }
 
 fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
-    let w = positive("width", a.width)?;
-    let h = positive("height", a.height)?;
     let len = positive("length", a.flow.length)?;
     let mu = positive("viscosity", a.flow.viscosity)?;
     let tau = non_negative("yield-stress", a.yield_stress)?;
-    let size = positive("mesh-size", a.mesh_size.unwrap_or(w.min(h) / 16.0))?;
     let tol = positive("tolerance", a.tolerance)?;
-    let (nx, ny) = (
-        (w / size).ceil().max(1.0) as usize,
-        (h / size).ceil().max(1.0) as usize,
-    );
-    if nx * ny > 4_000_000 {
-        return Err(Error::Usage(format!(
-            "--mesh-size {size}: {nx} × {ny} cells is more than this command meshes (4e6)"
-        )));
-    }
-    let mesh = Mesh::structured_rectangle(w, h, nx, ny);
-    let order = if a.order == 1 { Order::P1 } else { Order::P2 };
-    let d = Duct::new(
-        &mesh,
-        order,
-        Viscous::Bingham { viscosity: mu },
-        move |_, _| tau,
-    )
-    .map_err(|e| Error::Usage(e.to_string()))?;
-    let params = Alg2Params {
-        tolerance: tol,
-        max_iterations: a.max_iterations,
-        ..Default::default()
+    let (mesh, size) = match &a.mesh {
+        Some(file) => {
+            let m = read_msh(file, ReadOptions::default())?;
+            let t = m.triangles().map_err(|e| Error::input(file, e))?;
+            let h = (0..t.len()).map(|e| (2.0 * m.element_measure(t, e)).sqrt()).fold(0.0, f64::max);
+            (m, h)
+        }
+        None => {
+            let (w, h) = (positive("width", a.width.unwrap_or(f64::NAN))?, positive("height", a.height.unwrap_or(f64::NAN))?);
+            let size = positive("mesh-size", a.mesh_size.unwrap_or(w.min(h) / 16.0))?;
+            let (nx, ny) = ((w / size).ceil().max(1.0) as usize, (h / size).ceil().max(1.0) as usize);
+            if nx * ny > 4_000_000 {
+                return Err(Error::Usage(format!(
+                    "--mesh-size {size}: {nx} × {ny} cells is more than this command meshes (4e6)"
+                )));
+            }
+            (Mesh::structured_rectangle(w, h, nx, ny), size)
+        }
     };
+    let order = if a.order == 1 { Order::P1 } else { Order::P2 };
+    let d =
+        Duct::new(&mesh, order, Viscous::Bingham { viscosity: mu }, move |_, _| tau).map_err(|e| Error::Usage(e.to_string()))?;
+    let params = Alg2Params { tolerance: tol, max_iterations: a.max_iterations, ..Default::default() };
     let fail = |e: DuctError| Error::External(format!("mrbench flow duct: {e}"));
-    let (sol, solves, dp) = match given(&a.flow)? {
-        Given::Dp(dp) => (d.solve_alg2(dp / len, &params, None).map_err(fail)?, 1, dp),
+    let (sol, solves, iterations, dp) = match given(&a.flow)? {
+        Given::Dp(dp) => {
+            let s = d.solve_alg2(dp / len, &params, None).map_err(fail)?;
+            let n = s.info.iterations;
+            (s, 1, n, dp)
+        }
         Given::Q(q) if q == 0.0 => {
-            return Err(Error::Usage("--flow-rate 0: the duct's arrest pressure drop is not unique on a mesh; give Q > 0".into()));
+            return Err(Error::Usage(
+                "--flow-rate 0: the duct's arrest pressure drop is not unique on a mesh; give Q > 0".into(),
+            ));
         }
         Given::Q(q) => {
-            let (s, n) = d
-                .solve_for_flow_rate(q, &params, 10.0 * tol)
-                .map_err(fail)?;
+            let (s, n, its) = d.solve_for_flow_rate(q, &params, 10.0 * tol).map_err(fail)?;
             let dp = s.gradient * len;
-            (s, n, dp)
+            (s, n, its, dp)
         }
     };
     let out = DuctOut {
@@ -227,7 +201,7 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
         flow_rate_m3_s: sol.flow_rate,
         pressure_drop_pa: dp,
         plug_fraction: sol.unyielded_fraction,
-        iterations: sol.info.iterations,
+        iterations,
         residual: sol.info.residual,
         estimated_error: sol.info.estimated_error,
         dofs: d.dofs(),
@@ -235,15 +209,8 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
         mesh_size_m: size,
         alg2_solves: solves,
     };
-    let mut t = Table::new(&[
-        "model",
-        "flow_rate_m3_s",
-        "pressure_drop_pa",
-        "plug_fraction",
-        "iterations",
-        "residual",
-        "dofs",
-    ]);
+    write_duct_fields(&d, &mesh, &sol.u, &sol.unyielded, &super::commands::out_dir(c, "flow"))?;
+    let mut t = Table::new(&["model", "flow_rate_m3_s", "pressure_drop_pa", "plug_fraction", "iterations", "residual", "dofs"]);
     t.row(vec![
         out.model.into(),
         format!("{:.9e}", out.flow_rate_m3_s),
@@ -255,4 +222,20 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
     ]);
     emit(c.format, &out, &t)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes the velocity (at the mesh nodes) and the unyielded fraction of each element as
+/// MSH 2.2 views and VTK, under `out`.
+fn write_duct_fields(d: &Duct, mesh: &Mesh, u: &[f64], unyielded: &[bool], out: &Path) -> Result<()> {
+    let nodal: Vec<f64> = d.space.node_dof.iter().map(|&k| if k == u32::MAX { 0.0 } else { u[k as usize] }).collect();
+    let ne = d.space.n_elements();
+    let per = unyielded.len() / ne.max(1);
+    let frac: Vec<f64> =
+        (0..ne).map(|e| unyielded[e * per..(e + 1) * per].iter().filter(|x| **x).count() as f64 / per as f64).collect();
+    let views = [
+        ResultView { name: "u_m_s", location: DataLocation::Node, components: 1, values: &nodal },
+        ResultView { name: "unyielded_fraction", location: DataLocation::Element, components: 1, values: &frac },
+    ];
+    write_msh22(&out.join("duct.msh"), mesh, &views)?;
+    write_vtu(&out.join("duct.vtu"), mesh, &views)
 }

@@ -2,6 +2,7 @@
 //! 0 success, 1 a check failed, 2 bad usage or bad input (including unknown names, which are
 //! rejected with the list of valid ones).
 
+mod bench_cmd;
 mod commands;
 mod flow_cmd;
 pub mod output;
@@ -66,7 +67,14 @@ Not built yet (issue #3): the command exits 2 and says so.",
     )]
     Field(Pending),
     /// Valve flow models: Buckingham and modified Buckingham slit, 2D duct Bingham flow
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        long_about = "Pressure drop against flow rate of a Bingham (or Herschel–Bulkley) fluid in a valve channel, SI units \
+throughout: `slit` between parallel plates, exact for a constant or varying yield stress across the gap; `duct` in the \
+2D cross-section by the ALG2 augmented Lagrangian on finite elements, with the unyielded zones.",
+        after_help = "Examples:\n  mrbench flow slit --gap 1e-3 --width 3e-3 --length 20e-3 --viscosity 0.112 --yield-stress 19.1e3 --dp 1e6 --format json\n  \
+mrbench flow duct --width 3e-3 --height 1e-3 --length 20e-3 --viscosity 0.112 --yield-stress 19.1e3 --flow-rate 1e-5"
+    )]
     Flow(FlowCommand),
     /// Discrete-element chains of magnetised spheres (not built yet: issue #5)
     #[command(
@@ -102,10 +110,13 @@ revision and machine.",
     Report,
     /// Measure speed: mrbench against the external codes on the same inputs, as ratios
     #[command(
-        long_about = "Times mrbench's mesh reader on the committed gmsh meshes and a generated 200k-node mesh, and gmsh \
-loading and re-saving the same files (when installed), reporting medians (s) and ratios. The family issues add solver \
-timings against GetDP and LAMMPS.",
-        after_help = "Example:\n  mrbench bench --format json"
+        long_about = "Times mrbench and its comparator on the same input and reports medians (s), accuracy where a \
+reference exists, and the ratio comparator time / mrbench time. mesh: the reader on the committed gmsh meshes and a \
+generated 200k-node mesh against gmsh loading and re-saving them (when installed). flow: the 200-point slit Δp(Q) curve \
+per yield-profile kind (accuracy: worst round trip Q(Δp(Q))), and the 3 × 1 mm duct at yield number 0.2 by ALG2 against \
+the regularised bi-viscous Picard solver on the same mesh (accuracy: Q against a refined ALG2 solution). field and dem \
+come with their solvers (GetDP, LAMMPS). Results also go to OUT/bench.json.",
+        after_help = "Examples:\n  mrbench bench --format json\n  mrbench bench flow --repeat 3"
     )]
     Bench(BenchArgs),
     /// List, verify and regenerate the reference records under reference/
@@ -183,43 +194,38 @@ pub struct SlitArgs {
     #[arg(long, allow_hyphen_values = true, value_name = "TAU", default_value_t = 0.0, conflicts_with_all = ["yield_profile", "yield_quadratic"])]
     pub yield_stress: f64,
     /// Yield stress across the half gap from a CSV with header s_m,tau0_Pa (s from the mid-plane)
-    #[arg(
-        long,
-        allow_hyphen_values = true,
-        value_name = "FILE.csv",
-        conflicts_with = "yield_quadratic"
-    )]
+    #[arg(long, allow_hyphen_values = true, value_name = "FILE.csv", conflicts_with = "yield_quadratic")]
     pub yield_profile: Option<PathBuf>,
     /// Quadratic yield profile τ0(s) = τc + (τw − τc)(2s/H)²: centre and wall values, Pa
-    #[arg(long, allow_hyphen_values = true, value_name = "TAU_CENTRE,TAU_WALL", value_parser = parse_point)]
+    #[arg(long, allow_hyphen_values = true, value_name = "TAU_CENTRE,TAU_WALL", value_parser = parse_point, conflicts_with = "field_profile")]
     pub yield_quadratic: Option<[f64; 2]>,
+    /// Flux density across the half gap from a CSV with header s_m,B_T (e.g. a field probe
+    /// line); τ0(s) = τ0(B(s)) through --fluid
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "yield_profile")]
+    pub field_profile: Option<PathBuf>,
+    /// Fluid law τ0(B) for --field-profile: mrf-132dg, mrf-140cg, mrf-122eg (Carlson–Jolly), or table:FILE.csv (B_T,tau0_Pa)
+    #[arg(long, value_name = "NAME", default_value = "mrf-132dg")]
+    pub fluid: String,
     /// Also print the velocity profile at this many points across the gap
-    #[arg(
-        long,
-        allow_hyphen_values = true,
-        value_name = "N",
-        default_value_t = 0
-    )]
+    #[arg(long, allow_hyphen_values = true, value_name = "N", default_value_t = 0)]
     pub profile_points: usize,
 }
 
 #[derive(Args, Debug)]
 pub struct DuctArgs {
     /// Duct width W (across the field), m
-    #[arg(long, allow_hyphen_values = true, value_name = "W")]
-    pub width: f64,
+    #[arg(long, allow_hyphen_values = true, value_name = "W", required_unless_present = "mesh")]
+    pub width: Option<f64>,
     /// Duct height H (along the field), m
-    #[arg(long, allow_hyphen_values = true, value_name = "H")]
-    pub height: f64,
+    #[arg(long, allow_hyphen_values = true, value_name = "H", required_unless_present = "mesh")]
+    pub height: Option<f64>,
+    /// Any 2D cross-section as a gmsh mesh (m) instead of the W × H rectangle; no slip on its whole boundary
+    #[arg(long, value_name = "FILE.msh", conflicts_with_all = ["width", "height", "mesh_size"])]
+    pub mesh: Option<PathBuf>,
     #[command(flatten)]
     pub flow: FlowCommon,
     /// Yield stress τ0, Pa
-    #[arg(
-        long,
-        allow_hyphen_values = true,
-        value_name = "TAU",
-        default_value_t = 0.0
-    )]
+    #[arg(long, allow_hyphen_values = true, value_name = "TAU", default_value_t = 0.0)]
     pub yield_stress: f64,
     /// Element size, m [default: min(W, H)/16]
     #[arg(long, allow_hyphen_values = true, value_name = "h")]
@@ -280,6 +286,9 @@ pub struct CheckArgs {
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
+    /// One family (mesh, flow); all built families when left out
+    #[arg(value_enum)]
+    pub family: Option<FamilyArg>,
     /// Repetitions per timing (the median is reported)
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub repeat: u32,
@@ -319,13 +328,8 @@ fn parse_point(s: &str) -> Result<[f64; 2], String> {
     if parts.len() != 2 {
         return Err(format!("expected X,Y (two numbers in metres), got '{s}'"));
     }
-    let v = |t: &str| {
-        t.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("'{t}' is not a finite number"))
-    };
+    let v =
+        |t: &str| t.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("'{t}' is not a finite number"));
     Ok([v(parts[0])?, v(parts[1])?])
 }
 

@@ -22,10 +22,7 @@ pub struct Table {
 
 impl Table {
     pub fn new(header: &[&str]) -> Table {
-        Table {
-            header: header.iter().map(|s| s.to_string()).collect(),
-            rows: Vec::new(),
-        }
+        Table { header: header.iter().map(|s| s.to_string()).collect(), rows: Vec::new() }
     }
 
     pub fn row(&mut self, cells: Vec<String>) {
@@ -42,11 +39,7 @@ impl Table {
         }
         let mut out = String::new();
         let line = |r: &Vec<String>, out: &mut String| {
-            let cells: Vec<String> = r
-                .iter()
-                .enumerate()
-                .map(|(k, c)| format!("{c:<width$}", width = w[k]))
-                .collect();
+            let cells: Vec<String> = r.iter().enumerate().map(|(k, c)| format!("{c:<width$}", width = w[k])).collect();
             out.push_str(cells.join("  ").trim_end());
             out.push('\n');
         };
@@ -60,15 +53,11 @@ impl Table {
 
     pub fn csv(&self) -> Result<String> {
         let mut wtr = csv::Writer::from_writer(Vec::new());
-        wtr.write_record(&self.header)
-            .map_err(|e| Error::External(e.to_string()))?;
+        wtr.write_record(&self.header).map_err(|e| Error::External(e.to_string()))?;
         for r in &self.rows {
-            wtr.write_record(r)
-                .map_err(|e| Error::External(e.to_string()))?;
+            wtr.write_record(r).map_err(|e| Error::External(e.to_string()))?;
         }
-        let bytes = wtr
-            .into_inner()
-            .map_err(|e| Error::External(e.to_string()))?;
+        let bytes = wtr.into_inner().map_err(|e| Error::External(e.to_string()))?;
         Ok(String::from_utf8_lossy(&bytes).into_owned())
     }
 }
@@ -76,10 +65,7 @@ impl Table {
 /// Prints `value` as JSON, or `table` as a table or CSV.
 pub fn emit<T: Serialize>(format: Format, value: &T, table: &Table) -> Result<()> {
     match format {
-        Format::Json => println!(
-            "{}",
-            serde_json::to_string_pretty(value).map_err(|e| Error::External(e.to_string()))?
-        ),
+        Format::Json => println!("{}", serde_json::to_string_pretty(value).map_err(|e| Error::External(e.to_string()))?),
         Format::Csv => print!("{}", table.csv()?),
         Format::Table => print!("{}", table.aligned()),
     }

@@ -72,26 +72,14 @@ impl Pattern {
                 for (lb, &b) in d.iter().enumerate() {
                     let (i, j) = (free[a as usize], free[b as usize]);
                     if i != u32::MAX && j != u32::MAX && i >= j {
-                        let (s, t) = (
-                            col_ptr[j as usize] as usize,
-                            col_ptr[j as usize + 1] as usize,
-                        );
-                        let k = s + row_idx[s..t]
-                            .binary_search(&i)
-                            .expect("pattern holds every pair");
+                        let (s, t) = (col_ptr[j as usize] as usize, col_ptr[j as usize + 1] as usize);
+                        let k = s + row_idx[s..t].binary_search(&i).expect("pattern holds every pair");
                         slots[(e * nloc + la) * nloc + lb] = k as u32;
                     }
                 }
             }
         }
-        Pattern {
-            free,
-            n_free: n_free as usize,
-            col_ptr,
-            row_idx,
-            slots,
-            nloc,
-        }
+        Pattern { free, n_free: n_free as usize, col_ptr, row_idx, slots, nloc }
     }
 
     pub fn nnz(&self) -> usize {
@@ -110,10 +98,7 @@ impl Pattern {
         let n = self.nloc;
         let ne = space.n_elements();
         let mut locals = vec![0.0; ne * n * n];
-        locals
-            .par_chunks_mut(n * n)
-            .enumerate()
-            .for_each(|(e, k)| local(e, k));
+        locals.par_chunks_mut(n * n).enumerate().for_each(|(e, k)| local(e, k));
         let mut values = vec![0.0; self.nnz()];
         let mut lift = vec![0.0; self.n_free];
         for e in 0..ne {

@@ -29,14 +29,9 @@ impl Order {
         let l0 = 1.0 - x - y;
         match self {
             Order::P1 => vec![l0, x, y],
-            Order::P2 => vec![
-                l0 * (2.0 * l0 - 1.0),
-                x * (2.0 * x - 1.0),
-                y * (2.0 * y - 1.0),
-                4.0 * l0 * x,
-                4.0 * x * y,
-                4.0 * y * l0,
-            ],
+            Order::P2 => {
+                vec![l0 * (2.0 * l0 - 1.0), x * (2.0 * x - 1.0), y * (2.0 * y - 1.0), 4.0 * l0 * x, 4.0 * x * y, 4.0 * y * l0]
+            }
         }
     }
 
@@ -72,21 +67,10 @@ pub struct Affine {
 
 impl Affine {
     pub fn new(c: [[f64; 2]; 3]) -> Affine {
-        let jac = [
-            [c[1][0] - c[0][0], c[2][0] - c[0][0]],
-            [c[1][1] - c[0][1], c[2][1] - c[0][1]],
-        ];
+        let jac = [[c[1][0] - c[0][0], c[2][0] - c[0][0]], [c[1][1] - c[0][1], c[2][1] - c[0][1]]];
         let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
-        let inv_t = [
-            [jac[1][1] / det, -jac[1][0] / det],
-            [-jac[0][1] / det, jac[0][0] / det],
-        ];
-        Affine {
-            origin: c[0],
-            jac,
-            det,
-            inv_t,
-        }
+        let inv_t = [[jac[1][1] / det, -jac[1][0] / det], [-jac[0][1] / det, jac[0][0] / det]];
+        Affine { origin: c[0], jac, det, inv_t }
     }
 
     pub fn point(&self, p: [f64; 2]) -> [f64; 2] {
@@ -97,10 +81,7 @@ impl Affine {
     }
 
     pub fn gradient(&self, g: [f64; 2]) -> [f64; 2] {
-        [
-            self.inv_t[0][0] * g[0] + self.inv_t[0][1] * g[1],
-            self.inv_t[1][0] * g[0] + self.inv_t[1][1] * g[1],
-        ]
+        [self.inv_t[0][0] * g[0] + self.inv_t[0][1] * g[1], self.inv_t[1][0] * g[0] + self.inv_t[1][1] * g[1]]
     }
 }
 
@@ -110,14 +91,7 @@ mod tests {
 
     #[test]
     fn partition_of_unity_and_nodal_property() {
-        let nodes = [
-            [0.0, 0.0],
-            [1.0, 0.0],
-            [0.0, 1.0],
-            [0.5, 0.0],
-            [0.5, 0.5],
-            [0.0, 0.5],
-        ];
+        let nodes = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.5, 0.0], [0.5, 0.5], [0.0, 0.5]];
         for order in [Order::P1, Order::P2] {
             for (i, p) in nodes.iter().take(order.nodes()).enumerate() {
                 let v = order.values(*p);
@@ -137,14 +111,8 @@ mod tests {
         let h = 1e-6;
         for order in [Order::P1, Order::P2] {
             let g = order.gradients(p);
-            let (vx0, vx1) = (
-                order.values([p[0] - h, p[1]]),
-                order.values([p[0] + h, p[1]]),
-            );
-            let (vy0, vy1) = (
-                order.values([p[0], p[1] - h]),
-                order.values([p[0], p[1] + h]),
-            );
+            let (vx0, vx1) = (order.values([p[0] - h, p[1]]), order.values([p[0] + h, p[1]]));
+            let (vy0, vy1) = (order.values([p[0], p[1] - h]), order.values([p[0], p[1] + h]));
             for i in 0..order.nodes() {
                 assert!(((vx1[i] - vx0[i]) / (2.0 * h) - g[i][0]).abs() < 1e-8);
                 assert!(((vy1[i] - vy0[i]) / (2.0 * h) - g[i][1]).abs() < 1e-8);

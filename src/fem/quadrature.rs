@@ -13,17 +13,9 @@ pub struct Rule {
 /// The cheapest rule here exact to `degree` (1, 2, 4 or 5; larger is an error of the caller).
 pub fn triangle(degree: usize) -> Rule {
     match degree {
-        0 | 1 => Rule {
-            points: vec![[1.0 / 3.0, 1.0 / 3.0]],
-            weights: vec![0.5],
-            degree: 1,
-        },
+        0 | 1 => Rule { points: vec![[1.0 / 3.0, 1.0 / 3.0]], weights: vec![0.5], degree: 1 },
         2 => Rule {
-            points: vec![
-                [1.0 / 6.0, 1.0 / 6.0],
-                [2.0 / 3.0, 1.0 / 6.0],
-                [1.0 / 6.0, 2.0 / 3.0],
-            ],
+            points: vec![[1.0 / 6.0, 1.0 / 6.0], [2.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 2.0 / 3.0]],
             weights: vec![1.0 / 6.0; 3],
             degree: 2,
         },
@@ -40,11 +32,7 @@ pub fn triangle(degree: usize) -> Rule {
                     weights.push(0.5 * w);
                 }
             }
-            Rule {
-                points,
-                weights,
-                degree: 4,
-            }
+            Rule { points, weights, degree: 4 }
         }
         _ => {
             // Radon's 7-point rule, degree 5
@@ -60,11 +48,7 @@ pub fn triangle(degree: usize) -> Rule {
                     weights.push(w);
                 }
             }
-            Rule {
-                points,
-                weights,
-                degree: 5,
-            }
+            Rule { points, weights, degree: 5 }
         }
     }
 }
@@ -85,12 +69,8 @@ mod tests {
             let r = triangle(d);
             for i in 0..=d as u32 {
                 for j in 0..=(d as u32 - i) {
-                    let q: f64 = r
-                        .points
-                        .iter()
-                        .zip(&r.weights)
-                        .map(|(p, w)| w * p[0].powi(i as i32) * p[1].powi(j as i32))
-                        .sum();
+                    let q: f64 =
+                        r.points.iter().zip(&r.weights).map(|(p, w)| w * p[0].powi(i as i32) * p[1].powi(j as i32)).sum();
                     assert!((q - exact(i, j)).abs() < 1e-14, "degree {d}: ξ^{i} η^{j}");
                 }
             }

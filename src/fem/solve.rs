@@ -27,41 +27,27 @@ pub struct CholeskySolver {
 }
 
 fn view<'a>(p: &'a Pattern, values: &'a [f64]) -> SparseColMatRef<'a, u32, f64> {
-    let sym =
-        SymbolicSparseColMatRef::new_checked(p.n_free, p.n_free, &p.col_ptr, None, &p.row_idx);
+    let sym = SymbolicSparseColMatRef::new_checked(p.n_free, p.n_free, &p.col_ptr, None, &p.row_idx);
     SparseColMatRef::new(sym, values)
 }
 
 impl CholeskySolver {
     /// Symbolic analysis of `pattern` (AMD ordering).
     pub fn new(pattern: &Pattern) -> Result<CholeskySolver, SolveError> {
-        let sym = SymbolicSparseColMatRef::new_checked(
-            pattern.n_free,
-            pattern.n_free,
-            &pattern.col_ptr,
-            None,
-            &pattern.row_idx,
-        );
-        let symbolic = SymbolicLlt::try_new(sym, Side::Lower)
-            .map_err(|e| SolveError::Other(format!("{e:?}")))?;
-        Ok(CholeskySolver {
-            symbolic,
-            numeric: None,
-            n: pattern.n_free,
-        })
+        let sym = SymbolicSparseColMatRef::new_checked(pattern.n_free, pattern.n_free, &pattern.col_ptr, None, &pattern.row_idx);
+        let symbolic = SymbolicLlt::try_new(sym, Side::Lower).map_err(|e| SolveError::Other(format!("{e:?}")))?;
+        Ok(CholeskySolver { symbolic, numeric: None, n: pattern.n_free })
     }
 
     /// Numeric factorisation of the matrix with `pattern` and `k`'s values.
     pub fn factor(&mut self, pattern: &Pattern, k: &SparseSym) -> Result<(), SolveError> {
         let m = view(pattern, &k.values);
-        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), m, Side::Lower).map_err(
-            |e| match e {
-                faer::sparse::linalg::LltError::Numeric(
-                    faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index },
-                ) => SolveError::NotPositiveDefinite(index),
-                other => SolveError::Other(format!("{other:?}")),
-            },
-        )?;
+        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), m, Side::Lower).map_err(|e| match e {
+            faer::sparse::linalg::LltError::Numeric(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot {
+                index,
+            }) => SolveError::NotPositiveDefinite(index),
+            other => SolveError::Other(format!("{other:?}")),
+        })?;
         self.numeric = Some(llt);
         Ok(())
     }
@@ -93,11 +79,7 @@ mod tests {
             &space,
             |e, ke| {
                 let m = &space.maps[e];
-                let g: Vec<[f64; 2]> = Order::P1
-                    .gradients([0.0, 0.0])
-                    .into_iter()
-                    .map(|g| m.gradient(g))
-                    .collect();
+                let g: Vec<[f64; 2]> = Order::P1.gradients([0.0, 0.0]).into_iter().map(|g| m.gradient(g)).collect();
                 for a in 0..3 {
                     for b in 0..3 {
                         ke[a * 3 + b] = 0.5 * m.det * (g[a][0] * g[b][0] + g[a][1] * g[b][1]);

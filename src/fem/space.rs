@@ -58,11 +58,7 @@ impl Space {
                 return Err(format!(
                     "triangle {} is {} (det J = {:e}); mrbench needs counter-clockwise triangles of positive area",
                     tri.tags[e],
-                    if m.det == 0.0 {
-                        "degenerate"
-                    } else {
-                        "clockwise"
-                    },
+                    if m.det == 0.0 { "degenerate" } else { "clockwise" },
                     m.det
                 ));
             }
@@ -87,8 +83,7 @@ impl Space {
         let mut edges = HashMap::new();
         let mut n_dofs = coords.len();
         if order == Order::P2 {
-            let mut list: Vec<((u32, u32), u32)> =
-                edge_count.iter().map(|(k, v)| (*k, v.0)).collect();
+            let mut list: Vec<((u32, u32), u32)> = edge_count.iter().map(|(k, v)| (*k, v.0)).collect();
             list.sort_by_key(|x| x.1);
             let mids: Vec<[f64; 2]> = list
                 .iter()
@@ -114,17 +109,7 @@ impl Space {
             .collect();
         boundary.sort_unstable();
         boundary.dedup();
-        Ok(Space {
-            order,
-            n_dofs,
-            dofs,
-            coords,
-            maps,
-            physical: tri.physical.clone(),
-            node_dof,
-            edges,
-            boundary,
-        })
+        Ok(Space { order, n_dofs, dofs, coords, maps, physical: tri.physical.clone(), node_dof, edges, boundary })
     }
 
     pub fn n_elements(&self) -> usize {

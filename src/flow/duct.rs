@@ -49,9 +49,7 @@ impl Viscous {
     fn scale(&self, rate: f64) -> f64 {
         match *self {
             Viscous::Bingham { viscosity } => viscosity,
-            Viscous::HerschelBulkley { consistency, index } => {
-                consistency * rate.max(1e-30).powf(index - 1.0)
-            }
+            Viscous::HerschelBulkley { consistency, index } => consistency * rate.max(1e-30).powf(index - 1.0),
         }
     }
 }
@@ -76,12 +74,7 @@ pub struct Alg2Params {
 
 impl Default for Alg2Params {
     fn default() -> Self {
-        Alg2Params {
-            r_factor: 30.0,
-            relaxation: 1.5,
-            tolerance: 1e-6,
-            max_iterations: 50_000,
-        }
+        Alg2Params { r_factor: 30.0, relaxation: 1.5, tolerance: 1e-6, max_iterations: 50_000 }
     }
 }
 
@@ -109,11 +102,7 @@ pub enum DuctError {
         "did not converge in {} iterations: estimated velocity error {:.3e}, strain-rate residual {:.3e} (tolerance {:.1e})",
         .info.iterations, .info.estimated_error, .info.residual, .tolerance
     )]
-    NotConverged {
-        info: Alg2Info,
-        tolerance: f64,
-        last: Box<DuctSolution>,
-    },
+    NotConverged { info: Alg2Info, tolerance: f64, last: Box<DuctSolution> },
     #[error("{0}")]
     Input(String),
 }
@@ -157,19 +146,13 @@ pub struct DuctSolution {
 impl Duct {
     /// Sets up the duct on `mesh` (the cross-section, metres) with no slip on its whole
     /// boundary; `tau0(x, y)` gives the yield stress in Pa.
-    pub fn new(
-        mesh: &Mesh,
-        order: Order,
-        viscous: Viscous,
-        tau0: impl Fn(f64, f64) -> f64 + Sync,
-    ) -> Result<Duct, DuctError> {
+    pub fn new(mesh: &Mesh, order: Order, viscous: Viscous, tau0: impl Fn(f64, f64) -> f64 + Sync) -> Result<Duct, DuctError> {
         let space = Space::new(mesh, order).map_err(DuctError::Mesh)?;
         // ∇u·∇v has degree 2(p − 1): one point for P1, three for P2
         let rule = quadrature::triangle(2 * (order.degree() - 1));
         let nq = rule.points.len();
         let ne = space.n_elements();
-        let ref_grads: Vec<Vec<[f64; 2]>> =
-            rule.points.iter().map(|p| order.gradients(*p)).collect();
+        let ref_grads: Vec<Vec<[f64; 2]>> = rule.points.iter().map(|p| order.gradients(*p)).collect();
         let nloc = order.nodes();
         let mut weights = Vec::with_capacity(ne * nq);
         let mut grads = Vec::with_capacity(ne * nq * nloc);
@@ -184,9 +167,7 @@ impl Duct {
         }
         let tau: Vec<f64> = points.par_iter().map(|p| tau0(p[0], p[1])).collect();
         if let Some(bad) = tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
-            return Err(DuctError::Input(format!(
-                "yield stress must be finite and ≥ 0 Pa, got {bad}"
-            )));
+            return Err(DuctError::Input(format!("yield stress must be finite and ≥ 0 Pa, got {bad}")));
         }
         let pattern = Pattern::new(&space, space.boundary_dofs());
         // ∫ φ_i dΩ: P1 corners A/3; P2 corners 0 and edges A/3 (exact)
@@ -205,18 +186,7 @@ impl Duct {
                 load[f as usize] = lumped[d];
             }
         }
-        Ok(Duct {
-            space,
-            viscous,
-            tau0: tau,
-            qp_per_el: nq,
-            weights,
-            grads,
-            points,
-            pattern,
-            load,
-            lumped,
-        })
+        Ok(Duct { space, viscous, tau0: tau, qp_per_el: nq, weights, grads, points, pattern, load, lumped })
     }
 
     /// Quadrature points (x, y) in element-major order, m.
@@ -270,11 +240,7 @@ impl Duct {
     }
 
     fn expand(&self, free: &[f64]) -> Vec<f64> {
-        self.pattern
-            .free
-            .iter()
-            .map(|&f| if f == u32::MAX { 0.0 } else { free[f as usize] })
-            .collect()
+        self.pattern.free.iter().map(|&f| if f == u32::MAX { 0.0 } else { free[f as usize] }).collect()
     }
 
     /// Flow rate ∫ u dΩ of a DOF vector, m³/s.
@@ -317,17 +283,13 @@ impl Duct {
         start: Option<&DuctSolution>,
     ) -> Result<DuctSolution, DuctError> {
         if !(gradient.is_finite() && gradient >= 0.0) {
-            return Err(DuctError::Input(format!(
-                "pressure gradient must be finite and ≥ 0 Pa/m, got {gradient}"
-            )));
+            return Err(DuctError::Input(format!("pressure gradient must be finite and ≥ 0 Pa/m, got {gradient}")));
         }
         let nq_total = self.weights.len();
         let area = self.area();
         // viscosity scale: μ, or K γ̇ⁿ⁻¹ at the Newtonian-like rate G·√A/K^(1/n)
         let mu = self.viscous.scale(match self.viscous {
-            Viscous::HerschelBulkley { consistency, index } => {
-                (gradient * area.sqrt() / consistency).powf(1.0 / index)
-            }
+            Viscous::HerschelBulkley { consistency, index } => (gradient * area.sqrt() / consistency).powf(1.0 / index),
             Viscous::Bingham { .. } => 1.0,
         });
         let r = params.r_factor * mu;
@@ -345,9 +307,7 @@ impl Duct {
             Some(s) if s.0.len() == nq_total => s,
             _ => (vec![[0.0; 2]; nq_total], vec![[0.0; 2]; nq_total]),
         };
-        let mut u = start
-            .map(|s| s.u.clone())
-            .unwrap_or_else(|| vec![0.0; self.space.n_dofs]);
+        let mut u = start.map(|s| s.u.clone()).unwrap_or_else(|| vec![0.0; self.space.n_dofs]);
         let nloc = self.space.order.nodes();
         let nq = self.qp_per_el;
         let mut info = Alg2Info {
@@ -407,11 +367,7 @@ impl Duct {
             // observed contraction over the last 20 iterations
             let c = if history.len() > 20 {
                 let old = history[history.len() - 21];
-                if old > 0.0 {
-                    (inc / old).powf(1.0 / 20.0).min(0.9999)
-                } else {
-                    0.0
-                }
+                if old > 0.0 { (inc / old).powf(1.0 / 20.0).min(0.9999) } else { 0.0 }
             } else {
                 0.9999
             };
@@ -429,12 +385,7 @@ impl Duct {
             }
         }
         let unyielded: Vec<bool> = q.iter().map(|v| v[0] == 0.0 && v[1] == 0.0).collect();
-        let un_area: f64 = unyielded
-            .iter()
-            .zip(&self.weights)
-            .filter(|(y, _)| **y)
-            .map(|(_, w)| w)
-            .sum();
+        let un_area: f64 = unyielded.iter().zip(&self.weights).filter(|(y, _)| **y).map(|(_, w)| w).sum();
         let sol = DuctSolution {
             gradient,
             flow_rate: self.flow_rate_of(&u),
@@ -445,11 +396,7 @@ impl Duct {
             state: Some((q, lam)),
         };
         if !info.converged {
-            return Err(DuctError::NotConverged {
-                info,
-                tolerance: params.tolerance,
-                last: Box::new(sol),
-            });
+            return Err(DuctError::NotConverged { info, tolerance: params.tolerance, last: Box::new(sol) });
         }
         Ok(sol)
     }
@@ -467,19 +414,17 @@ impl Duct {
 
     /// Solves at the pressure gradient that gives flow rate `target` (m³/s): bracketed
     /// root of the increasing Q(G), each evaluation an ALG2 solve warm-started from the last.
-    /// Returns the solution and the number of ALG2 solves.
+    /// Returns the solution, the number of ALG2 solves and their iterations in all.
     pub fn solve_for_flow_rate(
         &self,
         target: f64,
         params: &Alg2Params,
         rel_tol: f64,
-    ) -> Result<(DuctSolution, usize), DuctError> {
+    ) -> Result<(DuctSolution, usize, usize), DuctError> {
         if !(target.is_finite() && target > 0.0) {
-            return Err(DuctError::Input(format!(
-                "flow rate must be finite and > 0 m³/s, got {target}"
-            )));
+            return Err(DuctError::Input(format!("flow rate must be finite and > 0 m³/s, got {target}")));
         }
-        let mut evals = 0;
+        let (mut evals, mut total) = (0, 0);
         // Newtonian Q per unit G at the viscosity scale, then expand until Q(G) ≥ target
         let q1 = self.flow_rate_of(&self.newtonian(1.0, self.viscous.scale(1.0))?);
         let mut g_hi = target / q1;
@@ -488,16 +433,14 @@ impl Duct {
         loop {
             sol_hi = self.solve_alg2(g_hi, params, best.as_ref())?;
             evals += 1;
+            total += sol_hi.info.iterations;
             if sol_hi.flow_rate >= target || evals > 60 {
                 break;
             }
             best = Some(sol_hi);
             g_hi *= 2.0;
         }
-        let (mut lo, mut qlo) = (
-            if evals > 1 { g_hi / 2.0 } else { 0.0 },
-            best.as_ref().map_or(0.0, |b| b.flow_rate),
-        );
+        let (mut lo, mut qlo) = (if evals > 1 { g_hi / 2.0 } else { 0.0 }, best.as_ref().map_or(0.0, |b| b.flow_rate));
         let (mut hi, mut qhi) = (g_hi, sol_hi.flow_rate);
         let mut last = sol_hi;
         for _ in 0..200 {
@@ -508,6 +451,7 @@ impl Duct {
             let x = if x > lo && x < hi { x } else { 0.5 * (lo + hi) };
             let s = self.solve_alg2(x, params, Some(&last))?;
             evals += 1;
+            total += s.info.iterations;
             if s.flow_rate < target {
                 lo = x;
                 qlo = s.flow_rate;
@@ -520,7 +464,7 @@ impl Duct {
                 break;
             }
         }
-        Ok((last, evals))
+        Ok((last, evals, total))
     }
 }
 
@@ -546,10 +490,7 @@ pub struct PicardParams {
 
 impl Default for PicardParams {
     fn default() -> Self {
-        PicardParams {
-            tolerance: 1e-9,
-            max_iterations: 2000,
-        }
+        PicardParams { tolerance: 1e-9, max_iterations: 2000 }
     }
 }
 
@@ -580,11 +521,8 @@ pub fn solve_regularised(
             for k in 0..nq {
                 let g = duct.gradient_at(&u, e, k);
                 let rate = (g[0] * g[0] + g[1] * g[1]).sqrt();
-                coef[e * nq + k] = if rate > 0.0 {
-                    law.apparent_viscosity(rate)
-                } else {
-                    law.apparent_viscosity(f64::MIN_POSITIVE.sqrt())
-                };
+                coef[e * nq + k] =
+                    if rate > 0.0 { law.apparent_viscosity(rate) } else { law.apparent_viscosity(f64::MIN_POSITIVE.sqrt()) };
             }
         }
         let k = duct.stiffness(&coef);
@@ -618,11 +556,7 @@ pub fn solve_regularised(
         state: None,
     };
     if !info.converged {
-        return Err(DuctError::NotConverged {
-            info,
-            tolerance: params.tolerance,
-            last: Box::new(sol),
-        });
+        return Err(DuctError::NotConverged { info, tolerance: params.tolerance, last: Box::new(sol) });
     }
     Ok(sol)
 }
@@ -641,14 +575,12 @@ pub fn rectangle_newtonian_flow_rate(a: f64, b: f64, gradient: f64, viscosity: f
         }
         n += 2.0;
     }
-    gradient * a.powi(3) * b / (12.0 * viscosity)
-        * (1.0 - 192.0 * a / (std::f64::consts::PI.powi(5) * b) * sum)
+    gradient * a.powi(3) * b / (12.0 * viscosity) * (1.0 - 192.0 * a / (std::f64::consts::PI.powi(5) * b) * sum)
 }
 
 /// Critical pressure gradient below which a Bingham fluid in an a × b rectangle does not
 /// flow (Mosolov–Miasnikov; the rectangle's Cheeger constant): G_c = τ0 (4 − π)/(a + b −
 /// √((a − b)² + π a b)). For a square of side a, τ0/(G_c a) = 1/(2 + √π).
 pub fn rectangle_arrest_gradient(a: f64, b: f64, tau0: f64) -> f64 {
-    tau0 * (4.0 - std::f64::consts::PI)
-        / (a + b - ((a - b).powi(2) + std::f64::consts::PI * a * b).sqrt())
+    tau0 * (4.0 - std::f64::consts::PI) / (a + b - ((a - b).powi(2) + std::f64::consts::PI * a * b).sqrt())
 }

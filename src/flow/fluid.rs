@@ -41,23 +41,11 @@ pub struct CarlsonJolly {
 
 impl CarlsonJolly {
     /// LORD MRF-132DG (φ = 0.32, hydrocarbon).
-    pub const MRF_132DG: CarlsonJolly = CarlsonJolly {
-        volume_fraction: 0.32,
-        carrier: 1.0,
-        name: "MRF-132DG",
-    };
+    pub const MRF_132DG: CarlsonJolly = CarlsonJolly { volume_fraction: 0.32, carrier: 1.0, name: "MRF-132DG" };
     /// LORD MRF-140CG (φ = 0.40, hydrocarbon).
-    pub const MRF_140CG: CarlsonJolly = CarlsonJolly {
-        volume_fraction: 0.40,
-        carrier: 1.0,
-        name: "MRF-140CG",
-    };
+    pub const MRF_140CG: CarlsonJolly = CarlsonJolly { volume_fraction: 0.40, carrier: 1.0, name: "MRF-140CG" };
     /// LORD MRF-122EG (φ = 0.22, hydrocarbon).
-    pub const MRF_122EG: CarlsonJolly = CarlsonJolly {
-        volume_fraction: 0.22,
-        carrier: 1.0,
-        name: "MRF-122EG",
-    };
+    pub const MRF_122EG: CarlsonJolly = CarlsonJolly { volume_fraction: 0.22, carrier: 1.0, name: "MRF-122EG" };
 
     /// τ0(H), Pa, H in A/m.
     pub fn yield_stress_h(&self, h: f64) -> f64 {
@@ -102,64 +90,19 @@ impl TableLaw {
     /// Reads a CSV with header `B_T,tau0_Pa`; lines starting with `#` are comments (a
     /// `# source: …` line is kept as the source).
     pub fn read(path: &Path) -> Result<TableLaw> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let mut source = format!("table {}", path.display());
-        let mut points = Vec::new();
-        let mut header = false;
-        for (i, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if let Some(c) = line.strip_prefix('#') {
-                if let Some(s) = c.trim().strip_prefix("source:") {
-                    source = s.trim().to_string();
-                }
-                continue;
+        let (points, source) = crate::io::read_two_columns(path, ["B_T", "tau0_Pa"])?;
+        for (i, w) in points.windows(2).enumerate() {
+            if w[1].0 <= w[0].0 {
+                return Err(Error::input(path, format!("row {}: B_T must increase, {} follows {}", i + 2, w[1].0, w[0].0)));
             }
-            if line.is_empty() {
-                continue;
-            }
-            let cols: Vec<&str> = line.split(',').map(str::trim).collect();
-            if !header {
-                if cols != ["B_T", "tau0_Pa"] {
-                    return Err(Error::input(
-                        path,
-                        format!(
-                            "line {}: expected the header B_T,tau0_Pa, found '{line}'",
-                            i + 1
-                        ),
-                    ));
-                }
-                header = true;
-                continue;
-            }
-            let num = |k: usize, what: &str| -> Result<f64> {
-                cols.get(k)
-                    .and_then(|v| v.parse::<f64>().ok())
-                    .filter(|v| v.is_finite() && *v >= 0.0)
-                    .ok_or_else(|| {
-                        Error::input(
-                            path,
-                            format!(
-                                "line {}: {what} must be a number ≥ 0, found '{line}'",
-                                i + 1
-                            ),
-                        )
-                    })
-            };
-            let p = (num(0, "B_T")?, num(1, "tau0_Pa")?);
-            if let Some(&(b, _)) = points.last() {
-                if p.0 <= b {
-                    return Err(Error::input(
-                        path,
-                        format!("line {}: B_T must increase, {} follows {b}", i + 1, p.0),
-                    ));
-                }
-            }
-            points.push(p);
+        }
+        if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| p.0 < 0.0 || p.1 < 0.0) {
+            return Err(Error::input(path, format!("row {}: B_T and tau0_Pa must be ≥ 0, got {} and {}", i + 1, p.0, p.1)));
         }
         if points.len() < 2 {
             return Err(Error::input(path, "a τ0(B) table needs at least two rows"));
         }
-        Ok(TableLaw { points, source })
+        Ok(TableLaw { points, source: source.unwrap_or_else(|| format!("table {}", path.display())) })
     }
 }
 

@@ -78,11 +78,7 @@ impl Rheology for Newtonian {
 
 impl Rheology for Bingham {
     fn stress(&self, g: f64) -> f64 {
-        if g > 0.0 {
-            self.yield_stress + self.viscosity * g
-        } else {
-            0.0
-        }
+        if g > 0.0 { self.yield_stress + self.viscosity * g } else { 0.0 }
     }
     fn yield_stress(&self) -> f64 {
         self.yield_stress
@@ -94,11 +90,7 @@ impl Rheology for Bingham {
 
 impl Rheology for HerschelBulkley {
     fn stress(&self, g: f64) -> f64 {
-        if g > 0.0 {
-            self.yield_stress + self.consistency * g.powf(self.index)
-        } else {
-            0.0
-        }
+        if g > 0.0 { self.yield_stress + self.consistency * g.powf(self.index) } else { 0.0 }
     }
     fn yield_stress(&self) -> f64 {
         self.yield_stress
@@ -112,22 +104,14 @@ impl Rheology for BiViscous {
     fn stress(&self, g: f64) -> f64 {
         let mu_r = self.ratio * self.viscosity;
         let gc = self.yield_stress / (mu_r - self.viscosity);
-        if g <= gc {
-            mu_r * g
-        } else {
-            self.yield_stress + self.viscosity * g
-        }
+        if g <= gc { mu_r * g } else { self.yield_stress + self.viscosity * g }
     }
     fn yield_stress(&self) -> f64 {
         0.0
     }
     fn apparent_viscosity(&self, g: f64) -> f64 {
         let mu_r = self.ratio * self.viscosity;
-        if g <= self.yield_stress / (mu_r - self.viscosity) {
-            mu_r
-        } else {
-            self.viscosity + self.yield_stress / g
-        }
+        if g <= self.yield_stress / (mu_r - self.viscosity) { mu_r } else { self.viscosity + self.yield_stress / g }
     }
     fn name(&self) -> &'static str {
         "bi-viscous"
@@ -144,11 +128,7 @@ impl Rheology for Papanastasiou {
     /// η = μ + τ0 (1 − e^{−mγ̇})/γ̇, → μ + τ0 m as γ̇ → 0 (evaluated without cancellation).
     fn apparent_viscosity(&self, g: f64) -> f64 {
         let x = self.m * g;
-        let f = if x < 1e-8 {
-            self.m * (1.0 - 0.5 * x)
-        } else {
-            -(-x).exp_m1() / g
-        };
+        let f = if x < 1e-8 { self.m * (1.0 - 0.5 * x) } else { -(-x).exp_m1() / g };
         self.viscosity + self.yield_stress * f
     }
     fn name(&self) -> &'static str {
@@ -162,29 +142,14 @@ mod tests {
 
     #[test]
     fn regularisations_tend_to_bingham() {
-        let b = Bingham {
-            viscosity: 0.1,
-            yield_stress: 1e3,
-        };
+        let b = Bingham { viscosity: 0.1, yield_stress: 1e3 };
         for g in [1.0, 10.0, 1e3] {
-            let p = Papanastasiou {
-                viscosity: 0.1,
-                yield_stress: 1e3,
-                m: 1e6,
-            };
-            let v = BiViscous {
-                viscosity: 0.1,
-                yield_stress: 1e3,
-                ratio: 1e9,
-            };
+            let p = Papanastasiou { viscosity: 0.1, yield_stress: 1e3, m: 1e6 };
+            let v = BiViscous { viscosity: 0.1, yield_stress: 1e3, ratio: 1e9 };
             assert!((p.stress(g) - b.stress(g)).abs() <= 1e-9 * b.stress(g));
             assert!((v.stress(g) - b.stress(g)).abs() <= 1e-9 * b.stress(g));
         }
-        let p = Papanastasiou {
-            viscosity: 0.1,
-            yield_stress: 1e3,
-            m: 10.0,
-        };
+        let p = Papanastasiou { viscosity: 0.1, yield_stress: 1e3, m: 10.0 };
         assert!((p.apparent_viscosity(1e-12) - (0.1 + 1e4)).abs() < 1e-6);
         assert!((p.apparent_viscosity(1.0) * 1.0 - p.stress(1.0)).abs() < 1e-9);
     }

@@ -58,14 +58,7 @@ pub enum ProfileKind {
 impl YieldProfile {
     /// Constant τ0 (Pa) across the gap: the Buckingham model.
     pub fn constant(tau0: f64) -> YieldProfile {
-        YieldProfile {
-            pieces: vec![Piece {
-                a: 0.0,
-                b: f64::INFINITY,
-                c: [tau0, 0.0, 0.0],
-            }],
-            kind: ProfileKind::Constant,
-        }
+        YieldProfile { pieces: vec![Piece { a: 0.0, b: f64::INFINITY, c: [tau0, 0.0, 0.0] }], kind: ProfileKind::Constant }
     }
 
     /// τ0(s) = τc + (τw − τc)(s / (h/2))²: `centre` at the mid-plane, `wall` at the plates
@@ -73,11 +66,7 @@ impl YieldProfile {
     pub fn quadratic(centre: f64, wall: f64, gap: f64) -> YieldProfile {
         let half = 0.5 * gap;
         YieldProfile {
-            pieces: vec![Piece {
-                a: 0.0,
-                b: f64::INFINITY,
-                c: [centre, 0.0, (wall - centre) / (half * half)],
-            }],
+            pieces: vec![Piece { a: 0.0, b: f64::INFINITY, c: [centre, 0.0, (wall - centre) / (half * half)] }],
             kind: ProfileKind::Quadratic,
         }
     }
@@ -86,60 +75,29 @@ impl YieldProfile {
     /// increasing from 0; held constant beyond the last point.
     pub fn table(points: &[(f64, f64)]) -> std::result::Result<YieldProfile, String> {
         if points.len() < 2 {
-            return Err(format!(
-                "a yield profile needs at least 2 points, got {}",
-                points.len()
-            ));
+            return Err(format!("a yield profile needs at least 2 points, got {}", points.len()));
         }
         if points[0].0 != 0.0 {
-            return Err(format!(
-                "the first point must be at s = 0 (the mid-plane), got s = {}",
-                points[0].0
-            ));
+            return Err(format!("the first point must be at s = 0 (the mid-plane), got s = {}", points[0].0));
         }
         for (i, w) in points.windows(2).enumerate() {
             if !(w[1].0 > w[0].0) {
-                return Err(format!(
-                    "s must increase strictly: row {} has s = {} after {}",
-                    i + 2,
-                    w[1].0,
-                    w[0].0
-                ));
+                return Err(format!("s must increase strictly: row {} has s = {} after {}", i + 2, w[1].0, w[0].0));
             }
         }
-        if let Some((i, p)) = points
-            .iter()
-            .enumerate()
-            .find(|(_, p)| !(p.1.is_finite() && p.1 >= 0.0 && p.0.is_finite()))
-        {
-            return Err(format!(
-                "row {}: τ0 must be a finite number ≥ 0 Pa (got s = {}, τ0 = {})",
-                i + 1,
-                p.0,
-                p.1
-            ));
+        if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !(p.1.is_finite() && p.1 >= 0.0 && p.0.is_finite())) {
+            return Err(format!("row {}: τ0 must be a finite number ≥ 0 Pa (got s = {}, τ0 = {})", i + 1, p.0, p.1));
         }
         let mut pieces: Vec<Piece> = points
             .windows(2)
             .map(|w| {
                 let slope = (w[1].1 - w[0].1) / (w[1].0 - w[0].0);
-                Piece {
-                    a: w[0].0,
-                    b: w[1].0,
-                    c: [w[0].1 - slope * w[0].0, slope, 0.0],
-                }
+                Piece { a: w[0].0, b: w[1].0, c: [w[0].1 - slope * w[0].0, slope, 0.0] }
             })
             .collect();
         let last = points[points.len() - 1];
-        pieces.push(Piece {
-            a: last.0,
-            b: f64::INFINITY,
-            c: [last.1, 0.0, 0.0],
-        });
-        Ok(YieldProfile {
-            pieces,
-            kind: ProfileKind::Table,
-        })
+        pieces.push(Piece { a: last.0, b: f64::INFINITY, c: [last.1, 0.0, 0.0] });
+        Ok(YieldProfile { pieces, kind: ProfileKind::Table })
     }
 
     pub fn kind(&self) -> ProfileKind {
@@ -148,23 +106,13 @@ impl YieldProfile {
 
     /// τ0(s), Pa.
     pub fn at(&self, s: f64) -> f64 {
-        let p = self
-            .pieces
-            .iter()
-            .find(|p| s <= p.b)
-            .unwrap_or(self.pieces.last().unwrap());
+        let p = self.pieces.iter().find(|p| s <= p.b).unwrap_or(self.pieces.last().unwrap());
         p.c[0] + s * (p.c[1] + s * p.c[2])
     }
 
     /// Pieces restricted to [0, half], in order.
     fn on(&self, half: f64) -> impl Iterator<Item = Piece> + '_ {
-        self.pieces
-            .iter()
-            .filter(move |p| p.a < half)
-            .map(move |p| Piece {
-                b: p.b.min(half),
-                ..*p
-            })
+        self.pieces.iter().filter(move |p| p.a < half).map(move |p| Piece { b: p.b.min(half), ..*p })
     }
 
     /// Largest τ0 on [0, half].
@@ -188,54 +136,87 @@ fn eval(c: [f64; 3], s: f64) -> f64 {
     c[0] + s * (c[1] + s * c[2])
 }
 
-/// Real roots of α x² + β x + γ in (a, b), sorted; computed without cancellation.
-fn roots_in(alpha: f64, beta: f64, gamma: f64, a: f64, b: f64) -> Vec<f64> {
-    let mut r = Vec::with_capacity(2);
+/// Real roots of α s² + β s + γ strictly inside (a, b), ascending, computed without
+/// cancellation (at most two; no allocation).
+fn roots_in(alpha: f64, beta: f64, gamma: f64, a: f64, b: f64) -> ([f64; 2], usize) {
+    let mut r = [0.0; 2];
+    let mut n = 0;
+    let mut push = |x: f64| {
+        if x > a && x < b {
+            r[n] = x;
+            n += 1;
+        }
+    };
     if alpha == 0.0 {
         if beta != 0.0 {
-            r.push(-gamma / beta);
+            push(-gamma / beta);
         }
     } else {
         let disc = beta * beta - 4.0 * alpha * gamma;
         if disc >= 0.0 {
             let q = -0.5 * (beta + beta.signum() * disc.sqrt());
             if q != 0.0 {
-                r.push(q / alpha);
-                r.push(gamma / q);
+                push(q / alpha);
+                push(gamma / q);
             } else {
-                r.push(0.0);
+                push(0.0);
             }
         }
     }
-    r.retain(|x| *x > a && *x < b);
-    r.sort_by(f64::total_cmp);
-    r
+    if n == 2 && r[1] < r[0] {
+        r.swap(0, 1);
+    }
+    (r, n)
 }
 
-/// ∫ₐᵇ sᵏ (G s − τ0(s))₊ ds over the pieces, k = 0 or 1; exact.
-fn positive_integral(p: &YieldProfile, g: f64, a: f64, b: f64, moment: bool) -> f64 {
-    let mut total = 0.0;
+/// The sub-intervals of [lo, hi] between the roots of f on it, as (start, end) pairs.
+fn cut(alpha: f64, beta: f64, gamma: f64, lo: f64, hi: f64) -> impl Iterator<Item = (f64, f64)> {
+    let (r, n) = roots_in(alpha, beta, gamma, lo, hi);
+    let mut pts = [lo, hi, hi, hi];
+    pts[1..=n].copy_from_slice(&r[..n]);
+    pts[n + 1] = hi;
+    (0..=n).map(move |i| (pts[i], pts[i + 1]))
+}
+
+/// Integrals over the yielded part of [a, b] (where f(s) = G s − τ0(s) > 0), all exact:
+/// ∫ f₊ ds, ∫ s f₊ ds and ∫_{f>0} s² ds (the last is ∂/∂G of the second).
+#[derive(Clone, Copy, Debug, Default)]
+struct Yielded {
+    value: f64,
+    moment: f64,
+    slope: f64,
+}
+
+fn yielded_integrals(p: &YieldProfile, g: f64, a: f64, b: f64) -> Yielded {
+    let mut t = Yielded::default();
     for piece in p.pieces.iter().filter(|q| q.b > a && q.a < b) {
         let (lo, hi) = (piece.a.max(a), piece.b.min(b));
         // f(s) = −c0 + (G − c1) s − c2 s²
         let (al, be, ga) = (-piece.c[2], g - piece.c[1], -piece.c[0]);
         let f = |s: f64| ga + s * (be + s * al);
-        let mut cuts = vec![lo];
-        cuts.extend(roots_in(al, be, ga, lo, hi));
-        cuts.push(hi);
-        for w in cuts.windows(2) {
-            let (x0, x1) = (w[0], w[1]);
+        if al == 0.0 && f(lo) <= 0.0 && f(hi) <= 0.0 {
+            continue; // a linear piece unyielded at both ends is unyielded throughout
+        }
+        for (x0, x1) in cut(al, be, ga, lo, hi) {
             if x1 <= x0 || f(0.5 * (x0 + x1)) <= 0.0 {
                 continue;
             }
             // two-point Gauss–Legendre: exact for polynomials of degree ≤ 3
             let (m, h) = (0.5 * (x0 + x1), 0.5 * (x1 - x0));
             let d = h / 3f64.sqrt();
-            let term = |s: f64| if moment { s * f(s) } else { f(s) };
-            total += h * (term(m - d) + term(m + d));
+            let (s0, s1) = (m - d, m + d);
+            t.value += h * (f(s0) + f(s1));
+            t.moment += h * (s0 * f(s0) + s1 * f(s1));
+            t.slope += h * (s0 * s0 + s1 * s1);
         }
     }
-    total
+    t
+}
+
+/// ∫ₐᵇ sᵏ (G s − τ0(s))₊ ds over the pieces, k = 0 or 1; exact.
+fn positive_integral(p: &YieldProfile, g: f64, a: f64, b: f64, moment: bool) -> f64 {
+    let t = yielded_integrals(p, g, a, b);
+    if moment { t.moment } else { t.value }
 }
 
 /// Zone of a point across the gap.
@@ -262,16 +243,9 @@ pub struct ProfilePoint {
 impl Slit {
     /// Checks the geometry; names the bad field.
     pub fn validate(&self) -> Result<()> {
-        for (name, v) in [
-            ("gap", self.gap),
-            ("width", self.width),
-            ("length", self.length),
-            ("viscosity", self.viscosity),
-        ] {
+        for (name, v) in [("gap", self.gap), ("width", self.width), ("length", self.length), ("viscosity", self.viscosity)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::Usage(format!(
-                    "--{name} must be a positive finite number (SI units), got {v}"
-                )));
+                return Err(Error::Usage(format!("--{name} must be a positive finite number (SI units), got {v}")));
             }
         }
         Ok(())
@@ -336,9 +310,7 @@ impl Slit {
     /// to round-off. Q = 0 gives the onset pressure drop.
     pub fn pressure_drop(&self, profile: &YieldProfile, q: f64) -> Result<f64> {
         if !(q.is_finite() && q >= 0.0) {
-            return Err(Error::Usage(format!(
-                "--flow-rate must be a finite number ≥ 0 m³/s, got {q}"
-            )));
+            return Err(Error::Usage(format!("--flow-rate must be a finite number ≥ 0 m³/s, got {q}")));
         }
         let onset = self.onset_pressure_drop(profile);
         if q == 0.0 {
@@ -349,14 +321,16 @@ impl Slit {
         }
         // Q(G) ≥ Q_Buckingham(G, τmax) ≥ (w h³/12μ)(G − 3τmax/h): an upper bracket
         let tmax = profile.max_on(self.half());
-        let hi = (12.0 * self.viscosity * q / (self.width * self.gap.powi(3))
-            + 3.0 * tmax / self.gap)
-            * self.length;
-        Ok(monotone_root(
-            |dp| self.flow_rate(profile, dp) - q,
-            onset,
-            hi.max(onset),
-        ))
+        let hi = (12.0 * self.viscosity * q / (self.width * self.gap.powi(3)) + 3.0 * tmax / self.gap) * self.length;
+        // Q is convex in Δp (∂Q/∂G = (2w/μ)∫_{yielded} s² ds grows with the yielded set), so
+        // Newton from the upper end descends monotonically onto the root
+        let scale = 2.0 * self.width / self.viscosity;
+        let half = self.half();
+        let f = |dp: f64| {
+            let t = yielded_integrals(profile, dp / self.length, 0.0, half);
+            (scale * t.moment - q, scale * t.slope / self.length)
+        };
+        Ok(convex_root(f, onset, hi.max(onset)))
     }
 
     /// Buckingham–Reiner Δp(Q): with q̂ = 6μQ/(w h² τ0) the cubic φ³ − (3 + 2q̂)φ + 2 = 0 has
@@ -385,13 +359,10 @@ impl Slit {
         let mut yielded = 0.0;
         for p in profile.on(half) {
             let (al, be, ga) = (-p.c[2], g - p.c[1], -p.c[0]);
-            let mut cuts = vec![p.a];
-            cuts.extend(roots_in(al, be, ga, p.a, p.b));
-            cuts.push(p.b);
-            for w in cuts.windows(2) {
-                let m = 0.5 * (w[0] + w[1]);
+            for (x0, x1) in cut(al, be, ga, p.a, p.b) {
+                let m = 0.5 * (x0 + x1);
                 if ga + m * (be + m * al) > 0.0 {
-                    yielded += w[1] - w[0];
+                    yielded += x1 - x0;
                 }
             }
         }
@@ -415,14 +386,43 @@ impl Slit {
                 } else {
                     Zone::Stagnant
                 };
-                ProfilePoint {
-                    s_m: s,
-                    u_m_s: u,
-                    zone,
-                }
+                ProfilePoint { s_m: s, u_m_s: u, zone }
             })
             .collect()
     }
+}
+
+/// Root of an increasing convex function on [lo, hi] with f(lo) ≤ 0 ≤ f(hi), given f and
+/// f′: Newton from `hi` (tangents of a convex function cross zero at or right of the root,
+/// so every iterate is an upper bracket), bisection whenever a step would leave the bracket
+/// or round-off breaks the ordering, stopping at a step below 2 ulp. Quadratic convergence
+/// at a simple root, linear (still bounded by the cap) where f′ vanishes at the root.
+pub fn convex_root(f: impl Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64) -> f64 {
+    let (mut x, (mut fx, mut dfx)) = (hi, f(hi));
+    if fx <= 0.0 {
+        return hi;
+    }
+    for _ in 0..400 {
+        let newton = x - fx / dfx;
+        if newton.is_finite() && (newton - x).abs() <= 2.0 * f64::EPSILON * x.abs() {
+            return newton.clamp(lo, hi);
+        }
+        let next = if newton.is_finite() && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if next <= lo || next >= hi {
+            return x; // the bracket holds no float between its ends
+        }
+        x = next;
+        (fx, dfx) = f(x);
+        if fx == 0.0 {
+            return x;
+        }
+        if fx < 0.0 {
+            lo = x;
+        } else {
+            hi = x;
+        }
+    }
+    x
 }
 
 /// Root of an increasing function f on [lo, hi] with f(lo) ≤ 0 ≤ f(hi), to the last bit:
@@ -478,12 +478,7 @@ mod tests {
     use super::*;
 
     fn slit() -> Slit {
-        Slit {
-            gap: 1e-3,
-            width: 3e-3,
-            length: 20e-3,
-            viscosity: 0.1,
-        }
+        Slit { gap: 1e-3, width: 3e-3, length: 20e-3, viscosity: 0.1 }
     }
 
     #[test]

@@ -36,10 +36,7 @@ impl<'m> PointLocator<'m> {
     pub fn new(mesh: &'m Mesh, block: &'m ElementBlock) -> Self {
         let n = block.len().max(1);
         let bb = mesh.bounding_box();
-        let (w, h) = (
-            (bb.max[0] - bb.min[0]).max(f64::MIN_POSITIVE),
-            (bb.max[1] - bb.min[1]).max(f64::MIN_POSITIVE),
-        );
+        let (w, h) = ((bb.max[0] - bb.min[0]).max(f64::MIN_POSITIVE), (bb.max[1] - bb.min[1]).max(f64::MIN_POSITIVE));
         // about one triangle per cell, cells as square as the box allows
         let nx = ((n as f64 * w / h).sqrt().ceil() as usize).clamp(1, 4096);
         let ny = (n.div_ceil(nx)).clamp(1, 4096);
@@ -53,18 +50,8 @@ impl<'m> PointLocator<'m> {
         let boxes: Vec<[usize; 4]> = (0..block.len())
             .map(|e| {
                 let c = corners(mesh, block, e);
-                let (x0, x1) = range(
-                    c[0][0].min(c[1][0]).min(c[2][0]),
-                    c[0][0].max(c[1][0]).max(c[2][0]),
-                    0,
-                    nx,
-                );
-                let (y0, y1) = range(
-                    c[0][1].min(c[1][1]).min(c[2][1]),
-                    c[0][1].max(c[1][1]).max(c[2][1]),
-                    1,
-                    ny,
-                );
+                let (x0, x1) = range(c[0][0].min(c[1][0]).min(c[2][0]), c[0][0].max(c[1][0]).max(c[2][0]), 0, nx);
+                let (y0, y1) = range(c[0][1].min(c[1][1]).min(c[2][1]), c[0][1].max(c[1][1]).max(c[2][1]), 1, ny);
                 [x0, x1, y0, y1]
             })
             .collect();
@@ -90,16 +77,7 @@ impl<'m> PointLocator<'m> {
                 }
             }
         }
-        PointLocator {
-            mesh,
-            block,
-            origin,
-            cell,
-            dims: [nx, ny],
-            start: count,
-            items,
-            tol: 1048576.0 * f64::EPSILON,
-        }
+        PointLocator { mesh, block, origin, cell, dims: [nx, ny], start: count, items, tol: 1048576.0 * f64::EPSILON }
     }
 
     /// The triangle holding `p` (x, y in metres), or `None` outside the mesh. Where `p` lies
@@ -109,33 +87,20 @@ impl<'m> PointLocator<'m> {
         let j = ((p[1] - self.origin[1]) / self.cell[1]).floor();
         // allow a point on the far boundary of the box
         let fix = |v: f64, d: usize| -> Option<usize> {
-            if v < -1.0 || v > d as f64 || v.is_nan() {
-                None
-            } else {
-                Some((v.max(0.0) as usize).min(d - 1))
-            }
+            if v < -1.0 || v > d as f64 || v.is_nan() { None } else { Some((v.max(0.0) as usize).min(d - 1)) }
         };
         let (i, j) = (fix(i, self.dims[0])?, fix(j, self.dims[1])?);
         let c = j * self.dims[0] + i;
-        self.items[self.start[c] as usize..self.start[c + 1] as usize]
-            .iter()
-            .find_map(|&e| {
-                let l = barycentric(corners(self.mesh, self.block, e as usize), p);
-                (l[0].min(l[1]).min(l[2]) >= -self.tol).then_some(Located {
-                    element: e as usize,
-                    barycentric: l,
-                })
-            })
+        self.items[self.start[c] as usize..self.start[c + 1] as usize].iter().find_map(|&e| {
+            let l = barycentric(corners(self.mesh, self.block, e as usize), p);
+            (l[0].min(l[1]).min(l[2]) >= -self.tol).then_some(Located { element: e as usize, barycentric: l })
+        })
     }
 }
 
 fn corners(mesh: &Mesh, block: &ElementBlock, e: usize) -> [[f64; 3]; 3] {
     let n = block.element(e);
-    [
-        mesh.nodes[n[0] as usize],
-        mesh.nodes[n[1] as usize],
-        mesh.nodes[n[2] as usize],
-    ]
+    [mesh.nodes[n[0] as usize], mesh.nodes[n[1] as usize], mesh.nodes[n[2] as usize]]
 }
 
 /// Barycentric coordinates of `p` in triangle `t` (xy plane).

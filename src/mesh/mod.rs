@@ -46,14 +46,8 @@ pub enum ElementKind {
 
 impl ElementKind {
     /// All kinds, in the order blocks are stored.
-    pub const ALL: [ElementKind; 6] = [
-        ElementKind::Point,
-        ElementKind::Line2,
-        ElementKind::Line3,
-        ElementKind::Tri3,
-        ElementKind::Tri6,
-        ElementKind::Quad4,
-    ];
+    pub const ALL: [ElementKind; 6] =
+        [ElementKind::Point, ElementKind::Line2, ElementKind::Line3, ElementKind::Tri3, ElementKind::Tri6, ElementKind::Quad4];
 
     /// The kind of a gmsh element type number, `Err` with a name for types that exist in
     /// gmsh but that mrbench does not read, `Ok(None)` for numbers gmsh does not define.
@@ -156,13 +150,7 @@ pub struct ElementBlock {
 
 impl ElementBlock {
     fn new(kind: ElementKind) -> Self {
-        ElementBlock {
-            kind,
-            tags: Vec::new(),
-            physical: Vec::new(),
-            entity: Vec::new(),
-            connectivity: Vec::new(),
-        }
+        ElementBlock { kind, tags: Vec::new(), physical: Vec::new(), entity: Vec::new(), connectivity: Vec::new() }
     }
 
     /// Number of elements.
@@ -261,10 +249,7 @@ impl Mesh {
     /// The physical group a scene refers to, or `None`.
     pub fn group(&self, r: &GroupRef) -> Option<&PhysicalGroup> {
         match r {
-            GroupRef::Name(n) => self
-                .groups
-                .iter()
-                .find(|g| g.name.as_deref() == Some(n.as_str())),
+            GroupRef::Name(n) => self.groups.iter().find(|g| g.name.as_deref() == Some(n.as_str())),
             GroupRef::Tag(t) => self.groups.iter().find(|g| g.tag == *t),
         }
     }
@@ -299,13 +284,7 @@ impl Mesh {
                         }
                     }
                 }
-                GroupSummary {
-                    name: g.name.clone(),
-                    tag: g.tag,
-                    dim: g.dim,
-                    elements,
-                    measure,
-                }
+                GroupSummary { name: g.name.clone(), tag: g.tag, dim: g.dim, elements, measure }
             })
             .collect()
     }
@@ -313,10 +292,7 @@ impl Mesh {
     /// Bounding box of all nodes (zeros for an empty mesh).
     pub fn bounding_box(&self) -> BoundingBox {
         if self.nodes.is_empty() {
-            return BoundingBox {
-                min: [0.0; 3],
-                max: [0.0; 3],
-            };
+            return BoundingBox { min: [0.0; 3], max: [0.0; 3] };
         }
         let mut min = [f64::INFINITY; 3];
         let mut max = [f64::NEG_INFINITY; 3];
@@ -332,11 +308,8 @@ impl Mesh {
     /// The triangle block (3- or 6-node) used by the 2D solvers, or an error naming what
     /// the mesh has instead.
     pub fn triangles(&self) -> Result<&ElementBlock, String> {
-        let tri: Vec<&ElementBlock> = self
-            .blocks
-            .iter()
-            .filter(|b| matches!(b.kind, ElementKind::Tri3 | ElementKind::Tri6))
-            .collect();
+        let tri: Vec<&ElementBlock> =
+            self.blocks.iter().filter(|b| matches!(b.kind, ElementKind::Tri3 | ElementKind::Tri6)).collect();
         match tri.as_slice() {
             [one] => Ok(one),
             [] if self.block(ElementKind::Quad4).is_some() => {
@@ -383,10 +356,7 @@ pub struct MeshDiff {
 impl Mesh {
     /// Compares node by node and element by element (same order).
     pub fn diff(&self, other: &Mesh) -> MeshDiff {
-        let mut d = MeshDiff {
-            count_mismatches: self.nodes.len().abs_diff(other.nodes.len()),
-            ..Default::default()
-        };
+        let mut d = MeshDiff { count_mismatches: self.nodes.len().abs_diff(other.nodes.len()), ..Default::default() };
         for (a, b) in self.nodes.iter().zip(&other.nodes) {
             for k in 0..3 {
                 d.max_coordinate_difference = d.max_coordinate_difference.max((a[k] - b[k]).abs());
@@ -406,25 +376,14 @@ impl Mesh {
                 }
             }
         }
-        d.group_mismatches = self
-            .groups
-            .iter()
-            .filter(|g| !other.groups.contains(g))
-            .count()
-            + other
-                .groups
-                .iter()
-                .filter(|g| !self.groups.contains(g))
-                .count();
+        d.group_mismatches = self.groups.iter().filter(|g| !other.groups.contains(g)).count()
+            + other.groups.iter().filter(|g| !self.groups.contains(g)).count();
         d
     }
 
     /// Largest |coordinate| over all nodes, metres.
     pub fn max_abs_coordinate(&self) -> f64 {
-        self.nodes
-            .iter()
-            .flat_map(|p| p.iter())
-            .fold(0.0f64, |m, v| m.max(v.abs()))
+        self.nodes.iter().flat_map(|p| p.iter()).fold(0.0f64, |m, v| m.max(v.abs()))
     }
 }
 
@@ -471,24 +430,13 @@ impl Mesh {
         }
         let n = nodes.len();
         Mesh {
-            format: MeshFormat {
-                version: "2.2".into(),
-                binary: false,
-            },
+            format: MeshFormat { version: "2.2".into(), binary: false },
             nodes,
             node_tags: (1..=n as u64).collect(),
             blocks: vec![lines, tri],
             groups: vec![
-                PhysicalGroup {
-                    dim: 1,
-                    tag: 2,
-                    name: Some("boundary".into()),
-                },
-                PhysicalGroup {
-                    dim: 2,
-                    tag: 1,
-                    name: Some("domain".into()),
-                },
+                PhysicalGroup { dim: 1, tag: 2, name: Some("boundary".into()) },
+                PhysicalGroup { dim: 2, tag: 1, name: Some("domain".into()) },
             ],
         }
     }

@@ -24,11 +24,8 @@ impl Default for ReadOptions {
 /// (binary) where the reader stopped, and what it expected there.
 pub fn read_msh(path: &Path, opts: ReadOptions) -> Result<Mesh, MeshError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| MeshError {
-        path: name.clone(),
-        at: Location::File,
-        kind: K::Io(e.to_string()),
-    })?;
+    let bytes =
+        std::fs::read(path).map_err(|e| MeshError { path: name.clone(), at: Location::File, kind: K::Io(e.to_string()) })?;
     read_msh_bytes(&bytes, &name, opts)
 }
 
@@ -38,23 +35,10 @@ pub fn read_msh_bytes(bytes: &[u8], name: &str, opts: ReadOptions) -> Result<Mes
         return Err(MeshError {
             path: name.into(),
             at: Location::File,
-            kind: K::Invalid(format!(
-                "length_unit must be a positive finite number, got {}",
-                opts.length_unit
-            )),
+            kind: K::Invalid(format!("length_unit must be a positive finite number, got {}", opts.length_unit)),
         });
     }
-    let mut r = Reader {
-        c: Cursor {
-            buf: bytes,
-            pos: 0,
-            line: 1,
-            path: name,
-            binary: false,
-            size_t: 8,
-        },
-        ..Default::default()
-    };
+    let mut r = Reader { c: Cursor { buf: bytes, pos: 0, line: 1, path: name, binary: false, size_t: 8 }, ..Default::default() };
     r.parse()?;
     r.finish(opts)
 }
@@ -72,40 +56,21 @@ struct Cursor<'a> {
 
 impl Default for Cursor<'_> {
     fn default() -> Self {
-        Cursor {
-            buf: &[],
-            pos: 0,
-            line: 1,
-            path: "",
-            binary: false,
-            size_t: 8,
-        }
+        Cursor { buf: &[], pos: 0, line: 1, path: "", binary: false, size_t: 8 }
     }
 }
 
 impl<'a> Cursor<'a> {
     fn here(&self) -> Location {
-        if self.binary {
-            Location::Byte(self.pos)
-        } else {
-            Location::Line(self.line)
-        }
+        if self.binary { Location::Byte(self.pos) } else { Location::Line(self.line) }
     }
 
     fn err(&self, kind: K) -> MeshError {
-        MeshError {
-            path: self.path.to_string(),
-            at: self.here(),
-            kind,
-        }
+        MeshError { path: self.path.to_string(), at: self.here(), kind }
     }
 
     fn err_at(&self, at: Location, kind: K) -> MeshError {
-        MeshError {
-            path: self.path.to_string(),
-            at,
-            kind,
-        }
+        MeshError { path: self.path.to_string(), at, kind }
     }
 
     fn skip_ws(&mut self) {
@@ -141,24 +106,12 @@ impl<'a> Cursor<'a> {
         std::str::from_utf8(t)
             .ok()
             .and_then(|s| s.parse::<i64>().ok())
-            .ok_or_else(|| {
-                self.err(K::Expected {
-                    what,
-                    expected: "an integer",
-                    found: show(t),
-                })
-            })
+            .ok_or_else(|| self.err(K::Expected { what, expected: "an integer", found: show(t) }))
     }
 
     fn count(&mut self, what: &'static str) -> Result<usize, MeshError> {
         let v = self.int(what)?;
-        usize::try_from(v).map_err(|_| {
-            self.err(K::Expected {
-                what,
-                expected: "a count ≥ 0",
-                found: v.to_string(),
-            })
-        })
+        usize::try_from(v).map_err(|_| self.err(K::Expected { what, expected: "a count ≥ 0", found: v.to_string() }))
     }
 
     fn float(&mut self, what: &'static str) -> Result<f64, MeshError> {
@@ -166,13 +119,7 @@ impl<'a> Cursor<'a> {
         std::str::from_utf8(t)
             .ok()
             .and_then(|s| s.parse::<f64>().ok())
-            .ok_or_else(|| {
-                self.err(K::Expected {
-                    what,
-                    expected: "a number",
-                    found: show(t),
-                })
-            })
+            .ok_or_else(|| self.err(K::Expected { what, expected: "a number", found: show(t) }))
     }
 
     /// The next token must be `word` (a section end marker, usually).
@@ -183,20 +130,8 @@ impl<'a> Cursor<'a> {
         };
         match self.try_token() {
             Some(t) if t == word.as_bytes() => Ok(()),
-            Some(t) => Err(self.err_at(
-                at,
-                K::MissingEnd {
-                    marker: word,
-                    found: show(t),
-                },
-            )),
-            None => Err(self.err_at(
-                at,
-                K::MissingEnd {
-                    marker: word,
-                    found: "end of file".into(),
-                },
-            )),
+            Some(t) => Err(self.err_at(at, K::MissingEnd { marker: word, found: show(t) })),
+            None => Err(self.err_at(at, K::MissingEnd { marker: word, found: "end of file".into() })),
         }
     }
 
@@ -205,17 +140,10 @@ impl<'a> Cursor<'a> {
         self.skip_ws();
         if self.buf.get(self.pos) != Some(&b'"') {
             let t = self.token(what)?;
-            return Err(self.err(K::Expected {
-                what,
-                expected: "a double-quoted name",
-                found: show(t),
-            }));
+            return Err(self.err(K::Expected { what, expected: "a double-quoted name", found: show(t) }));
         }
         let start = self.pos + 1;
-        let Some(len) = self.buf[start..]
-            .iter()
-            .position(|&b| b == b'"' || b == b'\n')
-        else {
+        let Some(len) = self.buf[start..].iter().position(|&b| b == b'"' || b == b'\n') else {
             return Err(self.err(K::Truncated(what)));
         };
         if self.buf[start + len] != b'"' {
@@ -258,27 +186,13 @@ impl<'a> Cursor<'a> {
         if self.binary {
             let at = self.here();
             let v = self.bin_size(what)?;
-            usize::try_from(v)
-                .ok()
-                .filter(|&v| v <= self.buf.len())
-                .ok_or_else(|| {
-                    self.err_at(
-                        at,
-                        K::Expected {
-                            what,
-                            expected: "a count no larger than the file",
-                            found: v.to_string(),
-                        },
-                    )
-                })
+            usize::try_from(v).ok().filter(|&v| v <= self.buf.len()).ok_or_else(|| {
+                self.err_at(at, K::Expected { what, expected: "a count no larger than the file", found: v.to_string() })
+            })
         } else {
             let v = self.count(what)?;
             if v > self.buf.len() {
-                return Err(self.err(K::Expected {
-                    what,
-                    expected: "a count no larger than the file",
-                    found: v.to_string(),
-                }));
+                return Err(self.err(K::Expected { what, expected: "a count no larger than the file", found: v.to_string() }));
             }
             Ok(v)
         }
@@ -286,11 +200,7 @@ impl<'a> Cursor<'a> {
 
     /// An int (MSH 4.1 entity dims, tags, types): binary or ASCII.
     fn int4(&mut self, what: &'static str) -> Result<i64, MeshError> {
-        if self.binary {
-            self.bin_i32(what).map(i64::from)
-        } else {
-            self.int(what)
-        }
+        if self.binary { self.bin_i32(what).map(i64::from) } else { self.int(what) }
     }
 
     fn tag_size(&mut self, what: &'static str) -> Result<u64, MeshError> {
@@ -300,25 +210,12 @@ impl<'a> Cursor<'a> {
             self.skip_ws();
             let at = self.here();
             let v = self.int(what)?;
-            u64::try_from(v).map_err(|_| {
-                self.err_at(
-                    at,
-                    K::Expected {
-                        what,
-                        expected: "a tag ≥ 0",
-                        found: v.to_string(),
-                    },
-                )
-            })
+            u64::try_from(v).map_err(|_| self.err_at(at, K::Expected { what, expected: "a tag ≥ 0", found: v.to_string() }))
         }
     }
 
     fn f64_any(&mut self, what: &'static str) -> Result<f64, MeshError> {
-        if self.binary {
-            self.bin_f64(what)
-        } else {
-            self.float(what)
-        }
+        if self.binary { self.bin_f64(what) } else { self.float(what) }
     }
 }
 
@@ -353,12 +250,8 @@ impl NodeIndex {
                 v[t] = index;
                 return true;
             }
-            let map: HashMap<u64, u32> = v
-                .iter()
-                .enumerate()
-                .filter(|(_, i)| **i != u32::MAX)
-                .map(|(t, i)| (t as u64, *i))
-                .collect();
+            let map: HashMap<u64, u32> =
+                v.iter().enumerate().filter(|(_, i)| **i != u32::MAX).map(|(t, i)| (t as u64, *i)).collect();
             *self = NodeIndex::Sparse(map);
         }
         match self {
@@ -406,14 +299,7 @@ impl<'a> Reader<'a> {
                 self.c.pos += 1;
             }
             if self.version.is_none() && tok != b"$MeshFormat" {
-                return Err(self.c.err_at(
-                    at,
-                    K::Expected {
-                        what: "file header",
-                        expected: "$MeshFormat",
-                        found: show(tok),
-                    },
-                ));
+                return Err(self.c.err_at(at, K::Expected { what: "file header", expected: "$MeshFormat", found: show(tok) }));
             }
             match tok {
                 b"$MeshFormat" => self.mesh_format()?,
@@ -427,21 +313,13 @@ impl<'a> Reader<'a> {
                 t => {
                     return Err(self.c.err_at(
                         at,
-                        K::Expected {
-                            what: "section",
-                            expected: "a section header such as $Nodes",
-                            found: show(t),
-                        },
+                        K::Expected { what: "section", expected: "a section header such as $Nodes", found: show(t) },
                     ));
                 }
             }
         }
         if self.version.is_none() {
-            return Err(self.c.err(K::Expected {
-                what: "file header",
-                expected: "$MeshFormat",
-                found: "an empty file".into(),
-            }));
+            return Err(self.c.err(K::Expected { what: "file header", expected: "$MeshFormat", found: "an empty file".into() }));
         }
         if !self.seen_nodes {
             return Err(self.c.err(K::MissingSection("$Nodes")));
@@ -471,11 +349,7 @@ impl<'a> Reader<'a> {
             }));
         }
         if version == "4.1" && !(data_size == 4 || data_size == 8) {
-            return Err(self.c.err(K::Expected {
-                what: "data size",
-                expected: "4 or 8",
-                found: data_size.to_string(),
-            }));
+            return Err(self.c.err(K::Expected { what: "data size", expected: "4 or 8", found: data_size.to_string() }));
         }
         self.c.size_t = data_size as usize;
         self.version = Some(version.into());
@@ -488,9 +362,7 @@ impl<'a> Reader<'a> {
             self.c.binary = true;
             let one = self.c.bytes(4, "byte-order check")?;
             if one != 1i32.to_le_bytes() {
-                return Err(self.c.err(K::Invalid(
-                    "binary mesh is not little-endian (byte-order check is not 1)".into(),
-                )));
+                return Err(self.c.err(K::Invalid("binary mesh is not little-endian (byte-order check is not 1)".into())));
             }
         }
         self.c.expect("$EndMeshFormat")
@@ -508,13 +380,7 @@ impl<'a> Reader<'a> {
                 self.c.pos += off + end.len();
                 Ok(())
             }
-            None => Err(self.c.err_at(
-                at,
-                K::MissingEnd {
-                    marker: "$End… for this section",
-                    found: "end of file".into(),
-                },
-            )),
+            None => Err(self.c.err_at(at, K::MissingEnd { marker: "$End… for this section", found: "end of file".into() })),
         }
     }
 
@@ -525,14 +391,9 @@ impl<'a> Reader<'a> {
             let at = self.c.here();
             let dim = self.c.int("physical dimension")?;
             if !(0..=3).contains(&dim) {
-                return Err(self.c.err_at(
-                    at,
-                    K::Expected {
-                        what: "physical dimension",
-                        expected: "0, 1, 2 or 3",
-                        found: dim.to_string(),
-                    },
-                ));
+                return Err(self
+                    .c
+                    .err_at(at, K::Expected { what: "physical dimension", expected: "0, 1, 2 or 3", found: dim.to_string() }));
             }
             let tag = self.c.int("physical tag")? as i32;
             let name = self.c.quoted("physical name")?;
@@ -572,27 +433,12 @@ impl<'a> Reader<'a> {
         self.c.expect("$EndEntities")
     }
 
-    fn push_node(
-        &mut self,
-        tag: u64,
-        xyz: [f64; 3],
-        at: Location,
-        expected: usize,
-    ) -> Result<(), MeshError> {
+    fn push_node(&mut self, tag: u64, xyz: [f64; 3], at: Location, expected: usize) -> Result<(), MeshError> {
         if let Some(k) = xyz.iter().position(|v| !v.is_finite()) {
-            return Err(self.c.err_at(
-                at,
-                K::NonFinite {
-                    node: tag,
-                    axis: ["x", "y", "z"][k],
-                    value: xyz[k],
-                },
-            ));
+            return Err(self.c.err_at(at, K::NonFinite { node: tag, axis: ["x", "y", "z"][k], value: xyz[k] }));
         }
         let idx = self.nodes.len() as u32;
-        let index = self
-            .index
-            .get_or_insert_with(|| NodeIndex::with_capacity(expected));
+        let index = self.index.get_or_insert_with(|| NodeIndex::with_capacity(expected));
         if !index.insert(tag, idx, expected) {
             return Err(self.c.err_at(at, K::DuplicateNode(tag)));
         }
@@ -623,31 +469,16 @@ impl<'a> Reader<'a> {
             if self.c.binary {
                 let at = self.c.here();
                 let tag = self.c.bin_i32("node tag")?;
-                let xyz = [
-                    self.c.bin_f64("node x")?,
-                    self.c.bin_f64("node y")?,
-                    self.c.bin_f64("node z")?,
-                ];
+                let xyz = [self.c.bin_f64("node x")?, self.c.bin_f64("node y")?, self.c.bin_f64("node z")?];
                 let tag = u64::try_from(tag).map_err(|_| {
-                    self.c.err_at(
-                        at,
-                        K::Expected {
-                            what: "node tag",
-                            expected: "a tag ≥ 0",
-                            found: tag.to_string(),
-                        },
-                    )
+                    self.c.err_at(at, K::Expected { what: "node tag", expected: "a tag ≥ 0", found: tag.to_string() })
                 })?;
                 self.push_node(tag, xyz, at, n)?;
             } else {
                 self.c.skip_ws();
                 let at = self.c.here();
                 let tag = self.c.tag_size("node tag")?;
-                let xyz = [
-                    self.c.float("node x")?,
-                    self.c.float("node y")?,
-                    self.c.float("node z")?,
-                ];
+                let xyz = [self.c.float("node x")?, self.c.float("node y")?, self.c.float("node z")?];
                 self.push_node(tag, xyz, at, n)?;
             }
         }
@@ -671,11 +502,7 @@ impl<'a> Reader<'a> {
             self.c.int4("entity tag")?;
             let parametric = self.c.int4("parametric flag")?;
             let m = self.c.size("number of nodes in block")?;
-            let extra = if parametric != 0 {
-                dim.clamp(0, 3) as usize
-            } else {
-                0
-            };
+            let extra = if parametric != 0 { dim.clamp(0, 3) as usize } else { 0 };
             tags.clear();
             for _ in 0..m {
                 tags.push(self.c.tag_size("node tag")?);
@@ -683,11 +510,7 @@ impl<'a> Reader<'a> {
             for &tag in &tags {
                 self.c.skip_ws_if_ascii();
                 let at = self.c.here();
-                let xyz = [
-                    self.c.f64_any("node x")?,
-                    self.c.f64_any("node y")?,
-                    self.c.f64_any("node z")?,
-                ];
+                let xyz = [self.c.f64_any("node x")?, self.c.f64_any("node y")?, self.c.f64_any("node z")?];
                 for _ in 0..extra {
                     self.c.f64_any("parametric coordinate")?;
                 }
@@ -695,10 +518,7 @@ impl<'a> Reader<'a> {
             }
         }
         if self.nodes.len() != n {
-            return Err(self.c.err(K::Invalid(format!(
-                "$Nodes header says {n} nodes, its blocks hold {}",
-                self.nodes.len()
-            ))));
+            return Err(self.c.err(K::Invalid(format!("$Nodes header says {n} nodes, its blocks hold {}", self.nodes.len()))));
         }
         self.c.expect("$EndNodes")
     }
@@ -707,15 +527,7 @@ impl<'a> Reader<'a> {
         self.index
             .as_ref()
             .and_then(|m| u64::try_from(node).ok().and_then(|t| m.get(t)))
-            .ok_or_else(|| {
-                self.c.err_at(
-                    at,
-                    K::NodeOutOfRange {
-                        element: elem,
-                        node,
-                    },
-                )
-            })
+            .ok_or_else(|| self.c.err_at(at, K::NodeOutOfRange { element: elem, node }))
     }
 
     fn kind_of(&self, code: i64, at: Location) -> Result<ElementKind, MeshError> {
@@ -726,18 +538,8 @@ impl<'a> Reader<'a> {
         }
     }
 
-    fn push_element(
-        &mut self,
-        kind: ElementKind,
-        tag: u64,
-        physical: i32,
-        entity: i32,
-        nodes: &[u32],
-    ) {
-        let b = self
-            .blocks
-            .entry(kind)
-            .or_insert_with(|| ElementBlock::new(kind));
+    fn push_element(&mut self, kind: ElementKind, tag: u64, physical: i32, entity: i32, nodes: &[u32]) {
+        let b = self.blocks.entry(kind).or_insert_with(|| ElementBlock::new(kind));
         b.tags.push(tag);
         b.physical.push(physical);
         b.entity.push(entity);
@@ -770,12 +572,9 @@ impl<'a> Reader<'a> {
                 let ntags = self.c.bin_i32("number of element tags")?;
                 let kind = self.kind_of(code, at)?;
                 if follow < 0 || ntags < 0 || read + follow as usize > n {
-                    return Err(self.c.err_at(
-                        at,
-                        K::Invalid(format!(
-                            "bad element block header ({follow} elements, {ntags} tags)"
-                        )),
-                    ));
+                    return Err(self
+                        .c
+                        .err_at(at, K::Invalid(format!("bad element block header ({follow} elements, {ntags} tags)"))));
                 }
                 for _ in 0..follow {
                     let at = self.c.here();
@@ -842,12 +641,7 @@ impl<'a> Reader<'a> {
             let m = self.c.size("number of elements in block")?;
             let kind = self.kind_of(code, at)?;
             if dim != kind.dim() as i64 {
-                return Err(self.c.err_at(
-                    at,
-                    K::Invalid(format!(
-                        "element block of dimension {dim} holds {kind} elements"
-                    )),
-                ));
+                return Err(self.c.err_at(at, K::Invalid(format!("element block of dimension {dim} holds {kind} elements"))));
             }
             let phys: Vec<i32> = match self.entities.get(&(kind.dim(), entity)) {
                 Some(p) if !p.is_empty() => p.iter().map(|t| t.abs()).collect(),
@@ -869,9 +663,7 @@ impl<'a> Reader<'a> {
             total += m;
         }
         if total != n {
-            return Err(self.c.err(K::Invalid(format!(
-                "$Elements header says {n} elements, its blocks hold {total}"
-            ))));
+            return Err(self.c.err(K::Invalid(format!("$Elements header says {n} elements, its blocks hold {total}"))));
         }
         self.c.expect("$EndElements")
     }
@@ -890,38 +682,17 @@ impl<'a> Reader<'a> {
         }
         for ((dim, tag), (name, at)) in &self.names {
             if !present.contains(&(*dim, *tag)) {
-                return Err(self.c.err_at(
-                    *at,
-                    K::UnusedPhysicalName {
-                        dim: *dim,
-                        tag: *tag,
-                        name: name.clone(),
-                    },
-                ));
+                return Err(self.c.err_at(*at, K::UnusedPhysicalName { dim: *dim, tag: *tag, name: name.clone() }));
             }
         }
         let groups = present
             .into_iter()
-            .map(|(dim, tag)| PhysicalGroup {
-                dim,
-                tag,
-                name: self.names.get(&(dim, tag)).map(|(n, _)| n.clone()),
-            })
+            .map(|(dim, tag)| PhysicalGroup { dim, tag, name: self.names.get(&(dim, tag)).map(|(n, _)| n.clone()) })
             .collect();
         let s = opts.length_unit;
-        let nodes = if s == 1.0 {
-            self.nodes
-        } else {
-            self.nodes
-                .into_iter()
-                .map(|p| [p[0] * s, p[1] * s, p[2] * s])
-                .collect()
-        };
+        let nodes = if s == 1.0 { self.nodes } else { self.nodes.into_iter().map(|p| [p[0] * s, p[1] * s, p[2] * s]).collect() };
         Ok(Mesh {
-            format: MeshFormat {
-                version: self.version.unwrap_or_default(),
-                binary: self.c.binary,
-            },
+            format: MeshFormat { version: self.version.unwrap_or_default(), binary: self.c.binary },
             nodes,
             node_tags: self.node_tags,
             blocks: self.blocks.into_values().collect(),
@@ -958,16 +729,8 @@ $Elements\n1 2 1 2\n2 7 2 2\n1 10 20 30\n2 10 30 40\n$EndElements\n";
         assert_eq!(t.len(), 4);
         assert_eq!(t.physical, vec![1, 2, 1, 2]);
         assert_eq!(m.groups.len(), 2);
-        assert_eq!(
-            m.groups[1].name.as_deref(),
-            Some("b c"),
-            "names may hold spaces"
-        );
-        assert_eq!(
-            m.node_tags,
-            vec![10, 20, 30, 40],
-            "sparse tags map to dense indices"
-        );
+        assert_eq!(m.groups[1].name.as_deref(), Some("b c"), "names may hold spaces");
+        assert_eq!(m.node_tags, vec![10, 20, 30, 40], "sparse tags map to dense indices");
         let s = m.group_summaries();
         assert!((s[0].measure - 1.0).abs() < 1e-15 && (s[1].measure - 1.0).abs() < 1e-15);
     }
@@ -982,24 +745,16 @@ $Elements\n1 2 1 2\n2 7 2 2\n1 10 20 30\n2 10 30 40\n$EndElements\n";
     #[test]
     fn unknown_sections_are_skipped_and_lines_still_counted() {
         // three comment lines before $Nodes move element 2 from line 29 to line 32
-        let s = V41.replace(
-            "$Nodes\n",
-            "$Comments\nanything $Nodes here\n$EndComments\n$Nodes\n",
-        );
+        let s = V41.replace("$Nodes\n", "$Comments\nanything $Nodes here\n$EndComments\n$Nodes\n");
         assert!(read(&s).is_ok());
         let broken = s.replace("10 30 40", "10 30 41");
         let e = read(&broken).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "t.msh:32: element 2 refers to node 41, which $Nodes does not define"
-        );
+        assert_eq!(e.to_string(), "t.msh:32: element 2 refers to node 41, which $Nodes does not define");
     }
 
     #[test]
     fn elements_without_physical_group_have_tag_zero_and_no_region() {
-        let s = V41
-            .replace("7 0 0 0 1 1 0 2 1 -2 0", "7 0 0 0 1 1 0 0 0")
-            .replace("2\n2 1 \"a\"\n2 2 \"b c\"\n", "0\n");
+        let s = V41.replace("7 0 0 0 1 1 0 2 1 -2 0", "7 0 0 0 1 1 0 0 0").replace("2\n2 1 \"a\"\n2 2 \"b c\"\n", "0\n");
         let m = read(&s).unwrap();
         assert_eq!(m.block(ElementKind::Tri3).unwrap().physical, vec![0, 0]);
         assert!(m.groups.is_empty());
@@ -1007,10 +762,7 @@ $Elements\n1 2 1 2\n2 7 2 2\n1 10 20 30\n2 10 30 40\n$EndElements\n";
 
     #[test]
     fn quads_are_read() {
-        let s = V41.replace(
-            "1 2 1 2\n2 7 2 2\n1 10 20 30\n2 10 30 40\n",
-            "1 1 1 1\n2 7 3 1\n1 10 20 30 40\n",
-        );
+        let s = V41.replace("1 2 1 2\n2 7 2 2\n1 10 20 30\n2 10 30 40\n", "1 1 1 1\n2 7 3 1\n1 10 20 30 40\n");
         let m = read(&s).unwrap();
         assert_eq!(m.block(ElementKind::Quad4).unwrap().len(), 2);
         assert!(m.triangles().unwrap_err().contains("quadrangles"));

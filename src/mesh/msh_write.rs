@@ -39,13 +39,7 @@ fn write_msh22_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::
     if !named.is_empty() {
         writeln!(w, "$PhysicalNames\n{}", named.len())?;
         for g in named {
-            writeln!(
-                w,
-                "{} {} \"{}\"",
-                g.dim,
-                g.tag,
-                g.name.as_deref().unwrap_or("")
-            )?;
+            writeln!(w, "{} {} \"{}\"", g.dim, g.tag, g.name.as_deref().unwrap_or(""))?;
         }
         writeln!(w, "$EndPhysicalNames")?;
     }
@@ -64,13 +58,7 @@ fn write_msh22_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::
             if b.kind.dim() == 2 {
                 surface_tags.push(tag);
             }
-            write!(
-                w,
-                "{tag} {} 2 {} {}",
-                b.kind.gmsh_code(),
-                b.physical[e],
-                b.entity[e]
-            )?;
+            write!(w, "{tag} {} 2 {} {}", b.kind.gmsh_code(), b.physical[e], b.entity[e])?;
             for &n in b.element(e) {
                 write!(w, " {}", n + 1)?;
             }
@@ -92,12 +80,7 @@ fn write_msh22_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::
                 entities.len()
             )));
         }
-        writeln!(
-            w,
-            "${section}\n1\n\"{}\"\n1\n0.0\n3\n0\n{c}\n{}",
-            v.name,
-            entities.len()
-        )?;
+        writeln!(w, "${section}\n1\n\"{}\"\n1\n0.0\n3\n0\n{c}\n{}", v.name, entities.len())?;
         for (k, t) in entities.iter().enumerate() {
             write!(w, "{t}")?;
             for x in &v.values[k * c..(k + 1) * c] {

@@ -27,37 +27,21 @@ fn write_vtu_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::io
     let blocks: Vec<_> = mesh.blocks.iter().filter(|b| b.kind.dim() == 2).collect();
     let ncells: usize = blocks.iter().map(|b| b.len()).sum();
     writeln!(w, r#"<?xml version="1.0"?>"#)?;
-    writeln!(
-        w,
-        r#"<VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">"#
-    )?;
-    writeln!(
-        w,
-        "<UnstructuredGrid>\n<Piece NumberOfPoints=\"{}\" NumberOfCells=\"{ncells}\">",
-        mesh.nodes.len()
-    )?;
-    writeln!(
-        w,
-        r#"<Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">"#
-    )?;
+    writeln!(w, r#"<VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">"#)?;
+    writeln!(w, "<UnstructuredGrid>\n<Piece NumberOfPoints=\"{}\" NumberOfCells=\"{ncells}\">", mesh.nodes.len())?;
+    writeln!(w, r#"<Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">"#)?;
     for p in &mesh.nodes {
         writeln!(w, "{:e} {:e} {:e}", p[0], p[1], p[2])?;
     }
     writeln!(w, "</DataArray></Points>\n<Cells>")?;
-    writeln!(
-        w,
-        r#"<DataArray type="Int64" Name="connectivity" format="ascii">"#
-    )?;
+    writeln!(w, r#"<DataArray type="Int64" Name="connectivity" format="ascii">"#)?;
     for b in &blocks {
         for e in 0..b.len() {
             let line: Vec<String> = b.element(e).iter().map(|n| n.to_string()).collect();
             writeln!(w, "{}", line.join(" "))?;
         }
     }
-    writeln!(
-        w,
-        "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">"
-    )?;
+    writeln!(w, "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">")?;
     let mut off = 0;
     for b in &blocks {
         for _ in 0..b.len() {
@@ -65,10 +49,7 @@ fn write_vtu_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::io
             writeln!(w, "{off}")?;
         }
     }
-    writeln!(
-        w,
-        "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">"
-    )?;
+    writeln!(w, "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">")?;
     for b in &blocks {
         for _ in 0..b.len() {
             writeln!(w, "{}", vtk_cell_type(b.kind))?;
@@ -85,11 +66,7 @@ fn write_vtu_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::io
                     v.values.len()
                 )));
             }
-            writeln!(
-                w,
-                r#"<DataArray type="Float64" Name="{}" NumberOfComponents="{c}" format="ascii">"#,
-                v.name
-            )?;
+            writeln!(w, r#"<DataArray type="Float64" Name="{}" NumberOfComponents="{c}" format="ascii">"#, v.name)?;
             for chunk in v.values.chunks(c) {
                 let s: Vec<String> = chunk.iter().map(|x| format!("{x:e}")).collect();
                 writeln!(w, "{}", s.join(" "))?;
@@ -101,10 +78,7 @@ fn write_vtu_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::io
     writeln!(w, "<PointData>")?;
     write_views(w, DataLocation::Node, mesh.nodes.len())?;
     writeln!(w, "</PointData>\n<CellData>")?;
-    writeln!(
-        w,
-        r#"<DataArray type="Int32" Name="physical" format="ascii">"#
-    )?;
+    writeln!(w, r#"<DataArray type="Int32" Name="physical" format="ascii">"#)?;
     for b in &blocks {
         for p in &b.physical {
             writeln!(w, "{p}")?;

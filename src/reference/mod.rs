@@ -65,9 +65,7 @@ pub struct Tolerance {
 impl Tolerance {
     /// The bound for a given reference value.
     pub fn bound(&self, reference: f64) -> f64 {
-        self.abs
-            .unwrap_or(0.0)
-            .max(self.rel.unwrap_or(0.0) * reference.abs())
+        self.abs.unwrap_or(0.0).max(self.rel.unwrap_or(0.0) * reference.abs())
     }
 }
 
@@ -103,17 +101,9 @@ pub struct LoadedRecord {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum HashStatus {
-    Match {
-        path: String,
-    },
-    Changed {
-        path: String,
-        expected: String,
-        found: String,
-    },
-    Missing {
-        path: String,
-    },
+    Match { path: String },
+    Changed { path: String, expected: String, found: String },
+    Missing { path: String },
 }
 
 impl HashStatus {
@@ -129,34 +119,18 @@ impl LoadedRecord {
     pub fn load(root: &Path, id: &str) -> Result<LoadedRecord> {
         let path = root.join("reference").join(id).join("record.toml");
         if !path.exists() {
-            return Err(Error::input(
-                &path,
-                format!("no reference record \"{id}\"; `mrbench reference list` shows the records"),
-            ));
+            return Err(Error::input(&path, format!("no reference record \"{id}\"; `mrbench reference list` shows the records")));
         }
         let record: Record = read_toml(&path)?;
         if record.schema != SCHEMA {
-            return Err(Error::input(
-                &path,
-                format!(
-                    "schema {} is not the supported schema {SCHEMA}",
-                    record.schema
-                ),
-            ));
+            return Err(Error::input(&path, format!("schema {} is not the supported schema {SCHEMA}", record.schema)));
         }
         for k in record.values.keys() {
             if !record.tolerances.contains_key(k) {
-                return Err(Error::input(
-                    &path,
-                    format!("value \"{k}\" has no tolerance in [tolerances]"),
-                ));
+                return Err(Error::input(&path, format!("value \"{k}\" has no tolerance in [tolerances]")));
             }
         }
-        Ok(LoadedRecord {
-            id: id.to_string(),
-            path,
-            record,
-        })
+        Ok(LoadedRecord { id: id.to_string(), path, record })
     }
 
     /// Checks every input and output hash against the files under `root`.
@@ -168,17 +142,9 @@ impl LoadedRecord {
             .map(|f| {
                 let p = root.join(&f.path);
                 match sha256_file(&p) {
-                    Ok(h) if h == f.sha256 => HashStatus::Match {
-                        path: f.path.clone(),
-                    },
-                    Ok(h) => HashStatus::Changed {
-                        path: f.path.clone(),
-                        expected: f.sha256.clone(),
-                        found: h,
-                    },
-                    Err(_) => HashStatus::Missing {
-                        path: f.path.clone(),
-                    },
+                    Ok(h) if h == f.sha256 => HashStatus::Match { path: f.path.clone() },
+                    Ok(h) => HashStatus::Changed { path: f.path.clone(), expected: f.sha256.clone(), found: h },
+                    Err(_) => HashStatus::Missing { path: f.path.clone() },
                 }
             })
             .collect()
@@ -186,15 +152,9 @@ impl LoadedRecord {
 
     /// The reference value and tolerance of `quantity`, or an error naming the record.
     pub fn value(&self, quantity: &str) -> Result<(f64, &Tolerance)> {
-        match (
-            self.record.values.get(quantity),
-            self.record.tolerances.get(quantity),
-        ) {
+        match (self.record.values.get(quantity), self.record.tolerances.get(quantity)) {
             (Some(v), Some(t)) => Ok((*v, t)),
-            _ => Err(Error::input(
-                &self.path,
-                format!("no value \"{quantity}\" in [values]"),
-            )),
+            _ => Err(Error::input(&self.path, format!("no value \"{quantity}\" in [values]"))),
         }
     }
 }
@@ -207,16 +167,9 @@ pub fn discover(root: &Path) -> Result<Vec<String>> {
         return Ok(ids);
     };
     for code in codes.flatten().filter(|e| e.path().is_dir()) {
-        for case in std::fs::read_dir(code.path())
-            .map_err(|e| Error::io(code.path(), e))?
-            .flatten()
-        {
+        for case in std::fs::read_dir(code.path()).map_err(|e| Error::io(code.path(), e))?.flatten() {
             if case.path().join("record.toml").is_file() {
-                ids.push(format!(
-                    "{}/{}",
-                    code.file_name().to_string_lossy(),
-                    case.file_name().to_string_lossy()
-                ));
+                ids.push(format!("{}/{}", code.file_name().to_string_lossy(), case.file_name().to_string_lossy()));
             }
         }
     }

@@ -85,13 +85,7 @@ fn gmsh_variants(root: &Path, tmp: &Path, name: &str) -> Result<Made> {
         commands.push(format!("gmsh {} {dest}", args.join(" ")));
         outputs.push((out, dest));
     }
-    Ok(Made {
-        command: commands.join(" && "),
-        inputs: vec![geo],
-        outputs,
-        values: BTreeMap::new(),
-        tolerances: BTreeMap::new(),
-    })
+    Ok(Made { command: commands.join(" && "), inputs: vec![geo], outputs, values: BTreeMap::new(), tolerances: BTreeMap::new() })
 }
 
 /// Runs `program args… last` in `cwd`, with `last` appended (the output path).
@@ -115,9 +109,7 @@ fn run(cwd: &Path, program: &str, args: &[String], last: &Path) -> Result<()> {
 
 /// Whether `program` is on PATH.
 pub fn installed(program: &str) -> bool {
-    std::env::var_os("PATH")
-        .map(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file()))
-        .unwrap_or(false)
+    std::env::var_os("PATH").map(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file())).unwrap_or(false)
 }
 
 /// The version an external code reports, e.g. `"4.8.4"` for gmsh.
@@ -126,28 +118,11 @@ pub fn version_of(program: &str) -> Result<String> {
         "lmp" => &["-h"],
         _ => &["--version"],
     };
-    let out = Command::new(program)
-        .args(args)
-        .output()
-        .map_err(|e| Error::External(format!("cannot run {program}: {e}")))?;
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = Command::new(program).args(args).output().map_err(|e| Error::External(format!("cannot run {program}: {e}")))?;
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     let line = match program {
-        "lmp" => text
-            .lines()
-            .find(|l| l.starts_with("LAMMPS ("))
-            .unwrap_or("")
-            .trim()
-            .to_string(),
-        _ => text
-            .lines()
-            .find(|l| !l.trim().is_empty())
-            .unwrap_or("")
-            .trim()
-            .to_string(),
+        "lmp" => text.lines().find(|l| l.starts_with("LAMMPS (")).unwrap_or("").trim().to_string(),
+        _ => text.lines().find(|l| !l.trim().is_empty()).unwrap_or("").trim().to_string(),
     };
     if line.is_empty() {
         return Err(Error::External(format!("{program} printed no version")));
@@ -161,10 +136,7 @@ pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
     let all = recipes();
     let Some(r) = all.iter().find(|r| r.id == id) else {
         let names: Vec<&str> = all.iter().map(|r| r.id).collect();
-        return Err(Error::Usage(format!(
-            "no reference case \"{id}\"; cases: {}",
-            names.join(", ")
-        )));
+        return Err(Error::Usage(format!("no reference case \"{id}\"; cases: {}", names.join(", "))));
     };
     if !installed(r.program) {
         return Err(Error::External(format!(
@@ -175,17 +147,8 @@ pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
     let version = version_of(r.program)?;
     let tmp = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
     let made = (r.run)(root, tmp.path())?;
-    let hash = |rel: &str| -> Result<FileHash> {
-        Ok(FileHash {
-            path: rel.to_string(),
-            sha256: sha256_file(&root.join(rel))?,
-        })
-    };
-    let inputs = made
-        .inputs
-        .iter()
-        .map(|p| hash(p))
-        .collect::<Result<Vec<_>>>()?;
+    let hash = |rel: &str| -> Result<FileHash> { Ok(FileHash { path: rel.to_string(), sha256: sha256_file(&root.join(rel))? }) };
+    let inputs = made.inputs.iter().map(|p| hash(p)).collect::<Result<Vec<_>>>()?;
     let mut outputs = Vec::new();
     for (src, dest) in &made.outputs {
         let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
@@ -205,8 +168,7 @@ pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
         tolerances: made.tolerances,
         values: made.values,
     };
-    let text = toml::to_string_pretty(&record)
-        .map_err(|e| Error::External(format!("cannot serialise record: {e}")))?;
+    let text = toml::to_string_pretty(&record).map_err(|e| Error::External(format!("cannot serialise record: {e}")))?;
     let path = root.join("reference").join(id).join("record.toml");
     let header = format!("# Written by `mrbench reference regen {id}`; do not edit by hand.\n");
     write_atomic(&path, format!("{header}{text}").as_bytes())?;

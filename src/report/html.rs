@@ -13,10 +13,7 @@ figure svg{max-width:100%;height:auto}figcaption{color:#555;font-size:0.9em}code
 
 /// Escapes text for HTML.
 pub fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 pub struct Page {
@@ -25,10 +22,7 @@ pub struct Page {
 
 impl Page {
     pub fn new(title: &str, stamp: &Stamp, nav: &[(&str, &str)]) -> Page {
-        let links: String = nav
-            .iter()
-            .map(|(href, name)| format!("<a href=\"{href}\">{}</a>", esc(name)))
-            .collect();
+        let links: String = nav.iter().map(|(href, name)| format!("<a href=\"{href}\">{}</a>", esc(name))).collect();
         let body = format!(
             "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>{CSS}</style></head><body>\n\
 <header><nav>{links}</nav><h1>{t}</h1><p class=stamp>Made {} · revision {} · {}</p></header>\n",
@@ -79,26 +73,12 @@ impl Page {
                     format!("<span title=\"{}\">{:.3e}</span>", esc(&r.why), r.tolerance),
                     esc(&r.unit),
                     esc(&r.source.to_string()),
-                    if r.pass {
-                        "<span class=pass>pass</span>".into()
-                    } else {
-                        "<span class=fail>FAIL</span>".into()
-                    },
+                    if r.pass { "<span class=pass>pass</span>".into() } else { "<span class=fail>FAIL</span>".into() },
                 ]
             })
             .collect();
         self.table(
-            &[
-                "case",
-                "quantity",
-                "value",
-                "reference",
-                "error",
-                "tolerance",
-                "unit",
-                "reference from",
-                "verdict",
-            ],
+            &["case", "quantity", "value", "reference", "error", "tolerance", "unit", "reference from", "verdict"],
             &cells,
         );
     }
@@ -106,13 +86,9 @@ impl Page {
     /// An inline SVG figure with a caption and a link to its PNG.
     pub fn figure(&mut self, svg: &str, png: &str, caption: &str) {
         let svg = svg.trim_start_matches(|c| c != '<');
-        let svg = svg
-            .strip_prefix("<?xml version=\"1.0\" encoding=\"UTF-8\"?>")
-            .unwrap_or(svg);
-        self.body.push_str(&format!(
-            "<figure>{svg}<figcaption>{} (<a href=\"{png}\">PNG</a>)</figcaption></figure>\n",
-            esc(caption)
-        ));
+        let svg = svg.strip_prefix("<?xml version=\"1.0\" encoding=\"UTF-8\"?>").unwrap_or(svg);
+        self.body
+            .push_str(&format!("<figure>{svg}<figcaption>{} (<a href=\"{png}\">PNG</a>)</figcaption></figure>\n", esc(caption)));
     }
 
     pub fn finish(mut self) -> String {

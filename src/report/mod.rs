@@ -2,6 +2,7 @@
 //! family, self-contained (inline CSS, inline SVG plots, each plot also as a PNG beside the
 //! page), stamped with the date, the git revision and the machine.
 
+mod flow_page;
 pub mod html;
 pub mod plot;
 
@@ -34,39 +35,23 @@ impl Stamp {
         };
         let revision = match git(&["rev-parse", "--short=12", "HEAD"]) {
             Some(r) => {
-                let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
-                    .is_some_and(|s| !s.is_empty());
-                if dirty {
-                    format!("{r} (with uncommitted changes)")
-                } else {
-                    r
-                }
+                let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+                if dirty { format!("{r} (with uncommitted changes)") } else { r }
             }
             None => "unknown (not a git checkout)".into(),
         };
-        Stamp {
-            date: chrono::Utc::now().format("%Y-%m-%d %H:%M UTC").to_string(),
-            revision,
-            machine: machine(),
-        }
+        Stamp { date: chrono::Utc::now().format("%Y-%m-%d %H:%M UTC").to_string(), revision, machine: machine() }
     }
 }
 
 /// "host, N threads, CPU model".
 pub fn machine() -> String {
-    let host = std::fs::read_to_string("/etc/hostname")
-        .map(|s| s.trim().to_string())
-        .unwrap_or_else(|_| "unknown host".into());
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1);
+    let host = std::fs::read_to_string("/etc/hostname").map(|s| s.trim().to_string()).unwrap_or_else(|_| "unknown host".into());
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|s| s.trim().to_string())
+            s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string())
         })
         .unwrap_or_else(|| std::env::consts::ARCH.to_string());
     format!("{host}, {threads} threads, {cpu}")
@@ -94,18 +79,18 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
     mesh_page(&mut mesh, root, out)?;
     write_atomic(&out.join("mesh.html"), mesh.finish().as_bytes())?;
 
+    let mut flow = Page::new("Flow", &stamp, &nav);
+    flow_page::build(&mut flow, root, out)?;
+    flow.heading("Checks");
+    flow.check_table(&check.rows.iter().filter(|r| r.family.name() == "flow").collect::<Vec<_>>());
+    write_atomic(&out.join("flow.html"), flow.finish().as_bytes())?;
+
     for (file, title, issue, what) in [
         (
             "field.html",
             "Field",
             3,
             "2D magnetostatics (planar and axisymmetric, nonlinear B–H) against GetDP on the same gmsh mesh and against exact solutions; B across the valve gap per current.",
-        ),
-        (
-            "flow.html",
-            "Flow",
-            4,
-            "Buckingham, modified Buckingham and 2D duct Bingham flow against exact limits and measured Δp(Q).",
         ),
         (
             "dem.html",
@@ -115,11 +100,7 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
         ),
     ] {
         let mut p = Page::new(title, &stamp, &nav);
-        let rows: Vec<&Row> = check
-            .rows
-            .iter()
-            .filter(|r| r.family.name() == file.trim_end_matches(".html"))
-            .collect();
+        let rows: Vec<&Row> = check.rows.iter().filter(|r| r.family.name() == file.trim_end_matches(".html")).collect();
         if rows.is_empty() {
             p.para(&format!("This family's solver is not built yet (issue #{issue}). When it lands this page shows: {what}"));
         } else {
@@ -133,11 +114,7 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
 
 fn check_section(page: &mut Page, check: &CheckReport) {
     page.heading("Accuracy gate");
-    let verdict = if check.passed() {
-        "all checks pass"
-    } else {
-        "some checks FAIL"
-    };
+    let verdict = if check.passed() { "all checks pass" } else { "some checks FAIL" };
     page.para(&format!(
         "{} quantities in {} cases: {verdict} ({} failing). The same table is written by <code>mrbench check</code> to <code>reports/check/check.json</code>.",
         check.rows.len(),
@@ -151,11 +128,7 @@ fn check_section(page: &mut Page, check: &CheckReport) {
     let rows: Vec<&Row> = check.rows.iter().collect();
     page.check_table(&rows);
     for e in &check.errors {
-        page.para(&format!(
-            "<b class=fail>case {} could not run:</b> {}",
-            esc(&e.case),
-            esc(&e.message)
-        ));
+        page.para(&format!("<b class=fail>case {} could not run:</b> {}", esc(&e.case), esc(&e.message)));
     }
     for n in &check.notes {
         page.para(&esc(n));
@@ -164,10 +137,7 @@ fn check_section(page: &mut Page, check: &CheckReport) {
 
 fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
     page.para("The committed gmsh meshes (<code>gmsh/*.geo</code> with the <code>.msh</code> gmsh 4.8.4 made from them), as mrbench reads them.");
-    for (name, zoom) in [
-        ("valve", Some([-8e-3, 8e-3, -8e-3, 8e-3])),
-        ("square", None),
-    ] {
+    for (name, zoom) in [("valve", Some([-8e-3, 8e-3, -8e-3, 8e-3])), ("square", None)] {
         let rel = format!("gmsh/{name}.msh");
         let mesh = read_msh(&root.join(&rel), ReadOptions::default())?;
         page.heading(&format!("{rel}"));
@@ -182,25 +152,15 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
             edges: name == "square",
             width: 900,
         };
-        page.figure(
-            &regions.svg()?,
-            &format!("mesh_{name}_regions.png"),
-            "Physical groups of the 2D elements.",
-        );
+        page.figure(&regions.svg()?, &format!("mesh_{name}_regions.png"), "Physical groups of the 2D elements.");
         regions.png(&out.join(format!("mesh_{name}_regions.png")))?;
-        let size: Vec<f64> = (0..tri.len())
-            .map(|e| (2.0 * mesh.element_measure(tri, e)).sqrt())
-            .collect();
+        let size: Vec<f64> = (0..tri.len()).map(|e| (2.0 * mesh.element_measure(tri, e)).sqrt()).collect();
         if let Some(v) = zoom {
             let m = MeshMap {
                 mesh: &mesh,
                 block: tri,
                 title: format!("{name}: element size near the gap"),
-                colour: MeshColour::Scalar {
-                    values: &size,
-                    label: "h = √(2A) (m)",
-                    log: true,
-                },
+                colour: MeshColour::Scalar { values: &size, label: "h = √(2A) (m)", log: true },
                 view: Some(v),
                 edges: true,
                 width: 900,
@@ -215,11 +175,7 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
         let mut sorted = size.clone();
         sorted.sort_by(f64::total_cmp);
         let n = sorted.len() as f64;
-        let cdf: Vec<(f64, f64)> = sorted
-            .iter()
-            .enumerate()
-            .map(|(i, &h)| (h, (i + 1) as f64 / n))
-            .collect();
+        let cdf: Vec<(f64, f64)> = sorted.iter().enumerate().map(|(i, &h)| (h, (i + 1) as f64 / n)).collect();
         let mut c = Chart::new(
             &format!("{name}: distribution of element sizes"),
             "element size h = √(2A) (m)",
@@ -227,30 +183,18 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
         )
         .series(&format!("{} triangles", tri.len()), cdf, Style::Line);
         c.log_x = true;
-        page.figure(
-            &c.svg()?,
-            &format!("mesh_{name}_sizes.png"),
-            "Cumulative distribution of element sizes.",
-        );
+        page.figure(&c.svg()?, &format!("mesh_{name}_sizes.png"), "Cumulative distribution of element sizes.");
         c.png(&out.join(format!("mesh_{name}_sizes.png")))?;
     }
     Ok(())
 }
 
 fn info_table(page: &mut Page, mesh: &Mesh) {
-    let counts: Vec<String> = mesh
-        .element_counts()
-        .iter()
-        .map(|(k, n)| format!("{n} {k}"))
-        .collect();
+    let counts: Vec<String> = mesh.element_counts().iter().map(|(k, n)| format!("{n} {k}")).collect();
     page.para(&format!(
         "MSH {} {}, {} nodes, elements: {}.",
         esc(&mesh.format.version),
-        if mesh.format.binary {
-            "binary"
-        } else {
-            "ASCII"
-        },
+        if mesh.format.binary { "binary" } else { "ASCII" },
         mesh.nodes.len(),
         counts.join(", ")
     ));
@@ -268,17 +212,10 @@ fn info_table(page: &mut Page, mesh: &Mesh) {
                 g.tag.to_string(),
                 g.dim.to_string(),
                 g.elements.to_string(),
-                if g.dim == 0 {
-                    "—".into()
-                } else {
-                    format!("{:.6e} {unit}", g.measure)
-                },
+                if g.dim == 0 { "—".into() } else { format!("{:.6e} {unit}", g.measure) },
             ]
         })
         .collect();
-    page.table(
-        &["region", "tag", "dim", "elements", "length or area"],
-        &rows,
-    );
+    page.table(&["region", "tag", "dim", "elements", "length or area"], &rows);
     let _ = ElementKind::Tri3;
 }

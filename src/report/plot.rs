@@ -17,17 +17,15 @@ static REGISTER: Once = Once::new();
 /// Registers the embedded font as "sans-serif" (all styles used here). Idempotent.
 pub fn register_fonts() {
     REGISTER.call_once(|| {
-        for style in [
-            FontStyle::Normal,
-            FontStyle::Bold,
-            FontStyle::Italic,
-            FontStyle::Oblique,
-        ] {
+        for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic, FontStyle::Oblique] {
             // the bytes are a valid TrueType font, checked by the plot tests
             let _ = plotters::style::register_font("sans-serif", style, FONT);
         }
     });
 }
+
+/// Width in pixels of the legend column of [`Legend::Right`].
+const LEGEND_WIDTH: u32 = 330;
 
 /// Colours for series and regions, distinguishable and print-safe (Tableau 10).
 pub const PALETTE: [RGBColor; 10] = [
@@ -47,8 +45,21 @@ pub const PALETTE: [RGBColor; 10] = [
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Style {
     Line,
+    /// A dashed line, to tell a second model apart from a solid one in the same colour.
+    Dashed,
     Points,
     LinePoints,
+}
+
+/// Where the legend box goes inside the plot area.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Legend {
+    UpperLeft,
+    UpperRight,
+    LowerLeft,
+    LowerRight,
+    /// In a column right of the plot, for charts whose curves fill the plot area.
+    Right,
 }
 
 /// One data series, with an optional band (x, low, high) drawn shaded behind it.
@@ -58,6 +69,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     pub style: Style,
     pub band: Option<Vec<(f64, f64, f64)>>,
+    /// Index into [`PALETTE`]; `None` takes the series' position.
+    pub colour: Option<usize>,
 }
 
 /// An x–y chart. Axis labels must carry units, e.g. `"flow rate Q (m³/s)"`.
@@ -70,6 +83,7 @@ pub struct Chart {
     pub log_y: bool,
     pub series: Vec<Series>,
     pub size: (u32, u32),
+    pub legend: Legend,
 }
 
 impl Chart {
@@ -82,16 +96,18 @@ impl Chart {
             log_y: false,
             series: Vec::new(),
             size: (800, 520),
+            legend: Legend::UpperLeft,
         }
     }
 
     pub fn series(mut self, name: &str, points: Vec<(f64, f64)>, style: Style) -> Chart {
-        self.series.push(Series {
-            name: name.into(),
-            points,
-            style,
-            band: None,
-        });
+        self.series.push(Series { name: name.into(), points, style, band: None, colour: None });
+        self
+    }
+
+    /// A series in a chosen palette colour, so that curves of one case share a colour.
+    pub fn series_in(mut self, name: &str, points: Vec<(f64, f64)>, style: Style, colour: usize) -> Chart {
+        self.series.push(Series { name: name.into(), points, style, band: None, colour: Some(colour) });
         self
     }
 
@@ -113,24 +129,17 @@ impl Chart {
         let mut s = String::new();
         {
             let root = SVGBackend::with_string(&mut s, self.size).into_drawing_area();
-            self.draw(&root)
-                .map_err(|e| Error::External(format!("svg: {e}")))?;
-            root.present()
-                .map_err(|e| Error::External(format!("svg: {e}")))?;
+            self.draw(&root).map_err(|e| Error::External(format!("svg: {e}")))?;
+            root.present().map_err(|e| Error::External(format!("svg: {e}")))?;
         }
         Ok(s)
     }
 
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
         let pts = || {
-            self.series.iter().flat_map(|s| {
-                s.points.iter().copied().chain(
-                    s.band
-                        .iter()
-                        .flatten()
-                        .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)]),
-                )
-            })
+            self.series
+                .iter()
+                .flat_map(|s| s.points.iter().copied().chain(s.band.iter().flatten().flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])))
         };
         let ok = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
         let mut x = (f64::INFINITY, f64::NEG_INFINITY);
@@ -144,11 +153,43 @@ impl Chart {
         (pad(x, self.log_x), pad(y, self.log_y))
     }
 
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-    ) -> std::result::Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
+        if self.legend == Legend::Right {
+            let (w, _) = root.dim_in_pixel();
+            let (plot, side) = root.split_horizontally(w.saturating_sub(LEGEND_WIDTH));
+            self.draw_side_legend(&side)?;
+            return self.draw_plot(&plot);
+        }
+        self.draw_plot(root)
+    }
+
+    /// The legend as a column: one sample and name per named series.
+    fn draw_side_legend<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        let e = |e: &dyn std::fmt::Display| e.to_string();
+        let font = ("sans-serif", 14).into_font();
+        for (row, (i, s)) in self.series.iter().enumerate().filter(|(_, s)| !s.name.is_empty()).enumerate() {
+            let c = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
+            let y = 50 + 22 * row as i32;
+            match s.style {
+                Style::Points => area.draw(&Circle::new((12, y), 3, c.filled())).map_err(|x| e(&x))?,
+                Style::Dashed => {
+                    for x in [0, 12] {
+                        area.draw(&PathElement::new(vec![(x, y), (x + 7, y)], c.stroke_width(2))).map_err(|x| e(&x))?;
+                    }
+                }
+                Style::Line => area.draw(&PathElement::new(vec![(0, y), (20, y)], c.stroke_width(2))).map_err(|x| e(&x))?,
+                Style::LinePoints => {
+                    area.draw(&PathElement::new(vec![(0, y), (20, y)], c.stroke_width(2))).map_err(|x| e(&x))?;
+                    area.draw(&Circle::new((10, y), 3, c.filled())).map_err(|x| e(&x))?;
+                }
+            }
+            area.draw(&Text::new(s.name.clone(), (28, y - 8), font.clone())).map_err(|x| e(&x))?;
+        }
+        Ok(())
+    }
+
+    fn draw_plot<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
         let ((x0, x1), (y0, y1)) = self.ranges();
         match (self.log_x, self.log_y) {
             (false, false) => self.draw_in(root, x0..x1, y0..y1),
@@ -158,12 +199,7 @@ impl Chart {
         }
     }
 
-    fn draw_in<DB, X, Y>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        xs: X,
-        ys: Y,
-    ) -> std::result::Result<(), String>
+    fn draw_in<DB, X, Y>(&self, root: &DrawingArea<DB, Shift>, xs: X, ys: Y) -> std::result::Result<(), String>
     where
         DB: DrawingBackend,
         X: AsRangedCoord<Value = f64>,
@@ -172,6 +208,7 @@ impl Chart {
         Y::CoordDescType: ValueFormatter<f64>,
     {
         let e = |e: &dyn std::fmt::Display| e.to_string();
+        let ((x0, x1), (y0, y1)) = self.ranges();
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, ("sans-serif", 20))
             .margin(14)
@@ -185,49 +222,58 @@ impl Chart {
             .y_desc(&self.y_label)
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 15))
-            .x_label_formatter(&|v| fmt_tick(*v))
-            .y_label_formatter(&|v| fmt_tick(*v))
+            .x_labels(if self.log_x { 40 } else { 10 })
+            .y_labels(if self.log_y { 40 } else { 10 })
+            .x_max_light_lines(if self.log_x { 0 } else { 10 })
+            .y_max_light_lines(if self.log_y { 0 } else { 10 })
+            .x_label_formatter(&|v| if self.log_x { fmt_log_tick(*v) } else { fmt_tick(snap_zero(*v, x0, x1)) })
+            .y_label_formatter(&|v| if self.log_y { fmt_log_tick(*v) } else { fmt_tick(snap_zero(*v, y0, y1)) })
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(|x| e(&x))?;
-        let keep = |&(x, y): &(f64, f64)| {
-            x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0)
-        };
+        let keep = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0);
         for (i, s) in self.series.iter().enumerate() {
-            let c = PALETTE[i % PALETTE.len()];
+            let c = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
             if let Some(band) = &s.band {
                 let mut poly: Vec<(f64, f64)> = band.iter().map(|&(x, _, hi)| (x, hi)).collect();
                 poly.extend(band.iter().rev().map(|&(x, lo, _)| (x, lo)));
                 poly.retain(keep);
-                chart
-                    .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.18).filled())))
-                    .map_err(|x| e(&x))?;
+                chart.draw_series(std::iter::once(Polygon::new(poly, c.mix(0.18).filled()))).map_err(|x| e(&x))?;
             }
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(keep).collect();
             if s.style == Style::LinePoints {
-                chart
-                    .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
-                    .map_err(|x| e(&x))?;
+                chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(|x| e(&x))?;
             }
             let anno = match s.style {
-                Style::Line | Style::LinePoints => chart
-                    .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-                    .map_err(|x| e(&x))?,
-                Style::Points => chart
-                    .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
-                    .map_err(|x| e(&x))?,
+                Style::Line | Style::LinePoints => {
+                    chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(2))).map_err(|x| e(&x))?
+                }
+                Style::Dashed => {
+                    chart.draw_series(DashedLineSeries::new(pts.clone(), 7, 5, c.stroke_width(2))).map_err(|x| e(&x))?
+                }
+                Style::Points => chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(|x| e(&x))?,
             };
-            anno.label(s.name.clone()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            let style = s.style;
+            anno.label(s.name.clone()).legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+                match style {
+                    Style::Points => Circle::new((x + 9, y), 3, c.filled()).into_dyn(),
+                    Style::Dashed => PathElement::new(vec![(x, y), (x + 6, y)], c.stroke_width(2)).into_dyn(),
+                    _ => PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)).into_dyn(),
+                }
             });
         }
-        if self.series.iter().any(|s| !s.name.is_empty()) {
+        if self.legend != Legend::Right && self.series.iter().any(|s| !s.name.is_empty()) {
             chart
                 .configure_series_labels()
                 .label_font(("sans-serif", 14))
                 .border_style(BLACK.mix(0.4))
                 .background_style(WHITE.mix(0.85))
-                .position(SeriesLabelPosition::UpperLeft)
+                .position(match self.legend {
+                    Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+                    Legend::UpperRight => SeriesLabelPosition::UpperRight,
+                    Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+                    Legend::LowerRight | Legend::Right => SeriesLabelPosition::LowerRight,
+                })
                 .draw()
                 .map_err(|x| e(&x))?;
         }
@@ -240,9 +286,10 @@ fn pad((lo, hi): (f64, f64), log: bool) -> (f64, f64) {
         return if log { (0.1, 10.0) } else { (0.0, 1.0) };
     }
     if log {
+        // whole decades, so that the axis starts and ends on a labelled power of ten
         let (a, b) = (lo.log10(), hi.log10());
         let m = ((b - a) * 0.05).max(0.05);
-        (10f64.powf(a - m), 10f64.powf(b + m))
+        (10f64.powf((a - m).floor()), 10f64.powf((b + m).ceil()))
     } else {
         let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
         (lo - 0.05 * span, hi + 0.05 * span)
@@ -265,15 +312,26 @@ pub fn fmt_tick(v: f64) -> String {
     }
 }
 
+/// A tick within round-off of zero (plotters steps ticks by adding) is zero.
+fn snap_zero(v: f64, lo: f64, hi: f64) -> f64 {
+    if v.abs() < 1e-9 * (hi - lo).abs() { 0.0 } else { v }
+}
+
+/// Tick labels on a log axis: only mantissas 1, 2 and 5 are written, so that the labels of
+/// the 1…9 ticks plotters places inside a decade do not run into each other.
+pub fn fmt_log_tick(v: f64) -> String {
+    if !(v > 0.0) {
+        return String::new();
+    }
+    let mantissa = v / 10f64.powf(v.log10().floor());
+    if [1.0, 2.0, 5.0, 10.0].iter().any(|m| (mantissa - m).abs() < 1e-6 * m) { fmt_tick(v) } else { String::new() }
+}
+
 /// What a mesh map colours each triangle by.
 #[derive(Clone, Debug)]
 pub enum MeshColour<'a> {
     /// One scalar per triangle, on a continuous colour bar labelled with the given text.
-    Scalar {
-        values: &'a [f64],
-        label: &'a str,
-        log: bool,
-    },
+    Scalar { values: &'a [f64], label: &'a str, log: bool },
     /// The physical group of each triangle, with a legend of group names.
     Regions,
 }
@@ -309,10 +367,8 @@ impl MeshMap<'_> {
         let mut s = String::new();
         {
             let root = SVGBackend::with_string(&mut s, self.size()).into_drawing_area();
-            self.draw(&root)
-                .map_err(|e| Error::External(format!("svg: {e}")))?;
-            root.present()
-                .map_err(|e| Error::External(format!("svg: {e}")))?;
+            self.draw(&root).map_err(|e| Error::External(format!("svg: {e}")))?;
+            root.present().map_err(|e| Error::External(format!("svg: {e}")))?;
         }
         Ok(s)
     }
@@ -332,10 +388,7 @@ impl MeshMap<'_> {
         (self.width, (plot_w * aspect) as u32 + 110)
     }
 
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-    ) -> std::result::Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
         let e = |e: &dyn std::fmt::Display| e.to_string();
         root.fill(&WHITE).map_err(|x| e(&x))?;
         let (w, _) = root.dim_in_pixel();
@@ -367,23 +420,14 @@ impl MeshMap<'_> {
             g
         };
         let scalar = match &self.colour {
-            MeshColour::Scalar { values, log, .. } => {
-                Some((*values, scalar_range(values, *log), *log))
-            }
+            MeshColour::Scalar { values, log, .. } => Some((*values, scalar_range(values, *log), *log)),
             MeshColour::Regions => None,
         };
         let mut polys = Vec::with_capacity(self.block.len());
         for el in 0..self.block.len() {
             let n = self.block.element(el);
-            let tri: Vec<(f64, f64)> = n[..3]
-                .iter()
-                .map(|&i| {
-                    (
-                        self.mesh.nodes[i as usize][0],
-                        self.mesh.nodes[i as usize][1],
-                    )
-                })
-                .collect();
+            let tri: Vec<(f64, f64)> =
+                n[..3].iter().map(|&i| (self.mesh.nodes[i as usize][0], self.mesh.nodes[i as usize][1])).collect();
             let clipped = clip_to(&tri, v);
             if clipped.len() < 3 {
                 continue;
@@ -391,22 +435,13 @@ impl MeshMap<'_> {
             let colour = match scalar {
                 Some((vals, (lo, hi), log)) => colormap(normalise(vals[el], lo, hi, log)),
                 None => {
-                    let k = groups
-                        .iter()
-                        .position(|&g| g == self.block.physical[el])
-                        .unwrap_or(0);
+                    let k = groups.iter().position(|&g| g == self.block.physical[el]).unwrap_or(0);
                     PALETTE[k % PALETTE.len()]
                 }
             };
             polys.push((clipped, colour));
         }
-        chart
-            .draw_series(
-                polys
-                    .iter()
-                    .map(|(p, c)| Polygon::new(p.clone(), c.filled())),
-            )
-            .map_err(|x| e(&x))?;
+        chart.draw_series(polys.iter().map(|(p, c)| Polygon::new(p.clone(), c.filled()))).map_err(|x| e(&x))?;
         if self.edges {
             chart
                 .draw_series(polys.iter().map(|(p, _)| {
@@ -423,39 +458,22 @@ impl MeshMap<'_> {
                 let (x0, y0, bh) = (20, 60, 260);
                 for k in 0..bh {
                     let t = 1.0 - k as f64 / (bh - 1) as f64;
-                    side.draw(&Rectangle::new(
-                        [(x0, y0 + k), (x0 + 22, y0 + k + 1)],
-                        colormap(t).filled(),
-                    ))
-                    .map_err(|x| e(&x))?;
+                    side.draw(&Rectangle::new([(x0, y0 + k), (x0 + 22, y0 + k + 1)], colormap(t).filled())).map_err(|x| e(&x))?;
                 }
-                side.draw(&Rectangle::new(
-                    [(x0, y0), (x0 + 22, y0 + bh)],
-                    BLACK.stroke_width(1),
-                ))
-                .map_err(|x| e(&x))?;
+                side.draw(&Rectangle::new([(x0, y0), (x0 + 22, y0 + bh)], BLACK.stroke_width(1))).map_err(|x| e(&x))?;
                 for k in 0..=4 {
                     let t = k as f64 / 4.0;
-                    let val = if log {
-                        10f64.powf(lo.log10() + t * (hi.log10() - lo.log10()))
-                    } else {
-                        lo + t * (hi - lo)
-                    };
+                    let val = if log { 10f64.powf(lo.log10() + t * (hi.log10() - lo.log10())) } else { lo + t * (hi - lo) };
                     let y = y0 + ((1.0 - t) * (bh - 1) as f64) as i32;
-                    side.draw(&Text::new(fmt_tick(val), (x0 + 28, y - 7), font.clone()))
-                        .map_err(|x| e(&x))?;
+                    side.draw(&Text::new(fmt_tick(val), (x0 + 28, y - 7), font.clone())).map_err(|x| e(&x))?;
                 }
-                side.draw(&Text::new(label.to_string(), (8, 30), font.clone()))
-                    .map_err(|x| e(&x))?;
+                side.draw(&Text::new(label.to_string(), (8, 30), font.clone())).map_err(|x| e(&x))?;
             }
             _ => {
                 for (k, g) in groups.iter().enumerate() {
                     let y = 60 + 24 * k as i32;
-                    side.draw(&Rectangle::new(
-                        [(16, y), (34, y + 16)],
-                        PALETTE[k % PALETTE.len()].filled(),
-                    ))
-                    .map_err(|x| e(&x))?;
+                    side.draw(&Rectangle::new([(16, y), (34, y + 16)], PALETTE[k % PALETTE.len()].filled()))
+                        .map_err(|x| e(&x))?;
                     let name = self
                         .mesh
                         .groups
@@ -463,11 +481,9 @@ impl MeshMap<'_> {
                         .find(|p| p.dim == 2 && p.tag == *g)
                         .and_then(|p| p.name.clone())
                         .unwrap_or_else(|| format!("tag {g}"));
-                    side.draw(&Text::new(name, (42, y + 1), font.clone()))
-                        .map_err(|x| e(&x))?;
+                    side.draw(&Text::new(name, (42, y + 1), font.clone())).map_err(|x| e(&x))?;
                 }
-                side.draw(&Text::new("region".to_string(), (16, 30), font.clone()))
-                    .map_err(|x| e(&x))?;
+                side.draw(&Text::new("region".to_string(), (16, 30), font.clone())).map_err(|x| e(&x))?;
             }
         }
         Ok(())
@@ -477,10 +493,7 @@ impl MeshMap<'_> {
 fn scalar_range(values: &[f64], log: bool) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
-    for &v in values
-        .iter()
-        .filter(|v| v.is_finite() && (!log || **v > 0.0))
-    {
+    for &v in values.iter().filter(|v| v.is_finite() && (!log || **v > 0.0)) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
@@ -494,16 +507,8 @@ fn scalar_range(values: &[f64], log: bool) -> (f64, f64) {
 }
 
 fn normalise(v: f64, lo: f64, hi: f64, log: bool) -> f64 {
-    let t = if log {
-        (v.max(lo).log10() - lo.log10()) / (hi.log10() - lo.log10())
-    } else {
-        (v - lo) / (hi - lo)
-    };
-    if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.0
-    }
+    let t = if log { (v.max(lo).log10() - lo.log10()) / (hi.log10() - lo.log10()) } else { (v - lo) / (hi - lo) };
+    if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 }
 }
 
 /// Viridis, linearly interpolated between 9 stops; t in [0, 1].
@@ -530,12 +535,7 @@ pub fn colormap(t: f64) -> RGBColor {
 /// Sutherland–Hodgman clipping of a convex polygon to the rectangle [x0, x1] × [y0, y1].
 fn clip_to(poly: &[(f64, f64)], v: [f64; 4]) -> Vec<(f64, f64)> {
     let mut out: Vec<(f64, f64)> = poly.to_vec();
-    let edges: [(usize, f64, bool); 4] = [
-        (0, v[0], true),
-        (0, v[1], false),
-        (1, v[2], true),
-        (1, v[3], false),
-    ];
+    let edges: [(usize, f64, bool); 4] = [(0, v[0], true), (0, v[1], false), (1, v[2], true), (1, v[3], false)];
     for (axis, bound, keep_above) in edges {
         let inside = |p: &(f64, f64)| {
             let c = if axis == 0 { p.0 } else { p.1 };
@@ -562,10 +562,7 @@ fn clip_to(poly: &[(f64, f64)], v: [f64; 4]) -> Vec<(f64, f64)> {
 }
 
 fn tmp_png(path: &Path) -> std::path::PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!(".{name}.tmp{}.png", std::process::id()))
 }
 
@@ -587,6 +584,10 @@ mod tests {
         assert_eq!(fmt_tick(1500.0), "1500");
         assert_eq!(fmt_tick(2.5e-5), "2.5e-5");
         assert_eq!(fmt_tick(-3e6), "-3e6");
+        assert_eq!(fmt_log_tick(0.02), "0.02");
+        assert_eq!(fmt_log_tick(5e-7), "5e-7");
+        assert_eq!(fmt_log_tick(0.07), "");
+        assert_eq!(fmt_log_tick(300.0), "");
     }
 
     #[test]

@@ -1,0 +1,252 @@
+//! `mrbench bench`: wall times of mrbench beside the external code (or the comparator
+//! method) on the same input, as ratios. One family at a time or all that are built.
+
+use super::commands::{note, out_dir, progress};
+use super::output::{Table, emit};
+use super::{BenchArgs, Common, FamilyArg};
+use crate::error::{Error, Result};
+use crate::fem::Order;
+use crate::flow::duct::{Alg2Params, Duct, DuctError, PicardParams, Viscous, solve_regularised};
+use crate::flow::rheology::BiViscous;
+use crate::flow::slit::{Slit, YieldProfile};
+use crate::io::write_atomic;
+use crate::mesh::{Mesh, ReadOptions, read_msh, write_msh22};
+use crate::reference;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// One timed task.
+#[derive(Serialize)]
+struct Timing {
+    task: String,
+    input: String,
+    /// Problem size: nodes for meshes, DOFs for FE solves, points for curves.
+    size: usize,
+    mrbench_s: f64,
+    /// Accuracy of mrbench's result where a reference exists (relative), else null.
+    mrbench_error: Option<f64>,
+    external: Option<String>,
+    external_s: Option<f64>,
+    external_error: Option<f64>,
+    /// external_s / mrbench_s: how many times faster mrbench is.
+    speedup: Option<f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn time_it(repeat: u32, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut t = Vec::new();
+    for _ in 0..repeat {
+        let s = Instant::now();
+        f()?;
+        t.push(s.elapsed().as_secs_f64());
+    }
+    Ok(median(t))
+}
+
+pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
+    let out = out_dir(c, "bench");
+    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let mut rows = Vec::new();
+    match a.family {
+        None => {
+            rows.extend(mesh_rows(c, &a, &out)?);
+            rows.extend(flow_rows(c, &a)?);
+        }
+        Some(FamilyArg::Mesh) => rows.extend(mesh_rows(c, &a, &out)?),
+        Some(FamilyArg::Flow) => rows.extend(flow_rows(c, &a)?),
+        Some(FamilyArg::Field) => {
+            return Err(Error::Usage("mrbench bench field: the field solver is not built yet (issue #3)".into()));
+        }
+        Some(FamilyArg::Dem) => {
+            return Err(Error::Usage("mrbench bench dem: the particle solver is not built yet (issue #5)".into()));
+        }
+    }
+    let sci = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_else(|| "—".into());
+    let mut t =
+        Table::new(&["task", "input", "size", "mrbench (s)", "error", "external", "external (s)", "external error", "ratio"]);
+    for r in &rows {
+        t.row(vec![
+            r.task.clone(),
+            r.input.clone(),
+            r.size.to_string(),
+            format!("{:.4e}", r.mrbench_s),
+            sci(r.mrbench_error, &|v| format!("{v:.2e}")),
+            r.external.clone().unwrap_or_else(|| "—".into()),
+            sci(r.external_s, &|v| format!("{v:.4e}")),
+            sci(r.external_error, &|v| format!("{v:.2e}")),
+            sci(r.speedup, &|v| format!("{v:.1}×")),
+        ]);
+    }
+    let json = serde_json::to_string_pretty(&rows).map_err(|e| Error::External(e.to_string()))?;
+    write_atomic(&out.join("bench.json"), json.as_bytes())?;
+    emit(c.format, &rows, &t)?;
+    note(
+        c,
+        &format!(
+            "medians of {} runs; the ratio is external time / mrbench time; wrote {}",
+            a.repeat,
+            out.join("bench.json").display()
+        ),
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The mesh reader on the committed gmsh meshes and a generated large mesh, against gmsh
+/// loading and re-saving the same file.
+fn mesh_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
+    let side = ((a.nodes as f64).sqrt().round() as usize).max(2) - 1;
+    let big = out.join(format!("generated_{}k.msh", (side + 1) * (side + 1) / 1000));
+    write_msh22(&big, &Mesh::structured_rectangle(1.0, 1.0, side, side), &[])?;
+    let mut inputs: Vec<PathBuf> = ["valve.msh", "valve_bin.msh", "valve_41.msh", "valve_41_bin.msh"]
+        .iter()
+        .map(|f| c.root.join("gmsh").join(f))
+        .filter(|p| p.exists())
+        .collect();
+    inputs.push(big.clone());
+    let gmsh = reference::installed("gmsh");
+    if !gmsh {
+        note(c, "gmsh is not installed (apt-get install -y gmsh): timing mrbench's reader alone");
+    }
+    let pb = progress(c, inputs.len() as u64, "bench mesh");
+    let mut rows = Vec::new();
+    for input in &inputs {
+        let mut nodes = 0;
+        let ours = time_it(a.repeat, || {
+            nodes = read_msh(input, ReadOptions::default())?.nodes.len();
+            Ok(())
+        })?;
+        let ext = if gmsh {
+            let tmp = tempfile::Builder::new().suffix(".msh").tempfile().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+            Some(time_it(a.repeat, || {
+                let s = std::process::Command::new("gmsh")
+                    .arg(input)
+                    .args(["-0", "-format", "msh22", "-o"])
+                    .arg(tmp.path())
+                    .output()
+                    .map_err(|e| Error::External(format!("gmsh: {e}")))?;
+                if !s.status.success() {
+                    return Err(Error::External(format!("gmsh failed on {}", input.display())));
+                }
+                Ok(())
+            })?)
+        } else {
+            None
+        };
+        rows.push(Timing {
+            task: "read mesh".into(),
+            input: input.display().to_string(),
+            size: nodes,
+            mrbench_s: ours,
+            mrbench_error: None,
+            external: gmsh.then(|| "gmsh -0 (load and re-save MSH 2.2)".into()),
+            external_s: ext,
+            external_error: None,
+            speedup: ext.map(|e| e / ours),
+        });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let _ = std::fs::remove_file(&big);
+    Ok(rows)
+}
+
+// The valve channel of the paper and MRF-132DG at B ≈ 0.4 T (the report's flow page).
+const GAP: f64 = 1e-3;
+const WIDTH: f64 = 3e-3;
+const LENGTH: f64 = 20e-3;
+const MU: f64 = 0.112;
+const TAU: f64 = 19.1e3;
+
+fn duct_err(e: DuctError) -> Error {
+    Error::External(format!("flow bench: {e}"))
+}
+
+/// Flow: the 200-point slit Δp(Q) curve per profile kind (accuracy: the worst round trip
+/// |Q(Δp(Q)) − Q|/Q), and the duct at yield number 0.2 by ALG2 against the regularised
+/// (bi-viscous, μ_r/μ = 1000) Picard solver that CFD codes use, on the same mesh, both
+/// measured against a refined ALG2 solution (P2, h = H/48, tolerance 1e-7). No external
+/// code solves these; the comparator is the other method.
+fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<Timing>> {
+    let mut rows = Vec::new();
+    let slit = Slit { gap: GAP, width: WIDTH, length: LENGTH, viscosity: MU };
+    let table: Vec<(f64, f64)> =
+        (0..=20).map(|k| (0.5 * GAP * k as f64 / 20.0, TAU * (0.8 + 0.2 * (k as f64 / 20.0).powi(2)))).collect();
+    let profiles = [
+        ("constant τ0 (Buckingham)", YieldProfile::constant(TAU)),
+        ("quadratic τ0 (modified)", YieldProfile::quadratic(0.8 * TAU, TAU, GAP)),
+        ("21-point τ0 table (modified)", YieldProfile::table(&table).map_err(Error::Usage)?),
+    ];
+    let pb = progress(c, 7, "bench flow");
+    let qs: Vec<f64> = (0..200).map(|k| 2.5e-5 * k as f64 / 199.0).collect();
+    for (name, p) in &profiles {
+        let mut dps = Vec::new();
+        // the curve is far below timer resolution: time 100 curves per sample
+        let secs = time_it(a.repeat, || {
+            for _ in 0..100 {
+                dps = qs.iter().map(|&q| slit.pressure_drop(p, q)).collect::<Result<Vec<f64>>>()?;
+            }
+            Ok(())
+        })? / 100.0;
+        let round_trip = qs.iter().zip(&dps).skip(1).map(|(&q, &dp)| (slit.flow_rate(p, dp) - q).abs() / q).fold(0.0, f64::max);
+        rows.push(Timing {
+            task: "slit Δp(Q), 200 points".into(),
+            input: (*name).into(),
+            size: qs.len(),
+            mrbench_s: secs,
+            mrbench_error: Some(round_trip),
+            external: None,
+            external_s: None,
+            external_error: None,
+            speedup: None,
+        });
+        pb.inc(1);
+    }
+
+    let g = TAU / (0.2 * GAP);
+    let solve = |order: Order, n: usize, tol: f64| -> Result<(f64, f64, usize)> {
+        let mesh = Mesh::structured_rectangle(WIDTH, GAP, 3 * n, n);
+        let t = Instant::now();
+        let d = Duct::new(&mesh, order, Viscous::Bingham { viscosity: MU }, |_, _| TAU).map_err(duct_err)?;
+        let s = d.solve_alg2(g, &Alg2Params { tolerance: tol, ..Default::default() }, None).map_err(duct_err)?;
+        Ok((s.flow_rate, t.elapsed().as_secs_f64(), d.dofs()))
+    };
+    let (refined, _, _) = solve(Order::P2, 48, 1e-7)?;
+    pb.inc(1);
+    let law = BiViscous { viscosity: MU, yield_stress: TAU, ratio: 1e3 };
+    for (order, n) in [(Order::P2, 8usize), (Order::P2, 16), (Order::P1, 64)] {
+        let mut q = 0.0;
+        let mut dofs = 0;
+        let ours = time_it(a.repeat, || {
+            let r = solve(order, n, 1e-6)?;
+            (q, dofs) = (r.0, r.2);
+            Ok(())
+        })?;
+        let mesh = Mesh::structured_rectangle(WIDTH, GAP, 3 * n, n);
+        let mut qr = 0.0;
+        let theirs = time_it(a.repeat, || {
+            let d = Duct::new(&mesh, order, Viscous::Bingham { viscosity: MU }, |_, _| TAU).map_err(duct_err)?;
+            qr = solve_regularised(&d, &law, g, &PicardParams::default()).map_err(duct_err)?.flow_rate;
+            Ok(())
+        })?;
+        rows.push(Timing {
+            task: "duct Bingham, τ0/(G H) = 0.2, ALG2 to 1e-6".into(),
+            input: format!("3 × 1 mm, {order:?}, h = H/{n}"),
+            size: dofs,
+            mrbench_s: ours,
+            mrbench_error: Some((q - refined).abs() / refined),
+            external: Some("regularised bi-viscous μr/μ = 1000, Picard to 1e-9, same mesh".into()),
+            external_s: Some(theirs),
+            external_error: Some((qr - refined).abs() / refined),
+            speedup: Some(theirs / ours),
+        });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    Ok(rows)
+}
