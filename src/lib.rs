@@ -21,6 +21,7 @@ pub mod check;
 pub mod cli;
 pub mod error;
 pub mod fem;
+pub mod field;
 pub mod flow;
 pub mod io;
 pub mod mesh;

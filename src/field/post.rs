@@ -1,0 +1,122 @@
+//! Post-processing of a field solution: B and H at points, along lines and per element,
+//! stored energy and co-energy, ∫A dV over regions (flux linkage of coils).
+//!
+//! Flux linkage of a stranded coil with N turns over a cross-section S per side:
+//! λ = Σ_sides ± (N/S) ∫_side A dV, dV = depth·dA (planar) or 2πr dA (axisymmetric); with
+//! the coil current I, the linear co-energy identity ½∫J·A dV = ½ λ I = W holds.
+
+use super::solver::{FieldProblem, Formulation};
+use crate::mesh::{Mesh, PointLocator};
+
+/// Field at a point.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct PointField {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub b_x_t: f64,
+    pub b_y_t: f64,
+    pub b_abs_t: f64,
+    /// |H|, A/m.
+    pub h_abs_a_m: f64,
+    /// Element index (triangle block) holding the point.
+    pub element: usize,
+}
+
+impl FieldProblem {
+    /// B at reference point ξ of element e, T.
+    pub fn b_at_reference(&self, a: &[f64], e: usize, xi: [f64; 2]) -> [f64; 2] {
+        let order = self.space.order;
+        let m = &self.space.maps[e];
+        let d = self.space.element_dofs(e);
+        let (g, v) = (order.gradients(xi), order.values(xi));
+        let p = m.point(xi);
+        let mut b = [0.0; 2];
+        for i in 0..order.nodes() {
+            let gi = m.gradient(g[i]);
+            let ai = a[d[i] as usize];
+            let c = match self.formulation {
+                Formulation::Planar { .. } => [gi[1], -gi[0]],
+                Formulation::Axisymmetric => [-gi[1], gi[0] + if p[0] > 0.0 { v[i] / p[0] } else { gi[0] }],
+            };
+            b[0] += ai * c[0];
+            b[1] += ai * c[1];
+        }
+        b
+    }
+
+    /// A at reference point ξ of element e.
+    pub fn a_at_reference(&self, a: &[f64], e: usize, xi: [f64; 2]) -> f64 {
+        let v = self.space.order.values(xi);
+        self.space.element_dofs(e).iter().zip(&v).map(|(&d, &phi)| a[d as usize] * phi).sum()
+    }
+
+    /// B at the centroid of every element, T.
+    pub fn element_b(&self, a: &[f64]) -> Vec<[f64; 2]> {
+        (0..self.space.n_elements()).map(|e| self.b_at_reference(a, e, [1.0 / 3.0, 1.0 / 3.0])).collect()
+    }
+
+    /// B and H at a point (m); `None` outside the mesh.
+    pub fn field_at(&self, mesh: &Mesh, locator: &PointLocator, a: &[f64], p: [f64; 2]) -> Option<PointField> {
+        let l = locator.locate(p)?;
+        let _ = mesh;
+        let xi = [l.barycentric[1], l.barycentric[2]];
+        let b = self.b_at_reference(a, l.element, xi);
+        let b2 = b[0] * b[0] + b[1] * b[1];
+        let (nu, _) = self.materials[self.element_material[l.element]].nu(b2);
+        Some(PointField {
+            x_m: p[0],
+            y_m: p[1],
+            b_x_t: b[0],
+            b_y_t: b[1],
+            b_abs_t: b2.sqrt(),
+            h_abs_a_m: nu * b2.sqrt(),
+            element: l.element,
+        })
+    }
+
+    /// Stored magnetic energy W = ∫ w(B) dV and co-energy W' = ∫ (H·B − w) dV, J.
+    pub fn energies(&self, a: &[f64]) -> (f64, f64) {
+        let (_, weights) = self.quadrature();
+        let nq = self.points_per_element();
+        let (mut w, mut co) = (0.0, 0.0);
+        for e in 0..self.space.n_elements() {
+            let mat = &self.materials[self.element_material[e]];
+            for k in 0..nq {
+                let b = self.b_at(a, e, k);
+                let b2 = b[0] * b[0] + b[1] * b[1];
+                let wd = mat.energy_density(b2);
+                w += weights[e * nq + k] * wd;
+                co += weights[e * nq + k] * (mat.nu(b2).0 * b2 - wd);
+            }
+        }
+        (w, co)
+    }
+
+    /// Σₑ weight(e) ∫ₑ A dV (m³·Wb/m planar): with weight = ±N/S on a coil's sides, the
+    /// coil's flux linkage in Wb.
+    pub fn weighted_integral_of_a(&self, a: &[f64], weight: impl Fn(usize) -> f64) -> f64 {
+        let (_, weights) = self.quadrature();
+        let nq = self.points_per_element();
+        let order = self.space.order;
+        let rule_values = self.basis_values();
+        let mut total = 0.0;
+        for e in 0..self.space.n_elements() {
+            let we = weight(e);
+            if we == 0.0 {
+                continue;
+            }
+            let d = self.space.element_dofs(e);
+            for k in 0..nq {
+                let v = &rule_values[(e * nq + k) * order.nodes()..(e * nq + k + 1) * order.nodes()];
+                let ak: f64 = d.iter().zip(v).map(|(&i, &phi)| a[i as usize] * phi).sum();
+                total += we * weights[e * nq + k] * ak;
+            }
+        }
+        total
+    }
+
+    /// ½ ∫ J·A dV with the problem's region current densities times `scale`, J.
+    pub fn source_energy(&self, a: &[f64], scale: f64) -> f64 {
+        0.5 * self.weighted_integral_of_a(a, |e| scale * self.element_current_density[e])
+    }
+}

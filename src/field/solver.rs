@@ -1,0 +1,456 @@
+//! The magnetostatic vector-potential problem and its solvers.
+//!
+//! **Planar** (x, y; A = A_z): B = (∂A/∂y, −∂A/∂x), and −∇·(ν∇A) = J_z. **Axisymmetric**
+//! (x = r, y = z; A = A_φ): B = (−∂A/∂z, ∂A/∂r + A/r), and the same energy principle with the
+//! volume element 2πr dr dz. Both read, for test functions φ_i with "curl vectors" c_i
+//! (planar c_i = (∂φ_i/∂y, −∂φ_i/∂x); axisymmetric c_i = (−∂φ_i/∂z, ∂φ_i/∂r + φ_i/r)),
+//!
+//!   R_i(A) = ∫ ν(|B|²) B·c_i dV − ∫ J φ_i dV = 0,   B = Σ_j A_j c_j,
+//!
+//! with dV = depth·dA (planar) or 2πr·dA (axisymmetric), so that ½AᵀKA is the stored energy
+//! in joules. Newton's Jacobian is exact: K_ij = ∫ [ν c_i·c_j + 2 (dν/dB²)(B·c_i)(B·c_j)] dV,
+//! symmetric positive definite for a monotone B–H curve, solved by sparse Cholesky with one
+//! symbolic factorisation reused across steps and currents. A backtracking line search on
+//! ‖R‖ guards the Newton step; Picard (ν frozen at the last iterate) is the fallback and the
+//! comparison.
+//!
+//! Quadrature: planar P1 one point (exact: B is constant per element, as is a region's J),
+//! planar P2 six points (degree 4: exact for the stiffness, and keeps the optimal L2 rate for
+//! a smooth source), axisymmetric P1 three and P2 six points (the 1/r terms are not
+//! polynomial; the error converges with the mesh). P2 uses straight-edged triangles.
+
+use super::material::Material;
+use crate::fem::quadrature;
+use crate::fem::solve::{CholeskySolver, SolveError};
+use crate::fem::{Order, Pattern, Space, SparseSym};
+use rayon::prelude::*;
+
+/// How the 2D model extends out of plane.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Formulation {
+    /// x–y section of a device `depth` metres deep.
+    Planar { depth: f64 },
+    /// r–z half plane (x = r ≥ 0), rotationally symmetric about the z axis.
+    Axisymmetric,
+}
+
+/// Newton / Picard parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FieldParams {
+    /// Stop when ‖R‖ ≤ tolerance·‖F‖ (F the source vector) and the last update is below
+    /// tolerance relative to A.
+    pub tolerance: f64,
+    pub max_iterations: usize,
+    pub method: Method,
+    /// Backtracking line search on ‖R‖ (Newton only).
+    pub line_search: bool,
+    /// Picard under-relaxation ω: A ← A + ω (A_Picard − A). Plain Picard (ω = 1) cycles
+    /// between two states once iron is near its knee; ω = ½ damps that.
+    pub relaxation: f64,
+}
+
+impl Default for FieldParams {
+    fn default() -> Self {
+        FieldParams { tolerance: 1e-10, max_iterations: 60, method: Method::Newton, line_search: true, relaxation: 1.0 }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    Newton,
+    Picard,
+}
+
+/// What a solve did.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FieldInfo {
+    pub method: Method,
+    pub iterations: usize,
+    /// ‖R‖/‖F‖ after each iteration (the first entry is the starting point).
+    pub residuals: Vec<f64>,
+    /// Line-search halvings in all.
+    pub halvings: usize,
+    pub converged: bool,
+}
+
+/// Errors of the field solver.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FieldError {
+    #[error("bad field problem: {0}")]
+    Input(String),
+    #[error("{0}")]
+    Solve(#[from] SolveError),
+    #[error(
+        "{:?} did not converge (stopped after {} iterations: at the cap, or 25 without a new lowest residual): last residuals {}",
+        .info.method, .info.iterations, fmt_tail(&.info.residuals)
+    )]
+    NotConverged { info: FieldInfo, last: Box<FieldSolution> },
+    #[error("{:?} diverged at iteration {}: residual {:.3e} (from {:.3e} at the start); the last residuals {}", .info.method, .info.iterations, .info.residuals.last().copied().unwrap_or(f64::NAN), .info.residuals.first().copied().unwrap_or(f64::NAN), fmt_tail(&.info.residuals))]
+    Diverged { info: FieldInfo },
+}
+
+fn fmt_tail(r: &[f64]) -> String {
+    let tail: Vec<String> = r.iter().rev().take(4).rev().map(|v| format!("{v:.3e}")).collect();
+    tail.join(", ")
+}
+
+/// A solution: A at every DOF (Wb/m planar, T·m axisymmetric A_φ).
+#[derive(Clone, PartialEq)]
+pub struct FieldSolution {
+    pub a: Vec<f64>,
+    pub info: FieldInfo,
+}
+
+impl std::fmt::Debug for FieldSolution {
+    /// A summary: `a` is long.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let max = self.a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        f.debug_struct("FieldSolution").field("dofs", &self.a.len()).field("max_abs_a", &max).field("info", &self.info).finish()
+    }
+}
+
+/// A discretised problem: the space, per-element material and source, Dirichlet values.
+pub struct FieldProblem {
+    pub space: Space,
+    pub formulation: Formulation,
+    pub materials: Vec<Material>,
+    /// Material index of every element.
+    pub element_material: Vec<usize>,
+    /// Source current density of every element, A/m² (J_z planar, J_φ axisymmetric).
+    pub element_current_density: Vec<f64>,
+    /// Dirichlet DOFs and their values.
+    pub fixed: Vec<(u32, f64)>,
+    pub pattern: Pattern,
+    nq: usize,
+    /// dV per quadrature point (element-major), m³.
+    weights: Vec<f64>,
+    /// Curl vectors c_i and basis values φ_i per quadrature point (nloc each).
+    curls: Vec<[f64; 2]>,
+    values: Vec<f64>,
+    points: Vec<[f64; 2]>,
+    /// Source current density at every quadrature point, A/m².
+    source: Vec<f64>,
+}
+
+impl FieldProblem {
+    /// Sets up the problem. `fixed` lists Dirichlet DOFs with values; in the axisymmetric
+    /// formulation the DOFs on the axis (r = 0) are fixed to 0 as well.
+    pub fn new(
+        space: Space,
+        formulation: Formulation,
+        materials: Vec<Material>,
+        element_material: Vec<usize>,
+        element_current_density: Vec<f64>,
+        mut fixed: Vec<(u32, f64)>,
+    ) -> Result<FieldProblem, FieldError> {
+        let ne = space.n_elements();
+        if element_material.len() != ne || element_current_density.len() != ne {
+            return Err(FieldError::Input("one material and one current density per element are needed".into()));
+        }
+        if let Some(&m) = element_material.iter().find(|&&m| m >= materials.len()) {
+            return Err(FieldError::Input(format!("material index {m} out of range")));
+        }
+        if let Some(j) = element_current_density.iter().find(|j| !j.is_finite()) {
+            return Err(FieldError::Input(format!("current density must be finite, got {j}")));
+        }
+        let order = space.order;
+        let deg = match (formulation, order) {
+            (Formulation::Planar { .. }, Order::P1) => 1,
+            (Formulation::Planar { .. }, Order::P2) => 4,
+            (Formulation::Axisymmetric, Order::P1) => 2,
+            (Formulation::Axisymmetric, Order::P2) => 4,
+        };
+        if let Formulation::Planar { depth } = formulation {
+            if !(depth.is_finite() && depth > 0.0) {
+                return Err(FieldError::Input(format!("depth must be > 0 m, got {depth}")));
+            }
+        }
+        if formulation == Formulation::Axisymmetric {
+            let size = space.coords.iter().fold(0.0f64, |m, c| m.max(c[0].abs()).max(c[1].abs()));
+            if let Some(c) = space.coords.iter().find(|c| c[0] < -1e-12 * size) {
+                return Err(FieldError::Input(format!("axisymmetric meshes lie in r = x ≥ 0; a node is at r = {:e} m", c[0])));
+            }
+            for (d, c) in space.coords.iter().enumerate() {
+                if c[0].abs() <= 1e-12 * size {
+                    fixed.push((d as u32, 0.0));
+                }
+            }
+        }
+        fixed.sort_by_key(|f| f.0);
+        fixed.dedup_by_key(|f| f.0);
+        if fixed.is_empty() {
+            return Err(FieldError::Input(
+                "no Dirichlet boundary: A is defined only up to a constant; give a boundary with a = 0".into(),
+            ));
+        }
+        let rule = quadrature::triangle(deg);
+        let nq = rule.points.len();
+        let nloc = order.nodes();
+        let ref_g: Vec<Vec<[f64; 2]>> = rule.points.iter().map(|p| order.gradients(*p)).collect();
+        let ref_v: Vec<Vec<f64>> = rule.points.iter().map(|p| order.values(*p)).collect();
+        let mut weights = Vec::with_capacity(ne * nq);
+        let mut curls = Vec::with_capacity(ne * nq * nloc);
+        let mut values = Vec::with_capacity(ne * nq * nloc);
+        let mut points = Vec::with_capacity(ne * nq);
+        for e in 0..ne {
+            let m = &space.maps[e];
+            for k in 0..nq {
+                let p = m.point(rule.points[k]);
+                points.push(p);
+                let (w, r) = match formulation {
+                    Formulation::Planar { depth } => (rule.weights[k] * m.det * depth, 0.0),
+                    Formulation::Axisymmetric => (rule.weights[k] * m.det * 2.0 * std::f64::consts::PI * p[0], p[0]),
+                };
+                weights.push(w);
+                for i in 0..nloc {
+                    let g = m.gradient(ref_g[k][i]);
+                    let v = ref_v[k][i];
+                    values.push(v);
+                    curls.push(match formulation {
+                        Formulation::Planar { .. } => [g[1], -g[0]],
+                        Formulation::Axisymmetric => [-g[1], g[0] + v / r],
+                    });
+                }
+            }
+        }
+        let dofs: Vec<u32> = fixed.iter().map(|f| f.0).collect();
+        let pattern = Pattern::new(&space, &dofs);
+        let source = (0..ne * nq).map(|q| element_current_density[q / nq]).collect();
+        Ok(FieldProblem {
+            space,
+            formulation,
+            materials,
+            element_material,
+            element_current_density,
+            fixed,
+            pattern,
+            nq,
+            weights,
+            curls,
+            values,
+            points,
+            source,
+        })
+    }
+
+    /// Replaces the source by a current density J(x, y) (A/m²) sampled at the quadrature
+    /// points (manufactured solutions, distributed windings).
+    pub fn with_source(mut self, j: impl Fn([f64; 2]) -> f64 + Sync) -> FieldProblem {
+        self.source = self.points.par_iter().map(|p| j(*p)).collect();
+        self
+    }
+
+    pub fn dofs(&self) -> usize {
+        self.pattern.n_free
+    }
+
+    /// Quadrature points per element.
+    pub fn points_per_element(&self) -> usize {
+        self.nq
+    }
+
+    /// Quadrature points (x, y) and their dV, element-major.
+    pub fn quadrature(&self) -> (&[[f64; 2]], &[f64]) {
+        (&self.points, &self.weights)
+    }
+
+    /// Basis values φ_i at every quadrature point (element-major, nloc each).
+    pub fn basis_values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// B at quadrature point q of element e (T).
+    pub fn b_at(&self, a: &[f64], e: usize, k: usize) -> [f64; 2] {
+        let nloc = self.space.order.nodes();
+        let q = e * self.nq + k;
+        let c = &self.curls[q * nloc..(q + 1) * nloc];
+        let d = self.space.element_dofs(e);
+        let mut b = [0.0; 2];
+        for i in 0..nloc {
+            let ai = a[d[i] as usize];
+            b[0] += ai * c[i][0];
+            b[1] += ai * c[i][1];
+        }
+        b
+    }
+
+    /// A full DOF vector from the free values and the Dirichlet values.
+    pub fn expand(&self, free: &[f64]) -> Vec<f64> {
+        let mut a: Vec<f64> = self.pattern.free.iter().map(|&f| if f == u32::MAX { 0.0 } else { free[f as usize] }).collect();
+        for &(d, v) in &self.fixed {
+            a[d as usize] = v;
+        }
+        a
+    }
+
+    /// Residual R(A) on the free DOFs and the source norm ‖F‖ (for scaling); `scale` the
+    /// factor on every current density.
+    fn residual(&self, a: &[f64], scale: f64) -> (Vec<f64>, f64) {
+        let nloc = self.space.order.nodes();
+        let ne = self.space.n_elements();
+        let mut local = vec![0.0; ne * nloc * 2];
+        local.par_chunks_mut(nloc * 2).enumerate().for_each(|(e, out)| {
+            let mat = &self.materials[self.element_material[e]];
+            for k in 0..self.nq {
+                let q = e * self.nq + k;
+                let j = scale * self.source[q];
+                let b = self.b_at(a, e, k);
+                let (nu, _) = mat.nu(b[0] * b[0] + b[1] * b[1]);
+                let w = self.weights[q];
+                for i in 0..nloc {
+                    let c = self.curls[q * nloc + i];
+                    out[i] += w * nu * (b[0] * c[0] + b[1] * c[1]);
+                    out[nloc + i] += w * j * self.values[q * nloc + i];
+                }
+            }
+        });
+        let mut r = vec![0.0; self.pattern.n_free];
+        let mut f = vec![0.0; self.pattern.n_free];
+        for e in 0..ne {
+            for (i, &d) in self.space.element_dofs(e).iter().enumerate() {
+                let fi = self.pattern.free[d as usize];
+                if fi != u32::MAX {
+                    r[fi as usize] += local[e * nloc * 2 + i] - local[e * nloc * 2 + nloc + i];
+                    f[fi as usize] += local[e * nloc * 2 + nloc + i];
+                }
+            }
+        }
+        (r, norm(&f))
+    }
+
+    /// The Jacobian (Newton) or the secant matrix K(ν) (Picard) at A.
+    fn matrix(&self, a: &[f64], newton: bool) -> SparseSym {
+        let nloc = self.space.order.nodes();
+        self.pattern
+            .assemble(
+                &self.space,
+                |e, ke| {
+                    ke.iter_mut().for_each(|v| *v = 0.0);
+                    let mat = &self.materials[self.element_material[e]];
+                    for k in 0..self.nq {
+                        let q = e * self.nq + k;
+                        let b = self.b_at(a, e, k);
+                        let (nu, dnu) = mat.nu(b[0] * b[0] + b[1] * b[1]);
+                        let w = self.weights[q];
+                        let c = &self.curls[q * nloc..(q + 1) * nloc];
+                        for i in 0..nloc {
+                            let bi = b[0] * c[i][0] + b[1] * c[i][1];
+                            for jj in 0..nloc {
+                                let mut v = nu * (c[i][0] * c[jj][0] + c[i][1] * c[jj][1]);
+                                if newton {
+                                    v += 2.0 * dnu * bi * (b[0] * c[jj][0] + b[1] * c[jj][1]);
+                                }
+                                ke[i * nloc + jj] += w * v;
+                            }
+                        }
+                    }
+                },
+                None,
+            )
+            .0
+    }
+
+    /// A fresh solver state (the symbolic factorisation), reusable across [`Self::solve_with`].
+    pub fn solver(&self) -> Result<CholeskySolver, FieldError> {
+        Ok(CholeskySolver::new(&self.pattern)?)
+    }
+
+    /// Solves with every current density scaled by `scale`, starting from `start` (a full
+    /// DOF vector) or from zero.
+    pub fn solve(&self, scale: f64, params: &FieldParams, start: Option<&[f64]>) -> Result<FieldSolution, FieldError> {
+        let mut chol = self.solver()?;
+        self.solve_with(&mut chol, scale, params, start)
+    }
+
+    /// [`Self::solve`] reusing `chol` (from [`Self::solver`]).
+    pub fn solve_with(
+        &self,
+        chol: &mut CholeskySolver,
+        scale: f64,
+        params: &FieldParams,
+        start: Option<&[f64]>,
+    ) -> Result<FieldSolution, FieldError> {
+        let nf = self.pattern.n_free;
+        let mut free = vec![0.0; nf];
+        if let Some(s) = start {
+            for (d, &f) in self.pattern.free.iter().enumerate() {
+                if f != u32::MAX {
+                    free[f as usize] = s[d];
+                }
+            }
+        }
+        let linear = self.materials.iter().all(Material::is_linear);
+        let mut a = self.expand(&free);
+        let (mut r, fnorm) = self.residual(&a, scale);
+        // with no source (and A = 0 on the boundary) the answer is A = 0
+        let fscale = if fnorm > 0.0 { fnorm } else { norm(&r).max(f64::MIN_POSITIVE) };
+        let mut info =
+            FieldInfo { method: params.method, iterations: 0, residuals: vec![norm(&r) / fscale], halvings: 0, converged: false };
+        if norm(&r) == 0.0 {
+            info.converged = true;
+            return Ok(FieldSolution { a, info });
+        }
+        // round-off floor of the residual: ε · (number of terms) · ‖F‖
+        let floor = 64.0 * f64::EPSILON * (nf as f64).sqrt();
+        for it in 1..=params.max_iterations {
+            let newton = params.method == Method::Newton;
+            let k = self.matrix(&a, newton);
+            chol.factor(&self.pattern, &k)?;
+            // Newton: J δ = −R. Picard: K(ν_k) A_{k+1} = F, i.e. the same with K(ν_k) for J,
+            // since R(A_k) = K(ν_k) A_k − F.
+            let mut step: Vec<f64> = r.iter().map(|v| -v).collect();
+            chol.solve(&mut step);
+            let r0 = norm(&r);
+            let mut alpha = if newton { 1.0 } else { params.relaxation };
+            let (mut trial, mut rt);
+            loop {
+                trial = free.iter().zip(&step).map(|(x, d)| x + alpha * d).collect::<Vec<f64>>();
+                let at = self.expand(&trial);
+                rt = self.residual(&at, scale).0;
+                let ok = norm(&rt) <= (1.0 - 1e-4 * alpha) * r0 || norm(&rt) / fscale <= floor;
+                if ok || !(newton && params.line_search) || info.halvings > 40 * it {
+                    break;
+                }
+                alpha *= 0.5;
+                info.halvings += 1;
+                if alpha < 1e-6 {
+                    break;
+                }
+            }
+            step.iter_mut().for_each(|d| *d *= alpha);
+            free = trial;
+            a = self.expand(&free);
+            r = rt;
+            let rel = norm(&r) / fscale;
+            info.iterations = it;
+            info.residuals.push(rel);
+            let du = norm(&step) / norm(&free).max(f64::MIN_POSITIVE);
+            // a first Picard step from B = 0 in iron overshoots by orders of magnitude by
+            // design (ν is the unsaturated one); divergence is a non-finite residual or a
+            // growth past 1e12 times the start (cycling is caught as a stall below)
+            if !rel.is_finite() || rel > 1e12 * info.residuals[0] {
+                return Err(FieldError::Diverged { info });
+            }
+            if (rel <= params.tolerance.max(floor) && du <= params.tolerance.max(floor)) || (linear && newton && rel <= floor) {
+                info.converged = true;
+                return Ok(FieldSolution { a, info });
+            }
+            // stalled: no new lowest residual in the last 25 iterations
+            let n = info.residuals.len();
+            if n > 30 {
+                let before = info.residuals[..n - 25].iter().fold(f64::INFINITY, |m, &v| m.min(v));
+                let recent = info.residuals[n - 25..].iter().fold(f64::INFINITY, |m, &v| m.min(v));
+                if recent >= before {
+                    break;
+                }
+            }
+        }
+        Err(FieldError::NotConverged { info: info.clone(), last: Box::new(FieldSolution { a, info }) })
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}

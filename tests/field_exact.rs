@@ -1,0 +1,180 @@
+//! Field solver against exact solutions, with fitted convergence rates (STYLE.md #6).
+
+use mrbench::check::fitted_rate;
+use mrbench::fem::{Order, Space, quadrature};
+use mrbench::field::{BhCurve, FieldError, FieldParams, FieldProblem, Formulation, Material, Method};
+use mrbench::mesh::Mesh;
+use mrbench::units::MU0;
+use std::f64::consts::PI;
+
+const L: f64 = 0.1;
+const A0: f64 = 1e-3;
+const PICARD_J: f64 = 5e4;
+const PICARD_OMEGA: f64 = 0.5;
+
+fn exact(p: [f64; 2]) -> (f64, [f64; 2]) {
+    let k = PI / L;
+    let (sx, sy, cx, cy) = ((k * p[0]).sin(), (k * p[1]).sin(), (k * p[0]).cos(), (k * p[1]).cos());
+    (A0 * sx * sy, [A0 * k * sx * cy, -A0 * k * cx * sy])
+}
+
+fn square_problem(n: usize, order: Order, materials: Vec<Material>) -> FieldProblem {
+    let mesh = Mesh::structured_rectangle(L, L, n, n);
+    let space = Space::new(&mesh, order).unwrap();
+    let fixed = space.boundary_dofs().iter().map(|&d| (d, 0.0)).collect();
+    let ne = space.n_elements();
+    FieldProblem::new(space, Formulation::Planar { depth: 1.0 }, materials, vec![0; ne], vec![0.0; ne], fixed).unwrap()
+}
+
+/// L2 errors of A and B by a degree-5 rule.
+fn errors(p: &FieldProblem, a: &[f64]) -> (f64, f64) {
+    let rule = quadrature::triangle(5);
+    let (mut ea, mut eb) = (0.0, 0.0);
+    for e in 0..p.space.n_elements() {
+        let m = &p.space.maps[e];
+        for (xi, w) in rule.points.iter().zip(&rule.weights) {
+            let (ax, bx) = exact(m.point(*xi));
+            let ah = p.a_at_reference(a, e, *xi);
+            let bh = p.b_at_reference(a, e, *xi);
+            ea += w * m.det * (ah - ax).powi(2);
+            eb += w * m.det * ((bh[0] - bx[0]).powi(2) + (bh[1] - bx[1]).powi(2));
+        }
+    }
+    (ea.sqrt(), eb.sqrt())
+}
+
+fn rates(order: Order, ns: &[usize]) -> (f64, f64, f64, f64) {
+    let nu = 1.0 / MU0;
+    let (mut h, mut ea, mut eb) = (Vec::new(), Vec::new(), Vec::new());
+    for &n in ns {
+        let p = square_problem(n, order, vec![Material::Linear { mu_r: 1.0 }])
+            .with_source(|x| nu * 2.0 * (PI / L).powi(2) * exact(x).0);
+        let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
+        assert!(s.info.converged && s.info.iterations <= 2, "{:?}", s.info);
+        let (a, b) = errors(&p, &s.a);
+        h.push(L / n as f64);
+        ea.push(a);
+        eb.push(b);
+    }
+    (fitted_rate(&h, &ea), fitted_rate(&h, &eb), *ea.last().unwrap(), *eb.last().unwrap())
+}
+
+#[test]
+fn manufactured_planar_p1_converges_at_h2_and_h() {
+    let (ra, rb, ea, _) = rates(Order::P1, &[8, 16, 32, 64]);
+    // asymptotic rates 2 and 1; the fit over four meshes sits within 0.1 of them
+    assert!((ra - 2.0).abs() < 0.1, "A rate {ra}");
+    assert!((rb - 1.0).abs() < 0.1, "B rate {rb}");
+    // absolute: interpolation-error size C h² |A|_{H2}, C ≈ 1/8 … 1 on this mesh
+    assert!(ea < (L / 64.0).powi(2) * A0 * (PI / L).powi(2) * L, "A error {ea}");
+}
+
+#[test]
+fn manufactured_planar_p2_converges_at_h3_and_h2() {
+    let (ra, rb, _, _) = rates(Order::P2, &[4, 8, 16, 32]);
+    assert!((ra - 3.0).abs() < 0.15, "A rate {ra}");
+    assert!((rb - 2.0).abs() < 0.1, "B rate {rb}");
+}
+
+/// A Fröhlich–Kennelly curve B = μ0 H + Js·H/(H + Hk), sampled at 40 rows.
+fn frohlich_rows() -> Vec<(f64, f64)> {
+    (1..=40)
+        .map(|k| {
+            let h = 10f64.powf(1.0 + 4.5 * k as f64 / 40.0);
+            (h, MU0 * h + 1.9 * h / (h + 300.0))
+        })
+        .collect()
+}
+
+fn iron_square(amplitude: f64) -> FieldProblem {
+    let iron = Material::Nonlinear(BhCurve::new(&frohlich_rows(), 1.0).unwrap());
+    square_problem(24, Order::P1, vec![iron]).with_source(move |x| amplitude * exact(x).0 / A0)
+}
+
+fn max_b(p: &FieldProblem, a: &[f64]) -> f64 {
+    p.element_b(a).iter().map(|b| b[0].hypot(b[1])).fold(0.0, f64::max)
+}
+
+#[test]
+fn newton_converges_quadratically_at_the_knee_where_picard_cycles() {
+    // J amplitude 5e5 A/m² drives the iron to about 1.9 T (the knee of the curve)
+    let p = iron_square(5e5);
+    let newton = p.solve(1.0, &FieldParams::default(), None).unwrap();
+    assert!(newton.info.converged, "{:?}", newton.info);
+    let b = max_b(&p, &newton.a);
+    assert!(b > 1.5 && b < 2.5, "max B {b}");
+    // quadratic tail: from 1e-3 to the 1e-10 tolerance in at most four steps (ν' is
+    // piecewise constant, so the tail is quadratic up to the kinks)
+    let r = &newton.info.residuals;
+    let k = r.iter().position(|&v| v < 1e-3).unwrap();
+    assert!(r.len() - 1 - k <= 4, "Newton tail {r:?}");
+    // Picard, plain and under-relaxed, cycles here: reported with its residuals, early
+    for omega in [1.0, 0.5] {
+        let params = FieldParams { method: Method::Picard, max_iterations: 5000, relaxation: omega, ..Default::default() };
+        match p.solve(1.0, &params, None) {
+            Err(FieldError::NotConverged { info, .. }) => assert!(info.iterations < 200 && info.residuals.len() > 25, "{info:?}"),
+            other => panic!("Picard ω = {omega} at the knee: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn picard_and_newton_agree_below_the_knee() {
+    let p = iron_square(PICARD_J);
+    let newton = p.solve(1.0, &FieldParams::default(), None).unwrap();
+    let params = FieldParams { method: Method::Picard, max_iterations: 5000, relaxation: PICARD_OMEGA, ..Default::default() };
+    let picard = p.solve(1.0, &params, None).unwrap();
+    assert!(picard.info.iterations > 2 * newton.info.iterations, "{} vs {}", picard.info.iterations, newton.info.iterations);
+    let d = picard.a.iter().zip(&newton.a).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let m = newton.a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    // both stop at ‖R‖ ≤ 1e-10‖F‖; for a smooth source the error in A is that times
+    // ‖K⁻¹‖‖F‖/‖A‖ = O(1…10), not the full condition number (the error sits in the low modes)
+    assert!(d <= 1e-9 * m, "Picard and Newton differ by {d} of {m}");
+}
+
+#[test]
+fn deep_saturation_newton_converges_where_picard_fails_with_its_residuals() {
+    let p = iron_square(5e7);
+    let newton = p.solve(1.0, &FieldParams::default(), None).unwrap();
+    // beyond the last table row (H = 3.2e5 A/m, B ≈ 2.3 T): on the μ0-slope extension
+    assert!(newton.info.converged && max_b(&p, &newton.a) > 2.5, "{:?} {}", newton.info, max_b(&p, &newton.a));
+    let relaxed = FieldParams { method: Method::Picard, max_iterations: 200, relaxation: 0.5, ..Default::default() };
+    match p.solve(1.0, &relaxed, None) {
+        Err(FieldError::NotConverged { info, .. }) | Err(FieldError::Diverged { info }) => {
+            assert!(!info.converged && info.residuals.len() > 1);
+            assert!(info.residuals.last().unwrap() > &1e-10);
+        }
+        Ok(s) => {
+            panic!("Picard converged in deep saturation in {} iterations — the test no longer shows its limit", s.info.iterations)
+        }
+        Err(e) => panic!("{e}"),
+    }
+}
+
+#[test]
+fn linear_energy_equals_half_j_dot_a() {
+    let p = square_problem(16, Order::P2, vec![Material::Linear { mu_r: 3.0 }]);
+    let ne = p.space.n_elements();
+    let centre: Vec<f64> = (0..ne)
+        .map(|e| {
+            let c = p.space.maps[e].point([1.0 / 3.0, 1.0 / 3.0]);
+            if (c[0] - 0.5 * L).abs() < 0.2 * L && (c[1] - 0.5 * L).abs() < 0.2 * L { 1e6 } else { 0.0 }
+        })
+        .collect();
+    let p = FieldProblem::new(
+        p.space.clone(),
+        p.formulation,
+        p.materials.clone(),
+        vec![0; ne],
+        centre,
+        p.space.boundary_dofs().iter().map(|&d| (d, 0.0)).collect(),
+    )
+    .unwrap();
+    let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
+    let (w, co) = p.energies(&s.a);
+    let half_ja = p.source_energy(&s.a, 1.0);
+    // Galerkin: ½AᵀKA = ½FᵀA exactly, up to the solve's round-off
+    assert!((w - half_ja).abs() <= 1e-10 * w, "W {w} vs ½∫J·A {half_ja}");
+    assert!((w - co).abs() <= 1e-12 * w, "linear: W = W'");
+    assert!(w > 0.0);
+}
