@@ -7,6 +7,8 @@
 // and the 1 mm pole width; every other dimension below is our choice, stated here.
 // Made by `mrbench reference regen gmsh/valve`, which runs (gmsh 4.8.4, from the project root):
 //   gmsh -2 -format msh22 gmsh/valve.geo -o gmsh/valve.msh
+//   gmsh -2 -format msh22 -clscale 2 gmsh/valve.geo -o gmsh/valve_coarse.msh
+//   gmsh -2 -format msh22 -clscale 0.5 gmsh/valve.geo -o gmsh/valve_fine.msh
 //   gmsh -2 -format msh22 -bin gmsh/valve.geo -o gmsh/valve_bin.msh
 //   gmsh -2 -format msh41 gmsh/valve.geo -o gmsh/valve_41.msh
 //   gmsh -2 -format msh41 -bin gmsh/valve.geo -o gmsh/valve_41_bin.msh

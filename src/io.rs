@@ -117,3 +117,19 @@ pub fn read_two_columns(path: &Path, header: [&str; 2]) -> Result<(Vec<(f64, f64
     }
     Ok((points, source))
 }
+
+/// `a/b/../c` → `a/c`, lexically (no file system access); a leading `..` is kept.
+pub fn normalise(p: &Path) -> std::path::PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    out.iter().collect()
+}

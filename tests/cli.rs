@@ -178,7 +178,7 @@ fn a_record_with_an_unknown_key_is_rejected_naming_key_and_file() {
 
 #[test]
 fn pending_families_say_so_and_valve_describes_itself() {
-    for (sub, issue) in [("field", "#3"), ("dem", "#5")] {
+    for (sub, issue) in [("dem", "#5")] {
         let o = mrbench(&[sub, "anything"], &root());
         assert_eq!(o.status.code(), Some(2));
         assert!(stderr(&o).contains(issue));
@@ -188,8 +188,10 @@ fn pending_families_say_so_and_valve_describes_itself() {
         assert_eq!(o.status.code(), Some(2));
         assert!(stderr(&o).contains(issue), "{}", stderr(&o));
     }
-    let o = mrbench(&["flow", "anything"], &root());
-    assert_eq!(o.status.code(), Some(2), "an unknown flow model is bad usage");
+    for sub in ["flow", "field"] {
+        let o = mrbench(&[sub, "anything"], &root());
+        assert_eq!(o.status.code(), Some(2), "an unknown {sub} subcommand is bad usage");
+    }
     let o = mrbench(&["valve"], &root());
     assert!(o.status.success());
     assert!(stdout(&o).contains("issue #6"));
@@ -256,4 +258,46 @@ fn bench_flow_reports_time_and_accuracy() {
         assert!(r["mrbench_error"].as_f64().unwrap() < 1e-3, "{r}");
         assert!(r["external_s"].as_f64().unwrap() > 0.0 && r["speedup"].as_f64().unwrap() > 0.0, "{r}");
     }
+}
+
+#[test]
+fn field_solve_prints_probes_as_json_and_writes_the_solution() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = mrbench(
+        &[
+            "field",
+            "solve",
+            "reference/scenes/valve_linear.toml",
+            "--current",
+            "2",
+            "--format",
+            "json",
+            "--out",
+            dir.path().to_str().unwrap(),
+        ],
+        &root(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let probes = v["probes"].as_array().unwrap();
+    let centre = probes.iter().find(|p| p["name"] == "gap_centre").unwrap();
+    let b = centre["b_abs_t"][0].as_f64().unwrap();
+    // the magnetic circuit bound: B in the MR channel ≤ μ0 μr N I / g (iron drop and
+    // leakage only lower it), and well above the all-air value μ0 N I / g
+    let (mu0, n_i, g) = (1.25663706212e-6, 140.0 * 2.0, 3e-3);
+    assert!(b < mu0 * 5.0 * n_i / g && b > mu0 * n_i / g, "{b}");
+    let line = probes.iter().find(|p| p["name"] == "pole_to_pole").unwrap();
+    assert_eq!(line["s_m"].as_array().unwrap().len(), 31);
+    // linear: W = ½ λ I
+    let (w, lambda) = (v["energy_j"].as_f64().unwrap(), v["flux_linkage_wb"].as_f64().unwrap());
+    assert!((w - 0.5 * lambda * 2.0).abs() <= 1e-9 * w, "{w} {lambda}");
+    assert!(dir.path().join("field.msh").exists() && dir.path().join("field.vtu").exists());
+    // a bad scene key is exit 2 naming the key and the file
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(root().join("reference/scenes/valve_linear.toml")).unwrap();
+    std::fs::write(&bad, text.replace("length_unit", "lenght_unit").replace("../../gmsh", root().join("gmsh").to_str().unwrap()))
+        .unwrap();
+    let o = mrbench(&["field", "solve", bad.to_str().unwrap()], &root());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("lenght_unit") && stderr(&o).contains("bad.toml"), "{}", stderr(&o));
 }

@@ -178,3 +178,58 @@ fn linear_energy_equals_half_j_dot_a() {
     assert!((w - co).abs() <= 1e-12 * w, "linear: W = W'");
     assert!(w > 0.0);
 }
+
+/// A long solenoid in the axisymmetric formulation: a current sheet a ≤ r ≤ a + t over the
+/// whole height, natural (H_t = 0) boundaries at z = 0, z = L and r = R (the field of an
+/// infinite solenoid), A = 0 on the axis. Inside, B_z = μ0 n I = μ0 J t exactly, B_r = 0.
+fn solenoid_bz(n: usize, order: Order) -> (f64, f64) {
+    let (a, t, r_out, len) = (0.01, 0.002, 0.02, 0.01);
+    let j = 1e6;
+    let mesh = Mesh::structured_rectangle(r_out, len, 2 * n, n);
+    let space = Space::new(&mesh, order).unwrap();
+    let ne = space.n_elements();
+    let jd: Vec<f64> = (0..ne)
+        .map(|e| {
+            let c = space.maps[e].point([1.0 / 3.0, 1.0 / 3.0]);
+            if c[0] > a && c[0] < a + t { j } else { 0.0 }
+        })
+        .collect();
+    let p = FieldProblem::new(space, Formulation::Axisymmetric, vec![Material::Linear { mu_r: 1.0 }], vec![0; ne], jd, vec![])
+        .unwrap();
+    let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
+    // the worst B error inside the bore (r < a), relative to μ0 J t
+    let exact = MU0 * j * t;
+    let mut worst: f64 = 0.0;
+    let mut br: f64 = 0.0;
+    for e in 0..ne {
+        let c = p.space.maps[e].point([1.0 / 3.0, 1.0 / 3.0]);
+        if c[0] < 0.9 * a {
+            let b = p.b_at_reference(&s.a, e, [1.0 / 3.0, 1.0 / 3.0]);
+            worst = worst.max((b[1] - exact).abs() / exact);
+            br = br.max(b[0].abs() / exact);
+        }
+    }
+    (worst, br)
+}
+
+#[test]
+fn axisymmetric_long_solenoid_has_mu0_n_i_inside() {
+    // the sheet's edges fall on element edges (h = R/(2n) divides a and t for these n)
+    let mut errs = Vec::new();
+    let mut brs = Vec::new();
+    for n in [10, 20, 40] {
+        let (e, br) = solenoid_bz(n, Order::P1);
+        errs.push(e);
+        brs.push(br);
+    }
+    // P1 B at the centroids of a uniform mesh superconverges (h², not h): the three-mesh
+    // fits sit at 1.8–1.9; B_r, zero for the exact field, converges with it
+    let (rz, rr) = (fitted_rate(&[1.0, 0.5, 0.25], &errs), fitted_rate(&[1.0, 0.5, 0.25], &brs));
+    assert!(rz > 1.6 && rz < 2.3, "B_z rate {rz}, errors {errs:?}");
+    assert!(rr > 1.6 && rr < 2.3, "B_r rate {rr}, values {brs:?}");
+    assert!(errs[2] < 1e-3, "{errs:?}");
+    let (e2, br2) = solenoid_bz(20, Order::P2);
+    // P2 reproduces A = μ0 J t r/2 (linear) in the bore; what is left comes from the sheet
+    // and the outer region (1/r), far below P1 at the same mesh
+    assert!(e2 < 1e-5 && br2 < 1e-5, "P2 {e2} {br2}");
+}

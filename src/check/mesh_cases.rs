@@ -107,7 +107,9 @@ fn encodings(ctx: &Ctx, rows: &mut Rows, name: &str) -> Result<()> {
         why: "gmsh ASCII prints %.16g: ≤ 1 ulp".into(),
     };
     let zero = Tolerance { abs: Some(0.0), rel: None, why: "must be identical".into() };
-    for (suffix, _) in GMSH_VARIANTS.iter().filter(|(s, _)| !s.is_empty() && *s != "_p2") {
+    // the same mesh in other encodings: identical; other sizes and orders: the same regions
+    let same_mesh = |s: &str| !["", "_p2", "_coarse", "_fine"].contains(&s);
+    for (suffix, _) in GMSH_VARIANTS.iter().filter(|(s, _)| same_mesh(s)) {
         let other = read(ctx, &format!("gmsh/{name}{suffix}.msh"))?;
         let d = base.diff(&other);
         let tag = format!("{name}{suffix} vs {name}");
@@ -140,15 +142,18 @@ fn encodings(ctx: &Ctx, rows: &mut Rows, name: &str) -> Result<()> {
         &zero,
         Source::Record(id.clone()),
     );
-    for (g1, g2) in base.group_summaries().iter().zip(p2.group_summaries()).filter(|(g, _)| g.dim == 2) {
-        rows.compare(
-            &format!("{name}_p2: area {}", g1.name.as_deref().unwrap_or("?")),
-            "m²",
-            g2.measure,
-            g1.measure,
-            &sum_tolerance(g1.elements),
-            Source::Record(id.clone()),
-        );
+    for suffix in ["_p2", "_coarse", "_fine"] {
+        let other = if suffix == "_p2" { p2.clone() } else { read(ctx, &format!("gmsh/{name}{suffix}.msh"))? };
+        for (g1, g2) in base.group_summaries().iter().zip(other.group_summaries()).filter(|(g, _)| g.dim == 2) {
+            rows.compare(
+                &format!("{name}{suffix}: area {}", g1.name.as_deref().unwrap_or("?")),
+                "m²",
+                g2.measure,
+                g1.measure,
+                &sum_tolerance(g1.elements.max(g2.elements)),
+                Source::Record(id.clone()),
+            );
+        }
     }
     if ctx.live {
         live_gmsh(ctx, rows, &id, &rec)?;

@@ -5,6 +5,7 @@
 //!
 //! Cases are registered in one place, [`registry`]; each family adds its own module.
 
+mod field_cases;
 mod flow_cases;
 mod mesh_cases;
 
@@ -175,6 +176,7 @@ pub fn registry() -> Vec<Case> {
     let mut cases = Vec::new();
     cases.extend(mesh_cases::cases());
     cases.extend(flow_cases::cases());
+    cases.extend(field_cases::cases());
     cases
 }
 

@@ -16,7 +16,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
     let c = &cli.common;
     match cli.command {
         Command::Mesh(m) => mesh(c, m),
-        Command::Field(_) => pending("field", 3),
+        Command::Field(f) => super::field_cmd::run(c, f),
         Command::Flow(f) => super::flow_cmd::run(c, f),
         Command::Dem(_) => pending("dem", 5),
         Command::Valve(_) => valve(c),

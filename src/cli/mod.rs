@@ -4,6 +4,7 @@
 
 mod bench_cmd;
 mod commands;
+mod field_cmd;
 mod flow_cmd;
 pub mod output;
 
@@ -58,14 +59,17 @@ pub enum Command {
     /// Read, inspect and convert gmsh meshes (MSH 2.2 and 4.1, ASCII and binary)
     #[command(subcommand)]
     Mesh(MeshCommand),
-    /// 2D magnetostatics on a gmsh mesh (not built yet: issue #3)
+    /// 2D magnetostatics on a gmsh mesh: B, H, energy and flux linkage from a scene file
     #[command(
-        long_about = "Computes the magnetic vector potential A_z (planar) or A_φ (axisymmetric) on a gmsh mesh with \
-linear and nonlinear B–H materials and coil sources, and B (T), H (A/m), flux (Wb), energy (J) and force (N) from it.\n\n\
-Not built yet (issue #3): the command exits 2 and says so.",
-        after_help = "Example (once built):\n  mrbench field scenes/valve_field.toml --current 2.0 --format json"
+        subcommand,
+        long_about = "Computes the magnetic vector potential A_z (planar, per metre of depth × depth) or A_φ \
+(axisymmetric) on a gmsh mesh with linear and nonlinear B–H materials, stranded coils and Dirichlet boundaries, by Newton \
+with the exact Jacobian; reports B (T) and |H| (A/m) at the scene's probes, the stored energy and co-energy (J), the coils' \
+flux linkage (Wb) and inductance (H). The scene is a TOML file (README).",
+        after_help = "Examples:\n  mrbench field solve reference/scenes/valve_linear.toml --current 2 --format json\n  \
+mrbench field sweep reference/scenes/valve_linear.toml --currents 0.5,1,1.5,2"
     )]
-    Field(Pending),
+    Field(FieldCommand),
     /// Valve flow models: Buckingham and modified Buckingham slit, 2D duct Bingham flow
     #[command(
         subcommand,
@@ -130,6 +134,77 @@ pub struct Pending {
     /// Arguments for the future command (ignored until it is built)
     #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
     pub args: Vec<String>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum FieldCommand {
+    /// Solves a scene at its currents (or --current) and prints the probes
+    #[command(
+        long_about = "Solves the scene and prints, per probe, B_x, B_y, |B| (T) and |H| (A/m), with the distance s (m) \
+along a line probe; then Newton's iterations and residual, the DOFs, the wall time (s), the energy (J) and the flux linkage \
+(Wb). Writes field.msh (MSH 2.2: A at the nodes, B per element) and field.vtu under --out.",
+        after_help = "Example:\n  mrbench field solve reference/scenes/valve_linear.toml --current 2 --format json"
+    )]
+    Solve(FieldSolveArgs),
+    /// Writes the GetDP problem (.pro) and its MSH 2.2 mesh for the same scene
+    #[command(
+        long_about = "Writes OUT/field.pro and OUT/field.msh (MSH 2.2, the mesh the scene reads) so that GetDP solves \
+the same problem: materials (the B–H table as the same piecewise-linear ν(B²)), coil current densities at --current, \
+Dirichlet boundaries; first-order planar. Run it with: getdp OUT/field.pro -msh OUT/field.msh -solve MS -pos MS",
+        after_help = "Example:\n  mrbench field export-getdp reference/scenes/valve_linear.toml --current 2 --out /tmp/valve && \\\n  \
+getdp /tmp/valve/field.pro -msh /tmp/valve/field.msh -solve MS -pos MS"
+    )]
+    ExportGetdp(FieldExportArgs),
+    /// B at the probes against coil current
+    #[command(
+        after_help = "Example:\n  mrbench field sweep reference/scenes/valve_linear.toml --currents 0.5,1,1.5,2 --format csv"
+    )]
+    Sweep(FieldSweepArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct FieldSolveArgs {
+    /// Scene file (TOML)
+    pub scene: PathBuf,
+    /// Another mesh of the same geometry instead of the scene's (refinement studies)
+    #[arg(long, value_name = "FILE.msh")]
+    pub mesh: Option<PathBuf>,
+    /// Scale every coil current so that the largest |current| is I (A), keeping signs
+    #[arg(long, allow_hyphen_values = true, value_name = "I")]
+    pub current: Option<f64>,
+    /// Nonlinear solver: newton (exact Jacobian, line search) or picard
+    #[arg(long, default_value = "newton", value_name = "METHOD")]
+    pub method: String,
+    /// Relative residual tolerance
+    #[arg(long, default_value_t = 1e-10, allow_hyphen_values = true)]
+    pub tolerance: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct FieldExportArgs {
+    /// Scene file (TOML)
+    pub scene: PathBuf,
+    /// Another mesh of the same geometry instead of the scene's
+    #[arg(long, value_name = "FILE.msh")]
+    pub mesh: Option<PathBuf>,
+    /// Scale every coil current so that the largest |current| is I (A)
+    #[arg(long, allow_hyphen_values = true, value_name = "I")]
+    pub current: Option<f64>,
+    /// Newton tolerance GetDP's IterativeLoop uses (nonlinear scenes)
+    #[arg(long, default_value_t = 1e-10)]
+    pub tolerance: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct FieldSweepArgs {
+    /// Scene file (TOML)
+    pub scene: PathBuf,
+    /// Another mesh of the same geometry instead of the scene's
+    #[arg(long, value_name = "FILE.msh")]
+    pub mesh: Option<PathBuf>,
+    /// Currents (A), comma-separated; each scales the coil currents as --current does
+    #[arg(long, value_delimiter = ',', required = true, allow_hyphen_values = true)]
+    pub currents: Vec<f64>,
 }
 
 #[derive(Subcommand, Debug)]

@@ -4,8 +4,10 @@
 //! the exact Jacobian and a line search (Picard as fallback); B at points and along lines,
 //! energy, co-energy and flux linkage.
 
+pub mod getdp;
 pub mod material;
 pub mod post;
+pub mod scene;
 pub mod solver;
 
 pub use material::{BhCurve, Material};

@@ -58,12 +58,142 @@ pub fn recipes() -> Vec<Recipe> {
             description: "Unstructured mesh (h = a/32) of a 1 mm square duct cross-section: the Bingham arrest (Mosolov–Miasnikov) check.",
             run: |root, tmp| gmsh_variants(root, tmp, "duct_square"),
         },
+        Recipe {
+            id: "getdp/valve_linear_1A",
+            program: "getdp",
+            package: "getdp",
+            description: "The valve scene with linear iron (reference/scenes/valve_linear.toml) at 1 A, exported by `mrbench field export-getdp` and solved by GetDP (first-order planar A_z): A at every node, B per element.",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve_linear.toml", None, 1.0, "valve_linear_1A"),
+        },
+        Recipe {
+            id: "getdp/valve_linear_2A",
+            program: "getdp",
+            package: "getdp",
+            description: "The valve scene with linear iron at 2 A (as getdp/valve_linear_1A).",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve_linear.toml", None, 2.0, "valve_linear_2A"),
+        },
+        Recipe {
+            id: "getdp/valve_linear_3A",
+            program: "getdp",
+            package: "getdp",
+            description: "The valve scene with linear iron at 3 A (as getdp/valve_linear_1A).",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve_linear.toml", None, 3.0, "valve_linear_3A"),
+        },
+        Recipe {
+            id: "getdp/valve_nonlinear_2A",
+            program: "getdp",
+            package: "getdp",
+            description: "The valve scene with the nonlinear steel B–H table (reference/scenes/valve_nonlinear.toml) at 2 A, GetDP Newton (IterativeLoop, exact Jacobian) to 1e-10.",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve_nonlinear.toml", None, 2.0, "valve_nonlinear_2A"),
+        },
+        Recipe {
+            id: "getdp/valve_nonlinear_5A",
+            program: "getdp",
+            package: "getdp",
+            description: "The nonlinear valve scene at 5 A (as getdp/valve_nonlinear_2A).",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve_nonlinear.toml", None, 5.0, "valve_nonlinear_5A"),
+        },
+        Recipe {
+            id: "getdp/valve_nonlinear_10A",
+            program: "getdp",
+            package: "getdp",
+            description: "The nonlinear valve scene at 10 A, iron near saturation at the pole tips (as getdp/valve_nonlinear_2A).",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve_nonlinear.toml", None, 10.0, "valve_nonlinear_10A"),
+        },
+        Recipe {
+            id: "getdp/valve_nonlinear_5A_coarse",
+            program: "getdp",
+            package: "getdp",
+            description: "The nonlinear valve scene at 5 A on gmsh/valve_coarse.msh (mesh sizes × 2).",
+            run: |root, tmp| {
+                getdp_scene(
+                    root,
+                    tmp,
+                    "reference/scenes/valve_nonlinear.toml",
+                    Some("gmsh/valve_coarse.msh"),
+                    5.0,
+                    "valve_nonlinear_5A_coarse",
+                )
+            },
+        },
+        Recipe {
+            id: "getdp/valve_nonlinear_5A_fine",
+            program: "getdp",
+            package: "getdp",
+            description: "The nonlinear valve scene at 5 A on gmsh/valve_fine.msh (mesh sizes × ½).",
+            run: |root, tmp| {
+                getdp_scene(
+                    root,
+                    tmp,
+                    "reference/scenes/valve_nonlinear.toml",
+                    Some("gmsh/valve_fine.msh"),
+                    5.0,
+                    "valve_nonlinear_5A_fine",
+                )
+            },
+        },
     ]
 }
 
+/// Exports `scene` at `current` to GetDP in `tmp`, runs GetDP there and returns the .pro,
+/// the mesh hash (an input: the scene's mesh) and GetDP's outputs a.txt (A at the nodes of
+/// the re-written MSH 2.2 mesh, numbered 1..n in mesh order) and b.txt (B per element).
+fn getdp_scene(root: &Path, tmp: &Path, scene_rel: &str, mesh: Option<&str>, current: f64, case: &str) -> Result<Made> {
+    let mesh_path = mesh.map(|m| root.join(m));
+    let scene = crate::field::scene::Scene::read_with_mesh(&root.join(scene_rel), mesh_path.as_deref())?;
+    let imax = scene.max_current();
+    let pro = crate::field::getdp::pro(&scene, current / imax, 1e-10)?;
+    write_atomic(&tmp.join("field.pro"), pro.as_bytes())?;
+    crate::mesh::write_msh22(&tmp.join("field.msh"), &scene.mesh, &[])?;
+    let out = Command::new("getdp")
+        .arg(tmp.join("field.pro"))
+        .arg("-msh")
+        .arg(tmp.join("field.msh"))
+        .args(["-solve", "MS", "-pos", "MS", "-v", "2"])
+        .current_dir(tmp)
+        .output()
+        .map_err(|e| Error::External(format!("cannot run getdp: {e}")))?;
+    if !out.status.success() {
+        return Err(Error::External(format!("getdp failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr))));
+    }
+    let dest = |f: &str| format!("reference/getdp/{case}/{f}");
+    let mesh_rel = mesh.map(str::to_string).unwrap_or_else(|| {
+        let p = scene.mesh_path.strip_prefix(root).unwrap_or(&scene.mesh_path);
+        // the scene names its mesh relative to itself: record it relative to the root
+        crate::io::normalise(p).display().to_string()
+    });
+    Ok(Made {
+        command: format!(
+            "mrbench field export-getdp {scene_rel}{} --current {current} --out T && cd T && getdp field.pro -msh field.msh -solve MS -pos MS -v 2",
+            mesh.map(|m| format!(" --mesh {m}")).unwrap_or_default()
+        ),
+        inputs: [scene_rel.to_string(), mesh_rel]
+            .into_iter()
+            .chain(
+                scene
+                    .material_files
+                    .iter()
+                    .map(|f| crate::io::normalise(f.strip_prefix(root).unwrap_or(f)).display().to_string()),
+            )
+            .collect(),
+        outputs: vec![
+            (tmp.join("field.pro"), dest("field.pro")),
+            (tmp.join("a.txt"), dest("a.txt")),
+            (tmp.join("b.txt"), dest("b.txt")),
+        ],
+        values: BTreeMap::from([("current_A".to_string(), current)]),
+        tolerances: BTreeMap::from([(
+            "current_A".to_string(),
+            Tolerance { abs: Some(0.0), rel: None, why: "the coil current the reference was made at (exact)".into() },
+        )]),
+    })
+}
+
 /// The encodings every gmsh reference mesh is written in: (file suffix, gmsh flags).
-pub const GMSH_VARIANTS: [(&str, &[&str]); 5] = [
+pub const GMSH_VARIANTS: [(&str, &[&str]); 7] = [
     ("", &["-format", "msh22"]),
+    ("_coarse", &["-format", "msh22", "-clscale", "2"]),
+    ("_fine", &["-format", "msh22", "-clscale", "0.5"]),
     ("_bin", &["-format", "msh22", "-bin"]),
     ("_41", &["-format", "msh41"]),
     ("_41_bin", &["-format", "msh41", "-bin"]),

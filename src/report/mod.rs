@@ -2,6 +2,7 @@
 //! family, self-contained (inline CSS, inline SVG plots, each plot also as a PNG beside the
 //! page), stamped with the date, the git revision and the machine.
 
+mod field_page;
 mod flow_page;
 pub mod html;
 pub mod plot;
@@ -85,20 +86,18 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
     flow.check_table(&check.rows.iter().filter(|r| r.family.name() == "flow").collect::<Vec<_>>());
     write_atomic(&out.join("flow.html"), flow.finish().as_bytes())?;
 
-    for (file, title, issue, what) in [
-        (
-            "field.html",
-            "Field",
-            3,
-            "2D magnetostatics (planar and axisymmetric, nonlinear B–H) against GetDP on the same gmsh mesh and against exact solutions; B across the valve gap per current.",
-        ),
-        (
-            "dem.html",
-            "Particles",
-            5,
-            "Dipole DEM chains against LAMMPS on the same initial configuration and two-body exact forces.",
-        ),
-    ] {
+    let mut field = Page::new("Field", &stamp, &nav);
+    field_page::build(&mut field, root, out)?;
+    field.heading("Checks");
+    field.check_table(&check.rows.iter().filter(|r| r.family.name() == "field").collect::<Vec<_>>());
+    write_atomic(&out.join("field.html"), field.finish().as_bytes())?;
+
+    for (file, title, issue, what) in [(
+        "dem.html",
+        "Particles",
+        5,
+        "Dipole DEM chains against LAMMPS on the same initial configuration and two-body exact forces.",
+    )] {
         let mut p = Page::new(title, &stamp, &nav);
         let rows: Vec<&Row> = check.rows.iter().filter(|r| r.family.name() == file.trim_end_matches(".html")).collect();
         if rows.is_empty() {

@@ -289,7 +289,9 @@ fn pad((lo, hi): (f64, f64), log: bool) -> (f64, f64) {
         // whole decades, so that the axis starts and ends on a labelled power of ten
         let (a, b) = (lo.log10(), hi.log10());
         let m = ((b - a) * 0.05).max(0.05);
-        (10f64.powf((a - m).floor()), 10f64.powf((b + m).ceil()))
+        // a hair below the decade: plotters starts its ticks at 10^ceil(log10(lo)), and
+        // log10(1e-3) rounds to −2.9999999999999996, which would skip the first decade
+        (10f64.powf((a - m).floor()) * (1.0 - 1e-9), 10f64.powf((b + m).ceil()) * (1.0 + 1e-9))
     } else {
         let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
         (lo - 0.05 * span, hi + 0.05 * span)

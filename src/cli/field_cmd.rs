@@ -1,0 +1,263 @@
+//! `mrbench field solve | sweep`.
+
+use super::output::{Table, emit};
+use super::{Common, FieldCommand, FieldExportArgs, FieldSolveArgs, FieldSweepArgs};
+use crate::error::{Error, Result};
+use crate::field::scene::{Probe, Scene};
+use crate::field::{FieldParams, FieldProblem, FieldSolution, Method};
+use crate::mesh::{DataLocation, PointLocator, ResultView, write_msh22, write_vtu};
+use serde::Serialize;
+use std::process::ExitCode;
+use std::time::Instant;
+
+pub fn run(c: &Common, f: FieldCommand) -> Result<ExitCode> {
+    match f {
+        FieldCommand::Solve(a) => solve(c, a),
+        FieldCommand::Sweep(a) => sweep(c, a),
+        FieldCommand::ExportGetdp(a) => export(c, a),
+    }
+}
+
+fn export(c: &Common, a: FieldExportArgs) -> Result<ExitCode> {
+    let scene = Scene::read_with_mesh(&a.scene, a.mesh.as_deref())?;
+    let (scale, _) = scale_for(&scene, a.current)?;
+    let pro = crate::field::getdp::pro(&scene, scale, a.tolerance)?;
+    let dir = super::commands::out_dir(c, "field");
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    crate::io::write_atomic(&dir.join("field.pro"), pro.as_bytes())?;
+    write_msh22(&dir.join("field.msh"), &scene.mesh, &[])?;
+    if !c.quiet {
+        eprintln!("wrote {} and {}", dir.join("field.pro").display(), dir.join("field.msh").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One probe's result: arrays (one entry for a point probe).
+#[derive(Serialize, Debug)]
+pub struct ProbeOut {
+    pub name: String,
+    pub s_m: Vec<f64>,
+    pub x_m: Vec<f64>,
+    pub y_m: Vec<f64>,
+    pub b_x_t: Vec<f64>,
+    pub b_y_t: Vec<f64>,
+    pub b_abs_t: Vec<f64>,
+    pub h_abs_a_m: Vec<f64>,
+}
+
+#[derive(Serialize)]
+struct SolveOut {
+    scene: String,
+    current_a: f64,
+    probes: Vec<ProbeOut>,
+    method: Method,
+    iterations: usize,
+    residual: f64,
+    dofs: usize,
+    wall_s: f64,
+    energy_j: f64,
+    coenergy_j: f64,
+    flux_linkage_wb: f64,
+    inductance_h: Option<f64>,
+}
+
+/// Current scale for `--current I`: the factor on every coil current.
+fn scale_for(scene: &Scene, current: Option<f64>) -> Result<(f64, f64)> {
+    let imax = scene.max_current();
+    match current {
+        None => Ok((1.0, imax)),
+        Some(i) if !i.is_finite() => Err(Error::Usage(format!("--current must be finite (A), got {i}"))),
+        Some(i) if imax == 0.0 => Err(Error::Usage(format!(
+            "--current {i}: the scene has no coil with a current to scale (give current_A in a [[regions]] entry)"
+        ))),
+        Some(i) => Ok((i / imax, i)),
+    }
+}
+
+/// B and |H| at every probe point; a point outside the mesh is an error naming the probe.
+pub fn probe(scene: &Scene, p: &FieldProblem, a: &[f64]) -> Result<Vec<ProbeOut>> {
+    let tri = scene.mesh.triangles().map_err(Error::Usage)?;
+    let loc = PointLocator::new(&scene.mesh, tri);
+    let mut out = Vec::new();
+    for pr in &scene.probes {
+        let mut o = ProbeOut {
+            name: pr.name().to_string(),
+            s_m: vec![],
+            x_m: vec![],
+            y_m: vec![],
+            b_x_t: vec![],
+            b_y_t: vec![],
+            b_abs_t: vec![],
+            h_abs_a_m: vec![],
+        };
+        for (s, x) in pr.points() {
+            let f = p.field_at(&scene.mesh, &loc, a, x).ok_or_else(|| {
+                Error::input(&scene.path, format!("probe {}: the point ({}, {}) m is outside the mesh", pr.name(), x[0], x[1]))
+            })?;
+            o.s_m.push(s);
+            o.x_m.push(x[0]);
+            o.y_m.push(x[1]);
+            o.b_x_t.push(f.b_x_t);
+            o.b_y_t.push(f.b_y_t);
+            o.b_abs_t.push(f.b_abs_t);
+            o.h_abs_a_m.push(f.h_abs_a_m);
+        }
+        if matches!(pr, Probe::Point { .. }) {
+            o.s_m.clear();
+        }
+        out.push(o);
+    }
+    Ok(out)
+}
+
+fn params(method: &str, tolerance: f64) -> Result<FieldParams> {
+    let method = match method {
+        "newton" => Method::Newton,
+        "picard" => Method::Picard,
+        other => return Err(Error::Usage(format!("--method {other}: expected newton or picard"))),
+    };
+    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
+        return Err(Error::Usage(format!("--tolerance must be in (0, 1), got {tolerance}")));
+    }
+    let relaxation = if method == Method::Picard { 0.5 } else { 1.0 };
+    Ok(FieldParams {
+        method,
+        tolerance,
+        relaxation,
+        max_iterations: if method == Method::Picard { 2000 } else { 60 },
+        ..Default::default()
+    })
+}
+
+fn solved(p: &FieldProblem, scale: f64, params: &FieldParams, start: Option<&[f64]>) -> Result<FieldSolution> {
+    p.solve(scale, params, start).map_err(|e| Error::External(format!("mrbench field: {e}")))
+}
+
+fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
+    let scene = Scene::read_with_mesh(&a.scene, a.mesh.as_deref())?;
+    let (scale, current) = scale_for(&scene, a.current)?;
+    let params = params(&a.method, a.tolerance)?;
+    let t = Instant::now();
+    let p = scene.problem()?;
+    let s = solved(&p, scale, &params, None)?;
+    let wall = t.elapsed().as_secs_f64();
+    let probes = probe(&scene, &p, &s.a)?;
+    let (w, co) = p.energies(&s.a);
+    let lambda = scene.flux_linkage(&p, &s.a);
+    let out = SolveOut {
+        scene: a.scene.display().to_string(),
+        current_a: current,
+        probes,
+        method: s.info.method,
+        iterations: s.info.iterations,
+        residual: *s.info.residuals.last().unwrap_or(&0.0),
+        dofs: p.dofs(),
+        wall_s: wall,
+        energy_j: w,
+        coenergy_j: co,
+        flux_linkage_wb: lambda,
+        inductance_h: (current != 0.0).then(|| lambda / current),
+    };
+    let dir = super::commands::out_dir(c, "field");
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    write_fields(&scene, &p, &s.a, &dir)?;
+    let mut t = Table::new(&["probe", "s (m)", "x (m)", "y (m)", "B_x (T)", "B_y (T)", "|B| (T)", "|H| (A/m)"]);
+    for pr in &out.probes {
+        for k in 0..pr.x_m.len() {
+            t.row(vec![
+                pr.name.clone(),
+                pr.s_m.get(k).map(|v| format!("{v:.4e}")).unwrap_or_else(|| "—".into()),
+                format!("{:.4e}", pr.x_m[k]),
+                format!("{:.4e}", pr.y_m[k]),
+                format!("{:.6e}", pr.b_x_t[k]),
+                format!("{:.6e}", pr.b_y_t[k]),
+                format!("{:.6e}", pr.b_abs_t[k]),
+                format!("{:.6e}", pr.h_abs_a_m[k]),
+            ]);
+        }
+    }
+    emit(c.format, &out, &t)?;
+    if !c.quiet && c.format == super::output::Format::Table {
+        eprintln!(
+            "{:?}: {} iterations, residual {:.2e}, {} DOFs, {:.3} s; energy {:.6e} J, flux linkage {:.6e} Wb; wrote {}",
+            out.method,
+            out.iterations,
+            out.residual,
+            out.dofs,
+            out.wall_s,
+            out.energy_j,
+            out.flux_linkage_wb,
+            dir.join("field.msh").display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A at the nodes and B per element, as MSH 2.2 views and VTK.
+fn write_fields(scene: &Scene, p: &FieldProblem, a: &[f64], dir: &std::path::Path) -> Result<()> {
+    let nodal: Vec<f64> = p.space.node_dof.iter().map(|&k| if k == u32::MAX { 0.0 } else { a[k as usize] }).collect();
+    let b: Vec<f64> = p.element_b(a).iter().flat_map(|b| [b[0], b[1], 0.0]).collect();
+    let views = [
+        ResultView { name: "A", location: DataLocation::Node, components: 1, values: &nodal },
+        ResultView { name: "B_T", location: DataLocation::Element, components: 3, values: &b },
+    ];
+    write_msh22(&dir.join("field.msh"), &scene.mesh, &views)?;
+    write_vtu(&dir.join("field.vtu"), &scene.mesh, &views)
+}
+
+#[derive(Serialize)]
+struct SweepRow {
+    current_a: f64,
+    probe: String,
+    s_m: Option<f64>,
+    b_abs_t: f64,
+    iterations: usize,
+    energy_j: f64,
+    flux_linkage_wb: f64,
+}
+
+fn sweep(c: &Common, a: FieldSweepArgs) -> Result<ExitCode> {
+    let scene = Scene::read_with_mesh(&a.scene, a.mesh.as_deref())?;
+    let p = scene.problem()?;
+    let params = FieldParams::default();
+    let mut chol = p.solver().map_err(|e| Error::External(e.to_string()))?;
+    let mut rows = Vec::new();
+    let mut last: Option<Vec<f64>> = None;
+    for &i in &a.currents {
+        let (scale, current) = scale_for(&scene, Some(i))?;
+        let s = p
+            .solve_with(&mut chol, scale, &params, last.as_deref())
+            .map_err(|e| Error::External(format!("mrbench field sweep at {i} A: {e}")))?;
+        let probes = probe(&scene, &p, &s.a)?;
+        let (w, _) = p.energies(&s.a);
+        let lambda = scene.flux_linkage(&p, &s.a);
+        for pr in probes {
+            for k in 0..pr.b_abs_t.len() {
+                rows.push(SweepRow {
+                    current_a: current,
+                    probe: pr.name.clone(),
+                    s_m: pr.s_m.get(k).copied(),
+                    b_abs_t: pr.b_abs_t[k],
+                    iterations: s.info.iterations,
+                    energy_j: w,
+                    flux_linkage_wb: lambda,
+                });
+            }
+        }
+        last = Some(s.a);
+    }
+    let mut t = Table::new(&["current (A)", "probe", "s (m)", "|B| (T)", "iterations", "energy (J)", "flux linkage (Wb)"]);
+    for r in &rows {
+        t.row(vec![
+            format!("{}", r.current_a),
+            r.probe.clone(),
+            r.s_m.map(|v| format!("{v:.4e}")).unwrap_or_else(|| "—".into()),
+            format!("{:.6e}", r.b_abs_t),
+            r.iterations.to_string(),
+            format!("{:.6e}", r.energy_j),
+            format!("{:.6e}", r.flux_linkage_wb),
+        ]);
+    }
+    emit(c.format, &rows, &t)?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,388 @@
+//! Field scenes: a TOML file that names the mesh, the formulation, materials, the regions'
+//! materials and coils, Dirichlet boundaries and probes (schema in the README). Names in the
+//! file become types here, once; unknown keys are errors naming the key and the file.
+//!
+//! ```toml
+//! mesh = "valve.msh"          # relative to this file; MSH 2.2 or 4.1
+//! length_unit = 1.0           # metres per mesh unit
+//! formulation = "planar"      # or "axisymmetric"
+//! depth = 0.02                # m, planar only
+//! order = 1                   # 1 or 2
+//! [materials.iron]
+//! bh_curve = "m19.csv"        # columns H_A_per_m,B_T
+//! fill_factor = 0.95
+//! [materials.air]
+//! mu_r = 1.0
+//! [[regions]]                 # physical group name or tag → material and source
+//! group = "coil_plus"
+//! material = "air"
+//! turns = 70
+//! current_A = 2.0             # overridden by --current
+//! [[boundaries]]
+//! group = "outer"
+//! a = 0.0                     # Wb/m
+//! [[probes]]
+//! name = "gap_centre"
+//! point = [0.0, 0.0]
+//! [[probes]]
+//! name = "pole_to_pole"
+//! line = { from = [0.0, -1.5e-3], to = [0.0, 1.5e-3], n = 101 }
+//! ```
+
+use super::material::{BhCurve, Material};
+use super::solver::{FieldError, FieldProblem, Formulation};
+use crate::error::{Error, Result};
+use crate::fem::{Order, Space};
+use crate::mesh::{GroupRef, Mesh, ReadOptions, read_msh};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    mesh: PathBuf,
+    #[serde(default = "one")]
+    length_unit: f64,
+    formulation: String,
+    depth: Option<f64>,
+    #[serde(default = "one_u8")]
+    order: u8,
+    materials: BTreeMap<String, MaterialFile>,
+    regions: Vec<RegionFile>,
+    #[serde(default)]
+    boundaries: Vec<BoundaryFile>,
+    #[serde(default)]
+    probes: Vec<ProbeFile>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn one_u8() -> u8 {
+    1
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct MaterialFile {
+    mu_r: Option<f64>,
+    bh_curve: Option<PathBuf>,
+    fill_factor: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(untagged)]
+enum GroupFile {
+    Tag(i32),
+    Name(String),
+}
+
+impl GroupFile {
+    fn to_ref(&self) -> GroupRef {
+        match self {
+            GroupFile::Tag(t) => GroupRef::Tag(*t),
+            GroupFile::Name(n) => GroupRef::Name(n.clone()),
+        }
+    }
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct RegionFile {
+    group: GroupFile,
+    material: String,
+    turns: Option<f64>,
+    #[serde(rename = "current_A")]
+    current_a: Option<f64>,
+    #[serde(rename = "current_density_A_m2")]
+    current_density: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct BoundaryFile {
+    group: GroupFile,
+    a: f64,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct ProbeFile {
+    name: String,
+    point: Option<[f64; 2]>,
+    line: Option<LineFile>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct LineFile {
+    from: [f64; 2],
+    to: [f64; 2],
+    n: usize,
+}
+
+/// A probe: a point or a line of `n` points (m).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Probe {
+    Point { name: String, at: [f64; 2] },
+    Line { name: String, from: [f64; 2], to: [f64; 2], n: usize },
+}
+
+impl Probe {
+    pub fn name(&self) -> &str {
+        match self {
+            Probe::Point { name, .. } | Probe::Line { name, .. } => name,
+        }
+    }
+
+    /// The points and their distance s along the probe (m).
+    pub fn points(&self) -> Vec<(f64, [f64; 2])> {
+        match self {
+            Probe::Point { at, .. } => vec![(0.0, *at)],
+            Probe::Line { from, to, n, .. } => {
+                let len = (to[0] - from[0]).hypot(to[1] - from[1]);
+                (0..*n)
+                    .map(|k| {
+                        let t = if *n > 1 { k as f64 / (*n - 1) as f64 } else { 0.0 };
+                        (t * len, [from[0] + t * (to[0] - from[0]), from[1] + t * (to[1] - from[1])])
+                    })
+                    .collect()
+            }
+        }
+    }
+}
+
+/// A coil side: region, turns, current (A) and its cross-section (m²).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoilSide {
+    pub group: String,
+    pub tag: i32,
+    pub turns: f64,
+    pub current: f64,
+    pub area: f64,
+}
+
+/// A material as the scene defines it (kept for exporting the same problem to GetDP).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedMaterial {
+    pub name: String,
+    pub material: Material,
+}
+
+/// A loaded scene: the mesh and everything needed to build the problem at any current.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub path: PathBuf,
+    pub mesh_path: PathBuf,
+    pub mesh: Mesh,
+    pub formulation: Formulation,
+    pub order: Order,
+    pub materials: Vec<NamedMaterial>,
+    /// Physical tag → material index, for every 2D group of the mesh.
+    pub region_material: BTreeMap<i32, usize>,
+    /// Physical tag → source current density (A/m²) at the scene's currents.
+    pub region_current_density: BTreeMap<i32, f64>,
+    pub coils: Vec<CoilSide>,
+    /// (physical tag of a line group, A value).
+    pub boundaries: Vec<(i32, String, f64)>,
+    pub probes: Vec<Probe>,
+    /// Files the materials were read from (B–H tables), for reference records.
+    pub material_files: Vec<PathBuf>,
+}
+
+impl Scene {
+    /// Reads a scene file and its mesh and B–H tables (paths relative to the scene file).
+    pub fn read(path: &Path) -> Result<Scene> {
+        Scene::read_with_mesh(path, None)
+    }
+
+    /// [`Scene::read`] with another mesh of the same geometry in place of the scene's own
+    /// (a refinement study): its regions must satisfy the scene as the original does.
+    pub fn read_with_mesh(path: &Path, mesh_override: Option<&Path>) -> Result<Scene> {
+        let f: SceneFile = crate::toml_file::read_toml(path)?;
+        let bad = |msg: String| Error::input(path, msg);
+        let dir = path.parent().unwrap_or(Path::new("."));
+        if !(f.length_unit.is_finite() && f.length_unit > 0.0) {
+            return Err(bad(format!("length_unit must be > 0 (metres per mesh unit), got {}", f.length_unit)));
+        }
+        let formulation = match f.formulation.as_str() {
+            "planar" => {
+                let depth = f.depth.ok_or_else(|| bad("formulation = \"planar\" needs depth (m)".into()))?;
+                if !(depth.is_finite() && depth > 0.0) {
+                    return Err(bad(format!("depth must be > 0 m, got {depth}")));
+                }
+                Formulation::Planar { depth }
+            }
+            "axisymmetric" => {
+                if f.depth.is_some() {
+                    return Err(bad("depth applies to formulation = \"planar\" only".into()));
+                }
+                Formulation::Axisymmetric
+            }
+            other => return Err(bad(format!("formulation = \"{other}\": expected \"planar\" or \"axisymmetric\""))),
+        };
+        let order = match f.order {
+            1 => Order::P1,
+            2 => Order::P2,
+            o => return Err(bad(format!("order = {o}: expected 1 or 2"))),
+        };
+        let mesh_path = mesh_override.map(Path::to_path_buf).unwrap_or_else(|| dir.join(&f.mesh));
+        let mesh = read_msh(&mesh_path, ReadOptions { length_unit: f.length_unit })?;
+        let mut materials = Vec::new();
+        let mut material_files = Vec::new();
+        let mut index = BTreeMap::new();
+        for (name, m) in &f.materials {
+            let material = match (m.mu_r, &m.bh_curve) {
+                (Some(mu), None) => {
+                    if m.fill_factor.is_some() {
+                        return Err(bad(format!("materials.{name}: fill_factor needs bh_curve (a linear material has none)")));
+                    }
+                    if !(mu.is_finite() && mu > 0.0) {
+                        return Err(bad(format!("materials.{name}.mu_r must be > 0, got {mu}")));
+                    }
+                    Material::Linear { mu_r: mu }
+                }
+                (None, Some(csv)) => {
+                    material_files.push(dir.join(csv));
+                    Material::Nonlinear(BhCurve::read(&dir.join(csv), m.fill_factor.unwrap_or(1.0))?)
+                }
+                _ => return Err(bad(format!("materials.{name}: give exactly one of mu_r and bh_curve"))),
+            };
+            index.insert(name.clone(), materials.len());
+            materials.push(NamedMaterial { name: name.clone(), material });
+        }
+        let group_of = |g: &GroupFile, dim: u8, what: &str| -> Result<(i32, String)> {
+            let r = g.to_ref();
+            let found = mesh.groups.iter().find(|p| {
+                p.dim == dim
+                    && (matches!(&r, GroupRef::Tag(t) if *t == p.tag)
+                        || matches!(&r, GroupRef::Name(n) if p.name.as_deref() == Some(n)))
+            });
+            match found {
+                Some(p) => Ok((p.tag, p.name.clone().unwrap_or_else(|| p.tag.to_string()))),
+                None => {
+                    let have: Vec<String> = mesh
+                        .groups
+                        .iter()
+                        .filter(|p| p.dim == dim)
+                        .map(|p| p.name.clone().unwrap_or_else(|| p.tag.to_string()))
+                        .collect();
+                    Err(bad(format!(
+                        "{what} group {r} is not a {dim}D physical group of {}; it has: {}",
+                        mesh_path.display(),
+                        have.join(", ")
+                    )))
+                }
+            }
+        };
+        let tri = mesh.triangles().map_err(|e| Error::input(&mesh_path, e))?;
+        let mut region_material = BTreeMap::new();
+        let mut region_current_density = BTreeMap::new();
+        let mut coils = Vec::new();
+        for r in &f.regions {
+            let (tag, name) = group_of(&r.group, 2, "regions")?;
+            let &m = index.get(&r.material).ok_or_else(|| {
+                bad(format!(
+                    "regions: material \"{}\" is not defined; [materials] has: {}",
+                    r.material,
+                    f.materials.keys().cloned().collect::<Vec<_>>().join(", ")
+                ))
+            })?;
+            if region_material.insert(tag, m).is_some() {
+                return Err(bad(format!("regions: group {name} is listed twice")));
+            }
+            let area: f64 = (0..tri.len()).filter(|&e| tri.physical[e] == tag).map(|e| mesh.element_measure(tri, e)).sum();
+            let j = match (r.turns, r.current_a, r.current_density) {
+                (Some(n), Some(i), None) => {
+                    if !(n.is_finite() && n > 0.0 && i.is_finite()) {
+                        return Err(bad(format!("regions: group {name}: turns must be > 0 and current_A finite")));
+                    }
+                    coils.push(CoilSide { group: name.clone(), tag, turns: n, current: i, area });
+                    n * i / area
+                }
+                (None, None, Some(j)) if j.is_finite() => j,
+                (None, None, None) => 0.0,
+                _ => {
+                    return Err(bad(format!(
+                        "regions: group {name}: give turns and current_A together, or current_density_A_m2, or neither"
+                    )));
+                }
+            };
+            region_current_density.insert(tag, j);
+        }
+        for g in mesh.groups.iter().filter(|g| g.dim == 2) {
+            if !region_material.contains_key(&g.tag) {
+                return Err(bad(format!(
+                    "the mesh's 2D group {} has no [[regions]] entry: every region needs a material",
+                    g.name.clone().unwrap_or_else(|| g.tag.to_string())
+                )));
+            }
+        }
+        let mut boundaries = Vec::new();
+        for b in &f.boundaries {
+            let (tag, name) = group_of(&b.group, 1, "boundaries")?;
+            if !b.a.is_finite() {
+                return Err(bad(format!("boundaries: group {name}: a must be finite")));
+            }
+            boundaries.push((tag, name, b.a));
+        }
+        let mut probes = Vec::new();
+        for p in &f.probes {
+            probes.push(match (&p.point, &p.line) {
+                (Some(at), None) => Probe::Point { name: p.name.clone(), at: *at },
+                (None, Some(l)) if l.n >= 2 => Probe::Line { name: p.name.clone(), from: l.from, to: l.to, n: l.n },
+                (None, Some(_)) => return Err(bad(format!("probes: {}: a line needs n ≥ 2", p.name))),
+                _ => return Err(bad(format!("probes: {}: give exactly one of point and line", p.name))),
+            });
+        }
+        Ok(Scene {
+            path: path.to_path_buf(),
+            mesh_path,
+            mesh,
+            formulation,
+            order,
+            materials,
+            region_material,
+            region_current_density,
+            coils,
+            boundaries,
+            probes,
+            material_files,
+        })
+    }
+
+    /// The largest |coil current| (A), 0 without coils.
+    pub fn max_current(&self) -> f64 {
+        self.coils.iter().fold(0.0, |m, c| m.max(c.current.abs()))
+    }
+
+    /// The discretised problem at the scene's currents (scale them in the solve).
+    pub fn problem(&self) -> Result<FieldProblem> {
+        let space = Space::new(&self.mesh, self.order).map_err(|e| Error::input(&self.mesh_path, e))?;
+        let ne = space.n_elements();
+        let element_material: Vec<usize> = (0..ne).map(|e| self.region_material[&space.physical[e]]).collect();
+        let element_j: Vec<f64> = (0..ne).map(|e| self.region_current_density[&space.physical[e]]).collect();
+        let mut fixed = Vec::new();
+        for (tag, _, a) in &self.boundaries {
+            fixed.extend(space.group_dofs(&self.mesh, *tag).into_iter().map(|d| (d, *a)));
+        }
+        let materials = self.materials.iter().map(|m| m.material.clone()).collect();
+        FieldProblem::new(space, self.formulation, materials, element_material, element_j, fixed).map_err(|e| match e {
+            FieldError::Input(m) => Error::input(&self.path, m),
+            other => Error::External(other.to_string()),
+        })
+    }
+
+    /// Flux linkage of all coil sides together (Wb) for the solution `a` at current scale
+    /// `scale`: λ = Σ ± (N/S) ∫ A dV, the sign of each side's current; per ampere of the
+    /// largest current this is the inductance.
+    pub fn flux_linkage(&self, p: &FieldProblem, a: &[f64]) -> f64 {
+        let imax = self.max_current();
+        if imax == 0.0 {
+            return 0.0;
+        }
+        let w: BTreeMap<i32, f64> = self.coils.iter().map(|c| (c.tag, c.turns / c.area * c.current / imax)).collect();
+        p.weighted_integral_of_a(a, |e| w.get(&p.space.physical[e]).copied().unwrap_or(0.0))
+    }
+}
