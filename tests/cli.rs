@@ -183,7 +183,7 @@ fn pending_families_say_so_and_valve_describes_itself() {
         assert_eq!(o.status.code(), Some(2));
         assert!(stderr(&o).contains(issue));
     }
-    for (args, issue) in [(["bench", "field"], "#3"), (["bench", "dem"], "#5")] {
+    for (args, issue) in [(["bench", "dem"], "#5")] {
         let o = mrbench(&args, &root());
         assert_eq!(o.status.code(), Some(2));
         assert!(stderr(&o).contains(issue), "{}", stderr(&o));
@@ -300,4 +300,91 @@ fn field_solve_prints_probes_as_json_and_writes_the_solution() {
     let o = mrbench(&["field", "solve", bad.to_str().unwrap()], &root());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("lenght_unit") && stderr(&o).contains("bad.toml"), "{}", stderr(&o));
+}
+
+#[test]
+fn flow_slit_takes_its_yield_profile_from_a_field_solution() {
+    let args = |gap: &str| {
+        vec![
+            "flow",
+            "slit",
+            "--gap",
+            gap,
+            "--width",
+            "1e-3",
+            "--length",
+            "20e-3",
+            "--viscosity",
+            "0.112",
+            "--field-scene",
+            "reference/scenes/valve_linear.toml",
+            "--field-current",
+            "2",
+            "--flow-rate",
+            "1e-5",
+            "--format",
+            "json",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<String>>()
+    };
+    let a = args("3e-3");
+    let o = mrbench(&a.iter().map(String::as_str).collect::<Vec<_>>(), &root());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["model"], "modified-buckingham-profile");
+    // the field across the gap is 0.54–0.62 T at 2 A (field_solve test): Δp lies between the
+    // Buckingham values for the smallest and the largest yield stress the profile holds
+    let dp = v["pressure_drop_pa"].as_f64().unwrap();
+    let bound = |tau: &str| {
+        let o = mrbench(
+            &[
+                "flow",
+                "slit",
+                "--gap",
+                "3e-3",
+                "--width",
+                "1e-3",
+                "--length",
+                "20e-3",
+                "--viscosity",
+                "0.112",
+                "--yield-stress",
+                tau,
+                "--flow-rate",
+                "1e-5",
+                "--format",
+                "json",
+            ],
+            &root(),
+        );
+        serde_json::from_str::<serde_json::Value>(&stdout(&o)).unwrap()["pressure_drop_pa"].as_f64().unwrap()
+    };
+    let law = mrbench::flow::fluid::CarlsonJolly::MRF_132DG;
+    use mrbench::flow::fluid::YieldLaw;
+    let (lo, hi) = (bound(&law.yield_stress(0.5).to_string()), bound(&law.yield_stress(0.65).to_string()));
+    assert!(dp > lo && dp < hi, "{lo} < {dp} < {hi}");
+    // a probe that does not span the gap is bad usage naming both lengths
+    let a = args("1e-3");
+    let o = mrbench(&a.iter().map(String::as_str).collect::<Vec<_>>(), &root());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("3e-3 m long") && stderr(&o).contains("--gap is 1e-3"), "{}", stderr(&o));
+}
+
+#[test]
+fn field_sweep_reports_b_and_inductance_per_current() {
+    let o =
+        mrbench(&["field", "sweep", "reference/scenes/valve_linear.toml", "--currents", "1,2,3", "--format", "json"], &root());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let centre: Vec<&serde_json::Value> = v.as_array().unwrap().iter().filter(|r| r["probe"] == "gap_centre").collect();
+    assert_eq!(centre.len(), 3);
+    let b: Vec<f64> = centre.iter().map(|r| r["b_abs_t"].as_f64().unwrap()).collect();
+    // linear iron: B ∝ I and L = λ/I = dλ/dI, to the solver's round-off
+    assert!((b[1] - 2.0 * b[0]).abs() <= 1e-9 * b[1] && (b[2] - 3.0 * b[0]).abs() <= 1e-9 * b[2], "{b:?}");
+    for r in &centre {
+        let (l, li) = (r["inductance_h"].as_f64().unwrap(), r["incremental_inductance_h"].as_f64().unwrap());
+        assert!((l - li).abs() <= 1e-9 * l, "{l} {li}");
+    }
 }

@@ -233,3 +233,27 @@ fn axisymmetric_long_solenoid_has_mu0_n_i_inside() {
     // and the outer region (1/r), far below P1 at the same mesh
     assert!(e2 < 1e-5 && br2 < 1e-5, "P2 {e2} {br2}");
 }
+
+#[test]
+fn a_kinked_bh_table_and_a_very_coarse_mesh_still_converge() {
+    // μr ≈ 2000 up to 1.5 T, then abruptly μr ≈ 20: dν/dB² jumps at the kink
+    let mut rows = vec![(0.0, 0.0)];
+    for k in 1..=15 {
+        let b = 0.1 * k as f64;
+        rows.push((b / (MU0 * 2000.0), b));
+    }
+    let (h15, b15) = *rows.last().unwrap();
+    for k in 1..=10 {
+        let b = b15 + 0.1 * k as f64;
+        rows.push((h15 + (b - b15) / (MU0 * 20.0), b));
+    }
+    let iron = Material::Nonlinear(BhCurve::new(&rows, 1.0).unwrap());
+    for n in [2, 24] {
+        let p = square_problem(n, Order::P1, vec![iron.clone()]).with_source(|x| 2e5 * exact(x).0 / A0);
+        let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
+        assert!(s.info.converged, "n = {n}: {:?}", s.info);
+        if n == 24 {
+            assert!(max_b(&p, &s.a) > 1.5, "the source must drive the iron past the kink: {}", max_b(&p, &s.a));
+        }
+    }
+}

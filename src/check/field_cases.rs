@@ -6,6 +6,7 @@ use crate::field::FieldParams;
 use crate::field::getdp::{read_element_table, read_node_table};
 use crate::field::scene::Scene;
 use crate::reference::Tolerance;
+use crate::units::MU0;
 
 pub fn cases() -> Vec<Case> {
     vec![
@@ -56,6 +57,24 @@ pub fn cases() -> Vec<Case> {
             family: Family::Field,
             description: "Nonlinear valve at 5 A on the fine mesh against GetDP on the same mesh: A node by node, B element by element.",
             run: |c, r| against_getdp(c, r, "getdp/valve_nonlinear_5A_fine"),
+        },
+        Case {
+            name: "field/cylinder_exact",
+            family: Family::Field,
+            description: "A μr = 100 disc in a uniform field inside a circular Dirichlet boundary (gmsh/cylinder*.msh): the uniform B inside against the exact solution on three meshes, with its convergence rate.",
+            run: cylinder_exact,
+        },
+        Case {
+            name: "field/coax_exact",
+            family: Family::Field,
+            description: "The disc carrying 100 A (coaxial conductor, return at the outer circle): B_φ = μ0 I r / 2π a² inside and μ0 I / 2π r outside, on three meshes, with its convergence rate.",
+            run: coax_exact,
+        },
+        Case {
+            name: "field/valve_physics",
+            family: Family::Field,
+            description: "Invariants of the valve field: Ampère's law ∮H·dl = N I around a coil side on three mesh sizes (converging), W = ½λI for linear iron, B(y) = B(−y) about the gap mid-plane, energy rising with current for nonlinear iron.",
+            run: valve_physics,
         },
     ]
 }
@@ -117,6 +136,299 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
         0.0,
         &Tolerance { abs: Some(1e-8 * bmax), rel: None, why: why.into() },
         src,
+    );
+    Ok(())
+}
+
+/// ∮ H·dl counter-clockwise around the rectangle [x0, x1] × [y0, y1] (m), `n` points a side
+/// (midpoint rule on the piecewise-constant P1 field), A.
+fn circulation(scene: &Scene, p: &crate::field::FieldProblem, a: &[f64], rect: [f64; 4], n: usize) -> Result<f64> {
+    let tri = scene.mesh.triangles().map_err(Error::Usage)?;
+    let loc = crate::mesh::PointLocator::new(&scene.mesh, tri);
+    let [x0, x1, y0, y1] = rect;
+    let corners = [[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]];
+    let mut total = 0.0;
+    for w in corners.windows(2) {
+        let (p0, p1) = (w[0], w[1]);
+        let d = [(p1[0] - p0[0]) / n as f64, (p1[1] - p0[1]) / n as f64];
+        for k in 0..n {
+            let t = (k as f64 + 0.5) / n as f64;
+            let x = [p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1])];
+            let f = p
+                .field_at(&scene.mesh, &loc, a, x)
+                .ok_or_else(|| Error::Usage(format!("Ampère loop point {x:?} is outside the mesh")))?;
+            let b = [f.b_x_t, f.b_y_t];
+            let (nu, _) = p.materials[p.element_material[f.element]].nu(b[0] * b[0] + b[1] * b[1]);
+            total += nu * (b[0] * d[0] + b[1] * d[1]);
+        }
+    }
+    Ok(total)
+}
+
+fn valve_physics(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
+    let lin = ctx.root.join("reference/scenes/valve_linear.toml");
+    let params = FieldParams::default();
+    // Ampère around coil_plus (x 29–34 mm, y ±10 mm) through the window's air, at 2 A
+    let rect = [27e-3, 34.5e-3, -12e-3, 12e-3];
+    let mut errs = Vec::new();
+    for m in ["valve_coarse", "valve", "valve_fine"] {
+        let scene = Scene::read_with_mesh(&lin, Some(&ctx.root.join(format!("gmsh/{m}.msh"))))?;
+        let p = scene.problem()?;
+        let s = p.solve(1.0, &params, None).map_err(|e| Error::External(e.to_string()))?;
+        let ni: f64 = scene.coils.iter().filter(|c| c.group == "coil_plus").map(|c| c.turns * c.current).sum();
+        let h = circulation(&scene, &p, &s.a, rect, 4000)?;
+        errs.push((m, (h - ni).abs() / ni));
+        if m == "valve" {
+            let tol = Tolerance {
+                abs: None,
+                rel: Some(0.02),
+                why: "the line integral of the piecewise-constant P1 H: O(h) and not monotone in h on unstructured meshes (the note lists three sizes); 2 % of N I".into(),
+            };
+            rows.compare("∮H·dl around coil_plus (line integral), default mesh", "A", h, ni, &tol, Source::Exact);
+            // linear: W = ½ λ I (energy from the field, flux linkage from A)
+            let (w, _) = p.energies(&s.a);
+            let lambda = scene.flux_linkage(&p, &s.a);
+            let eps = Tolerance {
+                abs: None,
+                rel: Some(1e3 * f64::EPSILON * (p.dofs() as f64).sqrt()),
+                why: "Galerkin identity ½AᵀKA = ½FᵀA: round-off of the solve, ε·√n·1e3".into(),
+            };
+            rows.compare("W − ½ λ I (linear iron, 2 A)", "J", w, 0.5 * lambda * scene.max_current(), &eps, Source::Exact);
+            // symmetry about y = 0 along the pole-to-pole line
+            let tri = scene.mesh.triangles().map_err(Error::Usage)?;
+            let loc = crate::mesh::PointLocator::new(&scene.mesh, tri);
+            let (mut worst, mut step) = (0.0f64, 0.0f64);
+            let mut prev: Option<(f64, f64)> = None;
+            for k in 0..=30 {
+                let y = 1.45e-3 * k as f64 / 30.0;
+                let up = p.field_at(&scene.mesh, &loc, &s.a, [0.0, y]);
+                let dn = p.field_at(&scene.mesh, &loc, &s.a, [0.0, -y]);
+                if let (Some(u), Some(d)) = (up, dn) {
+                    worst = worst.max((u.b_abs_t - d.b_abs_t).abs());
+                    if let Some((pu, pd)) = prev {
+                        step = step.max((u.b_abs_t - pu).abs()).max((d.b_abs_t - pd).abs());
+                    }
+                    prev = Some((u.b_abs_t, d.b_abs_t));
+                }
+            }
+            let sym = Tolerance {
+                abs: Some(step),
+                rel: None,
+                why: "the mesh is unstructured, so the symmetry holds to the resolution of P1 B: the largest jump between neighbouring samples (0.05 mm apart) on either half".into(),
+            };
+            rows.compare("max | |B(0, y)| − |B(0, −y)| | across the gap", "T", worst, 0.0, &sym, Source::Exact);
+        }
+    }
+    // the discrete Ampère law around the same rectangle: exact for the Galerkin solution up
+    // to the Newton residual (‖R‖ ≤ 1e-10‖F‖ summed over the region's DOFs)
+    let scene = Scene::read(&lin)?;
+    let p = scene.problem()?;
+    let s = p.solve(1.0, &params, None).map_err(|e| Error::External(e.to_string()))?;
+    let inside = |x: [f64; 2]| x[0] > rect[0] && x[0] < rect[1] && x[1] > rect[2] && x[1] < rect[3];
+    let (circ, enclosed) = p.weak_circulation(&s.a, 1.0, inside);
+    let depth = match scene.formulation {
+        crate::field::Formulation::Planar { depth } => depth,
+        crate::field::Formulation::Axisymmetric => 1.0,
+    };
+    let m = p.space.coords.iter().filter(|c| inside(**c)).count() as f64;
+    let weak = Tolerance {
+        abs: Some(1e-9 * enclosed.abs() * m.sqrt()),
+        rel: None,
+        why: "Galerkin: Σ_inside R_i ≤ √m ‖R‖ ≤ √m·1e-10‖F‖ (and ‖F‖ ≤ 10·N I·depth here)".into(),
+    };
+    rows.compare(
+        "discrete ∮H·dl − N I around coil_plus (weak form), per metre of depth",
+        "A",
+        (circ - enclosed) / depth,
+        0.0,
+        &weak,
+        Source::Exact,
+    );
+    rows.notes.push(format!(
+        "Ampère relative errors: {}",
+        errs.iter().map(|(m, e)| format!("{m} {e:.2e}")).collect::<Vec<_>>().join(", ")
+    ));
+    // nonlinear: energy positive and increasing with current
+    let nl = Scene::read(&ctx.root.join("reference/scenes/valve_nonlinear.toml"))?;
+    let p = nl.problem()?;
+    let mut last_w = 0.0;
+    let mut first_w = None;
+    let mut worst_drop: f64 = 0.0;
+    let mut start: Option<Vec<f64>> = None;
+    for i in [1.0, 2.0, 4.0, 6.0, 8.0, 10.0] {
+        let s = p.solve(i / nl.max_current(), &params, start.as_deref()).map_err(|e| Error::External(e.to_string()))?;
+        let (w, _) = p.energies(&s.a);
+        worst_drop = worst_drop.max(last_w - w);
+        first_w.get_or_insert(w);
+        last_w = w;
+        start = Some(s.a);
+    }
+    let zero = Tolerance { abs: Some(0.0), rel: None, why: "energy is positive and strictly increasing in |I|".into() };
+    rows.compare("largest energy decrease over 1…10 A (nonlinear)", "J", worst_drop.max(0.0), 0.0, &zero, Source::Exact);
+    rows.at_least(
+        "energy at 1 A (nonlinear)",
+        "J",
+        first_w.unwrap_or(f64::NAN),
+        f64::MIN_POSITIVE,
+        "energy is positive",
+        Source::Exact,
+    );
+    Ok(())
+}
+
+/// The three sizes of a gmsh reference mesh (coarse, default, fine) and their nominal h ratio.
+const SIZES: [(&str, f64); 3] = [("_coarse", 2.0), ("", 1.0), ("_fine", 0.5)];
+
+fn disc_problem(
+    ctx: &Ctx,
+    suffix: &str,
+    mu_r: f64,
+    current: f64,
+    outer: impl Fn([f64; 2]) -> f64,
+) -> Result<(crate::field::FieldProblem, crate::mesh::Mesh)> {
+    use crate::fem::{Order, Space};
+    use crate::field::{FieldProblem, Formulation, Material};
+    let path = ctx.root.join(format!("gmsh/cylinder{suffix}.msh"));
+    let mesh = crate::mesh::read_msh(&path, crate::mesh::ReadOptions::default())?;
+    let space = Space::new(&mesh, Order::P1).map_err(|e| Error::input(&path, e))?;
+    let tag = |n: &str| {
+        mesh.groups
+            .iter()
+            .find(|g| g.name.as_deref() == Some(n))
+            .map(|g| g.tag)
+            .ok_or_else(|| Error::input(&path, format!("no group {n}")))
+    };
+    let (disc, outer_tag) = (tag("disc")?, tag("outer")?);
+    let ne = space.n_elements();
+    let area: f64 = (0..ne).filter(|&e| space.physical[e] == disc).map(|e| space.area(e)).sum();
+    let mats: Vec<usize> = (0..ne).map(|e| usize::from(space.physical[e] == disc)).collect();
+    // the current spread over the meshed (polygonal) disc, so that the total is exactly I
+    let j: Vec<f64> = (0..ne).map(|e| if space.physical[e] == disc { current / area } else { 0.0 }).collect();
+    let fixed = space.group_dofs(&mesh, outer_tag).into_iter().map(|d| (d, outer(space.coords[d as usize]))).collect();
+    let p = FieldProblem::new(
+        space,
+        Formulation::Planar { depth: 1.0 },
+        vec![Material::Linear { mu_r: 1.0 }, Material::Linear { mu_r }],
+        mats,
+        j,
+        fixed,
+    )
+    .map_err(|e| Error::External(e.to_string()))?;
+    Ok((p, mesh))
+}
+
+fn rate_rows(rows: &mut Rows, name: &str, h: &[f64], errs: &[f64], id: &str, min_rate: f64, why_rate: &str) {
+    let rate = super::fitted_rate(h, errs);
+    rows.at_least(&format!("{name}: fitted convergence rate over 3 meshes"), "1", rate, min_rate, why_rate, Source::Exact);
+    rows.notes.push(format!("{id}: {name} errors {}", errs.iter().map(|e| format!("{e:.3e}")).collect::<Vec<_>>().join(", ")));
+}
+
+fn cylinder_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
+    let (a, r_out, mu_r, b0) = (5e-3, 50e-3, 100.0, 0.1);
+    let (nu0, nu1) = (1.0, 1.0 / mu_r); // only their ratio enters
+    // A = (C r + D/r) sin θ outside, E r sin θ inside, A = B0 y on r = R (module doc of gmsh/cylinder.geo)
+    let c = b0 * r_out / ((r_out - a * a / r_out) + (a * a / r_out) * 2.0 * nu0 / (nu0 + nu1));
+    let e_in = 2.0 * nu0 * c / (nu0 + nu1);
+    let (mut h, mut errs) = (Vec::new(), Vec::new());
+    for (suffix, scale) in SIZES {
+        let (p, _) = disc_problem(ctx, suffix, mu_r, 0.0, |x| b0 * x[1])?;
+        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(e.to_string()))?;
+        let mut worst: f64 = 0.0;
+        for (e, b) in p.element_b(&s.a).iter().enumerate() {
+            if p.element_material[e] == 1 {
+                worst = worst.max((b[0] - e_in).hypot(b[1]) / e_in);
+            }
+        }
+        h.push(scale);
+        errs.push(worst);
+    }
+    let tol = Tolerance {
+        abs: None,
+        rel: Some(0.02),
+        why: "P1 on a polygonal disc (h = a/10): B piecewise constant, O(h) error".into(),
+    };
+    let (p, _) = disc_problem(ctx, "", mu_r, 0.0, |x| b0 * x[1])?;
+    let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(e.to_string()))?;
+    let (mut bx, mut w) = (0.0, 0.0);
+    for (e, b) in p.element_b(&s.a).iter().enumerate() {
+        if p.element_material[e] == 1 {
+            bx += b[0] * p.space.area(e);
+            w += p.space.area(e);
+        }
+    }
+    rows.compare("mean B_x inside the disc, default mesh", "T", bx / w, e_in, &tol, Source::Exact);
+    rows.notes.push(format!(
+        "cylinder: exact interior B = {e_in:.6} T ({:.4} B0; unbounded domain: 2μr/(μr+1) = {:.4})",
+        e_in / b0,
+        2.0 * mu_r / (mu_r + 1.0)
+    ));
+    rate_rows(
+        rows,
+        "max |B − B_exact|/B_exact inside",
+        &h,
+        &errs,
+        "cylinder",
+        0.8,
+        "P1: B converges at rate 1 (0.8 allows for the fit over three unstructured meshes)",
+    );
+    Ok(())
+}
+
+fn coax_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
+    let (a, r_out, current) = (5e-3, 50e-3, 100.0);
+    let exact = |r: f64| {
+        if r < a {
+            MU0 * current * r / (2.0 * std::f64::consts::PI * a * a)
+        } else {
+            MU0 * current / (2.0 * std::f64::consts::PI * r)
+        }
+    };
+    let b_a = exact(a);
+    let (mut h, mut errs) = (Vec::new(), Vec::new());
+    for (suffix, scale) in SIZES {
+        let (p, _) = disc_problem(ctx, suffix, 1.0, current, |_| 0.0)?;
+        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(e.to_string()))?;
+        let mut worst: f64 = 0.0;
+        // how much the exact field varies across each element: h_e·|dB/dr| (|dB/dr| = B/r
+        // on either side of r = a); the P1 field is constant per element, so its error is
+        // of that size
+        let mut spread: f64 = 0.0;
+        let mut ratio: f64 = 0.0;
+        for (e, b) in p.element_b(&s.a).iter().enumerate() {
+            let c = p.space.maps[e].point([1.0 / 3.0, 1.0 / 3.0]);
+            let r = c[0].hypot(c[1]);
+            if r < 0.9 * a || (r > 1.1 * a && r < 0.9 * r_out) {
+                let err = (b[0].hypot(b[1]) - exact(r)).abs();
+                let he = (2.0 * p.space.area(e)).sqrt();
+                let var = he * exact(r) / r;
+                worst = worst.max(err / b_a);
+                spread = spread.max(var);
+                ratio = ratio.max(err / var);
+            }
+        }
+        h.push(scale);
+        errs.push(worst);
+        if suffix.is_empty() {
+            let tol = Tolerance { abs: Some(1.0), rel: None, why: "P1 B is constant per element: its error is at most about the exact field's variation across the element, h_e |dB/dr|".into() };
+            rows.compare(
+                "max over elements of ||B| − B_exact| / (h_e |dB/dr|), default mesh",
+                "1",
+                ratio,
+                0.0,
+                &tol,
+                Source::Exact,
+            );
+            rows.notes.push(format!("coax: largest h_e |dB/dr| {spread:.3e} T, B(a) {b_a:.3e} T"));
+        }
+    }
+    rate_rows(
+        rows,
+        "max ||B| − B_exact|/B(a)",
+        &h,
+        &errs,
+        "coax",
+        0.8,
+        "P1: B converges at rate 1 (0.8 allows for the fit over three unstructured meshes)",
     );
     Ok(())
 }

@@ -57,12 +57,11 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
         None => {
             rows.extend(mesh_rows(c, &a, &out)?);
             rows.extend(flow_rows(c, &a)?);
+            rows.extend(field_rows(c, &a, &out)?);
         }
         Some(FamilyArg::Mesh) => rows.extend(mesh_rows(c, &a, &out)?),
         Some(FamilyArg::Flow) => rows.extend(flow_rows(c, &a)?),
-        Some(FamilyArg::Field) => {
-            return Err(Error::Usage("mrbench bench field: the field solver is not built yet (issue #3)".into()));
-        }
+        Some(FamilyArg::Field) => rows.extend(field_rows(c, &a, &out)?),
         Some(FamilyArg::Dem) => {
             return Err(Error::Usage("mrbench bench dem: the particle solver is not built yet (issue #5)".into()));
         }
@@ -244,6 +243,132 @@ fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<Timing>> {
             external_s: Some(theirs),
             external_error: Some((qr - refined).abs() / refined),
             speedup: Some(theirs / ours),
+        });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    Ok(rows)
+}
+
+/// Peak resident memory of this process so far (VmHWM), bytes.
+fn peak_rss() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let l = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    l.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb * 1024)
+}
+
+/// Field: the nonlinear valve at 5 A on gmsh meshes of about `--field-dofs` DOFs (made by
+/// gmsh -clscale from gmsh/valve.geo, smallest first), mrbench (read, assemble, Newton to
+/// 1e-10) against GetDP on the same mesh and scene (export, getdp -solve -pos, Newton to
+/// 1e-10), wall time and peak memory, and |B| at the gap centre from both. Without gmsh
+/// the committed coarse/default/fine meshes are used; without getdp mrbench runs alone.
+fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
+    use crate::field::FieldParams;
+    use crate::field::getdp::{pro, read_element_table};
+    use crate::field::scene::Scene;
+    use crate::mesh::PointLocator;
+    let scene_path = c.root.join("reference/scenes/valve_nonlinear.toml");
+    let gmsh = reference::installed("gmsh");
+    let getdp = reference::installed("getdp");
+    if !getdp {
+        note(c, "getdp is not installed (apt-get install -y getdp): timing mrbench's field solver alone");
+    }
+    let mut meshes = Vec::new();
+    let mut sizes = a.field_dofs.clone();
+    sizes.sort_unstable();
+    if gmsh {
+        // valve.msh has ~5.5k nodes at -clscale 1; nodes grow as 1/clscale²
+        for &n in &sizes {
+            let scale = (5526.0 / n as f64).sqrt();
+            let m = out.join(format!("valve_{}k.msh", n / 1000));
+            let st = std::process::Command::new("gmsh")
+                .args(["-2", "-format", "msh22", "-clscale", &format!("{scale:.4}")])
+                .arg(c.root.join("gmsh/valve.geo"))
+                .arg("-o")
+                .arg(&m)
+                .output()
+                .map_err(|e| Error::External(format!("gmsh: {e}")))?;
+            if !st.status.success() {
+                return Err(Error::External(format!("gmsh failed making {}", m.display())));
+            }
+            meshes.push(m);
+        }
+    } else {
+        note(
+            c,
+            "gmsh is not installed: benchmarking on the committed valve meshes (coarse, default, fine) instead of --field-dofs",
+        );
+        meshes.extend(["valve_coarse", "valve", "valve_fine"].iter().map(|m| c.root.join(format!("gmsh/{m}.msh"))));
+    }
+    let pb = progress(c, meshes.len() as u64, "bench field");
+    let mut rows = Vec::new();
+    for m in &meshes {
+        let t = Instant::now();
+        let scene = Scene::read_with_mesh(&scene_path, Some(m))?;
+        let p = scene.problem()?;
+        let scale = 5.0 / scene.max_current();
+        let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::External(format!("bench field: {e}")))?;
+        let ours = t.elapsed().as_secs_f64();
+        let mem = peak_rss();
+        let tri = scene.mesh.triangles().map_err(Error::Usage)?;
+        let loc = PointLocator::new(&scene.mesh, tri);
+        let centre = p.field_at(&scene.mesh, &loc, &s.a, [0.0, 0.0]);
+        let (mut ext, mut ext_b, mut ext_mem) = (None, None, None);
+        if getdp {
+            let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+            let t = Instant::now();
+            write_atomic(&dir.path().join("field.pro"), pro(&scene, scale, 1e-10)?.as_bytes())?;
+            write_msh22(&dir.path().join("field.msh"), &scene.mesh, &[])?;
+            let timed = std::path::Path::new("/usr/bin/time").exists();
+            let mut cmd = if timed {
+                let mut k = std::process::Command::new("/usr/bin/time");
+                k.args(["-f", "MAXRSS_KB %M", "getdp"]);
+                k
+            } else {
+                std::process::Command::new("getdp")
+            };
+            let o = cmd
+                .args(["field.pro", "-msh", "field.msh", "-solve", "MS", "-pos", "MS", "-v", "2"])
+                .current_dir(dir.path())
+                .output()
+                .map_err(|e| Error::External(format!("getdp: {e}")))?;
+            if !o.status.success() {
+                return Err(Error::External(format!("getdp failed on {}: {}", m.display(), String::from_utf8_lossy(&o.stderr))));
+            }
+            ext = Some(t.elapsed().as_secs_f64());
+            ext_mem = String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .find_map(|l| l.strip_prefix("MAXRSS_KB ").and_then(|v| v.trim().parse::<u64>().ok()))
+                .map(|kb| kb * 1024);
+            if let Some(f) = &centre {
+                let offset: usize = scene.mesh.blocks.iter().take_while(|b| b.kind != tri.kind).map(|b| b.len()).sum();
+                ext_b = read_element_table(&dir.path().join("b.txt"))?
+                    .into_iter()
+                    .find(|(t, _)| *t == f.element + offset + 1)
+                    .map(|(_, b)| b[0].hypot(b[1]));
+            }
+        }
+        let b_ours = centre.map(|f| f.b_abs_t);
+        rows.push(Timing {
+            task: format!(
+                "field, nonlinear valve at 5 A, Newton to 1e-10 ({} iterations); |B| gap centre {} T (GetDP {} T); peak memory {} (GetDP {})",
+                s.info.iterations,
+                b_ours.map(|b| format!("{b:.9}")).unwrap_or_else(|| "—".into()),
+                ext_b.map(|b| format!("{b:.9}")).unwrap_or_else(|| "—".into()),
+                mem.map(|m| format!("{:.0} MB", m as f64 / 1e6)).unwrap_or_else(|| "—".into()),
+                ext_mem.map(|m| format!("{:.0} MB", m as f64 / 1e6)).unwrap_or_else(|| "—".into()),
+            ),
+            input: m.display().to_string(),
+            size: p.dofs(),
+            mrbench_s: ours,
+            mrbench_error: match (b_ours, ext_b) {
+                (Some(x), Some(y)) => Some((x - y).abs() / y),
+                _ => None,
+            },
+            external: getdp.then(|| "GetDP 3.2 (export + getdp -solve -pos, MUMPS)".into()),
+            external_s: ext,
+            external_error: None,
+            speedup: ext.map(|e| e / ours),
         });
         pb.inc(1);
     }

@@ -43,6 +43,15 @@ pub struct ProbeOut {
     pub b_y_t: Vec<f64>,
     pub b_abs_t: Vec<f64>,
     pub h_abs_a_m: Vec<f64>,
+    /// Line probes: the flux through the line (Wb), planar over the model's depth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flux_wb: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct RegionOut {
+    group: String,
+    mean_b_t: f64,
 }
 
 #[derive(Serialize)]
@@ -50,8 +59,11 @@ struct SolveOut {
     scene: String,
     current_a: f64,
     probes: Vec<ProbeOut>,
+    regions: Vec<RegionOut>,
     method: Method,
     iterations: usize,
+    factorisations: usize,
+    inner_iterations: usize,
     residual: f64,
     dofs: usize,
     wall_s: f64,
@@ -89,6 +101,7 @@ pub fn probe(scene: &Scene, p: &FieldProblem, a: &[f64]) -> Result<Vec<ProbeOut>
             b_y_t: vec![],
             b_abs_t: vec![],
             h_abs_a_m: vec![],
+            flux_wb: None,
         };
         for (s, x) in pr.points() {
             let f = p.field_at(&scene.mesh, &loc, a, x).ok_or_else(|| {
@@ -102,8 +115,9 @@ pub fn probe(scene: &Scene, p: &FieldProblem, a: &[f64]) -> Result<Vec<ProbeOut>
             o.b_abs_t.push(f.b_abs_t);
             o.h_abs_a_m.push(f.h_abs_a_m);
         }
-        if matches!(pr, Probe::Point { .. }) {
-            o.s_m.clear();
+        match pr {
+            Probe::Point { .. } => o.s_m.clear(),
+            Probe::Line { from, to, .. } => o.flux_wb = p.flux_through(&loc, a, *from, *to),
         }
         out.push(o);
     }
@@ -139,8 +153,12 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
     let params = params(&a.method, a.tolerance)?;
     let t = Instant::now();
     let p = scene.problem()?;
+    let t_setup = t.elapsed().as_secs_f64();
     let s = solved(&p, scale, &params, None)?;
     let wall = t.elapsed().as_secs_f64();
+    if std::env::var_os("MRBENCH_PHASES").is_some() {
+        eprintln!("set-up {t_setup:.3} s, solve {:.3} s", wall - t_setup);
+    }
     let probes = probe(&scene, &p, &s.a)?;
     let (w, co) = p.energies(&s.a);
     let lambda = scene.flux_linkage(&p, &s.a);
@@ -148,8 +166,24 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
         scene: a.scene.display().to_string(),
         current_a: current,
         probes,
+        regions: p
+            .region_mean_b(&s.a)
+            .into_iter()
+            .map(|(t, b)| RegionOut {
+                group: scene
+                    .mesh
+                    .groups
+                    .iter()
+                    .find(|g| g.dim == 2 && g.tag == t)
+                    .and_then(|g| g.name.clone())
+                    .unwrap_or_else(|| t.to_string()),
+                mean_b_t: b,
+            })
+            .collect(),
         method: s.info.method,
         iterations: s.info.iterations,
+        factorisations: s.info.factorisations,
+        inner_iterations: s.info.inner_iterations,
         residual: *s.info.residuals.last().unwrap_or(&0.0),
         dofs: p.dofs(),
         wall_s: wall,
@@ -179,9 +213,11 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
     emit(c.format, &out, &t)?;
     if !c.quiet && c.format == super::output::Format::Table {
         eprintln!(
-            "{:?}: {} iterations, residual {:.2e}, {} DOFs, {:.3} s; energy {:.6e} J, flux linkage {:.6e} Wb; wrote {}",
+            "{:?}: {} iterations ({} factorisations, {} CG iterations), residual {:.2e}, {} DOFs, {:.3} s; energy {:.6e} J, flux linkage {:.6e} Wb; wrote {}",
             out.method,
             out.iterations,
+            out.factorisations,
+            out.inner_iterations,
             out.residual,
             out.dofs,
             out.wall_s,
@@ -214,6 +250,10 @@ struct SweepRow {
     iterations: usize,
     energy_j: f64,
     flux_linkage_wb: f64,
+    /// λ/I, H.
+    inductance_h: Option<f64>,
+    /// dλ/dI between the neighbouring currents of the sweep (one-sided at the ends), H.
+    incremental_inductance_h: Option<f64>,
 }
 
 fn sweep(c: &Common, a: FieldSweepArgs) -> Result<ExitCode> {
@@ -241,12 +281,40 @@ fn sweep(c: &Common, a: FieldSweepArgs) -> Result<ExitCode> {
                     iterations: s.info.iterations,
                     energy_j: w,
                     flux_linkage_wb: lambda,
+                    inductance_h: (current != 0.0).then(|| lambda / current),
+                    incremental_inductance_h: None,
                 });
             }
         }
         last = Some(s.a);
     }
-    let mut t = Table::new(&["current (A)", "probe", "s (m)", "|B| (T)", "iterations", "energy (J)", "flux linkage (Wb)"]);
+    // incremental inductance from the (current, λ) pairs of the sweep, in sweep order
+    let mut pairs: Vec<(f64, f64)> = Vec::new();
+    for r in &rows {
+        if pairs.last().is_none_or(|p| p.0 != r.current_a) {
+            pairs.push((r.current_a, r.flux_linkage_wb));
+        }
+    }
+    let slope = |k: usize| -> Option<f64> {
+        let (lo, hi) = (k.saturating_sub(1), (k + 1).min(pairs.len().checked_sub(1)?));
+        let d = pairs[hi].0 - pairs[lo].0;
+        (hi > lo && d != 0.0).then(|| (pairs[hi].1 - pairs[lo].1) / d)
+    };
+    for r in rows.iter_mut() {
+        let k = pairs.iter().position(|p| p.0 == r.current_a).unwrap_or(0);
+        r.incremental_inductance_h = slope(k);
+    }
+    let mut t = Table::new(&[
+        "current (A)",
+        "probe",
+        "s (m)",
+        "|B| (T)",
+        "iterations",
+        "energy (J)",
+        "flux linkage (Wb)",
+        "L = λ/I (H)",
+        "dλ/dI (H)",
+    ]);
     for r in &rows {
         t.row(vec![
             format!("{}", r.current_a),
@@ -256,6 +324,8 @@ fn sweep(c: &Common, a: FieldSweepArgs) -> Result<ExitCode> {
             r.iterations.to_string(),
             format!("{:.6e}", r.energy_j),
             format!("{:.6e}", r.flux_linkage_wb),
+            r.inductance_h.map(|v| format!("{v:.6e}")).unwrap_or_else(|| "—".into()),
+            r.incremental_inductance_h.map(|v| format!("{v:.6e}")).unwrap_or_else(|| "—".into()),
         ]);
     }
     emit(c.format, &rows, &t)?;

@@ -86,6 +86,53 @@ pub fn read_profile(path: &Path, column: &str, law: Option<&dyn YieldLaw>) -> Re
     YieldProfile::table(&points).map_err(|e| Error::input(path, e))
 }
 
+/// τ0(s) across the half gap from a field solution: the scene's line probe `probe` must span
+/// the gap (its length within 1 % of `gap`); |B| is averaged over the two halves (s from the
+/// probe's midpoint) and turned into τ0 by `law`.
+fn field_profile(scene_path: &Path, probe: &str, current: Option<f64>, gap: f64, law: &dyn YieldLaw) -> Result<YieldProfile> {
+    use crate::field::FieldParams;
+    use crate::field::scene::{Probe, Scene};
+    let scene = Scene::read(scene_path)?;
+    let Some(Probe::Line { from, to, n, .. }) = scene.probes.iter().find(|p| p.name() == probe).cloned() else {
+        return Err(Error::input(scene_path, format!("--field-probe {probe}: the scene has no line probe of that name")));
+    };
+    let len = (to[0] - from[0]).hypot(to[1] - from[1]);
+    if (len - gap).abs() > 0.01 * gap {
+        return Err(Error::Usage(format!(
+            "--field-probe {probe} is {len:e} m long but --gap is {gap:e} m: the probe must span the gap"
+        )));
+    }
+    let imax = scene.max_current();
+    let scale = match current {
+        Some(i) if imax > 0.0 && i.is_finite() => i / imax,
+        Some(i) => return Err(Error::Usage(format!("--field-current {i}: the scene has no coil current to scale"))),
+        None => 1.0,
+    };
+    let p = scene.problem()?;
+    let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::External(format!("--field-scene: {e}")))?;
+    let tri = scene.mesh.triangles().map_err(Error::Usage)?;
+    let loc = crate::mesh::PointLocator::new(&scene.mesh, tri);
+    let mid = [0.5 * (from[0] + to[0]), 0.5 * (from[1] + to[1])];
+    let dir = [(to[0] - from[0]) / len, (to[1] - from[1]) / len];
+    let half = n.max(3) / 2;
+    let mut pts = Vec::with_capacity(half + 1);
+    for k in 0..=half {
+        let d = 0.5 * len * k as f64 / half as f64;
+        let mut b = 0.0;
+        for sign in [-1.0, 1.0] {
+            // just inside the ends, so that the wall point is in the fluid side's element
+            let dd = sign * d.min(0.5 * len * (1.0 - 1e-9));
+            let x = [mid[0] + dd * dir[0], mid[1] + dd * dir[1]];
+            let f = p.field_at(&scene.mesh, &loc, &s.a, x).ok_or_else(|| {
+                Error::input(scene_path, format!("probe {probe}: the point ({}, {}) m is outside the mesh", x[0], x[1]))
+            })?;
+            b += 0.5 * f.b_abs_t;
+        }
+        pts.push((d * gap / len, law.yield_stress(b)));
+    }
+    YieldProfile::table(&pts).map_err(|e| Error::input(scene_path, e))
+}
+
 fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
     let s = Slit {
         gap: positive("gap", a.gap)?,
@@ -102,7 +149,13 @@ fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
             let law = fluid_law(&a.fluid)?;
             read_profile(p, "B_T", Some(law.as_ref()))?
         }
-        (None, None, None) => YieldProfile::constant(non_negative("yield-stress", a.yield_stress)?),
+        (None, None, None) => match &a.field_scene {
+            Some(scene) => {
+                let law = fluid_law(&a.fluid)?;
+                field_profile(scene, &a.field_probe, a.field_current, s.gap, law.as_ref())?
+            }
+            None => YieldProfile::constant(non_negative("yield-stress", a.yield_stress)?),
+        },
     };
     let (q, dp) = match given(&a.flow)? {
         Given::Dp(dp) => (s.flow_rate(&profile, dp), dp),

@@ -278,6 +278,16 @@ pub struct SlitArgs {
     /// line); τ0(s) = τ0(B(s)) through --fluid
     #[arg(long, value_name = "FILE.csv", conflicts_with = "yield_profile")]
     pub field_profile: Option<PathBuf>,
+    /// Solve this field scene and take B(s) across the gap from its line probe (see
+    /// --field-probe); τ0(s) = τ0(B(s)) through --fluid. The probe must span the gap.
+    #[arg(long, value_name = "SCENE.toml", conflicts_with_all = ["yield_profile", "yield_quadratic", "field_profile"])]
+    pub field_scene: Option<PathBuf>,
+    /// The line probe of --field-scene that runs across the gap
+    #[arg(long, value_name = "NAME", default_value = "pole_to_pole")]
+    pub field_probe: String,
+    /// Coil current for --field-scene (A), scaling its coils as `field solve --current` does
+    #[arg(long, allow_hyphen_values = true, value_name = "I")]
+    pub field_current: Option<f64>,
     /// Fluid law τ0(B) for --field-profile: mrf-132dg, mrf-140cg, mrf-122eg (Carlson–Jolly), or table:FILE.csv (B_T,tau0_Pa)
     #[arg(long, value_name = "NAME", default_value = "mrf-132dg")]
     pub fluid: String,
@@ -361,7 +371,7 @@ pub struct CheckArgs {
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// One family (mesh, flow); all built families when left out
+    /// One family (mesh, flow, field); all built families when left out
     #[arg(value_enum)]
     pub family: Option<FamilyArg>,
     /// Repetitions per timing (the median is reported)
@@ -370,6 +380,9 @@ pub struct BenchArgs {
     /// Nodes of the generated large mesh
     #[arg(long, default_value_t = 200_000, value_parser = clap::value_parser!(u64).range(4..=20_000_000))]
     pub nodes: u64,
+    /// field: approximate DOFs of the valve meshes gmsh generates for the GetDP comparison
+    #[arg(long, value_delimiter = ',', default_value = "50000,200000,800000")]
+    pub field_dofs: Vec<u64>,
 }
 
 /// `--family` values.

@@ -74,6 +74,40 @@ impl FieldProblem {
         })
     }
 
+    /// A at a point (m); `None` outside the mesh.
+    pub fn potential_at(&self, locator: &PointLocator, a: &[f64], p: [f64; 2]) -> Option<f64> {
+        let l = locator.locate(p)?;
+        Some(self.a_at_reference(a, l.element, [l.barycentric[1], l.barycentric[2]]))
+    }
+
+    /// Magnetic flux (Wb) through the line from `p0` to `p1` (planar: the strip of the
+    /// model's depth; axisymmetric: the surface the line sweeps about the axis):
+    /// planar Φ = depth·(A(p1) − A(p0)), axisymmetric Φ = 2π (r A)|_{p0}^{p1}. Positive when
+    /// B crosses the line from its left to its right, looking from p0 to p1.
+    pub fn flux_through(&self, locator: &PointLocator, a: &[f64], p0: [f64; 2], p1: [f64; 2]) -> Option<f64> {
+        let (a0, a1) = (self.potential_at(locator, a, p0)?, self.potential_at(locator, a, p1)?);
+        Some(match self.formulation {
+            Formulation::Planar { depth } => depth * (a1 - a0),
+            Formulation::Axisymmetric => 2.0 * std::f64::consts::PI * (p1[0] * a1 - p0[0] * a0),
+        })
+    }
+
+    /// Area-weighted mean |B| over the elements of each physical tag: (tag, mean |B| T).
+    pub fn region_mean_b(&self, a: &[f64]) -> Vec<(i32, f64)> {
+        let mut acc: std::collections::BTreeMap<i32, (f64, f64)> = Default::default();
+        let (_, weights) = self.quadrature();
+        let nq = self.points_per_element();
+        for e in 0..self.space.n_elements() {
+            let entry = acc.entry(self.space.physical[e]).or_default();
+            for k in 0..nq {
+                let b = self.b_at(a, e, k);
+                entry.0 += weights[e * nq + k] * b[0].hypot(b[1]);
+                entry.1 += weights[e * nq + k];
+            }
+        }
+        acc.into_iter().map(|(t, (bw, w))| (t, if w > 0.0 { bw / w } else { 0.0 })).collect()
+    }
+
     /// Stored magnetic energy W = ∫ w(B) dV and co-energy W' = ∫ (H·B − w) dV, J.
     pub fn energies(&self, a: &[f64]) -> (f64, f64) {
         let (_, weights) = self.quadrature();

@@ -48,11 +48,27 @@ pub struct FieldParams {
     /// Picard under-relaxation ω: A ← A + ω (A_Picard − A). Plain Picard (ω = 1) cycles
     /// between two states once iron is near its knee; ω = ½ damps that.
     pub relaxation: f64,
+    /// Solve later steps by CG preconditioned with the last factorisation (refactoring
+    /// when CG needs more than `inner_max_iterations`) instead of refactoring every step.
+    pub reuse_factorisation: bool,
+    /// Floor of the CG step tolerance (relative residual of the linear system); the
+    /// tolerance used is 0.1·‖R‖/‖F‖ clamped to [this, 1e-2].
+    pub inner_tolerance: f64,
+    pub inner_max_iterations: usize,
 }
 
 impl Default for FieldParams {
     fn default() -> Self {
-        FieldParams { tolerance: 1e-10, max_iterations: 60, method: Method::Newton, line_search: true, relaxation: 1.0 }
+        FieldParams {
+            tolerance: 1e-10,
+            max_iterations: 60,
+            method: Method::Newton,
+            line_search: true,
+            relaxation: 1.0,
+            reuse_factorisation: true,
+            inner_tolerance: 1e-12,
+            inner_max_iterations: 8,
+        }
     }
 }
 
@@ -72,6 +88,10 @@ pub struct FieldInfo {
     pub residuals: Vec<f64>,
     /// Line-search halvings in all.
     pub halvings: usize,
+    /// Numeric Cholesky factorisations (the rest of the steps reused one through PCG).
+    pub factorisations: usize,
+    /// Preconditioned CG iterations in all.
+    pub inner_iterations: usize,
     pub converged: bool,
 }
 
@@ -276,6 +296,59 @@ impl FieldProblem {
         b
     }
 
+    /// The energy functional Π(A) = ∫ w(|B|²) dV − scale·∫ J A dV (J), minimised by the
+    /// solution (w the energy density of each material).
+    pub fn functional(&self, a: &[f64], scale: f64) -> f64 {
+        let nloc = self.space.order.nodes();
+        (0..self.space.n_elements())
+            .into_par_iter()
+            .map(|e| {
+                let mat = &self.materials[self.element_material[e]];
+                let d = self.space.element_dofs(e);
+                let mut t = 0.0;
+                for k in 0..self.nq {
+                    let q = e * self.nq + k;
+                    let b = self.b_at(a, e, k);
+                    let av: f64 = (0..nloc).map(|i| a[d[i] as usize] * self.values[q * nloc + i]).sum();
+                    t += self.weights[q] * (mat.energy_density(b[0] * b[0] + b[1] * b[1]) - scale * self.source[q] * av);
+                }
+                t
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum()
+    }
+
+    /// The discrete Ampère law: with v the finite-element function that is 1 at the DOFs
+    /// inside a region and 0 elsewhere, (∫ ν B·curl v dV, ∫ J v dV), source times `scale`.
+    /// The first is the circulation of H around the region's boundary band, the second the
+    /// current it encloses; a Galerkin solution makes them equal up to its residual.
+    pub fn weak_circulation(&self, a: &[f64], scale: f64, inside: impl Fn([f64; 2]) -> bool) -> (f64, f64) {
+        let nloc = self.space.order.nodes();
+        let v: Vec<f64> = self.space.coords.iter().map(|c| if inside(*c) { 1.0 } else { 0.0 }).collect();
+        let (mut circ, mut enclosed) = (0.0, 0.0);
+        for e in 0..self.space.n_elements() {
+            let d = self.space.element_dofs(e);
+            if d.iter().all(|&i| v[i as usize] == 0.0) {
+                continue;
+            }
+            let mat = &self.materials[self.element_material[e]];
+            for k in 0..self.nq {
+                let q = e * self.nq + k;
+                let b = self.b_at(a, e, k);
+                let (nu, _) = mat.nu(b[0] * b[0] + b[1] * b[1]);
+                let w = self.weights[q];
+                for i in 0..nloc {
+                    let vi = v[d[i] as usize];
+                    let c = self.curls[q * nloc + i];
+                    circ += w * nu * vi * (b[0] * c[0] + b[1] * c[1]);
+                    enclosed += w * scale * self.source[q] * vi * self.values[q * nloc + i];
+                }
+            }
+        }
+        (circ, enclosed)
+    }
+
     /// A full DOF vector from the free values and the Dirichlet values.
     pub fn expand(&self, free: &[f64]) -> Vec<f64> {
         let mut a: Vec<f64> = self.pattern.free.iter().map(|&f| if f == u32::MAX { 0.0 } else { free[f as usize] }).collect();
@@ -386,30 +459,69 @@ impl FieldProblem {
         let (mut r, fnorm) = self.residual(&a, scale);
         // with no source (and A = 0 on the boundary) the answer is A = 0
         let fscale = if fnorm > 0.0 { fnorm } else { norm(&r).max(f64::MIN_POSITIVE) };
-        let mut info =
-            FieldInfo { method: params.method, iterations: 0, residuals: vec![norm(&r) / fscale], halvings: 0, converged: false };
+        let mut info = FieldInfo {
+            method: params.method,
+            iterations: 0,
+            residuals: vec![norm(&r) / fscale],
+            halvings: 0,
+            factorisations: 0,
+            inner_iterations: 0,
+            converged: false,
+        };
         if norm(&r) == 0.0 {
             info.converged = true;
             return Ok(FieldSolution { a, info });
         }
         // round-off floor of the residual: ε · (number of terms) · ‖F‖
         let floor = 64.0 * f64::EPSILON * (nf as f64).sqrt();
+        let mut factored = false;
         for it in 1..=params.max_iterations {
             let newton = params.method == Method::Newton;
             let k = self.matrix(&a, newton);
-            chol.factor(&self.pattern, &k)?;
             // Newton: J δ = −R. Picard: K(ν_k) A_{k+1} = F, i.e. the same with K(ν_k) for J,
-            // since R(A_k) = K(ν_k) A_k − F.
-            let mut step: Vec<f64> = r.iter().map(|v| -v).collect();
-            chol.solve(&mut step);
+            // since R(A_k) = K(ν_k) A_k − F. With a factorisation from an earlier iterate,
+            // first try conjugate gradients preconditioned by it (a few triangular solves
+            // instead of a factorisation); refactor when that takes too many iterations.
+            let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
+            let mut step = None;
+            if factored && params.reuse_factorisation {
+                // forcing term (Eisenstat–Walker style): the step needs the relative accuracy
+                // the residual has left to lose, 0.1·‖R‖/‖F‖, capped at 1e-2, so that Newton
+                // keeps its superlinear convergence
+                let rel = norm(&r) / fscale;
+                let tol = (0.1 * rel).clamp(params.inner_tolerance, 1e-2);
+                step = pcg(&self.pattern, &k, chol, &rhs, tol, params.inner_max_iterations);
+                info.inner_iterations += step.as_ref().map_or(params.inner_max_iterations, |s| s.1);
+            }
+            let mut step = match step {
+                Some((x, _)) => x,
+                None => {
+                    chol.factor(&self.pattern, &k)?;
+                    factored = true;
+                    info.factorisations += 1;
+                    let mut x = rhs;
+                    chol.solve(&mut x);
+                    x
+                }
+            };
             let r0 = norm(&r);
             let mut alpha = if newton { 1.0 } else { params.relaxation };
             let (mut trial, mut rt);
+            // the problem minimises the convex energy Π(A) = ∫ w(B) dV − ∫ J A dV, and the
+            // Newton step is a descent direction (J is SPD): Armijo on Π, which stays robust
+            // at kinks of the B–H curve where ‖R‖ need not fall monotonically; ‖R‖ falling is
+            // accepted as well (near convergence Π changes by less than its round-off)
+            let slope: f64 = r.iter().zip(&step).map(|(x, y)| x * y).sum();
+            let mut pi0 = None;
             loop {
                 trial = free.iter().zip(&step).map(|(x, d)| x + alpha * d).collect::<Vec<f64>>();
                 let at = self.expand(&trial);
                 rt = self.residual(&at, scale).0;
-                let ok = norm(&rt) <= (1.0 - 1e-4 * alpha) * r0 || norm(&rt) / fscale <= floor;
+                let mut ok = norm(&rt) <= (1.0 - 1e-4 * alpha) * r0 || norm(&rt) / fscale <= floor;
+                if !ok && newton && params.line_search && slope < 0.0 {
+                    let p0 = *pi0.get_or_insert_with(|| self.functional(&a, scale));
+                    ok = self.functional(&at, scale) <= p0 + 1e-4 * alpha * slope;
+                }
                 if ok || !(newton && params.line_search) || info.halvings > 40 * it {
                     break;
                 }
@@ -449,6 +561,46 @@ impl FieldProblem {
         }
         Err(FieldError::NotConverged { info: info.clone(), last: Box::new(FieldSolution { a, info }) })
     }
+}
+
+/// Conjugate gradients on K x = b preconditioned by the factorisation in `chol` (of a
+/// nearby matrix): `Some((x, iterations))` when ‖b − Kx‖ ≤ tol·‖b‖ within `max` iterations.
+fn pcg(pattern: &Pattern, k: &SparseSym, chol: &CholeskySolver, b: &[f64], tol: f64, max: usize) -> Option<(Vec<f64>, usize)> {
+    let bn = norm(b);
+    let n = b.len();
+    let mut x = vec![0.0; n];
+    if bn == 0.0 {
+        return Some((x, 0));
+    }
+    let mut r = b.to_vec();
+    let mut z = r.clone();
+    chol.solve(&mut z);
+    let mut p = z.clone();
+    let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+    for it in 1..=max {
+        let q = pattern.mul(k, &p);
+        let pq: f64 = p.iter().zip(&q).map(|(a, b)| a * b).sum();
+        if !(pq > 0.0) {
+            return None;
+        }
+        let alpha = rz / pq;
+        for i in 0..n {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * q[i];
+        }
+        if norm(&r) <= tol * bn {
+            return Some((x, it));
+        }
+        z.copy_from_slice(&r);
+        chol.solve(&mut z);
+        let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for i in 0..n {
+            p[i] = z[i] + beta * p[i];
+        }
+    }
+    None
 }
 
 fn norm(v: &[f64]) -> f64 {

@@ -59,6 +59,13 @@ pub fn recipes() -> Vec<Recipe> {
             run: |root, tmp| gmsh_variants(root, tmp, "duct_square"),
         },
         Recipe {
+            id: "gmsh/cylinder",
+            program: "gmsh",
+            package: "gmsh",
+            description: "A disc of radius 5 mm inside a circle of radius 50 mm (regions disc, air, outer): the exact-solution checks of the field solver (permeable cylinder in a uniform field, coaxial conductor).",
+            run: |root, tmp| gmsh_variants(root, tmp, "cylinder"),
+        },
+        Recipe {
             id: "getdp/valve_linear_1A",
             program: "getdp",
             package: "getdp",

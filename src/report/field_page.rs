@@ -122,7 +122,7 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
     }
     let ideal: Vec<(f64, f64)> = currents.iter().map(|&i| (i, MU0 * 5.0 * 140.0 * i / 3e-3)).collect();
     let mut c = Chart::new("|B| at the gap centre", "coil current I (A)", "|B| (T)")
-        .series("nonlinear iron (mrbench)", nl, Style::LinePoints)
+        .series("nonlinear iron (mrbench)", nl.clone(), Style::LinePoints)
         .series("linear iron, μr = 4000 (mrbench)", li, Style::Line)
         .series("ideal circuit μ0 μr,MR N I / g (no iron drop, no leakage)", ideal, Style::Dashed);
     c.legend = Legend::UpperLeft;
@@ -134,16 +134,22 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
         "Saturation bends B(I) away from the linear-iron line; the ideal-circuit line bounds both (the paper reaches 0.6 T between the poles).",
     )?;
 
-    // ---- stability
+    // ---- stability, at 5 × the current that gives 0.6 T at the gap centre
+    let i06 = nl
+        .windows(2)
+        .find(|w| w[0].1 <= 0.6 && w[1].1 > 0.6)
+        .map(|w| w[0].0 + (0.6 - w[0].1) * (w[1].0 - w[0].0) / (w[1].1 - w[0].1));
+    let deep = 5.0 * i06.unwrap_or(2.0);
     page.heading("Newton against Picard near saturation");
-    let mut c = Chart::new("Residual history at 10 A", "iteration", "‖R‖ / ‖F‖");
+    let mut c =
+        Chart::new(&format!("Residual history at {deep:.1} A (5 × the current for 0.6 T at the gap)"), "iteration", "‖R‖ / ‖F‖");
     c.log_y = true;
     for (name, prm) in [
         ("Newton, line search", FieldParams::default()),
         ("Picard, ω = 1", FieldParams { method: Method::Picard, max_iterations: 200, ..Default::default() }),
         ("Picard, ω = ½", FieldParams { method: Method::Picard, max_iterations: 200, relaxation: 0.5, ..Default::default() }),
     ] {
-        let info = match p.solve(10.0 / scene.max_current(), &prm, None) {
+        let info = match p.solve(deep / scene.max_current(), &prm, None) {
             Ok(s) => s.info,
             Err(FieldError::NotConverged { info, .. }) | Err(FieldError::Diverged { info }) => info,
             Err(e) => return Err(solve_err(e)),
