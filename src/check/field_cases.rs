@@ -120,6 +120,38 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
     let why = "issue #3: P1 agrees with GetDP to 1e-8 of max |A| (max |B|); both solve the same discrete system \
                (same mesh, one-point rule, same ν(B²) table), so only the direct solvers' round-off and, when \
                nonlinear, the two Newton loops' 1e-10 stopping points separate them";
+    if ctx.live && crate::reference::installed("getdp") {
+        // re-run GetDP on the scene now (the recipe, into a temporary folder) and hold
+        // mrbench to the fresh output as well
+        let recipe = crate::reference::recipes()
+            .into_iter()
+            .find(|r| r.id == id)
+            .ok_or_else(|| Error::Usage(format!("no recipe {id}")))?;
+        let tmp = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+        let made = (recipe.run)(&ctx.root, tmp.path())?;
+        let fresh = made
+            .outputs
+            .iter()
+            .find(|(_, dest)| dest.ends_with("a.txt"))
+            .map(|(p, _)| p.clone())
+            .ok_or_else(|| Error::Usage(format!("{id}: the recipe made no a.txt")))?;
+        let mut dl: f64 = 0.0;
+        for (k, v) in read_node_table(&fresh)? {
+            let dof = p.space.node_dof.get(k.wrapping_sub(1)).copied().unwrap_or(u32::MAX);
+            if dof != u32::MAX {
+                dl = dl.max((s.a[dof as usize] - v).abs());
+            }
+        }
+        let why_live = "as against the record: the same discrete problem, solved by GetDP now";
+        rows.compare(
+            "max |A − A_GetDP,live| over nodes",
+            "Wb/m",
+            dl,
+            0.0,
+            &Tolerance { abs: Some(1e-8 * amax), rel: None, why: why_live.into() },
+            Source::Live("getdp".into()),
+        );
+    }
     let src = Source::Record(id.to_string());
     rows.compare(
         "max |A − A_GetDP| over nodes",
