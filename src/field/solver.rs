@@ -507,23 +507,34 @@ impl FieldProblem {
             let r0 = norm(&r);
             let mut alpha = if newton { 1.0 } else { params.relaxation };
             let (mut trial, mut rt);
-            // the problem minimises the convex energy Π(A) = ∫ w(B) dV − ∫ J A dV, and the
-            // Newton step is a descent direction (J is SPD): Armijo on Π, which stays robust
-            // at kinks of the B–H curve where ‖R‖ need not fall monotonically; ‖R‖ falling is
-            // accepted as well (near convergence Π changes by less than its round-off)
+            // backtracking on ‖R‖ first; where that stalls (a kink in the B–H curve, where
+            // ‖R‖ need not fall along a good step), Armijo on the convex energy
+            // Π(A) = ∫ w(B) dV − ∫ J A dV, along which the Newton step (J SPD) descends
             let slope: f64 = r.iter().zip(&step).map(|(x, y)| x * y).sum();
             let mut pi0 = None;
+            // (α, trial, residual) of the largest step that passed the energy test so far
+            let mut energy_best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
             loop {
                 trial = free.iter().zip(&step).map(|(x, d)| x + alpha * d).collect::<Vec<f64>>();
                 let at = self.expand(&trial);
                 rt = self.residual(&at, scale).0;
-                let mut ok = norm(&rt) <= (1.0 - 1e-4 * alpha) * r0 || norm(&rt) / fscale <= floor;
-                if !ok && newton && params.line_search && slope < 0.0 {
-                    let p0 = *pi0.get_or_insert_with(|| self.functional(&a, scale));
-                    ok = self.functional(&at, scale) <= p0 + 1e-4 * alpha * slope;
-                }
+                let ok = norm(&rt) <= (1.0 - 1e-4 * alpha) * r0 || norm(&rt) / fscale <= floor;
                 if ok || !(newton && params.line_search) || info.halvings > 40 * it {
                     break;
+                }
+                if slope < 0.0 && energy_best.is_none() {
+                    let p0 = *pi0.get_or_insert_with(|| self.functional(&a, scale));
+                    if self.functional(&at, scale) <= p0 + 1e-4 * alpha * slope {
+                        energy_best = Some((alpha, trial.clone(), rt.clone()));
+                    }
+                }
+                // three halvings without a falling residual: take the largest step that
+                // lowered the energy enough, if one did
+                if alpha <= 0.125 {
+                    if let Some((a_e, t_e, r_e)) = energy_best.take() {
+                        (alpha, trial, rt) = (a_e, t_e, r_e);
+                        break;
+                    }
                 }
                 alpha *= 0.5;
                 info.halvings += 1;
