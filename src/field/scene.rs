@@ -361,8 +361,26 @@ impl Scene {
     pub fn problem(&self) -> Result<FieldProblem> {
         let space = Space::new(&self.mesh, self.order).map_err(|e| Error::input(&self.mesh_path, e))?;
         let ne = space.n_elements();
-        let element_material: Vec<usize> = (0..ne).map(|e| self.region_material[&space.physical[e]]).collect();
-        let element_j: Vec<f64> = (0..ne).map(|e| self.region_current_density[&space.physical[e]]).collect();
+        let mut element_material = Vec::with_capacity(ne);
+        let mut element_j = Vec::with_capacity(ne);
+        for e in 0..ne {
+            let tag = space.physical[e];
+            match (self.region_material.get(&tag), self.region_current_density.get(&tag)) {
+                (Some(&m), Some(&j)) => {
+                    element_material.push(m);
+                    element_j.push(j);
+                }
+                _ => {
+                    return Err(Error::input(
+                        &self.mesh_path,
+                        format!(
+                            "triangle {e} is in physical group {tag}, which no [[regions]] entry of {} covers",
+                            self.path.display()
+                        ),
+                    ));
+                }
+            }
+        }
         let mut fixed = Vec::new();
         for (tag, _, a) in &self.boundaries {
             fixed.extend(space.group_dofs(&self.mesh, *tag).into_iter().map(|d| (d, *a)));
