@@ -1,7 +1,7 @@
 //! Field solver against exact solutions, with fitted convergence rates (STYLE.md #6).
 
 use mrbench::check::fitted_rate;
-use mrbench::fem::{Order, Space, quadrature};
+use mrbench::fem::{Order, Space};
 use mrbench::field::{BhCurve, FieldError, FieldParams, FieldProblem, Formulation, Material, Method};
 use mrbench::mesh::Mesh;
 use mrbench::units::MU0;
@@ -26,23 +26,6 @@ fn square_problem(n: usize, order: Order, materials: Vec<Material>) -> FieldProb
     FieldProblem::new(space, Formulation::Planar { depth: 1.0 }, materials, vec![0; ne], vec![0.0; ne], fixed).unwrap()
 }
 
-/// L2 errors of A and B by a degree-5 rule.
-fn errors(p: &FieldProblem, a: &[f64]) -> (f64, f64) {
-    let rule = quadrature::triangle(5);
-    let (mut ea, mut eb) = (0.0, 0.0);
-    for e in 0..p.space.n_elements() {
-        let m = &p.space.maps[e];
-        for (xi, w) in rule.points.iter().zip(&rule.weights) {
-            let (ax, bx) = exact(m.point(*xi));
-            let ah = p.a_at_reference(a, e, *xi);
-            let bh = p.b_at_reference(a, e, *xi);
-            ea += w * m.det * (ah - ax).powi(2);
-            eb += w * m.det * ((bh[0] - bx[0]).powi(2) + (bh[1] - bx[1]).powi(2));
-        }
-    }
-    (ea.sqrt(), eb.sqrt())
-}
-
 fn rates(order: Order, ns: &[usize]) -> (f64, f64, f64, f64) {
     let nu = 1.0 / MU0;
     let (mut h, mut ea, mut eb) = (Vec::new(), Vec::new(), Vec::new());
@@ -51,7 +34,7 @@ fn rates(order: Order, ns: &[usize]) -> (f64, f64, f64, f64) {
             .with_source(|x| nu * 2.0 * (PI / L).powi(2) * exact(x).0);
         let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
         assert!(s.info.converged && s.info.iterations <= 2, "{:?}", s.info);
-        let (a, b) = errors(&p, &s.a);
+        let (a, b) = p.l2_errors(&s.a, exact);
         h.push(L / n as f64);
         ea.push(a);
         eb.push(b);

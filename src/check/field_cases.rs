@@ -3,7 +3,7 @@
 use super::{Case, Ctx, Family, Rows, Source, fresh_record};
 use crate::error::{Error, Result};
 use crate::field::FieldParams;
-use crate::field::getdp::{read_element_table, read_node_table};
+use crate::field::getdp::{read_node_table, read_triangle_b};
 use crate::field::scene::Scene;
 use crate::reference::Tolerance;
 use crate::units::MU0;
@@ -79,6 +79,20 @@ pub fn cases() -> Vec<Case> {
     ]
 }
 
+/// max |A − A_GetDP| over GetDP's `node value` rows (nodes numbered 1..n in mesh order, as
+/// the MSH 2.2 writer does); a node no triangle uses is an error naming `file`.
+fn max_node_difference(p: &crate::field::FieldProblem, a: &[f64], table: &[(usize, f64)], file: &std::path::Path) -> Result<f64> {
+    let mut d: f64 = 0.0;
+    for &(k, v) in table {
+        let dof = p.space.node_dof.get(k.wrapping_sub(1)).copied().unwrap_or(u32::MAX);
+        if dof == u32::MAX {
+            return Err(Error::input(file, format!("node {k} is not a node of the triangles")));
+        }
+        d = d.max((a[dof as usize] - v).abs());
+    }
+    Ok(d)
+}
+
 fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
     let rec = fresh_record(&ctx.root, id)?;
     let scene_rel = rec.record.inputs.first().map(|f| f.path.clone()).ok_or_else(|| Error::input(&rec.path, "no inputs"))?;
@@ -95,28 +109,11 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
         return Err(Error::input(dir.join("a.txt"), format!("{} nodes, the mesh has {}", a_ref.len(), scene.mesh.nodes.len())));
     }
     let amax = a_ref.iter().fold(0.0f64, |m, v| m.max(v.1.abs()));
-    let mut da: f64 = 0.0;
-    for &(k, v) in &a_ref {
-        let dof = p.space.node_dof.get(k.wrapping_sub(1)).copied().unwrap_or(u32::MAX);
-        if dof == u32::MAX {
-            return Err(Error::input(dir.join("a.txt"), format!("node {k} is not a node of the triangles")));
-        }
-        da = da.max((s.a[dof as usize] - v).abs());
-    }
-    // elements are numbered 1..n over the blocks in order (lines before triangles)
-    let tri = scene.mesh.triangles().map_err(Error::Usage)?;
-    let offset: usize = scene.mesh.blocks.iter().take_while(|b| b.kind != tri.kind).map(|b| b.len()).sum();
-    let b_ref = read_element_table(&dir.join("b.txt"))?;
+    let da = max_node_difference(&p, &s.a, &a_ref, &dir.join("a.txt"))?;
+    let b_ref = read_triangle_b(&dir.join("b.txt"), &scene.mesh)?;
     let ours = p.element_b(&s.a);
     let bmax = b_ref.iter().fold(0.0f64, |m, v| m.max(v.1[0].hypot(v.1[1])));
-    let mut db: f64 = 0.0;
-    for &(t, b) in &b_ref {
-        let e = t
-            .checked_sub(offset + 1)
-            .filter(|&e| e < ours.len())
-            .ok_or_else(|| Error::input(dir.join("b.txt"), format!("element {t} is not a triangle of the mesh")))?;
-        db = db.max((ours[e][0] - b[0]).hypot(ours[e][1] - b[1]));
-    }
+    let db = b_ref.iter().fold(0.0f64, |m, &(e, b)| m.max((ours[e][0] - b[0]).hypot(ours[e][1] - b[1])));
     let why = "issue #3: P1 agrees with GetDP to 1e-8 of max |A| (max |B|); both solve the same discrete system \
                (same mesh, one-point rule, same ν(B²) table), so only the direct solvers' round-off and, when \
                nonlinear, the two Newton loops' 1e-10 stopping points separate them";
@@ -135,13 +132,7 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
             .find(|(_, dest)| dest.ends_with("a.txt"))
             .map(|(p, _)| p.clone())
             .ok_or_else(|| Error::Usage(format!("{id}: the recipe made no a.txt")))?;
-        let mut dl: f64 = 0.0;
-        for (k, v) in read_node_table(&fresh)? {
-            let dof = p.space.node_dof.get(k.wrapping_sub(1)).copied().unwrap_or(u32::MAX);
-            if dof != u32::MAX {
-                dl = dl.max((s.a[dof as usize] - v).abs());
-            }
-        }
+        let dl = max_node_difference(&p, &s.a, &read_node_table(&fresh)?, &fresh)?;
         let why_live = "as against the record: the same discrete problem, solved by GetDP now";
         rows.compare(
             "max |A − A_GetDP,live| over nodes",

@@ -264,7 +264,7 @@ fn peak_rss() -> Option<u64> {
 /// the committed coarse/default/fine meshes are used; without getdp mrbench runs alone.
 fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
     use crate::field::FieldParams;
-    use crate::field::getdp::{pro, read_element_table};
+    use crate::field::getdp::{pro, read_triangle_b};
     use crate::field::scene::Scene;
     use crate::mesh::PointLocator;
     let scene_path = c.root.join("reference/scenes/valve_nonlinear.toml");
@@ -341,10 +341,9 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
                 .find_map(|l| l.strip_prefix("MAXRSS_KB ").and_then(|v| v.trim().parse::<u64>().ok()))
                 .map(|kb| kb * 1024);
             if let Some(f) = &centre {
-                let offset: usize = scene.mesh.blocks.iter().take_while(|b| b.kind != tri.kind).map(|b| b.len()).sum();
-                ext_b = read_element_table(&dir.path().join("b.txt"))?
+                ext_b = read_triangle_b(&dir.path().join("b.txt"), &scene.mesh)?
                     .into_iter()
-                    .find(|(t, _)| *t == f.element + offset + 1)
+                    .find(|(e, _)| *e == f.element)
                     .map(|(_, b)| b[0].hypot(b[1]));
             }
         }

@@ -174,3 +174,19 @@ pub fn read_element_table(path: &Path) -> Result<Vec<(usize, [f64; 2])>> {
     }
     Ok(out)
 }
+
+/// GetDP's b.txt keyed by triangle index (the order of `mesh.triangles()`). GetDP keeps the
+/// element tags of the MSH 2.2 file it read, and [`crate::mesh::write_msh22`] numbers
+/// elements 1..n over the blocks in order, so triangle e has tag (elements of the blocks
+/// before the triangles) + e + 1. A tag that is no triangle is an error naming the file.
+pub fn read_triangle_b(path: &Path, mesh: &crate::mesh::Mesh) -> Result<Vec<(usize, [f64; 2])>> {
+    let tri = mesh.triangles().map_err(Error::Usage)?;
+    let offset: usize = mesh.blocks.iter().take_while(|b| b.kind != tri.kind).map(|b| b.len()).sum();
+    read_element_table(path)?
+        .into_iter()
+        .map(|(t, b)| match t.checked_sub(offset + 1).filter(|&e| e < tri.len()) {
+            Some(e) => Ok((e, b)),
+            None => Err(Error::input(path, format!("element {t} is not a triangle of the mesh"))),
+        })
+        .collect()
+}

@@ -50,6 +50,23 @@ impl FieldProblem {
         self.space.element_dofs(e).iter().zip(&v).map(|(&d, &phi)| a[d as usize] * phi).sum()
     }
 
+    /// L2 norms of A − A_exact and B − B_exact over the mesh by a degree-5 rule, given
+    /// `exact(x) = (A, B)`: the errors convergence studies fit their rates to.
+    pub fn l2_errors(&self, a: &[f64], exact: impl Fn([f64; 2]) -> (f64, [f64; 2])) -> (f64, f64) {
+        let rule = crate::fem::quadrature::triangle(5);
+        let (mut ea, mut eb) = (0.0, 0.0);
+        for e in 0..self.space.n_elements() {
+            let m = &self.space.maps[e];
+            for (xi, w) in rule.points.iter().zip(&rule.weights) {
+                let (ax, bx) = exact(m.point(*xi));
+                let bh = self.b_at_reference(a, e, *xi);
+                ea += w * m.det * (self.a_at_reference(a, e, *xi) - ax).powi(2);
+                eb += w * m.det * ((bh[0] - bx[0]).powi(2) + (bh[1] - bx[1]).powi(2));
+            }
+        }
+        (ea.sqrt(), eb.sqrt())
+    }
+
     /// B at the centroid of every element, T.
     pub fn element_b(&self, a: &[f64]) -> Vec<[f64; 2]> {
         (0..self.space.n_elements()).map(|e| self.b_at_reference(a, e, [1.0 / 3.0, 1.0 / 3.0])).collect()

@@ -6,8 +6,8 @@ use super::html::{Page, esc};
 use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
 use crate::check::fitted_rate;
 use crate::error::{Error, Result};
-use crate::fem::{Order, Space, quadrature};
-use crate::field::getdp::read_element_table;
+use crate::fem::{Order, Space};
+use crate::field::getdp::read_triangle_b;
 use crate::field::scene::Scene;
 use crate::field::{FieldError, FieldParams, FieldProblem, Formulation, Material, Method};
 use crate::mesh::{Mesh, PointLocator};
@@ -85,9 +85,10 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
         let s = p.solve_with(&mut chol, amps / scene.max_current(), &params, last.as_deref()).map_err(solve_err)?;
         let line = gap_line(&scene, &p, &loc, &s.a);
         chart = chart.series_in(&format!("mrbench, {amps} A"), line.iter().map(|l| (l.0, l.1)).collect(), Style::Line, k);
-        let b_ref = read_element_table(&root.join(format!("reference/getdp/valve_nonlinear_{amps}A/b.txt")))?;
-        let offset: usize = scene.mesh.blocks.iter().take_while(|b| b.kind != tri.kind).map(|b| b.len()).sum();
-        let by_el: std::collections::HashMap<usize, [f64; 2]> = b_ref.into_iter().map(|(t, b)| (t - offset - 1, b)).collect();
+        let by_el: std::collections::HashMap<usize, [f64; 2]> =
+            read_triangle_b(&root.join(format!("reference/getdp/valve_nonlinear_{amps}A/b.txt")), &scene.mesh)?
+                .into_iter()
+                .collect();
         let pts: Vec<(f64, f64)> =
             line.iter().step_by(2).filter_map(|l| by_el.get(&l.2).map(|b| (l.0, b[0].hypot(b[1])))).collect();
         chart = chart.series_in(&format!("GetDP 3.2, {amps} A"), pts, Style::Points, k);
@@ -219,7 +220,6 @@ fn convergence() -> Result<(Vec<Vec<String>>, Chart)> {
         let (sx, sy, cx, cy) = ((k * p[0]).sin(), (k * p[1]).sin(), (k * p[0]).cos(), (k * p[1]).cos());
         (1e-3 * sx * sy, [1e-3 * k * sx * cy, -1e-3 * k * cx * sy])
     };
-    let rule = quadrature::triangle(5);
     let mut rows = Vec::new();
     let mut chart = Chart::new("Manufactured solution: L2 errors", "mesh size h (m)", "L2 error (A: Wb, B: T·m)");
     chart.log_x = true;
@@ -242,19 +242,10 @@ fn convergence() -> Result<(Vec<Vec<String>>, Chart)> {
             .map_err(solve_err)?
             .with_source(|x| 2.0 * k * k / MU0 * exact(x).0);
             let s = p.solve(1.0, &FieldParams::default(), None).map_err(solve_err)?;
-            let (mut a2, mut b2) = (0.0, 0.0);
-            for e in 0..ne {
-                let m = &p.space.maps[e];
-                for (xi, w) in rule.points.iter().zip(&rule.weights) {
-                    let (ax, bx) = exact(m.point(*xi));
-                    let bh = p.b_at_reference(&s.a, e, *xi);
-                    a2 += w * m.det * (p.a_at_reference(&s.a, e, *xi) - ax).powi(2);
-                    b2 += w * m.det * ((bh[0] - bx[0]).powi(2) + (bh[1] - bx[1]).powi(2));
-                }
-            }
+            let (a2, b2) = p.l2_errors(&s.a, exact);
             h.push(L / n as f64);
-            ea.push(a2.sqrt());
-            eb.push(b2.sqrt());
+            ea.push(a2);
+            eb.push(b2);
         }
         let (ra, rb) = (fitted_rate(&h, &ea), fitted_rate(&h, &eb));
         for (q, r, e) in [("A", ra, ea[3]), ("B", rb, eb[3])] {
