@@ -29,5 +29,6 @@ pub mod reference;
 pub mod report;
 pub mod toml_file;
 pub mod units;
+pub mod valve;
 
 pub use error::{Error, Result};

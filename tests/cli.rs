@@ -177,7 +177,7 @@ fn a_record_with_an_unknown_key_is_rejected_naming_key_and_file() {
 }
 
 #[test]
-fn pending_families_say_so_and_valve_describes_itself() {
+fn pending_families_say_so() {
     for (sub, issue) in [("dem", "#5")] {
         let o = mrbench(&[sub, "anything"], &root());
         assert_eq!(o.status.code(), Some(2));
@@ -192,9 +192,6 @@ fn pending_families_say_so_and_valve_describes_itself() {
         let o = mrbench(&[sub, "anything"], &root());
         assert_eq!(o.status.code(), Some(2), "an unknown {sub} subcommand is bad usage");
     }
-    let o = mrbench(&["valve"], &root());
-    assert!(o.status.success());
-    assert!(stdout(&o).contains("issue #6"));
 }
 
 #[test]

@@ -47,6 +47,24 @@ pub fn cases() -> Vec<Case> {
             run: |c, r| against_getdp(c, r, "getdp/valve_nonlinear_10A"),
         },
         Case {
+            name: "field/valve_mrf_1A_getdp",
+            family: Family::Field,
+            description: "The `mrbench valve` scene (nonlinear steel and MR fluid) at 1 A against GetDP on the same mesh: A node by node, B element by element.",
+            run: |c, r| against_getdp(c, r, "getdp/valve_mrf_1A"),
+        },
+        Case {
+            name: "field/valve_mrf_3A_getdp",
+            family: Family::Field,
+            description: "The `mrbench valve` scene (nonlinear steel and MR fluid) at 3 A against GetDP on the same mesh: A node by node, B element by element.",
+            run: |c, r| against_getdp(c, r, "getdp/valve_mrf_3A"),
+        },
+        Case {
+            name: "field/valve_mrf_8A_getdp",
+            family: Family::Field,
+            description: "The `mrbench valve` scene (nonlinear steel and MR fluid) at 8 A against GetDP on the same mesh: A node by node, B element by element.",
+            run: |c, r| against_getdp(c, r, "getdp/valve_mrf_8A"),
+        },
+        Case {
             name: "field/valve_nonlinear_5A_coarse_getdp",
             family: Family::Field,
             description: "Nonlinear valve at 5 A on the coarse mesh against GetDP on the same mesh: A node by node, B element by element.",

@@ -8,6 +8,7 @@
 mod field_cases;
 mod flow_cases;
 mod mesh_cases;
+mod valve_cases;
 
 use crate::error::Result;
 use crate::reference::{LoadedRecord, Tolerance};
@@ -23,6 +24,8 @@ pub enum Family {
     Field,
     Flow,
     Dem,
+    /// The valve pipeline end to end (issue #6).
+    Valve,
 }
 
 impl Family {
@@ -32,6 +35,7 @@ impl Family {
             Family::Field => "field",
             Family::Flow => "flow",
             Family::Dem => "dem",
+            Family::Valve => "valve",
         }
     }
 }
@@ -177,6 +181,7 @@ pub fn registry() -> Vec<Case> {
     cases.extend(mesh_cases::cases());
     cases.extend(flow_cases::cases());
     cases.extend(field_cases::cases());
+    cases.extend(valve_cases::cases());
     cases
 }
 

@@ -58,10 +58,12 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
             rows.extend(mesh_rows(c, &a, &out)?);
             rows.extend(flow_rows(c, &a)?);
             rows.extend(field_rows(c, &a, &out)?);
+            rows.extend(valve_rows(c)?);
         }
         Some(FamilyArg::Mesh) => rows.extend(mesh_rows(c, &a, &out)?),
         Some(FamilyArg::Flow) => rows.extend(flow_rows(c, &a)?),
         Some(FamilyArg::Field) => rows.extend(field_rows(c, &a, &out)?),
+        Some(FamilyArg::Valve) => rows.extend(valve_rows(c)?),
         Some(FamilyArg::Dem) => {
             return Err(Error::Usage("mrbench bench dem: the particle solver is not built yet (issue #5)".into()));
         }
@@ -373,4 +375,95 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
     }
     pb.finish_and_clear();
     Ok(rows)
+}
+
+/// The default `mrbench valve` run against the same pipeline in the anchor codes: GetDP for
+/// the field at each of the run's currents on the same mesh (export + getdp, Newton to 1e-10)
+/// plus the analytic slit formulas (the same closed forms: mrbench's own time for them is
+/// counted on both sides). GetDP is charged only for the final currents, not for the search
+/// of the 0.6 T current that mrbench's time includes. The duct models have no counterpart in
+/// the anchor codes and are timed apart.
+fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
+    use crate::field::getdp::pro;
+    use crate::field::scene::Scene;
+    let scene_path = c.root.join("reference/scenes/valve.toml");
+    let scene = Scene::read(&scene_path)?;
+    let law = crate::flow::fluid::CarlsonJolly::MRF_132DG;
+    let pb = progress(c, 1, "bench valve");
+    let run = crate::valve::run(&scene, &law, &crate::valve::ValveConfig::default(), &|_, _, _| {})?;
+    pb.finish_and_clear();
+    let t = &run.timing;
+    // the slit models' own cost (the stage time also holds the repetitions that time them)
+    let nq = run.flow_rates_m3_s.len() as f64;
+    let slit: f64 = run.currents.iter().flat_map(|r| r.models.iter().filter(|m| !m.kind.is_duct()).map(|m| m.cost_s * nq)).sum();
+    let ours_field = t.setup_s + t.current_search_s + t.field_s + slit;
+    let getdp = reference::installed("getdp");
+    if !getdp {
+        note(c, "getdp is not installed (apt-get install -y getdp): timing the valve pipeline alone");
+    }
+    let mut ext = None;
+    let mut worst_b: Option<f64> = None;
+    if getdp {
+        let mut total = slit;
+        let tri = scene.mesh.triangles().map_err(Error::Usage)?;
+        let loc = crate::mesh::PointLocator::new(&scene.mesh, tri);
+        let e = loc.locate(run.channel.centre()).map(|l| l.element);
+        for r in run.currents.iter().filter(|r| r.current_a > 0.0) {
+            let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+            let start = Instant::now();
+            write_atomic(&dir.path().join("field.pro"), pro(&scene, r.current_a / scene.max_current(), 1e-10)?.as_bytes())?;
+            write_msh22(&dir.path().join("field.msh"), &scene.mesh, &[])?;
+            let o = std::process::Command::new("getdp")
+                .args(["field.pro", "-msh", "field.msh", "-solve", "MS", "-pos", "MS", "-v", "2"])
+                .current_dir(dir.path())
+                .output()
+                .map_err(|e| Error::External(format!("getdp: {e}")))?;
+            if !o.status.success() {
+                return Err(Error::External(format!("getdp failed on the valve scene at {} A", r.current_a)));
+            }
+            total += start.elapsed().as_secs_f64();
+            if let Some(e) = e {
+                let b = crate::field::getdp::read_triangle_b(&dir.path().join("b.txt"), &scene.mesh)?
+                    .into_iter()
+                    .find(|(k, _)| *k == e)
+                    .map(|(_, b)| b[0].hypot(b[1]));
+                if let Some(b) = b {
+                    worst_b = Some(worst_b.unwrap_or(0.0).max((r.b_centre_t - b).abs() / b));
+                }
+            }
+        }
+        ext = Some(total);
+    }
+    Ok(vec![
+        Timing {
+            task: format!(
+                "valve pipeline, field + slit models: {} currents (search for 0.6 T included), {} slit models × {} flow rates; error = max |ΔB|/B at the channel centre against GetDP",
+                run.currents.len(),
+                8,
+                run.flow_rates_m3_s.len()
+            ),
+            input: scene_path.display().to_string(),
+            size: run.field_dofs,
+            mrbench_s: ours_field,
+            mrbench_error: worst_b,
+            external: getdp.then(|| "GetDP 3.2 per current + the same slit formulas".into()),
+            external_s: ext,
+            external_error: None,
+            speedup: ext.map(|e| e / ours_field),
+        },
+        Timing {
+            task: format!(
+                "valve pipeline, whole default run (duct models (e), (f) at every point, the reference's h/2 check): {:.1} s of it in the duct models",
+                t.duct_models_s
+            ),
+            input: scene_path.display().to_string(),
+            size: run.duct_dofs,
+            mrbench_s: t.total_s,
+            mrbench_error: None,
+            external: None,
+            external_s: None,
+            external_error: None,
+            speedup: None,
+        },
+    ])
 }

@@ -19,7 +19,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Field(f) => super::field_cmd::run(c, f),
         Command::Flow(f) => super::flow_cmd::run(c, f),
         Command::Dem(_) => pending("dem", 5),
-        Command::Valve(_) => valve(c),
+        Command::Valve(a) => super::valve_cmd::run(c, a),
         Command::Check(a) => check_cmd(c, a),
         Command::Report => report(c),
         Command::Bench(a) => super::bench_cmd::run(c, a),
@@ -53,21 +53,6 @@ pub(super) fn progress(c: &Common, len: u64, what: &str) -> indicatif::ProgressB
 fn pending(name: &str, issue: u32) -> Result<ExitCode> {
     eprintln!("mrbench {name}: not built yet (issue #{issue}); `mrbench {name} --help` says what it will compute.");
     Ok(ExitCode::from(EXIT_BAD_INPUT))
-}
-
-fn valve(c: &Common) -> Result<ExitCode> {
-    println!(
-        "mrbench valve — the paper's MR valve end to end (issue #6). When built, this command will:\n\
-  1. solve the magnetic field of the valve circuit (gmsh/valve.geo) for each coil current and sample B across the 3 mm gap;\n\
-  2. turn B into yield stress τ0 through a published MR-fluid curve;\n\
-  3. compute Δp(Q) for the model ladder: Buckingham (constant τ0), modified Buckingham (τ0 following B), 2D duct Bingham;\n\
-  4. compare with measurements and name the cheapest model that is good enough;\n\
-  5. write reports/valve/index.html and print the headline numbers.\n\
-Built so far: the gmsh mesh reader and writer, the valve mesh (gmsh/valve.msh, checked by `mrbench check --family mesh`),\n\
-reference records, the accuracy gate and the report skeleton (`mrbench report`)."
-    );
-    let _ = c;
-    Ok(ExitCode::SUCCESS)
 }
 
 // ---------------------------------------------------------------- mesh
@@ -187,6 +172,7 @@ fn family_of(f: FamilyArg) -> Family {
         FamilyArg::Field => Family::Field,
         FamilyArg::Flow => Family::Flow,
         FamilyArg::Dem => Family::Dem,
+        FamilyArg::Valve => Family::Valve,
     }
 }
 

@@ -7,6 +7,7 @@ mod commands;
 mod field_cmd;
 mod flow_cmd;
 pub mod output;
+mod valve_cmd;
 
 use clap::{Args, Parser, Subcommand};
 use output::Format;
@@ -87,15 +88,20 @@ LAMMPS on the same start and exact two-body forces.\n\nNot built yet (issue #5):
         after_help = "Example (once built):\n  mrbench dem pair --radius 2.5e-6 --separation 5e-6 --angle-deg 0 --field 2e5 --format json"
     )]
     Dem(Pending),
-    /// The valve end to end: field → yield stress → Δp(Q) for each model, against data (issue #6)
+    /// The valve end to end: field → yield stress → Δp(Q) for each model, against data, cheapest adequate model named
     #[command(
-        long_about = "The main job: the paper's MR valve redone — magnetic field across the gap per coil current (T), \
-yield stress from a fluid law (Pa), Δp(Q) (Pa against m³/s) for the model ladder (Buckingham, modified Buckingham, 2D duct), \
-against measurements, with the cheapest adequate model named.\n\nUntil issue #6 lands it prints what it will do and what is \
-built so far, and exits 0.",
-        after_help = "Example:\n  mrbench valve"
+        long_about = "The main job: the paper's MR valve redone. For a current sweep (default: currents giving 0 to 0.6 T at the \
+channel centre in four equal steps of B, plus 2.5× the 0.6 T current into saturation) it solves the magnetic field (T), turns |B| \
+into the yield stress τ0 (Pa) through the fluid law, and computes Δp (Pa) at the reference flow rates (m³/s) for the model ladder: \
+(a) slit with τ0 at the centre B, (b) at the gap-mean B, (c) the paper's modified Buckingham (quadratic τ0), (d) the exact τ0 \
+profile — each with the gap read as pole-to-pole and as the thin side — (e) the duct cross-section with uniform τ0 and (f) with \
+τ0(x, y) from the field, the reference. Per operating point it names the cheapest model within --tolerance of (f). With --data it \
+adds measured points; with --fit it calibrates viscosity and a yield scale on some currents and tests on the others. Writes \
+reports/valve/index.html (charts, tables), valve.json and CSVs under --out.",
+        after_help = "Examples:\n  mrbench valve\n  mrbench valve --currents 0,1,2,3 --flow-rates 5e-6,1e-5,2e-5 --format json\n  \
+mrbench valve --data my_valve.csv --fit viscosity,yield-scale"
     )]
-    Valve(Pending),
+    Valve(ValveArgs),
     /// Run the accuracy gate: every validation case against its reference; exit 1 on any failure
     #[command(
         long_about = "Runs every registered validation case, compares each quantity with its reference (exact solution, \
@@ -128,6 +134,47 @@ OUT/bench.json.",
     /// List, verify and regenerate the reference records under reference/
     #[command(subcommand)]
     Reference(ReferenceCommand),
+}
+
+/// `mrbench valve`.
+#[derive(Args, Debug)]
+pub struct ValveArgs {
+    /// The valve: `planar` (the paper's valve, reference/scenes/valve.toml) or a field scene file
+    #[arg(long, default_value = "planar", value_name = "planar|FILE.toml")]
+    pub scene: String,
+    /// Fluid law τ0(B): mrf-132dg, mrf-140cg, mrf-122eg (Carlson–Jolly) or table:FILE.csv (B_T,tau0_Pa)
+    #[arg(long, default_value = "mrf-132dg")]
+    pub fluid: String,
+    /// Plastic (off-state) viscosity, Pa·s [MRF-132DG datasheet: 0.112 at 40 °C]
+    #[arg(long, default_value_t = 0.112)]
+    pub viscosity: f64,
+    /// Active length along the flow, m [default: the planar scene's depth]
+    #[arg(long)]
+    pub length: Option<f64>,
+    /// Coil currents, A, comma separated [default: the sweep to --target-b plus saturation]
+    #[arg(long, value_delimiter = ',')]
+    pub currents: Option<Vec<f64>>,
+    /// Reference flow rates, m³/s, comma separated
+    #[arg(long, value_delimiter = ',', default_value = "2.5e-6,5e-6,1e-5,1.5e-5,2e-5,2.5e-5")]
+    pub flow_rates: Vec<f64>,
+    /// B at the channel centre the default sweep spans to, T
+    #[arg(long, default_value_t = 0.6)]
+    pub target_b: f64,
+    /// Model choice: the cheapest model within this relative error of the duct with τ0(x, y)
+    #[arg(long, default_value_t = 0.05)]
+    pub tolerance: f64,
+    /// Measured points (CSV: flow_rate_m3_s, pressure_drop_pa, current_a, a `# source:` line); repeatable
+    #[arg(long, value_name = "FILE.csv")]
+    pub data: Vec<PathBuf>,
+    /// Calibrate on the data: `viscosity`, `yield-scale` or both (comma separated)
+    #[arg(long, value_delimiter = ',')]
+    pub fit: Vec<String>,
+    /// The slit model --fit calibrates (a-poles … d-thin; c-poles is the paper's)
+    #[arg(long, default_value = "c-poles")]
+    pub fit_model: String,
+    /// Duct mesh: cells across the channel's narrow side (P2 elements)
+    #[arg(long, default_value_t = 10)]
+    pub duct_cells: usize,
 }
 
 /// Arguments of a subcommand that is not built yet.
@@ -394,6 +441,7 @@ pub enum FamilyArg {
     Field,
     Flow,
     Dem,
+    Valve,
 }
 
 #[derive(Subcommand, Debug)]

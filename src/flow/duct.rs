@@ -194,6 +194,11 @@ impl Duct {
         &self.points
     }
 
+    /// Quadrature weights (physical, m²) in the order of [`Self::quadrature_points`].
+    pub fn quadrature_weights(&self) -> &[f64] {
+        &self.weights
+    }
+
     pub fn dofs(&self) -> usize {
         self.pattern.n_free
     }

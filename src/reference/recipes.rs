@@ -87,6 +87,27 @@ pub fn recipes() -> Vec<Recipe> {
             run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve_linear.toml", None, 3.0, "valve_linear_3A"),
         },
         Recipe {
+            id: "getdp/valve_mrf_1A",
+            program: "getdp",
+            package: "getdp",
+            description: "The `mrbench valve` scene (reference/scenes/valve.toml: nonlinear steel and the MRF-132DG Carlson–Jolly B(H) in the channel) at 1 A, GetDP Newton to 1e-10.",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve.toml", None, 1.0, "valve_mrf_1A"),
+        },
+        Recipe {
+            id: "getdp/valve_mrf_3A",
+            program: "getdp",
+            package: "getdp",
+            description: "The `mrbench valve` scene at 3 A, near 0.6 T at the channel centre (as getdp/valve_mrf_1A).",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve.toml", None, 3.0, "valve_mrf_3A"),
+        },
+        Recipe {
+            id: "getdp/valve_mrf_8A",
+            program: "getdp",
+            package: "getdp",
+            description: "The `mrbench valve` scene at 8 A, its saturation current (as getdp/valve_mrf_1A).",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve.toml", None, 8.0, "valve_mrf_8A"),
+        },
+        Recipe {
             id: "getdp/valve_nonlinear_2A",
             program: "getdp",
             package: "getdp",

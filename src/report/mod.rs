@@ -6,6 +6,7 @@ mod field_page;
 mod flow_page;
 pub mod html;
 pub mod plot;
+pub mod valve_page;
 
 use crate::check::{CheckReport, Row};
 use crate::error::Result;

@@ -412,7 +412,7 @@ impl MeshMap<'_> {
             .axis_desc_style(("sans-serif", 15))
             .x_label_formatter(&|v| fmt_tick(*v))
             .y_label_formatter(&|v| fmt_tick(*v))
-            .x_labels(6)
+            .x_labels(((w.saturating_sub(190 + 90)) / 110).clamp(2, 6) as usize)
             .draw()
             .map_err(|x| e(&x))?;
         let groups: Vec<i32> = {

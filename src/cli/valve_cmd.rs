@@ -1,0 +1,182 @@
+//! `mrbench valve`: the valve end to end (src/valve), its report page and its headline.
+
+use super::output::{Table, emit};
+use super::{Common, ValveArgs};
+use crate::error::{Error, Result};
+use crate::field::scene::Scene;
+use crate::io::write_atomic;
+use crate::valve::data::DataSet;
+use crate::valve::fit::{self, FitParam};
+use crate::valve::{ValveConfig, ValveRun};
+use serde::Serialize;
+use std::process::ExitCode;
+
+/// The headline numbers (`--format json`).
+#[derive(Serialize)]
+struct Headline<'a> {
+    scene: &'a str,
+    fluid: &'a str,
+    target_current_a: Option<f64>,
+    flow_rates_m3_s: &'a [f64],
+    tolerance: f64,
+    currents: Vec<CurrentHeadline<'a>>,
+    data: Vec<crate::valve::fit::DataErrors>,
+    fit: Option<&'a fit::Calibration>,
+    timing: &'a crate::valve::Timing,
+    report: String,
+}
+
+#[derive(Serialize)]
+struct CurrentHeadline<'a> {
+    current_a: f64,
+    b_centre_t: f64,
+    tau0_centre_pa: f64,
+    /// model id → Δp at the reference flow rates, Pa.
+    pressure_drop_pa: std::collections::BTreeMap<&'a str, &'a [f64]>,
+    /// model id → error relative to the reference model.
+    relative_error: std::collections::BTreeMap<&'a str, &'a [f64]>,
+    /// Per flow rate, the cheapest model within the tolerance.
+    choice: &'a [String],
+}
+
+pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
+    let scene_path = match a.scene.as_str() {
+        "planar" => c.root.join("reference/scenes/valve.toml"),
+        other if other.ends_with(".toml") => other.into(),
+        other => return Err(Error::Usage(format!("--scene {other}: expected planar or a scene FILE.toml"))),
+    };
+    let law = super::flow_cmd::fluid_law(&a.fluid)?;
+    let params: Vec<FitParam> = a.fit.iter().map(|s| FitParam::parse(s)).collect::<Result<_>>()?;
+    // read every input before computing or writing anything
+    let data: Vec<DataSet> = a.data.iter().map(|p| DataSet::read(p)).collect::<Result<_>>()?;
+    if !params.is_empty() && data.is_empty() {
+        return Err(Error::Usage("--fit needs measured points (--data FILE.csv)".into()));
+    }
+    let scene = Scene::read(&scene_path)?;
+    let mut cfg = ValveConfig {
+        viscosity: a.viscosity,
+        length: a.length,
+        flow_rates: a.flow_rates.clone(),
+        currents: a.currents.clone(),
+        target_b: a.target_b,
+        tolerance: a.tolerance,
+        duct_cells: a.duct_cells,
+        ..Default::default()
+    };
+    cfg.data_points = data.iter().flat_map(|d| d.points.iter().map(|p| (p.current_a, p.flow_rate_m3_s))).collect();
+    if !(a.tolerance > 0.0 && a.tolerance < 1.0) {
+        return Err(Error::Usage(format!("--tolerance must be in (0, 1), got {}", a.tolerance)));
+    }
+    if a.duct_cells == 0 || a.duct_cells > 200 {
+        return Err(Error::Usage(format!("--duct-cells must be 1 to 200, got {}", a.duct_cells)));
+    }
+    let pb = super::commands::progress(c, 1, "valve");
+    let progress = |what: &str, done: usize, all: usize| {
+        pb.set_length(all as u64);
+        pb.set_position(done as u64);
+        pb.set_message(what.to_string());
+    };
+    let run = crate::valve::run(&scene, law.as_ref(), &cfg, &progress)?;
+    pb.finish_and_clear();
+    let errors: Vec<fit::DataErrors> = data.iter().map(|d| fit::data_errors(&run, d)).collect::<Result<_>>()?;
+    let calibration = if params.is_empty() { None } else { Some(fit::calibrate(&run, &data, &params, &a.fit_model)?) };
+
+    let out = super::commands::out_dir(c, "valve");
+    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    write_outputs(&out, &run)?;
+    let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref())?;
+    print(c, &run, &errors, calibration.as_ref(), &report.display().to_string())?;
+    super::commands::note(
+        c,
+        &format!(
+            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.1} s, current search {:.1} s, slit models {:.3} s, duct models {:.1} s); report {}",
+            run.currents.len(),
+            run.flow_rates_m3_s.len(),
+            run.currents.first().map_or(0, |r| r.models.len()),
+            run.timing.total_s,
+            run.timing.field_s,
+            run.timing.current_search_s,
+            run.timing.slit_models_s,
+            run.timing.duct_models_s,
+            report.display()
+        ),
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// valve.json (the whole run) and one CSV of Δp per model, current and flow rate.
+fn write_outputs(out: &std::path::Path, run: &ValveRun) -> Result<()> {
+    let json = serde_json::to_string_pretty(run).map_err(|e| Error::External(e.to_string()))?;
+    write_atomic(&out.join("valve.json"), json.as_bytes())?;
+    let mut csv = String::from("current_a,b_centre_t,flow_rate_m3_s,model,pressure_drop_pa,relative_error,cost_s\n");
+    for r in &run.currents {
+        for m in &r.models {
+            for (k, q) in run.flow_rates_m3_s.iter().enumerate() {
+                csv += &format!(
+                    "{},{:.9e},{:e},{},{:.9e},{:.6e},{:.3e}\n",
+                    r.current_a, r.b_centre_t, q, m.model, m.pressure_drop_pa[k], m.relative_error[k], m.cost_s
+                );
+            }
+        }
+    }
+    write_atomic(&out.join("pressure_drop.csv"), csv.as_bytes())?;
+    let mut gap = String::from("current_a,y_from_lower_pole_m,b_abs_t,tau0_pa\n");
+    for r in &run.currents {
+        for &(s, b) in &r.gap_b {
+            gap += &format!("{},{:.9e},{:.9e},{:.9e}\n", r.current_a, s, b, f64::NAN);
+        }
+    }
+    write_atomic(&out.join("gap_b.csv"), gap.as_bytes())
+}
+
+fn print(c: &Common, run: &ValveRun, errors: &[fit::DataErrors], cal: Option<&fit::Calibration>, report: &str) -> Result<()> {
+    let head = Headline {
+        scene: &run.scene,
+        fluid: &run.fluid,
+        target_current_a: run.target_current_a,
+        flow_rates_m3_s: &run.flow_rates_m3_s,
+        tolerance: run.tolerance,
+        currents: run
+            .currents
+            .iter()
+            .map(|r| CurrentHeadline {
+                current_a: r.current_a,
+                b_centre_t: r.b_centre_t,
+                tau0_centre_pa: r.tau0_centre_pa,
+                pressure_drop_pa: r.models.iter().map(|m| (m.model.as_str(), m.pressure_drop_pa.as_slice())).collect(),
+                relative_error: r.models.iter().map(|m| (m.model.as_str(), m.relative_error.as_slice())).collect(),
+                choice: &r.choice,
+            })
+            .collect(),
+        data: errors.to_vec(),
+        fit: cal,
+        timing: &run.timing,
+        report: report.to_string(),
+    };
+    let mut t = Table::new(&[
+        "current_a",
+        "b_centre_t",
+        "flow_rate_m3_s",
+        "dp_reference_pa",
+        "cheapest_within_tol",
+        "its_error",
+        "paper_c_poles_error",
+    ]);
+    for r in &run.currents {
+        let reference = r.models.iter().find(|m| m.model == "f-duct-field").expect("reference");
+        let paper = r.models.iter().find(|m| m.model == "c-poles").expect("paper's model");
+        for (k, q) in run.flow_rates_m3_s.iter().enumerate() {
+            let chosen = r.models.iter().find(|m| m.model == r.choice[k]).expect("chosen");
+            t.row(vec![
+                format!("{:.4}", r.current_a),
+                format!("{:.4}", r.b_centre_t),
+                format!("{q:.2e}"),
+                format!("{:.4e}", reference.pressure_drop_pa[k]),
+                r.choice[k].clone(),
+                format!("{:.2e}", chosen.relative_error[k]),
+                format!("{:.2e}", paper.relative_error[k]),
+            ]);
+        }
+    }
+    emit(c.format, &head, &t)
+}

@@ -1,0 +1,416 @@
+//! The valve page, `reports/valve/index.html`, written by `mrbench valve`: B across the gap
+//! per current (the paper's Fig. 7 from our solver), the channel's |B| and τ0 maps, τ0 across
+//! the gap with the quadratic fits, Δp(Q) of the whole ladder (the paper's Fig. 9 for every
+//! model at once), errors against the reference, error against cost, the model-choice table,
+//! measured data with every model's errors, the calibration, and the run's stage times.
+
+use super::Stamp;
+use super::html::{Page, esc};
+use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
+use crate::error::Result;
+use crate::io::write_atomic;
+use crate::valve::data::DataSet;
+use crate::valve::fit::{Calibration, DataErrors};
+use crate::valve::ladder::Model;
+use crate::valve::{CurrentResult, ValveRun};
+use std::path::{Path, PathBuf};
+
+fn figure(page: &mut Page, out: &Path, name: &str, chart: &Chart, caption: &str) -> Result<()> {
+    page.figure(&chart.svg()?, name, caption);
+    chart.png(&out.join(name))
+}
+
+fn colour_of(m: Model) -> (usize, Style) {
+    let ladder = Model::ladder();
+    let k = ladder.iter().position(|x| *x == m).unwrap_or(0);
+    match m.reading() {
+        Some(crate::valve::ladder::Reading::Thin) => (k - 4, Style::Dashed),
+        Some(_) => (k, Style::Line),
+        None => (k - 4, Style::LinePoints),
+    }
+}
+
+/// The current nearest the target-B current (the paper's 0.6 T).
+fn headline_current(run: &ValveRun) -> &CurrentResult {
+    let target = run.target_current_a.unwrap_or_else(|| run.currents.iter().map(|r| r.current_a).fold(0.0, f64::max));
+    run.currents
+        .iter()
+        .min_by(|a, b| (a.current_a - target).abs().total_cmp(&(b.current_a - target).abs()))
+        .expect("at least one current")
+}
+
+/// Writes the page; returns its path.
+pub fn write(
+    root: &Path,
+    out: &Path,
+    run: &ValveRun,
+    data: &[DataSet],
+    errors: &[DataErrors],
+    cal: Option<&Calibration>,
+) -> Result<PathBuf> {
+    let stamp = Stamp::now(root);
+    let mut page =
+        Page::new("The valve, end to end", &stamp, &[("index.html", "Valve"), ("../report/index.html", "Full report")]);
+    let ch = run.channel;
+    page.para(&format!(
+        "Scene <code>{}</code>: the paper's valve (BRIEF.md scene 1). Channel {:.2} × {:.2} mm (x × y; the field crosses it along y, \
+pole to pole), active length L = {} mm along the flow. Fluid: {}; plastic viscosity μ = {} Pa·s. Field: {} DOFs, Newton to 1e-10 at \
+each current; duct: {} DOFs (P2). Reference model: (f), the duct cross-section with τ0(x, y) from the field; every other model's \
+error is relative to it. <b>The paper's own measurements (its Fig. 5 and 9) are not published as numbers and are not among the data \
+sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.",
+        esc(&run.scene),
+        ch.width() * 1e3,
+        ch.height() * 1e3,
+        run.length_m * 1e3,
+        esc(&run.fluid),
+        run.viscosity_pa_s,
+        run.field_dofs,
+        run.duct_dofs
+    ));
+    if let Some(i) = run.target_current_a {
+        page.para(&format!("The current that gives 0.6 T at the channel centre: <b>{i:.4} A</b> (secant iteration on B(I))."));
+    }
+
+    // ---- field across the gap
+    page.heading("Flux density across the gap (the paper's Fig. 7)");
+    let mut c = Chart::new("|B| across the gap, pole to pole", "distance from the lower pole face y (mm)", "|B| (T)");
+    for (k, r) in run.currents.iter().enumerate().filter(|(_, r)| r.current_a > 0.0) {
+        c = c.series_in(&format!("{:.3} A", r.current_a), r.gap_b.iter().map(|&(s, b)| (s * 1e3, b)).collect(), Style::Line, k);
+    }
+    c.legend = Legend::UpperRight;
+    figure(
+        &mut page,
+        out,
+        "valve_gap_b.png",
+        &c,
+        "|B| along x = channel centre from pole face to pole face, one curve per coil current (P1 elements: B is constant in each triangle, hence the steps).",
+    )?;
+    let mut c = Chart::new("|B| across the thin side, at the mid-plane", "distance from the left wall x (mm)", "|B| (T)");
+    for (k, r) in run.currents.iter().enumerate().filter(|(_, r)| r.current_a > 0.0) {
+        c = c.series_in(
+            &format!("{:.3} A", r.current_a),
+            r.across_b.iter().map(|&(s, b)| (s * 1e3, b)).collect(),
+            Style::Line,
+            k,
+        );
+    }
+    c.legend = Legend::UpperRight;
+    figure(&mut page, out, "valve_across_b.png", &c, "|B| along y = channel centre from aluminium wall to aluminium wall.")?;
+    let rows: Vec<Vec<String>> = run
+        .currents
+        .iter()
+        .map(|r| {
+            vec![
+                format!("{:.4}", r.current_a),
+                format!("{:.4}", r.b_centre_t),
+                format!("{:.4}", r.b_mean_section_t),
+                format!("{:.0}", r.tau0_centre_pa),
+                format!("{:.0}", r.tau0_mean_section_pa),
+                format!("{:.0} + {:.4e}·s²", r.quadratic_poles.0, r.quadratic_poles.1),
+                r.newton_iterations.to_string(),
+                format!("{:.3}", r.field_wall_s),
+            ]
+        })
+        .collect();
+    page.table(
+        &[
+            "current (A)",
+            "B centre (T)",
+            "B mean over section (T)",
+            "τ0 centre (Pa)",
+            "τ0 mean (Pa)",
+            "quadratic τ0 fit, poles (Pa, s in m)",
+            "Newton its",
+            "field solve (s)",
+        ],
+        &rows,
+    );
+
+    // ---- maps
+    let head = headline_current(run);
+    if let Ok(tri) = run.duct_mesh.triangles() {
+        page.heading("The channel cross-section");
+        for (name, values, label, what) in [
+            ("valve_section_b.png", &head.section_b, "|B| (T)", "|B|"),
+            ("valve_section_tau.png", &head.section_tau, "τ0 (Pa)", "the yield stress τ0(|B|)"),
+        ] {
+            let m = MeshMap {
+                mesh: &run.duct_mesh,
+                block: tri,
+                title: format!("{label} at {:.3} A", head.current_a),
+                colour: MeshColour::Scalar { values, label, log: false },
+                view: None,
+                edges: false,
+                width: 560,
+            };
+            page.figure(
+                &m.svg()?,
+                name,
+                &format!("{what} at the element centroids of the duct mesh; the poles are at the top and bottom."),
+            );
+            m.png(&out.join(name))?;
+        }
+    }
+
+    // ---- τ0 across the gap
+    page.heading("Yield stress across the gap");
+    let mut c = Chart::new(
+        "τ0 across the half gap (poles reading) and the quadratic fit",
+        "distance from the mid-plane s (mm)",
+        "τ0 (kPa)",
+    );
+    for (k, r) in run.currents.iter().enumerate().filter(|(_, r)| r.current_a > 0.0) {
+        let input = &r.slit_inputs.iter().find(|(rd, _)| *rd == crate::valve::ladder::Reading::Poles).expect("poles").1;
+        c = c.series_in(
+            &format!("{:.3} A", r.current_a),
+            input.tau.iter().map(|&(s, t)| (s * 1e3, t * 1e-3)).collect(),
+            Style::Line,
+            k,
+        );
+        let (c0, c2) = r.quadratic_poles;
+        c = c.series_in(
+            &format!("{:.3} A, quadratic fit", r.current_a),
+            input.tau.iter().map(|&(s, _)| (s * 1e3, (c0 + c2 * s * s) * 1e-3)).collect(),
+            Style::Dashed,
+            k,
+        );
+    }
+    c.legend = Legend::Right;
+    c.size = (1000, 560);
+    figure(
+        &mut page,
+        out,
+        "valve_tau_profile.png",
+        &c,
+        "τ0(|B|) from the mid-plane to the pole face (solid) and the paper's quadratic profile fitted by least squares (dashed).",
+    )?;
+
+    // ---- Δp(Q)
+    page.heading("Pressure drop against flow rate: the model ladder (the paper's Fig. 9, every model)");
+    let mut c = Chart::new(
+        &format!("Δp(Q) at {:.3} A (B = {:.3} T at the centre)", head.current_a, head.b_centre_t),
+        "flow rate Q (m³/s)",
+        "pressure drop Δp (MPa)",
+    );
+    for (m, curve) in &head.curves {
+        let (k, style) = colour_of(*m);
+        c = c.series_in(&m.label(), curve.iter().map(|&(q, dp)| (q, dp * 1e-6)).collect(), style, k);
+    }
+    for mr in head.models.iter().filter(|m| m.kind.is_duct()) {
+        let (k, _) = colour_of(mr.kind);
+        c = c.series_in(
+            &mr.label,
+            run.flow_rates_m3_s.iter().zip(&mr.pressure_drop_pa).map(|(&q, &dp)| (q, dp * 1e-6)).collect(),
+            Style::LinePoints,
+            k,
+        );
+    }
+    for d in data {
+        let pts: Vec<(f64, f64)> = d
+            .points
+            .iter()
+            .filter(|p| (p.current_a - head.current_a).abs() < 1e-12 * head.current_a.max(1.0))
+            .map(|p| (p.flow_rate_m3_s, p.pressure_drop_pa * 1e-6))
+            .collect();
+        if !pts.is_empty() {
+            c = c.series_in(
+                &format!("measured: {}", d.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default()),
+                pts,
+                Style::Points,
+                9,
+            );
+        }
+    }
+    c.legend = Legend::Right;
+    c.size = (1000, 560);
+    figure(
+        &mut page,
+        out,
+        "valve_dp_ladder.png",
+        &c,
+        "Solid: slit models with the gap read pole to pole; dashed: the gap read as the thin side; points: the duct models at the reference flow rates.",
+    )?;
+    let mut c =
+        Chart::new("Δp(Q) at every current: c-poles, d-thin and the reference", "flow rate Q (m³/s)", "pressure drop Δp (MPa)");
+    for (k, r) in run.currents.iter().enumerate() {
+        for (m, curve) in r.curves.iter().filter(|(m, _)| m.id() == "c-poles" || m.id() == "d-thin") {
+            let style = if m.id() == "c-poles" { Style::Dashed } else { Style::Line };
+            c = c.series_in(
+                &format!("{:.3} A {}", r.current_a, m.id()),
+                curve.iter().map(|&(q, dp)| (q, dp * 1e-6)).collect(),
+                style,
+                k,
+            );
+        }
+        let f = r.models.iter().find(|m| m.kind == Model::DuctField).expect("reference");
+        c = c.series_in(
+            &format!("{:.3} A f-duct-field", r.current_a),
+            run.flow_rates_m3_s.iter().zip(&f.pressure_drop_pa).map(|(&q, &dp)| (q, dp * 1e-6)).collect(),
+            Style::Points,
+            k,
+        );
+    }
+    c.legend = Legend::Right;
+    c.size = (1000, 620);
+    figure(
+        &mut page,
+        out,
+        "valve_dp_currents.png",
+        &c,
+        "One colour per current: dashed the paper's modified Buckingham (gap = pole to pole), solid the exact-profile slit across the thin side, points the reference duct.",
+    )?;
+
+    // ---- errors and cost
+    page.heading("Error against cost");
+    let ladder = Model::ladder();
+    let mut rows = Vec::new();
+    let mut pts = Vec::new();
+    for m in &ladder {
+        let mut worst: f64 = 0.0;
+        let mut cost = Vec::new();
+        for r in run.currents.iter().filter(|r| r.current_a > 0.0) {
+            let mr = r.models.iter().find(|x| x.kind == *m).expect("model");
+            worst = mr.relative_error.iter().fold(worst, |a, &e| a.max(e));
+            cost.push(mr.cost_s);
+        }
+        cost.sort_by(f64::total_cmp);
+        let median = cost.get(cost.len() / 2).copied().unwrap_or(f64::NAN);
+        let per_current: Vec<String> = run
+            .currents
+            .iter()
+            .map(|r| {
+                let mr = r.models.iter().find(|x| x.kind == *m).expect("model");
+                format!("{:.1}", 100.0 * mr.relative_error.iter().fold(0.0f64, |a, &e| a.max(e)))
+            })
+            .collect();
+        let mut row = vec![m.id(), esc(&m.label()), format!("{median:.2e}")];
+        row.extend(per_current);
+        rows.push(row);
+        if *m != Model::DuctField {
+            pts.push((*m, median, worst));
+        }
+    }
+    let mut header = vec!["model".to_string(), "what".into(), "cost per point (s)".into()];
+    header.extend(run.currents.iter().map(|r| format!("max error at {:.3} A (%)", r.current_a)));
+    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    page.table(&h, &rows);
+    let mut c = Chart::new(
+        "Model error against cost (all currents > 0, all reference flow rates)",
+        "wall time per operating point (s)",
+        "largest relative error against (f) (1)",
+    );
+    for (m, cost, err) in &pts {
+        let (k, _) = colour_of(*m);
+        c = c.series_in(&m.label(), vec![(*cost, err.max(1e-6))], Style::Points, k);
+    }
+    c.log_x = true;
+    c.log_y = true;
+    c.legend = Legend::Right;
+    c.size = (1000, 520);
+    figure(
+        &mut page,
+        out,
+        "valve_error_cost.png",
+        &c,
+        "Each point is one model: its median wall time per operating point (field solve excluded — shared by all) and its largest error over the currents and flow rates. The reference (f) is left out (its error is 0 by definition).",
+    )?;
+
+    if let Some(rc) = &run.reference_check {
+        let diffs: Vec<String> = rc
+            .flow_rates_m3_s
+            .iter()
+            .zip(&rc.relative_difference)
+            .map(|(q, d)| format!("{:.2} % at Q = {q:.2e} m³/s", 100.0 * d))
+            .collect();
+        page.para(&format!(
+            "The reference's own discretisation error: (f) on the duct mesh ({} DOFs) and on one with twice the cells each way ({} DOFs) \
+at {:.3} A differ by {}. Model errors well above this are real; the model choice at the {:.0} % tolerance is not decided by it.",
+            rc.duct_dofs,
+            rc.fine_duct_dofs,
+            rc.current_a,
+            diffs.join(", "),
+            100.0 * run.tolerance
+        ));
+    }
+    page.heading("Which model suffices where");
+    page.para(&format!(
+        "The cheapest model (by cost per point) whose Δp is within {:.0} % of the reference (f). \"Model no more than a scene needs\" is this table.",
+        100.0 * run.tolerance
+    ));
+    let mut header = vec!["current (A)".to_string(), "B centre (T)".into()];
+    header.extend(run.flow_rates_m3_s.iter().map(|q| format!("Q = {q:.2e} m³/s")));
+    let rows: Vec<Vec<String>> = run
+        .currents
+        .iter()
+        .map(|r| {
+            let mut row = vec![format!("{:.4}", r.current_a), format!("{:.4}", r.b_centre_t)];
+            row.extend(r.choice.iter().enumerate().map(|(k, id)| {
+                let e = r.models.iter().find(|m| &m.model == id).map_or(0.0, |m| m.relative_error[k]);
+                format!("{id} ({:.1} %)", 100.0 * e)
+            }));
+            row
+        })
+        .collect();
+    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    page.table(&h, &rows);
+
+    // ---- data
+    page.heading("Against measurements");
+    if data.is_empty() {
+        page.para("No measured points were given (<code>--data FILE.csv</code>). The damper measurements in <code>../shared/data/</code> (Duchanoy et al. 2019) are for annular dampers, not this valve; the Kubík et al. 2023 pinch-valve fits come without a geometry. Neither can be predicted by this scene.");
+    }
+    for (d, e) in data.iter().zip(errors) {
+        page.para(&format!(
+            "<code>{}</code> — source: {} ({} points, {} with Δp = 0 left out of the relative errors).",
+            esc(&e.path),
+            esc(&d.source),
+            e.points,
+            e.zero_points
+        ));
+        let rows: Vec<Vec<String>> = e
+            .models
+            .iter()
+            .map(|m| {
+                vec![
+                    m.model.clone(),
+                    format!("{:.2}", 100.0 * m.rms_relative),
+                    format!("{:.2}", 100.0 * m.max_relative),
+                    m.points.to_string(),
+                ]
+            })
+            .collect();
+        page.table(&["model", "RMS relative error (%)", "max relative error (%)", "points"], &rows);
+    }
+    if let Some(cal) = cal {
+        page.heading("Calibration");
+        let fitted: Vec<String> = cal
+            .fitted
+            .iter()
+            .map(|f| format!("{:?} = {:.4e} ± {:.2e} {}", f.parameter, f.value, f.standard_error, f.unit))
+            .collect();
+        page.para(&format!(
+            "Model {} fitted on the currents {:?} A ({} points), held out {:?} A ({} points), {} Gauss–Newton iterations: {}. RMS relative error on the fitted points {:.2} % → {:.2} %, on the held-out points {:.2} % → {:.2} %.",
+            cal.model, cal.fit_currents_a, cal.fit_points, cal.test_currents_a, cal.test_points, cal.iterations, fitted.join("; "),
+            100.0 * cal.fit_rms_before, 100.0 * cal.fit_rms_after, 100.0 * cal.test_rms_before, 100.0 * cal.test_rms_after
+        ));
+    }
+
+    // ---- timing
+    page.heading("What the run cost");
+    let t = &run.timing;
+    page.table(
+        &["stage", "wall time (s)"],
+        &[
+            vec!["set-up (scene, mesh, symbolic factorisation, duct)".into(), format!("{:.3}", t.setup_s)],
+            vec!["current search (B(I) secant to 0.6 T)".into(), format!("{:.3}", t.current_search_s)],
+            vec![format!("field solves ({} currents)", run.currents.len()), format!("{:.3}", t.field_s)],
+            vec!["slit models (a)–(d), both readings, with curves".into(), format!("{:.3}", t.slit_models_s)],
+            vec!["duct models (e), (f)".into(), format!("{:.3}", t.duct_models_s)],
+            vec!["the reference's h/2 check".into(), format!("{:.3}", t.reference_check_s)],
+            vec!["total".into(), format!("{:.3}", t.total_s)],
+        ],
+    );
+    let path = out.join("index.html");
+    write_atomic(&path, page.finish().as_bytes())?;
+    Ok(path)
+}
