@@ -237,3 +237,50 @@ fn calibration_recovers_viscosity_and_yield_scale_from_synthetic_points() {
     let models = v["data"][0]["models"].as_array().unwrap();
     assert_eq!(models.len(), 10);
 }
+
+fn damper_data() -> Option<PathBuf> {
+    let p = root().join("../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv");
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("SKIPPED: {} is absent (a fresh clone without ../shared/data)", p.display());
+        None
+    }
+}
+
+#[test]
+fn the_annular_scene_holds_the_models_against_the_damper_measurements() {
+    let Some(data) = damper_data() else { return };
+    let set = mrbench::valve::damper::DamperSet::read(&data).unwrap();
+    assert_eq!(set.runs.len(), 132);
+    assert!(set.runs.iter().all(|r| r.samples.len() == 400));
+    // the exact annulus and the slit on the mean circumference agree to O(h/R̄) at the
+    // peak of every run; the yield term makes both exceed the Newtonian force
+    for r in &set.runs {
+        let (v, _) = r.peak();
+        let (fa, fs) = (
+            r.force(mrbench::valve::damper::DamperModel::Annulus, v, 1.0, 1.0).unwrap(),
+            r.force(mrbench::valve::damper::DamperModel::Buckingham, v, 1.0, 1.0).unwrap(),
+        );
+        let rbar = r.gap_area_m2 / (2.0 * std::f64::consts::PI * r.gap_m);
+        assert!((fa - fs).abs() <= (r.gap_m / rbar) * fs.abs(), "{} {}: {fa} vs {fs}", r.damper, r.run_index);
+        let fnewt = r.force(mrbench::valve::damper::DamperModel::Newtonian, v, 1.0, 1.0).unwrap();
+        assert!(fs.abs() > fnewt.abs());
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let o = mrbench(&["valve", "--scene", "annular", "--format", "json", "--out", dir.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["errors"].as_array().unwrap().len(), 4);
+    assert!(v["calibration"]["test_runs"].as_u64().unwrap() > 0);
+    assert!(dir.path().join("annular.html").exists());
+}
+
+#[test]
+fn a_bad_damper_file_names_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("d.csv");
+    std::fs::write(&f, "# source: x\ndamper_id,fluid\n").unwrap();
+    let e = mrbench::valve::damper::DamperSet::read(&f).unwrap_err().to_string();
+    assert!(e.contains("d.csv") && e.contains("line 2"), "{e}");
+}

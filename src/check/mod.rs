@@ -132,6 +132,12 @@ impl Rows<'_> {
         self.push(quantity, unit, [value, reference, error, bound], &tol.why, source, pass);
     }
 
+    /// An upper bound: passes when `value ≤ bound` (error = excess, tolerance 0).
+    pub fn at_most(&mut self, quantity: &str, unit: &str, value: f64, bound: f64, why: &str, source: Source) {
+        let pass = value.is_finite() && value <= bound;
+        self.push(quantity, unit, [value, bound, (value - bound).max(0.0), 0.0], why, source, pass);
+    }
+
     /// A lower bound: passes when `value ≥ bound` (error = shortfall, tolerance 0).
     pub fn at_least(&mut self, quantity: &str, unit: &str, value: f64, bound: f64, why: &str, source: Source) {
         let pass = value.is_finite() && value >= bound;

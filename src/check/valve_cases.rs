@@ -26,6 +26,12 @@ pub fn cases() -> Vec<Case> {
             run: slit_closed_forms,
         },
         Case {
+            name: "valve/damper_measurements",
+            family: Family::Valve,
+            description: "The annular models against the Duchanoy et al. (2019) damper measurements: no model's error may exceed the recorded baseline (record data/duchanoy2019_damper_errors); skipped, saying so, without ../shared/data.",
+            run: damper_measurements,
+        },
+        Case {
             name: "valve/reference_resolution",
             family: Family::Valve,
             description: "The reference model (duct, τ0(x, y)) against the same on a mesh with twice the cells: its own error must sit well below the model-choice tolerance.",
@@ -184,6 +190,30 @@ fn reference_resolution(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
             },
             Source::Exact,
         );
+    }
+    Ok(())
+}
+
+fn damper_measurements(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
+    use crate::valve::damper::{DamperSet, Run, errors};
+    let id = "data/duchanoy2019_damper_errors";
+    let data = ctx.root.join("../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv");
+    if !data.exists() {
+        rows.notes.push(format!(
+            "{} is absent (a fresh clone without ../shared/data): the damper comparison is skipped",
+            data.display()
+        ));
+        return Ok(());
+    }
+    let rec = fresh_record(&ctx.root, id)?;
+    let set = DamperSet::read(&data)?;
+    let all: Vec<&Run> = set.runs.iter().collect();
+    for e in errors(&set, &all, 1.0, 1.0)? {
+        for (what, v) in [("peak_rms_relative", e.peak_rms_relative), ("loop_rms_normalised", e.loop_rms_normalised)] {
+            let key = format!("{}_{what}", e.model);
+            let (base, tol) = rec.value(&key)?;
+            rows.at_most(&key, "1", v, tol.bound(base) + base, &tol.why, Source::Record(id.into()));
+        }
     }
     Ok(())
 }

@@ -139,9 +139,13 @@ OUT/bench.json.",
 /// `mrbench valve`.
 #[derive(Args, Debug)]
 pub struct ValveArgs {
-    /// The valve: `planar` (the paper's valve, reference/scenes/valve.toml) or a field scene file
-    #[arg(long, default_value = "planar", value_name = "planar|FILE.toml")]
+    /// The valve: `planar` (the paper's valve, reference/scenes/valve.toml), `annular` (the annular-gap
+    /// models against the Duchanoy et al. damper measurements) or a field scene file
+    #[arg(long, default_value = "planar", value_name = "planar|annular|FILE.toml")]
     pub scene: String,
+    /// The annular damper measurements [default: ../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv]
+    #[arg(long, value_name = "FILE.csv")]
+    pub damper_data: Option<PathBuf>,
     /// Fluid law τ0(B): mrf-132dg, mrf-140cg, mrf-122eg (Carlson–Jolly) or table:FILE.csv (B_T,tau0_Pa)
     #[arg(long, default_value = "mrf-132dg")]
     pub fluid: String,

@@ -22,6 +22,7 @@ struct Headline<'a> {
     currents: Vec<CurrentHeadline<'a>>,
     data: Vec<crate::valve::fit::DataErrors>,
     fit: Option<&'a fit::Calibration>,
+    damper: Option<&'a crate::valve::damper::DamperReport>,
     timing: &'a crate::valve::Timing,
     report: String,
 }
@@ -40,10 +41,15 @@ struct CurrentHeadline<'a> {
 }
 
 pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
+    let damper_path =
+        a.damper_data.clone().unwrap_or_else(|| c.root.join("../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv"));
+    if a.scene == "annular" {
+        return annular(c, &damper_path);
+    }
     let scene_path = match a.scene.as_str() {
         "planar" => c.root.join("reference/scenes/valve.toml"),
         other if other.ends_with(".toml") => other.into(),
-        other => return Err(Error::Usage(format!("--scene {other}: expected planar or a scene FILE.toml"))),
+        other => return Err(Error::Usage(format!("--scene {other}: expected planar, annular or a scene FILE.toml"))),
     };
     let law = super::flow_cmd::fluid_law(&a.fluid)?;
     let params: Vec<FitParam> = a.fit.iter().map(|s| FitParam::parse(s)).collect::<Result<_>>()?;
@@ -52,6 +58,14 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     if !params.is_empty() && data.is_empty() {
         return Err(Error::Usage("--fit needs measured points (--data FILE.csv)".into()));
     }
+    let damper = if damper_path.exists() {
+        Some(crate::valve::damper::DamperSet::read(&damper_path)?)
+    } else if a.damper_data.is_some() {
+        return Err(Error::io(&damper_path, std::io::Error::from(std::io::ErrorKind::NotFound)));
+    } else {
+        super::commands::note(c, &format!("{} is absent: the annular damper comparison is left out", damper_path.display()));
+        None
+    };
     let scene = Scene::read(&scene_path)?;
     let mut cfg = ValveConfig {
         viscosity: a.viscosity,
@@ -80,12 +94,14 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     pb.finish_and_clear();
     let errors: Vec<fit::DataErrors> = data.iter().map(|d| fit::data_errors(&run, d)).collect::<Result<_>>()?;
     let calibration = if params.is_empty() { None } else { Some(fit::calibrate(&run, &data, &params, &a.fit_model)?) };
+    let damper =
+        damper.map(|d| crate::valve::damper::report(&d, Some(crate::valve::damper::DamperModel::Buckingham))).transpose()?;
 
     let out = super::commands::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     write_outputs(&out, &run)?;
-    let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref())?;
-    print(c, &run, &errors, calibration.as_ref(), &report.display().to_string())?;
+    let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref(), damper.as_ref())?;
+    print(c, &run, &errors, calibration.as_ref(), damper.as_ref(), &report.display().to_string())?;
     super::commands::note(
         c,
         &format!(
@@ -129,7 +145,14 @@ fn write_outputs(out: &std::path::Path, run: &ValveRun) -> Result<()> {
     write_atomic(&out.join("gap_b.csv"), gap.as_bytes())
 }
 
-fn print(c: &Common, run: &ValveRun, errors: &[fit::DataErrors], cal: Option<&fit::Calibration>, report: &str) -> Result<()> {
+fn print(
+    c: &Common,
+    run: &ValveRun,
+    errors: &[fit::DataErrors],
+    cal: Option<&fit::Calibration>,
+    damper: Option<&crate::valve::damper::DamperReport>,
+    report: &str,
+) -> Result<()> {
     let head = Headline {
         scene: &run.scene,
         fluid: &run.fluid,
@@ -150,6 +173,7 @@ fn print(c: &Common, run: &ValveRun, errors: &[fit::DataErrors], cal: Option<&fi
             .collect(),
         data: errors.to_vec(),
         fit: cal,
+        damper,
         timing: &run.timing,
         report: report.to_string(),
     };
@@ -179,4 +203,37 @@ fn print(c: &Common, run: &ValveRun, errors: &[fit::DataErrors], cal: Option<&fi
         }
     }
     emit(c.format, &head, &t)
+}
+
+/// `--scene annular`: the annular damper set against the annular-gap models.
+fn annular(c: &Common, path: &std::path::Path) -> Result<ExitCode> {
+    use crate::valve::damper::{DamperModel, DamperSet, report};
+    if !path.exists() {
+        return Err(Error::Usage(format!(
+            "--scene annular holds the annular models against the Duchanoy et al. (2019) damper measurements, expected at {} (or give --damper-data FILE)",
+            path.display()
+        )));
+    }
+    let t = std::time::Instant::now();
+    let set = DamperSet::read(path)?;
+    let d = report(&set, Some(DamperModel::Buckingham))?;
+    let out = super::commands::out_dir(c, "valve");
+    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let page = crate::report::valve_page::write_annular(&c.root, &out, &d)?;
+    let mut table = Table::new(&["model", "peak_rms_relative", "peak_max_relative", "loop_rms_normalised", "cost_s"]);
+    for e in &d.errors {
+        table.row(vec![
+            e.model.to_string(),
+            format!("{:.3}", e.peak_rms_relative),
+            format!("{:.3}", e.peak_max_relative),
+            format!("{:.3}", e.loop_rms_normalised),
+            format!("{:.2e}", e.cost_s),
+        ]);
+    }
+    emit(c.format, &d, &table)?;
+    super::commands::note(
+        c,
+        &format!("annular dampers: {} runs in {:.1} s; report {}", d.runs, t.elapsed().as_secs_f64(), page.display()),
+    );
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,7 @@
 //! Valve-mode flow models: rheology laws, the slit (Buckingham and modified Buckingham with
 //! any yield profile across the gap), the MR-fluid yield law τ0(B).
 
+pub mod annulus;
 pub mod duct;
 pub mod fluid;
 pub mod rheology;

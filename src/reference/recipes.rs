@@ -87,6 +87,13 @@ pub fn recipes() -> Vec<Recipe> {
             run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/valve_linear.toml", None, 3.0, "valve_linear_3A"),
         },
         Recipe {
+            id: "data/duchanoy2019_damper_errors",
+            program: "mrbench",
+            package: "mrbench",
+            description: "The annular models' errors against the Duchanoy et al. (2019) damper measurements (../shared/data, third-party), as mrbench computed them when the record was made: the baseline `mrbench check` holds every later run to (an error above it fails).",
+            run: damper_errors,
+        },
+        Recipe {
             id: "getdp/valve_mrf_1A",
             program: "getdp",
             package: "getdp",
@@ -296,13 +303,13 @@ pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
         let names: Vec<&str> = all.iter().map(|r| r.id).collect();
         return Err(Error::Usage(format!("no reference case \"{id}\"; cases: {}", names.join(", "))));
     };
-    if !installed(r.program) {
+    if r.program != "mrbench" && !installed(r.program) {
         return Err(Error::External(format!(
             "{} is not installed: `apt-get install -y {}` provides it; the committed record is unchanged",
             r.program, r.package
         )));
     }
-    let version = version_of(r.program)?;
+    let version = if r.program == "mrbench" { env!("CARGO_PKG_VERSION").to_string() } else { version_of(r.program)? };
     let tmp = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
     let made = (r.run)(root, tmp.path())?;
     let hash = |rel: &str| -> Result<FileHash> { Ok(FileHash { path: rel.to_string(), sha256: sha256_file(&root.join(rel))? }) };
@@ -331,4 +338,35 @@ pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
     let header = format!("# Written by `mrbench reference regen {id}`; do not edit by hand.\n");
     write_atomic(&path, format!("{header}{text}").as_bytes())?;
     Ok(path)
+}
+
+/// The damper set's model errors, recorded as the baseline of the valve check.
+fn damper_errors(root: &Path, _tmp: &Path) -> Result<Made> {
+    let rel = "../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv";
+    let set = crate::valve::damper::DamperSet::read(&root.join(rel))?;
+    let all: Vec<&crate::valve::damper::Run> = set.runs.iter().collect();
+    let mut values = BTreeMap::new();
+    let mut tolerances = BTreeMap::new();
+    for e in crate::valve::damper::errors(&set, &all, 1.0, 1.0)? {
+        for (what, v) in [("peak_rms_relative", e.peak_rms_relative), ("loop_rms_normalised", e.loop_rms_normalised)] {
+            let key = format!("{}_{what}", e.model);
+            values.insert(key.clone(), v);
+            tolerances.insert(
+                key,
+                Tolerance {
+                    abs: None,
+                    rel: Some(1e-9),
+                    why: "a baseline, not a target: a later run may not exceed it beyond the round-off of summing 52 800 samples"
+                        .into(),
+                },
+            );
+        }
+    }
+    Ok(Made {
+        command: "mrbench reference regen data/duchanoy2019_damper_errors".into(),
+        inputs: vec![rel.to_string()],
+        outputs: vec![],
+        values,
+        tolerances,
+    })
 }

@@ -47,6 +47,7 @@ pub fn write(
     data: &[DataSet],
     errors: &[DataErrors],
     cal: Option<&Calibration>,
+    damper: Option<&crate::valve::damper::DamperReport>,
 ) -> Result<PathBuf> {
     let stamp = Stamp::now(root);
     let mut page =
@@ -357,7 +358,7 @@ at {:.3} A differ by {}. Model errors well above this are real; the model choice
     // ---- data
     page.heading("Against measurements");
     if data.is_empty() {
-        page.para("No measured points were given (<code>--data FILE.csv</code>). The damper measurements in <code>../shared/data/</code> (Duchanoy et al. 2019) are for annular dampers, not this valve; the Kubík et al. 2023 pinch-valve fits come without a geometry. Neither can be predicted by this scene.");
+        page.para("No measured points for this valve were given (<code>--data FILE.csv</code>). The damper measurements in <code>../shared/data/</code> (Duchanoy et al. 2019) are for annular dampers, not this valve: they are held against the annular models below. The Kubík et al. 2023 pinch-valve fits come without a geometry and cannot be predicted by any scene here.");
     }
     for (d, e) in data.iter().zip(errors) {
         page.para(&format!(
@@ -395,6 +396,13 @@ at {:.3} A differ by {}. Model errors well above this are real; the model choice
         ));
     }
 
+    match damper {
+        Some(d) => damper_section(&mut page, out, d)?,
+        None => page.para(
+            "The annular damper measurements (Duchanoy et al. 2019) are read from <code>../shared/data/</code>, which this checkout does not have: that section is left out.",
+        ),
+    }
+
     // ---- timing
     page.heading("What the run cost");
     let t = &run.timing;
@@ -411,6 +419,106 @@ at {:.3} A differ by {}. Model errors well above this are real; the model choice
         ],
     );
     let path = out.join("index.html");
+    write_atomic(&path, page.finish().as_bytes())?;
+    Ok(path)
+}
+
+/// The damper set against the annular models: the error table, the calibration, and force
+/// against velocity for a weak-field and a strong-field run of one damper (the loops the
+/// quasi-static models cannot follow).
+pub fn damper_section(page: &mut Page, out: &Path, d: &crate::valve::damper::DamperReport) -> Result<()> {
+    use crate::valve::damper::DamperModel;
+    page.heading("Annular dampers against measurements (Duchanoy et al. 2019)");
+    page.para(&format!(
+        "<code>{}</code> — {}. {} runs of {} dampers (annular gap 1–2 mm, active length 3–10 mm, two fluids), each with the yield \
+stress the authors assigned to it; the coil current is not stated. Force against velocity predicted from the geometry, the \
+viscosity and that yield stress, with <b>no fitting</b>: Q = A_p|v| through the gap, F = sign(v)·A_p·Δp(Q). Third-party data, \
+read from <code>../shared/data/</code> (not copied into this repository).",
+        esc(&d.path),
+        esc(&d.source),
+        d.runs,
+        d.dampers
+    ));
+    let rows: Vec<Vec<String>> = d
+        .errors
+        .iter()
+        .map(|e| {
+            vec![
+                e.model.to_string(),
+                esc(DamperModel::ALL.iter().find(|m| m.id() == e.model).map_or("", |m| m.label())),
+                format!("{:.1}", 100.0 * e.peak_rms_relative),
+                format!("{:.1}", 100.0 * e.peak_max_relative),
+                format!("{:.1}", 100.0 * e.loop_rms_normalised),
+                format!("{:.2e}", e.cost_s),
+            ]
+        })
+        .collect();
+    page.table(
+        &[
+            "model",
+            "what",
+            "RMS error at peak velocity (%)",
+            "max error at peak velocity (%)",
+            "RMS over the loop, of max |F| (%)",
+            "cost per sample (s)",
+        ],
+        &rows,
+    );
+    page.para(
+        "Where the quasi-static models fail: the measured forces barely rise with the assigned yield stress (a 20× range of τ0 moves the \
+peak force by tens of percent), so the models that carry the yield stress over-predict the strong-field runs several times over, \
+while the Newtonian one under-predicts the weak-field runs; and the measured loops are open — the force changes sign well before the \
+velocity does (friction, compliance, inertia of a cyclic test), which no steady valve-mode model can produce.",
+    );
+    if let Some(c) = &d.calibration {
+        if let Some(why) = &c.two_parameter_failure {
+            page.para(&format!(
+                "Fitting the viscosity and the yield-stress scale together fails: {}. The yield scale alone is fitted below (viscosity as stated).",
+                esc(why)
+            ));
+        }
+        page.para(&format!(
+            "Calibration of the {} model on the peak-velocity forces of the runs with even yield rank within their damper ({} runs), \
+tested on the odd ones ({} runs): viscosity scale {:.3} ± {:.3}, yield-stress scale {:.4} ± {:.4}. RMS relative error on the fitted \
+runs {:.1} % → {:.1} %, on the held-out runs {:.1} % → {:.1} %. A yield scale far below 1 says the assigned yield stresses are not \
+what acts in the gap.",
+            c.model,
+            c.fit_runs,
+            c.test_runs,
+            c.viscosity_scale,
+            c.viscosity_scale_se,
+            c.yield_scale,
+            c.yield_scale_se,
+            100.0 * c.fit_rms_before,
+            100.0 * c.fit_rms_after,
+            100.0 * c.test_rms_before,
+            100.0 * c.test_rms_after
+        ));
+    }
+    for (k, (title, loop_)) in d.loops.iter().enumerate() {
+        let mut c = Chart::new(title, "piston velocity v (mm/s)", "force F (N)");
+        c = c.series_in("measured", loop_.measured.iter().map(|&(v, f)| (v * 1e3, f)).collect(), Style::Points, 9);
+        for (j, (m, pts)) in loop_.models.iter().enumerate() {
+            c = c.series_in(m, pts.iter().map(|&(v, f)| (v * 1e3, f)).collect(), Style::Line, j);
+        }
+        c.legend = Legend::UpperLeft;
+        figure(
+            page,
+            out,
+            &format!("valve_damper_loop_{k}.png"),
+            &c,
+            "Measured force–velocity loop (points) and each model's quasi-static curve.",
+        )?;
+    }
+    Ok(())
+}
+
+/// `mrbench valve --scene annular`: the annular damper page.
+pub fn write_annular(root: &Path, out: &Path, d: &crate::valve::damper::DamperReport) -> Result<PathBuf> {
+    let stamp = Stamp::now(root);
+    let mut page = Page::new("The annular damper", &stamp, &[("index.html", "Valve"), ("annular.html", "Annular damper")]);
+    damper_section(&mut page, out, d)?;
+    let path = out.join("annular.html");
     write_atomic(&path, page.finish().as_bytes())?;
     Ok(path)
 }

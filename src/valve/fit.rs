@@ -221,60 +221,9 @@ pub fn calibrate(run: &ValveRun, data: &[DataSet], params: &[FitParam], model: &
         let (mu, k) = unpack(p);
         fit.iter().map(|o| Ok((slit_pressure_drop(m, o.input, mu, k, o.q)? - o.dp) / o.sigma)).collect()
     };
-    let mut p: Vec<f64> = params.iter().map(|par| if *par == FitParam::Viscosity { mu0.ln() } else { k0.ln() }).collect();
-    let mut r = residuals(&p)?;
-    let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
-    let mut iterations = 0;
-    let jacobian = |p: &[f64], r: &[f64]| -> Result<Vec<Vec<f64>>> {
-        (0..np)
-            .map(|j| {
-                let h = 1e-6;
-                let mut pp = p.to_vec();
-                pp[j] += h;
-                Ok(residuals(&pp)?.iter().zip(r).map(|(a, b)| (a - b) / h).collect())
-            })
-            .collect()
-    };
-    for it in 0..100 {
-        iterations = it + 1;
-        let jac = jacobian(&p, &r)?;
-        let (jtj, jtr) = normal_equations(&jac, &r);
-        let Some(step) = solve_small(&jtj, &jtr.iter().map(|v| -v).collect::<Vec<f64>>()) else {
-            return Err(Error::External(format!(
-                "--fit: the parameters {params:?} are not identifiable from these points (JᵀJ singular)"
-            )));
-        };
-        let mut t = 1.0;
-        let f0 = norm(&r);
-        let mut accepted = false;
-        for _ in 0..30 {
-            let trial: Vec<f64> = p.iter().zip(&step).map(|(a, b)| a + t * b).collect();
-            let rt = residuals(&trial)?;
-            if norm(&rt) <= f0 {
-                p = trial;
-                r = rt;
-                accepted = true;
-                break;
-            }
-            t *= 0.5;
-        }
-        let step_norm = step.iter().map(|v| v * v).sum::<f64>().sqrt() * t;
-        if !accepted || step_norm <= 1e-10 {
-            break;
-        }
-    }
-    // covariance s²(JᵀJ)⁻¹ at the optimum
-    let dof = (fit.len() - np) as f64;
-    let s2 = norm(&r) / dof;
-    let (jtj, _) = normal_equations(&jacobian(&p, &r)?, &r);
-    let variance: Vec<f64> = (0..np)
-        .map(|j| {
-            let mut e = vec![0.0; np];
-            e[j] = 1.0;
-            solve_small(&jtj, &e).map(|col| col[j] * s2)
-        })
-        .collect::<Option<_>>()
-        .ok_or_else(|| Error::External("--fit: singular covariance".into()))?;
+    let p0: Vec<f64> = params.iter().map(|par| if *par == FitParam::Viscosity { mu0.ln() } else { k0.ln() }).collect();
+    let ls = least_squares(residuals, p0)?;
+    let (p, iterations) = (ls.params.clone(), ls.iterations);
     let (mu, k) = unpack(&p);
     let fitted = params
         .iter()
@@ -284,7 +233,7 @@ pub fn calibrate(run: &ValveRun, data: &[DataSet], params: &[FitParam], model: &
             Fitted {
                 parameter: *par,
                 value,
-                standard_error: value * variance[j].sqrt(),
+                standard_error: value * ls.standard_errors[j],
                 unit: if *par == FitParam::Viscosity { "Pa·s" } else { "1" },
             }
         })
@@ -308,6 +257,83 @@ pub fn calibrate(run: &ValveRun, data: &[DataSet], params: &[FitParam], model: &
         test_rms_after: rms(m, &test, mu, k)?,
         iterations,
     })
+}
+
+/// A least-squares fit: the parameters, their standard errors (from s²(JᵀJ)⁻¹), the
+/// Gauss–Newton iterations.
+#[derive(Clone, Debug)]
+pub struct LeastSquares {
+    pub params: Vec<f64>,
+    pub standard_errors: Vec<f64>,
+    pub iterations: usize,
+}
+
+/// Minimises Σ r_i(p)² over p (one or two parameters) by Gauss–Newton from `p0`, with a
+/// forward-difference Jacobian (step 1e-6) and step halving until the sum falls; stops when
+/// the step is below 1e-10 or no halving helps. Standard errors from s²(JᵀJ)⁻¹ at the
+/// optimum, s² = Σr²/(n − p).
+pub fn least_squares(residuals: impl Fn(&[f64]) -> Result<Vec<f64>>, p0: Vec<f64>) -> Result<LeastSquares> {
+    let np = p0.len();
+    let start = p0.clone();
+    let mut p = p0;
+    let mut r = residuals(&p)?;
+    let n = r.len();
+    if n <= np {
+        return Err(Error::Usage(format!("--fit: {n} points to fit {np} parameters; need more measured points")));
+    }
+    let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let jacobian = |p: &[f64], r: &[f64]| -> Result<Vec<Vec<f64>>> {
+        (0..np)
+            .map(|j| {
+                let h = 1e-6;
+                let mut pp = p.to_vec();
+                pp[j] += h;
+                Ok(residuals(&pp)?.iter().zip(r).map(|(a, b)| (a - b) / h).collect())
+            })
+            .collect()
+    };
+    let mut iterations = 0;
+    for it in 0..100 {
+        iterations = it + 1;
+        let (jtj, jtr) = normal_equations(&jacobian(&p, &r)?, &r);
+        let Some(step) = solve_small(&jtj, &jtr.iter().map(|v| -v).collect::<Vec<f64>>()) else {
+            return Err(Error::External("--fit: the parameters are not identifiable from these points (JᵀJ singular)".into()));
+        };
+        let (mut t, f0, mut accepted) = (1.0, norm(&r), false);
+        for _ in 0..30 {
+            let trial: Vec<f64> = p.iter().zip(&step).map(|(a, b)| a + t * b).collect();
+            let rt = residuals(&trial)?;
+            if norm(&rt) <= f0 {
+                (p, r, accepted) = (trial, rt, true);
+                break;
+            }
+            t *= 0.5;
+        }
+        let step_norm = step.iter().map(|v| v * v).sum::<f64>().sqrt() * t;
+        // the parameters are logarithms of scales: a change by more than a factor 1e6 means
+        // the data drive one to 0 or ∞, not to a value
+        if let Some(j) = (0..np).find(|&j| (p[j] - start[j]).abs() > 1e6f64.ln()) {
+            return Err(Error::External(format!(
+                "--fit: parameter {} ran away (scale e^{:.1} after {iterations} iterations): the data do not determine it",
+                j + 1,
+                p[j] - start[j]
+            )));
+        }
+        if !accepted || step_norm <= 1e-10 {
+            break;
+        }
+    }
+    let s2 = norm(&r) / (n - np) as f64;
+    let (jtj, _) = normal_equations(&jacobian(&p, &r)?, &r);
+    let standard_errors = (0..np)
+        .map(|j| {
+            let mut e = vec![0.0; np];
+            e[j] = 1.0;
+            solve_small(&jtj, &e).map(|col| (col[j] * s2).sqrt())
+        })
+        .collect::<Option<_>>()
+        .ok_or_else(|| Error::External("--fit: singular covariance".into()))?;
+    Ok(LeastSquares { params: p, standard_errors, iterations })
 }
 
 /// JᵀJ and Jᵀr for a Jacobian stored by columns.
