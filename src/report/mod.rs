@@ -69,6 +69,7 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
         ("field.html", "Field"),
         ("flow.html", "Flow"),
         ("dem.html", "Particles"),
+        ("valve/index.html", "Valve (mrbench valve)"),
     ];
     let nav: Vec<(&str, &str)> = pages.to_vec();
 

@@ -418,9 +418,46 @@ at {:.3} A differ by {}. Model errors well above this are real; the model choice
             vec!["total".into(), format!("{:.3}", t.total_s)],
         ],
     );
+    baseline(&mut page, root);
     let path = out.join("index.html");
     write_atomic(&path, page.finish().as_bytes())?;
     Ok(path)
+}
+
+/// The ratio against the anchor codes, from the last `mrbench bench valve` (its JSON), which
+/// runs GetDP per current: too slow to repeat inside every valve run.
+fn baseline(page: &mut Page, root: &Path) {
+    let file = root.join("reports/bench/bench.json");
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(&file)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Vec<serde_json::Value>>(&t).ok())
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|r| r["task"].as_str().is_some_and(|t| t.starts_with("valve pipeline")))
+        .collect();
+    if rows.is_empty() {
+        page.para("The same pipeline in the anchor codes (GetDP per current on the same mesh, plus the same slit formulas) is timed by <code>mrbench bench valve</code>; run it to see the ratio here.");
+        return;
+    }
+    let when = std::fs::metadata(&file)
+        .and_then(|m| m.modified())
+        .map(|t| chrono::DateTime::<chrono::Utc>::from(t).format("%Y-%m-%d %H:%M UTC").to_string())
+        .unwrap_or_default();
+    let cell = |v: &serde_json::Value, k: &str| v[k].as_f64().map_or("—".into(), |x| format!("{x:.3}"));
+    let table: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            vec![
+                esc(r["task"].as_str().unwrap_or("")),
+                cell(r, "mrbench_s"),
+                r["external"].as_str().map_or("—".into(), esc),
+                cell(r, "external_s"),
+                r["speedup"].as_f64().map_or("—".into(), |x| format!("{x:.1}×")),
+            ]
+        })
+        .collect();
+    page.para(&format!("Against the anchor codes, from <code>mrbench bench valve</code> ({when}, this machine):"));
+    page.table(&["task", "mrbench (s)", "baseline", "baseline (s)", "ratio"], &table);
 }
 
 /// The damper set against the annular models: the error table, the calibration, and force
