@@ -54,11 +54,20 @@ struct RegionOut {
     mean_b_t: f64,
 }
 
+/// A `[[forces]]` entry's result (planar: over the depth; axisymmetric: axial, f_x = 0).
+#[derive(Serialize)]
+struct ForceOut {
+    name: String,
+    f_x_n: f64,
+    f_y_n: f64,
+}
+
 #[derive(Serialize)]
 struct SolveOut {
     scene: String,
     current_a: f64,
     probes: Vec<ProbeOut>,
+    forces: Vec<ForceOut>,
     regions: Vec<RegionOut>,
     method: Method,
     iterations: usize,
@@ -160,12 +169,15 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
         eprintln!("set-up {t_setup:.3} s, solve {:.3} s", wall - t_setup);
     }
     let probes = probe(&scene, &p, &s.a)?;
+    let forces =
+        scene.forces(&p, &s.a, scale)?.into_iter().map(|(name, f)| ForceOut { name, f_x_n: f.f_x_n, f_y_n: f.f_y_n }).collect();
     let (w, co) = p.energies(&s.a);
     let lambda = scene.flux_linkage(&p, &s.a);
     let out = SolveOut {
         scene: a.scene.display().to_string(),
         current_a: current,
         probes,
+        forces,
         regions: p
             .region_mean_b(&s.a)
             .into_iter()
@@ -212,6 +224,9 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
     }
     emit(c.format, &out, &t)?;
     if !c.quiet && c.format == super::output::Format::Table {
+        for f in &out.forces {
+            eprintln!("force on {}: F_x {:.6e} N, F_y {:.6e} N", f.name, f.f_x_n, f.f_y_n);
+        }
         eprintln!(
             "{:?}: {} iterations ({} factorisations, {} CG iterations), residual {:.2e}, {} DOFs, {:.3} s; energy {:.6e} J, flux linkage {:.6e} Wb; wrote {}",
             out.method,

@@ -130,6 +130,16 @@ impl Space {
     /// DOFs on the line elements of physical group `tag`, sorted; empty if the group has no
     /// line elements.
     pub fn group_dofs(&self, mesh: &Mesh, tag: i32) -> Vec<u32> {
+        let mut out: Vec<u32> = self.group_edges(mesh, tag).into_iter().flatten().collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// The edges of the line elements of physical group `tag` that lie on the triangles:
+    /// per edge its DOFs, the two corners first (in the line element's order) and, for P2,
+    /// the edge DOF. Lines whose nodes no triangle uses are skipped.
+    pub fn group_edges(&self, mesh: &Mesh, tag: i32) -> Vec<Vec<u32>> {
         let mut out = Vec::new();
         for kind in [ElementKind::Line2, ElementKind::Line3] {
             let Some(b) = mesh.block(kind) else { continue };
@@ -139,15 +149,13 @@ impl Space {
                 if a == u32::MAX || c == u32::MAX {
                     continue;
                 }
-                out.push(a);
-                out.push(c);
+                let mut d = vec![a, c];
                 if let Some(&m) = self.edges.get(&(a.min(c), a.max(c))) {
-                    out.push(m);
+                    d.push(m);
                 }
+                out.push(d);
             }
         }
-        out.sort_unstable();
-        out.dedup();
         out
     }
 

@@ -7,7 +7,7 @@
 //! (`Format NodeTable`, a.txt) and B per element at its centroid (`Format Table`, b.txt).
 
 use super::material::Material;
-use super::scene::Scene;
+use super::scene::{BoundaryKind, Scene};
 use super::solver::Formulation;
 use crate::error::{Error, Result};
 use crate::fem::Order;
@@ -33,7 +33,8 @@ pub fn pro(scene: &Scene, scale: f64, tolerance: f64) -> Result<String> {
     let all = tags(&|_| true);
     let nl = tags(&|m| !scene.materials[m].material.is_linear());
     let coils: Vec<i32> = scene.region_current_density.iter().filter(|(_, j)| **j != 0.0).map(|(t, _)| *t).collect();
-    let bnd: Vec<String> = scene.boundaries.iter().map(|b| b.0.to_string()).collect();
+    let bnd: Vec<String> =
+        scene.boundaries.iter().filter(|b| !matches!(b.kind, BoundaryKind::Open { .. })).map(|b| b.tag.to_string()).collect();
     writeln!(w, "// Written by mrbench field export-getdp from {} (do not edit: regenerate).", scene.path.display()).ok();
     writeln!(w, "Group {{").ok();
     writeln!(w, "  Domain = Region[{{{all}}}];").ok();
@@ -71,8 +72,20 @@ pub fn pro(scene: &Scene, scale: f64, tolerance: f64) -> Result<String> {
         Formulation::Axisymmetric => 1.0,
     };
     writeln!(w, "  depth = {depth:e};\n}}").ok();
-    let dirichlet: String =
-        scene.boundaries.iter().map(|(t, _, a)| format!("      {{ Region Region[{t}]; Value {a:.17e}; }}\n")).collect();
+    let dirichlet: String = scene
+        .boundaries
+        .iter()
+        .filter_map(|b| {
+            let t = b.tag;
+            match b.kind {
+                BoundaryKind::Value(a) => Some(format!("      {{ Region Region[{t}]; Value {a:.17e}; }}\n")),
+                BoundaryKind::UniformField([bx, by]) => {
+                    Some(format!("      {{ Region Region[{t}]; Value {bx:.17e}*Y[] - {by:.17e}*X[]; }}\n"))
+                }
+                BoundaryKind::Open { .. } => None,
+            }
+        })
+        .collect();
     let nonlinear = !nl.is_empty();
     write!(
         w,

@@ -4,9 +4,32 @@
 //! Flux linkage of a stranded coil with N turns over a cross-section S per side:
 //! λ = Σ_sides ± (N/S) ∫_side A dV, dV = depth·dA (planar) or 2πr dA (axisymmetric); with
 //! the coil current I, the linear co-energy identity ½∫J·A dV = ½ λ I = W holds.
+//!
+//! Force on a region by the **weighted Maxwell stress tensor** (Coulomb's virtual work, as
+//! FEMM's "weighted stress tensor"): with g the P1 hat-function sum that is 1 at the region's
+//! nodes and 0 at every other node, ∇g is non-zero only on the one layer of elements around
+//! the region, and
+//!
+//!   F = −∫_layer T·∇g dV,   T = H⊗B − w′(B) I,   w′ = ∫₀^H B·dH (co-energy density),
+//!
+//! (T = ν(B⊗B − ½|B|² I) for a linear material), which is the surface integral ∮ T·n dS of the
+//! stress tensor averaged over the surfaces through the layer: the derivative of the
+//! co-energy for a rigid displacement of the region at constant current. It holds where the
+//! layer is current-free and of one linear medium (air, or uniform linear iron). Planar: N
+//! over the model's depth (x, y); axisymmetric: the axial force F_z (as y) with dV = 2πr dA,
+//! the radial component integrating to zero over the circle (reported as 0).
 
 use super::solver::{FieldProblem, Formulation};
 use crate::mesh::{Mesh, PointLocator};
+
+/// The force on a region, N (planar over the depth; axisymmetric: axial only, f_x = 0).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct RegionForce {
+    pub f_x_n: f64,
+    pub f_y_n: f64,
+    /// Elements in the layer the stress tensor was integrated over.
+    pub layer_elements: usize,
+}
 
 /// Field at a point.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -125,7 +148,9 @@ impl FieldProblem {
         acc.into_iter().map(|(t, (bw, w))| (t, if w > 0.0 { bw / w } else { 0.0 })).collect()
     }
 
-    /// Stored magnetic energy W = ∫ w(B) dV and co-energy W' = ∫ (H·B − w) dV, J.
+    /// Stored magnetic energy W = ∫ w(B) dV and co-energy W' = ∫ (H·B − w) dV, J; with an
+    /// open boundary both include the exterior field's energy ½ν0(n/r0)∮A² dS (linear air,
+    /// where W = W').
     pub fn energies(&self, a: &[f64]) -> (f64, f64) {
         let (_, weights) = self.quadrature();
         let nq = self.points_per_element();
@@ -140,7 +165,75 @@ impl FieldProblem {
                 co += weights[e * nq + k] * (mat.nu(b2).0 * b2 - wd);
             }
         }
-        (w, co)
+        let ext = self.exterior_energy(a);
+        (w + ext, co + ext)
+    }
+
+    /// Force on the elements for which `in_region(e)` holds, by the weighted Maxwell stress
+    /// tensor (module doc), with the source current densities times `scale` (a layer
+    /// element carrying current is an error: the stress tensor is not divergence-free
+    /// there). An empty region, or one with no layer (it fills the mesh), is an error.
+    pub fn force_on(&self, a: &[f64], scale: f64, in_region: impl Fn(usize) -> bool) -> Result<RegionForce, String> {
+        let ne = self.space.n_elements();
+        let mut g = vec![0.0; self.space.n_dofs];
+        let mut any = false;
+        for e in (0..ne).filter(|&e| in_region(e)) {
+            any = true;
+            for &d in &self.space.element_dofs(e)[..3] {
+                g[d as usize] = 1.0;
+            }
+        }
+        if !any {
+            return Err("the region has no elements".into());
+        }
+        let (points, weights) = self.quadrature();
+        let nq = self.points_per_element();
+        let p1 = crate::fem::Order::P1;
+        let (mut f, mut layer) = ([0.0f64; 2], 0usize);
+        for e in 0..ne {
+            let d = &self.space.element_dofs(e)[..3];
+            let gs: Vec<f64> = d.iter().map(|&i| g[i as usize]).collect();
+            if gs.iter().all(|&v| v == gs[0]) {
+                continue;
+            }
+            layer += 1;
+            let m = &self.space.maps[e];
+            // ∇g is constant on the triangle: Σ_k g_k ∇λ_k
+            let grads = p1.gradients([1.0 / 3.0, 1.0 / 3.0]);
+            let mut dg = [0.0; 2];
+            for k in 0..3 {
+                let gk = m.gradient(grads[k]);
+                dg[0] += gs[k] * gk[0];
+                dg[1] += gs[k] * gk[1];
+            }
+            let mat = &self.materials[self.element_material[e]];
+            for k in 0..nq {
+                let q = e * nq + k;
+                if scale * self.source_at(q) != 0.0 {
+                    let c = points[q];
+                    return Err(format!(
+                        "the layer of elements around the region carries current (at ({:e}, {:e}) m): the stress tensor needs a current-free layer; leave a gap of air between the region and any coil",
+                        c[0], c[1]
+                    ));
+                }
+                let b = self.b_at(a, e, k);
+                let b2 = b[0] * b[0] + b[1] * b[1];
+                let nu = mat.nu(b2).0;
+                let wco = nu * b2 - mat.energy_density(b2);
+                let h = [nu * b[0], nu * b[1]];
+                for i in 0..2 {
+                    let t_dot = h[i] * (b[0] * dg[0] + b[1] * dg[1]) - wco * dg[i];
+                    f[i] -= weights[q] * t_dot;
+                }
+            }
+        }
+        if layer == 0 {
+            return Err("the region has no layer of elements around it (it fills the mesh)".into());
+        }
+        if self.formulation == Formulation::Axisymmetric {
+            f[0] = 0.0;
+        }
+        Ok(RegionForce { f_x_n: f[0], f_y_n: f[1], layer_elements: layer })
     }
 
     /// Σₑ weight(e) ∫ₑ A dV (m³·Wb/m planar): with weight = ±N/S on a coil's sides, the

@@ -20,7 +20,14 @@
 //! current_A = 2.0             # overridden by --current
 //! [[boundaries]]
 //! group = "outer"
-//! a = 0.0                     # Wb/m
+//! a = 0.0                     # Wb/m (or one of the two forms below)
+//! # uniform_field_t = [0.0, 0.1]   # A = the potential of this uniform B (T): planar
+//! #                                # A_z = B_x y − B_y x, axisymmetric A_φ = B_z r/2 (B_r = 0)
+//! # open = { radius = 0.05 }       # asymptotic boundary on a circle of this radius (m)
+//! #                                # about centre = [0, 0], harmonic = 1 (solver module doc)
+//! [[forces]]                  # force on a region by the weighted stress tensor
+//! name = "armature"
+//! group = "armature"
 //! [[probes]]
 //! name = "gap_centre"
 //! point = [0.0, 0.0]
@@ -30,7 +37,8 @@
 //! ```
 
 use super::material::{BhCurve, Material};
-use super::solver::{FieldError, FieldProblem, Formulation};
+use super::post::RegionForce;
+use super::solver::{FieldError, FieldProblem, Formulation, OpenBoundary};
 use crate::error::{Error, Result};
 use crate::fem::{Order, Space};
 use crate::mesh::{GroupRef, Mesh, ReadOptions, read_msh};
@@ -54,6 +62,8 @@ struct SceneFile {
     boundaries: Vec<BoundaryFile>,
     #[serde(default)]
     probes: Vec<ProbeFile>,
+    #[serde(default)]
+    forces: Vec<ForceFile>,
 }
 
 fn one() -> f64 {
@@ -103,7 +113,63 @@ struct RegionFile {
 #[serde(deny_unknown_fields)]
 struct BoundaryFile {
     group: GroupFile,
-    a: f64,
+    a: Option<f64>,
+    uniform_field_t: Option<[f64; 2]>,
+    open: Option<OpenFile>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct OpenFile {
+    radius: f64,
+    harmonic: Option<f64>,
+    centre: Option<[f64; 2]>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct ForceFile {
+    name: String,
+    group: GroupFile,
+}
+
+/// What a `[[boundaries]]` entry imposes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BoundaryKind {
+    /// A = value (Wb/m planar, T·m axisymmetric).
+    Value(f64),
+    /// A = the potential of the uniform field B (T): planar A_z = B_x y − B_y x,
+    /// axisymmetric A_φ = B_z r/2 (B_r must be 0).
+    UniformField([f64; 2]),
+    /// The asymptotic boundary on a circle (m) with the exterior's lowest harmonic.
+    Open { radius: f64, harmonic: f64, centre: [f64; 2] },
+}
+
+impl BoundaryKind {
+    /// The Dirichlet value at `x` (m), `None` for an open boundary.
+    pub fn value_at(&self, formulation: Formulation, x: [f64; 2]) -> Option<f64> {
+        match (self, formulation) {
+            (BoundaryKind::Value(a), _) => Some(*a),
+            (BoundaryKind::UniformField(b), Formulation::Planar { .. }) => Some(b[0] * x[1] - b[1] * x[0]),
+            (BoundaryKind::UniformField(b), Formulation::Axisymmetric) => Some(0.5 * b[1] * x[0]),
+            (BoundaryKind::Open { .. }, _) => None,
+        }
+    }
+}
+
+/// A boundary of the scene: the line group (tag, name) and what it imposes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Boundary {
+    pub tag: i32,
+    pub name: String,
+    pub kind: BoundaryKind,
+}
+
+/// A `[[forces]]` entry: the force on a 2D group.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForceSpec {
+    pub name: String,
+    pub tag: i32,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -184,9 +250,9 @@ pub struct Scene {
     /// Physical tag → source current density (A/m²) at the scene's currents.
     pub region_current_density: BTreeMap<i32, f64>,
     pub coils: Vec<CoilSide>,
-    /// (physical tag of a line group, A value).
-    pub boundaries: Vec<(i32, String, f64)>,
+    pub boundaries: Vec<Boundary>,
     pub probes: Vec<Probe>,
+    pub forces: Vec<ForceSpec>,
     /// Files the materials were read from (B–H tables), for reference records.
     pub material_files: Vec<PathBuf>,
 }
@@ -322,10 +388,59 @@ impl Scene {
         let mut boundaries = Vec::new();
         for b in &f.boundaries {
             let (tag, name) = group_of(&b.group, 1, "boundaries")?;
-            if !b.a.is_finite() {
-                return Err(bad(format!("boundaries: group {name}: a must be finite")));
+            let kind = match (b.a, b.uniform_field_t, &b.open) {
+                (Some(a), None, None) if a.is_finite() => BoundaryKind::Value(a),
+                (Some(_), None, None) => return Err(bad(format!("boundaries: group {name}: a must be finite"))),
+                (None, Some(u), None) => {
+                    if !u.iter().all(|v| v.is_finite()) {
+                        return Err(bad(format!("boundaries: group {name}: uniform_field_t must be finite (T)")));
+                    }
+                    if formulation == Formulation::Axisymmetric && u[0] != 0.0 {
+                        return Err(bad(format!(
+                            "boundaries: group {name}: uniform_field_t = [{}, {}]: an axisymmetric uniform field is axial, [0, B_z] (a uniform B_r is not divergence-free)",
+                            u[0], u[1]
+                        )));
+                    }
+                    BoundaryKind::UniformField(u)
+                }
+                (None, None, Some(o)) => {
+                    let harmonic = o.harmonic.unwrap_or(1.0);
+                    let centre = o.centre.unwrap_or([0.0, 0.0]);
+                    if !(o.radius.is_finite() && o.radius > 0.0 && harmonic.is_finite() && harmonic >= 0.0) {
+                        return Err(bad(format!(
+                            "boundaries: group {name}: open needs radius > 0 (m) and harmonic ≥ 0, got {} and {harmonic}",
+                            o.radius
+                        )));
+                    }
+                    if formulation == Formulation::Axisymmetric && centre[0] != 0.0 {
+                        return Err(bad(format!(
+                            "boundaries: group {name}: an axisymmetric open boundary is a sphere about a point of the axis: centre = [0, z]"
+                        )));
+                    }
+                    BoundaryKind::Open { radius: o.radius, harmonic, centre }
+                }
+                _ => {
+                    return Err(bad(format!("boundaries: group {name}: give exactly one of a, uniform_field_t and open")));
+                }
+            };
+            if let BoundaryKind::Open { radius, centre, .. } = kind {
+                // the asymptotic condition holds on a circle: every node of the group on it
+                let worst = line_nodes(&mesh, tag)
+                    .map(|n| ((mesh.nodes[n][0] - centre[0]).hypot(mesh.nodes[n][1] - centre[1]) - radius).abs())
+                    .fold(0.0f64, f64::max);
+                if worst > 1e-6 * radius {
+                    return Err(bad(format!(
+                        "boundaries: group {name}: open = {{ radius = {radius} }}: a node of the group is {worst:e} m off the circle of that radius about ({}, {}) m",
+                        centre[0], centre[1]
+                    )));
+                }
             }
-            boundaries.push((tag, name, b.a));
+            boundaries.push(Boundary { tag, name, kind });
+        }
+        let mut forces = Vec::new();
+        for fo in &f.forces {
+            let (tag, _) = group_of(&fo.group, 2, "forces")?;
+            forces.push(ForceSpec { name: fo.name.clone(), tag });
         }
         let mut probes = Vec::new();
         for p in &f.probes {
@@ -348,6 +463,7 @@ impl Scene {
             coils,
             boundaries,
             probes,
+            forces,
             material_files,
         })
     }
@@ -382,14 +498,40 @@ impl Scene {
             }
         }
         let mut fixed = Vec::new();
-        for (tag, _, a) in &self.boundaries {
-            fixed.extend(space.group_dofs(&self.mesh, *tag).into_iter().map(|d| (d, *a)));
+        let mut open = Vec::new();
+        for b in &self.boundaries {
+            match b.kind {
+                BoundaryKind::Open { radius, harmonic, .. } => {
+                    open.push(OpenBoundary { edges: space.group_edges(&self.mesh, b.tag), radius, harmonic })
+                }
+                _ => fixed.extend(
+                    space
+                        .group_dofs(&self.mesh, b.tag)
+                        .into_iter()
+                        .filter_map(|d| b.kind.value_at(self.formulation, space.coords[d as usize]).map(|v| (d, v))),
+                ),
+            }
         }
         let materials = self.materials.iter().map(|m| m.material.clone()).collect();
-        FieldProblem::new(space, self.formulation, materials, element_material, element_j, fixed).map_err(|e| match e {
-            FieldError::Input(m) => Error::input(&self.path, m),
-            other => Error::External(other.to_string()),
-        })
+        FieldProblem::with_open(space, self.formulation, materials, element_material, element_j, fixed, &open).map_err(
+            |e| match e {
+                FieldError::Input(m) => Error::input(&self.path, m),
+                other => Error::External(other.to_string()),
+            },
+        )
+    }
+
+    /// The `[[forces]]` of the scene on the solution `a` at current scale `scale`: (name,
+    /// force); a region whose layer carries current is an error naming the scene.
+    pub fn forces(&self, p: &FieldProblem, a: &[f64], scale: f64) -> Result<Vec<(String, RegionForce)>> {
+        self.forces
+            .iter()
+            .map(|f| {
+                p.force_on(a, scale, |e| p.space.physical[e] == f.tag)
+                    .map(|r| (f.name.clone(), r))
+                    .map_err(|m| Error::input(&self.path, format!("forces: {}: {m}", f.name)))
+            })
+            .collect()
     }
 
     /// Flux linkage of all coil sides together (Wb) for the solution `a` at current scale
@@ -403,4 +545,13 @@ impl Scene {
         let w: BTreeMap<i32, f64> = self.coils.iter().map(|c| (c.tag, c.turns / c.area * c.current / imax)).collect();
         p.weighted_integral_of_a(a, |e| w.get(&p.space.physical[e]).copied().unwrap_or(0.0))
     }
+}
+
+/// The nodes of the line elements of physical group `tag`.
+fn line_nodes(mesh: &Mesh, tag: i32) -> impl Iterator<Item = usize> + '_ {
+    [crate::mesh::ElementKind::Line2, crate::mesh::ElementKind::Line3]
+        .into_iter()
+        .filter_map(|k| mesh.block(k))
+        .flat_map(move |b| (0..b.len()).filter(move |&e| b.physical[e] == tag).flat_map(move |e| b.element(e).to_vec()))
+        .map(|n| n as usize)
 }

@@ -14,6 +14,24 @@
 //! ‖R‖ guards the Newton step; Picard (ν frozen at the last iterate) is the fallback and the
 //! comparison.
 //!
+//! **Open boundary** (FEMM's asymptotic boundary condition): on a circle of radius r0 about
+//! the origin (axisymmetric: a sphere about a point of the axis, seen as a half circle), the
+//! exterior field is taken to be its lowest harmonic n. Planar: A_z ~ cos(nθ + α)/ρⁿ, so
+//! ∂A/∂ρ + (n/r0)A = 0. Axisymmetric: A_φ ~ P_n¹(cos θ)/Rⁿ⁺¹ (n = 1 the dipole, sin θ/R²), so
+//! ∂(rA)/∂R + (n/R0) rA = 0, i.e. ∂A/∂n + (n_r/r)A = −(n/R0)A, and ∂A/∂n + (n_r/r)A is
+//! exactly the tangential H·ν⁻¹ that integration by parts leaves on the boundary. Both give
+//! the same symmetric positive term in the energy and the residual,
+//!
+//!   ½ ν0 (n/r0) ∮_Γ A² dS,   K_ij += ν0 (n/r0) ∮_Γ φ_i φ_j dS,
+//!
+//! dS = depth·ds (planar) or 2πr ds (axisymmetric), which is the energy of the exterior field
+//! (½ν0∮A(−∂A/∂n)dS for a decaying harmonic), so [`FieldProblem::energies`] adds it. The
+//! boundary must lie in air (ν0). Harmonic m > n of the true exterior field is reflected
+//! with the factor (m − n)/(m + n)·(ρ/r0)^{2m} at radius ρ (planar), against (ρ/r0)^{2m} for
+//! A = 0: for n = 1 the box error falls as r0⁻⁴ (a general source, m = 2) or r0⁻⁶ (a source
+//! with odd harmonics only), against r0⁻² for A = 0. Edge integrals by 3-point Gauss
+//! (exact for P1 and P2 on straight edges, r-weighted included).
+//!
 //! Quadrature: planar P1 one point (exact: B is constant per element, as is a region's J),
 //! planar P2 six points (degree 4: exact for the stiffness, and keeps the optimal L2 rate for
 //! a smooth source), axisymmetric P1 three and P2 six points (the 1/r terms are not
@@ -116,6 +134,24 @@ fn fmt_tail(r: &[f64]) -> String {
     tail.join(", ")
 }
 
+/// An open (asymptotic, "mixed") boundary: the edges of a circle of radius `radius` (m),
+/// with the exterior field's lowest harmonic `harmonic` (1 for a coil or a dipole; module
+/// doc).
+#[derive(Clone, Debug, PartialEq)]
+pub struct OpenBoundary {
+    /// DOFs of each boundary edge: the two corners, then (P2) the edge DOF.
+    pub edges: Vec<Vec<u32>>,
+    pub radius: f64,
+    pub harmonic: f64,
+}
+
+/// One boundary edge's term ν0 (n/r0) ∫ φ_i φ_j dS: its DOFs and the local matrix.
+#[derive(Clone, Debug)]
+struct RobinEdge {
+    dofs: Vec<u32>,
+    k: Vec<f64>,
+}
+
 /// A solution: A at every DOF (Wb/m planar, T·m axisymmetric A_φ).
 #[derive(Clone, PartialEq)]
 pub struct FieldSolution {
@@ -152,6 +188,8 @@ pub struct FieldProblem {
     points: Vec<[f64; 2]>,
     /// Source current density at every quadrature point, A/m².
     source: Vec<f64>,
+    /// Open-boundary edge terms.
+    robin: Vec<RobinEdge>,
 }
 
 impl FieldProblem {
@@ -163,7 +201,21 @@ impl FieldProblem {
         materials: Vec<Material>,
         element_material: Vec<usize>,
         element_current_density: Vec<f64>,
+        fixed: Vec<(u32, f64)>,
+    ) -> Result<FieldProblem, FieldError> {
+        FieldProblem::with_open(space, formulation, materials, element_material, element_current_density, fixed, &[])
+    }
+
+    /// [`FieldProblem::new`] with open boundaries (module doc); with one, no Dirichlet DOF
+    /// is needed (the boundary term makes the energy definite).
+    pub fn with_open(
+        space: Space,
+        formulation: Formulation,
+        materials: Vec<Material>,
+        element_material: Vec<usize>,
+        element_current_density: Vec<f64>,
         mut fixed: Vec<(u32, f64)>,
+        open: &[OpenBoundary],
     ) -> Result<FieldProblem, FieldError> {
         let ne = space.n_elements();
         if element_material.len() != ne || element_current_density.len() != ne {
@@ -200,11 +252,12 @@ impl FieldProblem {
         }
         fixed.sort_by_key(|f| f.0);
         fixed.dedup_by_key(|f| f.0);
-        if fixed.is_empty() {
+        if fixed.is_empty() && open.iter().all(|o| o.edges.is_empty()) {
             return Err(FieldError::Input(
-                "no Dirichlet boundary: A is defined only up to a constant; give a boundary with a = 0".into(),
+                "no Dirichlet or open boundary: A is defined only up to a constant; give a boundary with a = 0".into(),
             ));
         }
+        let robin = robin_edges(&space, formulation, open)?;
         let rule = quadrature::triangle(deg);
         let nq = rule.points.len();
         let nloc = order.nodes();
@@ -252,6 +305,7 @@ impl FieldProblem {
             values,
             points,
             source,
+            robin,
         })
     }
 
@@ -269,6 +323,11 @@ impl FieldProblem {
     /// Quadrature points per element.
     pub fn points_per_element(&self) -> usize {
         self.nq
+    }
+
+    /// The source current density at quadrature point `q` (element-major), A/m².
+    pub fn source_at(&self, q: usize) -> f64 {
+        self.source[q]
     }
 
     /// Quadrature points (x, y) and their dV, element-major.
@@ -296,27 +355,49 @@ impl FieldProblem {
         b
     }
 
-    /// The energy functional Π(A) = ∫ w(|B|²) dV − scale·∫ J A dV (J), minimised by the
-    /// solution (w the energy density of each material).
+    /// The energy functional Π(A) = ∫ w(|B|²) dV + ½ν0(n/r0)∮A² dS − scale·∫ J A dV (J),
+    /// minimised by the solution (w the energy density of each material; the boundary term
+    /// on open boundaries only).
     pub fn functional(&self, a: &[f64], scale: f64) -> f64 {
         let nloc = self.space.order.nodes();
-        (0..self.space.n_elements())
-            .into_par_iter()
-            .map(|e| {
-                let mat = &self.materials[self.element_material[e]];
-                let d = self.space.element_dofs(e);
-                let mut t = 0.0;
-                for k in 0..self.nq {
-                    let q = e * self.nq + k;
-                    let b = self.b_at(a, e, k);
-                    let av: f64 = (0..nloc).map(|i| a[d[i] as usize] * self.values[q * nloc + i]).sum();
-                    t += self.weights[q] * (mat.energy_density(b[0] * b[0] + b[1] * b[1]) - scale * self.source[q] * av);
+        self.exterior_energy(a)
+            + (0..self.space.n_elements())
+                .into_par_iter()
+                .map(|e| {
+                    let mat = &self.materials[self.element_material[e]];
+                    let d = self.space.element_dofs(e);
+                    let mut t = 0.0;
+                    for k in 0..self.nq {
+                        let q = e * self.nq + k;
+                        let b = self.b_at(a, e, k);
+                        let av: f64 = (0..nloc).map(|i| a[d[i] as usize] * self.values[q * nloc + i]).sum();
+                        t += self.weights[q] * (mat.energy_density(b[0] * b[0] + b[1] * b[1]) - scale * self.source[q] * av);
+                    }
+                    t
+                })
+                .collect::<Vec<f64>>()
+                .iter()
+                .sum::<f64>()
+    }
+
+    /// The energy of the field outside the open boundaries, ½ ν0 (n/r0) ∮ A² dS (J; 0
+    /// without open boundaries).
+    pub fn exterior_energy(&self, a: &[f64]) -> f64 {
+        let mut w = 0.0;
+        for edge in &self.robin {
+            let n = edge.dofs.len();
+            for i in 0..n {
+                for j in 0..n {
+                    w += 0.5 * a[edge.dofs[i] as usize] * edge.k[i * n + j] * a[edge.dofs[j] as usize];
                 }
-                t
-            })
-            .collect::<Vec<f64>>()
-            .iter()
-            .sum()
+            }
+        }
+        w
+    }
+
+    /// Whether the problem has an open boundary.
+    pub fn has_open_boundary(&self) -> bool {
+        !self.robin.is_empty()
     }
 
     /// The discrete Ampère law: with v the finite-element function that is 1 at the DOFs
@@ -390,13 +471,23 @@ impl FieldProblem {
                 }
             }
         }
+        for edge in &self.robin {
+            let n = edge.dofs.len();
+            for (i, &d) in edge.dofs.iter().enumerate() {
+                let fi = self.pattern.free[d as usize];
+                if fi != u32::MAX {
+                    r[fi as usize] += (0..n).map(|j| edge.k[i * n + j] * a[edge.dofs[j] as usize]).sum::<f64>();
+                }
+            }
+        }
         (r, norm(&f))
     }
 
     /// The Jacobian (Newton) or the secant matrix K(ν) (Picard) at A.
     fn matrix(&self, a: &[f64], newton: bool) -> SparseSym {
         let nloc = self.space.order.nodes();
-        self.pattern
+        let mut k = self
+            .pattern
             .assemble(
                 &self.space,
                 |e, ke| {
@@ -422,7 +513,26 @@ impl FieldProblem {
                 },
                 None,
             )
-            .0
+            .0;
+        // the open-boundary term is linear: the same in the Jacobian and the secant matrix
+        let p = &self.pattern;
+        for edge in &self.robin {
+            let n = edge.dofs.len();
+            for (li, &di) in edge.dofs.iter().enumerate() {
+                for (lj, &dj) in edge.dofs.iter().enumerate() {
+                    let (i, j) = (p.free[di as usize], p.free[dj as usize]);
+                    if i == u32::MAX || j == u32::MAX || i < j {
+                        continue;
+                    }
+                    let (s, t) = (p.col_ptr[j as usize] as usize, p.col_ptr[j as usize + 1] as usize);
+                    // an edge's DOFs share a triangle, so the pattern holds the pair
+                    if let Ok(pos) = p.row_idx[s..t].binary_search(&i) {
+                        k.values[s + pos] += edge.k[li * n + lj];
+                    }
+                }
+            }
+        }
+        k
     }
 
     /// A fresh solver state (the symbolic factorisation), reusable across [`Self::solve_with`].
@@ -572,6 +682,54 @@ impl FieldProblem {
         }
         Err(FieldError::NotConverged { info: info.clone(), last: Box::new(FieldSolution { a, info }) })
     }
+}
+
+/// The edge terms ν0 (n/r0) ∫ φ_i φ_j dS of the open boundaries (module doc), by 3-point
+/// Gauss on each straight edge.
+fn robin_edges(space: &Space, formulation: Formulation, open: &[OpenBoundary]) -> Result<Vec<RobinEdge>, FieldError> {
+    let gauss = [(0.5 - 0.5 * (0.6f64).sqrt(), 5.0 / 18.0), (0.5, 8.0 / 18.0), (0.5 + 0.5 * (0.6f64).sqrt(), 5.0 / 18.0)];
+    let mut out = Vec::new();
+    for o in open {
+        if !(o.radius.is_finite() && o.radius > 0.0 && o.harmonic.is_finite() && o.harmonic >= 0.0) {
+            return Err(FieldError::Input(format!(
+                "open boundary: radius must be > 0 m and harmonic ≥ 0, got {} and {}",
+                o.radius, o.harmonic
+            )));
+        }
+        let c = o.harmonic / (crate::units::MU0 * o.radius);
+        for d in &o.edges {
+            let n = d.len();
+            if !(n == 2 && space.order == Order::P1 || n == 3 && space.order == Order::P2) {
+                return Err(FieldError::Input(format!("open boundary: an edge has {n} DOFs for {:?}", space.order)));
+            }
+            if let Some(&bad) = d.iter().find(|&&x| x as usize >= space.n_dofs) {
+                return Err(FieldError::Input(format!("open boundary: DOF {bad} out of range")));
+            }
+            let (p0, p1) = (space.coords[d[0] as usize], space.coords[d[1] as usize]);
+            let len = (p1[0] - p0[0]).hypot(p1[1] - p0[1]);
+            let mut k = vec![0.0; n * n];
+            for (t, w) in gauss {
+                let phi: Vec<f64> = if n == 2 {
+                    vec![1.0 - t, t]
+                } else {
+                    vec![(1.0 - t) * (1.0 - 2.0 * t), t * (2.0 * t - 1.0), 4.0 * t * (1.0 - t)]
+                };
+                let ds = w
+                    * len
+                    * match formulation {
+                        Formulation::Planar { depth } => depth,
+                        Formulation::Axisymmetric => 2.0 * std::f64::consts::PI * ((1.0 - t) * p0[0] + t * p1[0]),
+                    };
+                for i in 0..n {
+                    for j in 0..n {
+                        k[i * n + j] += c * ds * phi[i] * phi[j];
+                    }
+                }
+            }
+            out.push(RobinEdge { dofs: d.clone(), k });
+        }
+    }
+    Ok(out)
 }
 
 /// Conjugate gradients on K x = b preconditioned by the factorisation in `chol` (of a
