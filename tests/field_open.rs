@@ -227,3 +227,42 @@ fn the_scene_open_boundary_matches_the_direct_problem_and_bad_ones_are_named() {
     let e = Scene::read(&path).unwrap_err().to_string();
     assert!(e.contains("pair.toml") && e.contains("radios"), "{e}");
 }
+
+/// A scene of air only on `mesh` with `uniform_field_t = b` on its group "outer".
+fn uniform_scene(dir: &Path, mesh: &str, formulation: &str, regions: &[&str], b: [f64; 2]) -> std::path::PathBuf {
+    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join(mesh);
+    let depth = if formulation == "planar" { "depth = 1.0\n" } else { "" };
+    let mut text =
+        format!("mesh = \"{}\"\nformulation = \"{formulation}\"\n{depth}[materials.air]\nmu_r = 1.0\n", mesh.display());
+    for r in regions {
+        text += &format!("[[regions]]\ngroup = \"{r}\"\nmaterial = \"air\"\n");
+    }
+    text += &format!("[[boundaries]]\ngroup = \"outer\"\nuniform_field_t = [{:e}, {:e}]\n", b[0], b[1]);
+    let path = dir.join(format!("uniform_{formulation}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn uniform_field_boundaries_give_the_uniform_field_exactly_in_air() {
+    use mrbench::field::scene::Scene;
+    let dir = tempfile::tempdir().unwrap();
+    // planar A_z = B_x y − B_y x and axisymmetric A_φ = B_z r/2 are linear: P1 holds them
+    // exactly, so B is the applied field to round-off (ε·√n·1e3)
+    for (mesh, formulation, regions, b) in [
+        ("gmsh/cylinder.msh", "planar", &["disc", "air"][..], [0.1, -0.05]),
+        ("gmsh/sphere_axi.msh", "axisymmetric", &["sphere", "air"][..], [0.0, 0.1]),
+    ] {
+        let scene = Scene::read(&uniform_scene(dir.path(), mesh, formulation, regions, b)).unwrap();
+        let p = scene.problem().unwrap();
+        let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
+        let worst = p.element_b(&s.a).iter().map(|x| (x[0] - b[0]).hypot(x[1] - b[1])).fold(0.0, f64::max);
+        let tol = 1e3 * f64::EPSILON * (p.dofs() as f64).sqrt() * b[0].hypot(b[1]);
+        assert!(worst <= tol, "{formulation}: max |B − B0| {worst:e} T (tolerance {tol:e})");
+    }
+    // an axisymmetric uniform field has no radial part: named as an error
+    let e = Scene::read(&uniform_scene(dir.path(), "gmsh/sphere_axi.msh", "axisymmetric", &["sphere", "air"], [0.1, 0.1]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("uniform_field_t") && e.contains("axial"), "{e}");
+}

@@ -77,6 +77,12 @@ pub fn cases() -> Vec<Case> {
             run: c_core_exact,
         },
         Case {
+            name: "field/sphere_axi_exact",
+            family: Family::Field,
+            description: "Axisymmetric: a μr = 100 sphere in a uniform axial field (reference/scenes/sphere_axi.toml, A_φ = B0 r/2 on the box) against the exact solution of the same finite problem, H_in → 3H0/(μr + 2): L2 errors of A and B on three meshes with their fitted rates, and the mean B inside.",
+            run: sphere_axi_exact,
+        },
+        Case {
             name: "field/valve_physics",
             family: Family::Field,
             description: "Invariants of the valve field: Ampère's law ∮H·dl = N I around a coil side on three mesh sizes (converging), W = ½λI for linear iron, B(y) = B(−y) about the gap mid-plane, energy rising with current for nonlinear iron.",
@@ -656,6 +662,80 @@ fn c_core_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
         "c_core: pull (stress tensor, virtual work) N on coarse/default/fine {}; B_c² w depth/2μ0 {:.5} N; at 1 mm default {f_at_1mm:.5} N",
         pairs.iter().map(|(a, b)| format!("({a:.5}, {b:.5})")).collect::<Vec<_>>().join(", "),
         bc * bc * w * depth / (2.0 * MU0)
+    ));
+    Ok(())
+}
+
+/// The exact solution of the sphere in a spherical box with A_φ = B0 r/2 on it (module doc
+/// of gmsh/sphere_axi.geo): A_φ = f(ρ) sin θ with f = E ρ inside, C ρ + D/ρ² outside, from
+/// continuity of A and H_θ at a and the box value. Returns (A, [B_r, B_z]) at (r, z).
+fn sphere_exact(mu_r: f64, a: f64, r_box: f64, b0: f64) -> impl Fn([f64; 2]) -> (f64, [f64; 2]) {
+    let c = 0.5 * b0 / (1.0 + 2.0 * (mu_r - 1.0) * a.powi(3) / ((mu_r + 2.0) * r_box.powi(3)));
+    let e = 3.0 * mu_r * c / (mu_r + 2.0);
+    let d = c * a.powi(3) * 2.0 * (mu_r - 1.0) / (mu_r + 2.0);
+    move |x: [f64; 2]| {
+        let rho = x[0].hypot(x[1]);
+        if rho < a {
+            return (e * x[0], [0.0, 2.0 * e]);
+        }
+        let (st, ct) = (x[0] / rho, x[1] / rho);
+        let f = c * rho + d / (rho * rho);
+        // B_ρ = 2 f cos θ/ρ, B_θ = −(ρ f)'/ρ sin θ, (ρ f)' = 2cρ − d/ρ²
+        let (b_rho, b_th) = (2.0 * f * ct / rho, -(2.0 * c * rho - d / (rho * rho)) / rho * st);
+        (f * st, [b_rho * st + b_th * ct, b_rho * ct - b_th * st])
+    }
+}
+
+fn sphere_axi_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
+    let (a, r_box, mu_r, b0) = (10e-3, 50e-3, 100.0, 0.1);
+    let exact = sphere_exact(mu_r, a, r_box, b0);
+    let b_in = exact([0.0, 0.0]).1[1];
+    let scene_path = ctx.root.join("reference/scenes/sphere_axi.toml");
+    let (mut h, mut ea, mut eb) = (Vec::new(), Vec::new(), Vec::new());
+    let mut mean = Vec::new();
+    for (suffix, scale) in SIZES {
+        let scene = Scene::read_with_mesh(&scene_path, Some(&ctx.root.join(format!("gmsh/sphere_axi{suffix}.msh"))))?;
+        let p = scene.problem()?;
+        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(format!("sphere_axi: {e}")))?;
+        let (la, lb) = p.l2_errors(&s.a, &exact);
+        h.push(scale);
+        ea.push(la);
+        eb.push(lb);
+        // volume-weighted mean B_z inside the sphere
+        let sphere = scene.mesh.group(&crate::mesh::GroupRef::Name("sphere".into())).map(|g| g.tag);
+        let (_, wts) = p.quadrature();
+        let nq = p.points_per_element();
+        let (mut bz, mut v) = (0.0, 0.0);
+        for e in (0..p.space.n_elements()).filter(|&e| Some(p.space.physical[e]) == sphere) {
+            for k in 0..nq {
+                bz += wts[e * nq + k] * p.b_at(&s.a, e, k)[1];
+                v += wts[e * nq + k];
+            }
+        }
+        mean.push(bz / v);
+    }
+    rate_rows(
+        rows,
+        "‖A − A_exact‖_L2",
+        &h,
+        &ea,
+        "sphere_axi",
+        1.8,
+        "P1: A converges at rate 2 (1.8 allows for the three-mesh fit on unstructured meshes)",
+    );
+    rate_rows(rows, "‖B − B_exact‖_L2", &h, &eb, "sphere_axi", 0.9, "P1: B converges at rate 1");
+    // the mean inside converges at least at the rate of B; its error on the default mesh is
+    // bounded by the difference to the fine mesh times 1/(1 − 2⁻¹) (Richardson, rate ≥ 1)
+    let tol = Tolerance {
+        abs: Some(2.0 * (mean[1] - mean[2]).abs()),
+        rel: None,
+        why: "P1 mean over the sphere, rate ≥ 1: the default mesh's error is at most 2·|mean_default − mean_fine|".into(),
+    };
+    rows.compare("mean B_z inside the sphere, default mesh", "T", mean[1], b_in, &tol, Source::Exact);
+    rows.notes.push(format!(
+        "sphere_axi: exact B_in {b_in:.6} T in the 50 mm box (unbounded: 3μr/(μr+2) B0 = {:.6} T, i.e. H_in = 3H0/(μr+2)); mean B_z inside on coarse/default/fine {}",
+        3.0 * mu_r / (mu_r + 2.0) * b0,
+        mean.iter().map(|m| format!("{m:.6}")).collect::<Vec<_>>().join(", ")
     ));
     Ok(())
 }
