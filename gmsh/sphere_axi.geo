@@ -5,7 +5,8 @@
 // the exact solution of this finite problem is A_φ = (C ρ + D/ρ²) sin θ outside and E ρ sin θ
 // inside (ρ, θ spherical), with B = 2E ẑ uniform inside (→ 3μr/(μr + 2) B0 as R → ∞).
 // Units: metres. Regions: sphere, air; boundary: outer (the half circle ρ = R). The axis
-// (r = 0) needs no group: the solver fixes A_φ = 0 there.
+// (r = 0) is the group "axis": the solver fixes A_φ = 0 on every node at r = 0 anyway; the
+// GetDP export needs the group to say so.
 // Made by (gmsh 4.8.4, from the project root):
 //   gmsh -2 -format msh22 gmsh/sphere_axi.geo -o gmsh/sphere_axi.msh
 //   gmsh -2 -format msh22 -clscale 2 gmsh/sphere_axi.geo -o gmsh/sphere_axi_coarse.msh
@@ -28,3 +29,4 @@ Plane Surface(2) = {2};
 Physical Surface("sphere") = {1};
 Physical Surface("air") = {2};
 Physical Curve("outer") = {3, 4};
+Physical Curve("axis") = {5, 6, 7};

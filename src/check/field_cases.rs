@@ -59,6 +59,18 @@ pub fn cases() -> Vec<Case> {
             run: |c, r| against_getdp(c, r, "getdp/valve_nonlinear_5A_fine"),
         },
         Case {
+            name: "field/sphere_axi_getdp",
+            family: Family::Field,
+            description: "Axisymmetric: the sphere in a uniform field (linear, no coil) against GetDP on the same mesh: A node by node, B element by element.",
+            run: |c, r| against_getdp(c, r, "getdp/sphere_axi"),
+        },
+        Case {
+            name: "field/c_core_open_getdp",
+            family: Family::Field,
+            description: "The C-core with the open (asymptotic) boundary against GetDP on the same mesh (the boundary term exported as a Galerkin term): A node by node, B element by element.",
+            run: |c, r| against_getdp(c, r, "getdp/c_core_open"),
+        },
+        Case {
             name: "field/cylinder_exact",
             family: Family::Field,
             description: "A μr = 100 disc in a uniform field inside a circular Dirichlet boundary (gmsh/cylinder*.msh): the uniform B inside against the exact solution on three meshes, with its convergence rate.",
@@ -112,9 +124,8 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
     let mesh_rel = rec.record.inputs.get(1).map(|f| f.path.clone()).ok_or_else(|| Error::input(&rec.path, "no mesh input"))?;
     let scene = Scene::read_with_mesh(&ctx.root.join(&scene_rel), Some(&ctx.root.join(&mesh_rel)))?;
     let p = scene.problem()?;
-    let s = p
-        .solve(current / scene.max_current(), &FieldParams::default(), None)
-        .map_err(|e| Error::External(format!("{id}: {e}")))?;
+    let scale = if scene.max_current() > 0.0 { current / scene.max_current() } else { 1.0 };
+    let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::External(format!("{id}: {e}")))?;
     let dir = ctx.root.join("reference").join(id);
     let a_ref = read_node_table(&dir.join("a.txt"))?;
     if a_ref.len() != scene.mesh.nodes.len() {

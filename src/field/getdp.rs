@@ -5,6 +5,10 @@
 //! piecewise-linear ν(B²) table (`InterpolationLinear`) with the exact Jacobian
 //! (`JacNL`, 2 dν/dB² B⊗B), Newton by `IterativeLoop`. Outputs: A at the nodes
 //! (`Format NodeTable`, a.txt) and B per element at its centroid (`Format Table`, b.txt).
+//! Boundaries: `a` and `uniform_field_t` as constraints (the latter a function of X[], Y[]),
+//! an open boundary as the Galerkin term ν0(n/r0)∮A v ds (`Jacobian Sur`, 3 Gauss points
+//! per edge, as mrbench). The axisymmetric formulation (linear materials) is its own
+//! template, `pro_axisymmetric` (its doc says why).
 
 use super::material::Material;
 use super::scene::{BoundaryKind, Scene};
@@ -17,75 +21,15 @@ use std::path::Path;
 
 /// The .pro text for `scene` with every coil current times `scale`, Newton to `tolerance`.
 pub fn pro(scene: &Scene, scale: f64, tolerance: f64) -> Result<String> {
-    if !matches!(scene.formulation, Formulation::Planar { .. }) {
-        return Err(Error::Usage(
-            "export-getdp: only the planar formulation is exported so far (axisymmetric: issue #3 note)".into(),
-        ));
-    }
     if scene.order != Order::P1 {
         return Err(Error::Usage("export-getdp: only order = 1 is exported (the GetDP cross-check is first order)".into()));
     }
+    if scene.formulation == Formulation::Axisymmetric {
+        return pro_axisymmetric(scene, scale);
+    }
     let mut s = String::new();
     let w = &mut s;
-    let tags = |f: &dyn Fn(usize) -> bool| -> String {
-        scene.region_material.iter().filter(|(_, m)| f(**m)).map(|(t, _)| t.to_string()).collect::<Vec<_>>().join(", ")
-    };
-    let all = tags(&|_| true);
-    let nl = tags(&|m| !scene.materials[m].material.is_linear());
-    let coils: Vec<i32> = scene.region_current_density.iter().filter(|(_, j)| **j != 0.0).map(|(t, _)| *t).collect();
-    let bnd: Vec<String> =
-        scene.boundaries.iter().filter(|b| !matches!(b.kind, BoundaryKind::Open { .. })).map(|b| b.tag.to_string()).collect();
-    writeln!(w, "// Written by mrbench field export-getdp from {} (do not edit: regenerate).", scene.path.display()).ok();
-    writeln!(w, "Group {{").ok();
-    writeln!(w, "  Domain = Region[{{{all}}}];").ok();
-    writeln!(w, "  Domain_NL = Region[{{{nl}}}];").ok();
-    writeln!(w, "  DomainS = Region[{{{}}}];", coils.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", ")).ok();
-    writeln!(w, "  Dirichlet = Region[{{{}}}];", bnd.join(", ")).ok();
-    writeln!(w, "}}\nFunction {{\n  mu0 = {MU0:e};").ok();
-    for (k, m) in scene.materials.iter().enumerate() {
-        let t = tags(&|i| i == k);
-        if t.is_empty() {
-            continue;
-        }
-        match &m.material {
-            Material::Linear { mu_r } => {
-                writeln!(w, "  nu[Region[{{{t}}}]] = 1/(mu0*{mu_r:e});").ok();
-                writeln!(w, "  dhdb_NL[Region[{{{t}}}]] = 0*TensorDiag[1,1,1];").ok();
-            }
-            Material::Nonlinear(c) => {
-                let list: Vec<String> = c.b2.iter().zip(&c.nu).map(|(x, v)| format!("{x:.17e}, {v:.17e}")).collect();
-                writeln!(w, "  nu_{k}_data() = {{{}}};", list.join(", ")).ok();
-                writeln!(w, "  nu[Region[{{{t}}}]] = InterpolationLinear[SquNorm[$1]]{{nu_{k}_data()}};").ok();
-                writeln!(
-                    w,
-                    "  dhdb_NL[Region[{{{t}}}]] = 2*dInterpolationLinear[SquNorm[$1]]{{nu_{k}_data()}} * SquDyadicProduct[$1];"
-                )
-                .ok();
-            }
-        }
-    }
-    for t in &coils {
-        writeln!(w, "  js[Region[{t}]] = Vector[0, 0, {:.17e}];", scale * scene.region_current_density[t]).ok();
-    }
-    let depth = match scene.formulation {
-        Formulation::Planar { depth } => depth,
-        Formulation::Axisymmetric => 1.0,
-    };
-    writeln!(w, "  depth = {depth:e};\n}}").ok();
-    let dirichlet: String = scene
-        .boundaries
-        .iter()
-        .filter_map(|b| {
-            let t = b.tag;
-            match b.kind {
-                BoundaryKind::Value(a) => Some(format!("      {{ Region Region[{t}]; Value {a:.17e}; }}\n")),
-                BoundaryKind::UniformField([bx, by]) => {
-                    Some(format!("      {{ Region Region[{t}]; Value {bx:.17e}*Y[] - {by:.17e}*X[]; }}\n"))
-                }
-                BoundaryKind::Open { .. } => None,
-            }
-        })
-        .collect();
+    let Header { nl, open, dirichlet, sources } = header(w, scene, scale, true)?;
     let nonlinear = !nl.is_empty();
     write!(
         w,
@@ -93,11 +37,11 @@ pub fn pro(scene: &Scene, scale: f64, tolerance: f64) -> Result<String> {
   {{ Name a; Case {{
 {dirichlet}  }} }}
 }}
-Jacobian {{ {{ Name Vol; Case {{ {{ Region All; Jacobian Vol; }} }} }} }}
-Integration {{ {{ Name I1; Case {{ {{ Type Gauss; Case {{ {{ GeoElement Triangle; NumberOfPoints 1; }} }} }} }} }} }}
+Jacobian {{ {{ Name Vol; Case {{ {{ Region All; Jacobian Vol; }} }} }}{sur_def} }}
+Integration {{ {{ Name I1; Case {{ {{ Type Gauss; Case {{ {{ GeoElement Triangle; NumberOfPoints 1; }}{line_rule} }} }} }} }} }}
 FunctionSpace {{
   {{ Name Hcurl_a; Type Form1P;
-    BasisFunction {{ {{ Name se; NameOfCoef ae; Function BF_PerpendicularEdge; Support Domain; Entity NodesOf[All]; }} }}
+    BasisFunction {{ {{ Name se; NameOfCoef ae; Function BF_PerpendicularEdge; Support {support}; Entity NodesOf[All]; }} }}
     Constraint {{ {{ NameOfCoef ae; EntityType NodesOf; NameOfConstraint a; }} }}
   }}
 }}
@@ -107,8 +51,7 @@ Formulation {{
     Equation {{
       Galerkin {{ [ nu[{{d a}}] * Dof{{d a}}, {{d a}} ]; In Domain; Jacobian Vol; Integration I1; }}
       Galerkin {{ JacNL [ dhdb_NL[{{d a}}] * Dof{{d a}}, {{d a}} ]; In Domain_NL; Jacobian Vol; Integration I1; }}
-      Galerkin {{ [ -js[], {{a}} ]; In DomainS; Jacobian Vol; Integration I1; }}
-    }}
+{source_term}{robin_term}    }}
   }}
 }}
 Resolution {{
@@ -136,11 +79,242 @@ PostOperation {{
   }}
 }}
 "#,
+        sur_def = if open.is_empty() { "" } else { "\n  { Name Sur; Case { { Region All; Jacobian Sur; } } }" },
+        source_term = if sources { "      Galerkin { [ -js[], {a} ]; In DomainS; Jacobian Vol; Integration I1; }\n" } else { "" },
+        line_rule = if open.is_empty() { "" } else { " { GeoElement Line; NumberOfPoints 3; }" },
+        support = if open.is_empty() { "Domain" } else { "Region[{Domain, Open}]" },
+        robin_term = if open.is_empty() {
+            String::new()
+        } else {
+            "      Galerkin { [ robin[] * Dof{a}, {a} ]; In Open; Jacobian Sur; Integration I1; }\n".to_string()
+        },
         ops = if nonlinear {
             format!("      IterativeLoop[60, {tolerance:e}, 1] {{ GenerateJac[A]; SolveJac[A]; }}\n")
         } else {
             "      Generate[A]; Solve[A];\n".to_string()
         }
+    )
+    .ok();
+    Ok(s)
+}
+
+/// What [`header`] found: the nonlinear regions' tags, the open boundaries (tag, ν0 n/r0),
+/// the constraint cases, and whether any region carries current.
+struct Header {
+    nl: String,
+    open: Vec<(i32, f64)>,
+    dirichlet: String,
+    sources: bool,
+}
+
+/// Writes the `Group` and `Function` sections shared by both formulations (`planar`: the
+/// source as a vector along z and the nonlinear tables; axisymmetric: a scalar J_φ, linear
+/// materials only).
+fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Header> {
+    let tags = |f: &dyn Fn(usize) -> bool| -> String {
+        scene.region_material.iter().filter(|(_, m)| f(**m)).map(|(t, _)| t.to_string()).collect::<Vec<_>>().join(", ")
+    };
+    let all = tags(&|_| true);
+    let nl = tags(&|m| !scene.materials[m].material.is_linear());
+    if !planar && !nl.is_empty() {
+        return Err(Error::Usage(
+            "export-getdp: the axisymmetric export is linear only (its references are linear cases); give mu_r".into(),
+        ));
+    }
+    let coils: Vec<i32> = scene.region_current_density.iter().filter(|(_, j)| **j != 0.0).map(|(t, _)| *t).collect();
+    let bnd: Vec<String> =
+        scene.boundaries.iter().filter(|b| !matches!(b.kind, BoundaryKind::Open { .. })).map(|b| b.tag.to_string()).collect();
+    // open boundaries: (tag, ν0 n / r0)
+    let open: Vec<(i32, f64)> = scene
+        .boundaries
+        .iter()
+        .filter_map(|b| match b.kind {
+            BoundaryKind::Open { radius, harmonic, .. } => Some((b.tag, harmonic / (MU0 * radius))),
+            _ => None,
+        })
+        .collect();
+    // axisymmetric: A_φ = 0 on the axis, which GetDP needs as a line group
+    let axis = if planar { Vec::new() } else { axis_groups(scene)? };
+    writeln!(w, "// Written by mrbench field export-getdp from {} (do not edit: regenerate).", scene.path.display()).ok();
+    writeln!(w, "Group {{").ok();
+    writeln!(w, "  Domain = Region[{{{all}}}];").ok();
+    if planar {
+        writeln!(w, "  Domain_NL = Region[{{{nl}}}];").ok();
+    }
+    writeln!(w, "  DomainS = Region[{{{}}}];", coils.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", ")).ok();
+    writeln!(w, "  Dirichlet = Region[{{{}}}];", bnd.join(", ")).ok();
+    if !open.is_empty() {
+        writeln!(w, "  Open = Region[{{{}}}];", open.iter().map(|o| o.0.to_string()).collect::<Vec<_>>().join(", ")).ok();
+    }
+    writeln!(w, "}}\nFunction {{\n  mu0 = {MU0:e};").ok();
+    for (k, m) in scene.materials.iter().enumerate() {
+        let t = tags(&|i| i == k);
+        if t.is_empty() {
+            continue;
+        }
+        match &m.material {
+            Material::Linear { mu_r } => {
+                writeln!(w, "  nu[Region[{{{t}}}]] = 1/(mu0*{mu_r:e});").ok();
+                if planar {
+                    writeln!(w, "  dhdb_NL[Region[{{{t}}}]] = 0*TensorDiag[1,1,1];").ok();
+                }
+            }
+            Material::Nonlinear(c) => {
+                let list: Vec<String> = c.b2.iter().zip(&c.nu).map(|(x, v)| format!("{x:.17e}, {v:.17e}")).collect();
+                writeln!(w, "  nu_{k}_data() = {{{}}};", list.join(", ")).ok();
+                writeln!(w, "  nu[Region[{{{t}}}]] = InterpolationLinear[SquNorm[$1]]{{nu_{k}_data()}};").ok();
+                writeln!(
+                    w,
+                    "  dhdb_NL[Region[{{{t}}}]] = 2*dInterpolationLinear[SquNorm[$1]]{{nu_{k}_data()}} * SquDyadicProduct[$1];"
+                )
+                .ok();
+            }
+        }
+    }
+    for t in &coils {
+        let j = scale * scene.region_current_density[t];
+        if planar {
+            writeln!(w, "  js[Region[{t}]] = Vector[0, 0, {j:.17e}];").ok();
+        } else {
+            writeln!(w, "  js[Region[{t}]] = {j:.17e};").ok();
+        }
+    }
+    for (t, c) in &open {
+        writeln!(w, "  robin[Region[{t}]] = {c:.17e};").ok();
+    }
+    match scene.formulation {
+        Formulation::Planar { depth } => writeln!(w, "  depth = {depth:e};\n}}").ok(),
+        Formulation::Axisymmetric => writeln!(w, "}}").ok(),
+    };
+    let mut dirichlet: String = scene
+        .boundaries
+        .iter()
+        .filter_map(|b| {
+            let t = b.tag;
+            match (b.kind.clone(), planar) {
+                (BoundaryKind::Value(a), _) => Some(format!("      {{ Region Region[{t}]; Value {a:.17e}; }}\n")),
+                (BoundaryKind::UniformField([bx, by]), true) => {
+                    Some(format!("      {{ Region Region[{t}]; Value {bx:.17e}*Y[] - {by:.17e}*X[]; }}\n"))
+                }
+                (BoundaryKind::UniformField([_, bz]), false) => {
+                    Some(format!("      {{ Region Region[{t}]; Value {:.17e}*X[]; }}\n", 0.5 * bz))
+                }
+                (BoundaryKind::Open { .. }, _) => None,
+            }
+        })
+        .collect();
+    for t in axis {
+        dirichlet += &format!("      {{ Region Region[{t}]; Value 0; }}\n");
+    }
+    Ok(Header { nl, open, dirichlet, sources: !coils.is_empty() })
+}
+
+/// The line groups of an axisymmetric mesh that lie on the axis (every node at r = 0); an
+/// error when the mesh has nodes on the axis but no such group (GetDP needs it to fix A_φ).
+fn axis_groups(scene: &Scene) -> Result<Vec<i32>> {
+    let mesh = &scene.mesh;
+    let size = mesh.max_abs_coordinate().max(f64::MIN_POSITIVE);
+    let on_axis = |n: u32| mesh.nodes[n as usize][0].abs() <= 1e-12 * size;
+    let mut out = Vec::new();
+    for g in mesh.groups.iter().filter(|g| g.dim == 1) {
+        let mut nodes = [crate::mesh::ElementKind::Line2, crate::mesh::ElementKind::Line3]
+            .into_iter()
+            .filter_map(|k| mesh.block(k))
+            .flat_map(|b| (0..b.len()).filter(move |&e| b.physical[e] == g.tag).flat_map(move |e| b.element(e).to_vec()))
+            .peekable();
+        if nodes.peek().is_some() && nodes.all(on_axis) {
+            out.push(g.tag);
+        }
+    }
+    let tri = mesh.triangles().map_err(Error::Usage)?;
+    if out.is_empty() && tri.connectivity.iter().any(|&n| on_axis(n)) {
+        return Err(Error::input(
+            &scene.mesh_path,
+            "export-getdp: the axisymmetric mesh has nodes on the axis (r = 0) but no physical line group there; GetDP needs one to fix A_φ = 0 (add e.g. Physical Curve(\"axis\") to the .geo)",
+        ));
+    }
+    Ok(out)
+}
+
+/// The axisymmetric .pro (linear materials): A_φ itself as a nodal scalar (`Form0`,
+/// `BF_Node`) on the plain `Vol` Jacobian, the r-weights written out, so that GetDP solves
+/// mrbench's discrete problem:
+///
+///   ∫ ν [r ∇A·∇v + A ∂v/∂r + v ∂A/∂r + A v / r] dA + ν0 (n/r0) ∮ r A v ds = ∫ r J v dA,
+///
+/// which is ∫ ν B(A)·B(v) r dA with B = (−∂A/∂z, ∂A/∂r + A/r), the common 2π dropped, with
+/// the 3-point triangle rule mrbench uses (the 1/r terms are not polynomial: both codes
+/// must use the same points). GetDP's own axisymmetric Jacobians do not give this space:
+/// with `VolAxi` a `BF_PerpendicularEdge` coefficient is r A_φ (its value is divided by
+/// r, so A_φ = u/r with u linear), and `VolAxiSqu` maps the triangle linearly in r²; both
+/// agree with mrbench only to the discretisation error, not to round-off.
+fn pro_axisymmetric(scene: &Scene, scale: f64) -> Result<String> {
+    let mut s = String::new();
+    let w = &mut s;
+    let Header { open, dirichlet, sources, .. } = header(w, scene, scale, false)?;
+    let support = if open.is_empty() { "Domain" } else { "Region[{Domain, Open}]" };
+    let (sur_def, line_rule, robin) = if open.is_empty() {
+        ("", "", "")
+    } else {
+        (
+            "\n  { Name Sur; Case { { Region All; Jacobian Sur; } } }",
+            " { GeoElement Line; NumberOfPoints 3; }",
+            "      Galerkin { [ robin[] * X[] * Dof{a}, {a} ]; In Open; Jacobian Sur; Integration I1; }\n",
+        )
+    };
+    let source =
+        if sources { "      Galerkin { [ -X[] * js[], {a} ]; In DomainS; Jacobian Vol; Integration I1; }\n" } else { "" };
+    write!(
+        w,
+        r#"Constraint {{
+  {{ Name a; Case {{
+{dirichlet}  }} }}
+}}
+Jacobian {{ {{ Name Vol; Case {{ {{ Region All; Jacobian Vol; }} }} }}{sur_def} }}
+Integration {{ {{ Name I1; Case {{ {{ Type Gauss; Case {{ {{ GeoElement Triangle; NumberOfPoints 3; }}{line_rule} }} }} }} }} }}
+FunctionSpace {{
+  {{ Name H1_a; Type Form0;
+    BasisFunction {{ {{ Name sn; NameOfCoef an; Function BF_Node; Support {support}; Entity NodesOf[All]; }} }}
+    Constraint {{ {{ NameOfCoef an; EntityType NodesOf; NameOfConstraint a; }} }}
+  }}
+}}
+Formulation {{
+  {{ Name MS; Type FemEquation;
+    Quantity {{ {{ Name a; Type Local; NameOfSpace H1_a; }} }}
+    Equation {{
+      Galerkin {{ [ nu[] * X[] * Dof{{d a}}, {{d a}} ]; In Domain; Jacobian Vol; Integration I1; }}
+      Galerkin {{ [ nu[] * Dof{{a}} * Vector[1, 0, 0], {{d a}} ]; In Domain; Jacobian Vol; Integration I1; }}
+      Galerkin {{ [ nu[] * Vector[1, 0, 0] * Dof{{d a}}, {{a}} ]; In Domain; Jacobian Vol; Integration I1; }}
+      Galerkin {{ [ nu[] / X[] * Dof{{a}}, {{a}} ]; In Domain; Jacobian Vol; Integration I1; }}
+{source}{robin}    }}
+  }}
+}}
+Resolution {{
+  {{ Name MS;
+    System {{ {{ Name A; NameOfFormulation MS; }} }}
+    Operation {{
+      Generate[A]; Solve[A];
+      SaveSolution[A];
+    }}
+  }}
+}}
+PostProcessing {{
+  {{ Name MS; NameOfFormulation MS;
+    Quantity {{
+      {{ Name az; Value {{ Local {{ [ {{a}} ]; In Domain; Jacobian Vol; }} }} }}
+      {{ Name b; Value {{ Local {{ [ Vector[ -CompY[{{d a}}], CompX[{{d a}}] + {{a}}/X[], 0 ] ]; In Domain; Jacobian Vol; }} }} }}
+    }}
+  }}
+}}
+PostOperation {{
+  {{ Name MS; NameOfPostProcessing MS;
+    Operation {{
+      Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
+      Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
+    }}
+  }}
+}}
+"#
     )
     .ok();
     Ok(s)

@@ -139,6 +139,20 @@ pub fn recipes() -> Vec<Recipe> {
                 )
             },
         },
+        Recipe {
+            id: "getdp/sphere_axi",
+            program: "getdp",
+            package: "getdp",
+            description: "Axisymmetric: the μr = 100 sphere in a uniform axial field (reference/scenes/sphere_axi.toml, A_φ = B0 r/2 on the box, no coil), exported by `mrbench field export-getdp` (A_φ as a nodal scalar with the r-weights written out, 3-point rule) and solved by GetDP: A at every node, B per element.",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/sphere_axi.toml", None, 0.0, "sphere_axi"),
+        },
+        Recipe {
+            id: "getdp/c_core_open",
+            program: "getdp",
+            package: "getdp",
+            description: "The C-core (reference/scenes/c_core.toml, μr = 1e4, 100 turns at 1 A) closed by the open (asymptotic) boundary, exported with its Galerkin boundary term ν0(n/r0)∮A v ds and solved by GetDP (first-order planar A_z): A at every node, B per element.",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/c_core.toml", None, 1.0, "c_core_open"),
+        },
     ]
 }
 
@@ -149,7 +163,9 @@ fn getdp_scene(root: &Path, tmp: &Path, scene_rel: &str, mesh: Option<&str>, cur
     let mesh_path = mesh.map(|m| root.join(m));
     let scene = crate::field::scene::Scene::read_with_mesh(&root.join(scene_rel), mesh_path.as_deref())?;
     let imax = scene.max_current();
-    let pro = crate::field::getdp::pro(&scene, current / imax, 1e-10)?;
+    // a scene without coils (a source-free field from its boundary values) runs as it is
+    let scale = if imax > 0.0 { current / imax } else { 1.0 };
+    let pro = crate::field::getdp::pro(&scene, scale, 1e-10)?;
     write_atomic(&tmp.join("field.pro"), pro.as_bytes())?;
     crate::mesh::write_msh22(&tmp.join("field.msh"), &scene.mesh, &[])?;
     let out = Command::new("getdp")
@@ -171,8 +187,9 @@ fn getdp_scene(root: &Path, tmp: &Path, scene_rel: &str, mesh: Option<&str>, cur
     });
     Ok(Made {
         command: format!(
-            "mrbench field export-getdp {scene_rel}{} --current {current} --out T && cd T && getdp field.pro -msh field.msh -solve MS -pos MS -v 2",
-            mesh.map(|m| format!(" --mesh {m}")).unwrap_or_default()
+            "mrbench field export-getdp {scene_rel}{}{} --out T && cd T && getdp field.pro -msh field.msh -solve MS -pos MS -v 2",
+            mesh.map(|m| format!(" --mesh {m}")).unwrap_or_default(),
+            if imax > 0.0 { format!(" --current {current}") } else { String::new() }
         ),
         inputs: [scene_rel.to_string(), mesh_rel]
             .into_iter()
