@@ -266,3 +266,78 @@ fn uniform_field_boundaries_give_the_uniform_field_exactly_in_air() {
         .to_string();
     assert!(e.contains("uniform_field_t") && e.contains("axial"), "{e}");
 }
+
+/// The shell of gmsh/shell_axi.geo: A_φ = f(ρ) sin θ, f = (μ0 J0/3)[ρ (a2 − max(ρ, a1))₊ +
+/// (min(ρ, a2)⁴ − a1⁴)₊/(4ρ²)] (the superposition of thin shells, each uniform inside and a
+/// dipole outside).
+fn shell_a(x: [f64; 2]) -> f64 {
+    let (a1, a2, j0) = (4e-3, 6e-3, 1e6);
+    let rho = x[0].hypot(x[1]);
+    if rho == 0.0 {
+        return 0.0;
+    }
+    let inner = rho * (a2 - rho.max(a1)).max(0.0);
+    let outer = (rho.min(a2).powi(4) - a1.powi(4)).max(0.0) / (4.0 * rho * rho);
+    MU0 * j0 / 3.0 * (inner + outer) * x[0] / rho
+}
+
+/// ∫ J A dV / J0 (m³·T·m) for the shell with boundary `bc` on the 8 mm box.
+fn shell_functional(bc: Bc) -> f64 {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("gmsh/shell_axi.msh");
+    let mesh = read_msh(&path, ReadOptions::default()).unwrap();
+    let space = Space::new(&mesh, Order::P1).unwrap();
+    let outer = mesh.groups.iter().find(|g| g.name.as_deref() == Some("outer")).unwrap().tag;
+    let ne = space.n_elements();
+    let (fixed, open) = match bc {
+        Bc::Zero => (space.group_dofs(&mesh, outer).into_iter().map(|d| (d, 0.0)).collect(), vec![]),
+        Bc::Exact => {
+            (space.group_dofs(&mesh, outer).into_iter().map(|d| (d, shell_a(space.coords[d as usize]))).collect(), vec![])
+        }
+        Bc::Open => (vec![], vec![OpenBoundary { edges: space.group_edges(&mesh, outer), radius: 8e-3, harmonic: 1.0 }]),
+    };
+    let j = |x: [f64; 2]| {
+        let rho = x[0].hypot(x[1]);
+        if rho > 4e-3 && rho < 6e-3 { 1e6 * x[0] / rho } else { 0.0 }
+    };
+    let p = FieldProblem::with_open(
+        space,
+        Formulation::Axisymmetric,
+        vec![Material::Linear { mu_r: 1.0 }],
+        vec![0; ne],
+        vec![0.0; ne],
+        fixed,
+        &open,
+    )
+    .unwrap()
+    .with_source(j);
+    let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
+    let (pts, wts) = p.quadrature();
+    let (nq, phi) = (p.points_per_element(), p.basis_values());
+    let mut total = 0.0;
+    for e in 0..ne {
+        let d = p.space.element_dofs(e);
+        for k in 0..nq {
+            let q = e * nq + k;
+            let a: f64 = (0..3).map(|i| s.a[d[i] as usize] * phi[q * 3 + i]).sum();
+            total += wts[q] * j(pts[q]) / 1e6 * a;
+        }
+    }
+    total
+}
+
+#[test]
+fn axisymmetric_open_boundary_is_exact_for_a_dipole_field() {
+    let (exact_bc, open, zero) = (shell_functional(Bc::Exact), shell_functional(Bc::Open), shell_functional(Bc::Zero));
+    // A = 0 on the sphere R reflects the dipole as a uniform field; the n = 1 condition
+    // absorbs it exactly in the continuum, so all that is left on the mesh is the discrete
+    // condition's O((h/R)²) of the A = 0 reflection (h = 0.25 mm, R = 8 mm; the planar
+    // test observes 0.2 (h/R)²)
+    let h_r = (0.25f64 / 8.0).powi(2);
+    eprintln!(
+        "shell: ∫JA/J0 exact BC {exact_bc:.6e}, open {open:.6e} (shift {:.2e}), A = 0 {zero:.6e} (shift {:.2e})",
+        (open - exact_bc) / exact_bc,
+        (zero - exact_bc) / exact_bc
+    );
+    assert!((zero - exact_bc).abs() > 0.05 * exact_bc, "A = 0 must show the box here: {zero} vs {exact_bc}");
+    assert!((open - exact_bc).abs() <= h_r * (zero - exact_bc).abs(), "open {open} vs exact BC {exact_bc}, A = 0 {zero}");
+}

@@ -63,7 +63,7 @@ pub enum Command {
     #[command(
         subcommand,
         long_about = "Computes the magnetic vector potential A_z (planar, per metre of depth × depth) or A_φ \
-(axisymmetric) on a gmsh mesh with linear and nonlinear B–H materials, stranded coils and Dirichlet boundaries, by Newton \
+(axisymmetric) on a gmsh mesh with linear and nonlinear B–H materials, stranded coils, Dirichlet and open boundaries, by Newton \
 with the exact Jacobian; reports B (T) and |H| (A/m) at the scene's probes, the stored energy and co-energy (J), the coils' \
 flux linkage (Wb) and inductance (H). The scene is a TOML file (README).",
         after_help = "Examples:\n  mrbench field solve reference/scenes/valve_linear.toml --current 2 --format json\n  \
@@ -152,7 +152,7 @@ along a line probe; then Newton's iterations and residual, the DOFs, the wall ti
     #[command(
         long_about = "Writes OUT/field.pro and OUT/field.msh (MSH 2.2, the mesh the scene reads) so that GetDP solves \
 the same problem: materials (the B–H table as the same piecewise-linear ν(B²)), coil current densities at --current, \
-Dirichlet boundaries; first-order planar. Run it with: getdp OUT/field.pro -msh OUT/field.msh -solve MS -pos MS",
+Dirichlet, uniform-field and open boundaries; first order, planar (linear or nonlinear) or axisymmetric (linear). Run it with: getdp OUT/field.pro -msh OUT/field.msh -solve MS -pos MS",
         after_help = "Example:\n  mrbench field export-getdp reference/scenes/valve_linear.toml --current 2 --out /tmp/valve && \\\n  \
 getdp /tmp/valve/field.pro -msh /tmp/valve/field.msh -solve MS -pos MS"
     )]
