@@ -341,3 +341,24 @@ fn axisymmetric_open_boundary_is_exact_for_a_dipole_field() {
     assert!((zero - exact_bc).abs() > 0.05 * exact_bc, "A = 0 must show the box here: {zero} vs {exact_bc}");
     assert!((open - exact_bc).abs() <= h_r * (zero - exact_bc).abs(), "open {open} vs exact BC {exact_bc}, A = 0 {zero}");
 }
+
+#[test]
+fn the_annular_valve_scene_solves_with_the_gap_field_below_its_ideal_circuit() {
+    use mrbench::field::scene::Scene;
+    use mrbench::mesh::PointLocator;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = Scene::read(&root.join("reference/scenes/annular_valve.toml")).unwrap();
+    let p = scene.problem().unwrap();
+    let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
+    assert!(s.info.converged, "{:?}", s.info);
+    let tri = scene.mesh.triangles().unwrap();
+    let loc = PointLocator::new(&scene.mesh, tri);
+    // radial flux across the 1 mm gap at the upper flange: with ideal steel the coil's N I
+    // drops over the two flange gaps of MR fluid (μr = 5) only, B ≤ μ0 μr N I / 2g (steel's
+    // own reluctance and the leakage between the flanges only lower it)
+    let ideal = MU0 * 5.0 * 200.0 / (2.0 * 1e-3);
+    let b = p.field_at(&scene.mesh, &loc, &s.a, [20.5e-3, 9e-3]).unwrap();
+    assert!(b.b_x_t.abs() < ideal && b.b_x_t.abs() > b.b_y_t.abs() * 10.0, "B {b:?}, ideal {ideal}");
+    let (w, _) = p.energies(&s.a);
+    assert!(w > 0.0);
+}
