@@ -184,6 +184,34 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
     )?;
     page.table(&["order", "quantity", "fitted rate", "error at the finest mesh"], &rows);
 
+    // ---- exact cases from the gate
+    page.heading("Exact cases: C-core, axisymmetric sphere");
+    let names = ["field/c_core_exact", "field/sphere_axi_exact"];
+    let cases: Vec<_> = crate::check::registry().into_iter().filter(|c| names.contains(&c.name)).collect();
+    let report = crate::check::run_with(&crate::check::Ctx { root: root.to_path_buf(), live: false }, &cases, |_| {});
+    if let Some(e) = report.errors.first() {
+        return Err(Error::External(format!("{}: {}", e.case, e.message)));
+    }
+    let rows: Vec<Vec<String>> = report
+        .rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.case.trim_start_matches("field/").to_string(),
+                r.quantity.clone(),
+                format!("{:.6e}", r.value),
+                format!("{:.6e}", r.reference),
+                format!("{:.2e}", r.tolerance),
+                if r.pass { "pass" } else { "FAIL" }.to_string(),
+            ]
+        })
+        .collect();
+    page.para(&esc("The rows of `mrbench check` for the C-core with a narrow gap (gap-centre B against μ0NI/g with the core's MMF, the 1/μr law, fringing of the gap-mean B and of the pull shrinking with g, weighted stress tensor against virtual work) and the permeable sphere in a uniform axial field (fitted L2 rates, mean B inside). A rate row's reference is its lower bound."));
+    page.table(&["case", "quantity", "value", "reference", "tolerance", "verdict"], &rows);
+    for n in &report.notes {
+        page.para(&esc(n));
+    }
+
     // ---- cost
     page.heading("Cost per mesh size");
     let mut rows = Vec::new();
