@@ -292,6 +292,22 @@ fn field_solve_prints_probes_as_json_and_writes_the_solution() {
     let (w, lambda) = (v["energy_j"].as_f64().unwrap(), v["flux_linkage_wb"].as_f64().unwrap());
     assert!((w - 0.5 * lambda * 2.0).abs() <= 1e-9 * w, "{w} {lambda}");
     assert!(dir.path().join("field.msh").exists() && dir.path().join("field.vtu").exists());
+    assert_eq!(v["forces"].as_array().unwrap().len(), 0, "the valve scene asks for no force");
+    // a scene with [[forces]]: the C-core's pull on its upper half, downward, within 10 % of
+    // B_c² A_pole/2μ0 at the probe's B (fringing adds ~5 %: check field/c_core_exact)
+    let o = mrbench(
+        &["field", "solve", "reference/scenes/c_core.toml", "--format", "json", "--out", dir.path().to_str().unwrap()],
+        &root(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let f = &v["forces"][0];
+    let bc = v["probes"][0]["b_abs_t"][0].as_f64().unwrap();
+    let ideal = bc * bc * 10e-3 * 0.02 / (2.0 * mu0);
+    assert!(
+        f["name"] == "core_upper" && f["f_y_n"].as_f64().unwrap() < -ideal && f["f_y_n"].as_f64().unwrap() > -1.1 * ideal,
+        "{f} {ideal}"
+    );
     // a bad scene key is exit 2 naming the key and the file
     let bad = dir.path().join("bad.toml");
     let text = std::fs::read_to_string(root().join("reference/scenes/valve_linear.toml")).unwrap();

@@ -180,6 +180,13 @@ fn open_boundary_removes_the_box_error_of_a_small_air_disc() {
     // on the smallest box (R = 2d, the wires 1 mm from the circle) the open boundary's
     // error is (1/3)(1/2)⁶ against 2(1/2)² of A = 0 (leading terms): 96× smaller
     assert!(e_zero[0] > 50.0 * e_open[0], "open {} vs A = 0 {}", e_open[0], e_zero[0]);
+    // P2 (straight edges, 3-point edge rule): the same shift, with the P2 discrete remainder
+    let (l_exact_bc, _, _) = linkage(10, Bc::Exact, Order::P2);
+    let (l_open, _, _) = linkage(10, Bc::Open, Order::P2);
+    let (got, want) = (l_open - l_exact_bc, predicted_shift(10, Bc::Open));
+    let h_r = (0.5f64 / 10.0).powi(2);
+    assert!((got - want).abs() <= h_r * predicted_shift(10, Bc::Zero).abs(), "P2: open box shift {got:e}, predicted {want:e}");
+    eprintln!("P2, R = 10 mm: open box shift {got:e}, predicted {want:e}");
 }
 
 fn scene_text(radius: f64, extra: &str) -> String {
