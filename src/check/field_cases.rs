@@ -365,7 +365,13 @@ fn disc_problem(
 
 fn rate_rows(rows: &mut Rows, name: &str, h: &[f64], errs: &[f64], id: &str, min_rate: f64, why_rate: &str) {
     let rate = super::fitted_rate(h, errs);
-    rows.at_least(&format!("{name}: fitted convergence rate over 3 meshes"), "1", rate, min_rate, why_rate, Source::Exact);
+    // a name that says what it is fitted over keeps it; otherwise the three meshes
+    let quantity = if name.contains(" against ") {
+        format!("{name}: fitted rate")
+    } else {
+        format!("{name}: fitted convergence rate over 3 meshes")
+    };
+    rows.at_least(&quantity, "1", rate, min_rate, why_rate, Source::Exact);
     rows.notes.push(format!("{id}: {name} errors {}", errs.iter().map(|e| format!("{e:.3e}")).collect::<Vec<_>>().join(", ")));
 }
 
@@ -662,7 +668,7 @@ fn c_core_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     );
     rate_rows(
         rows,
-        "|F_stress − F_virtual work|/F over coarse, default, fine meshes",
+        "|F_stress − F_virtual work|/F",
         &hs,
         &diffs,
         "c_core",
