@@ -271,8 +271,9 @@ fn the_annular_scene_holds_the_models_against_the_damper_measurements() {
     let o = mrbench(&["valve", "--scene", "annular", "--format", "json", "--out", dir.path().to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["errors"].as_array().unwrap().len(), 4);
-    assert!(v["calibration"]["test_runs"].as_u64().unwrap() > 0);
+    assert_eq!(v["damper"]["errors"].as_array().unwrap().len(), 4);
+    assert!(v["damper"]["calibration"]["test_runs"].as_u64().unwrap() > 0);
+    assert!(!v["field"]["currents"].as_array().unwrap().is_empty());
     assert!(dir.path().join("annular.html").exists());
 }
 
@@ -283,4 +284,33 @@ fn a_bad_damper_file_names_the_line() {
     std::fs::write(&f, "# source: x\ndamper_id,fluid\n").unwrap();
     let e = mrbench::valve::damper::DamperSet::read(&f).unwrap_err().to_string();
     assert!(e.contains("d.csv") && e.contains("line 2"), "{e}");
+}
+
+#[test]
+fn the_annular_valve_ladder_is_newtonian_at_zero_current_and_rises_with_current() {
+    use mrbench::valve::annular::{AnnularConfig, run};
+    let scene = Scene::read(&root().join("reference/scenes/annular_valve.toml")).unwrap();
+    let cfg = AnnularConfig { currents: vec![0.0, 0.5, 1.0], ..Default::default() };
+    let r = run(&scene, &CarlsonJolly::MRF_132DG, &cfg).unwrap();
+    let (r1, r2) = (r.gap.x[0], r.gap.x[1]);
+    let l = r.gap.height();
+    let mu = r.viscosity_pa_s;
+    // Newtonian annulus: Q = (π G / 8μ)[R2⁴ − R1⁴ − (R2² − R1²)²/ln(R2/R1)]
+    let bracket = r2.powi(4) - r1.powi(4) - (r2 * r2 - r1 * r1).powi(2) / (r2 / r1).ln();
+    let tol = 64.0 * f64::EPSILON * r2.powi(4) / bracket;
+    for (k, &q) in r.flow_rates_m3_s.iter().enumerate() {
+        let exact = q * l * 8.0 * mu / (std::f64::consts::PI * bracket);
+        let d = r.currents[0].models[3].pressure_drop_pa[k];
+        assert!((d - exact).abs() <= tol * exact, "{d} vs {exact}");
+        // the slit on the mean circumference is off by O((h/R̄)²) for a Newtonian fluid
+        let h_over_r = (r2 - r1) / (0.5 * (r1 + r2));
+        assert!(r.currents[0].models[0].relative_error[k] <= h_over_r * h_over_r);
+    }
+    // Δp rises with the current at every flow rate, and every model lists one Δp per Q
+    for w in r.currents.windows(2) {
+        for k in 0..r.flow_rates_m3_s.len() {
+            assert!(w[1].models[3].pressure_drop_pa[k] > w[0].models[3].pressure_drop_pa[k]);
+        }
+    }
+    assert!(r.currents[2].b_max_t > 0.3);
 }

@@ -44,7 +44,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     let damper_path =
         a.damper_data.clone().unwrap_or_else(|| c.root.join("../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv"));
     if a.scene == "annular" {
-        return annular(c, &damper_path);
+        return annular(c, &a, &damper_path);
     }
     let scene_path = match a.scene.as_str() {
         "planar" => c.root.join("reference/scenes/valve.toml"),
@@ -205,35 +205,55 @@ fn print(
     emit(c.format, &head, &t)
 }
 
-/// `--scene annular`: the annular damper set against the annular-gap models.
-fn annular(c: &Common, path: &std::path::Path) -> Result<ExitCode> {
+/// `--scene annular`: the axisymmetric annular valve (field → τ0(z) → Δp(Q), the annular
+/// ladder) and the damper set against the annular-gap models.
+fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<ExitCode> {
+    use crate::valve::annular::{AnnularConfig, run};
     use crate::valve::damper::{DamperModel, DamperSet, report};
-    if !path.exists() {
-        return Err(Error::Usage(format!(
-            "--scene annular holds the annular models against the Duchanoy et al. (2019) damper measurements, expected at {} (or give --damper-data FILE)",
-            path.display()
-        )));
-    }
     let t = std::time::Instant::now();
-    let set = DamperSet::read(path)?;
-    let d = report(&set, Some(DamperModel::Buckingham))?;
+    let law = super::flow_cmd::fluid_law(&a.fluid)?;
+    let set = if damper_path.exists() {
+        Some(DamperSet::read(damper_path)?)
+    } else if a.damper_data.is_some() {
+        return Err(Error::io(damper_path, std::io::Error::from(std::io::ErrorKind::NotFound)));
+    } else {
+        super::commands::note(c, &format!("{} is absent: the damper comparison is left out", damper_path.display()));
+        None
+    };
+    let scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
+    let mut cfg = AnnularConfig { viscosity: a.viscosity, tolerance: a.tolerance, ..Default::default() };
+    if let Some(i) = &a.currents {
+        cfg.currents = i.clone();
+    }
+    if let Some(q) = cfg.flow_rates.iter().chain(cfg.currents.iter()).find(|v| !(v.is_finite() && **v >= 0.0)) {
+        return Err(Error::Usage(format!("--currents: every current must be a finite number ≥ 0 A, got {q}")));
+    }
+    let field = run(&scene, law.as_ref(), &cfg)?;
+    let d = set.map(|s| report(&s, Some(DamperModel::Buckingham))).transpose()?;
     let out = super::commands::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
-    let page = crate::report::valve_page::write_annular(&c.root, &out, &d)?;
-    let mut table = Table::new(&["model", "peak_rms_relative", "peak_max_relative", "loop_rms_normalised", "cost_s"]);
-    for e in &d.errors {
-        table.row(vec![
-            e.model.to_string(),
-            format!("{:.3}", e.peak_rms_relative),
-            format!("{:.3}", e.peak_max_relative),
-            format!("{:.3}", e.loop_rms_normalised),
-            format!("{:.2e}", e.cost_s),
-        ]);
+    let page = crate::report::valve_page::write_annular(&c.root, &out, &field, d.as_ref())?;
+    let mut table =
+        Table::new(&["current_a", "b_max_t", "tau_mean_pa", "flow_rate_m3_s", "dp_reference_pa", "choice", "a_slit_mean_error"]);
+    for r in &field.currents {
+        for (k, q) in field.flow_rates_m3_s.iter().enumerate() {
+            table.row(vec![
+                format!("{}", r.current_a),
+                format!("{:.4}", r.b_max_t),
+                format!("{:.0}", r.tau_mean_pa),
+                format!("{q:.2e}"),
+                format!("{:.4e}", r.models[3].pressure_drop_pa[k]),
+                r.choice[k].to_string(),
+                format!("{:.2e}", r.models[0].relative_error[k]),
+            ]);
+        }
     }
-    emit(c.format, &d, &table)?;
-    super::commands::note(
-        c,
-        &format!("annular dampers: {} runs in {:.1} s; report {}", d.runs, t.elapsed().as_secs_f64(), page.display()),
-    );
+    #[derive(Serialize)]
+    struct Out<'a> {
+        field: &'a crate::valve::annular::AnnularRun,
+        damper: Option<&'a crate::valve::damper::DamperReport>,
+    }
+    emit(c.format, &Out { field: &field, damper: d.as_ref() }, &table)?;
+    super::commands::note(c, &format!("annular valve in {:.1} s; report {}", t.elapsed().as_secs_f64(), page.display()));
     Ok(ExitCode::SUCCESS)
 }

@@ -550,11 +550,98 @@ what acts in the gap.",
     Ok(())
 }
 
-/// `mrbench valve --scene annular`: the annular damper page.
-pub fn write_annular(root: &Path, out: &Path, d: &crate::valve::damper::DamperReport) -> Result<PathBuf> {
+/// `mrbench valve --scene annular`: the annular valve page.
+pub fn write_annular(
+    root: &Path,
+    out: &Path,
+    run: &crate::valve::annular::AnnularRun,
+    d: Option<&crate::valve::damper::DamperReport>,
+) -> Result<PathBuf> {
+    use crate::valve::annular::AnnularModel;
     let stamp = Stamp::now(root);
-    let mut page = Page::new("The annular damper", &stamp, &[("index.html", "Valve"), ("annular.html", "Annular damper")]);
-    damper_section(&mut page, out, d)?;
+    let mut page = Page::new("The annular valve", &stamp, &[("index.html", "Valve"), ("annular.html", "Annular valve")]);
+    let g = run.gap;
+    page.para(&format!(
+        "Scene <code>{}</code>: an axisymmetric damper piston with a coil in its groove and a {:.2} mm annular gap (r {:.1}–{:.1} mm, \
+z {:.1}–{:.1} mm) to the housing; {} field DOFs (P1, Newton). The flow runs along z through the gap; the field crosses it radially \
+at the two pole flanges, so τ0 varies along the flow. Plastic viscosity {} Pa·s. Reference: (d), the exact Bingham annulus with the \
+local τ0(z) integrated along the gap (lubrication approximation).",
+        esc(&run.scene),
+        g.width() * 1e3,
+        g.x[0] * 1e3,
+        g.x[1] * 1e3,
+        g.y[0] * 1e3,
+        g.y[1] * 1e3,
+        run.field_dofs,
+        run.viscosity_pa_s
+    ));
+    let mut c = Chart::new("|B| along the gap at mid-gap radius", "axial position z (mm)", "|B| (T)");
+    for (k, r) in run.currents.iter().enumerate().filter(|(_, r)| r.current_a > 0.0) {
+        c = c.series_in(&format!("{} A", r.current_a), r.b_z.iter().map(|&(z, b)| (z * 1e3, b)).collect(), Style::Line, k);
+    }
+    c.legend = Legend::UpperRight;
+    figure(
+        &mut page,
+        out,
+        "annular_b_z.png",
+        &c,
+        "|B| at the middle of the gap along the flow: high at the flanges, near zero over the coil groove.",
+    )?;
+    let mut rows = Vec::new();
+    for r in &run.currents {
+        for m in &r.models {
+            let mut row = vec![
+                format!("{}", r.current_a),
+                format!("{:.3}", r.b_max_t),
+                format!("{:.0}", r.tau_mean_pa),
+                esc(AnnularModel::ALL.iter().find(|x| x.id() == m.model).map_or("", |x| x.label())),
+            ];
+            row.extend(m.pressure_drop_pa.iter().zip(&m.relative_error).map(|(p, e)| format!("{:.4e} ({:.1} %)", p, 100.0 * e)));
+            row.push(format!("{:.1e}", m.cost_s));
+            rows.push(row);
+        }
+    }
+    let mut header = vec!["current (A)".to_string(), "max B (T)".into(), "mean τ0 (Pa)".into(), "model".into()];
+    header.extend(run.flow_rates_m3_s.iter().map(|q| format!("Δp at Q = {q:.1e} m³/s (error)")));
+    header.push("cost per point (s)".into());
+    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    page.heading("Pressure drop: the annular ladder");
+    page.table(&h, &rows);
+    let choice: Vec<Vec<String>> = run
+        .currents
+        .iter()
+        .map(|r| {
+            let mut row = vec![format!("{}", r.current_a)];
+            row.extend(r.choice.iter().map(|c| c.to_string()));
+            row
+        })
+        .collect();
+    let mut header = vec!["current (A)".to_string()];
+    header.extend(run.flow_rates_m3_s.iter().map(|q| format!("Q = {q:.1e} m³/s")));
+    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    page.para("The first model up the ladder within the tolerance of (d):");
+    page.table(&h, &choice);
+    let head = run.currents.iter().max_by(|a, b| a.current_a.total_cmp(&b.current_a)).expect("a current");
+    let mut c = Chart::new(&format!("Δp per model at {} A", head.current_a), "flow rate Q (m³/s)", "pressure drop Δp (MPa)");
+    for (k, m) in head.models.iter().enumerate() {
+        c = c.series_in(
+            m.model,
+            run.flow_rates_m3_s.iter().zip(&m.pressure_drop_pa).map(|(&q, &p)| (q, p * 1e-6)).collect(),
+            Style::LinePoints,
+            k,
+        );
+    }
+    figure(
+        &mut page,
+        out,
+        "annular_dp.png",
+        &c,
+        "The annular ladder at the highest current: the mean-τ0 models against the local ones.",
+    )?;
+    match d {
+        Some(d) => damper_section(&mut page, out, d)?,
+        None => page.para("The damper measurements (../shared/data) are absent: that section is left out."),
+    }
     let path = out.join("annular.html");
     write_atomic(&path, page.finish().as_bytes())?;
     Ok(path)

@@ -16,6 +16,7 @@
 //! axis-aligned rectangle (its area equal to its bounding box's, checked), with the field
 //! across it along y.
 
+pub mod annular;
 pub mod damper;
 pub mod data;
 pub mod fit;
