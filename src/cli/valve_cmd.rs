@@ -101,11 +101,19 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     write_outputs(&out, &run)?;
     let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref(), damper.as_ref())?;
+    // the annular valve and the damper set on their own page (a few seconds)
+    let t_annular = std::time::Instant::now();
+    let annular_scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
+    let annular_cfg =
+        crate::valve::annular::AnnularConfig { viscosity: a.viscosity, tolerance: a.tolerance, ..Default::default() };
+    let annular_run = crate::valve::annular::run(&annular_scene, law.as_ref(), &annular_cfg)?;
+    crate::report::valve_page::write_annular(&c.root, &out, &annular_run, damper.as_ref())?;
+    let annular_s = t_annular.elapsed().as_secs_f64();
     print(c, &run, &errors, calibration.as_ref(), damper.as_ref(), &report.display().to_string())?;
     super::commands::note(
         c,
         &format!(
-            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.1} s, current search {:.1} s, slit models {:.3} s, duct models {:.1} s); report {}",
+            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.1} s, current search {:.1} s, slit models {:.3} s, duct models {:.1} s), then the annular valve and damper set in {:.1} s; report {}",
             run.currents.len(),
             run.flow_rates_m3_s.len(),
             run.currents.first().map_or(0, |r| r.models.len()),
@@ -114,6 +122,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
             run.timing.current_search_s,
             run.timing.slit_models_s,
             run.timing.duct_models_s,
+            annular_s,
             report.display()
         ),
     );

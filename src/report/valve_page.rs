@@ -50,8 +50,11 @@ pub fn write(
     damper: Option<&crate::valve::damper::DamperReport>,
 ) -> Result<PathBuf> {
     let stamp = Stamp::now(root);
-    let mut page =
-        Page::new("The valve, end to end", &stamp, &[("index.html", "Valve"), ("../report/index.html", "Full report")]);
+    let mut page = Page::new(
+        "The valve, end to end",
+        &stamp,
+        &[("index.html", "Valve"), ("annular.html", "Annular valve (--scene annular)"), ("../index.html", "Full report")],
+    );
     let ch = run.channel;
     page.para(&format!(
         "Scene <code>{}</code>: the paper's valve (BRIEF.md scene 1). Channel {:.2} × {:.2} mm (x × y; the field crosses it along y, \
@@ -397,9 +400,17 @@ at {:.3} A differ by {}. Model errors well above this are real; the model choice
     }
 
     match damper {
-        Some(d) => damper_section(&mut page, out, d)?,
+        Some(d) => {
+            let best = d.errors.iter().min_by(|a, b| a.peak_rms_relative.total_cmp(&b.peak_rms_relative));
+            page.para(&format!(
+                "The annular damper measurements (Duchanoy et al. 2019, {} runs) are held against the annular-gap models on the \
+<a href=\"annular.html\">annular valve page</a>, written by the same run; the best model there misses the peak forces by {} RMS.",
+                d.runs,
+                best.map_or("—".into(), |e| format!("{:.0} % ({})", 100.0 * e.peak_rms_relative, e.model))
+            ));
+        }
         None => page.para(
-            "The annular damper measurements (Duchanoy et al. 2019) are read from <code>../shared/data/</code>, which this checkout does not have: that section is left out.",
+            "The annular damper measurements (Duchanoy et al. 2019) are read from <code>../shared/data/</code>, which this checkout does not have: that comparison is left out.",
         ),
     }
 
@@ -559,7 +570,11 @@ pub fn write_annular(
 ) -> Result<PathBuf> {
     use crate::valve::annular::AnnularModel;
     let stamp = Stamp::now(root);
-    let mut page = Page::new("The annular valve", &stamp, &[("index.html", "Valve"), ("annular.html", "Annular valve")]);
+    let mut page = Page::new(
+        "The annular valve",
+        &stamp,
+        &[("index.html", "Valve"), ("annular.html", "Annular valve"), ("../index.html", "Full report")],
+    );
     let g = run.gap;
     page.para(&format!(
         "Scene <code>{}</code>: an axisymmetric damper piston with a coil in its groove and a {:.2} mm annular gap (r {:.1}–{:.1} mm, \
