@@ -304,7 +304,8 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
         "largest relative error against (f) (1)",
     );
     for (m, cost, err) in &pts {
-        let (k, _) = colour_of(*m);
+        // one palette colour per rung and reading (a point has no line style to tell them apart)
+        let k = ladder.iter().position(|x| x == m).unwrap_or(0);
         c = c.series_in(&m.label(), vec![(*cost, err.max(1e-6))], Style::Points, k);
     }
     c.log_x = true;
@@ -338,8 +339,26 @@ at {:.3} A differ by {}. Model errors well above this are real; the model choice
     }
     page.heading("Which model suffices where");
     page.para(&format!(
-        "The cheapest model (by cost per point) whose Δp is within {:.0} % of the reference (f). \"Model no more than a scene needs\" is this table.",
+        "The first model up the ladder (a → f, the order of what each takes from the field and of its measured cost; of the two \
+readings of one rung the closer) whose Δp is within {:.0} % of the reference (f). \"Model no more than a scene needs\" is this table.",
         100.0 * run.tolerance
+    ));
+    let worst = |id: &str| {
+        run.currents
+            .iter()
+            .filter(|r| r.current_a > 0.0)
+            .flat_map(|r| r.models.iter().filter(|m| m.model == id).flat_map(|m| m.relative_error.iter().copied()))
+            .fold(0.0f64, f64::max)
+    };
+    page.para(&format!(
+        "Why the slits miss here: the 1 × 3 mm channel is neither a wide slit nor read well as one. Across the 3 mm pole gap \
+(the reading of the paper's Fig. 8) the slit's 1 mm \"width\" is narrower than its gap, and the paper's model (c-poles) \
+misses the duct by up to {:.0} %; across the 1 mm thin side the side walls of a 1 : 3 section still hold a fifth of the flow back \
+(the Newtonian slit is 21 % off at 0 A), and d-thin misses by up to {:.0} %. The field's variation over the section matters \
+far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
+        100.0 * worst("c-poles"),
+        100.0 * worst("d-thin"),
+        100.0 * worst("e-duct")
     ));
     let mut header = vec!["current (A)".to_string(), "B centre (T)".into()];
     header.extend(run.flow_rates_m3_s.iter().map(|q| format!("Q = {q:.2e} m³/s")));
