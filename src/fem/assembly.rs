@@ -15,6 +15,8 @@ pub struct Pattern {
     pub n_free: usize,
     pub col_ptr: Vec<u32>,
     pub row_idx: Vec<u32>,
+    /// (x, y) of every free DOF, m (for the nested-dissection ordering of the solver).
+    pub coords: Vec<[f64; 2]>,
     /// For element e, local (a, b): position in `values` (u32::MAX if not stored: upper
     /// triangle or a fixed DOF).
     slots: Vec<u32>,
@@ -79,7 +81,13 @@ impl Pattern {
                 }
             }
         }
-        Pattern { free, n_free: n_free as usize, col_ptr, row_idx, slots, nloc }
+        let mut coords = vec![[0.0; 2]; n_free as usize];
+        for (d, &f) in free.iter().enumerate() {
+            if f != u32::MAX {
+                coords[f as usize] = space.coords[d];
+            }
+        }
+        Pattern { free, n_free: n_free as usize, col_ptr, row_idx, coords, slots, nloc }
     }
 
     pub fn nnz(&self) -> usize {

@@ -5,6 +5,7 @@
 
 pub mod assembly;
 pub mod basis;
+pub mod ordering;
 pub mod quadrature;
 pub mod solve;
 pub mod space;

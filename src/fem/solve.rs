@@ -1,12 +1,19 @@
-//! Sparse Cholesky (faer, AMD ordering) for the symmetric positive definite systems of the
-//! FE solvers. The symbolic factorisation depends only on the pattern and is computed once;
-//! each new set of values (a Newton step, a new current) refactors numerically.
+//! Sparse Cholesky (faer, supernodal) for the symmetric positive definite systems of the FE
+//! solvers. The fill-reducing ordering is geometric nested dissection from the DOF
+//! coordinates ([`super::ordering`]); the symbolic factorisation depends only on the pattern
+//! and is computed once; each new set of values (a Newton step, a new current) refactors
+//! numerically into the same buffers.
 
 use super::assembly::{Pattern, SparseSym};
-use faer::Side;
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use super::ordering::nested_dissection;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::solvers::LltError;
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
 
 /// Why a factorisation failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -19,52 +26,126 @@ pub enum SolveError {
     Other(String),
 }
 
-/// Cholesky solver bound to one pattern.
+/// Cholesky solver bound to one pattern: the symbolic factorisation, the factor's values
+/// and the work space, all allocated once.
 pub struct CholeskySolver {
-    symbolic: SymbolicLlt<u32>,
-    numeric: Option<Llt<u32, f64>>,
+    symbolic: SymbolicCholesky<u32>,
+    /// L's values; valid once `factored`.
+    values: Vec<f64>,
+    factored: bool,
+    factor_work: MemBuffer,
+    /// Behind a lock so that `solve` takes `&self`.
+    solve_work: std::sync::Mutex<MemBuffer>,
     n: usize,
 }
+
+/// The numeric factorisation and the triangular solves run on one thread: faer parallelises
+/// inside each supernode's dense kernels only, and the supernodes of these 2D factors are
+/// small (a few hundred columns at the top separators); measured on the 46k-DOF valve with 2
+/// threads, a Newton solve took 1.40 s parallel against 0.81 s sequential. Assembly stays
+/// parallel (rayon).
+const PAR: Par = Par::Seq;
 
 fn view<'a>(p: &'a Pattern, values: &'a [f64]) -> SparseColMatRef<'a, u32, f64> {
     let sym = SymbolicSparseColMatRef::new_checked(p.n_free, p.n_free, &p.col_ptr, None, &p.row_idx);
     SparseColMatRef::new(sym, values)
 }
 
+/// The symmetric adjacency (both triangles, no diagonal) of a lower-triangular CSC pattern.
+fn adjacency(p: &Pattern) -> (Vec<u32>, Vec<u32>) {
+    let n = p.n_free;
+    let mut ptr = vec![0u32; n + 1];
+    for j in 0..n {
+        for &i in &p.row_idx[p.col_ptr[j] as usize..p.col_ptr[j + 1] as usize] {
+            if i as usize != j {
+                ptr[i as usize + 1] += 1;
+                ptr[j + 1] += 1;
+            }
+        }
+    }
+    for v in 0..n {
+        ptr[v + 1] += ptr[v];
+    }
+    let mut next = ptr.clone();
+    let mut adj = vec![0u32; ptr[n] as usize];
+    for j in 0..n {
+        for &i in &p.row_idx[p.col_ptr[j] as usize..p.col_ptr[j + 1] as usize] {
+            if i as usize != j {
+                adj[next[i as usize] as usize] = j as u32;
+                next[i as usize] += 1;
+                adj[next[j] as usize] = i;
+                next[j] += 1;
+            }
+        }
+    }
+    (ptr, adj)
+}
+
 impl CholeskySolver {
-    /// Symbolic analysis of `pattern` (AMD ordering).
-    ///
-    /// The numeric factorisation runs on one thread: for the 2D systems here (≤ 10⁶
-    /// unknowns, supernodes of at most a few hundred columns) faer's parallel supernodal
-    /// factorisation spent more time synchronising than computing — measured on the 46k-DOF
-    /// valve with 2 threads, a Newton solve took 1.40 s parallel against 0.81 s sequential.
-    /// Assembly stays parallel (rayon).
+    /// Symbolic analysis of `pattern`, ordered by nested dissection of its DOF coordinates.
     pub fn new(pattern: &Pattern) -> Result<CholeskySolver, SolveError> {
-        faer::set_global_parallelism(faer::Par::Seq);
-        let sym = SymbolicSparseColMatRef::new_checked(pattern.n_free, pattern.n_free, &pattern.col_ptr, None, &pattern.row_idx);
-        let symbolic = SymbolicLlt::try_new(sym, Side::Lower).map_err(|e| SolveError::Other(format!("{e:?}")))?;
-        Ok(CholeskySolver { symbolic, numeric: None, n: pattern.n_free })
+        let n = pattern.n_free;
+        let (ptr, adj) = adjacency(pattern);
+        let fwd = nested_dissection(&ptr, &adj, &pattern.coords);
+        let mut inv = vec![0u32; n];
+        for (new, &old) in fwd.iter().enumerate() {
+            inv[old as usize] = new as u32;
+        }
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            sym,
+            Side::Lower,
+            SymmetricOrdering::Custom(PermRef::new_checked(&fwd, &inv, n)),
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| SolveError::Other(format!("{e:?}")))?;
+        let oom = |e| SolveError::Other(format!("{e:?}"));
+        let factor_work =
+            MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(PAR, Default::default())).map_err(oom)?;
+        let solve_work = MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(1, PAR)).map_err(oom)?;
+        Ok(CholeskySolver {
+            symbolic,
+            values: Vec::new(),
+            factored: false,
+            factor_work,
+            solve_work: std::sync::Mutex::new(solve_work),
+            n,
+        })
+    }
+
+    /// Entries of the factor L (with the explicit zeros of its supernodes).
+    pub fn factor_len(&self) -> usize {
+        self.symbolic.len_val()
     }
 
     /// Numeric factorisation of the matrix with `pattern` and `k`'s values.
     pub fn factor(&mut self, pattern: &Pattern, k: &SparseSym) -> Result<(), SolveError> {
-        let m = view(pattern, &k.values);
-        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), m, Side::Lower).map_err(|e| match e {
-            faer::sparse::linalg::LltError::Numeric(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot {
-                index,
-            }) => SolveError::NotPositiveDefinite(index),
-            other => SolveError::Other(format!("{other:?}")),
-        })?;
-        self.numeric = Some(llt);
+        if self.values.is_empty() {
+            self.values = vec![0.0; self.symbolic.len_val()];
+        }
+        self.factored = false;
+        self.symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut self.values,
+                view(pattern, &k.values),
+                Side::Lower,
+                Default::default(),
+                PAR,
+                MemStack::new(&mut self.factor_work),
+                Default::default(),
+            )
+            .map_err(|LltError::NonPositivePivot { index }| SolveError::NotPositiveDefinite(index))?;
+        self.factored = true;
         Ok(())
     }
 
     /// Solves in place with the last factorisation.
     pub fn solve(&self, rhs: &mut [f64]) {
-        let llt = self.numeric.as_ref().expect("factor() before solve()");
+        assert!(self.factored, "factor() before solve()");
         assert_eq!(rhs.len(), self.n);
-        let m = faer::MatMut::from_column_major_slice_mut(rhs, self.n, 1);
-        llt.solve_in_place(m);
+        let m = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
+        let mut work = self.solve_work.lock().unwrap_or_else(|e| e.into_inner());
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(Conj::No, m, PAR, MemStack::new(&mut work));
     }
 }
 
