@@ -6,6 +6,12 @@
 use super::space::Space;
 use rayon::prelude::*;
 
+/// Elements per block of [`Pattern::assemble`]: their local matrices are computed in
+/// parallel into one buffer, then added serially; a block's buffer (≤ 1.2 MB for P2) stays
+/// in cache, where one buffer for all elements went to memory and back (and was allocated,
+/// page by page, at every Newton step).
+pub const ASSEMBLY_BLOCK: usize = 4096;
+
 /// Lower-triangular CSC pattern of the matrix on the free DOFs, and where each element's
 /// local entries land.
 #[derive(Clone, Debug)]
@@ -105,28 +111,34 @@ impl Pattern {
     ) -> (SparseSym, Vec<f64>) {
         let n = self.nloc;
         let ne = space.n_elements();
-        let mut locals = vec![0.0; ne * n * n];
-        locals.par_chunks_mut(n * n).enumerate().for_each(|(e, k)| local(e, k));
         let mut values = vec![0.0; self.nnz()];
         let mut lift = vec![0.0; self.n_free];
-        for e in 0..ne {
-            let k = &locals[e * n * n..(e + 1) * n * n];
-            let slots = &self.slots[e * n * n..(e + 1) * n * n];
-            for (s, v) in slots.iter().zip(k) {
-                if *s != u32::MAX {
-                    values[*s as usize] += v;
-                }
-            }
-            if let Some(u) = fixed_values {
-                let d = space.element_dofs(e);
-                for (la, &a) in d.iter().enumerate() {
-                    let i = self.free[a as usize];
-                    if i == u32::MAX {
-                        continue;
+        // element matrices a block at a time (computed in parallel into a buffer that stays
+        // in cache), then added in element order
+        let mut locals = vec![0.0; ASSEMBLY_BLOCK.min(ne) * n * n];
+        for start in (0..ne).step_by(ASSEMBLY_BLOCK) {
+            let end = (start + ASSEMBLY_BLOCK).min(ne);
+            let block = &mut locals[..(end - start) * n * n];
+            block.par_chunks_mut(n * n).enumerate().for_each(|(i, k)| local(start + i, k));
+            for e in start..end {
+                let k = &block[(e - start) * n * n..(e - start + 1) * n * n];
+                let slots = &self.slots[e * n * n..(e + 1) * n * n];
+                for (s, v) in slots.iter().zip(k) {
+                    if *s != u32::MAX {
+                        values[*s as usize] += v;
                     }
-                    for (lb, &b) in d.iter().enumerate() {
-                        if self.free[b as usize] == u32::MAX {
-                            lift[i as usize] -= k[la * n + lb] * u[b as usize];
+                }
+                if let Some(u) = fixed_values {
+                    let d = space.element_dofs(e);
+                    for (la, &a) in d.iter().enumerate() {
+                        let i = self.free[a as usize];
+                        if i == u32::MAX {
+                            continue;
+                        }
+                        for (lb, &b) in d.iter().enumerate() {
+                            if self.free[b as usize] == u32::MAX {
+                                lift[i as usize] -= k[la * n + lb] * u[b as usize];
+                            }
                         }
                     }
                 }

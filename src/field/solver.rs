@@ -10,9 +10,10 @@
 //! with dV = depth·dA (planar) or 2πr·dA (axisymmetric), so that ½AᵀKA is the stored energy
 //! in joules. Newton's Jacobian is exact: K_ij = ∫ [ν c_i·c_j + 2 (dν/dB²)(B·c_i)(B·c_j)] dV,
 //! symmetric positive definite for a monotone B–H curve, solved by sparse Cholesky with one
-//! symbolic factorisation reused across steps and currents. A backtracking line search on
-//! ‖R‖ guards the Newton step; Picard (ν frozen at the last iterate) is the fallback and the
-//! comparison.
+//! symbolic factorisation reused across steps and currents (later steps by CG preconditioned
+//! with the last factor where that is cheaper). A line search on the energy Π(A) =
+//! ∫ w(B) dV − ∫ J A dV, convex, guards the Newton step; Picard (ν frozen at the last
+//! iterate) is the fallback and the comparison.
 //!
 //! Quadrature: planar P1 one point (exact: B is constant per element, as is a region's J),
 //! planar P2 six points (degree 4: exact for the stiffness, and keeps the optimal L2 rate for
@@ -20,6 +21,7 @@
 //! polynomial; the error converges with the mesh). P2 uses straight-edged triangles.
 
 use super::material::Material;
+use crate::fem::assembly::ASSEMBLY_BLOCK;
 use crate::fem::quadrature;
 use crate::fem::solve::{CholeskySolver, SolveError};
 use crate::fem::{Order, Pattern, Space, SparseSym};
@@ -43,16 +45,19 @@ pub struct FieldParams {
     pub tolerance: f64,
     pub max_iterations: usize,
     pub method: Method,
-    /// Backtracking line search on ‖R‖ (Newton only).
+    /// Line search on the energy along the Newton step (Newton only; see
+    /// `FieldProblem::line_search`).
     pub line_search: bool,
     /// Picard under-relaxation ω: A ← A + ω (A_Picard − A). Plain Picard (ω = 1) cycles
     /// between two states once iron is near its knee; ω = ½ damps that.
     pub relaxation: f64,
-    /// Solve later steps by CG preconditioned with the last factorisation (refactoring
-    /// when CG needs more than `inner_max_iterations`) instead of refactoring every step.
+    /// After a full Newton step that lowered ‖R‖, solve the next step by CG preconditioned
+    /// with the last factorisation (refactoring when CG is not on course to converge within
+    /// `inner_max_iterations`) instead of refactoring.
     pub reuse_factorisation: bool,
     /// Floor of the CG step tolerance (relative residual of the linear system); the
-    /// tolerance used is 0.1·‖R‖/‖F‖ clamped to [this, 1e-2].
+    /// tolerance used is max(0.1·‖R‖/‖F‖, 0.1·tolerance/(‖R‖/‖F‖)) clamped to
+    /// [this, 1e-2].
     pub inner_tolerance: f64,
     pub inner_max_iterations: usize,
 }
@@ -86,11 +91,11 @@ pub struct FieldInfo {
     pub iterations: usize,
     /// ‖R‖/‖F‖ after each iteration (the first entry is the starting point).
     pub residuals: Vec<f64>,
-    /// Line-search halvings in all.
+    /// Line-search trial points beyond the full step, in all.
     pub halvings: usize,
     /// Numeric Cholesky factorisations (the rest of the steps reused one through PCG).
     pub factorisations: usize,
-    /// Preconditioned CG iterations in all.
+    /// Preconditioned CG iterations in all (those of abandoned CG runs included).
     pub inner_iterations: usize,
     pub converged: bool,
 }
@@ -363,30 +368,38 @@ impl FieldProblem {
     fn residual(&self, a: &[f64], scale: f64) -> (Vec<f64>, f64) {
         let nloc = self.space.order.nodes();
         let ne = self.space.n_elements();
-        let mut local = vec![0.0; ne * nloc * 2];
-        local.par_chunks_mut(nloc * 2).enumerate().for_each(|(e, out)| {
-            let mat = &self.materials[self.element_material[e]];
-            for k in 0..self.nq {
-                let q = e * self.nq + k;
-                let j = scale * self.source[q];
-                let b = self.b_at(a, e, k);
-                let (nu, _) = mat.nu(b[0] * b[0] + b[1] * b[1]);
-                let w = self.weights[q];
-                for i in 0..nloc {
-                    let c = self.curls[q * nloc + i];
-                    out[i] += w * nu * (b[0] * c[0] + b[1] * c[1]);
-                    out[nloc + i] += w * j * self.values[q * nloc + i];
-                }
-            }
-        });
         let mut r = vec![0.0; self.pattern.n_free];
         let mut f = vec![0.0; self.pattern.n_free];
-        for e in 0..ne {
-            for (i, &d) in self.space.element_dofs(e).iter().enumerate() {
-                let fi = self.pattern.free[d as usize];
-                if fi != u32::MAX {
-                    r[fi as usize] += local[e * nloc * 2 + i] - local[e * nloc * 2 + nloc + i];
-                    f[fi as usize] += local[e * nloc * 2 + nloc + i];
+        // a block of elements at a time, as in Pattern::assemble
+        let mut local = vec![0.0; ASSEMBLY_BLOCK.min(ne) * nloc * 2];
+        for start in (0..ne).step_by(ASSEMBLY_BLOCK) {
+            let end = (start + ASSEMBLY_BLOCK).min(ne);
+            let block = &mut local[..(end - start) * nloc * 2];
+            block.par_chunks_mut(nloc * 2).enumerate().for_each(|(i, out)| {
+                let e = start + i;
+                out.iter_mut().for_each(|v| *v = 0.0);
+                let mat = &self.materials[self.element_material[e]];
+                for k in 0..self.nq {
+                    let q = e * self.nq + k;
+                    let j = scale * self.source[q];
+                    let b = self.b_at(a, e, k);
+                    let (nu, _) = mat.nu(b[0] * b[0] + b[1] * b[1]);
+                    let w = self.weights[q];
+                    for i in 0..nloc {
+                        let c = self.curls[q * nloc + i];
+                        out[i] += w * nu * (b[0] * c[0] + b[1] * c[1]);
+                        out[nloc + i] += w * j * self.values[q * nloc + i];
+                    }
+                }
+            });
+            for e in start..end {
+                let out = &block[(e - start) * nloc * 2..(e - start + 1) * nloc * 2];
+                for (i, &d) in self.space.element_dofs(e).iter().enumerate() {
+                    let fi = self.pattern.free[d as usize];
+                    if fi != u32::MAX {
+                        r[fi as usize] += out[i] - out[nloc + i];
+                        f[fi as usize] += out[nloc + i];
+                    }
                 }
             }
         }
@@ -423,6 +436,81 @@ impl FieldProblem {
                 None,
             )
             .0
+    }
+
+    /// Line search along the Newton step d from the free values `free` (residual `r`).
+    /// The energy Π(A + αd) is convex in α, with derivative g(α) = d·R(A + αd), increasing,
+    /// and g(0) = d·R < 0 for a step from a positive definite system; the full step is taken
+    /// when g(1) ≤ 0 (the energy still falls at α = 1), else α in (0, 1) with
+    /// −½|g(0)| ≤ g(α) ≤ 0, found by regula falsi (Illinois) on the bracket: the energy falls
+    /// all the way to such an α, which lies close to the minimiser along d. Unlike
+    /// backtracking on ‖R‖, this accepts the long early steps along which ‖R‖ first grows
+    /// and the energy falls (the valve's Newton path went from 8–11 to 7–10 iterations), and
+    /// it needs no energy values (whose differences drown in round-off near the solution).
+    /// A step that is not a descent direction (g(0) ≥ 0) falls back to halving α until ‖R‖
+    /// falls. `extra` counts the trial points beyond α = 1. Returns (α, A + αd, R(A + αd)).
+    fn line_search(
+        &self,
+        free: &[f64],
+        step: &[f64],
+        r: &[f64],
+        scale: f64,
+        floor: f64,
+        extra: &mut usize,
+    ) -> (f64, Vec<f64>, Vec<f64>) {
+        let at = |alpha: f64| {
+            let trial: Vec<f64> = free.iter().zip(step).map(|(x, d)| x + alpha * d).collect();
+            let rt = self.residual(&self.expand(&trial), scale).0;
+            let g: f64 = rt.iter().zip(step).map(|(x, y)| x * y).sum();
+            (trial, rt, g)
+        };
+        let g0: f64 = r.iter().zip(step).map(|(x, y)| x * y).sum();
+        let (trial, rt, g1) = at(1.0);
+        let r0 = norm(r);
+        if g0 >= 0.0 || !g0.is_finite() {
+            let (mut alpha, mut trial, mut rt) = (1.0, trial, rt);
+            while norm(&rt) > (1.0 - 1e-4 * alpha) * r0 && norm(&rt) > floor && alpha > 1e-6 {
+                alpha *= 0.5;
+                *extra += 1;
+                (trial, rt, _) = at(alpha);
+            }
+            return (alpha, trial, rt);
+        }
+        // near the solution g(1) is round-off: a full step that lowers ‖R‖ is taken as well
+        if g1 <= 0.0 || norm(&rt) <= floor || (g1 <= -0.5 * g0 && norm(&rt) <= (1.0 - 1e-4) * r0) {
+            return (1.0, trial, rt);
+        }
+        let (mut lo, mut g_lo, mut hi, mut g_hi) = (0.0, g0, 1.0, g1);
+        let mut best = None;
+        let mut last_side = 0;
+        for _ in 0..30 {
+            let alpha = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+            *extra += 1;
+            let (trial, rt, g) = at(alpha);
+            if g <= 0.0 {
+                let done = g >= 0.5 * g0;
+                best = Some((alpha, trial, rt));
+                if done {
+                    break;
+                }
+                (lo, g_lo) = (alpha, g);
+                if last_side == -1 {
+                    g_hi *= 0.5;
+                }
+                last_side = -1;
+            } else {
+                (hi, g_hi) = (alpha, g);
+                if last_side == 1 {
+                    g_lo *= 0.5;
+                }
+                last_side = 1;
+            }
+        }
+        // the bracket's left end always lowers the energy (g < 0 up to it)
+        best.unwrap_or_else(|| {
+            let (trial, rt, _) = at(lo);
+            (lo, trial, rt)
+        })
     }
 
     /// A fresh solver state (the symbolic factorisation), reusable across [`Self::solve_with`].
@@ -475,73 +563,80 @@ impl FieldProblem {
         // round-off floor of the residual: ε · (number of terms) · ‖F‖
         let floor = 64.0 * f64::EPSILON * (nf as f64).sqrt();
         let mut factored = false;
+        let mut full_step = false;
         for it in 1..=params.max_iterations {
             let newton = params.method == Method::Newton;
+            let t_asm = std::time::Instant::now();
             let k = self.matrix(&a, newton);
+            let t_asm = t_asm.elapsed().as_secs_f64();
+            let t_lin = std::time::Instant::now();
+            let mut lin_note = String::new();
             // Newton: J δ = −R. Picard: K(ν_k) A_{k+1} = F, i.e. the same with K(ν_k) for J,
             // since R(A_k) = K(ν_k) A_k − F. With a factorisation from an earlier iterate,
             // first try conjugate gradients preconditioned by it (a few triangular solves
-            // instead of a factorisation); refactor when that takes too many iterations.
+            // instead of a factorisation); refactor when CG is not on course to converge
+            // within `inner_max_iterations`.
             let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
             let mut step = None;
-            if factored && params.reuse_factorisation {
+            let rel = norm(&r) / fscale;
+            // only after a full step that lowered the residual: after a damped one (or one
+            // that raised ‖R‖) the Jacobian has moved too far for the old factor, and CG
+            // gave up within one or two iterations on the valve (a wasted triangular solve)
+            if factored && params.reuse_factorisation && full_step {
                 // forcing term (Eisenstat–Walker style): the step needs the relative accuracy
-                // the residual has left to lose, 0.1·‖R‖/‖F‖, capped at 1e-2, so that Newton
-                // keeps its superlinear convergence
-                let rel = norm(&r) / fscale;
-                let tol = (0.1 * rel).clamp(params.inner_tolerance, 1e-2);
-                step = pcg(&self.pattern, &k, chol, &rhs, tol, params.inner_max_iterations);
-                info.inner_iterations += step.as_ref().map_or(params.inner_max_iterations, |s| s.1);
+                // the residual has left to lose, 0.1·‖R‖/‖F‖, so that Newton keeps its
+                // superlinear convergence, but no more than brings ‖R‖/‖F‖ to a tenth of the
+                // tolerance (0.1·tolerance/(‖R‖/‖F‖)): the last steps, which only confirm a
+                // small update, need no more than 1e-2
+                let tol = (0.1 * rel).max(0.1 * params.tolerance / rel).clamp(params.inner_tolerance, 1e-2);
+                let its;
+                (step, its) = pcg(&self.pattern, &k, chol, &rhs, tol, params.inner_max_iterations);
+                info.inner_iterations += its;
+                if profiling() {
+                    lin_note = format!(
+                        "pcg(tol {tol:.1e}) {its}{} {:.3}s; ",
+                        if step.is_none() { " failed" } else { "" },
+                        t_lin.elapsed().as_secs_f64()
+                    );
+                }
             }
             let mut step = match step {
-                Some((x, _)) => x,
+                Some(x) => x,
                 None => {
+                    let t_f = std::time::Instant::now();
                     chol.factor(&self.pattern, &k)?;
+                    let t_f = t_f.elapsed().as_secs_f64();
                     factored = true;
                     info.factorisations += 1;
                     let mut x = rhs;
+                    let t_s = std::time::Instant::now();
                     chol.solve(&mut x);
+                    if profiling() {
+                        lin_note += &format!("factor {t_f:.3}s solve {:.3}s; ", t_s.elapsed().as_secs_f64());
+                    }
                     x
                 }
             };
-            let r0 = norm(&r);
-            let mut alpha = if newton { 1.0 } else { params.relaxation };
-            let (mut trial, mut rt);
-            // backtracking on ‖R‖ first; where that stalls (a kink in the B–H curve, where
-            // ‖R‖ need not fall along a good step), Armijo on the convex energy
-            // Π(A) = ∫ w(B) dV − ∫ J A dV, along which the Newton step (J SPD) descends
-            let slope: f64 = r.iter().zip(&step).map(|(x, y)| x * y).sum();
-            let mut pi0 = None;
-            // (α, trial, residual) of the largest step that passed the energy test so far
-            let mut energy_best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
-            loop {
-                trial = free.iter().zip(&step).map(|(x, d)| x + alpha * d).collect::<Vec<f64>>();
-                let at = self.expand(&trial);
-                rt = self.residual(&at, scale).0;
-                let ok = norm(&rt) <= (1.0 - 1e-4 * alpha) * r0 || norm(&rt) / fscale <= floor;
-                if ok || !(newton && params.line_search) || info.halvings > 40 * it {
-                    break;
-                }
-                if slope < 0.0 && energy_best.is_none() {
-                    let p0 = *pi0.get_or_insert_with(|| self.functional(&a, scale));
-                    if self.functional(&at, scale) <= p0 + 1e-4 * alpha * slope {
-                        energy_best = Some((alpha, trial.clone(), rt.clone()));
-                    }
-                }
-                // three halvings without a falling residual: take the largest step that
-                // lowered the energy enough, if one did
-                if alpha <= 0.125 {
-                    if let Some((a_e, t_e, r_e)) = energy_best.take() {
-                        (alpha, trial, rt) = (a_e, t_e, r_e);
-                        break;
-                    }
-                }
-                alpha *= 0.5;
-                info.halvings += 1;
-                if alpha < 1e-6 {
-                    break;
-                }
+            let t_lin = t_lin.elapsed().as_secs_f64();
+            let t_ls = std::time::Instant::now();
+            let h0 = info.halvings;
+            let (alpha, trial, rt) = if newton && params.line_search {
+                self.line_search(&free, &step, &r, scale, fscale * floor, &mut info.halvings)
+            } else {
+                let alpha = if newton { 1.0 } else { params.relaxation };
+                let trial: Vec<f64> = free.iter().zip(&step).map(|(x, d)| x + alpha * d).collect();
+                let rt = self.residual(&self.expand(&trial), scale).0;
+                (alpha, trial, rt)
+            };
+            if profiling() {
+                eprintln!(
+                    "[field] it {it}: assemble {t_asm:.3}s linear {t_lin:.3}s ({lin_note}) line search {:.3}s ({} more points) α {alpha:.4} rel {:.3e}",
+                    t_ls.elapsed().as_secs_f64(),
+                    info.halvings - h0,
+                    norm(&rt) / fscale
+                );
             }
+            full_step = alpha == 1.0 && norm(&rt) < norm(&r);
             step.iter_mut().for_each(|d| *d *= alpha);
             free = trial;
             a = self.expand(&free);
@@ -575,13 +670,17 @@ impl FieldProblem {
 }
 
 /// Conjugate gradients on K x = b preconditioned by the factorisation in `chol` (of a
-/// nearby matrix): `Some((x, iterations))` when ‖b − Kx‖ ≤ tol·‖b‖ within `max` iterations.
-fn pcg(pattern: &Pattern, k: &SparseSym, chol: &CholeskySolver, b: &[f64], tol: f64, max: usize) -> Option<(Vec<f64>, usize)> {
+/// nearby matrix): `(Some(x), iterations)` when ‖b − Kx‖ ≤ tol·‖b‖ within `max` iterations,
+/// `(None, iterations)` when it gives up: at `max`, or as soon as the mean contraction of
+/// the residual so far, extrapolated, would not reach tol by `max` (each iteration costs a
+/// pair of triangular solves; a factorisation costs about 5–7 of them on the valve, so an
+/// early refactor is cheaper than hoping).
+fn pcg(pattern: &Pattern, k: &SparseSym, chol: &CholeskySolver, b: &[f64], tol: f64, max: usize) -> (Option<Vec<f64>>, usize) {
     let bn = norm(b);
     let n = b.len();
     let mut x = vec![0.0; n];
     if bn == 0.0 {
-        return Some((x, 0));
+        return (Some(x), 0);
     }
     let mut r = b.to_vec();
     let mut z = r.clone();
@@ -592,15 +691,23 @@ fn pcg(pattern: &Pattern, k: &SparseSym, chol: &CholeskySolver, b: &[f64], tol: 
         let q = pattern.mul(k, &p);
         let pq: f64 = p.iter().zip(&q).map(|(a, b)| a * b).sum();
         if !(pq > 0.0) {
-            return None;
+            return (None, it);
         }
         let alpha = rz / pq;
         for i in 0..n {
             x[i] += alpha * p[i];
             r[i] -= alpha * q[i];
         }
-        if norm(&r) <= tol * bn {
-            return Some((x, it));
+        let rn = norm(&r);
+        if rn <= tol * bn {
+            return (Some(x), it);
+        }
+        // on the rate so far, tol is out of reach within max iterations: give up now
+        if it < max {
+            let rho = (rn / bn).powf(1.0 / it as f64);
+            if rho >= 1.0 || (it as f64 + (tol * bn / rn).ln() / rho.ln()) > max as f64 + 0.5 {
+                return (None, it);
+            }
         }
         z.copy_from_slice(&r);
         chol.solve(&mut z);
@@ -611,7 +718,13 @@ fn pcg(pattern: &Pattern, k: &SparseSym, chol: &CholeskySolver, b: &[f64], tol: 
             p[i] = z[i] + beta * p[i];
         }
     }
-    None
+    (None, max)
+}
+
+/// Per-step timings on stderr when `MRBENCH_FIELD_PROFILE` is set (profiling only).
+fn profiling() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var_os("MRBENCH_FIELD_PROFILE").is_some())
 }
 
 fn norm(v: &[f64]) -> f64 {
