@@ -51,26 +51,50 @@ impl Pattern {
         }
         let nloc = space.order.nodes();
         let ne = space.n_elements();
-        // column lists of rows ≥ col
-        let mut cols: Vec<Vec<u32>> = vec![Vec::new(); n_free as usize];
+        // rows ≥ col of every column: counted, filled, then sorted and deduplicated in place
+        let pair = |d: &[u32], a: usize, b: usize| {
+            let (i, j) = (free[d[a] as usize], free[d[b] as usize]);
+            (i != u32::MAX && j != u32::MAX && i >= j).then_some((i, j))
+        };
+        let mut start = vec![0u32; n_free as usize + 1];
         for e in 0..ne {
             let d = space.element_dofs(e);
-            for &a in d {
-                for &b in d {
-                    let (i, j) = (free[a as usize], free[b as usize]);
-                    if i != u32::MAX && j != u32::MAX && i >= j {
-                        cols[j as usize].push(i);
+            for a in 0..nloc {
+                for b in 0..nloc {
+                    if let Some((_, j)) = pair(d, a, b) {
+                        start[j as usize + 1] += 1;
+                    }
+                }
+            }
+        }
+        for j in 0..n_free as usize {
+            start[j + 1] += start[j];
+        }
+        let mut rows = vec![0u32; start[n_free as usize] as usize];
+        let mut next = start.clone();
+        for e in 0..ne {
+            let d = space.element_dofs(e);
+            for a in 0..nloc {
+                for b in 0..nloc {
+                    if let Some((i, j)) = pair(d, a, b) {
+                        rows[next[j as usize] as usize] = i;
+                        next[j as usize] += 1;
                     }
                 }
             }
         }
         let mut col_ptr = Vec::with_capacity(n_free as usize + 1);
-        let mut row_idx = Vec::new();
+        let mut row_idx = Vec::with_capacity(rows.len() / 2);
         col_ptr.push(0u32);
-        for c in cols.iter_mut() {
+        for j in 0..n_free as usize {
+            let c = &mut rows[start[j] as usize..start[j + 1] as usize];
             c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
+            let first = row_idx.len();
+            for &i in c.iter() {
+                if row_idx.len() == first || row_idx.last() != Some(&i) {
+                    row_idx.push(i);
+                }
+            }
             col_ptr.push(row_idx.len() as u32);
         }
         let mut slots = vec![u32::MAX; ne * nloc * nloc];

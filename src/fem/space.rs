@@ -6,6 +6,32 @@
 use super::basis::{Affine, Order};
 use crate::mesh::{ElementKind, Mesh};
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// Hash of an edge's corner pair: one multiply-rotate per word (Fx style). The std SipHash
+/// took a third of `Space::new` on the 710k-DOF valve; the keys are our own DOF numbers,
+/// so hash flooding is no concern.
+#[derive(Default)]
+struct EdgeHasher(u64);
+
+impl Hasher for EdgeHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.write_u64(v as u64);
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type EdgeMap<V> = HashMap<(u32, u32), V, BuildHasherDefault<EdgeHasher>>;
 
 /// A scalar Lagrange space on the triangles of a mesh.
 #[derive(Clone, Debug)]
@@ -23,7 +49,7 @@ pub struct Space {
     /// DOF of each mesh node used by the triangles (u32::MAX if unused).
     pub node_dof: Vec<u32>,
     /// Edge (sorted corner DOFs) → P2 edge DOF.
-    edges: HashMap<(u32, u32), u32>,
+    edges: EdgeMap<u32>,
     /// DOFs on edges that belong to one triangle only.
     boundary: Vec<u32>,
 }
@@ -65,7 +91,7 @@ impl Space {
             maps.push(m);
             corners.extend(n[..3].iter().map(|&k| node_dof[k as usize]));
         }
-        let mut edge_count: HashMap<(u32, u32), (u32, u32)> = HashMap::with_capacity(ne * 2);
+        let mut edge_count: EdgeMap<(u32, u32)> = EdgeMap::with_capacity_and_hasher(ne * 2, Default::default());
         let mut dofs = Vec::with_capacity(ne * order.nodes());
         for e in 0..ne {
             let c = &corners[3 * e..3 * e + 3];
@@ -80,7 +106,7 @@ impl Space {
                 }
             }
         }
-        let mut edges = HashMap::new();
+        let mut edges = EdgeMap::default();
         let mut n_dofs = coords.len();
         if order == Order::P2 {
             let mut list: Vec<((u32, u32), u32)> = edge_count.iter().map(|(k, v)| (*k, v.0)).collect();
