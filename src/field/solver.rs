@@ -363,47 +363,65 @@ impl FieldProblem {
         a
     }
 
-    /// Residual R(A) on the free DOFs and the source norm ‖F‖ (for scaling); `scale` the
-    /// factor on every current density.
-    fn residual(&self, a: &[f64], scale: f64) -> (Vec<f64>, f64) {
+    /// The source vector F_i = scale·∫ J φ_i dV on the free DOFs (`scale` the factor on every
+    /// current density).
+    fn source_vector(&self, scale: f64) -> Vec<f64> {
+        let nloc = self.space.order.nodes();
+        let mut f = vec![0.0; self.pattern.n_free];
+        for e in 0..self.space.n_elements() {
+            let d = self.space.element_dofs(e);
+            for k in 0..self.nq {
+                let q = e * self.nq + k;
+                let wj = self.weights[q] * scale * self.source[q];
+                if wj == 0.0 {
+                    continue;
+                }
+                for i in 0..nloc {
+                    let fi = self.pattern.free[d[i] as usize];
+                    if fi != u32::MAX {
+                        f[fi as usize] += wj * self.values[q * nloc + i];
+                    }
+                }
+            }
+        }
+        f
+    }
+
+    /// Residual R(A) = ∫ ν B·c_i dV − F_i on the free DOFs, F from [`Self::source_vector`].
+    fn residual(&self, a: &[f64], f: &[f64]) -> Vec<f64> {
         let nloc = self.space.order.nodes();
         let ne = self.space.n_elements();
-        let mut r = vec![0.0; self.pattern.n_free];
-        let mut f = vec![0.0; self.pattern.n_free];
+        let mut r: Vec<f64> = f.iter().map(|v| -v).collect();
         // a block of elements at a time, as in Pattern::assemble
-        let mut local = vec![0.0; ASSEMBLY_BLOCK.min(ne) * nloc * 2];
+        let mut local = vec![0.0; ASSEMBLY_BLOCK.min(ne) * nloc];
         for start in (0..ne).step_by(ASSEMBLY_BLOCK) {
             let end = (start + ASSEMBLY_BLOCK).min(ne);
-            let block = &mut local[..(end - start) * nloc * 2];
-            block.par_chunks_mut(nloc * 2).enumerate().for_each(|(i, out)| {
+            let block = &mut local[..(end - start) * nloc];
+            block.par_chunks_mut(nloc).enumerate().for_each(|(i, out)| {
                 let e = start + i;
                 out.iter_mut().for_each(|v| *v = 0.0);
                 let mat = &self.materials[self.element_material[e]];
                 for k in 0..self.nq {
                     let q = e * self.nq + k;
-                    let j = scale * self.source[q];
                     let b = self.b_at(a, e, k);
                     let (nu, _) = mat.nu(b[0] * b[0] + b[1] * b[1]);
-                    let w = self.weights[q];
-                    for i in 0..nloc {
-                        let c = self.curls[q * nloc + i];
-                        out[i] += w * nu * (b[0] * c[0] + b[1] * c[1]);
-                        out[nloc + i] += w * j * self.values[q * nloc + i];
+                    let wnu = self.weights[q] * nu;
+                    for (o, c) in out.iter_mut().zip(&self.curls[q * nloc..(q + 1) * nloc]) {
+                        *o += wnu * (b[0] * c[0] + b[1] * c[1]);
                     }
                 }
             });
             for e in start..end {
-                let out = &block[(e - start) * nloc * 2..(e - start + 1) * nloc * 2];
+                let out = &block[(e - start) * nloc..(e - start + 1) * nloc];
                 for (i, &d) in self.space.element_dofs(e).iter().enumerate() {
                     let fi = self.pattern.free[d as usize];
                     if fi != u32::MAX {
-                        r[fi as usize] += out[i] - out[nloc + i];
-                        f[fi as usize] += out[nloc + i];
+                        r[fi as usize] += out[i];
                     }
                 }
             }
         }
-        (r, norm(&f))
+        r
     }
 
     /// The Jacobian (Newton) or the secant matrix K(ν) (Picard) at A.
@@ -448,19 +466,20 @@ impl FieldProblem {
     /// and the energy falls (the valve's Newton path went from 8–11 to 7–10 iterations), and
     /// it needs no energy values (whose differences drown in round-off near the solution).
     /// A step that is not a descent direction (g(0) ≥ 0) falls back to halving α until ‖R‖
-    /// falls. `extra` counts the trial points beyond α = 1. Returns (α, A + αd, R(A + αd)).
+    /// falls. `f` is the source vector, `extra` counts the trial points beyond α = 1.
+    /// Returns (α, A + αd, R(A + αd)).
     fn line_search(
         &self,
         free: &[f64],
         step: &[f64],
         r: &[f64],
-        scale: f64,
+        f: &[f64],
         floor: f64,
         extra: &mut usize,
     ) -> (f64, Vec<f64>, Vec<f64>) {
         let at = |alpha: f64| {
             let trial: Vec<f64> = free.iter().zip(step).map(|(x, d)| x + alpha * d).collect();
-            let rt = self.residual(&self.expand(&trial), scale).0;
+            let rt = self.residual(&self.expand(&trial), f);
             let g: f64 = rt.iter().zip(step).map(|(x, y)| x * y).sum();
             (trial, rt, g)
         };
@@ -544,7 +563,9 @@ impl FieldProblem {
         }
         let linear = self.materials.iter().all(Material::is_linear);
         let mut a = self.expand(&free);
-        let (mut r, fnorm) = self.residual(&a, scale);
+        let f = self.source_vector(scale);
+        let fnorm = norm(&f);
+        let mut r = self.residual(&a, &f);
         // with no source (and A = 0 on the boundary) the answer is A = 0
         let fscale = if fnorm > 0.0 { fnorm } else { norm(&r).max(f64::MIN_POSITIVE) };
         let mut info = FieldInfo {
@@ -621,11 +642,11 @@ impl FieldProblem {
             let t_ls = std::time::Instant::now();
             let h0 = info.halvings;
             let (alpha, trial, rt) = if newton && params.line_search {
-                self.line_search(&free, &step, &r, scale, fscale * floor, &mut info.halvings)
+                self.line_search(&free, &step, &r, &f, fscale * floor, &mut info.halvings)
             } else {
                 let alpha = if newton { 1.0 } else { params.relaxation };
                 let trial: Vec<f64> = free.iter().zip(&step).map(|(x, d)| x + alpha * d).collect();
-                let rt = self.residual(&self.expand(&trial), scale).0;
+                let rt = self.residual(&self.expand(&trial), &f);
                 (alpha, trial, rt)
             };
             if profiling() {
