@@ -259,8 +259,9 @@ fn peak_rss() -> Option<u64> {
 
 /// Field: the nonlinear valve at 5 A on gmsh meshes of about `--field-dofs` DOFs (made by
 /// gmsh -clscale from gmsh/valve.geo, smallest first), mrbench (read, assemble, Newton to
-/// 1e-10) against GetDP on the same mesh and scene (export, getdp -solve -pos, Newton to
-/// 1e-10), wall time and peak memory, and |B| at the gap centre from both. Without gmsh
+/// 1e-10; median of `--repeat` runs) against GetDP on the same mesh and scene (export,
+/// getdp -solve -pos, Newton to 1e-10; one run), wall time and peak memory, and |B| at the
+/// gap centre from both. Without gmsh
 /// the committed coarse/default/fine meshes are used; without getdp mrbench runs alone.
 fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
     use crate::field::FieldParams;
@@ -303,12 +304,19 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
     let pb = progress(c, meshes.len() as u64, "bench field");
     let mut rows = Vec::new();
     for m in &meshes {
-        let t = Instant::now();
-        let scene = Scene::read_with_mesh(&scene_path, Some(m))?;
-        let p = scene.problem()?;
-        let scale = 5.0 / scene.max_current();
-        let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::External(format!("bench field: {e}")))?;
-        let ours = t.elapsed().as_secs_f64();
+        // read + set-up + Newton, the median of --repeat runs (GetDP, minutes at 800k, runs once)
+        let mut run = None;
+        let ours = time_it(a.repeat, || {
+            // the last run's problem is dropped first, so that the peak memory is one run's
+            run = None;
+            let scene = Scene::read_with_mesh(&scene_path, Some(m))?;
+            let p = scene.problem()?;
+            let scale = 5.0 / scene.max_current();
+            let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::External(format!("bench field: {e}")))?;
+            run = Some((scene, p, scale, s));
+            Ok(())
+        })?;
+        let (scene, p, scale, s) = run.expect("--repeat is at least 1");
         let mem = peak_rss();
         let tri = scene.mesh.triangles().map_err(Error::Usage)?;
         let loc = PointLocator::new(&scene.mesh, tri);
