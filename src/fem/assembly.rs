@@ -6,6 +6,12 @@
 use super::space::Space;
 use rayon::prelude::*;
 
+/// Elements per block of [`Pattern::assemble`]: their local matrices are computed in
+/// parallel into one buffer, then added serially; a block's buffer (≤ 1.2 MB for P2) stays
+/// in cache, where one buffer for all elements went to memory and back (and was allocated,
+/// page by page, at every Newton step).
+pub const ASSEMBLY_BLOCK: usize = 4096;
+
 /// Lower-triangular CSC pattern of the matrix on the free DOFs, and where each element's
 /// local entries land.
 #[derive(Clone, Debug)]
@@ -15,6 +21,8 @@ pub struct Pattern {
     pub n_free: usize,
     pub col_ptr: Vec<u32>,
     pub row_idx: Vec<u32>,
+    /// (x, y) of every free DOF, m (for the nested-dissection ordering of the solver).
+    pub coords: Vec<[f64; 2]>,
     /// For element e, local (a, b): position in `values` (u32::MAX if not stored: upper
     /// triangle or a fixed DOF).
     slots: Vec<u32>,
@@ -43,26 +51,50 @@ impl Pattern {
         }
         let nloc = space.order.nodes();
         let ne = space.n_elements();
-        // column lists of rows ≥ col
-        let mut cols: Vec<Vec<u32>> = vec![Vec::new(); n_free as usize];
+        // rows ≥ col of every column: counted, filled, then sorted and deduplicated in place
+        let pair = |d: &[u32], a: usize, b: usize| {
+            let (i, j) = (free[d[a] as usize], free[d[b] as usize]);
+            (i != u32::MAX && j != u32::MAX && i >= j).then_some((i, j))
+        };
+        let mut start = vec![0u32; n_free as usize + 1];
         for e in 0..ne {
             let d = space.element_dofs(e);
-            for &a in d {
-                for &b in d {
-                    let (i, j) = (free[a as usize], free[b as usize]);
-                    if i != u32::MAX && j != u32::MAX && i >= j {
-                        cols[j as usize].push(i);
+            for a in 0..nloc {
+                for b in 0..nloc {
+                    if let Some((_, j)) = pair(d, a, b) {
+                        start[j as usize + 1] += 1;
+                    }
+                }
+            }
+        }
+        for j in 0..n_free as usize {
+            start[j + 1] += start[j];
+        }
+        let mut rows = vec![0u32; start[n_free as usize] as usize];
+        let mut next = start.clone();
+        for e in 0..ne {
+            let d = space.element_dofs(e);
+            for a in 0..nloc {
+                for b in 0..nloc {
+                    if let Some((i, j)) = pair(d, a, b) {
+                        rows[next[j as usize] as usize] = i;
+                        next[j as usize] += 1;
                     }
                 }
             }
         }
         let mut col_ptr = Vec::with_capacity(n_free as usize + 1);
-        let mut row_idx = Vec::new();
+        let mut row_idx = Vec::with_capacity(rows.len() / 2);
         col_ptr.push(0u32);
-        for c in cols.iter_mut() {
+        for j in 0..n_free as usize {
+            let c = &mut rows[start[j] as usize..start[j + 1] as usize];
             c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
+            let first = row_idx.len();
+            for &i in c.iter() {
+                if row_idx.len() == first || row_idx.last() != Some(&i) {
+                    row_idx.push(i);
+                }
+            }
             col_ptr.push(row_idx.len() as u32);
         }
         let mut slots = vec![u32::MAX; ne * nloc * nloc];
@@ -79,7 +111,13 @@ impl Pattern {
                 }
             }
         }
-        Pattern { free, n_free: n_free as usize, col_ptr, row_idx, slots, nloc }
+        let mut coords = vec![[0.0; 2]; n_free as usize];
+        for (d, &f) in free.iter().enumerate() {
+            if f != u32::MAX {
+                coords[f as usize] = space.coords[d];
+            }
+        }
+        Pattern { free, n_free: n_free as usize, col_ptr, row_idx, coords, slots, nloc }
     }
 
     pub fn nnz(&self) -> usize {
@@ -97,28 +135,34 @@ impl Pattern {
     ) -> (SparseSym, Vec<f64>) {
         let n = self.nloc;
         let ne = space.n_elements();
-        let mut locals = vec![0.0; ne * n * n];
-        locals.par_chunks_mut(n * n).enumerate().for_each(|(e, k)| local(e, k));
         let mut values = vec![0.0; self.nnz()];
         let mut lift = vec![0.0; self.n_free];
-        for e in 0..ne {
-            let k = &locals[e * n * n..(e + 1) * n * n];
-            let slots = &self.slots[e * n * n..(e + 1) * n * n];
-            for (s, v) in slots.iter().zip(k) {
-                if *s != u32::MAX {
-                    values[*s as usize] += v;
-                }
-            }
-            if let Some(u) = fixed_values {
-                let d = space.element_dofs(e);
-                for (la, &a) in d.iter().enumerate() {
-                    let i = self.free[a as usize];
-                    if i == u32::MAX {
-                        continue;
+        // element matrices a block at a time (computed in parallel into a buffer that stays
+        // in cache), then added in element order
+        let mut locals = vec![0.0; ASSEMBLY_BLOCK.min(ne) * n * n];
+        for start in (0..ne).step_by(ASSEMBLY_BLOCK) {
+            let end = (start + ASSEMBLY_BLOCK).min(ne);
+            let block = &mut locals[..(end - start) * n * n];
+            block.par_chunks_mut(n * n).enumerate().for_each(|(i, k)| local(start + i, k));
+            for e in start..end {
+                let k = &block[(e - start) * n * n..(e - start + 1) * n * n];
+                let slots = &self.slots[e * n * n..(e + 1) * n * n];
+                for (s, v) in slots.iter().zip(k) {
+                    if *s != u32::MAX {
+                        values[*s as usize] += v;
                     }
-                    for (lb, &b) in d.iter().enumerate() {
-                        if self.free[b as usize] == u32::MAX {
-                            lift[i as usize] -= k[la * n + lb] * u[b as usize];
+                }
+                if let Some(u) = fixed_values {
+                    let d = space.element_dofs(e);
+                    for (la, &a) in d.iter().enumerate() {
+                        let i = self.free[a as usize];
+                        if i == u32::MAX {
+                            continue;
+                        }
+                        for (lb, &b) in d.iter().enumerate() {
+                            if self.free[b as usize] == u32::MAX {
+                                lift[i as usize] -= k[la * n + lb] * u[b as usize];
+                            }
                         }
                     }
                 }
