@@ -236,6 +236,10 @@ fn calibration_recovers_viscosity_and_yield_scale_from_synthetic_points() {
     // the data errors: model c-poles with the default μ and scale is off; the table lists every model
     let models = v["data"][0]["models"].as_array().unwrap();
     assert_eq!(models.len(), 10);
+    // the measured points with every model, one chart per measured current
+    for k in 0..3 {
+        assert!(out.join(format!("valve_data_0_{k}.png")).exists(), "chart {k}");
+    }
 }
 
 fn damper_data() -> Option<PathBuf> {

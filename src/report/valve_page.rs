@@ -403,6 +403,43 @@ far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
             })
             .collect();
         page.table(&["model", "RMS relative error (%)", "max relative error (%)", "points"], &rows);
+        // the paper's Fig. 9 for every model at once: measured points and each model at the
+        // same (I, Q), one chart per measured current
+        for (ci, current) in d.currents().iter().enumerate() {
+            let Some(r) = run.currents.iter().find(|r| (r.current_a - current).abs() <= 1e-12 * current.max(1.0)) else {
+                continue;
+            };
+            let mut c = Chart::new(
+                &format!(
+                    "{} at {current} A: measured and every model",
+                    d.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default()
+                ),
+                "flow rate Q (m³/s)",
+                "pressure drop Δp (MPa)",
+            );
+            let measured: Vec<(f64, f64)> = d
+                .points
+                .iter()
+                .filter(|p| p.current_a == *current)
+                .map(|p| (p.flow_rate_m3_s, p.pressure_drop_pa * 1e-6))
+                .collect();
+            let mut at: Vec<&(f64, Vec<f64>)> = r.at_data.iter().collect();
+            at.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (k, m) in Model::ladder().iter().enumerate() {
+                let (col, style) = colour_of(*m);
+                c = c.series_in(&m.label(), at.iter().map(|(q, v)| (*q, v[k] * 1e-6)).collect(), style, col);
+            }
+            c = c.series_in("measured", measured, Style::Points, 9);
+            c.legend = Legend::Right;
+            c.size = (1000, 520);
+            figure(
+                &mut page,
+                out,
+                &format!("valve_data_{}_{ci}.png", errors.iter().position(|x| x.path == e.path).unwrap_or(0)),
+                &c,
+                "Measured points and every model's Δp at the same current and flow rates.",
+            )?;
+        }
     }
     if let Some(cal) = cal {
         page.heading("Calibration");
