@@ -153,7 +153,15 @@ fn reference_list_and_show() {
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let ids: Vec<&str> = v.as_array().unwrap().iter().map(|r| r["id"].as_str().unwrap()).collect();
     assert!(ids.contains(&"gmsh/valve") && ids.contains(&"gmsh/square"));
-    assert!(v.as_array().unwrap().iter().all(|r| r["stale"].as_array().unwrap().is_empty()));
+    // every record is fresh; a record of third-party data (under ../shared/, which a user's
+    // fresh clone lacks) may only miss that data, and only when the folder is absent
+    let shared = root().join("../shared/data").exists();
+    for r in v.as_array().unwrap() {
+        for s in r["stale"].as_array().unwrap() {
+            let path = s["path"].as_str().unwrap_or("");
+            assert!(!shared && path.starts_with("../shared/") && s["status"] == "missing", "{}: {s}", r["id"]);
+        }
+    }
     let o = mrbench(&["reference", "show", "gmsh/valve"], &root());
     assert!(stdout(&o).contains("version = \"4.8.4\""));
     let o = mrbench(&["reference", "show", "gmsh/nothing"], &root());
