@@ -99,7 +99,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
 
     let out = super::commands::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
-    write_outputs(&out, &run)?;
+    write_outputs(&out, &run, law.as_ref())?;
     let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref(), damper.as_ref())?;
     // the annular valve and the damper set on their own page (a few seconds)
     let t_annular = std::time::Instant::now();
@@ -129,8 +129,9 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// valve.json (the whole run) and one CSV of Δp per model, current and flow rate.
-fn write_outputs(out: &std::path::Path, run: &ValveRun) -> Result<()> {
+/// valve.json (the whole run), one CSV of Δp per model, current and flow rate, and one of |B|
+/// and τ0 across the gap per current.
+fn write_outputs(out: &std::path::Path, run: &ValveRun, law: &dyn crate::flow::fluid::YieldLaw) -> Result<()> {
     let json = serde_json::to_string_pretty(run).map_err(|e| Error::External(e.to_string()))?;
     write_atomic(&out.join("valve.json"), json.as_bytes())?;
     let mut csv = String::from("current_a,b_centre_t,flow_rate_m3_s,model,pressure_drop_pa,relative_error,cost_s\n");
@@ -148,7 +149,7 @@ fn write_outputs(out: &std::path::Path, run: &ValveRun) -> Result<()> {
     let mut gap = String::from("current_a,y_from_lower_pole_m,b_abs_t,tau0_pa\n");
     for r in &run.currents {
         for &(s, b) in &r.gap_b {
-            gap += &format!("{},{:.9e},{:.9e},{:.9e}\n", r.current_a, s, b, f64::NAN);
+            gap += &format!("{},{:.9e},{:.9e},{:.9e}\n", r.current_a, s, b, law.yield_stress(b));
         }
     }
     write_atomic(&out.join("gap_b.csv"), gap.as_bytes())
