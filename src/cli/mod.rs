@@ -126,7 +126,7 @@ generated 200k-node mesh against gmsh loading and re-saving them (when installed
 per yield-profile kind (accuracy: worst round trip Q(Δp(Q))), and the 3 × 1 mm duct at yield number 0.2 by ALG2 against \
 the regularised bi-viscous Picard solver on the same mesh (accuracy: Q against a refined ALG2 solution). field: the \
 nonlinear valve on gmsh meshes of about --field-dofs DOFs against GetDP on the same mesh (wall time, peak memory, B at the \
-gap centre from both; mrbench the median of --repeat runs, GetDP one run, minutes at 800k DOFs). dem comes with its solver (LAMMPS). Results also go to \
+gap centre from both; mrbench the median of --repeat runs, GetDP one run, minutes at 800k DOFs). valve: the default valve run's field and slit stages against GetDP per current plus the same slit formulas, and the whole run (duct models included). dem comes with its solver (LAMMPS). Results also go to \
 OUT/bench.json.",
         after_help = "Examples:\n  mrbench bench --format json\n  mrbench bench flow --repeat 3"
     )]
