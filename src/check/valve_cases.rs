@@ -195,7 +195,7 @@ fn reference_resolution(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
 }
 
 fn damper_measurements(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
-    use crate::valve::damper::{DamperSet, Run, errors};
+    use crate::valve::damper::{DamperSet, errors};
     let id = "data/duchanoy2019_damper_errors";
     let data = ctx.root.join("../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv");
     if !data.exists() {
@@ -207,8 +207,7 @@ fn damper_measurements(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     }
     let rec = fresh_record(&ctx.root, id)?;
     let set = DamperSet::read(&data)?;
-    let all: Vec<&Run> = set.runs.iter().collect();
-    for e in errors(&set, &all, 1.0, 1.0)? {
+    for e in errors(&set)? {
         for (what, v) in [("peak_rms_relative", e.peak_rms_relative), ("loop_rms_normalised", e.loop_rms_normalised)] {
             let key = format!("{}_{what}", e.model);
             let (base, tol) = rec.value(&key)?;

@@ -392,7 +392,6 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
 /// of the 0.6 T current that mrbench's time includes. The duct models have no counterpart in
 /// the anchor codes and are timed apart.
 fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
-    use crate::field::getdp::pro;
     use crate::field::scene::Scene;
     let scene_path = c.root.join("reference/scenes/valve.toml");
     let scene = Scene::read(&scene_path)?;
@@ -419,16 +418,7 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
         for r in run.currents.iter().filter(|r| r.current_a > 0.0) {
             let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
             let start = Instant::now();
-            write_atomic(&dir.path().join("field.pro"), pro(&scene, r.current_a / scene.max_current(), 1e-10)?.as_bytes())?;
-            write_msh22(&dir.path().join("field.msh"), &scene.mesh, &[])?;
-            let o = std::process::Command::new("getdp")
-                .args(["field.pro", "-msh", "field.msh", "-solve", "MS", "-pos", "MS", "-v", "2"])
-                .current_dir(dir.path())
-                .output()
-                .map_err(|e| Error::External(format!("getdp: {e}")))?;
-            if !o.status.success() {
-                return Err(Error::External(format!("getdp failed on the valve scene at {} A", r.current_a)));
-            }
+            crate::field::getdp::solve_in(&scene, r.current_a / scene.max_current(), dir.path())?;
             total += start.elapsed().as_secs_f64();
             if let Some(e) = e {
                 let b = crate::field::getdp::read_triangle_b(&dir.path().join("b.txt"), &scene.mesh)?

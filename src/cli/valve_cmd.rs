@@ -58,14 +58,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     if !params.is_empty() && data.is_empty() {
         return Err(Error::Usage("--fit needs measured points (--data FILE.csv)".into()));
     }
-    let damper = if damper_path.exists() {
-        Some(crate::valve::damper::DamperSet::read(&damper_path)?)
-    } else if a.damper_data.is_some() {
-        return Err(Error::io(&damper_path, std::io::Error::from(std::io::ErrorKind::NotFound)));
-    } else {
-        super::commands::note(c, &format!("{} is absent: the annular damper comparison is left out", damper_path.display()));
-        None
-    };
+    let damper = damper_set(c, &a, &damper_path)?;
     let scene = Scene::read(&scene_path)?;
     let mut cfg = ValveConfig {
         viscosity: a.viscosity,
@@ -219,17 +212,10 @@ fn print(
 /// ladder) and the damper set against the annular-gap models.
 fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<ExitCode> {
     use crate::valve::annular::{AnnularConfig, run};
-    use crate::valve::damper::{DamperModel, DamperSet, report};
+    use crate::valve::damper::{DamperModel, report};
     let t = std::time::Instant::now();
     let law = super::flow_cmd::fluid_law(&a.fluid)?;
-    let set = if damper_path.exists() {
-        Some(DamperSet::read(damper_path)?)
-    } else if a.damper_data.is_some() {
-        return Err(Error::io(damper_path, std::io::Error::from(std::io::ErrorKind::NotFound)));
-    } else {
-        super::commands::note(c, &format!("{} is absent: the damper comparison is left out", damper_path.display()));
-        None
-    };
+    let set = damper_set(c, a, damper_path)?;
     let scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
     let mut cfg = AnnularConfig { viscosity: a.viscosity, tolerance: a.tolerance, ..Default::default() };
     if let Some(i) = &a.currents {
@@ -266,4 +252,17 @@ fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<E
     emit(c.format, &Out { field: &field, damper: d.as_ref() }, &table)?;
     super::commands::note(c, &format!("annular valve in {:.1} s; report {}", t.elapsed().as_secs_f64(), page.display()));
     Ok(ExitCode::SUCCESS)
+}
+
+/// The damper measurements: read when present; absent, an error if the user named the file,
+/// else a note (a fresh clone without ../shared/data) and no comparison.
+fn damper_set(c: &Common, a: &ValveArgs, path: &std::path::Path) -> Result<Option<crate::valve::damper::DamperSet>> {
+    if path.exists() {
+        return Ok(Some(crate::valve::damper::DamperSet::read(path)?));
+    }
+    if a.damper_data.is_some() {
+        return Err(Error::io(path, std::io::Error::from(std::io::ErrorKind::NotFound)));
+    }
+    super::commands::note(c, &format!("{} is absent: the annular damper comparison is left out", path.display()));
+    Ok(None)
 }

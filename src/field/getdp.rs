@@ -377,3 +377,20 @@ pub fn read_triangle_b(path: &Path, mesh: &crate::mesh::Mesh) -> Result<Vec<(usi
         })
         .collect()
 }
+
+/// Writes the scene at current scale `scale` as `field.pro` and `field.msh` into `dir` and runs
+/// `getdp field.pro -msh field.msh -solve MS -pos MS -v 2` there (Newton to 1e-10), leaving
+/// GetDP's `a.txt` and `b.txt` beside them. An error carries GetDP's stderr.
+pub fn solve_in(scene: &Scene, scale: f64, dir: &std::path::Path) -> Result<()> {
+    crate::io::write_atomic(&dir.join("field.pro"), pro(scene, scale, 1e-10)?.as_bytes())?;
+    crate::mesh::write_msh22(&dir.join("field.msh"), &scene.mesh, &[])?;
+    let out = std::process::Command::new("getdp")
+        .args(["field.pro", "-msh", "field.msh", "-solve", "MS", "-pos", "MS", "-v", "2"])
+        .current_dir(dir)
+        .output()
+        .map_err(|e| Error::External(format!("cannot run getdp: {e}")))?;
+    if !out.status.success() {
+        return Err(Error::External(format!("getdp failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr))));
+    }
+    Ok(())
+}

@@ -193,20 +193,7 @@ fn getdp_scene(root: &Path, tmp: &Path, scene_rel: &str, mesh: Option<&str>, cur
     let imax = scene.max_current();
     // a scene without coils (a source-free field from its boundary values) runs as it is
     let scale = if imax > 0.0 { current / imax } else { 1.0 };
-    let pro = crate::field::getdp::pro(&scene, scale, 1e-10)?;
-    write_atomic(&tmp.join("field.pro"), pro.as_bytes())?;
-    crate::mesh::write_msh22(&tmp.join("field.msh"), &scene.mesh, &[])?;
-    let out = Command::new("getdp")
-        .arg(tmp.join("field.pro"))
-        .arg("-msh")
-        .arg(tmp.join("field.msh"))
-        .args(["-solve", "MS", "-pos", "MS", "-v", "2"])
-        .current_dir(tmp)
-        .output()
-        .map_err(|e| Error::External(format!("cannot run getdp: {e}")))?;
-    if !out.status.success() {
-        return Err(Error::External(format!("getdp failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr))));
-    }
+    crate::field::getdp::solve_in(&scene, scale, tmp)?;
     let dest = |f: &str| format!("reference/getdp/{case}/{f}");
     let mesh_rel = mesh.map(str::to_string).unwrap_or_else(|| {
         let p = scene.mesh_path.strip_prefix(root).unwrap_or(&scene.mesh_path);
@@ -361,10 +348,9 @@ pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
 fn damper_errors(root: &Path, _tmp: &Path) -> Result<Made> {
     let rel = "../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv";
     let set = crate::valve::damper::DamperSet::read(&root.join(rel))?;
-    let all: Vec<&crate::valve::damper::Run> = set.runs.iter().collect();
     let mut values = BTreeMap::new();
     let mut tolerances = BTreeMap::new();
-    for e in crate::valve::damper::errors(&set, &all, 1.0, 1.0)? {
+    for e in crate::valve::damper::errors(&set)? {
         for (what, v) in [("peak_rms_relative", e.peak_rms_relative), ("loop_rms_normalised", e.loop_rms_normalised)] {
             let key = format!("{}_{what}", e.model);
             values.insert(key.clone(), v);

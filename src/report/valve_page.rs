@@ -213,7 +213,7 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
         let pts: Vec<(f64, f64)> = d
             .points
             .iter()
-            .filter(|p| (p.current_a - head.current_a).abs() < 1e-12 * head.current_a.max(1.0))
+            .filter(|p| crate::valve::same_current(p.current_a, head.current_a))
             .map(|p| (p.flow_rate_m3_s, p.pressure_drop_pa * 1e-6))
             .collect();
         if !pts.is_empty() {
@@ -406,7 +406,7 @@ far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
         // the paper's Fig. 9 for every model at once: measured points and each model at the
         // same (I, Q), one chart per measured current
         for (ci, current) in d.currents().iter().enumerate() {
-            let Some(r) = run.currents.iter().find(|r| (r.current_a - current).abs() <= 1e-12 * current.max(1.0)) else {
+            let Some(r) = run.at_current(*current) else {
                 continue;
             };
             let mut c = Chart::new(

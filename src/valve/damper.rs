@@ -216,15 +216,16 @@ pub struct DamperErrors {
     pub cost_s: f64,
 }
 
-/// Errors of every model against the set, with `mu_scale` and `k` on viscosity and yield.
-pub fn errors(set: &DamperSet, runs: &[&Run], mu_scale: f64, k: f64) -> Result<Vec<DamperErrors>> {
-    let _ = set;
+/// Errors of every model against every run of the set: the prediction from the stated
+/// viscosity and yield stress.
+pub fn errors(set: &DamperSet) -> Result<Vec<DamperErrors>> {
+    let (mu_scale, k) = (1.0, 1.0);
     DamperModel::ALL
         .iter()
         .map(|&m| {
             let t = std::time::Instant::now();
             let (mut peak2, mut peakmax, mut loop2, mut n, mut samples) = (0.0, 0.0f64, 0.0, 0usize, 0usize);
-            for r in runs {
+            for r in &set.runs {
                 let (v, f) = r.peak();
                 let e = (r.force(m, v, mu_scale, k)? - f) / f;
                 peak2 += e * e;
@@ -300,28 +301,27 @@ pub fn calibrate(set: &DamperSet, m: DamperModel) -> Result<DamperCalibration> {
     };
     let rms = |r: Vec<f64>| (r.iter().map(|e| e * e).sum::<f64>() / r.len().max(1) as f64).sqrt();
     let (params, se, fitted, failure) = match super::fit::least_squares(|p| rel(&fit, p), vec![0.0, 0.0]) {
-        Ok(ls) => (ls.params.clone(), ls.standard_errors.clone(), "viscosity,yield-scale", None),
+        Ok(ls) => (ls.params, ls.standard_errors, "viscosity,yield-scale", None),
         Err(e) => {
             let ls = super::fit::least_squares(|p| rel(&fit, &[0.0, p[0]]), vec![0.0])?;
             (vec![0.0, ls.params[0]], vec![0.0, ls.standard_errors[0]], "yield-scale", Some(e.to_string()))
         }
     };
     let (mu, k) = (params[0].exp(), params[1].exp());
-    let ls = super::fit::LeastSquares { params, standard_errors: se, iterations: 0 };
     Ok(DamperCalibration {
         model: m.id(),
         fitted,
         two_parameter_failure: failure,
         viscosity_scale: mu,
-        viscosity_scale_se: mu * ls.standard_errors[0],
+        viscosity_scale_se: mu * se[0],
         yield_scale: k,
-        yield_scale_se: k * ls.standard_errors[1],
+        yield_scale_se: k * se[1],
         fit_runs: fit.len(),
         test_runs: test.len(),
         fit_rms_before: rms(rel(&fit, &[0.0, 0.0])?),
-        fit_rms_after: rms(rel(&fit, &ls.params)?),
+        fit_rms_after: rms(rel(&fit, &params)?),
         test_rms_before: rms(rel(&test, &[0.0, 0.0])?),
-        test_rms_after: rms(rel(&test, &ls.params)?),
+        test_rms_after: rms(rel(&test, &params)?),
     })
 }
 
@@ -348,8 +348,7 @@ pub struct DamperReport {
 /// The damper set's errors, its calibration (`fit`), and two loops of one damper (its weakest
 /// and strongest yield stress).
 pub fn report(set: &DamperSet, fit: Option<DamperModel>) -> Result<DamperReport> {
-    let all: Vec<&Run> = set.runs.iter().collect();
-    let errors = errors(set, &all, 1.0, 1.0)?;
+    let errors = errors(set)?;
     let calibration = fit.map(|m| calibrate(set, m)).transpose()?;
     let first = &set.runs[0].damper;
     let mut of_first: Vec<&Run> = set.runs.iter().filter(|r| &r.damper == first).collect();

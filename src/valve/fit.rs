@@ -60,10 +60,9 @@ pub struct DataErrors {
 
 /// Δp of every model (ladder order) at a measured point of the run.
 fn model_values(run: &ValveRun, current: f64, q: f64) -> Result<&[f64]> {
-    let r =
-        run.currents.iter().find(|r| (r.current_a - current).abs() <= 1e-12 * current.abs().max(1.0)).ok_or_else(|| {
-            Error::External(format!("valve: the run has no field solution at the measured current {current} A"))
-        })?;
+    let r = run
+        .at_current(current)
+        .ok_or_else(|| Error::External(format!("valve: the run has no field solution at the measured current {current} A")))?;
     r.at_data
         .iter()
         .find(|(dq, _)| *dq == q)
@@ -184,9 +183,7 @@ pub fn calibrate(run: &ValveRun, data: &[DataSet], params: &[FitParam], model: &
     for d in data {
         for p in d.points.iter().filter(|p| p.pressure_drop_pa > 0.0) {
             let r = run
-                .currents
-                .iter()
-                .find(|r| (r.current_a - p.current_a).abs() <= 1e-12 * p.current_a.abs().max(1.0))
+                .at_current(p.current_a)
                 .ok_or_else(|| Error::External(format!("valve: no field solution at {} A", p.current_a)))?;
             let input = &r.slit_inputs.iter().find(|(rd, _)| *rd == reading).expect("both readings").1;
             let o = Obs {

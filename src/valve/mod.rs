@@ -257,6 +257,19 @@ pub struct ReferenceCheck {
     pub relative_difference: Vec<f64>,
 }
 
+/// Whether two coil currents (A) are the same one: equal to round-off of their magnitude (a
+/// current read from a data file and the one the sweep solved at).
+pub fn same_current(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * b.abs().max(1.0)
+}
+
+impl ValveRun {
+    /// The results at current `i` (A), if the run solved it.
+    pub fn at_current(&self, i: f64) -> Option<&CurrentResult> {
+        self.currents.iter().find(|r| same_current(r.current_a, i))
+    }
+}
+
 /// Field-side state reused across currents.
 struct FieldStage<'a> {
     scene: &'a Scene,
@@ -415,7 +428,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
     };
     timing.current_search_s = ts.elapsed().as_secs_f64();
     for &(i, _) in &cfg.data_points {
-        if !currents.iter().any(|&c| (c - i).abs() <= 1e-12 * i.abs().max(1.0)) {
+        if !currents.iter().any(|&c| same_current(c, i)) {
             currents.push(i);
         }
     }
@@ -479,12 +492,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
             .collect();
         let mut models = Vec::new();
         let mut curves = Vec::new();
-        let data_q: Vec<f64> = cfg
-            .data_points
-            .iter()
-            .filter(|(i, _)| (i - current).abs() <= 1e-12 * current.abs().max(1.0))
-            .map(|&(_, q)| q)
-            .collect();
+        let data_q: Vec<f64> = cfg.data_points.iter().filter(|(i, _)| same_current(*i, current)).map(|&(_, q)| q).collect();
         // per model (ladder order), Δp at the data's flow rates
         let mut data_dp: Vec<Vec<f64>> = Vec::new();
         for m in Model::ladder().into_iter().filter(|m| !m.is_duct()) {
