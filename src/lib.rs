@@ -19,6 +19,7 @@
 
 pub mod check;
 pub mod cli;
+pub mod dem;
 pub mod error;
 pub mod fem;
 pub mod field;

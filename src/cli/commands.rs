@@ -1,7 +1,7 @@
 //! What each subcommand does, on top of the library.
 
 use super::output::{Format, Table, emit};
-use super::{CheckArgs, Cli, Command, Common, EXIT_BAD_INPUT, EXIT_CHECK_FAILED, FamilyArg, MeshCommand, ReferenceCommand};
+use super::{CheckArgs, Cli, Command, Common, EXIT_CHECK_FAILED, FamilyArg, MeshCommand, ReferenceCommand};
 use crate::check::{self, CheckReport, Family};
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
@@ -18,7 +18,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Mesh(m) => mesh(c, m),
         Command::Field(f) => super::field_cmd::run(c, f),
         Command::Flow(f) => super::flow_cmd::run(c, f),
-        Command::Dem(_) => pending("dem", 5),
+        Command::Dem(d) => super::dem_cmd::run(c, d),
         Command::Valve(a) => super::valve_cmd::run(c, a),
         Command::Check(a) => check_cmd(c, a),
         Command::Report => report(c),
@@ -48,11 +48,6 @@ pub(super) fn progress(c: &Common, len: u64, what: &str) -> indicatif::ProgressB
     }
     pb.set_message(what.to_string());
     pb
-}
-
-fn pending(name: &str, issue: u32) -> Result<ExitCode> {
-    eprintln!("mrbench {name}: not built yet (issue #{issue}); `mrbench {name} --help` says what it will compute.");
-    Ok(ExitCode::from(EXIT_BAD_INPUT))
 }
 
 // ---------------------------------------------------------------- mesh

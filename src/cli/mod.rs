@@ -4,6 +4,7 @@
 
 mod bench_cmd;
 mod commands;
+mod dem_cmd;
 mod field_cmd;
 mod flow_cmd;
 pub mod output;
@@ -81,13 +82,16 @@ throughout: `slit` between parallel plates, exact for a constant or varying yiel
 mrbench flow duct --width 3e-3 --height 1e-3 --length 20e-3 --viscosity 0.112 --yield-stress 19.1e3 --flow-rate 1e-5"
     )]
     Flow(FlowCommand),
-    /// Discrete-element chains of magnetised spheres (not built yet: issue #5)
+    /// Discrete-element chains of magnetised spheres: two-body forces, runs, LAMMPS decks
     #[command(
-        long_about = "Dipole DEM of magnetised spheres in a fluid: pair forces (N), chains, cluster statistics, against \
-LAMMPS on the same start and exact two-body forces.\n\nNot built yet (issue #5): the command exits 2 and says so.",
-        after_help = "Example (once built):\n  mrbench dem pair --radius 2.5e-6 --separation 5e-6 --angle-deg 0 --field 2e5 --format json"
+        subcommand,
+        long_about = "Dipole DEM of magnetised spheres in a fluid (paper §V): point dipoles (fixed or mutual moments, \
+M = Ms tanh(χH/Ms) or linear), Stokes drag, normal spring–dashpot contacts without tension, walls; velocity Verlet or \
+overdamped integration under a stability guard. SI units: m, s, N, A/m, A·m².",
+        after_help = "Examples:\n  mrbench dem pair --radius 2.5e-6 --separation 5e-6 --angle-deg 0 --field 2e5 --format json\n  \
+mrbench dem run reference/dem/paper.toml --steps 20000 --format json\n  mrbench dem export-lammps reference/dem/paper.toml --out /tmp/deck"
     )]
-    Dem(Pending),
+    Dem(DemCommand),
     /// The valve end to end: field → yield stress → Δp(Q) for each model, against data, cheapest adequate model named
     #[command(
         long_about = "The main job: the paper's MR valve redone. For a current sweep (default: currents giving 0 to 0.6 T at the \
@@ -181,12 +185,64 @@ pub struct ValveArgs {
     pub duct_cells: usize,
 }
 
-/// Arguments of a subcommand that is not built yet.
+/// `mrbench dem …`.
+#[derive(Subcommand, Debug)]
+pub enum DemCommand {
+    /// The force on the second of two identical spheres of the paper's material
+    #[command(long_about = "Two spheres of radius --radius (m), centres --separation (m) apart, the line of centres at \
+--angle-deg from the field (A/m, along −z); prints the dipole force on the second sphere (force_n: [x, y, z], N), the fixed-dipole \
+force, their ratio and the moments (A·m²). --model mutual solves each moment in the external field plus the other's.")]
+    Pair(DemPairArgs),
+    /// Run a scene: chains, metrics CSV, LAMMPS-style dumps
+    #[command(long_about = "Runs a DEM scene (TOML, e.g. reference/dem/paper.toml): writes OUT/metrics.csv (chain metrics \
+against time), OUT/dump.lammpstrj (positions; opens in OVITO), OUT/run.json; --format json prints the final metrics, the wall \
+time, steps per second and pair evaluations per second. The stability guard stops a run that goes unstable and says why (exit 1).")]
+    Run(DemRunArgs),
+}
+
+/// `mrbench dem pair`.
 #[derive(Args, Debug)]
-pub struct Pending {
-    /// Arguments for the future command (ignored until it is built)
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
-    pub args: Vec<String>,
+pub struct DemPairArgs {
+    /// Sphere radius, m
+    #[arg(long, default_value_t = 2.5e-6)]
+    pub radius: f64,
+    /// Centre-to-centre distance, m
+    #[arg(long)]
+    pub separation: f64,
+    /// Angle between the line of centres and the field, degrees
+    #[arg(long, default_value_t = 0.0)]
+    pub angle_deg: f64,
+    /// Applied field magnitude, A/m (along −z)
+    #[arg(long, default_value_t = 2e5)]
+    pub field: f64,
+    /// Dipole model: fixed or mutual
+    #[arg(long, default_value = "fixed")]
+    pub model: String,
+    /// Magnetisation law: tanh (the paper's, χ = 5.25, μ0Ms = 2.1 T) or linear (χ = 5.25)
+    #[arg(long, default_value = "tanh")]
+    pub law: String,
+    /// Internal field: none (Hᵢ = H, the paper's) or sphere (Hᵢ = H − M/3)
+    #[arg(long, default_value = "none")]
+    pub demagnetisation: String,
+}
+
+/// `mrbench dem run`.
+#[derive(Args, Debug)]
+pub struct DemRunArgs {
+    /// The scene file (TOML)
+    pub scene: PathBuf,
+    /// Number of steps [default: the scene's]
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Integrator: verlet or overdamped [default: the scene's]
+    #[arg(long)]
+    pub integrator: Option<String>,
+    /// Time step, s [default: the scene's]
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Seed of the random start [default: the scene's]
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 #[derive(Subcommand, Debug)]

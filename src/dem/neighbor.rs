@@ -1,0 +1,218 @@
+//! Neighbour lists: a cell list builds a Verlet list of radius r_c + skin, rebuilt only when
+//! some particle has moved more than skin/2 since the last build (then no pair inside r_c can
+//! be missing from the list).
+//!
+//! The dipole list is *full* (each pair appears under both particles) so that every particle
+//! gathers its own force in list order: the sum is the same whatever the number of threads,
+//! and the pair term, odd in r, is exactly antisymmetric (see [`super::dipole`]). The contact
+//! list is *half* (i < j), much shorter, and carries each contact's state between steps.
+
+use super::particles::{Faces, Particles, SimBox};
+use rayon::prelude::*;
+
+/// A list in compressed rows: the neighbours of i are `j[start[i]..start[i + 1]]`.
+#[derive(Clone, Debug, Default)]
+pub struct Csr {
+    pub start: Vec<usize>,
+    pub j: Vec<u32>,
+}
+
+impl Csr {
+    pub fn row(&self, i: usize) -> &[u32] {
+        &self.j[self.start[i]..self.start[i + 1]]
+    }
+    pub fn pairs(&self) -> usize {
+        self.j.len()
+    }
+}
+
+/// Cells of side ≥ `reach` over the box; particle indices sorted by cell.
+struct Cells {
+    n: [usize; 3],
+    side: [f64; 3],
+    /// Particles of cell c are `order[first[c]..first[c + 1]]`.
+    first: Vec<usize>,
+    order: Vec<u32>,
+}
+
+impl Cells {
+    fn new(p: &Particles, sbox: &SimBox, reach: f64) -> Self {
+        let mut n = [1usize; 3];
+        let mut side = [0.0; 3];
+        for k in 0..3 {
+            let l = sbox.length(k);
+            n[k] = ((l / reach).floor() as usize).clamp(1, 1 << 10);
+            side[k] = l / n[k] as f64;
+        }
+        let cell_of = |i: usize| -> usize {
+            let mut c = [0usize; 3];
+            for k in 0..3 {
+                let t = ((p.x[k][i] - sbox.lo[k]) / side[k]).floor();
+                c[k] = (t.max(0.0) as usize).min(n[k] - 1);
+            }
+            (c[2] * n[1] + c[1]) * n[0] + c[0]
+        };
+        let ncell = n[0] * n[1] * n[2];
+        let cells: Vec<usize> = (0..p.len()).map(cell_of).collect();
+        let mut count = vec![0usize; ncell + 1];
+        for &c in &cells {
+            count[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            count[c + 1] += count[c];
+        }
+        let first = count.clone();
+        let mut fill = count;
+        let mut order = vec![0u32; p.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            order[fill[c]] = i as u32;
+            fill[c] += 1;
+        }
+        Cells { n, side, first, order }
+    }
+
+    /// The cells within one cell of `c` on every axis (wrapping on periodic axes), each once.
+    fn around(&self, i: usize, p: &Particles, sbox: &SimBox, out: &mut Vec<usize>) {
+        out.clear();
+        let mut c = [0isize; 3];
+        for k in 0..3 {
+            let t = ((p.x[k][i] - sbox.lo[k]) / self.side[k]).floor();
+            c[k] = (t.max(0.0) as isize).min(self.n[k] as isize - 1);
+        }
+        let mut range = [[0isize; 3]; 3];
+        let mut len = [0usize; 3];
+        for k in 0..3 {
+            let nk = self.n[k] as isize;
+            let mut v = Vec::with_capacity(3);
+            for d in -1..=1 {
+                let mut q = c[k] + d;
+                if sbox.faces[k] == Faces::Periodic {
+                    q = q.rem_euclid(nk);
+                } else if q < 0 || q >= nk {
+                    continue;
+                }
+                if !v.contains(&q) {
+                    v.push(q);
+                }
+            }
+            len[k] = v.len();
+            range[k][..v.len()].copy_from_slice(&v);
+        }
+        for a in 0..len[2] {
+            for b in 0..len[1] {
+                for d in 0..len[0] {
+                    let cell = (range[2][a] as usize * self.n[1] + range[1][b] as usize) * self.n[0] + range[0][d] as usize;
+                    out.push(cell);
+                }
+            }
+        }
+        out.sort_unstable();
+    }
+}
+
+/// The Verlet lists of a system and the positions they were built at.
+#[derive(Clone, Debug)]
+pub struct NeighborList {
+    /// Dipole cutoff r_c, m (`None`: all pairs, no list).
+    pub cutoff: Option<f64>,
+    pub skin: f64,
+    /// Full list of pairs within r_c + skin.
+    pub dipole: Csr,
+    /// Half list (i < j) of pairs within Rᵢ + Rⱼ + skin: the contact candidates.
+    pub contact: Vec<(u32, u32)>,
+    /// Positions at the last build.
+    built_at: [Vec<f64>; 3],
+    pub builds: usize,
+}
+
+impl NeighborList {
+    /// Build the lists for `p` in `sbox`.
+    pub fn new(p: &Particles, sbox: &SimBox, cutoff: Option<f64>, skin: f64) -> Self {
+        let mut list = NeighborList {
+            cutoff,
+            skin,
+            dipole: Csr::default(),
+            contact: Vec::new(),
+            built_at: [Vec::new(), Vec::new(), Vec::new()],
+            builds: 0,
+        };
+        list.build(p, sbox);
+        list
+    }
+
+    /// Rebuild if some particle moved more than skin/2 since the last build; true if it did.
+    pub fn update(&mut self, p: &Particles, sbox: &SimBox) -> bool {
+        let half2 = 0.25 * self.skin * self.skin;
+        let moved = (0..p.len()).any(|i| {
+            let mut d2 = 0.0;
+            for k in 0..3 {
+                let d = sbox.wrap_delta(k, p.x[k][i] - self.built_at[k][i]);
+                d2 += d * d;
+            }
+            d2 > half2
+        });
+        if moved {
+            self.build(p, sbox);
+        }
+        moved
+    }
+
+    fn build(&mut self, p: &Particles, sbox: &SimBox) {
+        let n = p.len();
+        let rmax = p.max_radius();
+        let contact_reach = 2.0 * rmax + self.skin;
+        let dipole_reach = self.cutoff.map(|rc| rc + self.skin);
+        let reach = dipole_reach.unwrap_or(0.0).max(contact_reach);
+        // All pairs: one cell unless a cutoff makes cells worth it.
+        let cells = Cells::new(p, sbox, if dipole_reach.is_some() { reach } else { f64::INFINITY });
+        let d2 = |i: usize, j: usize| -> f64 {
+            let mut s = 0.0;
+            for k in 0..3 {
+                let d = sbox.wrap_delta(k, p.x[k][i] - p.x[k][j]);
+                s += d * d;
+            }
+            s
+        };
+        let rows: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
+            .into_par_iter()
+            .map_init(Vec::new, |around, i| {
+                let mut dip = Vec::new();
+                let mut con = Vec::new();
+                cells.around(i, p, sbox, around);
+                for &c in around.iter() {
+                    for &j in &cells.order[cells.first[c]..cells.first[c + 1]] {
+                        let j = j as usize;
+                        if j == i {
+                            continue;
+                        }
+                        let r2 = d2(i, j);
+                        if let Some(reach) = dipole_reach
+                            && r2 < reach * reach
+                        {
+                            dip.push(j as u32);
+                        }
+                        let touch = p.radius[i] + p.radius[j] + self.skin;
+                        if j > i && r2 < touch * touch {
+                            con.push(j as u32);
+                        }
+                    }
+                }
+                dip.sort_unstable();
+                con.sort_unstable();
+                (dip, con)
+            })
+            .collect();
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0);
+        let mut j = Vec::new();
+        self.contact.clear();
+        for (i, (dip, con)) in rows.into_iter().enumerate() {
+            j.extend_from_slice(&dip);
+            start.push(j.len());
+            self.contact.extend(con.into_iter().map(|c| (i as u32, c)));
+        }
+        self.dipole = Csr { start, j };
+        self.built_at = p.x.clone();
+        self.builds += 1;
+    }
+}

@@ -1,0 +1,131 @@
+//! Running a scene: the step loop with the guard, metrics every few steps, dumps, progress.
+
+use super::analysis::{self, Metrics};
+use super::integrate::{DemError, StepEstimates};
+use super::particles::Particles;
+use super::scene::{IntegratorKind, Scene};
+use super::system::System;
+use crate::error::{Error, Result};
+use std::path::Path;
+use std::time::Instant;
+
+/// What a run may change from its scene.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    pub steps: Option<u64>,
+    pub dt: Option<f64>,
+    pub integrator: Option<IntegratorKind>,
+    pub seed: Option<u64>,
+}
+
+/// A finished (or stopped) run.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub metrics: Vec<Metrics>,
+    pub final_state: Particles,
+    pub initial_state: Particles,
+    pub steps_done: u64,
+    pub dt: f64,
+    pub integrator: IntegratorKind,
+    pub wall_s: f64,
+    pub steps_per_s: f64,
+    pub pair_evaluations_per_s: f64,
+    pub list_builds: usize,
+    pub estimates: StepEstimates,
+    /// Why the run stopped early, if it did.
+    pub stopped: Option<DemError>,
+}
+
+/// Progress callback: (steps done, steps total).
+pub type Progress<'a> = &'a mut dyn FnMut(u64, u64);
+
+/// Build the system of a scene with its start configuration.
+pub fn build(scene: &Scene, seed: Option<u64>) -> Result<System> {
+    let mut sc = scene.clone();
+    if let (Some(s), super::scene::Start::Random { count, .. }) = (seed, &scene.start) {
+        sc.start = super::scene::Start::Random { count: *count, seed: s };
+    }
+    let p = sc.particles()?;
+    System::new(p, sc.sbox, sc.inter.clone()).map_err(|e| Error::input(&scene.path, e.to_string()))
+}
+
+/// Run `scene`; `dump` receives (step, system) every `dump_every` steps.
+pub fn run(
+    scene: &Scene,
+    ov: &Overrides,
+    progress: Progress,
+    dump: &mut dyn FnMut(u64, &System) -> Result<()>,
+) -> Result<RunResult> {
+    let steps = ov.steps.unwrap_or(scene.steps);
+    let dt = ov.dt.unwrap_or(scene.dt);
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(Error::Usage(format!("--dt: expected a positive time step in s, found {dt}")));
+    }
+    let kind = ov.integrator.unwrap_or(scene.integrator);
+    let integ = kind.integrator();
+    let mut sys = build(scene, ov.seed)?;
+    let initial_state = sys.p.clone();
+    sys.compute_forces(integ.terms()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    let estimates = StepEstimates::of(&sys);
+    let mut metrics = vec![sample(&sys, scene, 0, dt)];
+    dump(0, &sys)?;
+    let t0 = Instant::now();
+    let pairs0 = sys.pair_evaluations;
+    let mut stopped = None;
+    let mut done = 0;
+    for step in 1..=steps {
+        if let Err(e) = integ.step(&mut sys, dt).and_then(|_| scene.guard.check(&sys, step, dt)) {
+            stopped = Some(e);
+            done = step;
+            break;
+        }
+        done = step;
+        if step % scene.metrics_every == 0 || step == steps {
+            metrics.push(sample(&sys, scene, step, dt));
+            progress(step, steps);
+        }
+        if let Some(every) = scene.dump_every
+            && (step % every == 0 || step == steps)
+        {
+            dump(step, &sys)?;
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    if stopped.is_some() {
+        metrics.push(sample(&sys, scene, done, dt));
+    }
+    Ok(RunResult {
+        metrics,
+        final_state: sys.p.clone(),
+        initial_state,
+        steps_done: done,
+        dt,
+        integrator: kind,
+        wall_s: wall,
+        steps_per_s: done as f64 / wall.max(1e-12),
+        pair_evaluations_per_s: (sys.pair_evaluations - pairs0) as f64 / wall.max(1e-12),
+        list_builds: sys.list.builds,
+        estimates,
+        stopped,
+    })
+}
+
+fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
+    let mut m = analysis::metrics(&sys.p, &sys.sbox, sys.inter.h_ext, scene.contact_gap);
+    m.step = step;
+    m.time_s = step as f64 * dt;
+    m.kinetic_energy_j = sys.kinetic_energy();
+    m.magnetic_energy_j = sys.magnetic_energy();
+    m.elastic_energy_j = sys.stats.elastic_energy;
+    m
+}
+
+/// Write the metrics as CSV (atomically).
+pub fn write_metrics_csv(path: &Path, metrics: &[Metrics]) -> Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for m in metrics {
+        w.serialize(m).map_err(|e| Error::io(path, e))?;
+    }
+    let bytes = w.into_inner().map_err(|e| Error::io(path, e))?;
+    crate::io::write_atomic(path, &bytes)
+}

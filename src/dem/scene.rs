@@ -1,0 +1,485 @@
+//! The DEM scene file (TOML). Names become types here and nowhere else; every key states its
+//! unit. The paper's test is `reference/dem/paper.toml`:
+//!
+//! ```toml
+//! [particles]
+//! count = 1000              # or porosity = 0.865 (fraction of the box not solid)
+//! radius_m = 2.5e-6
+//! density_kg_m3 = 7800.0
+//! seed = 1                  # random sequential insertion, recorded in the outputs
+//! # data_file = "start.data"  # or read positions from a LAMMPS data file
+//! [box]
+//! size_m = [80e-6, 80e-6, 80e-6]
+//! faces = ["walls", "walls", "walls"]   # or "periodic" per axis
+//! [fluid]
+//! viscosity_pa_s = 0.25
+//! [field]
+//! h_a_per_m = [0.0, 0.0, -2e5]
+//! [magnetization]
+//! law = "tanh"              # or "linear"
+//! chi = 5.25
+//! ms_t = 2.1                # μ0·Ms, T (tanh only)
+//! demagnetisation = "none"  # or "sphere": Hᵢ = H − M/3
+//! [dipoles]
+//! model = "fixed"           # or "mutual"
+//! cutoff_diameters = 6.0    # or cutoff = "all"
+//! [contact]
+//! kn_n_per_m = 200.0
+//! xi = 0.3
+//! [run]
+//! integrator = "verlet"     # or "overdamped"
+//! dt_s = 1.6e-8
+//! steps = 500000
+//! ```
+
+use super::contact::ContactLaw;
+use super::integrate::{GuardParams, Integrator, Overdamped, VelocityVerlet};
+use super::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
+use super::mutual::MutualParams;
+use super::particles::{Faces, Particles, SimBox, Vec3};
+use super::system::{DipoleModel, Interactions};
+use crate::error::{Error, Result};
+use crate::units::MU0;
+use rand::{RngExt, SeedableRng};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    particles: ParticlesFile,
+    #[serde(rename = "box")]
+    sbox: BoxFile,
+    fluid: FluidFile,
+    field: FieldFile,
+    magnetization: MagnetizationFile,
+    dipoles: DipolesFile,
+    contact: ContactFile,
+    run: RunFile,
+    #[serde(default)]
+    guard: GuardFile,
+    #[serde(default)]
+    output: OutputFile,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct ParticlesFile {
+    count: Option<usize>,
+    porosity: Option<f64>,
+    radius_m: f64,
+    density_kg_m3: f64,
+    #[serde(default = "one_u64")]
+    seed: u64,
+    data_file: Option<PathBuf>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct BoxFile {
+    size_m: [f64; 3],
+    #[serde(default)]
+    origin_m: [f64; 3],
+    faces: Option<[String; 3]>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct FluidFile {
+    viscosity_pa_s: f64,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct FieldFile {
+    h_a_per_m: [f64; 3],
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct MagnetizationFile {
+    law: String,
+    chi: f64,
+    ms_t: Option<f64>,
+    #[serde(default = "none_str")]
+    demagnetisation: String,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct DipolesFile {
+    model: String,
+    cutoff_diameters: Option<f64>,
+    cutoff: Option<String>,
+    skin_diameters: Option<f64>,
+    mutual_tolerance: Option<f64>,
+    mutual_relaxation: Option<f64>,
+    mutual_max_iterations: Option<usize>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct ContactFile {
+    kn_n_per_m: f64,
+    xi: f64,
+    #[serde(default = "yes")]
+    no_tension: bool,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+struct RunFile {
+    integrator: String,
+    dt_s: f64,
+    steps: u64,
+    #[serde(default = "thousand")]
+    metrics_every: u64,
+    dump_every: Option<u64>,
+}
+
+#[derive(Deserialize, Debug, Clone, Default)]
+#[serde(deny_unknown_fields)]
+struct GuardFile {
+    max_overlap_r: Option<f64>,
+    chatter_steps: Option<u32>,
+    max_speed_m_s: Option<f64>,
+    enabled: Option<bool>,
+}
+
+#[derive(Deserialize, Debug, Clone, Default)]
+#[serde(deny_unknown_fields)]
+struct OutputFile {
+    /// Gap below which two spheres count as touching in the analysis, in radii.
+    contact_gap_r: Option<f64>,
+}
+
+fn one_u64() -> u64 {
+    1
+}
+fn none_str() -> String {
+    "none".into()
+}
+fn yes() -> bool {
+    true
+}
+fn thousand() -> u64 {
+    1000
+}
+
+/// Which integrator a scene or flag names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum IntegratorKind {
+    Verlet,
+    Overdamped,
+}
+
+impl IntegratorKind {
+    pub fn parse(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "verlet" => Ok(IntegratorKind::Verlet),
+            "overdamped" => Ok(IntegratorKind::Overdamped),
+            other => Err(format!("unknown integrator '{other}'; expected one of: verlet, overdamped")),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Verlet => "verlet",
+            IntegratorKind::Overdamped => "overdamped",
+        }
+    }
+    pub fn integrator(self) -> Box<dyn Integrator> {
+        match self {
+            IntegratorKind::Verlet => Box::new(VelocityVerlet),
+            IntegratorKind::Overdamped => Box::new(Overdamped),
+        }
+    }
+}
+
+/// Where the start positions come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Start {
+    /// Random sequential insertion of `count` spheres with this seed.
+    Random { count: usize, seed: u64 },
+    /// A LAMMPS data file (atom style hybrid sphere dipole or sphere).
+    DataFile(PathBuf),
+}
+
+/// A scene, typed.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub path: PathBuf,
+    pub start: Start,
+    pub radius: f64,
+    pub density: f64,
+    pub sbox: SimBox,
+    pub inter: Interactions,
+    /// The cutoff as given, in diameters (`None`: all pairs).
+    pub cutoff_diameters: Option<f64>,
+    pub integrator: IntegratorKind,
+    pub dt: f64,
+    pub steps: u64,
+    pub metrics_every: u64,
+    pub dump_every: Option<u64>,
+    pub guard: GuardParams,
+    /// Gap below which two spheres count as touching in the analysis, m.
+    pub contact_gap: f64,
+    /// The magnetisation law's parameters, for exports and reports.
+    pub law: LawSpec,
+}
+
+/// The magnetisation law as written, so that exports can restate it.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct LawSpec {
+    pub tanh: bool,
+    pub chi: f64,
+    /// Saturation magnetisation, A/m (tanh only).
+    pub ms: f64,
+    pub demagnetisation: bool,
+}
+
+impl Scene {
+    /// Read and check a scene file.
+    pub fn read(path: &Path) -> Result<Self> {
+        let file: SceneFile = crate::toml_file::read_toml(path)?;
+        Self::from_file(file, path)
+    }
+
+    /// Parse a scene from text (`path` names it in errors and anchors relative paths).
+    pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        let file: SceneFile = crate::toml_file::parse_toml(text, path)?;
+        Self::from_file(file, path)
+    }
+
+    fn from_file(f: SceneFile, path: &Path) -> Result<Self> {
+        let bad = |key: &str, msg: String| Error::input(path, format!("{key}: {msg}"));
+        let positive = |key: &str, v: f64| -> Result<f64> {
+            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(bad(key, format!("expected a positive number, found {v}"))) }
+        };
+        let radius = positive("particles.radius_m", f.particles.radius_m)?;
+        let density = positive("particles.density_kg_m3", f.particles.density_kg_m3)?;
+        for k in 0..3 {
+            positive("box.size_m", f.sbox.size_m[k])?;
+        }
+        let faces_names = f.sbox.faces.clone().unwrap_or_else(|| ["walls".into(), "walls".into(), "walls".into()]);
+        let mut faces = [Faces::Walls; 3];
+        for k in 0..3 {
+            faces[k] = match faces_names[k].as_str() {
+                "walls" => Faces::Walls,
+                "periodic" => Faces::Periodic,
+                o => return Err(bad("box.faces", format!("unknown face kind '{o}'; expected walls or periodic"))),
+            };
+        }
+        let lo = f.sbox.origin_m;
+        let hi = [lo[0] + f.sbox.size_m[0], lo[1] + f.sbox.size_m[1], lo[2] + f.sbox.size_m[2]];
+        let sbox = SimBox { lo, hi, faces };
+        let base = path.parent().unwrap_or(Path::new("."));
+        let start = match (&f.particles.data_file, f.particles.count, f.particles.porosity) {
+            (Some(d), None, None) => Start::DataFile(base.join(d)),
+            (None, Some(c), None) if c > 0 => Start::Random { count: c, seed: f.particles.seed },
+            (None, None, Some(phi)) if phi > 0.0 && phi < 1.0 => {
+                let c = ((1.0 - phi) * sbox.volume() / super::particles::sphere_volume(radius)).round() as usize;
+                Start::Random { count: c.max(1), seed: f.particles.seed }
+            }
+            _ => {
+                return Err(bad("particles", "give exactly one of count (> 0), porosity (between 0 and 1) or data_file".into()));
+            }
+        };
+        let viscosity = positive("fluid.viscosity_pa_s", f.fluid.viscosity_pa_s)?;
+        let m = &f.magnetization;
+        positive("magnetization.chi", m.chi)?;
+        let (law, spec): (Arc<dyn Magnetization>, LawSpec) = match m.law.as_str() {
+            "linear" => {
+                (Arc::new(Linear { chi: m.chi }), LawSpec { tanh: false, chi: m.chi, ms: f64::NAN, demagnetisation: false })
+            }
+            "tanh" => {
+                let ms_t = m.ms_t.ok_or_else(|| bad("magnetization.ms_t", "the tanh law needs ms_t = μ0·Ms in T".into()))?;
+                let ms = positive("magnetization.ms_t", ms_t)? / MU0;
+                (Arc::new(Tanh { chi: m.chi, ms }), LawSpec { tanh: true, chi: m.chi, ms, demagnetisation: false })
+            }
+            o => return Err(bad("magnetization.law", format!("unknown law '{o}'; expected linear or tanh"))),
+        };
+        let demag = match m.demagnetisation.as_str() {
+            "none" => Demagnetisation::None,
+            "sphere" => Demagnetisation::Sphere,
+            o => return Err(bad("magnetization.demagnetisation", format!("unknown '{o}'; expected none or sphere"))),
+        };
+        let spec = LawSpec { demagnetisation: demag == Demagnetisation::Sphere, ..spec };
+        let d = &f.dipoles;
+        let mut mp = MutualParams::default();
+        if let Some(t) = d.mutual_tolerance {
+            mp.tol = positive("dipoles.mutual_tolerance", t)?;
+        }
+        if let Some(w) = d.mutual_relaxation {
+            if !(w > 0.0 && w <= 1.0) {
+                return Err(bad("dipoles.mutual_relaxation", format!("expected 0 < ω ≤ 1, found {w}")));
+            }
+            mp.relaxation = w;
+        }
+        if let Some(n) = d.mutual_max_iterations {
+            mp.max_iter = n.max(1);
+        }
+        let dipoles = match d.model.as_str() {
+            "fixed" => DipoleModel::Fixed,
+            "mutual" => DipoleModel::Mutual(mp),
+            o => return Err(bad("dipoles.model", format!("unknown model '{o}'; expected fixed or mutual"))),
+        };
+        let cutoff_diameters = match (d.cutoff_diameters, d.cutoff.as_deref()) {
+            (Some(c), None) => Some(positive("dipoles.cutoff_diameters", c)?),
+            (None, Some("all")) => None,
+            (None, Some(o)) => return Err(bad("dipoles.cutoff", format!("expected \"all\", found '{o}'"))),
+            _ => return Err(bad("dipoles", "give exactly one of cutoff_diameters or cutoff = \"all\"".into())),
+        };
+        let cutoff = cutoff_diameters.map(|c| c * 2.0 * radius);
+        if let Some(rc) = cutoff {
+            for k in 0..3 {
+                if faces[k] == Faces::Periodic && rc >= 0.5 * sbox.length(k) {
+                    return Err(bad(
+                        "dipoles.cutoff_diameters",
+                        format!("cutoff {rc:.3e} m is not below half the periodic box length {:.3e} m", 0.5 * sbox.length(k)),
+                    ));
+                }
+            }
+        }
+        let skin = d.skin_diameters.map_or(Ok(0.2), |s| positive("dipoles.skin_diameters", s))? * 2.0 * radius;
+        let c = &f.contact;
+        let kn = positive("contact.kn_n_per_m", c.kn_n_per_m)?;
+        if !(c.xi >= 0.0 && c.xi.is_finite()) {
+            return Err(bad("contact.xi", format!("expected a damping ratio ≥ 0, found {}", c.xi)));
+        }
+        let inter = Interactions {
+            sphere: Sphere { law, demag },
+            h_ext: f.field.h_a_per_m,
+            dipoles,
+            cutoff,
+            skin,
+            contact: ContactLaw { kn, xi: c.xi, no_tension: c.no_tension },
+            viscosity,
+        };
+        let integrator = IntegratorKind::parse(&f.run.integrator).map_err(|e| bad("run.integrator", e))?;
+        let dt = positive("run.dt_s", f.run.dt_s)?;
+        let mut guard = GuardParams::default();
+        if let Some(o) = f.guard.max_overlap_r {
+            guard.max_overlap = positive("guard.max_overlap_r", o)?;
+        }
+        if let Some(c) = f.guard.chatter_steps {
+            guard.chatter_steps = c.max(1);
+        }
+        if let Some(s) = f.guard.max_speed_m_s {
+            guard.max_speed = positive("guard.max_speed_m_s", s)?;
+        }
+        if let Some(e) = f.guard.enabled {
+            guard.enabled = e;
+        }
+        let contact_gap = f.output.contact_gap_r.map_or(Ok(0.02), |g| positive("output.contact_gap_r", g))? * radius;
+        Ok(Scene {
+            path: path.to_path_buf(),
+            start,
+            radius,
+            density,
+            sbox,
+            inter,
+            cutoff_diameters,
+            integrator,
+            dt,
+            steps: f.run.steps,
+            metrics_every: f.run.metrics_every.max(1),
+            dump_every: f.run.dump_every,
+            guard,
+            contact_gap,
+            law: spec,
+        })
+    }
+
+    /// The start configuration.
+    pub fn particles(&self) -> Result<Particles> {
+        match &self.start {
+            Start::Random { count, seed } => {
+                let pos = random_insertion(&self.sbox, self.radius, *count, *seed).map_err(|e| Error::input(&self.path, e))?;
+                Ok(Particles::new(&pos, &vec![self.radius; pos.len()], self.density))
+            }
+            Start::DataFile(d) => super::lammps::read_data(d, self.density),
+        }
+    }
+
+    /// The seed of the start, if random.
+    pub fn seed(&self) -> Option<u64> {
+        match self.start {
+            Start::Random { seed, .. } => Some(seed),
+            Start::DataFile(_) => None,
+        }
+    }
+}
+
+/// Random sequential insertion: `count` non-overlapping spheres of radius `r`, uniformly placed
+/// inside the walls (touching a wall allowed, no overlap with it), drawn by xoshiro256++ from
+/// `seed`. Fails after 1000·count rejected draws (the box is too full for this method: it
+/// jams near a solid fraction of 0.38).
+pub fn random_insertion(sbox: &SimBox, r: f64, count: usize, seed: u64) -> std::result::Result<Vec<Vec3>, String> {
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut lo = sbox.lo;
+    let mut hi = sbox.hi;
+    for k in 0..3 {
+        if sbox.faces[k] == Faces::Walls {
+            lo[k] += r;
+            hi[k] -= r;
+            if hi[k] <= lo[k] {
+                return Err(format!("box axis {k} is narrower than one sphere diameter"));
+            }
+        }
+    }
+    // A grid of cells of side ≥ 2r holds the placed spheres.
+    let side = 2.0 * r;
+    let n: [usize; 3] = std::array::from_fn(|k| ((sbox.length(k) / side).floor() as usize).max(1));
+    let cell = |p: &Vec3| -> [usize; 3] {
+        std::array::from_fn(|k| ((((p[k] - sbox.lo[k]) / sbox.length(k)) * n[k] as f64) as usize).min(n[k] - 1))
+    };
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
+    let mut out: Vec<Vec3> = Vec::with_capacity(count);
+    let mut rejected = 0usize;
+    while out.len() < count {
+        let p: Vec3 = std::array::from_fn(|k| lo[k] + (hi[k] - lo[k]) * rng.random::<f64>());
+        let c = cell(&p);
+        let mut ok = true;
+        'search: for off in 0..27isize {
+            let d = [off % 3 - 1, off / 3 % 3 - 1, off / 9 - 1];
+            let mut q = [0usize; 3];
+            for k in 0..3 {
+                let v = c[k] as isize + d[k];
+                let nk = n[k] as isize;
+                if sbox.faces[k] == Faces::Periodic {
+                    q[k] = v.rem_euclid(nk) as usize;
+                } else if v < 0 || v >= nk {
+                    continue 'search;
+                } else {
+                    q[k] = v as usize;
+                }
+            }
+            for &j in &grid[(q[2] * n[1] + q[1]) * n[0] + q[0]] {
+                let o = &out[j as usize];
+                let mut d2 = 0.0;
+                for k in 0..3 {
+                    let dd = sbox.wrap_delta(k, p[k] - o[k]);
+                    d2 += dd * dd;
+                }
+                if d2 < side * side {
+                    ok = false;
+                    break 'search;
+                }
+            }
+        }
+        if ok {
+            grid[(c[2] * n[1] + c[1]) * n[0] + c[0]].push(out.len() as u32);
+            out.push(p);
+        } else {
+            rejected += 1;
+            if rejected > 1000 * count {
+                return Err(format!(
+                    "random insertion placed only {} of {count} spheres after {rejected} rejected draws; lower the count or raise the porosity",
+                    out.len()
+                ));
+            }
+        }
+    }
+    Ok(out)
+}

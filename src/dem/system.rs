@@ -1,0 +1,329 @@
+//! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
+
+use super::contact::ContactLaw;
+use super::kernels::{self, General, Parallel, Row};
+use super::magnetization::Sphere;
+use super::mutual::{self, MutualError, MutualInfo, MutualParams};
+use super::neighbor::NeighborList;
+use super::particles::{Faces, Particles, SimBox, Vec3};
+use rayon::prelude::*;
+
+/// How the moments are found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DipoleModel {
+    /// From the external field only: mᵢ = Vᵢ M(|H_ext|) along H_ext, constant in a uniform field.
+    Fixed,
+    /// From the external field plus the other dipoles' fields, solved every step.
+    Mutual(MutualParams),
+}
+
+/// Everything that makes forces.
+#[derive(Clone, Debug)]
+pub struct Interactions {
+    pub sphere: Sphere,
+    /// Uniform external field, A/m.
+    pub h_ext: Vec3,
+    pub dipoles: DipoleModel,
+    /// Dipole cutoff, m (`None`: all pairs).
+    pub cutoff: Option<f64>,
+    /// Verlet-list skin, m.
+    pub skin: f64,
+    pub contact: ContactLaw,
+    /// Fluid viscosity μ for Stokes drag 6πμR(v_f − v) in an immobile fluid, Pa·s.
+    pub viscosity: f64,
+}
+
+/// Contact statistics of one force evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactStats {
+    /// Particle–particle contacts with overlap > 0.
+    pub contacts: usize,
+    pub wall_contacts: usize,
+    /// Largest overlap over the radius and the particle that has it.
+    pub max_overlap_ratio: f64,
+    pub max_overlap_particle: usize,
+    /// Contacts whose unclipped force changed sign against the last step.
+    pub flips: usize,
+    /// The contact with the longest run of consecutive sign flips: (i, j, run).
+    pub worst_run: (usize, usize, u32),
+    /// Elastic energy ½ k g², J.
+    pub elastic_energy: f64,
+}
+
+/// The state a contact carries from one step to the next.
+#[derive(Clone, Copy, Debug, Default)]
+struct ContactState {
+    /// Sign of the last unclipped force (0: not in contact).
+    sign: i8,
+    /// Consecutive steps on which the sign flipped.
+    run: u32,
+}
+
+/// A system: particles, box, interactions, lists and the last forces.
+#[derive(Clone, Debug)]
+pub struct System {
+    pub p: Particles,
+    pub sbox: SimBox,
+    pub inter: Interactions,
+    pub list: NeighborList,
+    /// The last computed forces, N (drag included or not, as the integrator asked).
+    pub f: Vec<Vec3>,
+    pub stats: ContactStats,
+    pub mutual: Option<MutualInfo>,
+    states: Vec<ContactState>,
+    wall_states: Vec<[ContactState; 6]>,
+    /// Pair evaluations in the dipole loops so far.
+    pub pair_evaluations: u64,
+}
+
+/// What the forces include.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ForceTerms {
+    pub drag: bool,
+    pub contact_damping: bool,
+}
+
+impl System {
+    pub fn new(p: Particles, sbox: SimBox, inter: Interactions) -> Result<Self, MutualError> {
+        let list = NeighborList::new(&p, &sbox, inter.cutoff, inter.skin);
+        let n = p.len();
+        let mut s = System {
+            p,
+            sbox,
+            list,
+            f: vec![[0.0; 3]; n],
+            stats: ContactStats::default(),
+            mutual: None,
+            states: Vec::new(),
+            wall_states: vec![[ContactState::default(); 6]; n],
+            pair_evaluations: 0,
+            inter,
+        };
+        s.states = vec![ContactState::default(); s.list.contact.len()];
+        s.set_fixed_moments();
+        if matches!(s.inter.dipoles, DipoleModel::Mutual(_)) {
+            s.solve_moments()?;
+        }
+        Ok(s)
+    }
+
+    /// Moments from the external field alone (the fixed model; the mutual model's start).
+    pub fn set_fixed_moments(&mut self) {
+        let h = self.inter.h_ext;
+        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+        for i in 0..self.p.len() {
+            let m = if hn > 0.0 { self.inter.sphere.moment(self.p.radius[i], hn) / hn } else { 0.0 };
+            for k in 0..3 {
+                self.p.m[k][i] = m * h[k];
+            }
+        }
+    }
+
+    fn period(&self) -> Vec3 {
+        let mut per = [0.0; 3];
+        for k in 0..3 {
+            if self.sbox.faces[k] == Faces::Periodic {
+                per[k] = self.sbox.length(k);
+            }
+        }
+        per
+    }
+
+    /// Solve the mutual model's moments (warm-started).
+    pub fn solve_moments(&mut self) -> Result<(), MutualError> {
+        if let DipoleModel::Mutual(params) = self.inter.dipoles {
+            let per = self.period();
+            let list = if self.inter.cutoff.is_some() { Some(&self.list) } else { None };
+            let info = mutual::solve(&mut self.p, &self.inter.sphere, self.inter.h_ext, list, per, &params)?;
+            self.mutual = Some(info);
+        }
+        Ok(())
+    }
+
+    /// Rebuild the lists if needed, keeping the contacts' states.
+    pub fn update_list(&mut self) -> bool {
+        let old: Vec<((u32, u32), ContactState)> = self.list.contact.iter().copied().zip(self.states.iter().copied()).collect();
+        let rebuilt = self.list.update(&self.p, &self.sbox);
+        if rebuilt {
+            let mut states = vec![ContactState::default(); self.list.contact.len()];
+            // Both lists are sorted by (i, j): merge.
+            let mut a = 0;
+            for (b, pair) in self.list.contact.iter().enumerate() {
+                while a < old.len() && old[a].0 < *pair {
+                    a += 1;
+                }
+                if a < old.len() && old[a].0 == *pair {
+                    states[b] = old[a].1;
+                }
+            }
+            self.states = states;
+        }
+        rebuilt
+    }
+
+    /// Compute all forces into `self.f` with the current positions, velocities and moments.
+    pub fn compute_forces(&mut self, terms: ForceTerms) -> Result<(), MutualError> {
+        if matches!(self.inter.dipoles, DipoleModel::Mutual(_)) {
+            self.solve_moments()?;
+        }
+        self.dipole_forces();
+        self.contact_forces(terms.contact_damping);
+        if terms.drag {
+            for i in 0..self.p.len() {
+                let g = 6.0 * std::f64::consts::PI * self.inter.viscosity * self.p.radius[i];
+                for k in 0..3 {
+                    self.f[i][k] -= g * self.p.v[k][i];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn dipole_forces(&mut self) {
+        let n = self.p.len();
+        let per = self.period();
+        let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
+        let use_list = self.inter.cutoff.is_some();
+        let list = &self.list;
+        let row = |i: usize| if use_list { Row::List(list.dipole.row(i)) } else { Row::All(n) };
+        let h = self.inter.h_ext;
+        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+        let p = &self.p;
+        match self.inter.dipoles {
+            DipoleModel::Fixed if hn > 0.0 => {
+                let e = [h[0] / hn, h[1] / hn, h[2] / hn];
+                let m: Vec<f64> = (0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]).collect();
+                let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m: &m, e, rc2, period: per };
+                self.f.par_iter_mut().enumerate().with_min_len(16).for_each(|(i, f)| *f = kernels::parallel_row(&k, i, row(i)));
+            }
+            DipoleModel::Fixed => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
+            DipoleModel::Mutual(_) => {
+                let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period: per };
+                self.f
+                    .par_iter_mut()
+                    .enumerate()
+                    .with_min_len(16)
+                    .for_each(|(i, f)| *f = kernels::general_row(&k, i, row(i), false));
+            }
+        }
+        self.pair_evaluations += if use_list { self.list.dipole.pairs() as u64 } else { (n * (n - 1)) as u64 };
+    }
+
+    fn contact_forces(&mut self, damping: bool) {
+        let law = if damping { self.inter.contact } else { ContactLaw { xi: 0.0, ..self.inter.contact } };
+        let mut st = ContactStats::default();
+        let p = &self.p;
+        for (c, &(i, j)) in self.list.contact.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let mut d = [0.0; 3];
+            let mut r2 = 0.0;
+            for k in 0..3 {
+                d[k] = self.sbox.wrap_delta(k, p.x[k][i] - p.x[k][j]);
+                r2 += d[k] * d[k];
+            }
+            let r = r2.sqrt();
+            let g = p.radius[i] + p.radius[j] - r;
+            let state = &mut self.states[c];
+            if g <= 0.0 {
+                *state = ContactState::default();
+                continue;
+            }
+            let n = [d[0] / r, d[1] / r, d[2] / r];
+            let vn = -((p.v[0][i] - p.v[0][j]) * n[0] + (p.v[1][i] - p.v[1][j]) * n[1] + (p.v[2][i] - p.v[2][j]) * n[2]);
+            let meff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+            let (f, raw) = law.force(g, vn, meff);
+            for k in 0..3 {
+                self.f[i][k] += f * n[k];
+                self.f[j][k] -= f * n[k];
+            }
+            st.contacts += 1;
+            st.elastic_energy += 0.5 * law.kn * g * g;
+            track(state, raw, &mut st, i, j);
+            let ratio = g / p.radius[i].min(p.radius[j]);
+            if ratio > st.max_overlap_ratio {
+                st.max_overlap_ratio = ratio;
+                st.max_overlap_particle = i;
+            }
+        }
+        for i in 0..p.len() {
+            for k in 0..3 {
+                if self.sbox.faces[k] != Faces::Walls {
+                    continue;
+                }
+                for (side, wall, sign) in [(0, self.sbox.lo[k], 1.0), (1, self.sbox.hi[k], -1.0)] {
+                    let state = &mut self.wall_states[i][2 * k + side];
+                    let g = p.radius[i] - sign * (p.x[k][i] - wall);
+                    if g <= 0.0 {
+                        *state = ContactState::default();
+                        continue;
+                    }
+                    let vn = -sign * p.v[k][i];
+                    let (f, raw) = law.force(g, vn, p.mass[i]);
+                    self.f[i][k] += sign * f;
+                    st.wall_contacts += 1;
+                    st.elastic_energy += 0.5 * law.kn * g * g;
+                    track(state, raw, &mut st, i, usize::MAX);
+                    let ratio = g / p.radius[i];
+                    if ratio > st.max_overlap_ratio {
+                        st.max_overlap_ratio = ratio;
+                        st.max_overlap_particle = i;
+                    }
+                }
+            }
+        }
+        self.stats = st;
+    }
+
+    /// Magnetic energy of the fixed or mutual moments in each other's fields (pairs within the
+    /// cutoff), J. O(N²) or over the list: for reports, not for every step.
+    pub fn magnetic_energy(&self) -> f64 {
+        let n = self.p.len();
+        let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut e = 0.0;
+                let js: Vec<usize> = if self.inter.cutoff.is_some() {
+                    self.list.dipole.row(i).iter().map(|&j| j as usize).collect()
+                } else {
+                    (0..n).collect()
+                };
+                for j in js {
+                    if j <= i {
+                        continue;
+                    }
+                    let mut d = [0.0; 3];
+                    for k in 0..3 {
+                        d[k] = self.sbox.wrap_delta(k, self.p.x[k][i] - self.p.x[k][j]);
+                    }
+                    if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc2 {
+                        e += super::dipole::pair_energy(self.p.moment(i), self.p.moment(j), d);
+                    }
+                }
+                e
+            })
+            .collect::<Vec<_>>()
+            .iter()
+            .sum()
+    }
+
+    /// Kinetic energy, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        (0..self.p.len()).map(|i| 0.5 * self.p.mass[i] * (0..3).map(|k| self.p.v[k][i].powi(2)).sum::<f64>()).sum()
+    }
+}
+
+/// Follow one contact's sign of force from step to step.
+fn track(state: &mut ContactState, raw: f64, st: &mut ContactStats, i: usize, j: usize) {
+    let sign: i8 = if raw > 0.0 { 1 } else { -1 };
+    if state.sign != 0 && sign != state.sign {
+        state.run += 1;
+        st.flips += 1;
+    } else {
+        state.run = 0;
+    }
+    state.sign = sign;
+    if state.run > st.worst_run.2 {
+        st.worst_run = (i, j, state.run);
+    }
+}
