@@ -1,15 +1,23 @@
-//! The dipole pair loops, written for the vectoriser.
+//! The dipole pair loops, written for the vector units.
 //!
-//! Each particle gathers the force of its neighbours in `LANES` independent accumulators,
-//! summed at the end in a fixed order. The arithmetic per lane is the same whether the compiler
-//! emits AVX-512, AVX2 or scalar code (Rust does not contract a·b + c into an FMA), so the result
-//! is bit for bit the same on every x86-64 and for every thread count; the wider units only run
-//! it faster. Entry points pick the widest unit the CPU has at run time.
+//! Each pair is evaluated once (half list, j > i): its force is added to i and subtracted
+//! from j, so Newton's third law holds exactly. The pairs are split into a fixed number of
+//! blocks ([`BLOCKS`], chosen from the list, never from the thread count); each block adds
+//! into its own buffer in list order, and the buffers are summed in block order. The result is
+//! therefore the same bit for bit whatever the number of threads.
+//!
+//! Inside a row, `LANES` pairs are computed side by side on whole arrays, which the compiler
+//! turns into AVX-512 (or AVX2) arithmetic. On CPUs with AVX-512 the reciprocal square root
+//! comes from `vrsqrt14pd` refined by two Newton steps (relative error about 2⁻⁵², a few
+//! ulp); elsewhere from an exact 1/√x. The two paths differ by round-off only.
 
 use super::dipole::MU0_4PI;
 use super::particles::Vec3;
 
 const LANES: usize = 8;
+
+/// Number of blocks the pair loop is split into (fixed: results never depend on threads).
+pub const BLOCKS: usize = 16;
 
 /// Positions, signed moments along the common direction, and cutoff for the parallel kernel.
 pub struct Parallel<'a> {
@@ -37,69 +45,183 @@ pub struct General<'a> {
     pub period: Vec3,
 }
 
-#[inline(always)]
-fn image(d: f64, l: f64) -> f64 {
-    if l > 0.0 { d - l * (d / l).round() } else { d }
-}
-
-/// Which j a row visits: a neighbour list or every particle but i.
+/// The rows of a pair loop: a half neighbour list, or all pairs of n particles.
 #[derive(Clone, Copy)]
-pub enum Row<'a> {
-    List(&'a [u32]),
+pub enum Rows<'a> {
+    List(&'a super::neighbor::Csr),
     All(usize),
 }
 
-#[inline(always)]
-fn parallel_row_impl(k: &Parallel, i: usize, row: Row) -> Vec3 {
-    let (xi, yi, zi, mi) = (k.x[i], k.y[i], k.z[i], k.m[i]);
-    let c0 = 3.0 * MU0_4PI * mi;
-    let [ex, ey, ez] = k.e;
-    let mut ax = [0.0; LANES];
-    let mut ay = [0.0; LANES];
-    let mut az = [0.0; LANES];
-    let term = |j: usize, w: f64, l: usize, ax: &mut [f64; LANES], ay: &mut [f64; LANES], az: &mut [f64; LANES]| {
-        let dx = image(xi - k.x[j], k.period[0]);
-        let dy = image(yi - k.y[j], k.period[1]);
-        let dz = image(zi - k.z[j], k.period[2]);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let keep = if r2 < k.rc2 && w > 0.0 { 1.0 } else { 0.0 };
-        let r2s = if keep > 0.0 { r2 } else { 1.0 };
-        let inv_r2 = 1.0 / r2s;
-        let inv_r5 = inv_r2 * inv_r2 / r2s.sqrt();
-        let s = dx * ex + dy * ey + dz * ez;
-        let c = keep * c0 * k.m[j] * inv_r5;
-        let radial = 1.0 - 5.0 * s * s * inv_r2;
-        let two_s = 2.0 * s;
-        ax[l] += c * (two_s * ex + radial * dx);
-        ay[l] += c * (two_s * ey + radial * dy);
-        az[l] += c * (two_s * ez + radial * dz);
-    };
-    match row {
-        Row::List(js) => {
-            let mut chunks = js.chunks_exact(LANES);
-            for ch in &mut chunks {
-                for l in 0..LANES {
-                    term(ch[l] as usize, 1.0, l, &mut ax, &mut ay, &mut az);
-                }
-            }
-            for (l, &j) in chunks.remainder().iter().enumerate() {
-                term(j as usize, 1.0, l, &mut ax, &mut ay, &mut az);
-            }
-        }
-        Row::All(n) => {
-            let full = n / LANES * LANES;
-            for base in (0..full).step_by(LANES) {
-                for l in 0..LANES {
-                    let j = base + l;
-                    term(j, if j == i { 0.0 } else { 1.0 }, l, &mut ax, &mut ay, &mut az);
-                }
-            }
-            for (l, j) in (full..n).enumerate() {
-                term(j, if j == i { 0.0 } else { 1.0 }, l, &mut ax, &mut ay, &mut az);
-            }
+impl<'a> Rows<'a> {
+    #[inline(always)]
+    pub fn row(&self, i: usize) -> Row<'a> {
+        match *self {
+            Rows::List(c) => Row::List(c.row(i)),
+            Rows::All(n) => Row::All(n),
         }
     }
-    [reduce(&ax), reduce(&ay), reduce(&az)]
+}
+
+/// Which j > i a row visits: a half neighbour list, or every later particle.
+#[derive(Clone, Copy)]
+pub enum Row<'a> {
+    List(&'a [u32]),
+    /// All j in i+1..n.
+    All(usize),
+}
+
+impl Row<'_> {
+    #[inline(always)]
+    fn len(&self, i: usize) -> usize {
+        match *self {
+            Row::List(l) => l.len(),
+            Row::All(n) => n - i - 1,
+        }
+    }
+    /// The j of chunk `c` and their weights (0 for padding, which points at i itself).
+    #[inline(always)]
+    fn chunk(&self, i: usize, c: usize, js: &mut [usize; LANES], w: &mut [f64; LANES]) {
+        let len = self.len(i);
+        for l in 0..LANES {
+            let t = c * LANES + l;
+            let inside = t < len;
+            js[l] = match *self {
+                Row::List(list) => {
+                    if inside {
+                        list[t] as usize
+                    } else {
+                        i
+                    }
+                }
+                Row::All(_) => {
+                    if inside {
+                        i + 1 + t
+                    } else {
+                        i
+                    }
+                }
+            };
+            w[l] = if inside { 1.0 } else { 0.0 };
+        }
+    }
+}
+
+#[inline(always)]
+fn image(d: f64, l: f64, inv_l: f64) -> f64 {
+    // l = inv_l = 0 on a walled axis leaves d exactly as it is.
+    d - l * (d * inv_l).round()
+}
+
+#[inline(always)]
+fn rsqrt_exact(x: &[f64; LANES]) -> [f64; LANES] {
+    let mut y = [0.0; LANES];
+    for l in 0..LANES {
+        y[l] = 1.0 / x[l].sqrt();
+    }
+    y
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn rsqrt_avx512(x: &[f64; LANES]) -> [f64; LANES] {
+    use std::arch::x86_64::*;
+    // SAFETY: `x` holds 8 f64; unaligned loads and stores are allowed.
+    unsafe {
+        let v = _mm512_loadu_pd(x.as_ptr());
+        let hx = _mm512_mul_pd(v, _mm512_set1_pd(0.5));
+        let th = _mm512_set1_pd(1.5);
+        let mut y = _mm512_rsqrt14_pd(v);
+        for _ in 0..2 {
+            // y ← y (1.5 − ½ x y²)
+            let yy = _mm512_mul_pd(y, y);
+            y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, th));
+        }
+        let mut out = [0.0; LANES];
+        _mm512_storeu_pd(out.as_mut_ptr(), y);
+        out
+    }
+}
+
+/// Block `rows` of the parallel (fixed-moment) pair loop, adding into `buf` (force on i: +,
+/// on j: −).
+#[inline(always)]
+fn parallel_block_impl<const PERIODIC: bool>(
+    k: &Parallel,
+    rows: std::ops::Range<usize>,
+    rows_of: &Rows,
+    buf: &mut [Vec3],
+    rsqrt: impl Fn(&[f64; LANES]) -> [f64; LANES],
+) {
+    let [ex, ey, ez] = k.e;
+    let [lx, ly, lz] = k.period;
+    let inv = |l: f64| if l > 0.0 { 1.0 / l } else { 0.0 };
+    let (ix, iy, iz) = (inv(lx), inv(ly), inv(lz));
+    let c3 = 3.0 * MU0_4PI;
+    let mut js = [0usize; LANES];
+    let mut w = [0.0; LANES];
+    for i in rows {
+        let (xi, yi, zi) = (k.x[i], k.y[i], k.z[i]);
+        let c0 = c3 * k.m[i];
+        let r = rows_of.row(i);
+        let mut ax = [0.0; LANES];
+        let mut ay = [0.0; LANES];
+        let mut az = [0.0; LANES];
+        for c in 0..r.len(i).div_ceil(LANES) {
+            r.chunk(i, c, &mut js, &mut w);
+            let mut dx = [0.0; LANES];
+            let mut dy = [0.0; LANES];
+            let mut dz = [0.0; LANES];
+            let mut mj = [0.0; LANES];
+            for l in 0..LANES {
+                dx[l] = xi - k.x[js[l]];
+                dy[l] = yi - k.y[js[l]];
+                dz[l] = zi - k.z[js[l]];
+                mj[l] = k.m[js[l]];
+            }
+            let mut r2s = [0.0; LANES];
+            let mut keep = [0.0; LANES];
+            for l in 0..LANES {
+                if PERIODIC {
+                    dx[l] = image(dx[l], lx, ix);
+                    dy[l] = image(dy[l], ly, iy);
+                    dz[l] = image(dz[l], lz, iz);
+                }
+                let r2 = dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l];
+                let inside = (r2 < k.rc2) & (r2 > 0.0) & (w[l] > 0.0);
+                r2s[l] = if inside { r2 } else { 1.0 };
+                keep[l] = if inside { 1.0 } else { 0.0 };
+            }
+            let inv_r = rsqrt(&r2s);
+            let mut fx = [0.0; LANES];
+            let mut fy = [0.0; LANES];
+            let mut fz = [0.0; LANES];
+            for l in 0..LANES {
+                let inv_r2 = inv_r[l] * inv_r[l];
+                let inv_r5 = inv_r2 * inv_r2 * inv_r[l];
+                let s = dx[l] * ex + dy[l] * ey + dz[l] * ez;
+                let c = keep[l] * c0 * mj[l] * inv_r5;
+                let radial = 1.0 - 5.0 * s * s * inv_r2;
+                let two_s = 2.0 * s;
+                fx[l] = c * (two_s * ex + radial * dx[l]);
+                fy[l] = c * (two_s * ey + radial * dy[l]);
+                fz[l] = c * (two_s * ez + radial * dz[l]);
+                ax[l] += fx[l];
+                ay[l] += fy[l];
+                az[l] += fz[l];
+            }
+            for l in 0..LANES {
+                let b = &mut buf[js[l]];
+                b[0] -= fx[l];
+                b[1] -= fy[l];
+                b[2] -= fz[l];
+            }
+        }
+        let b = &mut buf[i];
+        b[0] += reduce(&ax);
+        b[1] += reduce(&ay);
+        b[2] += reduce(&az);
+    }
 }
 
 #[inline(always)]
@@ -107,92 +229,304 @@ fn reduce(a: &[f64; LANES]) -> f64 {
     ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
 }
 
+/// Block `rows` of the general pair loop: forces (`field` false, N; on j: −) or dipole fields
+/// (`field` true, A/m; the field at j from i uses mᵢ with the same r).
 #[inline(always)]
-fn general_row_impl(k: &General, i: usize, row: Row, want_field: bool) -> Vec3 {
-    let (xi, yi, zi) = (k.x[i], k.y[i], k.z[i]);
-    let (mix, miy, miz) = (k.mx[i], k.my[i], k.mz[i]);
-    let mut ax = [0.0; LANES];
-    let mut ay = [0.0; LANES];
-    let mut az = [0.0; LANES];
-    let term = |j: usize, w: f64, l: usize, ax: &mut [f64; LANES], ay: &mut [f64; LANES], az: &mut [f64; LANES]| {
-        let dx = image(xi - k.x[j], k.period[0]);
-        let dy = image(yi - k.y[j], k.period[1]);
-        let dz = image(zi - k.z[j], k.period[2]);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let keep = if r2 < k.rc2 && w > 0.0 { 1.0 } else { 0.0 };
-        let r2s = if keep > 0.0 { r2 } else { 1.0 };
-        let inv_r2 = 1.0 / r2s;
-        let inv_r = 1.0 / r2s.sqrt();
-        let (mjx, mjy, mjz) = (k.mx[j], k.my[j], k.mz[j]);
-        let mjr = mjx * dx + mjy * dy + mjz * dz;
-        if want_field {
-            // H = (1/4π)(3 (mⱼ·r) r / r⁵ − mⱼ / r³)
-            let c = keep * inv_r2 * inv_r / (4.0 * std::f64::consts::PI);
-            let s = 3.0 * mjr * inv_r2;
-            ax[l] += c * (s * dx - mjx);
-            ay[l] += c * (s * dy - mjy);
-            az[l] += c * (s * dz - mjz);
-        } else {
-            let mir = mix * dx + miy * dy + miz * dz;
-            let mij = mix * mjx + miy * mjy + miz * mjz;
-            let c = keep * 3.0 * MU0_4PI * inv_r2 * inv_r2 * inv_r;
-            let radial = mij - 5.0 * mir * mjr * inv_r2;
-            ax[l] += c * (mir * mjx + mjr * mix + radial * dx);
-            ay[l] += c * (mir * mjy + mjr * miy + radial * dy);
-            az[l] += c * (mir * mjz + mjr * miz + radial * dz);
-        }
-    };
-    match row {
-        Row::List(js) => {
-            let mut chunks = js.chunks_exact(LANES);
-            for ch in &mut chunks {
-                for l in 0..LANES {
-                    term(ch[l] as usize, 1.0, l, &mut ax, &mut ay, &mut az);
+fn general_block_impl<const PERIODIC: bool>(
+    k: &General,
+    rows: std::ops::Range<usize>,
+    rows_of: &Rows,
+    field: bool,
+    buf: &mut [Vec3],
+    rsqrt: impl Fn(&[f64; LANES]) -> [f64; LANES],
+) {
+    let [lx, ly, lz] = k.period;
+    let inv = |l: f64| if l > 0.0 { 1.0 / l } else { 0.0 };
+    let (ix, iy, iz) = (inv(lx), inv(ly), inv(lz));
+    let mut js = [0usize; LANES];
+    let mut w = [0.0; LANES];
+    let c4 = 1.0 / (4.0 * std::f64::consts::PI);
+    let c3 = 3.0 * MU0_4PI;
+    for i in rows {
+        let (xi, yi, zi) = (k.x[i], k.y[i], k.z[i]);
+        let (mix, miy, miz) = (k.mx[i], k.my[i], k.mz[i]);
+        let r = rows_of.row(i);
+        let mut ax = [0.0; LANES];
+        let mut ay = [0.0; LANES];
+        let mut az = [0.0; LANES];
+        for c in 0..r.len(i).div_ceil(LANES) {
+            r.chunk(i, c, &mut js, &mut w);
+            let mut g = [[0.0; LANES]; 6];
+            for l in 0..LANES {
+                let j = js[l];
+                g[0][l] = xi - k.x[j];
+                g[1][l] = yi - k.y[j];
+                g[2][l] = zi - k.z[j];
+                g[3][l] = k.mx[j];
+                g[4][l] = k.my[j];
+                g[5][l] = k.mz[j];
+            }
+            let mut r2s = [0.0; LANES];
+            let mut keep = [0.0; LANES];
+            for l in 0..LANES {
+                if PERIODIC {
+                    g[0][l] = image(g[0][l], lx, ix);
+                    g[1][l] = image(g[1][l], ly, iy);
+                    g[2][l] = image(g[2][l], lz, iz);
+                }
+                let r2 = g[0][l] * g[0][l] + g[1][l] * g[1][l] + g[2][l] * g[2][l];
+                let inside = (r2 < k.rc2) & (r2 > 0.0) & (w[l] > 0.0);
+                r2s[l] = if inside { r2 } else { 1.0 };
+                keep[l] = if inside { 1.0 } else { 0.0 };
+            }
+            let inv_r = rsqrt(&r2s);
+            let mut o = [[0.0; LANES]; 3];
+            for l in 0..LANES {
+                let (dx, dy, dz) = (g[0][l], g[1][l], g[2][l]);
+                let (mjx, mjy, mjz) = (g[3][l], g[4][l], g[5][l]);
+                let inv_r2 = inv_r[l] * inv_r[l];
+                let mjr = mjx * dx + mjy * dy + mjz * dz;
+                let mir = mix * dx + miy * dy + miz * dz;
+                if field {
+                    // H at i from j = (1/4π)(3 (mⱼ·r) r / r⁵ − mⱼ / r³); at j from i the same
+                    // with mᵢ (r → −r leaves it unchanged).
+                    let c = keep[l] * c4 * inv_r2 * inv_r[l];
+                    let sj = 3.0 * mjr * inv_r2;
+                    let si = 3.0 * mir * inv_r2;
+                    ax[l] += c * (sj * dx - mjx);
+                    ay[l] += c * (sj * dy - mjy);
+                    az[l] += c * (sj * dz - mjz);
+                    o[0][l] = -c * (si * dx - mix);
+                    o[1][l] = -c * (si * dy - miy);
+                    o[2][l] = -c * (si * dz - miz);
+                } else {
+                    let mij = mix * mjx + miy * mjy + miz * mjz;
+                    let c = keep[l] * c3 * inv_r2 * inv_r2 * inv_r[l];
+                    let radial = mij - 5.0 * mir * mjr * inv_r2;
+                    let f = [
+                        c * (mir * mjx + mjr * mix + radial * dx),
+                        c * (mir * mjy + mjr * miy + radial * dy),
+                        c * (mir * mjz + mjr * miz + radial * dz),
+                    ];
+                    ax[l] += f[0];
+                    ay[l] += f[1];
+                    az[l] += f[2];
+                    o[0][l] = f[0];
+                    o[1][l] = f[1];
+                    o[2][l] = f[2];
                 }
             }
-            for (l, &j) in chunks.remainder().iter().enumerate() {
-                term(j as usize, 1.0, l, &mut ax, &mut ay, &mut az);
+            // Forces: subtract from j. Fields: `o` holds −H_j, so subtracting adds H_j.
+            for l in 0..LANES {
+                let b = &mut buf[js[l]];
+                b[0] -= o[0][l];
+                b[1] -= o[1][l];
+                b[2] -= o[2][l];
             }
         }
-        Row::All(n) => {
-            let full = n / LANES * LANES;
-            for base in (0..full).step_by(LANES) {
-                for l in 0..LANES {
-                    let j = base + l;
-                    term(j, if j == i { 0.0 } else { 1.0 }, l, &mut ax, &mut ay, &mut az);
-                }
-            }
-            for (l, j) in (full..n).enumerate() {
-                term(j, if j == i { 0.0 } else { 1.0 }, l, &mut ax, &mut ay, &mut az);
-            }
-        }
+        let b = &mut buf[i];
+        b[0] += reduce(&ax);
+        b[1] += reduce(&ay);
+        b[2] += reduce(&az);
     }
-    [reduce(&ax), reduce(&ay), reduce(&az)]
 }
 
-macro_rules! dispatch {
-    ($name:ident, $impl:ident, ($($arg:ident: $ty:ty),*)) => {
-        /// Runs the row kernel with the widest vector unit available (same result on all).
-        pub fn $name($($arg: $ty),*) -> Vec3 {
+/// The parallel-moment loop over a padded half list with AVX-512 gathers (walled boxes): the
+/// same arithmetic as [`parallel_block_impl`] with `rsqrt_avx512`, in explicit vectors.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super::neighbor::Csr, buf: &mut [Vec3]) {
+    use std::arch::x86_64::*;
+    let c3 = 3.0 * MU0_4PI;
+    let (xp, yp, zp, mp) = (k.x.as_ptr(), k.y.as_ptr(), k.z.as_ptr(), k.m.as_ptr());
+    let n = k.x.len();
+    let ex = _mm512_set1_pd(k.e[0]);
+    let ey = _mm512_set1_pd(k.e[1]);
+    let ez = _mm512_set1_pd(k.e[2]);
+    let rc2 = _mm512_set1_pd(k.rc2);
+    let zero = _mm512_setzero_pd();
+    let one = _mm512_set1_pd(1.0);
+    let five = _mm512_set1_pd(5.0);
+    let half = _mm512_set1_pd(0.5);
+    let th = _mm512_set1_pd(1.5);
+    for i in rows {
+        let js = list.row(i);
+        debug_assert!(js.len() % LANES == 0);
+        let xi = _mm512_set1_pd(k.x[i]);
+        let yi = _mm512_set1_pd(k.y[i]);
+        let zi = _mm512_set1_pd(k.z[i]);
+        let c0 = _mm512_set1_pd(c3 * k.m[i]);
+        let mut ax = zero;
+        let mut ay = zero;
+        let mut az = zero;
+        for ch in js.chunks_exact(LANES) {
+            // SAFETY: every index in the list is < n (checked in debug builds), so the gathers
+            // read inside the position and moment arrays, which have n entries.
+            debug_assert!(ch.iter().all(|&j| (j as usize) < n));
+            let (dx, dy, dz, mj) = unsafe {
+                let idx = _mm256_loadu_si256(ch.as_ptr() as *const __m256i);
+                (
+                    _mm512_sub_pd(xi, _mm512_i32gather_pd::<8>(idx, xp)),
+                    _mm512_sub_pd(yi, _mm512_i32gather_pd::<8>(idx, yp)),
+                    _mm512_sub_pd(zi, _mm512_i32gather_pd::<8>(idx, zp)),
+                    _mm512_i32gather_pd::<8>(idx, mp),
+                )
+            };
+            let r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+            let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2) & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+            let r2s = _mm512_mask_blend_pd(keep, one, r2);
+            let hx = _mm512_mul_pd(r2s, half);
+            let mut y = _mm512_rsqrt14_pd(r2s);
+            for _ in 0..2 {
+                let yy = _mm512_mul_pd(y, y);
+                y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, th));
+            }
+            let inv_r2 = _mm512_mul_pd(y, y);
+            let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
+            let sdot = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, ex), _mm512_mul_pd(dy, ey)), _mm512_mul_pd(dz, ez));
+            let c = _mm512_maskz_mul_pd(keep, _mm512_mul_pd(c0, mj), inv_r5);
+            let radial = _mm512_sub_pd(one, _mm512_mul_pd(_mm512_mul_pd(five, _mm512_mul_pd(sdot, sdot)), inv_r2));
+            let two_s = _mm512_add_pd(sdot, sdot);
+            let fx = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ex), _mm512_mul_pd(radial, dx)));
+            let fy = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ey), _mm512_mul_pd(radial, dy)));
+            let fz = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ez), _mm512_mul_pd(radial, dz)));
+            ax = _mm512_add_pd(ax, fx);
+            ay = _mm512_add_pd(ay, fy);
+            az = _mm512_add_pd(az, fz);
+            let mut f = [[0.0; LANES]; 3];
+            // SAFETY: each row of `f` holds 8 f64.
+            unsafe {
+                _mm512_storeu_pd(f[0].as_mut_ptr(), fx);
+                _mm512_storeu_pd(f[1].as_mut_ptr(), fy);
+                _mm512_storeu_pd(f[2].as_mut_ptr(), fz);
+            }
+            for l in 0..LANES {
+                let b = &mut buf[ch[l] as usize];
+                b[0] -= f[0][l];
+                b[1] -= f[1][l];
+                b[2] -= f[2][l];
+            }
+        }
+        let mut a = [[0.0; LANES]; 3];
+        // SAFETY: as above.
+        unsafe {
+            _mm512_storeu_pd(a[0].as_mut_ptr(), ax);
+            _mm512_storeu_pd(a[1].as_mut_ptr(), ay);
+            _mm512_storeu_pd(a[2].as_mut_ptr(), az);
+        }
+        let b = &mut buf[i];
+        b[0] += reduce(&a[0]);
+        b[1] += reduce(&a[1]);
+        b[2] += reduce(&a[2]);
+    }
+}
+
+macro_rules! variants {
+    ($name:ident, $impl:ident, ($k:ident: $kty:ty, $($arg:ident: $ty:ty),*)) => {
+        /// Runs the block with the widest vector unit the CPU has.
+        pub fn $name($k: $kty, $($arg: $ty),*) {
+            let periodic = $k.period.iter().any(|&l| l > 0.0);
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f,avx2,fma")]
-                fn wide($($arg: $ty),*) -> Vec3 { $impl($($arg),*) }
+                fn wide(periodic: bool, $k: $kty, $($arg: $ty),*) {
+                    if periodic {
+                        $impl::<true>($k, $($arg),*, |x| rsqrt_avx512(x))
+                    } else {
+                        $impl::<false>($k, $($arg),*, |x| rsqrt_avx512(x))
+                    }
+                }
                 #[target_feature(enable = "avx2,fma")]
-                fn mid($($arg: $ty),*) -> Vec3 { $impl($($arg),*) }
+                fn mid(periodic: bool, $k: $kty, $($arg: $ty),*) {
+                    if periodic {
+                        $impl::<true>($k, $($arg),*, rsqrt_exact)
+                    } else {
+                        $impl::<false>($k, $($arg),*, rsqrt_exact)
+                    }
+                }
                 if std::is_x86_feature_detected!("avx512f") {
                     // SAFETY: the CPU has the features `wide` was compiled for.
-                    return unsafe { wide($($arg),*) };
+                    return unsafe { wide(periodic, $k, $($arg),*) };
                 }
-                if std::is_x86_feature_detected!("avx2") {
+                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                     // SAFETY: as above, for `mid`.
-                    return unsafe { mid($($arg),*) };
+                    return unsafe { mid(periodic, $k, $($arg),*) };
                 }
             }
-            $impl($($arg),*)
+            if periodic {
+                $impl::<true>($k, $($arg),*, rsqrt_exact)
+            } else {
+                $impl::<false>($k, $($arg),*, rsqrt_exact)
+            }
         }
     };
 }
 
-dispatch!(parallel_row, parallel_row_impl, (k: &Parallel, i: usize, row: Row));
-dispatch!(general_row, general_row_impl, (k: &General, i: usize, row: Row, want_field: bool));
+/// The fixed parallel-moment pair loop over `rows`, adding into `buf`.
+pub fn parallel_block(k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows, buf: &mut [Vec3]) {
+    #[cfg(target_arch = "x86_64")]
+    if let Rows::List(list) = rows_of
+        && k.period.iter().all(|&l| l == 0.0)
+        && std::is_x86_feature_detected!("avx512f")
+    {
+        // SAFETY: the CPU has AVX-512F.
+        return unsafe { parallel_list_avx512(k, rows, list, buf) };
+    }
+    parallel_block_any(k, rows, rows_of, buf)
+}
+
+variants!(parallel_block_any, parallel_block_impl, (k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows, buf: &mut [Vec3]));
+variants!(general_block, general_block_impl, (k: &General, rows: std::ops::Range<usize>, rows_of: &Rows, field: bool, buf: &mut [Vec3]));
+
+/// Split rows 0..n into at most [`BLOCKS`] consecutive ranges of about equal work
+/// (`work(i)` pairs in row i).
+pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::Range<usize>> {
+    let total: usize = (0..n).map(&work).sum();
+    let per = total.div_ceil(BLOCKS).max(1);
+    let mut out = Vec::with_capacity(BLOCKS);
+    let (mut start, mut acc) = (0, 0);
+    for i in 0..n {
+        acc += work(i);
+        if acc >= per && out.len() + 1 < BLOCKS {
+            out.push(start..i + 1);
+            start = i + 1;
+            acc = 0;
+        }
+    }
+    if start < n || out.is_empty() {
+        out.push(start..n);
+    }
+    out
+}
+
+/// Run `work` on every block, each into its own buffer, then sum the buffers in block order
+/// into `out` (length n). A block of rows a..b only touches entries ≥ a (half lists have
+/// j > i), so only those are cleared and summed.
+pub fn blocked_sum(
+    blocks: &[std::ops::Range<usize>],
+    bufs: &mut Vec<Vec<Vec3>>,
+    out: &mut [Vec3],
+    work: impl Fn(std::ops::Range<usize>, &mut [Vec3]) + Sync,
+) {
+    use rayon::prelude::*;
+    let n = out.len();
+    bufs.resize_with(blocks.len(), Vec::new);
+    bufs.par_iter_mut().zip(blocks.par_iter()).for_each(|(buf, range)| {
+        buf.resize(n, [0.0; 3]);
+        buf[range.start..].iter_mut().for_each(|b| *b = [0.0; 3]);
+        work(range.clone(), buf);
+    });
+    let bufs = &*bufs;
+    out.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, o)| {
+        let mut s = [0.0; 3];
+        for (b, range) in bufs.iter().zip(blocks) {
+            if range.start > i {
+                break;
+            }
+            for k in 0..3 {
+                s[k] += b[i][k];
+            }
+        }
+        *o = s;
+    });
+}

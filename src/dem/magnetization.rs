@@ -9,7 +9,7 @@
 //! field: `Demagnetisation::None` takes the material's field as the applied one, Hᵢ = H (the
 //! paper's literal model, which gives its m = V·M ≈ 6.09e-11 A·m² for R = 2.5 µm in
 //! H = 2e5 A/m); `Demagnetisation::Sphere` solves Hᵢ = H − M(Hᵢ)/3, the uniform internal field
-//! of a magnetised sphere (m = 4.70e-11 A·m² for the same sphere).
+//! of a magnetised sphere (m = 2.48e-11 A·m² for the same sphere: Hᵢ = 7.35e4 A/m).
 
 use super::particles::sphere_volume;
 
@@ -151,8 +151,10 @@ mod tests {
             for h in [0.0, 1e3, 2e5, 1e7] {
                 let m = s.magnetization(h);
                 // Hᵢ = h − M/3 and M = law(Hᵢ).
+                // Round-off: Hᵢ carries ~ε(h + M) and the law multiplies it by at most χ.
                 let hi = h - m / 3.0;
-                assert!((law.magnetization(hi) - m).abs() <= 16.0 * f64::EPSILON * h.max(1.0));
+                let tol = 8.0 * f64::EPSILON * (1.0 + 5.25) * (h + m).max(1.0);
+                assert!((law.magnetization(hi) - m).abs() <= tol, "h = {h}: M = {m}, law(Hᵢ) = {}", law.magnetization(hi));
             }
         }
         let lin = Sphere { law: Arc::new(Linear { chi: 5.25 }), demag: Demagnetisation::Sphere };

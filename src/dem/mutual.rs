@@ -10,7 +10,7 @@
 //! above 1 at contact, so a long chain has no bounded linear solution; the tanh law's saturation
 //! bounds it. Divergence or a stall returns [`MutualError`] with the residual history.
 
-use super::kernels::{self, General, Row};
+use super::kernels::{self, General, Rows};
 use super::magnetization::Sphere;
 use super::neighbor::NeighborList;
 use super::particles::{Particles, Vec3, sphere_volume};
@@ -59,21 +59,28 @@ pub fn solve(
     list: Option<&NeighborList>,
     period: Vec3,
     params: &MutualParams,
+    bufs: &mut Vec<Vec<Vec3>>,
 ) -> Result<MutualInfo, MutualError> {
     let n = p.len();
     let vol: Vec<f64> = p.radius.iter().map(|&r| sphere_volume(r)).collect();
     let rc2 = list.and_then(|l| l.cutoff).map_or(f64::INFINITY, |rc| rc * rc);
     let mut history = Vec::new();
+    let blocks = match list {
+        Some(l) if l.cutoff.is_some() => l.blocks.clone(),
+        _ => kernels::blocks_by_work(n, |i| n - i - 1),
+    };
     for it in 1..=params.max_iter {
         let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period };
-        let next: Vec<Vec3> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let row = match list {
-                    Some(l) if l.cutoff.is_some() => Row::List(l.dipole.row(i)),
-                    _ => Row::All(n),
-                };
-                let hd = kernels::general_row(&k, i, row, true);
+        let row = match list {
+            Some(l) if l.cutoff.is_some() => Rows::List(&l.dipole),
+            _ => Rows::All(n),
+        };
+        let mut hd = vec![[0.0; 3]; n];
+        kernels::blocked_sum(&blocks, bufs, &mut hd, |rows, buf| kernels::general_block(&k, rows, &row, true, buf));
+        let next: Vec<Vec3> = hd
+            .par_iter()
+            .enumerate()
+            .map(|(i, hd)| {
                 let h = [h_ext[0] + hd[0], h_ext[1] + hd[1], h_ext[2] + hd[2]];
                 let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
                 if hn == 0.0 {

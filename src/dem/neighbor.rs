@@ -2,27 +2,34 @@
 //! some particle has moved more than skin/2 since the last build (then no pair inside r_c can
 //! be missing from the list).
 //!
-//! The dipole list is *full* (each pair appears under both particles) so that every particle
-//! gathers its own force in list order: the sum is the same whatever the number of threads,
-//! and the pair term, odd in r, is exactly antisymmetric (see [`super::dipole`]). The contact
-//! list is *half* (i < j), much shorter, and carries each contact's state between steps.
+//! Both lists are *half* (each pair once, j > i): the pair loops add a pair's force to i and
+//! subtract it from j ([`super::kernels`]). The dipole list's rows are split into blocks of
+//! about equal work for the blocked, thread-count-independent sums. The contact list, much
+//! shorter, carries each contact's state between steps.
 
 use super::particles::{Faces, Particles, SimBox};
 use rayon::prelude::*;
 
-/// A list in compressed rows: the neighbours of i are `j[start[i]..start[i + 1]]`.
+/// A list in compressed rows: the neighbours of i are `j[start[i]..start[i + 1]]`, each row
+/// padded with i itself to a multiple of [`PAD`] entries (the pair loops skip r = 0).
 #[derive(Clone, Debug, Default)]
 pub struct Csr {
     pub start: Vec<usize>,
     pub j: Vec<u32>,
+    /// Entries that are real pairs (without the padding).
+    pub real: usize,
 }
+
+/// Row length multiple of the dipole list (the vector width of the pair loops).
+pub const PAD: usize = 8;
 
 impl Csr {
     pub fn row(&self, i: usize) -> &[u32] {
         &self.j[self.start[i]..self.start[i + 1]]
     }
+    /// Real pairs in the list.
     pub fn pairs(&self) -> usize {
-        self.j.len()
+        self.real
     }
 }
 
@@ -116,8 +123,10 @@ pub struct NeighborList {
     /// Dipole cutoff r_c, m (`None`: all pairs, no list).
     pub cutoff: Option<f64>,
     pub skin: f64,
-    /// Full list of pairs within r_c + skin.
+    /// Half list (j > i) of pairs within r_c + skin.
     pub dipole: Csr,
+    /// The rows split into blocks of about equal pair counts (for the blocked pair loops).
+    pub blocks: Vec<std::ops::Range<usize>>,
     /// Half list (i < j) of pairs within Rᵢ + Rⱼ + skin: the contact candidates.
     pub contact: Vec<(u32, u32)>,
     /// Positions at the last build.
@@ -132,6 +141,7 @@ impl NeighborList {
             cutoff,
             skin,
             dipole: Csr::default(),
+            blocks: Vec::new(),
             contact: Vec::new(),
             built_at: [Vec::new(), Vec::new(), Vec::new()],
             builds: 0,
@@ -187,6 +197,7 @@ impl NeighborList {
                         }
                         let r2 = d2(i, j);
                         if let Some(reach) = dipole_reach
+                            && j > i
                             && r2 < reach * reach
                         {
                             dip.push(j as u32);
@@ -205,13 +216,22 @@ impl NeighborList {
         let mut start = Vec::with_capacity(n + 1);
         start.push(0);
         let mut j = Vec::new();
+        let mut real = 0;
         self.contact.clear();
         for (i, (dip, con)) in rows.into_iter().enumerate() {
+            real += dip.len();
             j.extend_from_slice(&dip);
+            while (j.len() - start[i]) % PAD != 0 {
+                j.push(i as u32);
+            }
             start.push(j.len());
             self.contact.extend(con.into_iter().map(|c| (i as u32, c)));
         }
-        self.dipole = Csr { start, j };
+        self.dipole = Csr { start, j, real };
+        self.blocks = match self.cutoff {
+            Some(_) => super::kernels::blocks_by_work(n, |i| self.dipole.start[i + 1] - self.dipole.start[i]),
+            None => super::kernels::blocks_by_work(n, |i| n - i - 1),
+        };
         self.built_at = p.x.clone();
         self.builds += 1;
     }

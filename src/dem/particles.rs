@@ -103,7 +103,7 @@ impl SimBox {
             Faces::Walls => d,
             Faces::Periodic => {
                 let l = self.length(k);
-                d - l * (d / l).round()
+                d - l * (d * (1.0 / l)).round()
             }
         }
     }

@@ -1,7 +1,7 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
 use super::contact::ContactLaw;
-use super::kernels::{self, General, Parallel, Row};
+use super::kernels::{self, General, Parallel, Rows};
 use super::magnetization::Sphere;
 use super::mutual::{self, MutualError, MutualInfo, MutualParams};
 use super::neighbor::NeighborList;
@@ -72,8 +72,10 @@ pub struct System {
     pub mutual: Option<MutualInfo>,
     states: Vec<ContactState>,
     wall_states: Vec<[ContactState; 6]>,
-    /// Pair evaluations in the dipole loops so far.
+    /// Pair evaluations (each pair once) in the dipole loops so far.
     pub pair_evaluations: u64,
+    /// Per-block buffers of the pair loops.
+    bufs: Vec<Vec<Vec3>>,
 }
 
 /// What the forces include.
@@ -97,6 +99,7 @@ impl System {
             states: Vec::new(),
             wall_states: vec![[ContactState::default(); 6]; n],
             pair_evaluations: 0,
+            bufs: Vec::new(),
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
@@ -134,7 +137,7 @@ impl System {
         if let DipoleModel::Mutual(params) = self.inter.dipoles {
             let per = self.period();
             let list = if self.inter.cutoff.is_some() { Some(&self.list) } else { None };
-            let info = mutual::solve(&mut self.p, &self.inter.sphere, self.inter.h_ext, list, per, &params)?;
+            let info = mutual::solve(&mut self.p, &self.inter.sphere, self.inter.h_ext, list, per, &params, &mut self.bufs)?;
             self.mutual = Some(info);
         }
         Ok(())
@@ -185,7 +188,7 @@ impl System {
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
         let use_list = self.inter.cutoff.is_some();
         let list = &self.list;
-        let row = |i: usize| if use_list { Row::List(list.dipole.row(i)) } else { Row::All(n) };
+        let row = if use_list { Rows::List(&list.dipole) } else { Rows::All(n) };
         let h = self.inter.h_ext;
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let p = &self.p;
@@ -194,19 +197,19 @@ impl System {
                 let e = [h[0] / hn, h[1] / hn, h[2] / hn];
                 let m: Vec<f64> = (0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]).collect();
                 let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m: &m, e, rc2, period: per };
-                self.f.par_iter_mut().enumerate().with_min_len(16).for_each(|(i, f)| *f = kernels::parallel_row(&k, i, row(i)));
+                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, |rows, buf| {
+                    kernels::parallel_block(&k, rows, &row, buf)
+                });
             }
             DipoleModel::Fixed => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
             DipoleModel::Mutual(_) => {
                 let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period: per };
-                self.f
-                    .par_iter_mut()
-                    .enumerate()
-                    .with_min_len(16)
-                    .for_each(|(i, f)| *f = kernels::general_row(&k, i, row(i), false));
+                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, |rows, buf| {
+                    kernels::general_block(&k, rows, &row, false, buf)
+                });
             }
         }
-        self.pair_evaluations += if use_list { self.list.dipole.pairs() as u64 } else { (n * (n - 1)) as u64 };
+        self.pair_evaluations += if use_list { self.list.dipole.pairs() as u64 } else { (n * (n - 1) / 2) as u64 };
     }
 
     fn contact_forces(&mut self, damping: bool) {
