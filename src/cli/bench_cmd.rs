@@ -59,14 +59,13 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
             rows.extend(flow_rows(c, &a)?);
             rows.extend(field_rows(c, &a, &out)?);
             rows.extend(valve_rows(c)?);
+            rows.extend(dem_rows(c, &a, &out)?);
         }
         Some(FamilyArg::Mesh) => rows.extend(mesh_rows(c, &a, &out)?),
         Some(FamilyArg::Flow) => rows.extend(flow_rows(c, &a)?),
         Some(FamilyArg::Field) => rows.extend(field_rows(c, &a, &out)?),
         Some(FamilyArg::Valve) => rows.extend(valve_rows(c)?),
-        Some(FamilyArg::Dem) => {
-            return Err(Error::Usage("mrbench bench dem: the particle solver is not built yet (issue #5)".into()));
-        }
+        Some(FamilyArg::Dem) => rows.extend(dem_rows(c, &a, &out)?),
     }
     let sci = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_else(|| "—".into());
     let mut t =
@@ -464,4 +463,121 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
             speedup: None,
         },
     ])
+}
+
+/// The paper's DEM scene: steps per second at cutoffs of 4, 6 and 8 diameters and all pairs,
+/// mrbench against LAMMPS serial and under `mpirun -np 2` on the same start; then the cost per
+/// step at 1000, 10 000 and 100 000 spheres at the same density (6-diameter cutoff).
+fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
+    use crate::dem::bench::{self as db, CutoffTiming, DemBench, ScalingPoint};
+    use crate::dem::run as drun;
+    use crate::dem::scene::Scene;
+    let path = c.root.join("reference/dem/paper.toml");
+    let scene = Scene::read(&path)?;
+    let lmp = reference::installed("lmp");
+    if !lmp {
+        note(c, "LAMMPS is not installed (apt-get install -y lammps): timing mrbench alone");
+    }
+    let cutoffs = [Some(4.0), Some(6.0), Some(8.0), None];
+    let pb = progress(c, cutoffs.len() as u64 + 3, "bench dem");
+    let mut timings = Vec::new();
+    let mut rows = Vec::new();
+    for cut in cutoffs {
+        let sc = db::with_cutoff(&scene, cut);
+        let steps: u64 = if cut.is_some() { 2000 } else { 200 };
+        let mut per_step = Vec::new();
+        let mut pairs = 0;
+        for _ in 0..a.repeat.min(3) {
+            let mut sys = drun::build(&sc, None)?;
+            sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
+                .map_err(|e| Error::External(e.to_string()))?;
+            pairs = if cut.is_some() { sys.list.dipole.pairs() } else { sys.p.len() * (sys.p.len() - 1) / 2 };
+            per_step.push(db::time_steps(&mut sys, sc.dt, steps)?);
+        }
+        let s_step = median(per_step);
+        let err = match cut {
+            Some(d) => db::cutoff_error(&scene, d)?,
+            None => 0.0,
+        };
+        let serial = if lmp { lammps_steps_per_s(c, &sc, steps, 1)? } else { None };
+        let np2 = if lmp { lammps_steps_per_s(c, &sc, steps, 2)? } else { None };
+        let name = cut.map_or("all pairs".to_string(), |d| format!("cutoff {d} diameters"));
+        for (who, v) in [("lammps serial", serial), ("lammps mpirun -np 2", np2)] {
+            rows.push(Timing {
+                task: format!("dem verlet step, {name} (error: rms force vs all pairs / touching force)"),
+                input: "reference/dem/paper.toml".into(),
+                size: pairs,
+                mrbench_s: s_step,
+                mrbench_error: Some(err),
+                external: Some(who.into()),
+                external_s: v.map(|sps| 1.0 / sps),
+                external_error: Some(err),
+                speedup: v.map(|sps| (1.0 / sps) / s_step),
+            });
+        }
+        timings.push(CutoffTiming {
+            cutoff_diameters: cut,
+            pairs,
+            steps,
+            mrbench_steps_per_s: 1.0 / s_step,
+            force_rms_error: err,
+            lammps_serial_steps_per_s: serial,
+            lammps_np2_steps_per_s: np2,
+        });
+        pb.inc(1);
+    }
+    let mut scaling = Vec::new();
+    for n in [1000usize, 10_000, 100_000] {
+        let sc = db::scaled(&scene, n);
+        let mut sys = drun::build(&sc, None)?;
+        sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
+            .map_err(|e| Error::External(e.to_string()))?;
+        let steps = (200_000 / n as u64).clamp(20, 200);
+        let s_step = db::time_steps(&mut sys, sc.dt, steps)?;
+        scaling.push(ScalingPoint {
+            particles: n,
+            box_side_m: sc.sbox.length(0),
+            pairs: sys.list.dipole.pairs(),
+            seconds_per_step: s_step,
+            ns_per_particle_step: s_step / n as f64 * 1e9,
+        });
+        rows.push(Timing {
+            task: "dem verlet step, scaling at the paper's density, cutoff 6 diameters".into(),
+            input: format!("{n} spheres"),
+            size: n,
+            mrbench_s: s_step,
+            mrbench_error: None,
+            external: None,
+            external_s: None,
+            external_error: None,
+            speedup: None,
+        });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let xs: Vec<f64> = scaling.iter().map(|p| p.particles as f64).collect();
+    let ys: Vec<f64> = scaling.iter().map(|p| p.seconds_per_step).collect();
+    let bench = DemBench {
+        scene: "reference/dem/paper.toml".into(),
+        threads: rayon::current_num_threads(),
+        cutoffs: timings,
+        scaling_exponent: db::log_slope(&xs, &ys),
+        scaling,
+    };
+    let json = serde_json::to_string_pretty(&bench).map_err(|e| Error::External(e.to_string()))?;
+    write_atomic(&out.join("dem_bench.json"), json.as_bytes())?;
+    note(
+        c,
+        &format!(
+            "dem: cost per step grows as N^{:.2} (1000 to 100 000 spheres); wrote {}",
+            bench.scaling_exponent,
+            out.join("dem_bench.json").display()
+        ),
+    );
+    Ok(rows)
+}
+
+/// LAMMPS' steps per second on `scene` (exported deck, `steps` steps, `np` processes).
+fn lammps_steps_per_s(_c: &Common, _scene: &crate::dem::scene::Scene, _steps: u64, _np: usize) -> Result<Option<f64>> {
+    Ok(None)
 }

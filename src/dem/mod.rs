@@ -9,6 +9,7 @@
 //! reads the TOML scene; [`run`] drives a run; [`lammps`] speaks LAMMPS.
 
 pub mod analysis;
+pub mod bench;
 pub mod contact;
 pub mod dipole;
 pub mod integrate;

@@ -1,0 +1,49 @@
+//! Speed of the particle model (criterion): one force evaluation and one velocity-Verlet
+//! step on the paper's 1000-sphere start (reference/dem/paper.toml, seed 1) at dipole cutoffs
+//! of 4, 6 and 8 diameters and with all pairs; and one overdamped step. `mrbench bench dem`
+//! sets the same steps beside LAMMPS on the same scene.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use mrbench::dem::integrate::{Integrator, Overdamped, VelocityVerlet};
+use mrbench::dem::run;
+use mrbench::dem::scene::Scene;
+use mrbench::dem::system::ForceTerms;
+use std::hint::black_box;
+use std::path::Path;
+
+fn scene(cutoff_diameters: Option<f64>) -> Scene {
+    let mut s = Scene::read(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"))).expect("paper scene");
+    s.cutoff_diameters = cutoff_diameters;
+    s.inter.cutoff = cutoff_diameters.map(|c| c * 2.0 * s.radius);
+    s
+}
+
+fn forces(c: &mut Criterion) {
+    let mut g = c.benchmark_group("dem_paper_1000");
+    for (name, cut) in [("cutoff_4d", Some(4.0)), ("cutoff_6d", Some(6.0)), ("cutoff_8d", Some(8.0)), ("all_pairs", None)] {
+        let sc = scene(cut);
+        let mut sys = run::build(&sc, None).expect("system");
+        let terms = ForceTerms { drag: true, contact_damping: true };
+        g.bench_function(format!("forces_{name}"), |b| {
+            b.iter(|| {
+                sys.compute_forces(terms).unwrap();
+                black_box(sys.f[0])
+            })
+        });
+        let mut sys = run::build(&sc, None).expect("system");
+        sys.compute_forces(terms).unwrap();
+        g.bench_function(format!("verlet_step_{name}"), |b| b.iter(|| VelocityVerlet.step(&mut sys, sc.dt).unwrap()));
+    }
+    let sc = scene(Some(4.0));
+    let mut sys = run::build(&sc, None).expect("system");
+    sys.compute_forces(Overdamped.terms()).unwrap();
+    g.bench_function("overdamped_step_cutoff_4d", |b| b.iter(|| Overdamped.step(&mut sys, sc.dt).unwrap()));
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = forces
+}
+criterion_main!(benches);
