@@ -2,7 +2,8 @@
 //!
 //! Each pair is evaluated once (half list, j > i): its force is added to i and subtracted
 //! from j, so Newton's third law holds exactly. The pairs are split into a fixed number of
-//! blocks ([`BLOCKS`], chosen from the list, never from the thread count); each block adds
+//! blocks ([`blocks_for`], chosen from the number of particles, never from the thread count);
+//! each block adds
 //! into its own buffer in list order, and the buffers are summed in block order. The result is
 //! therefore the same bit for bit whatever the number of threads.
 //!
@@ -16,8 +17,15 @@ use super::particles::Vec3;
 
 const LANES: usize = 8;
 
-/// Number of blocks the pair loop is split into (fixed: results never depend on threads).
-pub const BLOCKS: usize = 16;
+/// A per-particle accumulator: x, y, z and a pad that keeps each 32 bytes wide.
+pub type Acc = [f64; 4];
+
+/// Number of blocks the pair loop of n particles is split into: one per 256 particles, at
+/// most 64 (from n alone: results never depend on the thread count). Each block clears and
+/// sums a buffer of n entries, so fewer blocks cost less memory traffic.
+pub fn blocks_for(n: usize) -> usize {
+    (n / 256).clamp(1, 64)
+}
 
 /// Positions, signed moments along the common direction, and cutoff for the parallel kernel.
 pub struct Parallel<'a> {
@@ -31,6 +39,9 @@ pub struct Parallel<'a> {
     pub rc2: f64,
     /// Periodic box lengths on each axis (0: not periodic).
     pub period: Vec3,
+    /// The same positions and moments interleaved, [x, y, z, m] per particle (for the
+    /// AVX-512 list loop).
+    pub xyzm: &'a [[f64; 4]],
 }
 
 /// General moments (the mutual model).
@@ -150,7 +161,7 @@ fn parallel_block_impl<const PERIODIC: bool>(
     k: &Parallel,
     rows: std::ops::Range<usize>,
     rows_of: &Rows,
-    buf: &mut [Vec3],
+    buf: &mut [Acc],
     rsqrt: impl Fn(&[f64; LANES]) -> [f64; LANES],
 ) {
     let [ex, ey, ez] = k.e;
@@ -237,7 +248,7 @@ fn general_block_impl<const PERIODIC: bool>(
     rows: std::ops::Range<usize>,
     rows_of: &Rows,
     field: bool,
-    buf: &mut [Vec3],
+    buf: &mut [Acc],
     rsqrt: impl Fn(&[f64; LANES]) -> [f64; LANES],
 ) {
     let [lx, ly, lz] = k.period;
@@ -331,15 +342,20 @@ fn general_block_impl<const PERIODIC: bool>(
     }
 }
 
-/// The parallel-moment loop over a padded half list with AVX-512 gathers (walled boxes): the
-/// same arithmetic as [`parallel_block_impl`] with `rsqrt_avx512`, in explicit vectors.
+/// The parallel-moment loop over a padded half list with AVX-512 (walled boxes): the same
+/// arithmetic as [`parallel_block_impl`] with `rsqrt_avx512`, in explicit vectors. Each chunk
+/// loads eight [x, y, z, m] rows and transposes them into four vectors; the eight pair forces
+/// are transposed back into [fx, fy, fz, 0] rows and subtracted from the j rows of `buf`. The
+/// transposes order the lanes as `ORDER` (a fixed permutation of the chunk).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super::neighbor::Csr, buf: &mut [Vec3]) {
+fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super::neighbor::Csr, buf: &mut [Acc]) {
     use std::arch::x86_64::*;
+    /// Lane l of the transposed vectors holds chunk entry ORDER[l].
+    const ORDER: [usize; LANES] = [0, 1, 4, 5, 2, 3, 6, 7];
+    let n = k.xyzm.len();
+    assert!(buf.len() >= n && k.x.len() == n);
     let c3 = 3.0 * MU0_4PI;
-    let (xp, yp, zp, mp) = (k.x.as_ptr(), k.y.as_ptr(), k.z.as_ptr(), k.m.as_ptr());
-    let n = k.x.len();
     let ex = _mm512_set1_pd(k.e[0]);
     let ey = _mm512_set1_pd(k.e[1]);
     let ez = _mm512_set1_pd(k.e[2]);
@@ -349,66 +365,96 @@ fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super
     let five = _mm512_set1_pd(5.0);
     let half = _mm512_set1_pd(0.5);
     let th = _mm512_set1_pd(1.5);
+    let rows_ptr = k.xyzm.as_ptr() as *const f64;
+    let buf_ptr = buf.as_mut_ptr() as *mut f64;
     for i in rows {
         let js = list.row(i);
         debug_assert!(js.len() % LANES == 0);
-        let xi = _mm512_set1_pd(k.x[i]);
-        let yi = _mm512_set1_pd(k.y[i]);
-        let zi = _mm512_set1_pd(k.z[i]);
-        let c0 = _mm512_set1_pd(c3 * k.m[i]);
+        let xi = _mm512_set1_pd(k.xyzm[i][0]);
+        let yi = _mm512_set1_pd(k.xyzm[i][1]);
+        let zi = _mm512_set1_pd(k.xyzm[i][2]);
+        let c0 = _mm512_set1_pd(c3 * k.xyzm[i][3]);
         let mut ax = zero;
         let mut ay = zero;
         let mut az = zero;
         for ch in js.chunks_exact(LANES) {
-            // SAFETY: every index in the list is < n (checked in debug builds), so the gathers
-            // read inside the position and moment arrays, which have n entries.
             debug_assert!(ch.iter().all(|&j| (j as usize) < n));
-            let (dx, dy, dz, mj) = unsafe {
-                let idx = _mm256_loadu_si256(ch.as_ptr() as *const __m256i);
-                (
-                    _mm512_sub_pd(xi, _mm512_i32gather_pd::<8>(idx, xp)),
-                    _mm512_sub_pd(yi, _mm512_i32gather_pd::<8>(idx, yp)),
-                    _mm512_sub_pd(zi, _mm512_i32gather_pd::<8>(idx, zp)),
-                    _mm512_i32gather_pd::<8>(idx, mp),
-                )
-            };
-            let r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
-            let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2) & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
-            let r2s = _mm512_mask_blend_pd(keep, one, r2);
-            let hx = _mm512_mul_pd(r2s, half);
-            let mut y = _mm512_rsqrt14_pd(r2s);
-            for _ in 0..2 {
-                let yy = _mm512_mul_pd(y, y);
-                y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, th));
-            }
-            let inv_r2 = _mm512_mul_pd(y, y);
-            let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
-            let sdot = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, ex), _mm512_mul_pd(dy, ey)), _mm512_mul_pd(dz, ez));
-            let c = _mm512_maskz_mul_pd(keep, _mm512_mul_pd(c0, mj), inv_r5);
-            let radial = _mm512_sub_pd(one, _mm512_mul_pd(_mm512_mul_pd(five, _mm512_mul_pd(sdot, sdot)), inv_r2));
-            let two_s = _mm512_add_pd(sdot, sdot);
-            let fx = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ex), _mm512_mul_pd(radial, dx)));
-            let fy = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ey), _mm512_mul_pd(radial, dy)));
-            let fz = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ez), _mm512_mul_pd(radial, dz)));
-            ax = _mm512_add_pd(ax, fx);
-            ay = _mm512_add_pd(ay, fy);
-            az = _mm512_add_pd(az, fz);
-            let mut f = [[0.0; LANES]; 3];
-            // SAFETY: each row of `f` holds 8 f64.
+            // SAFETY: every index in the list is < n = xyzm.len() ≤ buf.len() (the list was
+            // built for these particles), so each 32-byte row read or written is inside its
+            // array; unaligned loads and stores are allowed.
             unsafe {
-                _mm512_storeu_pd(f[0].as_mut_ptr(), fx);
-                _mm512_storeu_pd(f[1].as_mut_ptr(), fy);
-                _mm512_storeu_pd(f[2].as_mut_ptr(), fz);
-            }
-            for l in 0..LANES {
-                let b = &mut buf[ch[l] as usize];
-                b[0] -= f[0][l];
-                b[1] -= f[1][l];
-                b[2] -= f[2][l];
+                let row = |l: usize| _mm256_loadu_pd(rows_ptr.add(4 * ch[l] as usize));
+                let t0 = _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(row(0)), row(4));
+                let t1 = _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(row(1)), row(5));
+                let t2 = _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(row(2)), row(6));
+                let t3 = _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(row(3)), row(7));
+                let u0 = _mm512_unpacklo_pd(t0, t1); // x0 x1 z0 z1 | x4 x5 z4 z5
+                let u1 = _mm512_unpackhi_pd(t0, t1); // y0 y1 m0 m1 | y4 y5 m4 m5
+                let u2 = _mm512_unpacklo_pd(t2, t3);
+                let u3 = _mm512_unpackhi_pd(t2, t3);
+                // 128-bit blocks (0, 2) of the first and (0, 2) of the second: lanes ORDER.
+                let xj = _mm512_shuffle_f64x2::<0b10_00_10_00>(u0, u2);
+                let zj = _mm512_shuffle_f64x2::<0b11_01_11_01>(u0, u2);
+                let yj = _mm512_shuffle_f64x2::<0b10_00_10_00>(u1, u3);
+                let mj = _mm512_shuffle_f64x2::<0b11_01_11_01>(u1, u3);
+                let dx = _mm512_sub_pd(xi, xj);
+                let dy = _mm512_sub_pd(yi, yj);
+                let dz = _mm512_sub_pd(zi, zj);
+                let r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+                let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2) & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+                let r2s = _mm512_mask_blend_pd(keep, one, r2);
+                let hx = _mm512_mul_pd(r2s, half);
+                let mut y = _mm512_rsqrt14_pd(r2s);
+                for _ in 0..2 {
+                    let yy = _mm512_mul_pd(y, y);
+                    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, th));
+                }
+                let inv_r2 = _mm512_mul_pd(y, y);
+                let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
+                let sdot = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, ex), _mm512_mul_pd(dy, ey)), _mm512_mul_pd(dz, ez));
+                let c = _mm512_maskz_mul_pd(keep, _mm512_mul_pd(c0, mj), inv_r5);
+                let radial = _mm512_sub_pd(one, _mm512_mul_pd(_mm512_mul_pd(five, _mm512_mul_pd(sdot, sdot)), inv_r2));
+                let two_s = _mm512_add_pd(sdot, sdot);
+                let fx = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ex), _mm512_mul_pd(radial, dx)));
+                let fy = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ey), _mm512_mul_pd(radial, dy)));
+                let fz = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ez), _mm512_mul_pd(radial, dz)));
+                ax = _mm512_add_pd(ax, fx);
+                ay = _mm512_add_pd(ay, fy);
+                az = _mm512_add_pd(az, fz);
+                // Back to rows: v0 = fx fy at even lanes, v1 at odd lanes, v2/v3 fz 0.
+                let v0 = _mm512_unpacklo_pd(fx, fy);
+                let v1 = _mm512_unpackhi_pd(fx, fy);
+                let v2 = _mm512_unpacklo_pd(fz, zero);
+                let v3 = _mm512_unpackhi_pd(fz, zero);
+                // [v0.b0, v0.b1, v2.b0, v2.b1] then blocks (0, 2, 1, 3): rows of lanes 0 and 2.
+                let w = |a: __m512d, b: __m512d, hi: bool| {
+                    let s = if hi {
+                        _mm512_shuffle_f64x2::<0b11_10_11_10>(a, b)
+                    } else {
+                        _mm512_shuffle_f64x2::<0b01_00_01_00>(a, b)
+                    };
+                    _mm512_shuffle_f64x2::<0b11_01_10_00>(s, s)
+                };
+                let p02 = w(v0, v2, false); // lanes 0, 2
+                let p13 = w(v1, v3, false); // lanes 1, 3
+                let p46 = w(v0, v2, true); // lanes 4, 6
+                let p57 = w(v1, v3, true); // lanes 5, 7
+                let sub = |lane: usize, f: __m256d| {
+                    let ptr = buf_ptr.add(4 * ch[ORDER[lane]] as usize);
+                    _mm256_storeu_pd(ptr, _mm256_sub_pd(_mm256_loadu_pd(ptr), f));
+                };
+                sub(0, _mm512_castpd512_pd256(p02));
+                sub(2, _mm512_extractf64x4_pd::<1>(p02));
+                sub(1, _mm512_castpd512_pd256(p13));
+                sub(3, _mm512_extractf64x4_pd::<1>(p13));
+                sub(4, _mm512_castpd512_pd256(p46));
+                sub(6, _mm512_extractf64x4_pd::<1>(p46));
+                sub(5, _mm512_castpd512_pd256(p57));
+                sub(7, _mm512_extractf64x4_pd::<1>(p57));
             }
         }
         let mut a = [[0.0; LANES]; 3];
-        // SAFETY: as above.
+        // SAFETY: each row of `a` holds 8 f64.
         unsafe {
             _mm512_storeu_pd(a[0].as_mut_ptr(), ax);
             _mm512_storeu_pd(a[1].as_mut_ptr(), ay);
@@ -463,7 +509,7 @@ macro_rules! variants {
 }
 
 /// The fixed parallel-moment pair loop over `rows`, adding into `buf`.
-pub fn parallel_block(k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows, buf: &mut [Vec3]) {
+pub fn parallel_block(k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
     if let Rows::List(list) = rows_of
         && k.period.iter().all(|&l| l == 0.0)
@@ -475,19 +521,20 @@ pub fn parallel_block(k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows
     parallel_block_any(k, rows, rows_of, buf)
 }
 
-variants!(parallel_block_any, parallel_block_impl, (k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows, buf: &mut [Vec3]));
-variants!(general_block, general_block_impl, (k: &General, rows: std::ops::Range<usize>, rows_of: &Rows, field: bool, buf: &mut [Vec3]));
+variants!(parallel_block_any, parallel_block_impl, (k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows, buf: &mut [Acc]));
+variants!(general_block, general_block_impl, (k: &General, rows: std::ops::Range<usize>, rows_of: &Rows, field: bool, buf: &mut [Acc]));
 
-/// Split rows 0..n into at most [`BLOCKS`] consecutive ranges of about equal work
+/// Split rows 0..n into at most [`blocks_for`]`(n)` consecutive ranges of about equal work
 /// (`work(i)` pairs in row i).
 pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::Range<usize>> {
     let total: usize = (0..n).map(&work).sum();
-    let per = total.div_ceil(BLOCKS).max(1);
-    let mut out = Vec::with_capacity(BLOCKS);
+    let nb = blocks_for(n);
+    let per = total.div_ceil(nb).max(1);
+    let mut out = Vec::with_capacity(nb);
     let (mut start, mut acc) = (0, 0);
     for i in 0..n {
         acc += work(i);
-        if acc >= per && out.len() + 1 < BLOCKS {
+        if acc >= per && out.len() + 1 < nb {
             out.push(start..i + 1);
             start = i + 1;
             acc = 0;
@@ -504,16 +551,16 @@ pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::
 /// j > i), so only those are cleared and summed.
 pub fn blocked_sum(
     blocks: &[std::ops::Range<usize>],
-    bufs: &mut Vec<Vec<Vec3>>,
+    bufs: &mut Vec<Vec<Acc>>,
     out: &mut [Vec3],
-    work: impl Fn(std::ops::Range<usize>, &mut [Vec3]) + Sync,
+    work: impl Fn(std::ops::Range<usize>, &mut [Acc]) + Sync,
 ) {
     use rayon::prelude::*;
     let n = out.len();
     bufs.resize_with(blocks.len(), Vec::new);
     bufs.par_iter_mut().zip(blocks.par_iter()).for_each(|(buf, range)| {
-        buf.resize(n, [0.0; 3]);
-        buf[range.start..].iter_mut().for_each(|b| *b = [0.0; 3]);
+        buf.resize(n, [0.0; 4]);
+        buf[range.start..].iter_mut().for_each(|b| *b = [0.0; 4]);
         work(range.clone(), buf);
     });
     let bufs = &*bufs;

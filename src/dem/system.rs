@@ -75,7 +75,7 @@ pub struct System {
     /// Pair evaluations (each pair once) in the dipole loops so far.
     pub pair_evaluations: u64,
     /// Per-block buffers of the pair loops.
-    bufs: Vec<Vec<Vec3>>,
+    bufs: Vec<Vec<kernels::Acc>>,
 }
 
 /// What the forces include.
@@ -196,7 +196,8 @@ impl System {
             DipoleModel::Fixed if hn > 0.0 => {
                 let e = [h[0] / hn, h[1] / hn, h[2] / hn];
                 let m: Vec<f64> = (0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]).collect();
-                let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m: &m, e, rc2, period: per };
+                let xyzm: Vec<[f64; 4]> = (0..n).map(|i| [p.x[0][i], p.x[1][i], p.x[2][i], m[i]]).collect();
+                let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m: &m, e, rc2, period: per, xyzm: &xyzm };
                 kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, |rows, buf| {
                     kernels::parallel_block(&k, rows, &row, buf)
                 });
@@ -328,5 +329,76 @@ fn track(state: &mut ContactState, raw: f64, st: &mut ContactStats, i: usize, j:
     state.sign = sign;
     if state.run > st.worst_run.2 {
         st.worst_run = (i, j, state.run);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::scene::Scene;
+
+    /// The vectorised, blocked loops against a plain double loop over `dipole::pair_force`,
+    /// for the fixed and mutual kernels, with a cutoff and with all pairs, walls and periodic.
+    #[test]
+    fn pair_loops_match_the_plain_sum() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let base = Scene::read(path).unwrap();
+        for periodic in [false, true] {
+            for cut in [Some(4.0), None] {
+                for mutual in [false, true] {
+                    let mut sc = crate::dem::bench::with_cutoff(&base, cut);
+                    sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+                    if periodic {
+                        sc.sbox.faces = [Faces::Periodic; 3];
+                    }
+                    let mut sys = crate::dem::run::build(&sc, None).unwrap();
+                    if mutual {
+                        // Moments from the fixed model with a twist, so they are not parallel.
+                        for i in 0..sys.p.len() {
+                            sys.p.m[0][i] = 1e-11 * ((i % 7) as f64 - 3.0);
+                        }
+                        sys.inter.dipoles = DipoleModel::Mutual(MutualParams::default());
+                    }
+                    sys.dipole_forces();
+                    let n = sys.p.len();
+                    let rc2 = sys.inter.cutoff.map_or(f64::INFINITY, |r| r * r);
+                    let mut fmax: f64 = 0.0;
+                    let mut want = vec![[0.0; 3]; n];
+                    for i in 0..n {
+                        for j in 0..n {
+                            if i == j {
+                                continue;
+                            }
+                            let d: Vec3 = std::array::from_fn(|k| sys.sbox.wrap_delta(k, sys.p.x[k][i] - sys.p.x[k][j]));
+                            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc2 {
+                                let f = crate::dem::dipole::pair_force(sys.p.moment(i), sys.p.moment(j), d);
+                                for k in 0..3 {
+                                    want[i][k] += f[k];
+                                }
+                            }
+                        }
+                        fmax = fmax.max(want[i].iter().map(|v| v.abs()).fold(0.0, f64::max));
+                    }
+                    // Round-off: each force sums up to n terms of size up to the touching force.
+                    let touch = crate::dem::bench::touching_force(&sys);
+                    let tol = 16.0 * f64::EPSILON * n as f64 * touch;
+                    let mut worst: f64 = 0.0;
+                    let mut net = [0.0; 3];
+                    for i in 0..n {
+                        for k in 0..3 {
+                            worst = worst.max((sys.f[i][k] - want[i][k]).abs());
+                            net[k] += sys.f[i][k];
+                        }
+                    }
+                    assert!(
+                        worst <= tol,
+                        "periodic {periodic} cutoff {cut:?} mutual {mutual}: worst {worst:e} > {tol:e} (max |F| {fmax:e})"
+                    );
+                    for k in 0..3 {
+                        assert!(net[k].abs() <= tol, "net force {net:?}");
+                    }
+                }
+            }
+        }
     }
 }
