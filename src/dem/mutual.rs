@@ -55,7 +55,7 @@ pub struct MutualError {
 pub fn solve(
     p: &mut Particles,
     sphere: &Sphere,
-    h_ext: Vec3,
+    h_ext: &[Vec3],
     list: Option<&NeighborList>,
     period: Vec3,
     params: &MutualParams,
@@ -81,7 +81,7 @@ pub fn solve(
             .par_iter()
             .enumerate()
             .map(|(i, hd)| {
-                let h = [h_ext[0] + hd[0], h_ext[1] + hd[1], h_ext[2] + hd[2]];
+                let h = [h_ext[i][0] + hd[0], h_ext[i][1] + hd[1], h_ext[i][2] + hd[2]];
                 let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
                 if hn == 0.0 {
                     return [0.0; 3];

@@ -46,7 +46,11 @@ pub fn build(scene: &Scene, seed: Option<u64>) -> Result<System> {
         sc.start = super::scene::Start::Random { count: *count, seed: s };
     }
     let p = sc.particles()?;
-    System::new(p, sc.sbox, sc.inter.clone()).map_err(|e| Error::input(&scene.path, e.to_string()))
+    let mut sys = System::new(p, sc.sbox, sc.inter.clone()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    if sc.gradient.is_some() {
+        sys.set_gradient(sc.gradient).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    }
+    Ok(sys)
 }
 
 /// Run `scene`; `dump` receives (step, system) every `dump_every` steps.

@@ -15,6 +15,7 @@
 //! viscosity_pa_s = 0.25
 //! [field]
 //! h_a_per_m = [0.0, 0.0, -2e5]
+//! # gradient_a_per_m2 = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]  # ∂H_a/∂x_b: H_ext + G (x − x₀)
 //! [magnetization]
 //! law = "tanh"              # or "linear"
 //! chi = 5.25
@@ -94,6 +95,10 @@ struct FluidFile {
 #[serde(deny_unknown_fields)]
 struct FieldFile {
     h_a_per_m: [f64; 3],
+    /// ∂H_a/∂x_b, A/m² (row a, column b): a non-uniform field H_ext + G (x − x₀).
+    gradient_a_per_m2: Option<[[f64; 3]; 3]>,
+    /// x₀, m [default: the box centre].
+    gradient_origin_m: Option<[f64; 3]>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -226,6 +231,8 @@ pub struct Scene {
     pub contact_gap: f64,
     /// The magnetisation law's parameters, for exports and reports.
     pub law: LawSpec,
+    /// A uniform gradient of the external field, if the field is not uniform.
+    pub gradient: Option<super::system::FieldGradient>,
 }
 
 /// The magnetisation law as written, so that exports can restate it.
@@ -371,6 +378,13 @@ impl Scene {
         if let Some(e) = f.guard.enabled {
             guard.enabled = e;
         }
+        let gradient = match f.field.gradient_a_per_m2 {
+            None => None,
+            Some(g) => {
+                let origin = f.field.gradient_origin_m.unwrap_or(std::array::from_fn(|k| 0.5 * (lo[k] + hi[k])));
+                Some(super::system::FieldGradient::new(g, origin).map_err(|e| bad("field.gradient_a_per_m2", e))?)
+            }
+        };
         let contact_gap = f.output.contact_gap_r.map_or(Ok(0.02), |g| positive("output.contact_gap_r", g))? * radius;
         Ok(Scene {
             path: path.to_path_buf(),
@@ -388,6 +402,7 @@ impl Scene {
             guard,
             contact_gap,
             law: spec,
+            gradient,
         })
     }
 

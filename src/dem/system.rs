@@ -76,6 +76,54 @@ pub struct System {
     pub pair_evaluations: u64,
     /// Per-block buffers of the pair loops.
     bufs: Vec<Vec<kernels::Acc>>,
+    /// A uniform gradient of the external field, if it is not uniform ([`FieldGradient`]).
+    pub gradient: Option<FieldGradient>,
+}
+
+/// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
+/// G_ab = ∂H_a/∂x_b (A/m²). A field with no currents or magnetised matter where the spheres are
+/// is curl- and divergence-free, so G must be symmetric and traceless ([`FieldGradient::new`]
+/// checks it). Each fixed moment then follows H at its centre, and each sphere feels the force
+/// F = μ0 (m·∇) H = μ0 G m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FieldGradient {
+    pub g: [[f64; 3]; 3],
+    /// The point where the field is H_ext, m.
+    pub origin: Vec3,
+}
+
+impl FieldGradient {
+    /// Check that `g` is symmetric and traceless to round-off relative to its largest entry.
+    pub fn new(g: [[f64; 3]; 3], origin: Vec3) -> Result<Self, String> {
+        let scale = g.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
+        let tol = 8.0 * f64::EPSILON * scale;
+        for a in 0..3 {
+            for b in 0..a {
+                if (g[a][b] - g[b][a]).abs() > tol {
+                    return Err(format!(
+                        "the field gradient is not symmetric (∂H{a}/∂x{b} = {:e} but ∂H{b}/∂x{a} = {:e}): a field with curl needs a current where the spheres are",
+                        g[a][b], g[b][a]
+                    ));
+                }
+            }
+        }
+        let trace = g[0][0] + g[1][1] + g[2][2];
+        if trace.abs() > tol {
+            return Err(format!("the field gradient has trace {trace:e} A/m² (div H ≠ 0): not a field in a non-magnetic fluid"));
+        }
+        Ok(FieldGradient { g, origin })
+    }
+
+    /// H at `x` given the field at the origin.
+    pub fn field(&self, h0: Vec3, x: Vec3) -> Vec3 {
+        let d = [x[0] - self.origin[0], x[1] - self.origin[1], x[2] - self.origin[2]];
+        std::array::from_fn(|a| h0[a] + self.g[a][0] * d[0] + self.g[a][1] * d[1] + self.g[a][2] * d[2])
+    }
+
+    /// The force μ0 G m on a moment `m`, N.
+    pub fn force(&self, m: Vec3) -> Vec3 {
+        std::array::from_fn(|a| crate::units::MU0 * (self.g[a][0] * m[0] + self.g[a][1] * m[1] + self.g[a][2] * m[2]))
+    }
 }
 
 /// What the forces include.
@@ -100,6 +148,7 @@ impl System {
             wall_states: vec![[ContactState::default(); 6]; n],
             pair_evaluations: 0,
             bufs: Vec::new(),
+            gradient: None,
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
@@ -112,13 +161,31 @@ impl System {
 
     /// Moments from the external field alone (the fixed model; the mutual model's start).
     pub fn set_fixed_moments(&mut self) {
-        let h = self.inter.h_ext;
-        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         for i in 0..self.p.len() {
+            let h = self.external_field(i);
+            let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
             let m = if hn > 0.0 { self.inter.sphere.moment(self.p.radius[i], hn) / hn } else { 0.0 };
             for k in 0..3 {
                 self.p.m[k][i] = m * h[k];
             }
+        }
+    }
+
+    /// Set a non-uniform external field (its moments follow at once).
+    pub fn set_gradient(&mut self, g: Option<FieldGradient>) -> Result<(), MutualError> {
+        self.gradient = g;
+        self.set_fixed_moments();
+        if matches!(self.inter.dipoles, DipoleModel::Mutual(_)) {
+            self.solve_moments()?;
+        }
+        Ok(())
+    }
+
+    /// The external field at sphere i's centre, A/m.
+    pub fn external_field(&self, i: usize) -> Vec3 {
+        match &self.gradient {
+            None => self.inter.h_ext,
+            Some(g) => g.field(self.inter.h_ext, self.p.position(i)),
         }
     }
 
@@ -137,7 +204,8 @@ impl System {
         if let DipoleModel::Mutual(params) = self.inter.dipoles {
             let per = self.period();
             let list = if self.inter.cutoff.is_some() { Some(&self.list) } else { None };
-            let info = mutual::solve(&mut self.p, &self.inter.sphere, self.inter.h_ext, list, per, &params, &mut self.bufs)?;
+            let h: Vec<Vec3> = (0..self.p.len()).map(|i| self.external_field(i)).collect();
+            let info = mutual::solve(&mut self.p, &self.inter.sphere, &h, list, per, &params, &mut self.bufs)?;
             self.mutual = Some(info);
         }
         Ok(())
@@ -166,10 +234,20 @@ impl System {
 
     /// Compute all forces into `self.f` with the current positions, velocities and moments.
     pub fn compute_forces(&mut self, terms: ForceTerms) -> Result<(), MutualError> {
-        if matches!(self.inter.dipoles, DipoleModel::Mutual(_)) {
-            self.solve_moments()?;
+        match self.inter.dipoles {
+            DipoleModel::Mutual(_) => self.solve_moments()?,
+            DipoleModel::Fixed if self.gradient.is_some() => self.set_fixed_moments(),
+            DipoleModel::Fixed => {}
         }
         self.dipole_forces();
+        if let Some(g) = self.gradient {
+            for i in 0..self.p.len() {
+                let f = g.force(self.p.moment(i));
+                for k in 0..3 {
+                    self.f[i][k] += f[k];
+                }
+            }
+        }
         self.contact_forces(terms.contact_damping);
         if terms.drag {
             for i in 0..self.p.len() {
@@ -193,7 +271,7 @@ impl System {
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let p = &self.p;
         match self.inter.dipoles {
-            DipoleModel::Fixed if hn > 0.0 => {
+            DipoleModel::Fixed if hn > 0.0 && self.gradient.is_none() => {
                 let e = [h[0] / hn, h[1] / hn, h[2] / hn];
                 let m: Vec<f64> = (0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]).collect();
                 let xyzm: Vec<[f64; 4]> = (0..n).map(|i| [p.x[0][i], p.x[1][i], p.x[2][i], m[i]]).collect();
@@ -202,8 +280,8 @@ impl System {
                     kernels::parallel_block(&k, rows, &row, buf)
                 });
             }
-            DipoleModel::Fixed => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
-            DipoleModel::Mutual(_) => {
+            DipoleModel::Fixed if self.gradient.is_none() => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
+            DipoleModel::Fixed | DipoleModel::Mutual(_) => {
                 let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period: per };
                 kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, |rows, buf| {
                     kernels::general_block(&k, rows, &row, false, buf)
@@ -400,5 +478,38 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A lone sphere in a field gradient feels μ0 G m along the rising |H| and nothing else;
+    /// its moment is the fixed moment of the field at its centre.
+    #[test]
+    fn lone_sphere_in_a_gradient() {
+        use crate::dem::magnetization::{Sphere, Tanh};
+        let g = 1e9; // A/m², so |H| rises by 2e3 A/m per µm along z
+        let grad = FieldGradient::new([[g, 0.0, 0.0], [0.0, g, 0.0], [0.0, 0.0, -2.0 * g]], [40e-6; 3]).unwrap();
+        assert!(FieldGradient::new([[g, 1.0, 0.0], [0.0, g, 0.0], [0.0, 0.0, -2.0 * g]], [0.0; 3]).is_err());
+        assert!(FieldGradient::new([[g, 0.0, 0.0], [0.0, g, 0.0], [0.0, 0.0, g]], [0.0; 3]).is_err());
+        let p = Particles::new(&[[40e-6, 40e-6, 45e-6]], &[2.5e-6], 7800.0);
+        let inter = Interactions {
+            sphere: Sphere {
+                law: std::sync::Arc::new(Tanh { chi: 5.25, ms: 2.1 / crate::units::MU0 }),
+                demag: crate::dem::magnetization::Demagnetisation::None,
+            },
+            h_ext: [0.0, 0.0, -2e5],
+            dipoles: DipoleModel::Fixed,
+            cutoff: Some(15e-6),
+            skin: 1e-6,
+            contact: ContactLaw { kn: 200.0, xi: 0.3, no_tension: true },
+            viscosity: 0.25,
+        };
+        let mut sys = System::new(p, SimBox::walled_cube(80e-6), inter).unwrap();
+        sys.set_gradient(Some(grad)).unwrap();
+        sys.compute_forces(ForceTerms { drag: false, contact_damping: false }).unwrap();
+        let hz = -2e5 - 2.0 * g * 5e-6;
+        let m = sys.inter.sphere.moment(2.5e-6, hz.abs());
+        assert!((sys.p.m[2][0] + m).abs() <= 4.0 * f64::EPSILON * m);
+        let fz = crate::units::MU0 * 2.0 * g * m;
+        assert!((sys.f[0][2] - fz).abs() <= 8.0 * f64::EPSILON * fz, "{} vs {fz}", sys.f[0][2]);
+        assert_eq!((sys.f[0][0], sys.f[0][1]), (0.0, 0.0));
     }
 }
