@@ -1,8 +1,8 @@
-//! `mrbench dem pair | run`.
+//! `mrbench dem pair | run | export-lammps`.
 
 use super::commands::{note, out_dir, progress};
 use super::output::{Table, emit};
-use super::{Common, DemCommand, DemPairArgs, DemRunArgs, EXIT_CHECK_FAILED};
+use super::{Common, DemCommand, DemExportArgs, DemPairArgs, DemRunArgs, EXIT_CHECK_FAILED};
 use crate::dem::analysis::Metrics;
 use crate::dem::contact::ContactLaw;
 use crate::dem::lammps;
@@ -22,6 +22,7 @@ pub fn run(c: &Common, d: DemCommand) -> Result<ExitCode> {
     match d {
         DemCommand::Pair(a) => pair(c, a),
         DemCommand::Run(a) => run_scene(c, a),
+        DemCommand::ExportLammps(a) => export_lammps(c, a),
     }
 }
 
@@ -237,5 +238,22 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
         eprintln!("mrbench dem run: stopped: {e}");
         return Ok(ExitCode::from(EXIT_CHECK_FAILED));
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn export_lammps(c: &Common, a: DemExportArgs) -> Result<ExitCode> {
+    let scene = Scene::read(&a.scene)?;
+    let sys = run::build(&scene, a.seed)?;
+    let mut opts = lammps::DeckOptions::steps(&scene, a.steps.unwrap_or(scene.steps));
+    if let Some(d) = a.dump_every {
+        if d == 0 {
+            return Err(Error::Usage("--dump-every must be at least 1".into()));
+        }
+        opts.dump_every = d;
+    }
+    let dir = out_dir(c, "dem-lammps");
+    let seed = a.seed.or(scene.seed());
+    let out = lammps::export(&scene, &sys.p, &dir, &opts, seed)?;
+    note(c, &format!("wrote {} and {}; run: cd {} && lmp -in in.deck", out.deck.display(), out.data.display(), dir.display()));
     Ok(ExitCode::SUCCESS)
 }

@@ -198,6 +198,34 @@ force, their ratio and the moments (A·m²). --model mutual solves each moment i
 against time), OUT/dump.lammpstrj (positions; opens in OVITO), OUT/run.json; --format json prints the final metrics, the wall \
 time, steps per second and pair evaluations per second. The stability guard stops a run that goes unstable and says why (exit 1).")]
     Run(DemRunArgs),
+    /// Write a LAMMPS deck and data file for the same scene
+    #[command(
+        name = "export-lammps",
+        long_about = "Writes OUT/in.deck and OUT/start.data (atom style hybrid sphere dipole, 17 significant digits) so that \
+`cd OUT && lmp -in in.deck` (or `mpirun -np N lmp -in in.deck`) runs the scene's physics in LAMMPS: fixed dipoles as electric \
+dipoles p = m·√((μ0/4π)/qqr2e) in lj/cut/dipole/cut (ε = 0), gran/hooke normal contacts with limit_damping (no tension), \
+wall/gran hooke walls, fix viscous Stokes drag and fix nve, from the scene's random start (--seed) or data file; LAMMPS dumps \
+positions, velocities and forces to OUT/dump.lammpstrj (%.17g). The mutual dipole model, polydisperse spheres and the \
+overdamped integrator cannot be exported faithfully and are refused with the reason.",
+        after_help = "Example:\n  mrbench dem export-lammps reference/dem/paper.toml --steps 2000 --out /tmp/deck && cd /tmp/deck && lmp -in in.deck"
+    )]
+    ExportLammps(DemExportArgs),
+}
+
+/// `mrbench dem export-lammps`.
+#[derive(Args, Debug)]
+pub struct DemExportArgs {
+    /// The scene file (TOML)
+    pub scene: PathBuf,
+    /// Number of steps of the LAMMPS run (0: forces only) [default: the scene's]
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Seed of the random start [default: the scene's]
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Dump every this many steps [default: the scene's dump_every, else once at the end]
+    #[arg(long)]
+    pub dump_every: Option<u64>,
 }
 
 /// `mrbench dem pair`.

@@ -110,7 +110,10 @@ pub fn run(
     })
 }
 
-fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
+/// The metrics of `sys` at `step` (chain analysis plus energies; the elastic energy is that of
+/// the last force evaluation). LAMMPS dumps are measured by the same function
+/// ([`super::lammps::dump_metrics`]), so both codes' chains are counted alike.
+pub fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
     let mut m = analysis::metrics(&sys.p, &sys.sbox, sys.inter.h_ext, scene.contact_gap);
     m.step = step;
     m.time_s = step as f64 * dt;

@@ -33,6 +33,16 @@ pub struct Interactions {
     pub viscosity: f64,
 }
 
+impl Interactions {
+    /// The fixed-model moment of a sphere of radius `r`: V·M(|H_ext|) along H_ext, A·m².
+    pub fn fixed_moment(&self, r: f64) -> Vec3 {
+        let h = self.h_ext;
+        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+        let m = if hn > 0.0 { self.sphere.moment(r, hn) / hn } else { 0.0 };
+        [m * h[0], m * h[1], m * h[2]]
+    }
+}
+
 /// Contact statistics of one force evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactStats {
@@ -109,12 +119,10 @@ impl System {
 
     /// Moments from the external field alone (the fixed model; the mutual model's start).
     pub fn set_fixed_moments(&mut self) {
-        let h = self.inter.h_ext;
-        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         for i in 0..self.p.len() {
-            let m = if hn > 0.0 { self.inter.sphere.moment(self.p.radius[i], hn) / hn } else { 0.0 };
+            let m = self.inter.fixed_moment(self.p.radius[i]);
             for k in 0..3 {
-                self.p.m[k][i] = m * h[k];
+                self.p.m[k][i] = m[k];
             }
         }
     }
