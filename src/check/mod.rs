@@ -5,6 +5,7 @@
 //!
 //! Cases are registered in one place, [`registry`]; each family adds its own module.
 
+mod dem_cases;
 mod field_cases;
 mod flow_cases;
 mod mesh_cases;
@@ -114,6 +115,10 @@ pub struct Ctx {
     pub root: PathBuf,
     /// Re-run external codes when they are installed.
     pub live: bool,
+    /// Run the cheaper variant of the expensive cases (the DEM chain comparison over the first
+    /// 2000 of its 20 000 steps), as `cargo test` and `mrbench report` do; `mrbench check`
+    /// runs them in full unless given `--quick`.
+    pub quick: bool,
 }
 
 /// Builds [`Row`]s for one case.
@@ -188,6 +193,7 @@ pub fn registry() -> Vec<Case> {
     cases.extend(flow_cases::cases());
     cases.extend(field_cases::cases());
     cases.extend(valve_cases::cases());
+    cases.extend(dem_cases::cases());
     cases
 }
 

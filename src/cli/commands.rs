@@ -171,8 +171,8 @@ fn family_of(f: FamilyArg) -> Family {
     }
 }
 
-fn run_checks(c: &Common, family: Option<Family>, live: bool) -> CheckReport {
-    let ctx = check::Ctx { root: c.root.clone(), live };
+fn run_checks(c: &Common, family: Option<Family>, live: bool, quick: bool) -> CheckReport {
+    let ctx = check::Ctx { root: c.root.clone(), live, quick };
     let cases: Vec<_> = check::registry().into_iter().filter(|k| family.is_none_or(|f| f == k.family)).collect();
     let pb = progress(c, cases.len() as u64, "checks");
     let report = check::run_with(&ctx, &cases, |name| {
@@ -214,7 +214,7 @@ fn check_table(report: &CheckReport) -> Table {
 
 fn check_cmd(c: &Common, a: CheckArgs) -> Result<ExitCode> {
     let family = a.family.map(family_of);
-    let report = run_checks(c, family, a.live);
+    let report = run_checks(c, family, a.live, a.quick);
     let out = out_dir(c, "check");
     let json = serde_json::to_string_pretty(&report).map_err(|e| Error::External(e.to_string()))?;
     write_atomic(&out.join("check.json"), json.as_bytes())?;
@@ -236,7 +236,8 @@ fn check_cmd(c: &Common, a: CheckArgs) -> Result<ExitCode> {
 // ---------------------------------------------------------------- report
 
 fn report(c: &Common) -> Result<ExitCode> {
-    let checks = run_checks(c, None, false);
+    // the quick gate: the report is rebuilt often; `mrbench check` runs the expensive cases in full
+    let checks = run_checks(c, None, false, true);
     let out = c.out.clone().unwrap_or_else(|| c.root.join("reports"));
     let index = crate::report::build(&c.root, &out, &checks)?;
     note(c, &format!("wrote {}", index.display()));

@@ -504,6 +504,10 @@ pub struct CheckArgs {
     /// Re-run the external codes (gmsh, GetDP, LAMMPS) where installed, besides the records
     #[arg(long)]
     pub live: bool,
+    /// The cheaper variant of the expensive cases (dem/lammps_paper_chains over its first 2000
+    /// of 20 000 steps)
+    #[arg(long)]
+    pub quick: bool,
 }
 
 #[derive(Args, Debug)]

@@ -32,7 +32,7 @@
 
 mod recipes;
 
-pub use recipes::{GMSH_VARIANTS, Made, Recipe, installed, recipes, regen, version_of};
+pub use recipes::{CHAIN_SEEDS, CHAIN_STEPS, GMSH_VARIANTS, LAMMPS_SCENE, Made, Recipe, installed, recipes, regen, version_of};
 
 use crate::error::{Error, Result};
 use crate::io::sha256_file;

@@ -175,6 +175,27 @@ pub fn recipes() -> Vec<Recipe> {
             run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/sphere_axi.toml", None, 0.0, "sphere_axi"),
         },
         Recipe {
+            id: "lammps/paper_forces",
+            program: "lmp",
+            package: "lammps",
+            description: "The paper's chain scene (reference/dem/paper.toml: 1000 spheres, 6-diameter cutoff) from mrbench's random start with seed 1, exported by `mrbench dem export-lammps` and evaluated by LAMMPS (`run 0`): the force on every sphere at the start (dipoles as electric dipoles in lj/cut/dipole/cut, gran/hooke contacts, wall/gran walls, fix viscous).",
+            run: |root, tmp| lammps_paper(root, tmp, LammpsCase::Forces),
+        },
+        Recipe {
+            id: "lammps/paper_2000_steps",
+            program: "lmp",
+            package: "lammps",
+            description: "The paper's chain scene from seed 1 run 2000 steps of 1.6e-8 s by LAMMPS (fix nve + fix viscous): positions and velocities at step 2000.",
+            run: |root, tmp| lammps_paper(root, tmp, LammpsCase::Steps2000),
+        },
+        Recipe {
+            id: "lammps/paper_chains",
+            program: "lmp",
+            package: "lammps",
+            description: "The paper's chain scene run 20 000 steps by LAMMPS from mrbench's random starts with seeds 1, 2 and 3, dumped every 1000 steps; the chain metrics of every dump measured by mrbench's own analysis (dem::analysis::metrics through dem::run::sample), one CSV per seed: the run-to-run spread that mrbench's run is held to.",
+            run: |root, tmp| lammps_paper(root, tmp, LammpsCase::Chains),
+        },
+        Recipe {
             id: "getdp/c_core_open",
             program: "getdp",
             package: "getdp",
@@ -283,8 +304,9 @@ pub fn installed(program: &str) -> bool {
 
 /// The version an external code reports, e.g. `"4.8.4"` for gmsh.
 pub fn version_of(program: &str) -> Result<String> {
+    // lmp -h names the version without the "LAMMPS (…)" banner that a run prints
     let args: &[&str] = match program {
-        "lmp" => &["-h"],
+        "lmp" => &["-in", "none", "-log", "none", "-nocite"],
         _ => &["--version"],
     };
     let out = Command::new(program).args(args).output().map_err(|e| Error::External(format!("cannot run {program}: {e}")))?;
@@ -372,4 +394,147 @@ fn damper_errors(root: &Path, _tmp: &Path) -> Result<Made> {
         values,
         tolerances,
     })
+}
+
+/// The LAMMPS records of the paper's chain scene.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum LammpsCase {
+    /// Forces at the start (`run 0`), seed 1.
+    Forces,
+    /// Positions after 2000 steps, seed 1.
+    Steps2000,
+    /// 20 000 steps with dumps every 1000, seeds 1–3, metrics by mrbench's analysis.
+    Chains,
+}
+
+/// The scene the LAMMPS records are made of.
+pub const LAMMPS_SCENE: &str = "reference/dem/paper.toml";
+
+/// The seeds of `lammps/paper_chains`.
+pub const CHAIN_SEEDS: [u64; 3] = [1, 2, 3];
+
+/// The steps and dump interval of `lammps/paper_chains`.
+pub const CHAIN_STEPS: (u64, u64) = (20_000, 1000);
+
+/// Exports the paper's scene for one seed into `tmp/seed<S>`, runs LAMMPS there (serial) and
+/// returns the folder, the deck command and the dump's frames.
+fn lammps_seed(
+    tmp: &Path,
+    scene: &crate::dem::scene::Scene,
+    seed: u64,
+    opts: &crate::dem::lammps::DeckOptions,
+) -> Result<(PathBuf, Vec<crate::dem::lammps::DumpFrame>)> {
+    use crate::dem::lammps;
+    let dir = tmp.join(format!("seed{seed}"));
+    let sys = crate::dem::run::build(scene, Some(seed))?;
+    lammps::export(scene, &sys.p, &dir, opts, Some(seed))?;
+    lammps::run_in(&dir, 1)?;
+    let dump = dir.join("dump.lammpstrj");
+    let frames = lammps::read_dump(&dump)?;
+    Ok((dir, frames))
+}
+
+fn lammps_paper(root: &Path, tmp: &Path, case: LammpsCase) -> Result<Made> {
+    use crate::dem::lammps::{self, DeckOptions};
+    let scene = crate::dem::scene::Scene::read(&root.join(LAMMPS_SCENE))?;
+    let exact = |why: &str| Tolerance { abs: Some(0.0), rel: None, why: why.into() };
+    let mut values = BTreeMap::new();
+    let mut tolerances = BTreeMap::new();
+    let mut outputs = Vec::new();
+    let mut put = |k: &str, v: f64, t: Tolerance| {
+        values.insert(k.to_string(), v);
+        tolerances.insert(k.to_string(), t);
+    };
+    let cmd = |steps: u64, seed: u64, every: u64| {
+        format!(
+            "mrbench dem export-lammps {LAMMPS_SCENE} --seed {seed} --steps {steps} --dump-every {every} --out T && cd T && lmp -in in.deck"
+        )
+    };
+    let dest = |case: &str, f: &str| format!("reference/lammps/{case}/{f}");
+    let command = match case {
+        LammpsCase::Forces => {
+            let (dir, frames) = lammps_seed(tmp, &scene, 1, &DeckOptions { steps: 0, dump_every: 1, thermo_every: 1 })?;
+            let f0 = frames.first().ok_or_else(|| Error::External("LAMMPS wrote no dump frame".into()))?;
+            std::fs::write(tmp.join("forces.lammpstrj"), frame_text(&dir.join("dump.lammpstrj"), f0.step)?)
+                .map_err(|e| Error::io(tmp, e))?;
+            outputs.push((dir.join("in.deck"), dest("paper_forces", "in.deck")));
+            outputs.push((dir.join("start.data"), dest("paper_forces", "start.data")));
+            outputs.push((tmp.join("forces.lammpstrj"), dest("paper_forces", "forces.lammpstrj")));
+            put("seed", 1.0, exact("the random start's seed (exact)"));
+            put("particles", f0.len() as f64, exact("the number of spheres (exact)"));
+            put(
+                "force_difference_over_touching",
+                0.0,
+                Tolerance {
+                    abs: Some(1e-10),
+                    rel: None,
+                    why: "issue #5: max_i |F_i − F_i,LAMMPS| over the touching-pair force 6(μ0/4π)m²/(2R)⁴ (the largest pair term of \
+                          the scene; a particle's own net force can be near zero). Both codes sum the same ≤ ~250 pair terms per \
+                          sphere, each ≤ that force, in different orders, and LAMMPS' p²·qqr2e differs from (μ0/4π)m² by a few ulp: \
+                          round-off ~ n·ε ≈ 6e-14, so 1e-10 only fails on a different formula, constant or cutoff"
+                        .into(),
+                },
+            );
+            cmd(0, 1, 1)
+        }
+        LammpsCase::Steps2000 => {
+            let (dir, frames) = lammps_seed(tmp, &scene, 1, &DeckOptions { steps: 2000, dump_every: 2000, thermo_every: 1000 })?;
+            let last =
+                frames.last().filter(|f| f.step == 2000).ok_or_else(|| Error::External("LAMMPS dumped no step 2000".into()))?;
+            std::fs::write(tmp.join("final.lammpstrj"), frame_text(&dir.join("dump.lammpstrj"), last.step)?)
+                .map_err(|e| Error::io(tmp, e))?;
+            outputs.push((dir.join("in.deck"), dest("paper_2000_steps", "in.deck")));
+            outputs.push((tmp.join("final.lammpstrj"), dest("paper_2000_steps", "final.lammpstrj")));
+            put("seed", 1.0, exact("the random start's seed (exact)"));
+            put("steps", 2000.0, exact("steps of 1.6e-8 s (exact)"));
+            put(
+                "position_difference_over_radius",
+                0.0,
+                Tolerance {
+                    abs: Some(1e-6),
+                    rel: None,
+                    why: "issue #5: max_i |x_i − x_i,LAMMPS| / R after 2000 steps from the same start; the two integrators take the \
+                          same steps in the same order, so only the forces' round-off (1e-15 of the touching force) and its growth \
+                          through contacts that form within the 2000 steps separate them"
+                        .into(),
+                },
+            );
+            cmd(2000, 1, 2000)
+        }
+        LammpsCase::Chains => {
+            let (steps, every) = CHAIN_STEPS;
+            let opts = DeckOptions { steps, dump_every: every, thermo_every: every };
+            for seed in CHAIN_SEEDS {
+                let (dir, frames) = lammps_seed(tmp, &scene, seed, &opts)?;
+                let metrics = lammps::dump_metrics(&scene, &frames, &dir.join("dump.lammpstrj"))?;
+                let csv = tmp.join(format!("metrics_seed{seed}.csv"));
+                crate::dem::run::write_metrics_csv(&csv, &metrics)?;
+                outputs.push((csv, dest("paper_chains", &format!("metrics_seed{seed}.csv"))));
+                if seed == CHAIN_SEEDS[0] {
+                    outputs.push((dir.join("in.deck"), dest("paper_chains", "in.deck")));
+                }
+            }
+            put("seeds", CHAIN_SEEDS.len() as f64, exact("LAMMPS runs from seeds 1, 2, 3 (exact)"));
+            put("steps", steps as f64, exact("steps of 1.6e-8 s per run (exact)"));
+            put("dump_every", every as f64, exact("steps between dumps (exact)"));
+            CHAIN_SEEDS.iter().map(|&s| cmd(steps, s, every)).collect::<Vec<_>>().join(" ; ")
+        }
+    };
+    Ok(Made { command, inputs: vec![LAMMPS_SCENE.to_string()], outputs, values, tolerances })
+}
+
+/// The text of the frame at `step` in a LAMMPS text dump, verbatim.
+fn frame_text(dump: &Path, step: u64) -> Result<String> {
+    let text = std::fs::read_to_string(dump).map_err(|e| Error::io(dump, e))?;
+    let lines: Vec<&str> = text.lines().collect();
+    let mut k = 0;
+    while k + 3 < lines.len() {
+        let n: usize =
+            lines[k + 3].trim().parse().map_err(|_| Error::input(dump, format!("line {}: not a dump header", k + 4)))?;
+        if lines[k + 1].trim() == step.to_string() {
+            return Ok(lines[k..(k + 9 + n).min(lines.len())].join("\n") + "\n");
+        }
+        k += 9 + n;
+    }
+    Err(Error::input(dump, format!("no frame at step {step}")))
 }

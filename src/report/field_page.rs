@@ -188,7 +188,8 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
     page.heading("Exact cases: C-core, axisymmetric sphere");
     let names = ["field/c_core_exact", "field/sphere_axi_exact"];
     let cases: Vec<_> = crate::check::registry().into_iter().filter(|c| names.contains(&c.name)).collect();
-    let report = crate::check::run_with(&crate::check::Ctx { root: root.to_path_buf(), live: false }, &cases, |_| {});
+    let report =
+        crate::check::run_with(&crate::check::Ctx { root: root.to_path_buf(), live: false, quick: true }, &cases, |_| {});
     if let Some(e) = report.errors.first() {
         return Err(Error::External(format!("{}: {}", e.case, e.message)));
     }
