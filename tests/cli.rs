@@ -110,7 +110,7 @@ fn mesh_locate_and_convert() {
 #[test]
 fn check_passes_and_writes_json() {
     let dir = tempfile::tempdir().unwrap();
-    let o = mrbench(&["check", "--out", dir.path().to_str().unwrap(), "--format", "json"], &root());
+    let o = mrbench(&["check", "--quick", "--out", dir.path().to_str().unwrap(), "--format", "json"], &root());
     assert_eq!(o.status.code(), Some(0), "{}\n{}", stdout(&o), stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("check.json")).unwrap()).unwrap();
     let rows = v["rows"].as_array().unwrap();
@@ -119,10 +119,12 @@ fn check_passes_and_writes_json() {
     for key in ["case", "quantity", "value", "reference", "error", "tolerance", "source"] {
         assert!(rows[0].get(key).is_some(), "{key}");
     }
-    // a family with no case yet runs and passes, saying so
-    let o = mrbench(&["check", "--family", "dem", "--out", dir.path().to_str().unwrap()], &root());
-    assert_eq!(o.status.code(), Some(0));
-    assert!(stderr(&o).contains("no validation case"), "{}", stderr(&o));
+    // one family alone: its cases only
+    let o = mrbench(&["check", "--family", "dem", "--quick", "--out", dir.path().to_str().unwrap(), "--format", "json"], &root());
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("check.json")).unwrap()).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert!(!rows.is_empty() && rows.iter().all(|r| r["family"] == "dem"));
 }
 
 #[test]

@@ -187,9 +187,12 @@ fn parse_data(text: &str, path: &Path) -> Result<DataFile> {
         }
         k += 1;
     }
-    let natoms = natoms.ok_or_else(|| err(k.min(lines.len()), "no 'N atoms' line in the header".into()))?;
+    let natoms = natoms.ok_or_else(|| err((k + 1).min(lines.len()), "no 'N atoms' line in the header".into()))?;
     if let Some(axis) = (0..3).find(|&a| !(lo[a] < hi[a])) {
-        return Err(err(k.min(lines.len()), format!("no valid '{0}lo {0}hi' box line in the header", ["x", "y", "z"][axis])));
+        return Err(err(
+            (k + 1).min(lines.len()),
+            format!("no valid '{0}lo {0}hi' box line in the header", ["x", "y", "z"][axis]),
+        ));
     }
     let mut x = vec![[f64::NAN; 3]; natoms];
     let mut v = vec![[0.0; 3]; natoms];
