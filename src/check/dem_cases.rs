@@ -218,7 +218,12 @@ fn paper_chains(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     if let Some(e) = &res.stopped {
         return Err(Error::External(format!("mrbench's run stopped: {e}")));
     }
-    let live = live_output(ctx, rows, id, "metrics_seed1.csv")?;
+    let live = if ctx.quick && ctx.live {
+        rows.notes.push("quick: the live LAMMPS runs (3 × 20 000 steps) are left out".into());
+        None
+    } else {
+        live_output(ctx, rows, id, "metrics_seed1.csv")?
+    };
     let live_seeds = match &live {
         Some((_, fresh)) => Some(load(fresh.parent().unwrap_or(Path::new(".")))?),
         None => None,
