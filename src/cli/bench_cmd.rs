@@ -577,7 +577,13 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
     Ok(rows)
 }
 
-/// LAMMPS' steps per second on `scene` (exported deck, `steps` steps, `np` processes).
-fn lammps_steps_per_s(_c: &Common, _scene: &crate::dem::scene::Scene, _steps: u64, _np: usize) -> Result<Option<f64>> {
-    Ok(None)
+/// LAMMPS' steps per second on `scene` (exported deck from the scene's start, `steps` steps,
+/// `np` processes; LAMMPS' own loop time, so start-up and reading are left out).
+fn lammps_steps_per_s(c: &Common, scene: &crate::dem::scene::Scene, steps: u64, np: usize) -> Result<Option<f64>> {
+    use crate::dem::lammps;
+    let sys = crate::dem::run::build(scene, None)?;
+    let opts = lammps::DeckOptions { steps, dump_every: steps.max(1), thermo_every: steps.max(1) };
+    let (_tmp, run) = lammps::run_scene(scene, &sys.p, &opts, scene.seed(), np)?;
+    note(c, &format!("lammps np {np}: {} steps in {:.3} s (loop), {:.3} s wall", run.steps, run.loop_s, run.wall_s));
+    Ok(Some(run.steps_per_s))
 }
