@@ -188,11 +188,8 @@ fn a_record_with_an_unknown_key_is_rejected_naming_key_and_file() {
 
 #[test]
 fn pending_families_say_so() {
-    for (args, issue) in [(["bench", "dem"], "#5")] {
-        let o = mrbench(&args, &root());
-        assert_eq!(o.status.code(), Some(2));
-        assert!(stderr(&o).contains(issue), "{}", stderr(&o));
-    }
+    // every family is built now (bench dem included, which runs minutes): unknown subcommands
+    // are bad usage
     for sub in ["flow", "field", "dem"] {
         let o = mrbench(&[sub, "anything"], &root());
         assert_eq!(o.status.code(), Some(2), "an unknown {sub} subcommand is bad usage");
