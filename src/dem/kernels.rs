@@ -342,8 +342,9 @@ fn general_block_impl<const PERIODIC: bool>(
     }
 }
 
-/// The parallel-moment loop over a padded half list with AVX-512 (walled boxes): the same
-/// arithmetic as [`parallel_block_impl`] with `rsqrt_avx512`, in explicit vectors. Each chunk
+/// The parallel-moment loop over a padded half list with AVX-512 (walled boxes): the
+/// expression of [`parallel_block_impl`] with `rsqrt_avx512`, in explicit vectors and with
+/// fused multiply-adds (so it differs from the portable loops by round-off). Each chunk
 /// loads eight [x, y, z, m] rows and transposes them into four vectors; the eight pair forces
 /// are transposed back into [fx, fy, fz, 0] rows and subtracted from the j rows of `buf`. The
 /// transposes order the lanes as `ORDER` (a fixed permutation of the chunk).
@@ -400,7 +401,7 @@ fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super
                 let dx = _mm512_sub_pd(xi, xj);
                 let dy = _mm512_sub_pd(yi, yj);
                 let dz = _mm512_sub_pd(zi, zj);
-                let r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+                let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
                 let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2) & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
                 let r2s = _mm512_mask_blend_pd(keep, one, r2);
                 let hx = _mm512_mul_pd(r2s, half);
@@ -411,13 +412,15 @@ fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super
                 }
                 let inv_r2 = _mm512_mul_pd(y, y);
                 let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
-                let sdot = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, ex), _mm512_mul_pd(dy, ey)), _mm512_mul_pd(dz, ez));
+                let sdot = _mm512_fmadd_pd(dz, ez, _mm512_fmadd_pd(dy, ey, _mm512_mul_pd(dx, ex)));
                 let c = _mm512_maskz_mul_pd(keep, _mm512_mul_pd(c0, mj), inv_r5);
-                let radial = _mm512_sub_pd(one, _mm512_mul_pd(_mm512_mul_pd(five, _mm512_mul_pd(sdot, sdot)), inv_r2));
-                let two_s = _mm512_add_pd(sdot, sdot);
-                let fx = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ex), _mm512_mul_pd(radial, dx)));
-                let fy = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ey), _mm512_mul_pd(radial, dy)));
-                let fz = _mm512_mul_pd(c, _mm512_add_pd(_mm512_mul_pd(two_s, ez), _mm512_mul_pd(radial, dz)));
+                // radial = 1 − 5 s²/r², then F = c·radial·r + c·2s·e.
+                let radial = _mm512_fnmadd_pd(five, _mm512_mul_pd(_mm512_mul_pd(sdot, sdot), inv_r2), one);
+                let cr = _mm512_mul_pd(c, radial);
+                let cs = _mm512_mul_pd(c, _mm512_add_pd(sdot, sdot));
+                let fx = _mm512_fmadd_pd(cs, ex, _mm512_mul_pd(cr, dx));
+                let fy = _mm512_fmadd_pd(cs, ey, _mm512_mul_pd(cr, dy));
+                let fz = _mm512_fmadd_pd(cs, ez, _mm512_mul_pd(cr, dz));
                 ax = _mm512_add_pd(ax, fx);
                 ay = _mm512_add_pd(ay, fy);
                 az = _mm512_add_pd(az, fz);
