@@ -77,12 +77,29 @@ pub fn run(
     let pairs0 = sys.pair_evaluations;
     let mut stopped = None;
     let mut done = 0;
-    for step in 1..=steps {
-        if let Err(e) = integ.step(&mut sys, dt).and_then(|_| scene.guard.check(&sys, step, dt)) {
+    // Steps run in stretches up to the next output, each inside the thread pool: the loop's
+    // own thread is then a pool worker, and the pair loops' parallel parts start without
+    // waking and blocking the calling thread every step.
+    let mut step = 0;
+    while step < steps {
+        let mut until = (step / scene.metrics_every + 1) * scene.metrics_every;
+        if let Some(every) = scene.dump_every {
+            until = until.min((step / every + 1) * every);
+        }
+        let until = until.min(steps);
+        let (guard, integ, sys_ref) = (&scene.guard, &integ, &mut sys);
+        let result = rayon::scope(|_| {
+            for s in step + 1..=until {
+                integ.step(sys_ref, dt).and_then(|_| guard.check(sys_ref, s, dt)).map_err(|e| (s, e))?;
+            }
+            Ok(())
+        });
+        if let Err((s, e)) = result {
             stopped = Some(e);
-            done = step;
+            done = s;
             break;
         }
+        step = until;
         done = step;
         if step % scene.metrics_every == 0 || step == steps {
             metrics.push(sample(&sys, scene, step, dt));
