@@ -60,9 +60,13 @@ pub fn with_cutoff(scene: &Scene, cutoff_diameters: Option<f64>) -> Scene {
 pub fn time_steps(sys: &mut System, dt: f64, steps: u64) -> Result<f64> {
     let integ = VelocityVerlet;
     let t0 = Instant::now();
-    for _ in 0..steps {
-        integ.step(sys, dt).map_err(|e| Error::External(e.to_string()))?;
-    }
+    // Inside the pool, as `run::run` steps (see there).
+    rayon::scope(|_| {
+        for _ in 0..steps {
+            integ.step(sys, dt).map_err(|e| Error::External(e.to_string()))?;
+        }
+        Ok::<(), Error>(())
+    })?;
     Ok(t0.elapsed().as_secs_f64() / steps.max(1) as f64)
 }
 
