@@ -1,8 +1,8 @@
-//! `mrbench dem pair | run`.
+//! `mrbench dem pair | run | study`.
 
 use super::commands::{note, out_dir, progress};
 use super::output::{Table, emit};
-use super::{Common, DemCommand, DemPairArgs, DemRunArgs, EXIT_CHECK_FAILED};
+use super::{Common, DemCommand, DemPairArgs, DemRunArgs, DemStudyArgs, EXIT_CHECK_FAILED};
 use crate::dem::analysis::Metrics;
 use crate::dem::contact::ContactLaw;
 use crate::dem::lammps;
@@ -22,6 +22,7 @@ pub fn run(c: &Common, d: DemCommand) -> Result<ExitCode> {
     match d {
         DemCommand::Pair(a) => pair(c, a),
         DemCommand::Run(a) => run_scene(c, a),
+        DemCommand::Study(a) => study(c, a),
     }
 }
 
@@ -237,5 +238,230 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
         eprintln!("mrbench dem run: stopped: {e}");
         return Ok(ExitCode::from(EXIT_CHECK_FAILED));
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn csv_of<T: Serialize>(path: &std::path::Path, rows: impl IntoIterator<Item = T>) -> Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| Error::io(path, e))?;
+    }
+    let bytes = w.into_inner().map_err(|e| Error::io(path, e))?;
+    crate::io::write_atomic(path, &bytes)
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or("—".into(), |v| format!("{v:.3e}"))
+}
+
+fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
+    use crate::dem::study::{self, StudyParams};
+    let path = a.scene.clone().unwrap_or_else(|| c.root.join("reference/dem/paper.toml"));
+    let scene = Scene::read(&path)?;
+    let mut prm = if a.quick { StudyParams::quick() } else { StudyParams::full() };
+    if let Some(n) = a.model_steps {
+        if n == 0 {
+            return Err(Error::Usage("--model-steps must be at least 1".into()));
+        }
+        prm.mutual_steps = prm.mutual_steps.min(n);
+        prm.model_steps = n;
+    }
+    if let Some(n) = a.probe_steps {
+        prm.probe_steps = n.max(1);
+    }
+    let out = out_dir(c, "dem");
+    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let pb = progress(c, 1, "dem study");
+    let mut bar = |what: &str, done: u64, total: u64| {
+        pb.set_message(what.to_string());
+        pb.set_length(total);
+        pb.set_position(done);
+    };
+    let s = study::run_study(&scene, &prm, &mut bar)?;
+    pb.finish_and_clear();
+    let json = serde_json::to_vec_pretty(&s).map_err(|e| Error::External(e.to_string()))?;
+    crate::io::write_atomic(&out.join("study.json"), &json)?;
+    #[derive(Serialize)]
+    struct StabCsv<'a> {
+        sweep: &'a str,
+        spheres: usize,
+        walls: bool,
+        kn_n_per_m: f64,
+        xi: f64,
+        integrator: &'a str,
+        largest_stable_s: f64,
+        smallest_unstable_s: Option<f64>,
+        trip: &'a str,
+        estimate_stable_s: f64,
+        estimate_chatter_s: f64,
+        old_estimate_s: f64,
+        runs: usize,
+    }
+    csv_of(
+        &out.join("stability.csv"),
+        s.stability.iter().map(|r| StabCsv {
+            sweep: r.sweep,
+            spheres: r.spheres,
+            walls: r.walls,
+            kn_n_per_m: r.kn_n_per_m,
+            xi: r.xi,
+            integrator: r.integrator,
+            largest_stable_s: r.largest_stable_s,
+            smallest_unstable_s: r.smallest_unstable_s,
+            trip: r.trip.map_or("", |t| t.name()),
+            estimate_stable_s: r.estimate_stable_s,
+            estimate_chatter_s: r.estimate_chatter_s,
+            old_estimate_s: r.old_estimate_s,
+            runs: r.runs,
+        }),
+    )?;
+    #[derive(Serialize)]
+    struct SceneCsv<'a> {
+        case: &'a str,
+        integrator: &'a str,
+        xi: f64,
+        dt_factor: f64,
+        dt_s: f64,
+        steps: u64,
+        steps_done: u64,
+        first_trip: &'a str,
+        first_trip_step: Option<u64>,
+        ended_early: bool,
+        chattering_max: usize,
+        chattering_ever: usize,
+        max_speed_m_s: f64,
+        contacts: usize,
+        clusters: usize,
+        largest_cluster: usize,
+        wall_s: f64,
+    }
+    csv_of(
+        &out.join("scene.csv"),
+        s.scene_cases.iter().map(|r| SceneCsv {
+            case: &r.label,
+            integrator: r.integrator,
+            xi: r.xi,
+            dt_factor: r.dt_factor,
+            dt_s: r.dt_s,
+            steps: r.steps,
+            steps_done: r.steps_done,
+            first_trip: r.first_trip.map_or("", |t| t.name()),
+            first_trip_step: r.first_trip_step,
+            ended_early: r.ended_early,
+            chattering_max: r.chattering_max,
+            chattering_ever: r.chattering_ever,
+            max_speed_m_s: r.max_speed_m_s,
+            contacts: r.final_metrics.contacts,
+            clusters: r.final_metrics.clusters,
+            largest_cluster: r.final_metrics.largest_cluster,
+            wall_s: r.wall_s,
+        }),
+    )?;
+    #[derive(Serialize)]
+    struct ModelCsv<'a> {
+        model: &'a str,
+        integrator: &'a str,
+        dt_s: f64,
+        cutoff_diameters: Option<f64>,
+        mutual: bool,
+        demagnetisation: bool,
+        seed: u64,
+        steps_done: u64,
+        simulated_s: f64,
+        wall_s: f64,
+        wall_s_per_ms: f64,
+        score: Option<f64>,
+        worst: &'a str,
+        stopped: &'a str,
+    }
+    csv_of(
+        &out.join("models.csv"),
+        s.models.runs.iter().map(|r| ModelCsv {
+            model: &r.spec.label,
+            integrator: r.spec.integrator.name(),
+            dt_s: r.dt_s,
+            cutoff_diameters: r.spec.cutoff_diameters,
+            mutual: r.spec.mutual,
+            demagnetisation: r.spec.demagnetisation,
+            seed: r.spec.seed,
+            steps_done: r.steps_done,
+            simulated_s: r.steps_done as f64 * r.dt_s,
+            wall_s: r.wall_s,
+            wall_s_per_ms: r.wall_s_per_ms,
+            score: r.score,
+            worst: r.worst.as_deref().unwrap_or(""),
+            stopped: r.stopped.as_deref().unwrap_or(""),
+        }),
+    )?;
+    {
+        // model, then the columns of `run::write_metrics_csv`.
+        let p = out.join("model_series.csv");
+        let mut text = String::new();
+        for r in &s.models.runs {
+            let mut w = csv::Writer::from_writer(Vec::new());
+            for m in &r.series {
+                w.serialize(m).map_err(|e| Error::io(&p, e))?;
+            }
+            let bytes = w.into_inner().map_err(|e| Error::io(&p, e))?;
+            for (k, line) in String::from_utf8_lossy(&bytes).lines().enumerate() {
+                if k == 0 {
+                    if text.is_empty() {
+                        text.push_str(&format!("model,{line}\n"));
+                    }
+                    continue;
+                }
+                text.push_str(&format!("\"{}\",{line}\n", r.spec.label.replace('"', "\"\"")));
+            }
+        }
+        crate::io::write_atomic(&p, text.as_bytes())?;
+    }
+    csv_of(&out.join("cutoff_errors.csv"), s.models.cutoff_errors.iter())?;
+    let reference = &s.models.runs[0];
+    for (name, p) in [("configuration_initial.csv", &reference.initial_state), ("configuration_final.csv", &reference.final_state)] {
+        if let Some(p) = p {
+            crate::io::write_atomic(&out.join(name), study::configuration_csv(p, &scene.sbox, scene.contact_gap).as_bytes())?;
+        }
+    }
+    run::write_metrics_csv(&out.join("metrics.csv"), &reference.series)?;
+
+    let mut t = Table::new(&["study", "case", "dt stable, s", "dt unstable, s", "trip", "estimate, s", "chatter est., s"]);
+    for r in &s.stability {
+        t.row(vec![
+            r.sweep.into(),
+            format!("{} n={} {} kn={} ξ={}", r.integrator, r.spheres, if r.walls { "walls" } else { "free" }, r.kn_n_per_m, r.xi),
+            format!("{:.3e}", r.largest_stable_s),
+            fmt_opt(r.smallest_unstable_s),
+            r.trip.map_or("".into(), |t| t.name().to_string()),
+            format!("{:.3e}", r.estimate_stable_s),
+            format!("{:.3e}", r.estimate_chatter_s),
+        ]);
+    }
+    for r in &s.scene_cases {
+        t.row(vec![
+            "paper scene".into(),
+            r.label.clone(),
+            format!("{:.3e}", r.dt_s),
+            String::new(),
+            match (r.first_trip, r.first_trip_step) {
+                (Some(k), Some(st)) => format!("{} at step {st}{}", k.name(), if r.ended_early { ", ended" } else { "" }),
+                _ => "clean".into(),
+            },
+            format!("chattering ever {}", r.chattering_ever),
+            format!("max speed {:.3e}", r.max_speed_m_s),
+        ]);
+    }
+    for r in &s.models.runs {
+        t.row(vec![
+            "model".into(),
+            r.spec.label.clone(),
+            format!("{:.3e}", r.dt_s),
+            String::new(),
+            r.stopped.clone().unwrap_or_default(),
+            format!("{:.2} s wall", r.wall_s),
+            r.score.map_or("—".into(), |z| format!("score {z:.2}")),
+        ]);
+    }
+    emit(c.format, &s, &t)?;
+    note(c, &format!("dem study in {:.1} s; outputs in {}", s.wall_s, out.display()));
     Ok(ExitCode::SUCCESS)
 }

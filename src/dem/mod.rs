@@ -6,7 +6,8 @@
 //! ([`magnetization`]). [`system`] evaluates the forces over Verlet lists ([`neighbor`]) with
 //! vectorised, deterministic pair loops ([`kernels`]); [`integrate`] advances them (velocity
 //! Verlet or overdamped) under a stability guard; [`analysis`] measures the chains; [`scene`]
-//! reads the TOML scene; [`run`] drives a run; [`lammps`] speaks LAMMPS.
+//! reads the TOML scene; [`run`] drives a run; [`lammps`] speaks LAMMPS; [`study`] finds where
+//! the integrators fail and which model the paper's scene needs.
 
 pub mod analysis;
 pub mod contact;
@@ -20,4 +21,5 @@ pub mod neighbor;
 pub mod particles;
 pub mod run;
 pub mod scene;
+pub mod study;
 pub mod system;

@@ -110,7 +110,8 @@ pub fn run(
     })
 }
 
-fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
+/// The chain metrics and energies of `sys` at `step`.
+pub fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
     let mut m = analysis::metrics(&sys.p, &sys.sbox, sys.inter.h_ext, scene.contact_gap);
     m.step = step;
     m.time_s = step as f64 * dt;

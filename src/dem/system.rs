@@ -225,7 +225,8 @@ impl System {
             let g = p.radius[i] + p.radius[j] - r;
             let state = &mut self.states[c];
             if g <= 0.0 {
-                *state = ContactState::default();
+                // Open, but still a candidate: keep its state (see `track`).
+                track_open(state, &mut st, i, j);
                 continue;
             }
             let n = [d[0] / r, d[1] / r, d[2] / r];
@@ -254,7 +255,12 @@ impl System {
                     let state = &mut self.wall_states[i][2 * k + side];
                     let g = p.radius[i] - sign * (p.x[k][i] - wall);
                     if g <= 0.0 {
-                        *state = ContactState::default();
+                        // Within the skin of the wall the state is kept, as for spheres.
+                        if g > -self.inter.skin {
+                            track_open(state, &mut st, i, usize::MAX);
+                        } else {
+                            *state = ContactState::default();
+                        }
                         continue;
                     }
                     let vn = -sign * p.v[k][i];
@@ -307,13 +313,72 @@ impl System {
             .sum()
     }
 
+    /// Per sphere, the number of spheres and walls it overlaps now.
+    pub fn contact_counts(&self) -> Vec<(usize, usize)> {
+        let p = &self.p;
+        let mut z = vec![(0usize, 0usize); p.len()];
+        for &(i, j) in &self.list.contact {
+            let (i, j) = (i as usize, j as usize);
+            let r2: f64 = (0..3).map(|k| self.sbox.wrap_delta(k, p.x[k][i] - p.x[k][j]).powi(2)).sum();
+            if r2.sqrt() < p.radius[i] + p.radius[j] {
+                z[i].0 += 1;
+                z[j].0 += 1;
+            }
+        }
+        for (i, zi) in z.iter_mut().enumerate() {
+            for k in 0..3 {
+                if self.sbox.faces[k] == Faces::Walls {
+                    zi.1 += (p.x[k][i] - p.radius[i] < self.sbox.lo[k]) as usize + (p.x[k][i] + p.radius[i] > self.sbox.hi[k]) as usize;
+                }
+            }
+        }
+        z
+    }
+
+    /// The spheres with a contact (sphere or wall) whose force has now flipped sign on at
+    /// least `run` consecutive steps.
+    pub fn chattering(&self, run: u32) -> Vec<usize> {
+        let mut out: Vec<usize> = Vec::new();
+        for (c, &(i, j)) in self.list.contact.iter().enumerate() {
+            if self.states[c].run >= run {
+                out.push(i as usize);
+                out.push(j as usize);
+            }
+        }
+        for (i, w) in self.wall_states.iter().enumerate() {
+            if w.iter().any(|s| s.run >= run) {
+                out.push(i);
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
     /// Kinetic energy, J.
     pub fn kinetic_energy(&self) -> f64 {
         (0..self.p.len()).map(|i| 0.5 * self.p.mass[i] * (0..3).map(|k| self.p.v[k][i].powi(2)).sum::<f64>()).sum()
     }
 }
 
-/// Follow one contact's sign of force from step to step.
+/// Follow one contact's sign of force from step to step: +1 while the unclipped force
+/// compresses, −1 while it would pull (clipped to zero) *or the contact is open*. A flip is a
+/// change between the two; `run` counts flips on consecutive steps.
+///
+/// Open contacts must count: with no tension, an unstable contact mode saturates into a
+/// contact that closes and opens on alternate steps (the clip stops the growth), and the
+/// unclipped force is then positive on every step it is evaluated. Resetting the state when
+/// the contact opened (as before) made exactly that chatter invisible to the guard: chains of
+/// the study ran at up to twice their linear stability limit (overdamped) and 1.3× (verlet,
+/// ξ = 0.1) without a trip, and the paper's scene at ξ = 0.7 ran clean.
+fn track_open(state: &mut ContactState, st: &mut ContactStats, i: usize, j: usize) {
+    if state.sign == 0 {
+        return;
+    }
+    track(state, -1.0, st, i, j);
+}
+
+/// See [`track_open`].
 fn track(state: &mut ContactState, raw: f64, st: &mut ContactStats, i: usize, j: usize) {
     let sign: i8 = if raw > 0.0 { 1 } else { -1 };
     if state.sign != 0 && sign != state.sign {

@@ -1,0 +1,953 @@
+//! Where the integrators fail, and how little model the paper's scene needs (issue #5,
+//! verification 3 and 4). Everything here is found by runs, seeded and deterministic.
+//!
+//! * **Stability** ([`largest_stable_dt`]): the largest dt at which a short run does not trip
+//!   the guard (NaN, overlap, speed bound, chatter), by geometric bisection between a stable
+//!   and an unstable step, on straight chains of touching spheres along the field ([`chain_system`]),
+//!   free or between two walls, with a seeded kick of the size of the speeds the paper's scene
+//!   has (the drift speed of a touching pair, [`Material::v_ref`]), so that every mode is
+//!   excited. Swept against k_n and ξ (the paper's wall-to-wall chain of 16 spheres) and
+//!   against the chain length, beside the estimates of [`ModeLimits`]. Bisection assumes one
+//!   boundary (stable below, unstable above); the bracket's runs say where that held.
+//! * **The paper's scene** ([`scene_case`]): the LAMMPS observations of issue #5 (at
+//!   dt = 1.6e-8 s, ξ = 0.7 chatters; ξ = 0.3 is clean at 1×, chatters at 1.5×, loses particles at
+//!   3×) and the overdamped integrator's steps. A chatter or speed trip is recorded and the run
+//!   goes on (to count how far chatter spreads); NaN or overlap ends it.
+//! * **Model choice** ([`model_runs`]): velocity Verlet at the paper's dt over several seeds
+//!   makes the seed-to-seed spread of the chain metrics; each cheaper or richer model (overdamped at
+//!   larger dt, other cutoffs, all pairs, mutual dipoles) runs from seed 1 and scores
+//!   max |M − mean|/σ over the metrics and sample times ([`score`]); within the spread means a
+//!   score ≤ 2. The run length is a parameter ([`StudyParams::model_steps`]).
+
+use super::analysis::{self, Metrics};
+use super::contact::ContactLaw;
+use super::dipole::MU0_4PI;
+use super::integrate::{DemError, GuardParams, ModeLimits, StepEstimates, Trip};
+use super::magnetization::Demagnetisation;
+use super::mutual::MutualParams;
+use super::particles::{Faces, Particles, SimBox};
+use super::run;
+use super::scene::{IntegratorKind, Scene};
+use super::system::{DipoleModel, ForceTerms, System};
+use crate::error::{Error, Result};
+use rand::{RngExt, SeedableRng};
+use serde::Serialize;
+use std::time::Instant;
+
+/// What the study runs; [`StudyParams::full`] and [`StudyParams::quick`].
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyParams {
+    /// Steps of each bisection run.
+    pub probe_steps: u64,
+    /// Bisection stops when unstable/stable ≤ 1 + rel_tol.
+    pub rel_tol: f64,
+    pub kns: Vec<f64>,
+    pub xis: Vec<f64>,
+    /// The chain of the k_n/ξ sweep (16 spheres span the paper's 80 µm box).
+    pub sweep_chain: usize,
+    pub chain_lengths: Vec<usize>,
+    /// Kick amplitude per velocity component, in units of [`Material::v_ref`].
+    pub kick: f64,
+    pub seed: u64,
+    /// The guard's speed bound, in units of [`Material::v_ref`].
+    pub speed_bound: f64,
+    /// Steps of the paper-scene stability runs (at the paper's dt; same physical time at others).
+    pub scene_steps: u64,
+    /// Dt factors (on the paper's 1.6e-8 s) the overdamped integrator is tried at on the scene.
+    pub overdamped_factors: Vec<f64>,
+    /// Length of the model-choice runs, in steps of the paper's dt.
+    pub model_steps: u64,
+    /// Length of the mutual-dipole runs, in steps of the paper's dt (each step is a solve).
+    pub mutual_steps: u64,
+    pub seeds: Vec<u64>,
+    /// Metric samples over `model_steps` (every model samples on the same time grid).
+    pub samples: u64,
+    pub cutoffs: Vec<f64>,
+    pub all_pairs: bool,
+}
+
+impl StudyParams {
+    pub fn full() -> Self {
+        StudyParams {
+            probe_steps: 4000,
+            rel_tol: 0.02,
+            kns: vec![50.0, 100.0, 200.0, 400.0, 800.0],
+            xis: vec![0.1, 0.3, 0.5, 0.7, 0.9],
+            sweep_chain: 16,
+            chain_lengths: vec![2, 4, 8, 16],
+            kick: 1.0,
+            seed: 1,
+            speed_bound: 10.0,
+            scene_steps: 5000,
+            overdamped_factors: vec![1.0, 1.25, 1.5, 2.0, 3.0],
+            model_steps: 20_000,
+            mutual_steps: 4000,
+            seeds: vec![1, 2, 3, 4],
+            samples: 10,
+            cutoffs: vec![4.0, 6.0, 8.0],
+            all_pairs: true,
+        }
+    }
+
+    /// A minute's worth: coarser sweeps, short runs, no all-pairs run.
+    pub fn quick() -> Self {
+        StudyParams {
+            probe_steps: 1500,
+            rel_tol: 0.05,
+            kns: vec![50.0, 200.0, 800.0],
+            xis: vec![0.1, 0.3, 0.7],
+            chain_lengths: vec![2, 16],
+            scene_steps: 1500,
+            overdamped_factors: vec![1.0, 1.5, 2.0],
+            model_steps: 2000,
+            mutual_steps: 500,
+            seeds: vec![1, 2, 3],
+            samples: 4,
+            cutoffs: vec![4.0, 6.0],
+            all_pairs: false,
+            ..Self::full()
+        }
+    }
+}
+
+/// The scene's sphere and the scales the study measures in.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Material {
+    pub radius_m: f64,
+    pub mass_kg: f64,
+    /// Stokes drag 6πμR, kg/s.
+    pub drag_kg_s: f64,
+    /// The fixed moment in the scene's field, A·m².
+    pub moment_a_m2: f64,
+    /// The fixed-dipole force of two touching spheres along the field, (3μ0/4π)·2m²/(2R)⁴, N.
+    pub f_touch_n: f64,
+    /// The drift speed that force gives a sphere, F_touch/(6πμR), m/s: the speed at which
+    /// spheres meet in the scene.
+    pub v_ref: f64,
+}
+
+impl Material {
+    pub fn of(scene: &Scene) -> Self {
+        let r = scene.radius;
+        let h = scene.inter.h_ext;
+        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+        let m = scene.inter.sphere.moment(r, hn);
+        let gamma = 6.0 * std::f64::consts::PI * scene.inter.viscosity * r;
+        let f = 3.0 * MU0_4PI * 2.0 * m * m / (2.0 * r).powi(4);
+        Material {
+            radius_m: r,
+            mass_kg: scene.density * super::particles::sphere_volume(r),
+            drag_kg_s: gamma,
+            moment_a_m2: m,
+            f_touch_n: f,
+            v_ref: f / gamma,
+        }
+    }
+
+    /// The estimates of a chain of `n` with contact law `c` ([`ModeLimits::chain`]).
+    pub fn chain_limits(&self, c: &ContactLaw, n: usize, walls: bool) -> ModeLimits {
+        ModeLimits::chain(self.mass_kg, self.drag_kg_s, c.kn, c.damping(0.5 * self.mass_kg), n, walls)
+    }
+}
+
+/// The guard of the study: the scene's, with a speed bound of `speed_bound`·v_ref.
+pub fn study_guard(scene: &Scene, mat: &Material, speed_bound: f64) -> GuardParams {
+    GuardParams { max_speed: speed_bound * mat.v_ref, enabled: true, ..scene.guard }
+}
+
+/// `n` touching spheres of the scene's material on the z axis (along the field), all pairs,
+/// fixed dipoles, contact law `contact`; between two walls at the chain's ends (`walls`), or
+/// free in a box 20 radii from it; each velocity component drawn uniformly in
+/// [−kick, kick] m/s from `seed`.
+pub fn chain_system(scene: &Scene, n: usize, walls: bool, contact: ContactLaw, kick: f64, seed: u64) -> System {
+    let r = scene.radius;
+    let side = 20.0 * r;
+    let (zlo, zhi, z0) = if walls { (0.0, 2.0 * r * n as f64, 0.0) } else { (-side - n as f64 * r, side + n as f64 * r, -(n as f64) * r) };
+    let pos: Vec<[f64; 3]> = (0..n).map(|j| [0.0, 0.0, z0 + r + 2.0 * r * j as f64]).collect();
+    let mut p = Particles::new(&pos, &vec![r; n], scene.density);
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    for i in 0..n {
+        for k in 0..3 {
+            p.v[k][i] = kick * (2.0 * rng.random::<f64>() - 1.0);
+        }
+    }
+    let sbox = SimBox { lo: [-side, -side, zlo], hi: [side, side, zhi], faces: [Faces::Walls; 3] };
+    let mut inter = scene.inter.clone();
+    inter.contact = contact;
+    inter.cutoff = None;
+    inter.dipoles = DipoleModel::Fixed;
+    System::new(p, sbox, inter).expect("fixed dipoles need no solve")
+}
+
+/// One short run.
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    pub dt_s: f64,
+    pub stable: bool,
+    pub steps_done: u64,
+    pub trip: Option<Trip>,
+    pub message: Option<String>,
+    pub max_speed_m_s: f64,
+}
+
+fn max_speed(p: &Particles) -> f64 {
+    (0..p.len()).map(|i| (0..3).map(|k| p.v[k][i].powi(2)).sum::<f64>().sqrt()).fold(0.0, f64::max)
+}
+
+/// Run `sys` for `steps` of `dt` under `guard`; stable if the guard never trips.
+pub fn probe(mut sys: System, kind: IntegratorKind, dt: f64, steps: u64, guard: &GuardParams) -> Outcome {
+    let integ = kind.integrator();
+    let mut out = Outcome { dt_s: dt, stable: true, steps_done: 0, trip: None, message: None, max_speed_m_s: 0.0 };
+    if let Err(e) = sys.compute_forces(integ.terms()) {
+        out.stable = false;
+        out.message = Some(e.to_string());
+        return out;
+    }
+    for step in 1..=steps {
+        let r = integ.step(&mut sys, dt).and_then(|_| guard.check(&sys, step, dt));
+        out.steps_done = step;
+        out.max_speed_m_s = out.max_speed_m_s.max(max_speed(&sys.p));
+        if let Err(e) = r {
+            out.stable = false;
+            if let DemError::Unstable { trip, .. } = &e {
+                out.trip = Some(*trip);
+            }
+            out.message = Some(e.to_string());
+            break;
+        }
+    }
+    out
+}
+
+/// The result of a bisection on dt.
+#[derive(Clone, Debug, Serialize)]
+pub struct Search {
+    /// The largest dt found stable, s (0: none down to a thousandth of the guess).
+    pub largest_stable_s: f64,
+    /// The smallest dt found unstable, s (∞ written as null: none up to 1000× the guess).
+    pub smallest_unstable_s: Option<f64>,
+    /// What tripped at the smallest unstable dt.
+    pub trip: Option<Trip>,
+    pub message: Option<String>,
+    /// Every run: (dt, stable).
+    pub runs: Vec<(f64, bool)>,
+}
+
+/// The largest stable dt of `kind` on the systems `make` builds, by bracketing from `guess`
+/// (×1.5 or ÷1.5) and geometric bisection to `rel_tol`.
+pub fn largest_stable_dt(
+    make: &dyn Fn() -> System,
+    kind: IntegratorKind,
+    guess: f64,
+    steps: u64,
+    guard: &GuardParams,
+    rel_tol: f64,
+) -> Search {
+    let mut s = Search { largest_stable_s: 0.0, smallest_unstable_s: None, trip: None, message: None, runs: Vec::new() };
+    let run = |dt: f64, s: &mut Search| -> bool {
+        let o = probe(make(), kind, dt, steps, guard);
+        s.runs.push((dt, o.stable));
+        if !o.stable && s.smallest_unstable_s.is_none_or(|u| dt < u) {
+            s.smallest_unstable_s = Some(dt);
+            s.trip = o.trip;
+            s.message = o.message;
+        }
+        if o.stable && dt > s.largest_stable_s {
+            s.largest_stable_s = dt;
+        }
+        o.stable
+    };
+    let (mut lo, mut hi);
+    if run(guess, &mut s) {
+        lo = guess;
+        loop {
+            let t = lo * 1.5;
+            if !run(t, &mut s) {
+                hi = t;
+                break;
+            }
+            lo = t;
+            if lo > 1e3 * guess {
+                return s;
+            }
+        }
+    } else {
+        hi = guess;
+        loop {
+            let t = hi / 1.5;
+            if run(t, &mut s) {
+                lo = t;
+                break;
+            }
+            hi = t;
+            if hi < 1e-3 * guess {
+                return s;
+            }
+        }
+    }
+    while hi / lo > 1.0 + rel_tol {
+        let mid = (lo * hi).sqrt();
+        if run(mid, &mut s) { lo = mid } else { hi = mid }
+    }
+    s
+}
+
+/// One row of the stability table.
+#[derive(Clone, Debug, Serialize)]
+pub struct StabilityRow {
+    pub sweep: &'static str,
+    pub spheres: usize,
+    pub walls: bool,
+    pub kn_n_per_m: f64,
+    pub xi: f64,
+    pub integrator: &'static str,
+    pub largest_stable_s: f64,
+    pub smallest_unstable_s: Option<f64>,
+    pub trip: Option<Trip>,
+    /// [`ModeLimits`] of the chain: the stability limit, and the chatter (verlet) or
+    /// sign-alternation (overdamped) onset.
+    pub estimate_stable_s: f64,
+    pub estimate_chatter_s: f64,
+    /// The estimate this study replaced: √(m/k_n) (verlet, long chain undamped), 2γ/(4k_n) (overdamped).
+    pub old_estimate_s: f64,
+    pub runs: usize,
+    pub message: Option<String>,
+}
+
+/// Progress: (what, done, total).
+pub type Progress<'a> = &'a mut dyn FnMut(&str, u64, u64);
+
+/// The stability sweeps on chains.
+pub fn stability(scene: &Scene, prm: &StudyParams, progress: Progress) -> Vec<StabilityRow> {
+    let mat = Material::of(scene);
+    let guard = study_guard(scene, &mat, prm.speed_bound);
+    let base = scene.inter.contact;
+    let mut jobs: Vec<(&'static str, usize, bool, f64, f64, IntegratorKind)> = Vec::new();
+    for &kn in &prm.kns {
+        for &xi in &prm.xis {
+            for kind in [IntegratorKind::Verlet, IntegratorKind::Overdamped] {
+                jobs.push(("kn_xi", prm.sweep_chain, true, kn, xi, kind));
+            }
+        }
+    }
+    for &n in &prm.chain_lengths {
+        for walls in [false, true] {
+            for kind in [IntegratorKind::Verlet, IntegratorKind::Overdamped] {
+                jobs.push(("chain_length", n, walls, base.kn, base.xi, kind));
+            }
+        }
+    }
+    let total = jobs.len() as u64;
+    let mut rows = Vec::new();
+    for (done, (sweep, n, walls, kn, xi, kind)) in jobs.into_iter().enumerate() {
+        progress("stability", done as u64, total);
+        let law = ContactLaw { kn, xi, ..base };
+        let est = mat.chain_limits(&law, n, walls);
+        let (guess, est_stable, est_chatter, old) = match kind {
+            IntegratorKind::Verlet => (est.verlet_stable_s, est.verlet_stable_s, est.verlet_chatter_s, (mat.mass_kg / kn).sqrt()),
+            IntegratorKind::Overdamped => {
+                (est.overdamped_stable_s, est.overdamped_stable_s, est.overdamped_alternate_s, 2.0 * mat.drag_kg_s / (4.0 * kn))
+            }
+        };
+        let make = || chain_system(scene, n, walls, law, prm.kick * mat.v_ref, prm.seed);
+        let s = largest_stable_dt(&make, kind, guess, prm.probe_steps, &guard, prm.rel_tol);
+        rows.push(StabilityRow {
+            sweep,
+            spheres: n,
+            walls,
+            kn_n_per_m: kn,
+            xi,
+            integrator: kind.name(),
+            largest_stable_s: s.largest_stable_s,
+            smallest_unstable_s: s.smallest_unstable_s,
+            trip: s.trip,
+            estimate_stable_s: est_stable,
+            estimate_chatter_s: est_chatter,
+            old_estimate_s: old,
+            runs: s.runs.len(),
+            message: s.message,
+        });
+    }
+    progress("stability", total, total);
+    rows
+}
+
+/// A run of the paper's scene with the guard watching but not stopping on chatter or speed.
+#[derive(Clone, Debug, Serialize)]
+pub struct SceneCase {
+    pub label: String,
+    pub integrator: &'static str,
+    pub xi: f64,
+    pub dt_factor: f64,
+    pub dt_s: f64,
+    pub steps: u64,
+    pub steps_done: u64,
+    /// The guard's first trip: kind, step, message.
+    pub first_trip: Option<Trip>,
+    pub first_trip_step: Option<u64>,
+    pub first_trip_message: Option<String>,
+    /// The run ended early on a NaN or an overlap.
+    pub ended_early: bool,
+    /// Spheres in a chattering contact (≥ the guard's chatter_steps flips in a row): most at
+    /// one step, and ever.
+    pub chattering_max: usize,
+    pub chattering_ever: usize,
+    pub max_speed_m_s: f64,
+    pub final_metrics: Metrics,
+    pub estimates: StepEstimates,
+    pub wall_s: f64,
+}
+
+/// Run the scene with contact damping `xi` at `dt_factor` × its dt for `steps`·(1/dt_factor)
+/// steps (the same physical time as `steps` at the scene's dt).
+pub fn scene_case(scene: &Scene, guard: &GuardParams, kind: IntegratorKind, xi: f64, dt_factor: f64, steps: u64) -> Result<SceneCase> {
+    let mut sc = scene.clone();
+    sc.inter.contact.xi = xi;
+    let dt = scene.dt * dt_factor;
+    let steps = ((steps as f64) / dt_factor).round() as u64;
+    let integ = kind.integrator();
+    let mut sys = run::build(&sc, None)?;
+    sys.compute_forces(integ.terms()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    let mut case = SceneCase {
+        label: format!("{}, ξ = {xi}, {dt_factor}× dt", kind.name()),
+        integrator: kind.name(),
+        xi,
+        dt_factor,
+        dt_s: dt,
+        steps,
+        steps_done: 0,
+        first_trip: None,
+        first_trip_step: None,
+        first_trip_message: None,
+        ended_early: false,
+        chattering_max: 0,
+        chattering_ever: 0,
+        max_speed_m_s: 0.0,
+        final_metrics: Metrics::default(),
+        estimates: StepEstimates::of(&sys),
+        wall_s: 0.0,
+    };
+    let mut ever = vec![false; sys.p.len()];
+    let t0 = Instant::now();
+    for step in 1..=steps {
+        let r = integ.step(&mut sys, dt).and_then(|_| guard.check(&sys, step, dt));
+        case.steps_done = step;
+        case.max_speed_m_s = case.max_speed_m_s.max(max_speed(&sys.p));
+        let ch = sys.chattering(guard.chatter_steps);
+        case.chattering_max = case.chattering_max.max(ch.len());
+        for i in ch {
+            ever[i] = true;
+        }
+        if let Err(e) = r {
+            if case.first_trip.is_none() {
+                if let DemError::Unstable { trip, .. } = &e {
+                    case.first_trip = Some(*trip);
+                }
+                case.first_trip_step = Some(step);
+                case.first_trip_message = Some(e.to_string());
+                case.estimates = StepEstimates::of(&sys);
+            }
+            let fatal = match &e {
+                DemError::Unstable { trip, .. } => matches!(trip, Trip::NotFinite | Trip::Overlap),
+                DemError::Mutual(_) => true,
+            };
+            if fatal {
+                case.ended_early = true;
+                break;
+            }
+        }
+    }
+    case.wall_s = t0.elapsed().as_secs_f64();
+    case.chattering_ever = ever.iter().filter(|&&b| b).count();
+    case.final_metrics = run::sample(&sys, &sc, case.steps_done, dt);
+    Ok(case)
+}
+
+/// The paper-scene cases: the issue's LAMMPS observations, then the overdamped steps.
+pub fn scene_cases(scene: &Scene, prm: &StudyParams, progress: Progress) -> Result<Vec<SceneCase>> {
+    let mat = Material::of(scene);
+    let guard = study_guard(scene, &mat, prm.speed_bound);
+    let mut jobs: Vec<(IntegratorKind, f64, f64)> = vec![
+        (IntegratorKind::Verlet, 0.3, 1.0),
+        (IntegratorKind::Verlet, 0.7, 1.0),
+        (IntegratorKind::Verlet, 0.3, 1.5),
+        (IntegratorKind::Verlet, 0.3, 3.0),
+    ];
+    for &f in &prm.overdamped_factors {
+        jobs.push((IntegratorKind::Overdamped, scene.inter.contact.xi, f));
+    }
+    let total = jobs.len() as u64;
+    let mut out = Vec::new();
+    for (k, (kind, xi, f)) in jobs.into_iter().enumerate() {
+        progress("paper scene", k as u64, total);
+        out.push(scene_case(scene, &guard, kind, xi, f, prm.scene_steps)?);
+    }
+    progress("paper scene", total, total);
+    Ok(out)
+}
+
+/// One model of the scene for the model-choice comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelSpec {
+    pub label: String,
+    pub integrator: IntegratorKind,
+    pub dt_factor: f64,
+    /// Dipole cutoff in diameters (`None`: all pairs).
+    pub cutoff_diameters: Option<f64>,
+    pub mutual: bool,
+    pub demagnetisation: bool,
+    pub seed: u64,
+    /// Physical length in steps of the scene's dt.
+    pub base_steps: u64,
+}
+
+/// A model run: its metric series at the common sample times, its cost and its score.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelRun {
+    pub spec: ModelSpec,
+    pub dt_s: f64,
+    pub steps_done: u64,
+    pub wall_s: f64,
+    /// Wall time per millisecond of simulated time, s.
+    pub wall_s_per_ms: f64,
+    pub stopped: Option<String>,
+    #[serde(skip)]
+    pub series: Vec<Metrics>,
+    /// max |M − mean|/σ over metrics and sample times (see [`score`]), and where.
+    pub score: Option<f64>,
+    pub worst: Option<String>,
+    pub mutual_iterations_mean: Option<f64>,
+    #[serde(skip)]
+    pub final_state: Option<Particles>,
+    #[serde(skip)]
+    pub initial_state: Option<Particles>,
+}
+
+fn model_scene(scene: &Scene, spec: &ModelSpec) -> Scene {
+    let mut sc = scene.clone();
+    sc.inter.cutoff = spec.cutoff_diameters.map(|c| c * 2.0 * scene.radius);
+    sc.cutoff_diameters = spec.cutoff_diameters;
+    if spec.demagnetisation {
+        sc.inter.sphere.demag = Demagnetisation::Sphere;
+    }
+    if spec.mutual {
+        sc.inter.dipoles = DipoleModel::Mutual(MutualParams { tol: 1e-6, max_iter: 500, relaxation: 0.5 });
+    }
+    sc
+}
+
+/// Run one model, sampling the metrics every `every` steps of the scene's dt (physical
+/// time `every`·dt, the same grid for every model).
+pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u64) -> Result<ModelRun> {
+    let sc = model_scene(scene, spec);
+    let dt = scene.dt * spec.dt_factor;
+    let t_end = spec.base_steps as f64 * scene.dt;
+    let steps = (t_end / dt).round() as u64;
+    let integ = spec.integrator.integrator();
+    let mut stopped = None;
+    let mut sys = match run::build(&sc, Some(spec.seed)) {
+        Ok(s) => s,
+        Err(e) => {
+            return Ok(ModelRun {
+                spec: spec.clone(),
+                dt_s: dt,
+                steps_done: 0,
+                wall_s: 0.0,
+                wall_s_per_ms: f64::NAN,
+                stopped: Some(e.to_string()),
+                series: Vec::new(),
+                score: None,
+                worst: None,
+                mutual_iterations_mean: None,
+                final_state: None,
+                initial_state: None,
+            });
+        }
+    };
+    let initial = sys.p.clone();
+    let t0 = Instant::now();
+    if let Err(e) = sys.compute_forces(integ.terms()) {
+        stopped = Some(e.to_string());
+    }
+    let samples = spec.base_steps / every.max(1);
+    let sample_step = |k: u64| ((k * every) as f64 * scene.dt / dt).round() as u64;
+    let mut series = vec![run::sample(&sys, &sc, 0, dt)];
+    let mut next = 1;
+    let mut done = 0;
+    let (mut its, mut solves) = (0usize, 0usize);
+    if stopped.is_none() {
+        for step in 1..=steps {
+            if let Err(e) = integ.step(&mut sys, dt).and_then(|_| guard.check(&sys, step, dt)) {
+                stopped = Some(format!("step {step}: {e}"));
+                break;
+            }
+            done = step;
+            if let Some(m) = &sys.mutual {
+                its += m.iterations;
+                solves += 1;
+            }
+            while next <= samples && sample_step(next) == step {
+                series.push(run::sample(&sys, &sc, step, dt));
+                next += 1;
+            }
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    Ok(ModelRun {
+        spec: spec.clone(),
+        dt_s: dt,
+        steps_done: done,
+        wall_s: wall,
+        wall_s_per_ms: wall / (done as f64 * dt * 1e3).max(1e-30),
+        stopped,
+        series,
+        score: None,
+        worst: None,
+        mutual_iterations_mean: if solves > 0 { Some(its as f64 / solves as f64) } else { None },
+        final_state: Some(sys.p.clone()),
+        initial_state: Some(initial),
+    })
+}
+
+/// The metrics the model choice compares, with their resolution (the σ floor: one sphere or
+/// one contact in N).
+pub fn compared(m: &Metrics, n: usize) -> [(&'static str, f64, f64); 6] {
+    let inv = 1.0 / n.max(1) as f64;
+    [
+        ("coordination", m.coordination, 2.0 * inv),
+        ("clusters", m.clusters as f64, 1.0),
+        ("largest cluster", m.largest_cluster as f64, 1.0),
+        ("isolated fraction", m.isolated_fraction, inv),
+        ("bond order P2", if m.bond_order_p2.is_finite() { m.bond_order_p2 } else { 0.0 }, 0.01),
+        ("wall-to-wall fraction", m.wall_to_wall_fraction, inv),
+    ]
+}
+
+/// Mean and σ (sample standard deviation, floored at the metric's resolution) of each
+/// compared metric at each sample time over the reference runs.
+pub fn spread(refs: &[&ModelRun], n: usize) -> Vec<[(f64, f64); 6]> {
+    let len = refs.iter().map(|r| r.series.len()).min().unwrap_or(0);
+    (0..len)
+        .map(|k| {
+            std::array::from_fn(|q| {
+                let vals: Vec<f64> = refs.iter().map(|r| compared(&r.series[k], n)[q].1).collect();
+                let floor = compared(&refs[0].series[k], n)[q].2;
+                let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+                let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (vals.len().saturating_sub(1).max(1)) as f64;
+                (mean, var.sqrt().max(floor))
+            })
+        })
+        .collect()
+}
+
+/// max over sample times k ≥ 1 and metrics of |M − mean|/σ, and where; `None` without samples.
+pub fn score(run: &ModelRun, spread: &[[(f64, f64); 6]], n: usize) -> Option<(f64, String)> {
+    let mut best: Option<(f64, String)> = None;
+    for (k, s) in spread.iter().enumerate().skip(1) {
+        let Some(m) = run.series.get(k) else { break };
+        for (q, (name, v, _)) in compared(m, n).iter().enumerate() {
+            let z = (v - s[q].0).abs() / s[q].1;
+            if best.as_ref().is_none_or(|b| z > b.0) {
+                best = Some((z, format!("{name} at t = {:.3e} s: {v:.4} against {:.4} ± {:.4}", m.time_s, s[q].0, s[q].1)));
+            }
+        }
+    }
+    best
+}
+
+/// The cutoff's dipole-force error on one configuration: rms over spheres of
+/// |F_cutoff − F_all pairs|, divided by the touching-pair force.
+#[derive(Clone, Debug, Serialize)]
+pub struct CutoffError {
+    pub configuration: &'static str,
+    pub cutoff_diameters: f64,
+    pub rms_over_f_touch: f64,
+    pub max_over_f_touch: f64,
+}
+
+fn dipole_forces(scene: &Scene, p: &Particles, cutoff: Option<f64>) -> Vec<[f64; 3]> {
+    let mut inter = scene.inter.clone();
+    inter.cutoff = cutoff;
+    inter.dipoles = DipoleModel::Fixed;
+    let mut q = p.clone();
+    for k in 0..3 {
+        q.v[k].iter_mut().for_each(|v| *v = 0.0);
+    }
+    let mut sys = System::new(q, scene.sbox, inter).expect("fixed dipoles");
+    // Contacts are the same in both (same positions), so they cancel in the difference.
+    sys.compute_forces(ForceTerms { drag: false, contact_damping: false }).expect("fixed dipoles");
+    sys.f
+}
+
+/// Cutoff errors against all pairs on configuration `p`.
+pub fn cutoff_errors(scene: &Scene, p: &Particles, name: &'static str, cutoffs: &[f64]) -> Vec<CutoffError> {
+    let mat = Material::of(scene);
+    let all = dipole_forces(scene, p, None);
+    cutoffs
+        .iter()
+        .map(|&c| {
+            let f = dipole_forces(scene, p, Some(c * 2.0 * scene.radius));
+            let d: Vec<f64> = f.iter().zip(&all).map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()).collect();
+            CutoffError {
+                configuration: name,
+                cutoff_diameters: c,
+                rms_over_f_touch: (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt() / mat.f_touch_n,
+                max_over_f_touch: d.iter().copied().fold(0.0, f64::max) / mat.f_touch_n,
+            }
+        })
+        .collect()
+}
+
+/// Does the mutual solve converge on configuration `p`?
+#[derive(Clone, Debug, Serialize)]
+pub struct MutualCheck {
+    pub configuration: &'static str,
+    pub demagnetisation: bool,
+    pub converged: bool,
+    pub iterations: usize,
+    pub residual: f64,
+    pub message: Option<String>,
+    /// Largest |m| over the fixed moment.
+    pub max_moment_ratio: Option<f64>,
+}
+
+pub fn mutual_check(scene: &Scene, p: &Particles, name: &'static str, demag: bool) -> MutualCheck {
+    let spec = ModelSpec {
+        label: String::new(),
+        integrator: IntegratorKind::Verlet,
+        dt_factor: 1.0,
+        cutoff_diameters: scene.cutoff_diameters,
+        mutual: true,
+        demagnetisation: demag,
+        seed: 1,
+        base_steps: 0,
+    };
+    let sc = model_scene(scene, &spec);
+    let m0 = Material::of(&sc).moment_a_m2;
+    match System::new(p.clone(), sc.sbox, sc.inter.clone()) {
+        Ok(sys) => {
+            let info = sys.mutual.clone().unwrap_or_default();
+            let mmax = (0..sys.p.len()).map(|i| (0..3).map(|k| sys.p.m[k][i].powi(2)).sum::<f64>().sqrt()).fold(0.0, f64::max);
+            MutualCheck {
+                configuration: name,
+                demagnetisation: demag,
+                converged: true,
+                iterations: info.iterations,
+                residual: info.residual,
+                message: None,
+                max_moment_ratio: Some(mmax / m0),
+            }
+        }
+        Err(e) => MutualCheck {
+            configuration: name,
+            demagnetisation: demag,
+            converged: false,
+            iterations: e.iterations,
+            residual: e.last,
+            message: Some(e.to_string()),
+            max_moment_ratio: None,
+        },
+    }
+}
+
+/// The model-choice study's results.
+#[derive(Clone, Debug, Serialize)]
+pub struct Models {
+    pub runs: Vec<ModelRun>,
+    pub cutoff_errors: Vec<CutoffError>,
+    pub mutual_checks: Vec<MutualCheck>,
+    /// The σ of the spread at the last common sample, per compared metric.
+    pub spread_final: Vec<(String, f64, f64)>,
+}
+
+/// The model-choice runs (see the module doc).
+pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Result<Models> {
+    let mat = Material::of(scene);
+    let guard = study_guard(scene, &mat, prm.speed_bound);
+    let base = |label: String| ModelSpec {
+        label,
+        integrator: IntegratorKind::Verlet,
+        dt_factor: 1.0,
+        cutoff_diameters: scene.cutoff_diameters,
+        mutual: false,
+        demagnetisation: false,
+        seed: 1,
+        base_steps: prm.model_steps,
+    };
+    let mut specs: Vec<ModelSpec> = Vec::new();
+    for &s in &prm.seeds {
+        specs.push(ModelSpec { seed: s, ..base(format!("verlet reference, seed {s}")) });
+    }
+    for &f in &prm.overdamped_factors {
+        specs.push(ModelSpec {
+            integrator: IntegratorKind::Overdamped,
+            dt_factor: f,
+            ..base(format!("overdamped, {f}× dt"))
+        });
+    }
+    for &c in &prm.cutoffs {
+        if Some(c) != scene.cutoff_diameters {
+            specs.push(ModelSpec { cutoff_diameters: Some(c), ..base(format!("verlet, cutoff {c} diameters")) });
+        }
+    }
+    if prm.all_pairs {
+        specs.push(ModelSpec { cutoff_diameters: None, ..base("verlet, all pairs".into()) });
+    }
+    specs.push(ModelSpec { demagnetisation: true, base_steps: prm.mutual_steps, ..base("verlet, fixed dipoles with demagnetisation".into()) });
+    specs.push(ModelSpec {
+        demagnetisation: true,
+        mutual: true,
+        base_steps: prm.mutual_steps,
+        ..base("verlet, mutual dipoles with demagnetisation".into())
+    });
+    specs.push(ModelSpec { mutual: true, base_steps: prm.mutual_steps, ..base("verlet, mutual dipoles (paper's law)".into()) });
+    let total = specs.len() as u64 + 1;
+    let mut runs = Vec::new();
+    for (k, spec) in specs.iter().enumerate() {
+        progress("models", k as u64, total);
+        runs.push(model_run(scene, &guard, spec, (prm.model_steps / prm.samples.max(1)).max(1))?);
+    }
+    progress("models", specs.len() as u64, total);
+    let n = runs[0].final_state.as_ref().map_or(1, |p| p.len());
+    let sp = {
+        let refs: Vec<&ModelRun> = runs.iter().filter(|r| r.spec.label.starts_with("verlet reference")).collect();
+        spread(&refs, n)
+    };
+    // The demagnetised fixed run is the yardstick of the demagnetised mutual run (same law);
+    // every other run is held against the paper-model seeds.
+    let demag_fixed: Option<ModelRun> = runs.iter().find(|r| r.spec.demagnetisation && !r.spec.mutual).cloned();
+    for r in runs.iter_mut() {
+        let s = if r.spec.mutual && r.spec.demagnetisation {
+            demag_fixed.as_ref().map(|f| shifted(&sp, f, n)).unwrap_or_else(|| sp.clone())
+        } else {
+            sp.clone()
+        };
+        if let Some((z, w)) = score(r, &s, n) {
+            r.score = Some(z);
+            r.worst = Some(w);
+        }
+    }
+    let reference = &runs[0];
+    let mut cutoff_errors = Vec::new();
+    let mut mutual_checks = Vec::new();
+    let mut cuts = prm.cutoffs.clone();
+    if !cuts.contains(&4.0) {
+        cuts.push(4.0);
+    }
+    if let Some(p0) = &reference.initial_state {
+        cutoff_errors.extend(cutoff_errors_of(scene, p0, "initial", &cuts));
+        for demag in [false, true] {
+            mutual_checks.push(mutual_check(scene, p0, "initial", demag));
+        }
+    }
+    if let Some(p1) = &reference.final_state {
+        cutoff_errors.extend(cutoff_errors_of(scene, p1, "final", &cuts));
+        for demag in [false, true] {
+            mutual_checks.push(mutual_check(scene, p1, "final", demag));
+        }
+    }
+    progress("models", total, total);
+    let spread_final = sp
+        .last()
+        .map(|s| {
+            compared(&reference.series[sp.len() - 1], n).iter().zip(s).map(|((name, _, _), (m, sd))| (name.to_string(), *m, *sd)).collect()
+        })
+        .unwrap_or_default();
+    Ok(Models { runs, cutoff_errors, mutual_checks, spread_final })
+}
+
+fn cutoff_errors_of(scene: &Scene, p: &Particles, name: &'static str, cuts: &[f64]) -> Vec<CutoffError> {
+    cutoff_errors(scene, p, name, cuts)
+}
+
+/// The spread with its means replaced by run `f`'s values (σ kept): the yardstick for a
+/// model against a single run of another law.
+fn shifted(sp: &[[(f64, f64); 6]], f: &ModelRun, n: usize) -> Vec<[(f64, f64); 6]> {
+    sp.iter()
+        .enumerate()
+        .map(|(k, s)| match f.series.get(k) {
+            Some(m) => {
+                let c = compared(m, n);
+                std::array::from_fn(|q| (c[q].1, s[q].1))
+            }
+            None => *s,
+        })
+        .collect()
+}
+
+/// Everything the study found.
+#[derive(Clone, Debug, Serialize)]
+pub struct Study {
+    pub scene: String,
+    pub params: StudyParams,
+    pub material: Material,
+    pub guard_speed_bound_m_s: f64,
+    pub guard_chatter_steps: u32,
+    pub guard_max_overlap_r: f64,
+    pub paper_dt_s: f64,
+    pub stability: Vec<StabilityRow>,
+    pub scene_cases: Vec<SceneCase>,
+    pub models: Models,
+    pub wall_s: f64,
+}
+
+/// Run the whole study on `scene` (the paper's).
+pub fn run_study(scene: &Scene, prm: &StudyParams, progress: Progress) -> Result<Study> {
+    let t0 = Instant::now();
+    let mat = Material::of(scene);
+    let guard = study_guard(scene, &mat, prm.speed_bound);
+    let stability = stability(scene, prm, progress);
+    let scene_cases = scene_cases(scene, prm, progress)?;
+    let models = model_runs(scene, prm, progress)?;
+    Ok(Study {
+        scene: scene.path.display().to_string(),
+        params: prm.clone(),
+        material: mat,
+        guard_speed_bound_m_s: guard.max_speed,
+        guard_chatter_steps: guard.chatter_steps,
+        guard_max_overlap_r: guard.max_overlap,
+        paper_dt_s: scene.dt,
+        stability,
+        scene_cases,
+        models,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Positions, radii and cluster labels of a configuration as CSV (x_m, y_m, z_m, radius_m,
+/// cluster; cluster is the index of the cluster's smallest sphere).
+pub fn configuration_csv(p: &Particles, sbox: &SimBox, gap: f64) -> String {
+    let labels = analysis::cluster_labels(p.len(), &analysis::contacts(p, sbox, gap));
+    let mut first = vec![usize::MAX; p.len()];
+    for (i, &l) in labels.iter().enumerate() {
+        first[l] = first[l].min(i);
+    }
+    let mut s = String::from("x_m,y_m,z_m,radius_m,cluster\n");
+    for i in 0..p.len() {
+        s.push_str(&format!("{:e},{:e},{:e},{:e},{}\n", p.x[0][i], p.x[1][i], p.x[2][i], p.radius[i], first[labels[i]]));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> Scene {
+        Scene::read(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reference/dem/paper.toml")).unwrap()
+    }
+
+    #[test]
+    fn a_chain_is_stable_well_below_its_estimate_and_not_far_above() {
+        let scene = paper();
+        let mat = Material::of(&scene);
+        let guard = study_guard(&scene, &mat, 10.0);
+        let law = scene.inter.contact;
+        let est = mat.chain_limits(&law, 4, false);
+        let make = || chain_system(&scene, 4, false, law, mat.v_ref, 1);
+        assert!(probe(make(), IntegratorKind::Verlet, 0.5 * est.verlet_stable_s, 1000, &guard).stable);
+        assert!(!probe(make(), IntegratorKind::Verlet, 2.0 * est.verlet_stable_s, 1000, &guard).stable);
+        assert!(probe(make(), IntegratorKind::Overdamped, 0.5 * est.overdamped_stable_s, 1000, &guard).stable);
+        assert!(!probe(make(), IntegratorKind::Overdamped, 2.0 * est.overdamped_stable_s, 1000, &guard).stable);
+    }
+}
