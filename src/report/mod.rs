@@ -2,6 +2,7 @@
 //! family, self-contained (inline CSS, inline SVG plots, each plot also as a PNG beside the
 //! page), stamped with the date, the git revision and the machine.
 
+mod dem_page;
 mod field_page;
 mod flow_page;
 pub mod html;
@@ -94,22 +95,16 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
     field.check_table(&check.rows.iter().filter(|r| r.family.name() == "field").collect::<Vec<_>>());
     write_atomic(&out.join("field.html"), field.finish().as_bytes())?;
 
-    for (file, title, issue, what) in [(
-        "dem.html",
-        "Particles",
-        5,
-        "Dipole DEM chains against LAMMPS on the same initial configuration and two-body exact forces.",
-    )] {
-        let mut p = Page::new(title, &stamp, &nav);
-        let rows: Vec<&Row> = check.rows.iter().filter(|r| r.family.name() == file.trim_end_matches(".html")).collect();
-        if rows.is_empty() {
-            p.para(&format!("This family's solver is not built yet (issue #{issue}). When it lands this page shows: {what}"));
-        } else {
-            p.heading("Checks");
-            p.check_table(&rows);
-        }
-        write_atomic(&out.join(file), p.finish().as_bytes())?;
+    let mut dem = Page::new("Particles", &stamp, &nav);
+    dem_page::build(&mut dem, root, out)?;
+    dem.heading("Checks");
+    let rows: Vec<&Row> = check.rows.iter().filter(|r| r.family.name() == "dem").collect();
+    if rows.is_empty() {
+        dem.para("No DEM checks are registered yet (issue #5: the two-body and LAMMPS cases); the physics tests are in <code>tests/dem_physics.rs</code>.");
+    } else {
+        dem.check_table(&rows);
     }
+    write_atomic(&out.join("dem.html"), dem.finish().as_bytes())?;
     Ok(out.join("index.html"))
 }
 

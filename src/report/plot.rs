@@ -492,6 +492,95 @@ impl MeshMap<'_> {
     }
 }
 
+/// One sphere of a [`SphereMap`]: centre in plot units, radius in the same units, colour
+/// (`None`: grey) and depth (drawn far to near, so nearer spheres cover farther ones).
+#[derive(Clone, Copy, Debug)]
+pub struct Disc {
+    pub x: f64,
+    pub y: f64,
+    pub r: f64,
+    pub colour: Option<usize>,
+    pub depth: f64,
+}
+
+/// A projection of spheres onto a plane in true aspect ratio, with labelled axes.
+pub struct SphereMap {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// [x0, x1, y0, y1] in plot units.
+    pub view: [f64; 4],
+    pub discs: Vec<Disc>,
+    pub width: u32,
+}
+
+impl SphereMap {
+    fn size(&self) -> (u32, u32) {
+        let v = self.view;
+        let aspect = ((v[3] - v[2]) / (v[1] - v[0]).max(f64::MIN_POSITIVE)).clamp(0.2, 3.0);
+        let plot_w = self.width.saturating_sub(100).max(200) as f64;
+        (self.width, (plot_w * aspect) as u32 + 100)
+    }
+
+    pub fn png(&self, path: &Path) -> Result<()> {
+        register_fonts();
+        let tmp = tmp_png(path);
+        {
+            let root = BitMapBackend::new(&tmp, self.size()).into_drawing_area();
+            self.draw(&root).map_err(|e| Error::io(path, e))?;
+            root.present().map_err(|e| Error::io(path, e))?;
+        }
+        finish_png(&tmp, path)
+    }
+
+    pub fn svg(&self) -> Result<String> {
+        register_fonts();
+        let mut s = String::new();
+        {
+            let root = SVGBackend::with_string(&mut s, self.size()).into_drawing_area();
+            self.draw(&root).map_err(|e| Error::External(format!("svg: {e}")))?;
+            root.present().map_err(|e| Error::External(format!("svg: {e}")))?;
+        }
+        Ok(s)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        let e = |e: &dyn std::fmt::Display| e.to_string();
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let v = self.view;
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(44)
+            .y_label_area_size(56)
+            .build_cartesian_2d(v[0]..v[1], v[2]..v[3])
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
+            .x_label_formatter(&|v| fmt_tick(*v))
+            .y_label_formatter(&|v| fmt_tick(*v))
+            .draw()
+            .map_err(|x| e(&x))?;
+        let (pw, _) = chart.plotting_area().dim_in_pixel();
+        let scale = pw as f64 / (v[1] - v[0]);
+        let mut discs = self.discs.clone();
+        discs.sort_by(|a, b| a.depth.total_cmp(&b.depth));
+        chart
+            .draw_series(discs.iter().map(|d| {
+                let c = d.colour.map_or(RGBColor(190, 190, 190), |k| PALETTE[k % PALETTE.len()]);
+                let r = ((d.r * scale).round() as i32).max(1);
+                EmptyElement::at((d.x, d.y)) + Circle::new((0, 0), r, c.filled()) + Circle::new((0, 0), r, BLACK.mix(0.4).stroke_width(1))
+            }))
+            .map_err(|x| e(&x))?;
+        Ok(())
+    }
+}
+
 fn scalar_range(values: &[f64], log: bool) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
