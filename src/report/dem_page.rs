@@ -4,8 +4,9 @@
 //! the speed table and the cost against accuracy of the model choices.
 //!
 //! Only the two-body forces and the initial configuration are computed here (milliseconds);
-//! everything else is read from what `mrbench dem study` wrote under `reports/dem/` and
-//! `mrbench bench dem` under `reports/bench/`. A missing file is said on the page.
+//! everything else is read from what `mrbench dem study` and `mrbench bench dem` wrote beside
+//! the report, in `OUT/dem/` and `OUT/bench/` (their default folders when OUT is `reports/`).
+//! A missing file is said on the page.
 
 use super::html::{Page, esc};
 use super::plot::{Chart, Disc, Legend, Series, SphereMap, Style};
@@ -36,25 +37,26 @@ fn when(path: &Path) -> String {
 
 pub fn build(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
     let scene = Scene::read(&root.join("reference/dem/paper.toml"))?;
-    let dir = root.join("reports/dem");
+    let dir = out.join("dem");
     let study: Option<Value> =
         std::fs::read_to_string(dir.join("study.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
     page.para(&format!(
         "The paper's chain test (§V, <code>reference/dem/paper.toml</code>): {} spheres of R = 2.5 µm in an 80 µm walled cube, \
 H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</sub> = H), Stokes drag in μ = 0.25 Pa·s, contacts k<sub>n</sub> = 200 N/m, \
 ξ = 0.3 without tension, velocity Verlet at dt = 1.6e-8 s. Computed here: the start configuration and the two-body forces. Read from \
-<code>reports/dem/</code> ({}): the runs of <code>mrbench dem study</code>.",
+<code>{}</code> ({}): the runs of <code>mrbench dem study</code>.",
         match scene.start {
             crate::dem::scene::Start::Random { count, .. } => count.to_string(),
             _ => "the".into(),
         },
+        esc(&dir.display().to_string()),
         if study.is_some() { format!("written {}", when(&dir.join("study.json"))) } else { "not there yet: run <code>mrbench dem study</code>".into() }
     ));
     configurations(page, out, &scene, &dir)?;
     metrics_section(page, root, out, &dir)?;
     two_body(page, out)?;
     stability_section(page, out, study.as_ref())?;
-    speed_section(page, root);
+    speed_section(page, out);
     models_section(page, out, study.as_ref())?;
     Ok(())
 }
@@ -492,9 +494,9 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
 
 // ---------------------------------------------------------------- speed
 
-fn speed_section(page: &mut Page, root: &Path) {
+fn speed_section(page: &mut Page, out: &Path) {
     page.heading("Speed");
-    let file = root.join("reports/bench/bench.json");
+    let file = out.join("bench/bench.json");
     let v: Option<Value> = std::fs::read_to_string(&file).ok().and_then(|t| serde_json::from_str(&t).ok());
     let rows: Vec<Value> = match &v {
         Some(Value::Object(o)) => o.get("dem").and_then(|d| d.as_array()).cloned().unwrap_or_default(),
