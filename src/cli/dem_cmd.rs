@@ -281,40 +281,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
     pb.finish_and_clear();
     let json = serde_json::to_vec_pretty(&s).map_err(|e| Error::External(e.to_string()))?;
     crate::io::write_atomic(&out.join("study.json"), &json)?;
-    #[derive(Serialize)]
-    struct StabCsv<'a> {
-        sweep: &'a str,
-        spheres: usize,
-        walls: bool,
-        kn_n_per_m: f64,
-        xi: f64,
-        integrator: &'a str,
-        largest_stable_s: f64,
-        smallest_unstable_s: Option<f64>,
-        trip: &'a str,
-        estimate_stable_s: f64,
-        estimate_chatter_s: f64,
-        old_estimate_s: f64,
-        runs: usize,
-    }
-    csv_of(
-        &out.join("stability.csv"),
-        s.stability.iter().map(|r| StabCsv {
-            sweep: r.sweep,
-            spheres: r.spheres,
-            walls: r.walls,
-            kn_n_per_m: r.kn_n_per_m,
-            xi: r.xi,
-            integrator: r.integrator,
-            largest_stable_s: r.largest_stable_s,
-            smallest_unstable_s: r.smallest_unstable_s,
-            trip: r.trip.map_or("", |t| t.name()),
-            estimate_stable_s: r.estimate_stable_s,
-            estimate_chatter_s: r.estimate_chatter_s,
-            old_estimate_s: r.old_estimate_s,
-            runs: r.runs,
-        }),
-    )?;
+    csv_of(&out.join("stability.csv"), s.stability.iter())?;
     #[derive(Serialize)]
     struct SceneCsv<'a> {
         case: &'a str,

@@ -41,6 +41,37 @@ pub const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
+/// What draws itself onto any plotters backend at a fixed size: [`Chart`], [`MeshMap`] and
+/// [`SphereMap`] render through [`render_png`] and [`render_svg`].
+trait Draw {
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String>;
+}
+
+/// Render `d` as a PNG file (written beside the target, then renamed over it).
+fn render_png<D: Draw>(d: &D, path: &Path) -> Result<()> {
+    register_fonts();
+    let tmp = tmp_png(path);
+    {
+        let root = BitMapBackend::new(&tmp, d.size()).into_drawing_area();
+        d.draw(&root).map_err(|e| Error::io(path, e))?;
+        root.present().map_err(|e| Error::io(path, e))?;
+    }
+    finish_png(&tmp, path)
+}
+
+/// Render `d` as an SVG document.
+fn render_svg<D: Draw>(d: &D) -> Result<String> {
+    register_fonts();
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, d.size()).into_drawing_area();
+        d.draw(&root).map_err(|e| Error::External(format!("svg: {e}")))?;
+        root.present().map_err(|e| Error::External(format!("svg: {e}")))?;
+    }
+    Ok(s)
+}
+
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Style {
@@ -113,26 +144,12 @@ impl Chart {
 
     /// Writes the chart as PNG.
     pub fn png(&self, path: &Path) -> Result<()> {
-        register_fonts();
-        let tmp = tmp_png(path);
-        {
-            let root = BitMapBackend::new(&tmp, self.size).into_drawing_area();
-            self.draw(&root).map_err(|e| Error::io(path, e))?;
-            root.present().map_err(|e| Error::io(path, e))?;
-        }
-        finish_png(&tmp, path)
+        render_png(self, path)
     }
 
     /// Renders the chart as an SVG document.
     pub fn svg(&self) -> Result<String> {
-        register_fonts();
-        let mut s = String::new();
-        {
-            let root = SVGBackend::with_string(&mut s, self.size).into_drawing_area();
-            self.draw(&root).map_err(|e| Error::External(format!("svg: {e}")))?;
-            root.present().map_err(|e| Error::External(format!("svg: {e}")))?;
-        }
-        Ok(s)
+        render_svg(self)
     }
 
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
@@ -153,7 +170,7 @@ impl Chart {
         (pad(x, self.log_x), pad(y, self.log_y))
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+    fn draw_chart<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         if self.legend == Legend::Right {
             let (w, _) = root.dim_in_pixel();
@@ -281,6 +298,15 @@ impl Chart {
     }
 }
 
+impl Draw for Chart {
+    fn size(&self) -> (u32, u32) {
+        self.size
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        self.draw_chart(root)
+    }
+}
+
 fn pad((lo, hi): (f64, f64), log: bool) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
         return if log { (0.1, 10.0) } else { (0.0, 1.0) };
@@ -354,25 +380,11 @@ pub struct MeshMap<'a> {
 
 impl MeshMap<'_> {
     pub fn png(&self, path: &Path) -> Result<()> {
-        register_fonts();
-        let tmp = tmp_png(path);
-        {
-            let root = BitMapBackend::new(&tmp, self.size()).into_drawing_area();
-            self.draw(&root).map_err(|e| Error::io(path, e))?;
-            root.present().map_err(|e| Error::io(path, e))?;
-        }
-        finish_png(&tmp, path)
+        render_png(self, path)
     }
 
     pub fn svg(&self) -> Result<String> {
-        register_fonts();
-        let mut s = String::new();
-        {
-            let root = SVGBackend::with_string(&mut s, self.size()).into_drawing_area();
-            self.draw(&root).map_err(|e| Error::External(format!("svg: {e}")))?;
-            root.present().map_err(|e| Error::External(format!("svg: {e}")))?;
-        }
-        Ok(s)
+        render_svg(self)
     }
 
     fn view(&self) -> [f64; 4] {
@@ -383,14 +395,14 @@ impl MeshMap<'_> {
     }
 
     /// Plot area is placed left; 190 px on the right hold the colour bar or legend.
-    fn size(&self) -> (u32, u32) {
+    fn pixels(&self) -> (u32, u32) {
         let v = self.view();
         let aspect = ((v[3] - v[2]) / (v[1] - v[0]).max(f64::MIN_POSITIVE)).clamp(0.2, 3.0);
         let plot_w = self.width.saturating_sub(190 + 90).max(200) as f64;
         (self.width, (plot_w * aspect) as u32 + 110)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+    fn draw_map<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
         let e = |e: &dyn std::fmt::Display| e.to_string();
         root.fill(&WHITE).map_err(|x| e(&x))?;
         let (w, _) = root.dim_in_pixel();
@@ -492,6 +504,15 @@ impl MeshMap<'_> {
     }
 }
 
+impl Draw for MeshMap<'_> {
+    fn size(&self) -> (u32, u32) {
+        self.pixels()
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        self.draw_map(root)
+    }
+}
+
 /// One sphere of a [`SphereMap`]: centre in plot units, radius in the same units, colour
 /// (`None`: grey) and depth (drawn far to near, so nearer spheres cover farther ones).
 #[derive(Clone, Copy, Debug)]
@@ -515,33 +536,21 @@ pub struct SphereMap {
 }
 
 impl SphereMap {
+    pub fn png(&self, path: &Path) -> Result<()> {
+        render_png(self, path)
+    }
+
+    pub fn svg(&self) -> Result<String> {
+        render_svg(self)
+    }
+}
+
+impl Draw for SphereMap {
     fn size(&self) -> (u32, u32) {
         let v = self.view;
         let aspect = ((v[3] - v[2]) / (v[1] - v[0]).max(f64::MIN_POSITIVE)).clamp(0.2, 3.0);
         let plot_w = self.width.saturating_sub(100).max(200) as f64;
         (self.width, (plot_w * aspect) as u32 + 100)
-    }
-
-    pub fn png(&self, path: &Path) -> Result<()> {
-        register_fonts();
-        let tmp = tmp_png(path);
-        {
-            let root = BitMapBackend::new(&tmp, self.size()).into_drawing_area();
-            self.draw(&root).map_err(|e| Error::io(path, e))?;
-            root.present().map_err(|e| Error::io(path, e))?;
-        }
-        finish_png(&tmp, path)
-    }
-
-    pub fn svg(&self) -> Result<String> {
-        register_fonts();
-        let mut s = String::new();
-        {
-            let root = SVGBackend::with_string(&mut s, self.size()).into_drawing_area();
-            self.draw(&root).map_err(|e| Error::External(format!("svg: {e}")))?;
-            root.present().map_err(|e| Error::External(format!("svg: {e}")))?;
-        }
-        Ok(s)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
