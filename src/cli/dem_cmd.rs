@@ -337,7 +337,11 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         simulated_s: f64,
         wall_s: f64,
         wall_s_per_ms: f64,
-        score: Option<f64>,
+        pair_evaluations_per_ms: f64,
+        against: &'a str,
+        score_max: Option<f64>,
+        score_rms: Option<f64>,
+        within_spread: Option<bool>,
         worst: &'a str,
         stopped: &'a str,
     }
@@ -355,8 +359,12 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
             simulated_s: r.steps_done as f64 * r.dt_s,
             wall_s: r.wall_s,
             wall_s_per_ms: r.wall_s_per_ms,
-            score: r.score,
-            worst: r.worst.as_deref().unwrap_or(""),
+            pair_evaluations_per_ms: r.pair_evaluations_per_ms,
+            against: r.against.as_deref().unwrap_or(""),
+            score_max: r.score.as_ref().map(|s| s.max),
+            score_rms: r.score.as_ref().map(|s| s.rms),
+            within_spread: r.within_spread,
+            worst: r.score.as_ref().map_or("", |s| s.worst.as_str()),
             stopped: r.stopped.as_deref().unwrap_or(""),
         }),
     )?;
@@ -424,11 +432,23 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
             format!("{:.3e}", r.dt_s),
             String::new(),
             r.stopped.clone().unwrap_or_default(),
-            format!("{:.2} s wall", r.wall_s),
-            r.score.map_or("—".into(), |z| format!("score {z:.2}")),
+            format!("{:.2} s wall, {:.3e} pairs/ms", r.wall_s, r.pair_evaluations_per_ms),
+            match (&r.score, r.within_spread) {
+                (Some(z), Some(w)) => format!("score {:.2} ({})", z.max, if w { "within" } else { "outside" }),
+                (Some(z), None) => format!("score {:.2} (a seed)", z.max),
+                _ => "—".into(),
+            },
         ]);
     }
     emit(c.format, &s, &t)?;
-    note(c, &format!("dem study in {:.1} s; outputs in {}", s.wall_s, out.display()));
+    note(
+        c,
+        &format!(
+            "dem study in {:.1} s; a model is within the spread when its score ≤ {:.2} (the smallest score of a change of seed); outputs in {}",
+            s.wall_s,
+            s.models.threshold,
+            out.display()
+        ),
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -14,10 +14,13 @@
 //!   3×) and the overdamped integrator's steps. A chatter or speed trip is recorded and the run
 //!   goes on (to count how far chatter spreads); NaN or overlap ends it.
 //! * **Model choice** ([`model_runs`]): velocity Verlet at the paper's dt over several seeds
-//!   makes the seed-to-seed spread of the chain metrics; each cheaper or richer model (overdamped at
-//!   larger dt, other cutoffs, all pairs, mutual dipoles) runs from seed 1 and scores
-//!   max |M − mean|/σ over the metrics and sample times ([`score`]); within the spread means a
-//!   score ≤ 2. The run length is a parameter ([`StudyParams::model_steps`]).
+//!   makes the seed-to-seed spread σ of each chain metric at each sample time; each cheaper or
+//!   richer model (overdamped at larger dt, other cutoffs, all pairs, mutual dipoles) runs from
+//!   seed 1 and scores max |M − M_ref|/σ over the metrics and sample times ([`score`]), M_ref
+//!   the velocity-Verlet run from the same seed. The other seeds, scored the same way, are the
+//!   yardstick: a model is *within the spread* when its score is at most the smallest score of
+//!   a change of seed — it moves the chains less than any other start does. The run length is a
+//!   parameter ([`StudyParams::model_steps`]).
 
 use super::analysis::{self, Metrics};
 use super::contact::ContactLaw;
@@ -78,7 +81,7 @@ impl StudyParams {
             kick: 1.0,
             seed: 1,
             speed_bound: 10.0,
-            scene_steps: 5000,
+            scene_steps: 10_000,
             overdamped_factors: vec![1.0, 1.25, 1.5, 2.0, 3.0],
             model_steps: 20_000,
             mutual_steps: 4000,
@@ -513,9 +516,13 @@ pub struct ModelRun {
     pub stopped: Option<String>,
     #[serde(skip)]
     pub series: Vec<Metrics>,
-    /// max |M − mean|/σ over metrics and sample times (see [`score`]), and where.
-    pub score: Option<f64>,
-    pub worst: Option<String>,
+    /// Dipole pair terms evaluated per simulated ms (force loops, and each mutual iteration's
+    /// field loop): the cost without the machine's load in it.
+    pub pair_evaluations_per_ms: f64,
+    /// The run it is scored against, its [`Score`], and whether that is within the spread.
+    pub against: Option<String>,
+    pub score: Option<Score>,
+    pub within_spread: Option<bool>,
     pub mutual_iterations_mean: Option<f64>,
     #[serde(skip)]
     pub final_state: Option<Particles>,
@@ -556,8 +563,10 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
                 wall_s_per_ms: f64::NAN,
                 stopped: Some(e.to_string()),
                 series: Vec::new(),
+                pair_evaluations_per_ms: f64::NAN,
+                against: None,
                 score: None,
-                worst: None,
+                within_spread: None,
                 mutual_iterations_mean: None,
                 final_state: None,
                 initial_state: None,
@@ -574,7 +583,8 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
     let mut series = vec![run::sample(&sys, &sc, 0, dt)];
     let mut next = 1;
     let mut done = 0;
-    let (mut its, mut solves) = (0usize, 0usize);
+    let (mut its, mut solves, mut pairs) = (0usize, 0usize, 0u64);
+    let n = sys.p.len();
     if stopped.is_none() {
         for step in 1..=steps {
             if let Err(e) = integ.step(&mut sys, dt).and_then(|_| guard.check(&sys, step, dt)) {
@@ -582,9 +592,12 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
                 break;
             }
             done = step;
+            let row = if sys.inter.cutoff.is_some() { sys.list.dipole.pairs() } else { n * (n - 1) };
+            pairs += row as u64;
             if let Some(m) = &sys.mutual {
                 its += m.iterations;
                 solves += 1;
+                pairs += (row * m.iterations) as u64;
             }
             while next <= samples && sample_step(next) == step {
                 series.push(run::sample(&sys, &sc, step, dt));
@@ -601,8 +614,10 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
         wall_s_per_ms: wall / (done as f64 * dt * 1e3).max(1e-30),
         stopped,
         series,
+        pair_evaluations_per_ms: pairs as f64 / (done as f64 * dt * 1e3).max(1e-30),
+        against: None,
         score: None,
-        worst: None,
+        within_spread: None,
         mutual_iterations_mean: if solves > 0 { Some(its as f64 / solves as f64) } else { None },
         final_state: Some(sys.p.clone()),
         initial_state: Some(initial),
@@ -623,9 +638,9 @@ pub fn compared(m: &Metrics, n: usize) -> [(&'static str, f64, f64); 6] {
     ]
 }
 
-/// Mean and σ (sample standard deviation, floored at the metric's resolution) of each
-/// compared metric at each sample time over the reference runs.
-pub fn spread(refs: &[&ModelRun], n: usize) -> Vec<[(f64, f64); 6]> {
+/// σ (sample standard deviation over the reference runs, floored at the metric's resolution)
+/// of each compared metric at each sample time.
+pub fn spread(refs: &[&ModelRun], n: usize) -> Vec<[f64; 6]> {
     let len = refs.iter().map(|r| r.series.len()).min().unwrap_or(0);
     (0..len)
         .map(|k| {
@@ -634,25 +649,44 @@ pub fn spread(refs: &[&ModelRun], n: usize) -> Vec<[(f64, f64); 6]> {
                 let floor = compared(&refs[0].series[k], n)[q].2;
                 let mean = vals.iter().sum::<f64>() / vals.len() as f64;
                 let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (vals.len().saturating_sub(1).max(1)) as f64;
-                (mean, var.sqrt().max(floor))
+                var.sqrt().max(floor)
             })
         })
         .collect()
 }
 
-/// max over sample times k ≥ 1 and metrics of |M − mean|/σ, and where; `None` without samples.
-pub fn score(run: &ModelRun, spread: &[[(f64, f64); 6]], n: usize) -> Option<(f64, String)> {
+/// How far a run's chain metrics are from a base run's, in units of the seed spread σ.
+#[derive(Clone, Debug, Serialize)]
+pub struct Score {
+    /// max over sample times t > 0 and metrics of |M − M_base|/σ.
+    pub max: f64,
+    /// The rms of the same.
+    pub rms: f64,
+    /// Where the max is.
+    pub worst: String,
+    /// Sample times compared.
+    pub samples: usize,
+}
+
+/// [`Score`] of `run` against `base` (both on the common sample grid); `None` without a common
+/// sample after t = 0.
+pub fn score(run: &ModelRun, base: &ModelRun, sigma: &[[f64; 6]], n: usize) -> Option<Score> {
     let mut best: Option<(f64, String)> = None;
-    for (k, s) in spread.iter().enumerate().skip(1) {
-        let Some(m) = run.series.get(k) else { break };
-        for (q, (name, v, _)) in compared(m, n).iter().enumerate() {
-            let z = (v - s[q].0).abs() / s[q].1;
-            if best.as_ref().is_none_or(|b| z > b.0) {
-                best = Some((z, format!("{name} at t = {:.3e} s: {v:.4} against {:.4} ± {:.4}", m.time_s, s[q].0, s[q].1)));
+    let (mut sum, mut count, mut samples) = (0.0, 0usize, 0usize);
+    for (k, s) in sigma.iter().enumerate().skip(1) {
+        let (Some(m), Some(b)) = (run.series.get(k), base.series.get(k)) else { break };
+        samples += 1;
+        let (cm, cb) = (compared(m, n), compared(b, n));
+        for q in 0..6 {
+            let z = (cm[q].1 - cb[q].1).abs() / s[q];
+            sum += z * z;
+            count += 1;
+            if best.as_ref().is_none_or(|w| z > w.0) {
+                best = Some((z, format!("{} at t = {:.3e} s: {:.4} against {:.4}, σ = {:.4}", cm[q].0, m.time_s, cm[q].1, cb[q].1, s[q])));
             }
         }
     }
-    best
+    best.map(|(max, worst)| Score { max, rms: (sum / count as f64).sqrt(), worst, samples })
 }
 
 /// The cutoff's dipole-force error on one configuration: rms over spheres of
@@ -756,8 +790,10 @@ pub struct Models {
     pub runs: Vec<ModelRun>,
     pub cutoff_errors: Vec<CutoffError>,
     pub mutual_checks: Vec<MutualCheck>,
-    /// The σ of the spread at the last common sample, per compared metric.
-    pub spread_final: Vec<(String, f64, f64)>,
+    /// The smallest [`Score::max`] of a change of seed: the bound of "within the spread".
+    pub threshold: f64,
+    /// The σ of the spread at the last common sample, per compared metric: (name, σ).
+    pub spread_final: Vec<(String, f64)>,
 }
 
 /// The model-choice runs (see the module doc).
@@ -809,23 +845,39 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
     }
     progress("models", specs.len() as u64, total);
     let n = runs[0].final_state.as_ref().map_or(1, |p| p.len());
-    let sp = {
-        let refs: Vec<&ModelRun> = runs.iter().filter(|r| r.spec.label.starts_with("verlet reference")).collect();
+    let is_seed = |r: &ModelRun| r.spec.label.starts_with("verlet reference");
+    let sigma = {
+        let refs: Vec<&ModelRun> = runs.iter().filter(|r| is_seed(r)).collect();
         spread(&refs, n)
     };
-    // The demagnetised fixed run is the yardstick of the demagnetised mutual run (same law);
-    // every other run is held against the paper-model seeds.
-    let demag_fixed: Option<ModelRun> = runs.iter().find(|r| r.spec.demagnetisation && !r.spec.mutual).cloned();
-    for r in runs.iter_mut() {
-        let s = if r.spec.mutual && r.spec.demagnetisation {
-            demag_fixed.as_ref().map(|f| shifted(&sp, f, n)).unwrap_or_else(|| sp.clone())
+    // Each run against the velocity-Verlet run from its seed and law: the demagnetised mutual
+    // run against the demagnetised fixed run, every other run against seed 1's reference.
+    let base_of = |r: &ModelRun| -> Option<usize> {
+        if r.spec.mutual && r.spec.demagnetisation {
+            runs.iter().position(|b| b.spec.demagnetisation && !b.spec.mutual)
+        } else if is_seed(r) && r.spec.seed == runs[0].spec.seed {
+            None
         } else {
-            sp.clone()
-        };
-        if let Some((z, w)) = score(r, &s, n) {
-            r.score = Some(z);
-            r.worst = Some(w);
+            Some(0)
         }
+    };
+    let scores: Vec<(Option<String>, Option<Score>)> = runs
+        .iter()
+        .map(|r| match base_of(r) {
+            Some(b) => (Some(runs[b].spec.label.clone()), score(r, &runs[b], &sigma, n)),
+            None => (None, None),
+        })
+        .collect();
+    let threshold = runs
+        .iter()
+        .zip(&scores)
+        .filter(|(r, _)| is_seed(r))
+        .filter_map(|(_, (_, s))| s.as_ref().map(|s| s.max))
+        .fold(f64::INFINITY, f64::min);
+    for (r, (against, sc)) in runs.iter_mut().zip(scores) {
+        r.within_spread = sc.as_ref().filter(|_| !is_seed(r) && threshold.is_finite()).map(|s| s.max <= threshold && r.stopped.is_none());
+        r.against = against;
+        r.score = sc;
     }
     let reference = &runs[0];
     let mut cutoff_errors = Vec::new();
@@ -847,32 +899,15 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
         }
     }
     progress("models", total, total);
-    let spread_final = sp
+    let spread_final = sigma
         .last()
-        .map(|s| {
-            compared(&reference.series[sp.len() - 1], n).iter().zip(s).map(|((name, _, _), (m, sd))| (name.to_string(), *m, *sd)).collect()
-        })
+        .map(|sd| compared(&Metrics::default(), n).iter().zip(sd).map(|((name, _, _), sd)| (name.to_string(), *sd)).collect())
         .unwrap_or_default();
-    Ok(Models { runs, cutoff_errors, mutual_checks, spread_final })
+    Ok(Models { runs, cutoff_errors, mutual_checks, threshold, spread_final })
 }
 
 fn cutoff_errors_of(scene: &Scene, p: &Particles, name: &'static str, cuts: &[f64]) -> Vec<CutoffError> {
     cutoff_errors(scene, p, name, cuts)
-}
-
-/// The spread with its means replaced by run `f`'s values (σ kept): the yardstick for a
-/// model against a single run of another law.
-fn shifted(sp: &[[(f64, f64); 6]], f: &ModelRun, n: usize) -> Vec<[(f64, f64); 6]> {
-    sp.iter()
-        .enumerate()
-        .map(|(k, s)| match f.series.get(k) {
-            Some(m) => {
-                let c = compared(m, n);
-                std::array::from_fn(|q| (c[q].1, s[q].1))
-            }
-            None => *s,
-        })
-        .collect()
 }
 
 /// Everything the study found.

@@ -531,11 +531,14 @@ fn models_section(page: &mut Page, out: &Path, study: Option<&Value>) -> Result<
     };
     let runs = s["models"]["runs"].as_array().cloned().unwrap_or_default();
     let paper_dt = num(&s["paper_dt_s"]).unwrap_or(1.6e-8);
+    let threshold = num(&s["models"]["threshold"]).unwrap_or(f64::NAN);
     page.para(&format!(
         "Each model runs the paper's scene from seed 1 for {} steps of the paper's dt ({:.3} ms; mutual-dipole runs {} steps: each step is an iterative solve); \
-velocity Verlet at the paper's dt over seeds {} makes the spread. Score: the largest |M − mean|/σ over the compared metrics (contacts per sphere, clusters, largest cluster, \
-single spheres, P2, wall-to-wall fraction) and sample times, σ the seeds' standard deviation floored at one sphere; within the spread means a score ≤ 2. \
-The mutual model with demagnetisation is held against the fixed model with the same demagnetised law. Cost: wall time per simulated millisecond on this machine ({}).",
+velocity Verlet at the paper's dt over seeds {} makes the spread σ of each compared metric (contacts per sphere, clusters, largest cluster, single spheres, P2, \
+wall-to-wall fraction) at each sample time, floored at one sphere. Score: the largest |M − M<sub>ref</sub>|/σ over metrics and times, M<sub>ref</sub> the \
+velocity-Verlet run from the same seed (for the demagnetised mutual model: the demagnetised fixed model). The other seeds scored the same way are the \
+yardstick: <b>within the spread</b> means a score ≤ {threshold:.2}, the smallest score of a change of seed — the model moves the chains less than any other \
+start does. Cost: dipole pair terms evaluated per simulated millisecond (load-independent; the wall times in the table are from a shared machine: {}).",
         s["params"]["model_steps"],
         num(&s["params"]["model_steps"]).unwrap_or(0.0) * paper_dt * 1e3,
         s["params"]["mutual_steps"],
@@ -543,24 +546,25 @@ The mutual model with demagnetisation is held against the fixed model with the s
         esc(&super::machine())
     ));
     let get = |r: &Value, k: &str| num(&r[k]).unwrap_or(f64::NAN);
-    let mut c = Chart::new("cost against accuracy of the model choices", "wall time per simulated ms (s)", "score max |ΔM|/σ (1)");
+    let mut c = Chart::new("cost against accuracy of the model choices", "dipole pair evaluations per simulated ms (1)", "score max |M − M_ref|/σ (1)");
     c.log_x = true;
     c.log_y = true;
     c.legend = Legend::Right;
     c.size = (1000, 520);
     let (mut xmin, mut xmax) = (f64::INFINITY, 0.0f64);
     for (k, r) in runs.iter().enumerate() {
-        let (x, y) = (get(r, "wall_s_per_ms"), get(r, "score"));
+        let (x, y) = (get(r, "pair_evaluations_per_ms"), num(&r["score"]["max"]).unwrap_or(f64::NAN));
         if x.is_finite() && y.is_finite() {
             xmin = xmin.min(x);
             xmax = xmax.max(x);
-            c = c.series_in(r["spec"]["label"].as_str().unwrap_or(""), vec![(x, y.max(1e-2))], Style::Points, k);
+            let stopped = if r["stopped"].is_string() { " (stopped: unstable)" } else { "" };
+            c = c.series_in(&format!("{}{stopped}", r["spec"]["label"].as_str().unwrap_or("")), vec![(x, y.max(1e-2))], Style::Points, k);
         }
     }
-    if xmax > 0.0 {
-        c = c.series_in("within the spread: score ≤ 2", vec![(xmin, 2.0), (xmax, 2.0)], Style::Dashed, 7);
+    if xmax > 0.0 && threshold.is_finite() {
+        c = c.series_in(&format!("within the spread: score ≤ {threshold:.2}"), vec![(xmin, threshold), (xmax, threshold)], Style::Dashed, 7);
     }
-    figure(page, out, "dem_models.png", &c, "Each model's cost and its distance from the velocity-Verlet spread; below the dashed line a model reproduces the chain metrics as well as another seed would.")?;
+    figure(page, out, "dem_models.png", &c, "Each model's cost and its distance from the velocity-Verlet run of the same seed, in seed-spread units; below the dashed line a model changes the chain metrics less than a change of seed does.")?;
     let table: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
@@ -568,16 +572,25 @@ The mutual model with demagnetisation is held against the fixed model with the s
                 esc(r["spec"]["label"].as_str().unwrap_or("")),
                 format!("{:.3e}", get(r, "dt_s")),
                 r["steps_done"].to_string(),
-                format!("{:.2}", get(r, "wall_s")),
+                format!("{:.3e}", get(r, "pair_evaluations_per_ms")),
                 format!("{:.1}", get(r, "wall_s_per_ms")),
-                num(&r["score"]).map_or("—".into(), |z| format!("{z:.2}")),
-                esc(r["worst"].as_str().unwrap_or("")),
+                num(&r["score"]["max"]).map_or("—".into(), |z| format!("{z:.2}")),
+                num(&r["score"]["rms"]).map_or("—".into(), |z| format!("{z:.2}")),
+                match r["within_spread"].as_bool() {
+                    Some(true) => "<span class=pass>yes</span>".into(),
+                    Some(false) => "<span class=fail>no</span>".into(),
+                    None => if r["spec"]["label"].as_str().is_some_and(|l| l.starts_with("verlet reference")) { "(yardstick)".into() } else { "—".into() },
+                },
+                esc(r["score"]["worst"].as_str().unwrap_or("")),
                 num(&r["mutual_iterations_mean"]).map_or("".into(), |x| format!("{x:.1}")),
                 esc(r["stopped"].as_str().unwrap_or("")),
             ]
         })
         .collect();
-    page.table(&["model", "dt (s)", "steps", "wall (s)", "wall per ms (s)", "score", "largest deviation", "mutual iterations/step", "stopped"], &table);
+    page.table(
+        &["model", "dt (s)", "steps", "pair evaluations per ms", "wall per ms (s)", "score (max)", "score (rms)", "within the spread", "largest deviation", "mutual iterations/step", "stopped"],
+        &table,
+    );
     let errs = s["models"]["cutoff_errors"].as_array().cloned().unwrap_or_default();
     if !errs.is_empty() {
         page.para("Dipole-force error of a cutoff against all pairs (rms and max over spheres of |F<sub>cut</sub> − F<sub>all</sub>|, over the touching-pair force F_touch = (3μ0/4π)·2m²/(2R)⁴); LAMMPS measured 1.4 %, 0.6 % and 0.26 % rms at 4, 6 and 8 diameters on the start configuration:");
