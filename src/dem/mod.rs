@@ -10,6 +10,7 @@
 //! the integrators fail and which model the paper's scene needs.
 
 pub mod analysis;
+pub mod bench;
 pub mod contact;
 pub mod dipole;
 pub mod integrate;

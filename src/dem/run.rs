@@ -46,7 +46,11 @@ pub fn build(scene: &Scene, seed: Option<u64>) -> Result<System> {
         sc.start = super::scene::Start::Random { count: *count, seed: s };
     }
     let p = sc.particles()?;
-    System::new(p, sc.sbox, sc.inter.clone()).map_err(|e| Error::input(&scene.path, e.to_string()))
+    let mut sys = System::new(p, sc.sbox, sc.inter.clone()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    if sc.gradient.is_some() {
+        sys.set_gradient(sc.gradient).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    }
+    Ok(sys)
 }
 
 /// Run `scene`; `dump` receives (step, system) every `dump_every` steps.
@@ -110,7 +114,9 @@ pub fn run(
     })
 }
 
-/// The chain metrics and energies of `sys` at `step`.
+/// The metrics of `sys` at `step` (chain analysis plus energies; the elastic energy is that of
+/// the last force evaluation). LAMMPS dumps are measured by the same function
+/// ([`super::lammps::dump_metrics`]), so both codes' chains are counted alike.
 pub fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
     let mut m = analysis::metrics(&sys.p, &sys.sbox, sys.inter.h_ext, scene.contact_gap);
     m.step = step;

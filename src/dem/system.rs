@@ -1,7 +1,7 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
 use super::contact::ContactLaw;
-use super::kernels::{self, General, Parallel, Row};
+use super::kernels::{self, General, Parallel, Rows};
 use super::magnetization::Sphere;
 use super::mutual::{self, MutualError, MutualInfo, MutualParams};
 use super::neighbor::NeighborList;
@@ -31,6 +31,20 @@ pub struct Interactions {
     pub contact: ContactLaw,
     /// Fluid viscosity μ for Stokes drag 6πμR(v_f − v) in an immobile fluid, Pa·s.
     pub viscosity: f64,
+}
+
+impl Interactions {
+    /// The fixed-model moment of a sphere of radius `r`: V·M(|H_ext|) along H_ext, A·m².
+    pub fn fixed_moment(&self, r: f64) -> Vec3 {
+        self.fixed_moment_in(r, self.h_ext)
+    }
+
+    /// The fixed-model moment of a sphere of radius `r` in the field `h`, A·m².
+    pub fn fixed_moment_in(&self, r: f64, h: Vec3) -> Vec3 {
+        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+        let m = if hn > 0.0 { self.sphere.moment(r, hn) / hn } else { 0.0 };
+        [m * h[0], m * h[1], m * h[2]]
+    }
 }
 
 /// Contact statistics of one force evaluation.
@@ -72,8 +86,58 @@ pub struct System {
     pub mutual: Option<MutualInfo>,
     states: Vec<ContactState>,
     wall_states: Vec<[ContactState; 6]>,
-    /// Pair evaluations in the dipole loops so far.
+    /// Pair evaluations (each pair once) in the dipole loops so far.
     pub pair_evaluations: u64,
+    /// Per-block buffers of the pair loops.
+    bufs: Vec<Vec<kernels::Acc>>,
+    /// A uniform gradient of the external field, if it is not uniform ([`FieldGradient`]).
+    pub gradient: Option<FieldGradient>,
+}
+
+/// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
+/// G_ab = ∂H_a/∂x_b (A/m²). A field with no currents or magnetised matter where the spheres are
+/// is curl- and divergence-free, so G must be symmetric and traceless ([`FieldGradient::new`]
+/// checks it). Each fixed moment then follows H at its centre, and each sphere feels the force
+/// F = μ0 (m·∇) H = μ0 G m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FieldGradient {
+    pub g: [[f64; 3]; 3],
+    /// The point where the field is H_ext, m.
+    pub origin: Vec3,
+}
+
+impl FieldGradient {
+    /// Check that `g` is symmetric and traceless to round-off relative to its largest entry.
+    pub fn new(g: [[f64; 3]; 3], origin: Vec3) -> Result<Self, String> {
+        let scale = g.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
+        let tol = 8.0 * f64::EPSILON * scale;
+        for a in 0..3 {
+            for b in 0..a {
+                if (g[a][b] - g[b][a]).abs() > tol {
+                    return Err(format!(
+                        "the field gradient is not symmetric (∂H{a}/∂x{b} = {:e} but ∂H{b}/∂x{a} = {:e}): a field with curl needs a current where the spheres are",
+                        g[a][b], g[b][a]
+                    ));
+                }
+            }
+        }
+        let trace = g[0][0] + g[1][1] + g[2][2];
+        if trace.abs() > tol {
+            return Err(format!("the field gradient has trace {trace:e} A/m² (div H ≠ 0): not a field in a non-magnetic fluid"));
+        }
+        Ok(FieldGradient { g, origin })
+    }
+
+    /// H at `x` given the field at the origin.
+    pub fn field(&self, h0: Vec3, x: Vec3) -> Vec3 {
+        let d = [x[0] - self.origin[0], x[1] - self.origin[1], x[2] - self.origin[2]];
+        std::array::from_fn(|a| h0[a] + self.g[a][0] * d[0] + self.g[a][1] * d[1] + self.g[a][2] * d[2])
+    }
+
+    /// The force μ0 G m on a moment `m`, N.
+    pub fn force(&self, m: Vec3) -> Vec3 {
+        std::array::from_fn(|a| crate::units::MU0 * (self.g[a][0] * m[0] + self.g[a][1] * m[1] + self.g[a][2] * m[2]))
+    }
 }
 
 /// What the forces include.
@@ -97,6 +161,8 @@ impl System {
             states: Vec::new(),
             wall_states: vec![[ContactState::default(); 6]; n],
             pair_evaluations: 0,
+            bufs: Vec::new(),
+            gradient: None,
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
@@ -109,13 +175,29 @@ impl System {
 
     /// Moments from the external field alone (the fixed model; the mutual model's start).
     pub fn set_fixed_moments(&mut self) {
-        let h = self.inter.h_ext;
-        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         for i in 0..self.p.len() {
-            let m = if hn > 0.0 { self.inter.sphere.moment(self.p.radius[i], hn) / hn } else { 0.0 };
+            let m = self.inter.fixed_moment_in(self.p.radius[i], self.external_field(i));
             for k in 0..3 {
-                self.p.m[k][i] = m * h[k];
+                self.p.m[k][i] = m[k];
             }
+        }
+    }
+
+    /// Set a non-uniform external field (its moments follow at once).
+    pub fn set_gradient(&mut self, g: Option<FieldGradient>) -> Result<(), MutualError> {
+        self.gradient = g;
+        self.set_fixed_moments();
+        if matches!(self.inter.dipoles, DipoleModel::Mutual(_)) {
+            self.solve_moments()?;
+        }
+        Ok(())
+    }
+
+    /// The external field at sphere i's centre, A/m.
+    pub fn external_field(&self, i: usize) -> Vec3 {
+        match &self.gradient {
+            None => self.inter.h_ext,
+            Some(g) => g.field(self.inter.h_ext, self.p.position(i)),
         }
     }
 
@@ -134,7 +216,8 @@ impl System {
         if let DipoleModel::Mutual(params) = self.inter.dipoles {
             let per = self.period();
             let list = if self.inter.cutoff.is_some() { Some(&self.list) } else { None };
-            let info = mutual::solve(&mut self.p, &self.inter.sphere, self.inter.h_ext, list, per, &params)?;
+            let h: Vec<Vec3> = (0..self.p.len()).map(|i| self.external_field(i)).collect();
+            let info = mutual::solve(&mut self.p, &self.inter.sphere, &h, list, per, &params, &mut self.bufs)?;
             self.mutual = Some(info);
         }
         Ok(())
@@ -163,10 +246,20 @@ impl System {
 
     /// Compute all forces into `self.f` with the current positions, velocities and moments.
     pub fn compute_forces(&mut self, terms: ForceTerms) -> Result<(), MutualError> {
-        if matches!(self.inter.dipoles, DipoleModel::Mutual(_)) {
-            self.solve_moments()?;
+        match self.inter.dipoles {
+            DipoleModel::Mutual(_) => self.solve_moments()?,
+            DipoleModel::Fixed if self.gradient.is_some() => self.set_fixed_moments(),
+            DipoleModel::Fixed => {}
         }
         self.dipole_forces();
+        if let Some(g) = self.gradient {
+            for i in 0..self.p.len() {
+                let f = g.force(self.p.moment(i));
+                for k in 0..3 {
+                    self.f[i][k] += f[k];
+                }
+            }
+        }
         self.contact_forces(terms.contact_damping);
         if terms.drag {
             for i in 0..self.p.len() {
@@ -185,28 +278,29 @@ impl System {
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
         let use_list = self.inter.cutoff.is_some();
         let list = &self.list;
-        let row = |i: usize| if use_list { Row::List(list.dipole.row(i)) } else { Row::All(n) };
+        let row = if use_list { Rows::List(&list.dipole) } else { Rows::All(n) };
         let h = self.inter.h_ext;
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let p = &self.p;
         match self.inter.dipoles {
-            DipoleModel::Fixed if hn > 0.0 => {
+            DipoleModel::Fixed if hn > 0.0 && self.gradient.is_none() => {
                 let e = [h[0] / hn, h[1] / hn, h[2] / hn];
                 let m: Vec<f64> = (0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]).collect();
-                let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m: &m, e, rc2, period: per };
-                self.f.par_iter_mut().enumerate().with_min_len(16).for_each(|(i, f)| *f = kernels::parallel_row(&k, i, row(i)));
+                let xyzm: Vec<[f64; 4]> = (0..n).map(|i| [p.x[0][i], p.x[1][i], p.x[2][i], m[i]]).collect();
+                let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m: &m, e, rc2, period: per, xyzm: &xyzm };
+                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, |rows, buf| {
+                    kernels::parallel_block(&k, rows, &row, buf)
+                });
             }
-            DipoleModel::Fixed => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
-            DipoleModel::Mutual(_) => {
+            DipoleModel::Fixed if self.gradient.is_none() => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
+            DipoleModel::Fixed | DipoleModel::Mutual(_) => {
                 let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period: per };
-                self.f
-                    .par_iter_mut()
-                    .enumerate()
-                    .with_min_len(16)
-                    .for_each(|(i, f)| *f = kernels::general_row(&k, i, row(i), false));
+                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, |rows, buf| {
+                    kernels::general_block(&k, rows, &row, false, buf)
+                });
             }
         }
-        self.pair_evaluations += if use_list { self.list.dipole.pairs() as u64 } else { (n * (n - 1)) as u64 };
+        self.pair_evaluations += if use_list { self.list.dipole.pairs() as u64 } else { (n * (n - 1) / 2) as u64 };
     }
 
     fn contact_forces(&mut self, damping: bool) {
@@ -390,5 +484,109 @@ fn track(state: &mut ContactState, raw: f64, st: &mut ContactStats, i: usize, j:
     state.sign = sign;
     if state.run > st.worst_run.2 {
         st.worst_run = (i, j, state.run);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::scene::Scene;
+
+    /// The vectorised, blocked loops against a plain double loop over `dipole::pair_force`,
+    /// for the fixed and mutual kernels, with a cutoff and with all pairs, walls and periodic.
+    #[test]
+    fn pair_loops_match_the_plain_sum() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let base = Scene::read(path).unwrap();
+        for periodic in [false, true] {
+            for cut in [Some(4.0), None] {
+                for mutual in [false, true] {
+                    let mut sc = crate::dem::bench::with_cutoff(&base, cut);
+                    sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+                    if periodic {
+                        sc.sbox.faces = [Faces::Periodic; 3];
+                    }
+                    let mut sys = crate::dem::run::build(&sc, None).unwrap();
+                    if mutual {
+                        // Moments from the fixed model with a twist, so they are not parallel.
+                        for i in 0..sys.p.len() {
+                            sys.p.m[0][i] = 1e-11 * ((i % 7) as f64 - 3.0);
+                        }
+                        sys.inter.dipoles = DipoleModel::Mutual(MutualParams::default());
+                    }
+                    sys.dipole_forces();
+                    let n = sys.p.len();
+                    let rc2 = sys.inter.cutoff.map_or(f64::INFINITY, |r| r * r);
+                    let mut fmax: f64 = 0.0;
+                    let mut want = vec![[0.0; 3]; n];
+                    for i in 0..n {
+                        for j in 0..n {
+                            if i == j {
+                                continue;
+                            }
+                            let d: Vec3 = std::array::from_fn(|k| sys.sbox.wrap_delta(k, sys.p.x[k][i] - sys.p.x[k][j]));
+                            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc2 {
+                                let f = crate::dem::dipole::pair_force(sys.p.moment(i), sys.p.moment(j), d);
+                                for k in 0..3 {
+                                    want[i][k] += f[k];
+                                }
+                            }
+                        }
+                        fmax = fmax.max(want[i].iter().map(|v| v.abs()).fold(0.0, f64::max));
+                    }
+                    // Round-off: each force sums up to n terms of size up to the touching force.
+                    let touch = crate::dem::bench::touching_force(&sys);
+                    let tol = 16.0 * f64::EPSILON * n as f64 * touch;
+                    let mut worst: f64 = 0.0;
+                    let mut net = [0.0; 3];
+                    for i in 0..n {
+                        for k in 0..3 {
+                            worst = worst.max((sys.f[i][k] - want[i][k]).abs());
+                            net[k] += sys.f[i][k];
+                        }
+                    }
+                    assert!(
+                        worst <= tol,
+                        "periodic {periodic} cutoff {cut:?} mutual {mutual}: worst {worst:e} > {tol:e} (max |F| {fmax:e})"
+                    );
+                    for k in 0..3 {
+                        assert!(net[k].abs() <= tol, "net force {net:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// A lone sphere in a field gradient feels μ0 G m along the rising |H| and nothing else;
+    /// its moment is the fixed moment of the field at its centre.
+    #[test]
+    fn lone_sphere_in_a_gradient() {
+        use crate::dem::magnetization::{Sphere, Tanh};
+        let g = 1e9; // A/m², so |H| rises by 2e3 A/m per µm along z
+        let grad = FieldGradient::new([[g, 0.0, 0.0], [0.0, g, 0.0], [0.0, 0.0, -2.0 * g]], [40e-6; 3]).unwrap();
+        assert!(FieldGradient::new([[g, 1.0, 0.0], [0.0, g, 0.0], [0.0, 0.0, -2.0 * g]], [0.0; 3]).is_err());
+        assert!(FieldGradient::new([[g, 0.0, 0.0], [0.0, g, 0.0], [0.0, 0.0, g]], [0.0; 3]).is_err());
+        let p = Particles::new(&[[40e-6, 40e-6, 45e-6]], &[2.5e-6], 7800.0);
+        let inter = Interactions {
+            sphere: Sphere {
+                law: std::sync::Arc::new(Tanh { chi: 5.25, ms: 2.1 / crate::units::MU0 }),
+                demag: crate::dem::magnetization::Demagnetisation::None,
+            },
+            h_ext: [0.0, 0.0, -2e5],
+            dipoles: DipoleModel::Fixed,
+            cutoff: Some(15e-6),
+            skin: 1e-6,
+            contact: ContactLaw { kn: 200.0, xi: 0.3, no_tension: true },
+            viscosity: 0.25,
+        };
+        let mut sys = System::new(p, SimBox::walled_cube(80e-6), inter).unwrap();
+        sys.set_gradient(Some(grad)).unwrap();
+        sys.compute_forces(ForceTerms { drag: false, contact_damping: false }).unwrap();
+        let hz = -2e5 - 2.0 * g * 5e-6;
+        let m = sys.inter.sphere.moment(2.5e-6, hz.abs());
+        assert!((sys.p.m[2][0] + m).abs() <= 4.0 * f64::EPSILON * m);
+        let fz = crate::units::MU0 * 2.0 * g * m;
+        assert!((sys.f[0][2] - fz).abs() <= 8.0 * f64::EPSILON * fz, "{} vs {fz}", sys.f[0][2]);
+        assert_eq!((sys.f[0][0], sys.f[0][1]), (0.0, 0.0));
     }
 }
