@@ -154,8 +154,9 @@ fn a_lone_dipole_in_a_uniform_field_does_not_move() {
     for model in [DipoleModel::Fixed, DipoleModel::Mutual(MutualParams::default())] {
         let p = Particles::new(&[[1e-5, 2e-5, 3e-5]], &[R], 7800.0);
         let sbox = SimBox::walled_cube(8e-5);
-        let mut sys = System::new(p, sbox, inter(paper_sphere(), model, H, ContactLaw { kn: 200.0, xi: 0.3, no_tension: true }, 0.25))
-            .unwrap();
+        let mut sys =
+            System::new(p, sbox, inter(paper_sphere(), model, H, ContactLaw { kn: 200.0, xi: 0.3, no_tension: true }, 0.25))
+                .unwrap();
         let v = VelocityVerlet;
         sys.compute_forces(v.terms()).unwrap();
         for _ in 0..200 {
@@ -203,7 +204,10 @@ fn a_sphere_rebounds_from_a_wall_with_the_restitution_xi_implies() {
         // and ends between steps, is first order in ω0·dt (measured: |Δe| ≈ 0.02–0.1·ω0·dt over
         // ξ = 0.1…0.9): at 400 steps per contact |Δe| < ω0·dt/4, and at most half the error at 100.
         assert!((fine - want).abs() < 0.25 * wdt, "ξ = {xi}: e = {fine} against {want} (ω0·dt = {wdt:.3e})");
-        assert!((fine - want).abs() < 0.5 * (coarse - want).abs().max(wdt * wdt), "ξ = {xi}: not converging ({coarse}, {fine}, {want})");
+        assert!(
+            (fine - want).abs() < 0.5 * (coarse - want).abs().max(wdt * wdt),
+            "ξ = {xi}: not converging ({coarse}, {fine}, {want})"
+        );
         // Without tension the contact ends when the force reaches zero, before the overlap
         // does, so less energy is lost.
         let (clipped, _) = rebound(xi, true, 400.0);
@@ -250,4 +254,3 @@ fn the_chain_estimates_are_the_linear_analysis() {
     assert!((4.0 - k) < 1e-4);
     let _ = Linear { chi: 1.0 }.initial_susceptibility();
 }
-

@@ -192,6 +192,10 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
     pb.finish_and_clear();
     dumps.finish()?;
     run::write_metrics_csv(&out.join("metrics.csv"), &res.metrics)?;
+    let gap = scene.contact_gap;
+    crate::report::dem_page::snapshot_pngs(&out, &scene.sbox, &res.initial_state, gap, "initial", "start")?;
+    let end = format!("after {} steps ({:.3} ms)", res.steps_done, res.steps_done as f64 * res.dt * 1e3);
+    crate::report::dem_page::snapshot_pngs(&out, &scene.sbox, &res.final_state, gap, "final", &end)?;
     let last = res.metrics.last().expect("a run has its initial metrics");
     let o = RunOut {
         scene: a.scene.display().to_string(),
@@ -410,7 +414,9 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
     }
     csv_of(&out.join("cutoff_errors.csv"), s.models.cutoff_errors.iter())?;
     let reference = &s.models.runs[0];
-    for (name, p) in [("configuration_initial.csv", &reference.initial_state), ("configuration_final.csv", &reference.final_state)] {
+    for (name, p) in
+        [("configuration_initial.csv", &reference.initial_state), ("configuration_final.csv", &reference.final_state)]
+    {
         if let Some(p) = p {
             crate::io::write_atomic(&out.join(name), study::configuration_csv(p, &scene.sbox, scene.contact_gap).as_bytes())?;
         }

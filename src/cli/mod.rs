@@ -211,14 +211,16 @@ overdamped integrator cannot be exported faithfully and are refused with the rea
     )]
     ExportLammps(DemExportArgs),
     /// Where the integrators fail (largest stable dt by runs) and the cheapest model of the paper's scene
-    #[command(long_about = "The stability study and the model choice of issue #5 (verification 3 and 4), all by runs, \
+    #[command(
+        long_about = "The stability study and the model choice of issue #5 (verification 3 and 4), all by runs, \
 seeded and deterministic. Stability: the largest dt at which short runs do not trip the guard (NaN, overlap, speed, chatter), \
 by bisection, for velocity Verlet and the overdamped integrator, on straight chains of touching spheres against k_n and ξ and \
 against the chain length, beside the linear-mode estimates. The paper scene at the issue's LAMMPS points (ξ = 0.3 at 1×, 1.5×, \
 3× dt; ξ = 0.7 at 1×) and the overdamped integrator's steps. Model choice: overdamped at larger dt, cutoffs, all pairs and \
 mutual dipoles against the seed-to-seed spread of velocity Verlet runs. Writes OUT/study.json, stability.csv, scene.csv, \
 models.csv, model_series.csv, cutoff_errors.csv and the reference run's configurations (default OUT: reports/dem).",
-        after_help = "Examples:\n  mrbench dem study --quick\n  mrbench dem study --model-steps 50000")]
+        after_help = "Examples:\n  mrbench dem study --quick\n  mrbench dem study --model-steps 50000"
+    )]
     Study(DemStudyArgs),
 }
 

@@ -307,15 +307,7 @@ impl GuardParams {
         }
         let fail = |particle: usize, trip: Trip, what: String| {
             let e = StepEstimates::of(sys);
-            Err(DemError::Unstable {
-                step,
-                time: step as f64 * dt,
-                particle,
-                trip,
-                what,
-                dt,
-                estimates: e.describe(),
-            })
+            Err(DemError::Unstable { step, time: step as f64 * dt, particle, trip, what, dt, estimates: e.describe() })
         };
         for i in 0..sys.p.len() {
             let bad = (0..3).any(|k| !sys.p.x[k][i].is_finite() || !sys.p.v[k][i].is_finite() || !sys.f[i][k].is_finite());
@@ -347,7 +339,11 @@ impl GuardParams {
             for i in 0..sys.p.len() {
                 let v2: f64 = (0..3).map(|k| sys.p.v[k][i].powi(2)).sum();
                 if v2.sqrt() > self.max_speed {
-                    return fail(i, Trip::Speed, format!("speed {:.3e} m/s exceeds the bound {:.3e} m/s", v2.sqrt(), self.max_speed));
+                    return fail(
+                        i,
+                        Trip::Speed,
+                        format!("speed {:.3e} m/s exceeds the bound {:.3e} m/s", v2.sqrt(), self.max_speed),
+                    );
                 }
             }
         }

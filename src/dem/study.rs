@@ -165,7 +165,8 @@ pub fn study_guard(scene: &Scene, mat: &Material, speed_bound: f64) -> GuardPara
 pub fn chain_system(scene: &Scene, n: usize, walls: bool, contact: ContactLaw, kick: f64, seed: u64) -> System {
     let r = scene.radius;
     let side = 20.0 * r;
-    let (zlo, zhi, z0) = if walls { (0.0, 2.0 * r * n as f64, 0.0) } else { (-side - n as f64 * r, side + n as f64 * r, -(n as f64) * r) };
+    let (zlo, zhi, z0) =
+        if walls { (0.0, 2.0 * r * n as f64, 0.0) } else { (-side - n as f64 * r, side + n as f64 * r, -(n as f64) * r) };
     let pos: Vec<[f64; 3]> = (0..n).map(|j| [0.0, 0.0, z0 + r + 2.0 * r * j as f64]).collect();
     let mut p = Particles::new(&pos, &vec![r; n], scene.density);
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
@@ -403,7 +404,14 @@ pub struct SceneCase {
 
 /// Run the scene with contact damping `xi` at `dt_factor` × its dt for `steps`·(1/dt_factor)
 /// steps (the same physical time as `steps` at the scene's dt).
-pub fn scene_case(scene: &Scene, guard: &GuardParams, kind: IntegratorKind, xi: f64, dt_factor: f64, steps: u64) -> Result<SceneCase> {
+pub fn scene_case(
+    scene: &Scene,
+    guard: &GuardParams,
+    kind: IntegratorKind,
+    xi: f64,
+    dt_factor: f64,
+    steps: u64,
+) -> Result<SceneCase> {
     let mut sc = scene.clone();
     sc.inter.contact.xi = xi;
     let dt = scene.dt * dt_factor;
@@ -682,7 +690,10 @@ pub fn score(run: &ModelRun, base: &ModelRun, sigma: &[[f64; 6]], n: usize) -> O
             sum += z * z;
             count += 1;
             if best.as_ref().is_none_or(|w| z > w.0) {
-                best = Some((z, format!("{} at t = {:.3e} s: {:.4} against {:.4}, σ = {:.4}", cm[q].0, m.time_s, cm[q].1, cb[q].1, s[q])));
+                best = Some((
+                    z,
+                    format!("{} at t = {:.3e} s: {:.4} against {:.4}, σ = {:.4}", cm[q].0, m.time_s, cm[q].1, cb[q].1, s[q]),
+                ));
             }
         }
     }
@@ -721,7 +732,8 @@ pub fn cutoff_errors(scene: &Scene, p: &Particles, name: &'static str, cutoffs: 
         .iter()
         .map(|&c| {
             let f = dipole_forces(scene, p, Some(c * 2.0 * scene.radius));
-            let d: Vec<f64> = f.iter().zip(&all).map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()).collect();
+            let d: Vec<f64> =
+                f.iter().zip(&all).map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()).collect();
             CutoffError {
                 configuration: name,
                 cutoff_diameters: c,
@@ -815,11 +827,7 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
         specs.push(ModelSpec { seed: s, ..base(format!("verlet reference, seed {s}")) });
     }
     for &f in &prm.overdamped_factors {
-        specs.push(ModelSpec {
-            integrator: IntegratorKind::Overdamped,
-            dt_factor: f,
-            ..base(format!("overdamped, {f}× dt"))
-        });
+        specs.push(ModelSpec { integrator: IntegratorKind::Overdamped, dt_factor: f, ..base(format!("overdamped, {f}× dt")) });
     }
     for &c in &prm.cutoffs {
         if Some(c) != scene.cutoff_diameters {
@@ -829,7 +837,11 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
     if prm.all_pairs {
         specs.push(ModelSpec { cutoff_diameters: None, ..base("verlet, all pairs".into()) });
     }
-    specs.push(ModelSpec { demagnetisation: true, base_steps: prm.mutual_steps, ..base("verlet, fixed dipoles with demagnetisation".into()) });
+    specs.push(ModelSpec {
+        demagnetisation: true,
+        base_steps: prm.mutual_steps,
+        ..base("verlet, fixed dipoles with demagnetisation".into())
+    });
     specs.push(ModelSpec {
         demagnetisation: true,
         mutual: true,
@@ -875,7 +887,8 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
         .filter_map(|(_, (_, s))| s.as_ref().map(|s| s.max))
         .fold(f64::INFINITY, f64::min);
     for (r, (against, sc)) in runs.iter_mut().zip(scores) {
-        r.within_spread = sc.as_ref().filter(|_| !is_seed(r) && threshold.is_finite()).map(|s| s.max <= threshold && r.stopped.is_none());
+        r.within_spread =
+            sc.as_ref().filter(|_| !is_seed(r) && threshold.is_finite()).map(|s| s.max <= threshold && r.stopped.is_none());
         r.against = against;
         r.score = sc;
     }

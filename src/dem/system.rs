@@ -422,7 +422,8 @@ impl System {
         for (i, zi) in z.iter_mut().enumerate() {
             for k in 0..3 {
                 if self.sbox.faces[k] == Faces::Walls {
-                    zi.1 += (p.x[k][i] - p.radius[i] < self.sbox.lo[k]) as usize + (p.x[k][i] + p.radius[i] > self.sbox.hi[k]) as usize;
+                    zi.1 += (p.x[k][i] - p.radius[i] < self.sbox.lo[k]) as usize
+                        + (p.x[k][i] + p.radius[i] > self.sbox.hi[k]) as usize;
                 }
             }
         }

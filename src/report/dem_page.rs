@@ -38,8 +38,7 @@ fn when(path: &Path) -> String {
 pub fn build(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
     let scene = Scene::read(&root.join("reference/dem/paper.toml"))?;
     let dir = out.join("dem");
-    let study: Option<Value> =
-        std::fs::read_to_string(dir.join("study.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let study: Option<Value> = std::fs::read_to_string(dir.join("study.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
     page.para(&format!(
         "The paper's chain test (§V, <code>reference/dem/paper.toml</code>): {} spheres of R = 2.5 µm in an 80 µm walled cube, \
 H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</sub> = H), Stokes drag in μ = 0.25 Pa·s, contacts k<sub>n</sub> = 200 N/m, \
@@ -106,9 +105,12 @@ fn colours(c: &Config) -> Vec<Option<usize>> {
         .collect()
 }
 
-fn projections(page: &mut Page, out: &Path, sbox: &SimBox, c: &Config, stem: &str, what: &str) -> Result<()> {
+/// The x–z and x–y projections of a configuration, spheres coloured by cluster, with the
+/// file stem each is saved under.
+fn projection_maps(sbox: &SimBox, c: &Config, stem: &str, what: &str) -> Vec<(SphereMap, String, String)> {
     let col = colours(c);
     let um = 1e6;
+    let mut maps = Vec::new();
     for (a, b, depth, an, bn) in [(0usize, 2usize, 1usize, "x", "z"), (0, 1, 2, "x", "y")] {
         let discs: Vec<Disc> = (0..c.p.len())
             .map(|i| Disc {
@@ -128,15 +130,39 @@ fn projections(page: &mut Page, out: &Path, sbox: &SimBox, c: &Config, stem: &st
             discs,
             width: 540,
         };
-        let name = format!("dem_{stem}_{an}{bn}.png");
-        page.figure(
-            &m.svg()?,
-            &name,
-            &format!("{what}, projected on {an}–{bn}; one colour per cluster of touching spheres (gap < 0.02 R), grey: single spheres; the field is along −z."),
+        let caption = format!(
+            "{what}, projected on {an}–{bn}; one colour per cluster of touching spheres (gap below the scene's contact gap), grey: single spheres."
         );
+        maps.push((m, format!("dem_{stem}_{an}{bn}.png"), caption));
+    }
+    maps
+}
+
+fn projections(page: &mut Page, out: &Path, sbox: &SimBox, c: &Config, stem: &str, what: &str) -> Result<()> {
+    for (m, name, caption) in projection_maps(sbox, c, stem, what) {
+        page.figure(&m.svg()?, &name, &caption);
         m.png(&out.join(name))?;
     }
     Ok(())
+}
+
+/// PNG snapshots of a configuration (x–z and x–y projections coloured by cluster) under
+/// `out`, named `dem_<stem>_xz.png` and `dem_<stem>_xy.png` (what `mrbench dem run` writes).
+pub fn snapshot_pngs(
+    out: &Path,
+    sbox: &SimBox,
+    p: &Particles,
+    gap: f64,
+    stem: &str,
+    what: &str,
+) -> Result<Vec<std::path::PathBuf>> {
+    let c = config_of(p.clone(), sbox, gap);
+    let mut files = Vec::new();
+    for (m, name, _) in projection_maps(sbox, &c, stem, what) {
+        m.png(&out.join(&name))?;
+        files.push(out.join(name));
+    }
+    Ok(files)
 }
 
 fn configurations(page: &mut Page, out: &Path, scene: &Scene, dir: &Path) -> Result<()> {
@@ -199,9 +225,7 @@ pub fn lammps_metrics(root: &Path) -> Vec<(String, Vec<Metrics>)> {
         let mut files: Vec<_> = files
             .flatten()
             .map(|e| e.path())
-            .filter(|p| {
-                p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("metrics") && n.ends_with(".csv"))
-            })
+            .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("metrics") && n.ends_with(".csv")))
             .collect();
         files.sort();
         for f in files {
@@ -261,12 +285,23 @@ fn metrics_section(page: &mut Page, root: &Path, out: &Path, dir: &Path) -> Resu
             });
         }
         for (j, (name, v)) in others.iter().enumerate() {
-            c = c.series_in(&format!("mrbench {name}"), v.iter().map(|m| (m.time_s * 1e3, get(m))).collect(), Style::Dashed, 1 + j);
+            c = c.series_in(
+                &format!("mrbench {name}"),
+                v.iter().map(|m| (m.time_s * 1e3, get(m))).collect(),
+                Style::Dashed,
+                1 + j,
+            );
         }
         for (j, (name, v)) in lammps.iter().enumerate() {
             c = c.series_in(name, v.iter().map(|m| (m.time_s * 1e3, get(m))).collect(), Style::Points, 7 + j % 3);
         }
-        figure(page, out, &format!("dem_metrics_{k}.png"), &c, &format!("{title} against time; the shaded band is the spread of the velocity-Verlet runs over seeds."))?;
+        figure(
+            page,
+            out,
+            &format!("dem_metrics_{k}.png"),
+            &c,
+            &format!("{title} against time; the shaded band is the spread of the velocity-Verlet runs over seeds."),
+        )?;
     }
     if lammps.is_empty() {
         page.para("LAMMPS: no <code>reference/lammps/*/metrics*.csv</code> yet, so no LAMMPS series on these charts (the hook is <code>dem_page::lammps_metrics</code>).");
@@ -301,16 +336,31 @@ fn two_body_ratio(sphere: &Sphere, d_over_a: f64, theta: f64) -> Option<f64> {
 fn two_body(page: &mut Page, out: &Path) -> Result<()> {
     page.heading("Two bodies: mutual against fixed dipoles");
     let laws = [
-        ("linear χ = 5.25, no demagnetisation", Sphere { law: Arc::new(Linear { chi: 5.25 }), demag: Demagnetisation::None }, true),
-        ("linear χ = 5.25, sphere demagnetisation", Sphere { law: Arc::new(Linear { chi: 5.25 }), demag: Demagnetisation::Sphere }, true),
-        ("paper's tanh law, no demagnetisation", Sphere { law: Arc::new(Tanh { chi: 5.25, ms: 2.1 / MU0 }), demag: Demagnetisation::None }, false),
+        (
+            "linear χ = 5.25, no demagnetisation",
+            Sphere { law: Arc::new(Linear { chi: 5.25 }), demag: Demagnetisation::None },
+            true,
+        ),
+        (
+            "linear χ = 5.25, sphere demagnetisation",
+            Sphere { law: Arc::new(Linear { chi: 5.25 }), demag: Demagnetisation::Sphere },
+            true,
+        ),
+        (
+            "paper's tanh law, no demagnetisation",
+            Sphere { law: Arc::new(Tanh { chi: 5.25, ms: 2.1 / MU0 }), demag: Demagnetisation::None },
+            false,
+        ),
     ];
     let ds: Vec<f64> = (0..=40).map(|k| 2.0 + 0.1 * k as f64).collect();
-    for (theta, name, closed) in [
-        (0.0, "along the field", "1/(1 − 2β(a/d)³)²"),
-        (std::f64::consts::FRAC_PI_2, "across the field", "1/(1 + β(a/d)³)²"),
-    ] {
-        let mut c = Chart::new(&format!("F/F_fixed, line of centres {name}"), "centre distance d / radius a (1)", "F_mutual / F_fixed (1)");
+    for (theta, name, closed) in
+        [(0.0, "along the field", "1/(1 − 2β(a/d)³)²"), (std::f64::consts::FRAC_PI_2, "across the field", "1/(1 + β(a/d)³)²")]
+    {
+        let mut c = Chart::new(
+            &format!("F/F_fixed, line of centres {name}"),
+            "centre distance d / radius a (1)",
+            "F_mutual / F_fixed (1)",
+        );
         c.legend = Legend::Right;
         c.size = (1000, 440);
         for (k, (label, s, linear)) in laws.iter().enumerate() {
@@ -330,7 +380,9 @@ fn two_body(page: &mut Page, out: &Path) -> Result<()> {
             out,
             &format!("dem_two_body_{}.png", if theta == 0.0 { "along" } else { "across" }),
             &c,
-            &format!("The mutual model's two-sphere force over the fixed-dipole force, {name}, H = 2e5 A/m; lines: the closed form {closed} of a linear law (β = χ/3 without demagnetisation, χ/(χ + 3) with it); the tanh law saturates, so its ratio lies below that of the linear law with the same initial slope (tests/dem_physics.rs holds the linear points to ~1e-13)."),
+            &format!(
+                "The mutual model's two-sphere force over the fixed-dipole force, {name}, H = 2e5 A/m; lines: the closed form {closed} of a linear law (β = χ/3 without demagnetisation, χ/(χ + 3) with it); the tanh law saturates, so its ratio lies below that of the linear law with the same initial slope (tests/dem_physics.rs holds the linear points to ~1e-13)."
+            ),
         )?;
     }
     Ok(())
@@ -374,24 +426,55 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
     kns.sort_by(f64::total_cmp);
     kns.dedup();
     let spheres = sel("kn_xi", "verlet").first().map(|r| r["spheres"].to_string()).unwrap_or_default();
-    let mut c = Chart::new(&format!("largest stable dt against k_n (chain of {spheres} between walls)"), "contact stiffness k_n (N/m)", "largest stable dt (s)");
+    let mut c = Chart::new(
+        &format!("largest stable dt against k_n (chain of {spheres} between walls)"),
+        "contact stiffness k_n (N/m)",
+        "largest stable dt (s)",
+    );
     c.log_x = true;
     c.log_y = true;
     c.legend = Legend::Right;
     c.size = (1000, 520);
     for (k, &xi) in xis.iter().enumerate() {
         let rs: Vec<&Value> = sel("kn_xi", "verlet").into_iter().filter(|r| get(r, "xi") == xi).collect();
-        c = c.series_in(&format!("verlet, ξ = {xi}: runs"), rs.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "largest_stable_s"))).collect(), Style::LinePoints, k);
-        c = c.series_in(&format!("verlet, ξ = {xi}: estimate"), rs.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "estimate_stable_s"))).collect(), Style::Dashed, k);
+        c = c.series_in(
+            &format!("verlet, ξ = {xi}: runs"),
+            rs.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "largest_stable_s"))).collect(),
+            Style::LinePoints,
+            k,
+        );
+        c = c.series_in(
+            &format!("verlet, ξ = {xi}: estimate"),
+            rs.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "estimate_stable_s"))).collect(),
+            Style::Dashed,
+            k,
+        );
     }
-    let od: Vec<&Value> = sel("kn_xi", "overdamped").into_iter().filter(|r| get(r, "xi") == xis.first().copied().unwrap_or(0.3)).collect();
+    let od: Vec<&Value> =
+        sel("kn_xi", "overdamped").into_iter().filter(|r| get(r, "xi") == xis.first().copied().unwrap_or(0.3)).collect();
     let ko = xis.len();
-    c = c.series_in("overdamped: runs", od.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "largest_stable_s"))).collect(), Style::LinePoints, ko);
-    c = c.series_in("overdamped: estimate 2γ/(μk_n)", od.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "estimate_stable_s"))).collect(), Style::Dashed, ko);
+    c = c.series_in(
+        "overdamped: runs",
+        od.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "largest_stable_s"))).collect(),
+        Style::LinePoints,
+        ko,
+    );
+    c = c.series_in(
+        "overdamped: estimate 2γ/(μk_n)",
+        od.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "estimate_stable_s"))).collect(),
+        Style::Dashed,
+        ko,
+    );
     if let (Some(a), Some(b)) = (kns.first(), kns.last()) {
         c = c.series_in("the paper's dt", vec![(*a, paper_dt), (*b, paper_dt)], Style::Line, 7);
     }
-    figure(page, out, "dem_stability_kn.png", &c, "Largest stable dt of velocity Verlet (per ξ) and of the overdamped integrator (independent of ξ: it has no dashpot) against k_n, found by runs (solid) beside the linear estimates (dashed).")?;
+    figure(
+        page,
+        out,
+        "dem_stability_kn.png",
+        &c,
+        "Largest stable dt of velocity Verlet (per ξ) and of the overdamped integrator (independent of ξ: it has no dashpot) against k_n, found by runs (solid) beside the linear estimates (dashed).",
+    )?;
 
     // against ξ at the paper's k_n
     let kn0 = num(&s["params"]["kns"][kns.iter().position(|&k| k == 200.0).unwrap_or(0)]).unwrap_or(200.0);
@@ -401,27 +484,76 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
     c.size = (1000, 460);
     let v = at("verlet");
     c = c.series_in("verlet: runs", v.iter().map(|r| (get(r, "xi"), get(r, "largest_stable_s"))).collect(), Style::LinePoints, 0);
-    c = c.series_in("verlet: stability estimate", v.iter().map(|r| (get(r, "xi"), get(r, "estimate_stable_s"))).collect(), Style::Dashed, 0);
-    c = c.series_in("verlet: chatter onset (negative root)", v.iter().map(|r| (get(r, "xi"), get(r, "estimate_chatter_s"))).collect(), Style::Dashed, 3);
-    c = c.series_in("old estimate √(m/k_n)", v.iter().map(|r| (get(r, "xi"), get(r, "old_estimate_s"))).collect(), Style::Dashed, 5);
+    c = c.series_in(
+        "verlet: stability estimate",
+        v.iter().map(|r| (get(r, "xi"), get(r, "estimate_stable_s"))).collect(),
+        Style::Dashed,
+        0,
+    );
+    c = c.series_in(
+        "verlet: chatter onset (negative root)",
+        v.iter().map(|r| (get(r, "xi"), get(r, "estimate_chatter_s"))).collect(),
+        Style::Dashed,
+        3,
+    );
+    c = c.series_in(
+        "old estimate √(m/k_n)",
+        v.iter().map(|r| (get(r, "xi"), get(r, "old_estimate_s"))).collect(),
+        Style::Dashed,
+        5,
+    );
     let o = at("overdamped");
-    c = c.series_in("overdamped: runs", o.iter().map(|r| (get(r, "xi"), get(r, "largest_stable_s"))).collect(), Style::LinePoints, 1);
-    c = c.series_in("overdamped: estimate", o.iter().map(|r| (get(r, "xi"), get(r, "estimate_stable_s"))).collect(), Style::Dashed, 1);
+    c = c.series_in(
+        "overdamped: runs",
+        o.iter().map(|r| (get(r, "xi"), get(r, "largest_stable_s"))).collect(),
+        Style::LinePoints,
+        1,
+    );
+    c = c.series_in(
+        "overdamped: estimate",
+        o.iter().map(|r| (get(r, "xi"), get(r, "estimate_stable_s"))).collect(),
+        Style::Dashed,
+        1,
+    );
     c = c.series_in("the paper's dt", vec![(0.0, paper_dt), (1.0, paper_dt)], Style::Line, 7);
-    figure(page, out, "dem_stability_xi.png", &c, "Damping lowers velocity Verlet's limit (the dashpot is explicit); the chatter onset is where a root of the step turns negative: contact forces then alternate step to step until the mode decays, or, above the stability line, grow until the no-tension clip saturates them into bounded chatter.")?;
+    figure(
+        page,
+        out,
+        "dem_stability_xi.png",
+        &c,
+        "Damping lowers velocity Verlet's limit (the dashpot is explicit); the chatter onset is where a root of the step turns negative: contact forces then alternate step to step until the mode decays, or, above the stability line, grow until the no-tension clip saturates them into bounded chatter.",
+    )?;
 
     // against chain length
     let mut c = Chart::new("largest stable dt against chain length (paper's k_n, ξ)", "spheres in the chain (1)", "dt (s)");
     c.legend = Legend::Right;
     c.size = (1000, 460);
-    for (k, (integ, walls)) in [("verlet", false), ("verlet", true), ("overdamped", false), ("overdamped", true)].into_iter().enumerate() {
+    for (k, (integ, walls)) in
+        [("verlet", false), ("verlet", true), ("overdamped", false), ("overdamped", true)].into_iter().enumerate()
+    {
         let rs: Vec<&Value> = sel("chain_length", integ).into_iter().filter(|r| r["walls"].as_bool() == Some(walls)).collect();
         let w = if walls { "between walls" } else { "free" };
-        c = c.series_in(&format!("{integ}, {w}: runs"), rs.iter().map(|r| (get(r, "spheres"), get(r, "largest_stable_s"))).collect(), Style::LinePoints, k);
-        c = c.series_in(&format!("{integ}, {w}: estimate"), rs.iter().map(|r| (get(r, "spheres"), get(r, "estimate_stable_s"))).collect(), Style::Dashed, k);
+        c = c.series_in(
+            &format!("{integ}, {w}: runs"),
+            rs.iter().map(|r| (get(r, "spheres"), get(r, "largest_stable_s"))).collect(),
+            Style::LinePoints,
+            k,
+        );
+        c = c.series_in(
+            &format!("{integ}, {w}: estimate"),
+            rs.iter().map(|r| (get(r, "spheres"), get(r, "estimate_stable_s"))).collect(),
+            Style::Dashed,
+            k,
+        );
     }
     c.log_x = true;
-    figure(page, out, "dem_stability_chain.png", &c, "The highest mode of a chain of n rises from μ = 2 (a pair) to 4 (long chains), so the limit falls with n towards the long-chain value. A free pair's limit by runs lies far above its estimate: the unstable contact throws the spheres apart and drag takes the energy while they are apart, so only the speed bound stops it.")?;
+    figure(
+        page,
+        out,
+        "dem_stability_chain.png",
+        &c,
+        "The highest mode of a chain of n rises from μ = 2 (a pair) to 4 (long chains), so the limit falls with n towards the long-chain value. A free pair's limit by runs lies far above its estimate: the unstable contact throws the spheres apart and drag takes the energy while they are apart, so only the speed bound stops it.",
+    )?;
 
     let cell = |v: Option<f64>| v.map_or("—".into(), |x| format!("{x:.3e}"));
     let table: Vec<Vec<String>> = rows
@@ -444,7 +576,20 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
         })
         .collect();
     page.table(
-        &["sweep", "integrator", "spheres", "ends", "k_n (N/m)", "ξ", "stable dt (s)", "unstable dt (s)", "trip", "estimate (s)", "chatter/alternation onset (s)", "old estimate (s)"],
+        &[
+            "sweep",
+            "integrator",
+            "spheres",
+            "ends",
+            "k_n (N/m)",
+            "ξ",
+            "stable dt (s)",
+            "unstable dt (s)",
+            "trip",
+            "estimate (s)",
+            "chatter/alternation onset (s)",
+            "old estimate (s)",
+        ],
         &table,
     );
 
@@ -465,7 +610,10 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
             let integ = r["integrator"].as_str().unwrap_or("");
             let (xi, f) = (get(r, "xi"), get(r, "dt_factor"));
             let trip = match (r["first_trip"].as_str(), r["first_trip_step"].as_u64()) {
-                (Some(t), Some(st)) => format!("{t} at step {st}{}", if r["ended_early"].as_bool() == Some(true) { " (ended: NaN or overlap)" } else { "" }),
+                (Some(t), Some(st)) => format!(
+                    "{t} at step {st}{}",
+                    if r["ended_early"].as_bool() == Some(true) { " (ended: NaN or overlap)" } else { "" }
+                ),
                 _ => "clean".into(),
             };
             vec![
@@ -486,7 +634,17 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
         s["params"]["scene_steps"]
     ));
     page.table(
-        &["integrator", "ξ", "dt", "steps", "guard", "spheres that chattered", "max speed (m/s)", "largest cluster", "LAMMPS (issue #5)"],
+        &[
+            "integrator",
+            "ξ",
+            "dt",
+            "steps",
+            "guard",
+            "spheres that chattered",
+            "max speed (m/s)",
+            "largest cluster",
+            "LAMMPS (issue #5)",
+        ],
         &table,
     );
     Ok(())
@@ -546,7 +704,11 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
         esc(&super::machine())
     ));
     let get = |r: &Value, k: &str| num(&r[k]).unwrap_or(f64::NAN);
-    let mut c = Chart::new("cost against accuracy of the model choices", "dipole pair evaluations per simulated ms (1)", "score max |M − M_ref|/σ (1)");
+    let mut c = Chart::new(
+        "cost against accuracy of the model choices",
+        "dipole pair evaluations per simulated ms (1)",
+        "score max |M − M_ref|/σ (1)",
+    );
     c.log_x = true;
     c.log_y = true;
     c.legend = Legend::Right;
@@ -558,13 +720,29 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
             xmin = xmin.min(x);
             xmax = xmax.max(x);
             let stopped = if r["stopped"].is_string() { " (stopped: unstable)" } else { "" };
-            c = c.series_in(&format!("{}{stopped}", r["spec"]["label"].as_str().unwrap_or("")), vec![(x, y.max(1e-2))], Style::Points, k);
+            c = c.series_in(
+                &format!("{}{stopped}", r["spec"]["label"].as_str().unwrap_or("")),
+                vec![(x, y.max(1e-2))],
+                Style::Points,
+                k,
+            );
         }
     }
     if xmax > 0.0 && threshold.is_finite() {
-        c = c.series_in(&format!("within the spread: score ≤ {threshold:.2}"), vec![(xmin, threshold), (xmax, threshold)], Style::Dashed, 7);
+        c = c.series_in(
+            &format!("within the spread: score ≤ {threshold:.2}"),
+            vec![(xmin, threshold), (xmax, threshold)],
+            Style::Dashed,
+            7,
+        );
     }
-    figure(page, out, "dem_models.png", &c, "Each model's cost and its distance from the velocity-Verlet run of the same seed, in seed-spread units; below the dashed line a model changes the chain metrics less than a change of seed does.")?;
+    figure(
+        page,
+        out,
+        "dem_models.png",
+        &c,
+        "Each model's cost and its distance from the velocity-Verlet run of the same seed, in seed-spread units; below the dashed line a model changes the chain metrics less than a change of seed does.",
+    )?;
     let table: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
@@ -579,7 +757,13 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
                 match r["within_spread"].as_bool() {
                     Some(true) => "<span class=pass>yes</span>".into(),
                     Some(false) => "<span class=fail>no</span>".into(),
-                    None => if r["spec"]["label"].as_str().is_some_and(|l| l.starts_with("verlet reference")) { "(yardstick)".into() } else { "—".into() },
+                    None => {
+                        if r["spec"]["label"].as_str().is_some_and(|l| l.starts_with("verlet reference")) {
+                            "(yardstick)".into()
+                        } else {
+                            "—".into()
+                        }
+                    }
                 },
                 esc(r["score"]["worst"].as_str().unwrap_or("")),
                 num(&r["mutual_iterations_mean"]).map_or("".into(), |x| format!("{x:.1}")),
@@ -588,7 +772,19 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
         })
         .collect();
     page.table(
-        &["model", "dt (s)", "steps", "pair evaluations per ms", "wall per ms (s)", "score (max)", "score (rms)", "within the spread", "largest deviation", "mutual iterations/step", "stopped"],
+        &[
+            "model",
+            "dt (s)",
+            "steps",
+            "pair evaluations per ms",
+            "wall per ms (s)",
+            "score (max)",
+            "score (rms)",
+            "within the spread",
+            "largest deviation",
+            "mutual iterations/step",
+            "stopped",
+        ],
         &table,
     );
     let errs = s["models"]["cutoff_errors"].as_array().cloned().unwrap_or_default();
@@ -623,7 +819,10 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
                 ]
             })
             .collect();
-        page.table(&["configuration", "demagnetisation", "converged", "iterations", "last relative change", "max |m| / fixed m"], &t);
+        page.table(
+            &["configuration", "demagnetisation", "converged", "iterations", "last relative change", "max |m| / fixed m"],
+            &t,
+        );
     }
     Ok(())
 }

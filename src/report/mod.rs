@@ -2,7 +2,7 @@
 //! family, self-contained (inline CSS, inline SVG plots, each plot also as a PNG beside the
 //! page), stamped with the date, the git revision and the machine.
 
-mod dem_page;
+pub mod dem_page;
 mod field_page;
 mod flow_page;
 pub mod html;

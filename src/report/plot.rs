@@ -583,7 +583,9 @@ impl Draw for SphereMap {
             .draw_series(discs.iter().map(|d| {
                 let c = d.colour.map_or(RGBColor(190, 190, 190), |k| PALETTE[k % PALETTE.len()]);
                 let r = ((d.r * scale).round() as i32).max(1);
-                EmptyElement::at((d.x, d.y)) + Circle::new((0, 0), r, c.filled()) + Circle::new((0, 0), r, BLACK.mix(0.4).stroke_width(1))
+                EmptyElement::at((d.x, d.y))
+                    + Circle::new((0, 0), r, c.filled())
+                    + Circle::new((0, 0), r, BLACK.mix(0.4).stroke_width(1))
             }))
             .map_err(|x| e(&x))?;
         Ok(())
