@@ -549,25 +549,39 @@ pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::
     out
 }
 
+/// Below this many pair evaluations a pair loop runs its blocks on the calling thread: waking
+/// the pool's workers costs more than they save (measured on the paper's 1000 spheres, 2 cores:
+/// 31k pairs ran 6500 steps/s on one thread against 5300 on two; 85k pairs the same on both;
+/// 163k pairs faster on two). The blocks and their order are the same either way.
+pub const PARALLEL_PAIRS: usize = 60_000;
+
 /// Run `work` on every block, each into its own buffer, then sum the buffers in block order
 /// into `out` (length n). A block of rows a..b only touches entries ≥ a (half lists have
-/// j > i), so only those are cleared and summed.
+/// j > i), so only those are cleared and summed. `pairs` (the loop's size) decides whether the
+/// blocks run in parallel ([`PARALLEL_PAIRS`]); the result is the same bit for bit.
 pub fn blocked_sum(
     blocks: &[std::ops::Range<usize>],
     bufs: &mut Vec<Vec<Acc>>,
     out: &mut [Vec3],
+    pairs: usize,
     work: impl Fn(std::ops::Range<usize>, &mut [Acc]) + Sync,
 ) {
     use rayon::prelude::*;
     let n = out.len();
     bufs.resize_with(blocks.len(), Vec::new);
-    bufs.par_iter_mut().zip(blocks.par_iter()).for_each(|(buf, range)| {
+    let one = |(buf, range): (&mut Vec<Acc>, &std::ops::Range<usize>)| {
         buf.resize(n, [0.0; 4]);
         buf[range.start..].iter_mut().for_each(|b| *b = [0.0; 4]);
         work(range.clone(), buf);
-    });
+    };
+    if pairs >= PARALLEL_PAIRS {
+        bufs.par_iter_mut().zip(blocks.par_iter()).for_each(one);
+    } else {
+        bufs.iter_mut().zip(blocks.iter()).for_each(one);
+    }
     let bufs = &*bufs;
-    out.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, o)| {
+    let min_len = if pairs >= PARALLEL_PAIRS { 256 } else { usize::MAX };
+    out.par_iter_mut().enumerate().with_min_len(min_len).for_each(|(i, o)| {
         let mut s = [0.0; 3];
         for (b, range) in bufs.iter().zip(blocks) {
             if range.start > i {

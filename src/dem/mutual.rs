@@ -65,6 +65,10 @@ pub fn solve(
     let vol: Vec<f64> = p.radius.iter().map(|&r| sphere_volume(r)).collect();
     let rc2 = list.and_then(|l| l.cutoff).map_or(f64::INFINITY, |rc| rc * rc);
     let mut history = Vec::new();
+    let pairs = match list {
+        Some(l) if l.cutoff.is_some() => l.dipole.pairs(),
+        _ => n * n.saturating_sub(1) / 2,
+    };
     let blocks = match list {
         Some(l) if l.cutoff.is_some() => l.blocks.clone(),
         _ => kernels::blocks_by_work(n, |i| n - i - 1),
@@ -76,7 +80,7 @@ pub fn solve(
             _ => Rows::All(n),
         };
         let mut hd = vec![[0.0; 3]; n];
-        kernels::blocked_sum(&blocks, bufs, &mut hd, |rows, buf| kernels::general_block(&k, rows, &row, true, buf));
+        kernels::blocked_sum(&blocks, bufs, &mut hd, pairs, |rows, buf| kernels::general_block(&k, rows, &row, true, buf));
         let next: Vec<Vec3> = hd
             .par_iter()
             .enumerate()

@@ -279,6 +279,7 @@ impl System {
         let use_list = self.inter.cutoff.is_some();
         let list = &self.list;
         let row = if use_list { Rows::List(&list.dipole) } else { Rows::All(n) };
+        let pairs = if use_list { list.dipole.pairs() } else { n * n.saturating_sub(1) / 2 };
         let h = self.inter.h_ext;
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let p = &self.p;
@@ -288,14 +289,14 @@ impl System {
                 let m: Vec<f64> = (0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]).collect();
                 let xyzm: Vec<[f64; 4]> = (0..n).map(|i| [p.x[0][i], p.x[1][i], p.x[2][i], m[i]]).collect();
                 let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m: &m, e, rc2, period: per, xyzm: &xyzm };
-                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, |rows, buf| {
+                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, pairs, |rows, buf| {
                     kernels::parallel_block(&k, rows, &row, buf)
                 });
             }
             DipoleModel::Fixed if self.gradient.is_none() => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
             DipoleModel::Fixed | DipoleModel::Mutual(_) => {
                 let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period: per };
-                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, |rows, buf| {
+                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, pairs, |rows, buf| {
                     kernels::general_block(&k, rows, &row, false, buf)
                 });
             }
