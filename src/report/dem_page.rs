@@ -214,7 +214,7 @@ pub fn read_model_series(path: &Path) -> Option<Vec<(String, Vec<Metrics>)>> {
 
 /// **The LAMMPS hook**: chain metrics of LAMMPS runs of the same scene, one series per file
 /// `reference/lammps/<case>/metrics*.csv` (columns of `run::write_metrics_csv`), named
-/// "LAMMPS <case>/<file>". Empty when there are none.
+/// `"LAMMPS <case>/<file>"`. Empty when there are none.
 pub fn lammps_metrics(root: &Path) -> Vec<(String, Vec<Metrics>)> {
     let mut out = Vec::new();
     let Ok(cases) = std::fs::read_dir(root.join("reference/lammps")) else { return out };
