@@ -591,4 +591,24 @@ mod tests {
         assert!((sys.f[0][2] - fz).abs() <= 8.0 * f64::EPSILON * fz, "{} vs {fz}", sys.f[0][2]);
         assert_eq!((sys.f[0][0], sys.f[0][1]), (0.0, 0.0));
     }
+
+    /// The forces are the same bit for bit on 1 and 3 threads, on the parallel path (8-diameter
+    /// cutoff, above `PARALLEL_PAIRS`), the sequential one (4 diameters) and all pairs.
+    #[test]
+    fn forces_do_not_depend_on_the_thread_count() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let base = Scene::read(path).unwrap();
+        for cut in [Some(8.0), Some(4.0), None] {
+            let sc = crate::dem::bench::with_cutoff(&base, cut);
+            let forces = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| {
+                    let mut sys = crate::dem::run::build(&sc, None).unwrap();
+                    sys.compute_forces(ForceTerms { drag: true, contact_damping: true }).unwrap();
+                    sys.f
+                })
+            };
+            assert_eq!(forces(1), forces(3), "cutoff {cut:?}");
+        }
+    }
 }
