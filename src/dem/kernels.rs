@@ -580,8 +580,7 @@ pub fn blocked_sum(
         bufs.iter_mut().zip(blocks.iter()).for_each(one);
     }
     let bufs = &*bufs;
-    let min_len = if pairs >= PARALLEL_PAIRS { 256 } else { usize::MAX };
-    out.par_iter_mut().enumerate().with_min_len(min_len).for_each(|(i, o)| {
+    let sum = |(i, o): (usize, &mut Vec3)| {
         let mut s = [0.0; 3];
         for (b, range) in bufs.iter().zip(blocks) {
             if range.start > i {
@@ -592,5 +591,10 @@ pub fn blocked_sum(
             }
         }
         *o = s;
-    });
+    };
+    if pairs >= PARALLEL_PAIRS {
+        out.par_iter_mut().enumerate().with_min_len(256).for_each(sum);
+    } else {
+        out.iter_mut().enumerate().for_each(sum);
+    }
 }

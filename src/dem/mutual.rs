@@ -10,7 +10,7 @@
 //! above 1 at contact, so a long chain has no bounded linear solution; the tanh law's saturation
 //! bounds it. Divergence or a stall returns [`MutualError`] with the residual history.
 
-use super::kernels::{self, General, Rows};
+use super::kernels::{self, General};
 use super::magnetization::Sphere;
 use super::neighbor::NeighborList;
 use super::particles::{Particles, Vec3, sphere_volume};
@@ -56,31 +56,22 @@ pub fn solve(
     p: &mut Particles,
     sphere: &Sphere,
     h_ext: &[Vec3],
-    list: Option<&NeighborList>,
+    list: &NeighborList,
     period: Vec3,
     params: &MutualParams,
     bufs: &mut Vec<Vec<kernels::Acc>>,
 ) -> Result<MutualInfo, MutualError> {
     let n = p.len();
     let vol: Vec<f64> = p.radius.iter().map(|&r| sphere_volume(r)).collect();
-    let rc2 = list.and_then(|l| l.cutoff).map_or(f64::INFINITY, |rc| rc * rc);
+    let rc2 = list.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
     let mut history = Vec::new();
-    let pairs = match list {
-        Some(l) if l.cutoff.is_some() => l.dipole.pairs(),
-        _ => n * n.saturating_sub(1) / 2,
-    };
-    let blocks = match list {
-        Some(l) if l.cutoff.is_some() => l.blocks.clone(),
-        _ => kernels::blocks_by_work(n, |i| n - i - 1),
-    };
+    let pairs = list.dipole_pairs(n);
+    let row = list.rows(n);
+    // Dipole fields at the centres; every entry is rewritten by each sweep.
+    let mut hd = vec![[0.0; 3]; n];
     for it in 1..=params.max_iter {
         let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period };
-        let row = match list {
-            Some(l) if l.cutoff.is_some() => Rows::List(&l.dipole),
-            _ => Rows::All(n),
-        };
-        let mut hd = vec![[0.0; 3]; n];
-        kernels::blocked_sum(&blocks, bufs, &mut hd, pairs, |rows, buf| kernels::general_block(&k, rows, &row, true, buf));
+        kernels::blocked_sum(&list.blocks, bufs, &mut hd, pairs, |rows, buf| kernels::general_block(&k, rows, &row, true, buf));
         let next: Vec<Vec3> = hd
             .par_iter()
             .enumerate()

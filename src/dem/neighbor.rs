@@ -150,24 +150,31 @@ impl NeighborList {
         list
     }
 
-    /// Rebuild if some particle moved more than skin/2 since the last build; true if it did.
-    pub fn update(&mut self, p: &Particles, sbox: &SimBox) -> bool {
+    /// Whether some particle moved more than skin/2 since the last build.
+    pub fn needs_rebuild(&self, p: &Particles, sbox: &SimBox) -> bool {
         let half2 = 0.25 * self.skin * self.skin;
-        let moved = (0..p.len()).any(|i| {
+        (0..p.len()).any(|i| {
             let mut d2 = 0.0;
             for k in 0..3 {
                 let d = sbox.wrap_delta(k, p.x[k][i] - self.built_at[k][i]);
                 d2 += d * d;
             }
             d2 > half2
-        });
-        if moved {
-            self.build(p, sbox);
-        }
-        moved
+        })
     }
 
-    fn build(&mut self, p: &Particles, sbox: &SimBox) {
+    /// The rows the dipole pair loops visit for `n` particles: the list, or all pairs.
+    pub fn rows(&self, n: usize) -> super::kernels::Rows<'_> {
+        if self.cutoff.is_some() { super::kernels::Rows::List(&self.dipole) } else { super::kernels::Rows::All(n) }
+    }
+
+    /// The pairs those rows hold (each once, padding left out).
+    pub fn dipole_pairs(&self, n: usize) -> usize {
+        if self.cutoff.is_some() { self.dipole.pairs() } else { n * n.saturating_sub(1) / 2 }
+    }
+
+    /// Build the lists again at the present positions.
+    pub fn build(&mut self, p: &Particles, sbox: &SimBox) {
         let n = p.len();
         let rmax = p.max_radius();
         let contact_reach = 2.0 * rmax + self.skin;

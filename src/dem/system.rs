@@ -1,7 +1,7 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
 use super::contact::ContactLaw;
-use super::kernels::{self, General, Parallel, Rows};
+use super::kernels::{self, General, Parallel};
 use super::magnetization::Sphere;
 use super::mutual::{self, MutualError, MutualInfo, MutualParams};
 use super::neighbor::NeighborList;
@@ -92,6 +92,9 @@ pub struct System {
     bufs: Vec<Vec<kernels::Acc>>,
     /// A uniform gradient of the external field, if it is not uniform ([`FieldGradient`]).
     pub gradient: Option<FieldGradient>,
+    /// Per-step inputs of the fixed-moment loop (moments along the field, [x, y, z, m] rows).
+    m_along: Vec<f64>,
+    xyzm: Vec<[f64; 4]>,
 }
 
 /// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
@@ -163,6 +166,8 @@ impl System {
             pair_evaluations: 0,
             bufs: Vec::new(),
             gradient: None,
+            m_along: Vec::new(),
+            xyzm: Vec::new(),
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
@@ -215,9 +220,8 @@ impl System {
     pub fn solve_moments(&mut self) -> Result<(), MutualError> {
         if let DipoleModel::Mutual(params) = self.inter.dipoles {
             let per = self.period();
-            let list = if self.inter.cutoff.is_some() { Some(&self.list) } else { None };
             let h: Vec<Vec3> = (0..self.p.len()).map(|i| self.external_field(i)).collect();
-            let info = mutual::solve(&mut self.p, &self.inter.sphere, &h, list, per, &params, &mut self.bufs)?;
+            let info = mutual::solve(&mut self.p, &self.inter.sphere, &h, &self.list, per, &params, &mut self.bufs)?;
             self.mutual = Some(info);
         }
         Ok(())
@@ -225,23 +229,25 @@ impl System {
 
     /// Rebuild the lists if needed, keeping the contacts' states.
     pub fn update_list(&mut self) -> bool {
-        let old: Vec<((u32, u32), ContactState)> = self.list.contact.iter().copied().zip(self.states.iter().copied()).collect();
-        let rebuilt = self.list.update(&self.p, &self.sbox);
-        if rebuilt {
-            let mut states = vec![ContactState::default(); self.list.contact.len()];
-            // Both lists are sorted by (i, j): merge.
-            let mut a = 0;
-            for (b, pair) in self.list.contact.iter().enumerate() {
-                while a < old.len() && old[a].0 < *pair {
-                    a += 1;
-                }
-                if a < old.len() && old[a].0 == *pair {
-                    states[b] = old[a].1;
-                }
-            }
-            self.states = states;
+        if !self.list.needs_rebuild(&self.p, &self.sbox) {
+            return false;
         }
-        rebuilt
+        let old_pairs = std::mem::take(&mut self.list.contact);
+        let old_states = std::mem::take(&mut self.states);
+        self.list.build(&self.p, &self.sbox);
+        let mut states = vec![ContactState::default(); self.list.contact.len()];
+        // Both lists are sorted by (i, j): merge.
+        let mut a = 0;
+        for (b, pair) in self.list.contact.iter().enumerate() {
+            while a < old_pairs.len() && old_pairs[a] < *pair {
+                a += 1;
+            }
+            if a < old_pairs.len() && old_pairs[a] == *pair {
+                states[b] = old_states[a];
+            }
+        }
+        self.states = states;
+        true
     }
 
     /// Compute all forces into `self.f` with the current positions, velocities and moments.
@@ -276,19 +282,22 @@ impl System {
         let n = self.p.len();
         let per = self.period();
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
-        let use_list = self.inter.cutoff.is_some();
         let list = &self.list;
-        let row = if use_list { Rows::List(&list.dipole) } else { Rows::All(n) };
-        let pairs = if use_list { list.dipole.pairs() } else { n * n.saturating_sub(1) / 2 };
+        let row = list.rows(n);
+        let pairs = list.dipole_pairs(n);
         let h = self.inter.h_ext;
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let p = &self.p;
         match self.inter.dipoles {
             DipoleModel::Fixed if hn > 0.0 && self.gradient.is_none() => {
                 let e = [h[0] / hn, h[1] / hn, h[2] / hn];
-                let m: Vec<f64> = (0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]).collect();
-                let xyzm: Vec<[f64; 4]> = (0..n).map(|i| [p.x[0][i], p.x[1][i], p.x[2][i], m[i]]).collect();
-                let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m: &m, e, rc2, period: per, xyzm: &xyzm };
+                // The signed moments along e and the interleaved rows, in buffers kept across steps.
+                let (m, xyzm) = (&mut self.m_along, &mut self.xyzm);
+                m.clear();
+                m.extend((0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]));
+                xyzm.clear();
+                xyzm.extend((0..n).map(|i| [p.x[0][i], p.x[1][i], p.x[2][i], m[i]]));
+                let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m, e, rc2, period: per, xyzm };
                 kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, pairs, |rows, buf| {
                     kernels::parallel_block(&k, rows, &row, buf)
                 });
@@ -301,7 +310,7 @@ impl System {
                 });
             }
         }
-        self.pair_evaluations += if use_list { self.list.dipole.pairs() as u64 } else { (n * (n - 1) / 2) as u64 };
+        self.pair_evaluations += pairs as u64;
     }
 
     fn contact_forces(&mut self, damping: bool) {
