@@ -23,7 +23,12 @@ pub struct ContactLaw {
 impl ContactLaw {
     /// The dashpot coefficient for effective mass `meff`, N·s/m.
     pub fn damping(&self, meff: f64) -> f64 {
-        self.xi * 2.0 * (meff * self.kn).sqrt()
+        self.xi * self.damping_unit(meff)
+    }
+
+    /// The critical dashpot C_cr = 2√(m_eff k_n) for effective mass `meff`, N·s/m.
+    pub fn damping_unit(&self, meff: f64) -> f64 {
+        2.0 * (meff * self.kn).sqrt()
     }
 
     /// The coefficient of restitution of an isolated contact with this ξ (no drag).
@@ -34,7 +39,13 @@ impl ContactLaw {
     /// The normal force for overlap `g` > 0 and approach speed `vn`: (clipped, unclipped).
     #[inline]
     pub fn force(&self, g: f64, vn: f64, meff: f64) -> (f64, f64) {
-        let f = self.kn * g + self.damping(meff) * vn;
+        self.force_with(g, vn, self.damping(meff))
+    }
+
+    /// The same with the dashpot coefficient `c` (N·s/m) given.
+    #[inline]
+    pub fn force_with(&self, g: f64, vn: f64, c: f64) -> (f64, f64) {
+        let f = self.kn * g + c * vn;
         (if self.no_tension { f.max(0.0) } else { f }, f)
     }
 }

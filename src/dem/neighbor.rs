@@ -129,6 +129,10 @@ pub struct NeighborList {
     pub blocks: Vec<std::ops::Range<usize>>,
     /// Half list (i < j) of pairs within Rᵢ + Rⱼ + skin: the contact candidates.
     pub contact: Vec<(u32, u32)>,
+    /// Sphere–wall candidates (sphere, face 2k + side, side 0 the low wall of axis k), in that
+    /// order: spheres whose centre is within R + 1.5·skin of a wall at the build, so every
+    /// sphere within R + skin of a wall before the next build is in the list.
+    pub walls: Vec<(u32, u8)>,
     /// Positions at the last build.
     built_at: [Vec<f64>; 3],
     pub builds: usize,
@@ -143,6 +147,7 @@ impl NeighborList {
             dipole: Csr::default(),
             blocks: Vec::new(),
             contact: Vec::new(),
+            walls: Vec::new(),
             built_at: [Vec::new(), Vec::new(), Vec::new()],
             builds: 0,
         };
@@ -199,18 +204,17 @@ impl NeighborList {
                 for &c in around.iter() {
                     for &j in &cells.order[cells.first[c]..cells.first[c + 1]] {
                         let j = j as usize;
-                        if j == i {
+                        if j <= i {
                             continue;
                         }
                         let r2 = d2(i, j);
                         if let Some(reach) = dipole_reach
-                            && j > i
                             && r2 < reach * reach
                         {
                             dip.push(j as u32);
                         }
                         let touch = p.radius[i] + p.radius[j] + self.skin;
-                        if j > i && r2 < touch * touch {
+                        if r2 < touch * touch {
                             con.push(j as u32);
                         }
                     }
@@ -239,6 +243,21 @@ impl NeighborList {
             Some(_) => super::kernels::blocks_by_work(n, |i| self.dipole.start[i + 1] - self.dipole.start[i]),
             None => super::kernels::blocks_by_work(n, |i| n - i - 1),
         };
+        self.walls.clear();
+        let near = 1.5 * self.skin;
+        for i in 0..n {
+            for k in 0..3 {
+                if sbox.faces[k] != Faces::Walls {
+                    continue;
+                }
+                let (lo, hi) = (p.x[k][i] - sbox.lo[k], sbox.hi[k] - p.x[k][i]);
+                for (side, d) in [lo, hi].into_iter().enumerate() {
+                    if d < p.radius[i] + near {
+                        self.walls.push((i as u32, (2 * k + side) as u8));
+                    }
+                }
+            }
+        }
         self.built_at = p.x.clone();
         self.builds += 1;
     }

@@ -85,6 +85,10 @@ pub struct System {
     pub stats: ContactStats,
     pub mutual: Option<MutualInfo>,
     states: Vec<ContactState>,
+    /// Per contact candidate, 2√(m_eff k_n): its dashpot is ξ times this (kept from the build).
+    contact_cu: Vec<f64>,
+    /// Per sphere, 2√(m k_n), the same for its wall contacts (a wall has infinite mass).
+    wall_cu: Vec<f64>,
     wall_states: Vec<[ContactState; 6]>,
     /// Pair evaluations (each pair once) in the dipole loops so far.
     pub pair_evaluations: u64,
@@ -162,6 +166,8 @@ impl System {
             stats: ContactStats::default(),
             mutual: None,
             states: Vec::new(),
+            contact_cu: Vec::new(),
+            wall_cu: Vec::new(),
             wall_states: vec![[ContactState::default(); 6]; n],
             pair_evaluations: 0,
             bufs: Vec::new(),
@@ -171,6 +177,8 @@ impl System {
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
+        s.contact_cu = s.dashpot_units();
+        s.wall_cu = s.p.mass.iter().map(|&m| s.inter.contact.damping_unit(m)).collect();
         s.set_fixed_moments();
         if matches!(s.inter.dipoles, DipoleModel::Mutual(_)) {
             s.solve_moments()?;
@@ -247,7 +255,35 @@ impl System {
             }
         }
         self.states = states;
+        self.contact_cu = self.dashpot_units();
+        // Walls: a sphere that left the candidates is beyond R + skin until the next build,
+        // where `contact_forces` would clear its state on every step.
+        let mut keep = vec![[false; 6]; self.p.len()];
+        for &(i, face) in &self.list.walls {
+            keep[i as usize][face as usize] = true;
+        }
+        for (w, k) in self.wall_states.iter_mut().zip(&keep) {
+            for face in 0..6 {
+                if !k[face] {
+                    w[face] = ContactState::default();
+                }
+            }
+        }
         true
+    }
+
+    /// 2√(m_eff k_n) of each contact candidate (m_eff = mᵢmⱼ/(mᵢ + mⱼ)).
+    fn dashpot_units(&self) -> Vec<f64> {
+        let m = &self.p.mass;
+        let law = &self.inter.contact;
+        self.list
+            .contact
+            .iter()
+            .map(|&(i, j)| {
+                let (mi, mj) = (m[i as usize], m[j as usize]);
+                law.damping_unit(mi * mj / (mi + mj))
+            })
+            .collect()
     }
 
     /// Compute all forces into `self.f` with the current positions, velocities and moments.
@@ -335,8 +371,7 @@ impl System {
             }
             let n = [d[0] / r, d[1] / r, d[2] / r];
             let vn = -((p.v[0][i] - p.v[0][j]) * n[0] + (p.v[1][i] - p.v[1][j]) * n[1] + (p.v[2][i] - p.v[2][j]) * n[2]);
-            let meff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-            let (f, raw) = law.force(g, vn, meff);
+            let (f, raw) = law.force_with(g, vn, law.xi * self.contact_cu[c]);
             for k in 0..3 {
                 self.f[i][k] += f * n[k];
                 self.f[j][k] -= f * n[k];
@@ -350,35 +385,31 @@ impl System {
                 st.max_overlap_particle = i;
             }
         }
-        for i in 0..p.len() {
-            for k in 0..3 {
-                if self.sbox.faces[k] != Faces::Walls {
-                    continue;
+        for &(i, face) in &self.list.walls {
+            let (i, face) = (i as usize, face as usize);
+            let (k, side) = (face / 2, face % 2);
+            let (wall, sign) = if side == 0 { (self.sbox.lo[k], 1.0) } else { (self.sbox.hi[k], -1.0) };
+            let state = &mut self.wall_states[i][face];
+            let g = p.radius[i] - sign * (p.x[k][i] - wall);
+            if g <= 0.0 {
+                // Within the skin of the wall the state is kept, as for spheres.
+                if g > -self.inter.skin {
+                    track_open(state, &mut st, i, usize::MAX);
+                } else {
+                    *state = ContactState::default();
                 }
-                for (side, wall, sign) in [(0, self.sbox.lo[k], 1.0), (1, self.sbox.hi[k], -1.0)] {
-                    let state = &mut self.wall_states[i][2 * k + side];
-                    let g = p.radius[i] - sign * (p.x[k][i] - wall);
-                    if g <= 0.0 {
-                        // Within the skin of the wall the state is kept, as for spheres.
-                        if g > -self.inter.skin {
-                            track_open(state, &mut st, i, usize::MAX);
-                        } else {
-                            *state = ContactState::default();
-                        }
-                        continue;
-                    }
-                    let vn = -sign * p.v[k][i];
-                    let (f, raw) = law.force(g, vn, p.mass[i]);
-                    self.f[i][k] += sign * f;
-                    st.wall_contacts += 1;
-                    st.elastic_energy += 0.5 * law.kn * g * g;
-                    track(state, raw, &mut st, i, usize::MAX);
-                    let ratio = g / p.radius[i];
-                    if ratio > st.max_overlap_ratio {
-                        st.max_overlap_ratio = ratio;
-                        st.max_overlap_particle = i;
-                    }
-                }
+                continue;
+            }
+            let vn = -sign * p.v[k][i];
+            let (f, raw) = law.force_with(g, vn, law.xi * self.wall_cu[i]);
+            self.f[i][k] += sign * f;
+            st.wall_contacts += 1;
+            st.elastic_energy += 0.5 * law.kn * g * g;
+            track(state, raw, &mut st, i, usize::MAX);
+            let ratio = g / p.radius[i];
+            if ratio > st.max_overlap_ratio {
+                st.max_overlap_ratio = ratio;
+                st.max_overlap_particle = i;
             }
         }
         self.stats = st;
