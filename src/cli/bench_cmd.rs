@@ -491,7 +491,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
             let mut sys = drun::build(&sc, None)?;
             sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
                 .map_err(|e| Error::External(e.to_string()))?;
-            pairs = if cut.is_some() { sys.list.dipole.pairs() } else { sys.p.len() * (sys.p.len() - 1) / 2 };
+            pairs = sys.list.dipole_pairs(sys.p.len());
             per_step.push(db::time_steps(&mut sys, sc.dt, steps)?);
         }
         let s_step = median(per_step);
@@ -527,7 +527,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         pb.inc(1);
     }
     let mut scaling = Vec::new();
-    for n in [1000usize, 10_000, 100_000] {
+    for n in [1000usize, 3000, 10_000, 30_000, 100_000] {
         let sc = db::scaled(&scene, n);
         let mut sys = drun::build(&sc, None)?;
         sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
@@ -537,7 +537,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         scaling.push(ScalingPoint {
             particles: n,
             box_side_m: sc.sbox.length(0),
-            pairs: sys.list.dipole.pairs(),
+            pairs: sys.list.dipole_pairs(sys.p.len()),
             seconds_per_step: s_step,
             ns_per_particle_step: s_step / n as f64 * 1e9,
         });

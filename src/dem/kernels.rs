@@ -73,6 +73,19 @@ impl<'a> Rows<'a> {
     }
 }
 
+/// A piece of a pair loop: the rows it visits and where their sums go.
+#[derive(Clone)]
+pub struct Part<'a> {
+    pub rows: Rows<'a>,
+    /// The rows of this piece. Half loops: each row adds to its own entry and its j's.
+    /// Full loops: each row writes entry `row − range.start` of the piece's buffer alone.
+    pub range: std::ops::Range<usize>,
+    /// Full rows (each pair seen from both ends, nothing written to j). Full loops run in
+    /// *position* space: row, j and the kernel's input arrays are in the list's visiting order
+    /// ([`super::neighbor::NeighborList::visit`]), not particle order.
+    pub full: bool,
+}
+
 /// Which j > i a row visits: a half neighbour list, or every later particle.
 #[derive(Clone, Copy)]
 pub enum Row<'a> {
@@ -82,17 +95,20 @@ pub enum Row<'a> {
 }
 
 impl Row<'_> {
+    /// Entries of row i; with `full`, all pairs visit every j (i itself gives r = 0).
     #[inline(always)]
-    fn len(&self, i: usize) -> usize {
+    fn len(&self, i: usize, full: bool) -> usize {
         match *self {
             Row::List(l) => l.len(),
+            Row::All(n) if full => n,
             Row::All(n) => n - i - 1,
         }
     }
     /// The j of chunk `c` and their weights (0 for padding, which points at i itself).
     #[inline(always)]
-    fn chunk(&self, i: usize, c: usize, js: &mut [usize; LANES], w: &mut [f64; LANES]) {
-        let len = self.len(i);
+    fn chunk(&self, i: usize, c: usize, full: bool, js: &mut [usize; LANES], w: &mut [f64; LANES]) {
+        let len = self.len(i, full);
+        let first = if full { 0 } else { i + 1 };
         for l in 0..LANES {
             let t = c * LANES + l;
             let inside = t < len;
@@ -106,7 +122,7 @@ impl Row<'_> {
                 }
                 Row::All(_) => {
                     if inside {
-                        i + 1 + t
+                        first + t
                     } else {
                         i
                     }
@@ -157,10 +173,9 @@ fn rsqrt_avx512(x: &[f64; LANES]) -> [f64; LANES] {
 /// Block `rows` of the parallel (fixed-moment) pair loop, adding into `buf` (force on i: +,
 /// on j: −).
 #[inline(always)]
-fn parallel_block_impl<const PERIODIC: bool>(
+fn parallel_block_impl<const PERIODIC: bool, const FULL: bool>(
     k: &Parallel,
-    rows: std::ops::Range<usize>,
-    rows_of: &Rows,
+    part: &Part,
     buf: &mut [Acc],
     rsqrt: impl Fn(&[f64; LANES]) -> [f64; LANES],
 ) {
@@ -171,15 +186,16 @@ fn parallel_block_impl<const PERIODIC: bool>(
     let c3 = 3.0 * MU0_4PI;
     let mut js = [0usize; LANES];
     let mut w = [0.0; LANES];
-    for i in rows {
+    for pos in part.range.clone() {
+        let (i, dst) = target::<FULL>(part, pos);
         let (xi, yi, zi) = (k.x[i], k.y[i], k.z[i]);
         let c0 = c3 * k.m[i];
-        let r = rows_of.row(i);
+        let r = part.rows.row(i);
         let mut ax = [0.0; LANES];
         let mut ay = [0.0; LANES];
         let mut az = [0.0; LANES];
-        for c in 0..r.len(i).div_ceil(LANES) {
-            r.chunk(i, c, &mut js, &mut w);
+        for c in 0..r.len(i, FULL).div_ceil(LANES) {
+            r.chunk(i, c, FULL, &mut js, &mut w);
             let mut dx = [0.0; LANES];
             let mut dy = [0.0; LANES];
             let mut dz = [0.0; LANES];
@@ -221,18 +237,26 @@ fn parallel_block_impl<const PERIODIC: bool>(
                 ay[l] += fy[l];
                 az[l] += fz[l];
             }
-            for l in 0..LANES {
-                let b = &mut buf[js[l]];
-                b[0] -= fx[l];
-                b[1] -= fy[l];
-                b[2] -= fz[l];
+            if !FULL {
+                for l in 0..LANES {
+                    let b = &mut buf[js[l]];
+                    b[0] -= fx[l];
+                    b[1] -= fy[l];
+                    b[2] -= fz[l];
+                }
             }
         }
-        let b = &mut buf[i];
+        let b = &mut buf[dst];
         b[0] += reduce(&ax);
         b[1] += reduce(&ay);
         b[2] += reduce(&az);
     }
+}
+
+/// Row and output entry of row `pos` of a part (see [`Part`]).
+#[inline(always)]
+fn target<const FULL: bool>(part: &Part, pos: usize) -> (usize, usize) {
+    (pos, if FULL { pos - part.range.start } else { pos })
 }
 
 #[inline(always)]
@@ -243,10 +267,9 @@ fn reduce(a: &[f64; LANES]) -> f64 {
 /// Block `rows` of the general pair loop: forces (`field` false, N; on j: −) or dipole fields
 /// (`field` true, A/m; the field at j from i uses mᵢ with the same r).
 #[inline(always)]
-fn general_block_impl<const PERIODIC: bool>(
+fn general_block_impl<const PERIODIC: bool, const FULL: bool>(
     k: &General,
-    rows: std::ops::Range<usize>,
-    rows_of: &Rows,
+    part: &Part,
     field: bool,
     buf: &mut [Acc],
     rsqrt: impl Fn(&[f64; LANES]) -> [f64; LANES],
@@ -258,15 +281,16 @@ fn general_block_impl<const PERIODIC: bool>(
     let mut w = [0.0; LANES];
     let c4 = 1.0 / (4.0 * std::f64::consts::PI);
     let c3 = 3.0 * MU0_4PI;
-    for i in rows {
+    for pos in part.range.clone() {
+        let (i, dst) = target::<FULL>(part, pos);
         let (xi, yi, zi) = (k.x[i], k.y[i], k.z[i]);
         let (mix, miy, miz) = (k.mx[i], k.my[i], k.mz[i]);
-        let r = rows_of.row(i);
+        let r = part.rows.row(i);
         let mut ax = [0.0; LANES];
         let mut ay = [0.0; LANES];
         let mut az = [0.0; LANES];
-        for c in 0..r.len(i).div_ceil(LANES) {
-            r.chunk(i, c, &mut js, &mut w);
+        for c in 0..r.len(i, FULL).div_ceil(LANES) {
+            r.chunk(i, c, FULL, &mut js, &mut w);
             let mut g = [[0.0; LANES]; 6];
             for l in 0..LANES {
                 let j = js[l];
@@ -328,14 +352,16 @@ fn general_block_impl<const PERIODIC: bool>(
                 }
             }
             // Forces: subtract from j. Fields: `o` holds −H_j, so subtracting adds H_j.
-            for l in 0..LANES {
-                let b = &mut buf[js[l]];
-                b[0] -= o[0][l];
-                b[1] -= o[1][l];
-                b[2] -= o[2][l];
+            if !FULL {
+                for l in 0..LANES {
+                    let b = &mut buf[js[l]];
+                    b[0] -= o[0][l];
+                    b[1] -= o[1][l];
+                    b[2] -= o[2][l];
+                }
             }
         }
-        let b = &mut buf[i];
+        let b = &mut buf[dst];
         b[0] += reduce(&ax);
         b[1] += reduce(&ay);
         b[2] += reduce(&az);
@@ -348,14 +374,16 @@ fn general_block_impl<const PERIODIC: bool>(
 /// loads eight [x, y, z, m] rows and transposes them into four vectors; the eight pair forces
 /// are transposed back into [fx, fy, fz, 0] rows and subtracted from the j rows of `buf`. The
 /// transposes order the lanes as `ORDER` (a fixed permutation of the chunk).
+///
+/// With `FULL` the list holds each pair from both ends and nothing is written to j.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super::neighbor::Csr, buf: &mut [Acc]) {
+fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &super::neighbor::Csr, buf: &mut [Acc]) {
     use std::arch::x86_64::*;
     /// Lane l of the transposed vectors holds chunk entry ORDER[l].
     const ORDER: [usize; LANES] = [0, 1, 4, 5, 2, 3, 6, 7];
     let n = k.xyzm.len();
-    assert!(buf.len() >= n && k.x.len() == n);
+    assert!(k.x.len() == n && (FULL || buf.len() >= n));
     let c3 = 3.0 * MU0_4PI;
     let ex = _mm512_set1_pd(k.e[0]);
     let ey = _mm512_set1_pd(k.e[1]);
@@ -368,7 +396,8 @@ fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super
     let th = _mm512_set1_pd(1.5);
     let rows_ptr = k.xyzm.as_ptr() as *const f64;
     let buf_ptr = buf.as_mut_ptr() as *mut f64;
-    for i in rows {
+    for pos in part.range.clone() {
+        let (i, dst) = target::<FULL>(part, pos);
         let js = list.row(i);
         debug_assert!(js.len() % LANES == 0);
         let xi = _mm512_set1_pd(k.xyzm[i][0]);
@@ -424,6 +453,9 @@ fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super
                 ax = _mm512_add_pd(ax, fx);
                 ay = _mm512_add_pd(ay, fy);
                 az = _mm512_add_pd(az, fz);
+                if FULL {
+                    continue;
+                }
                 // Back to rows: v0 = fx fy at even lanes, v1 at odd lanes, v2/v3 fz 0.
                 let v0 = _mm512_unpacklo_pd(fx, fy);
                 let v1 = _mm512_unpackhi_pd(fx, fy);
@@ -463,69 +495,76 @@ fn parallel_list_avx512(k: &Parallel, rows: std::ops::Range<usize>, list: &super
             _mm512_storeu_pd(a[1].as_mut_ptr(), ay);
             _mm512_storeu_pd(a[2].as_mut_ptr(), az);
         }
-        let b = &mut buf[i];
+        let b = &mut buf[dst];
         b[0] += reduce(&a[0]);
         b[1] += reduce(&a[1]);
         b[2] += reduce(&a[2]);
     }
 }
 
-macro_rules! variants {
-    ($name:ident, $impl:ident, ($k:ident: $kty:ty, $($arg:ident: $ty:ty),*)) => {
-        /// Runs the block with the widest vector unit the CPU has.
-        pub fn $name($k: $kty, $($arg: $ty),*) {
-            let periodic = $k.period.iter().any(|&l| l > 0.0);
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[target_feature(enable = "avx512f,avx2,fma")]
-                fn wide(periodic: bool, $k: $kty, $($arg: $ty),*) {
-                    if periodic {
-                        $impl::<true>($k, $($arg),*, |x| rsqrt_avx512(x))
-                    } else {
-                        $impl::<false>($k, $($arg),*, |x| rsqrt_avx512(x))
-                    }
-                }
-                #[target_feature(enable = "avx2,fma")]
-                fn mid(periodic: bool, $k: $kty, $($arg: $ty),*) {
-                    if periodic {
-                        $impl::<true>($k, $($arg),*, rsqrt_exact)
-                    } else {
-                        $impl::<false>($k, $($arg),*, rsqrt_exact)
-                    }
-                }
-                if std::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the CPU has the features `wide` was compiled for.
-                    return unsafe { wide(periodic, $k, $($arg),*) };
-                }
-                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-                    // SAFETY: as above, for `mid`.
-                    return unsafe { mid(periodic, $k, $($arg),*) };
-                }
-            }
-            if periodic {
-                $impl::<true>($k, $($arg),*, rsqrt_exact)
-            } else {
-                $impl::<false>($k, $($arg),*, rsqrt_exact)
-            }
+/// One of the four (periodic, full) instances of a pair-loop impl.
+macro_rules! pick {
+    ($impl:ident, $periodic:expr, $full:expr, $rsqrt:expr, ($($a:expr),*)) => {
+        match ($periodic, $full) {
+            (true, true) => $impl::<true, true>($($a),*, $rsqrt),
+            (true, false) => $impl::<true, false>($($a),*, $rsqrt),
+            (false, true) => $impl::<false, true>($($a),*, $rsqrt),
+            (false, false) => $impl::<false, false>($($a),*, $rsqrt),
         }
     };
 }
 
-/// The fixed parallel-moment pair loop over `rows`, adding into `buf`.
-pub fn parallel_block(k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows, buf: &mut [Acc]) {
+macro_rules! variants {
+    ($name:ident, $impl:ident, ($k:ident: $kty:ty, $part:ident: $pty:ty, $($arg:ident: $ty:ty),*)) => {
+        /// Runs the part with the widest vector unit the CPU has.
+        pub fn $name($k: $kty, $part: $pty, $($arg: $ty),*) {
+            let periodic = $k.period.iter().any(|&l| l > 0.0);
+            let full = $part.full;
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx2,fma")]
+                fn wide(periodic: bool, full: bool, $k: $kty, $part: $pty, $($arg: $ty),*) {
+                    pick!($impl, periodic, full, |x| rsqrt_avx512(x), ($k, $part, $($arg),*))
+                }
+                #[target_feature(enable = "avx2,fma")]
+                fn mid(periodic: bool, full: bool, $k: $kty, $part: $pty, $($arg: $ty),*) {
+                    pick!($impl, periodic, full, rsqrt_exact, ($k, $part, $($arg),*))
+                }
+                if std::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU has the features `wide` was compiled for.
+                    return unsafe { wide(periodic, full, $k, $part, $($arg),*) };
+                }
+                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                    // SAFETY: as above, for `mid`.
+                    return unsafe { mid(periodic, full, $k, $part, $($arg),*) };
+                }
+            }
+            pick!($impl, periodic, full, rsqrt_exact, ($k, $part, $($arg),*))
+        }
+    };
+}
+
+/// The fixed parallel-moment pair loop over a part, adding into `buf`.
+pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
-    if let Rows::List(list) = rows_of
+    if let Rows::List(list) = part.rows
         && k.period.iter().all(|&l| l == 0.0)
         && std::is_x86_feature_detected!("avx512f")
     {
         // SAFETY: the CPU has AVX-512F.
-        return unsafe { parallel_list_avx512(k, rows, list, buf) };
+        return unsafe {
+            if part.full {
+                parallel_list_avx512::<true>(k, part, list, buf)
+            } else {
+                parallel_list_avx512::<false>(k, part, list, buf)
+            }
+        };
     }
-    parallel_block_any(k, rows, rows_of, buf)
+    parallel_block_any(k, part, buf)
 }
 
-variants!(parallel_block_any, parallel_block_impl, (k: &Parallel, rows: std::ops::Range<usize>, rows_of: &Rows, buf: &mut [Acc]));
-variants!(general_block, general_block_impl, (k: &General, rows: std::ops::Range<usize>, rows_of: &Rows, field: bool, buf: &mut [Acc]));
+variants!(parallel_block_any, parallel_block_impl, (k: &Parallel, part: &Part, buf: &mut [Acc]));
+variants!(general_block, general_block_impl, (k: &General, part: &Part, field: bool, buf: &mut [Acc]));
 
 /// Split rows 0..n into at most [`blocks_for`]`(n)` consecutive ranges of about equal work
 /// (`work(i)` pairs in row i).
@@ -554,6 +593,54 @@ pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::
 /// 31k pairs ran 6500 steps/s on one thread against 5300 on two; 85k pairs the same on both;
 /// 163k pairs faster on two). The blocks and their order are the same either way.
 pub const PARALLEL_PAIRS: usize = 60_000;
+
+/// From this many particles on, the pair loops use *full* rows (each pair seen from both
+/// ends, nothing written to j) visited in cell order ([`gathered`]) instead of half rows and
+/// per-block buffers ([`blocked_sum`]). Those buffers cost O(N) memory traffic per block and
+/// the half rows in particle order reach all over memory: on the paper's density at a
+/// 6-diameter cutoff, 2 cores, the half loop took 2.2 ms at 10 000 spheres and 62 ms at
+/// 100 000. Chosen from N alone, so results stay independent of the thread count.
+pub const FULL_FROM: usize = 16_384;
+
+/// Whether a system of `n` particles uses full rows ([`FULL_FROM`]).
+pub fn full_for(n: usize) -> bool {
+    n >= FULL_FROM
+}
+
+/// Rows per piece of a full loop: only the grain of the parallel split (any split gives the
+/// same sums, each row being summed by one piece in its own order).
+const FULL_GRAIN: usize = 256;
+
+/// Run a full loop: its rows (positions p, particle `order[p]`) in pieces of [`FULL_GRAIN`],
+/// each writing the sums of its rows in one buffer, which is then copied to `out` by particle.
+/// `pairs` decides whether the pieces run in parallel ([`PARALLEL_PAIRS`]).
+pub fn gathered(
+    order: &[u32],
+    bufs: &mut Vec<Vec<Acc>>,
+    out: &mut [Vec3],
+    pairs: usize,
+    work: impl Fn(std::ops::Range<usize>, &mut [Acc]) + Sync,
+) {
+    use rayon::prelude::*;
+    let n = out.len();
+    assert_eq!(order.len(), n, "a full loop visits every row once");
+    bufs.resize_with(1, Vec::new);
+    let buf = &mut bufs[0];
+    buf.resize(n, [0.0; 4]);
+    let one = |(c, piece): (usize, &mut [Acc])| {
+        piece.fill([0.0; 4]);
+        let start = c * FULL_GRAIN;
+        work(start..start + piece.len(), piece);
+    };
+    if pairs >= PARALLEL_PAIRS {
+        buf.par_chunks_mut(FULL_GRAIN).enumerate().for_each(one);
+    } else {
+        buf.chunks_mut(FULL_GRAIN).enumerate().for_each(one);
+    }
+    for (b, &i) in buf.iter().zip(order) {
+        out[i as usize] = [b[0], b[1], b[2]];
+    }
+}
 
 /// Run `work` on every block, each into its own buffer, then sum the buffers in block order
 /// into `out` (length n). A block of rows a..b only touches entries ≥ a (half lists have

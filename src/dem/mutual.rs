@@ -65,13 +65,28 @@ pub fn solve(
     let vol: Vec<f64> = p.radius.iter().map(|&r| sphere_volume(r)).collect();
     let rc2 = list.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
     let mut history = Vec::new();
-    let pairs = list.dipole_pairs(n);
-    let row = list.rows(n);
     // Dipole fields at the centres; every entry is rewritten by each sweep.
     let mut hd = vec![[0.0; 3]; n];
+    // Full rows run in the list's visiting order: positions once, moments every sweep.
+    let mut sorted: [Vec<f64>; 6] = Default::default();
+    if list.full {
+        for k in 0..3 {
+            list.to_positions(&p.x[k], &mut sorted[k]);
+        }
+    }
     for it in 1..=params.max_iter {
-        let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period };
-        kernels::blocked_sum(&list.blocks, bufs, &mut hd, pairs, |rows, buf| kernels::general_block(&k, rows, &row, true, buf));
+        if list.full {
+            for k in 0..3 {
+                list.to_positions(&p.m[k], &mut sorted[3 + k]);
+            }
+        }
+        let a: [&[f64]; 6] = if list.full {
+            std::array::from_fn(|k| sorted[k].as_slice())
+        } else {
+            [&p.x[0], &p.x[1], &p.x[2], &p.m[0], &p.m[1], &p.m[2]]
+        };
+        let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, period };
+        list.pair_loop(bufs, &mut hd, |part, buf| kernels::general_block(&k, part, true, buf));
         let next: Vec<Vec3> = hd
             .par_iter()
             .enumerate()

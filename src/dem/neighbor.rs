@@ -123,10 +123,16 @@ pub struct NeighborList {
     /// Dipole cutoff r_c, m (`None`: all pairs, no list).
     pub cutoff: Option<f64>,
     pub skin: f64,
-    /// Half list (j > i) of pairs within r_c + skin.
+    /// Whether the dipole rows are full (every j ≠ i within reach) rather than half (j > i);
+    /// set from N by [`super::kernels::full_for`].
+    pub full: bool,
+    /// List of pairs within r_c + skin: half (j > i) or full.
     pub dipole: Csr,
-    /// The rows split into blocks of about equal pair counts (for the blocked pair loops).
+    /// Half rows: the rows split into blocks of about equal pair counts (for the blocked pair
+    /// loops). Empty with full rows.
     pub blocks: Vec<std::ops::Range<usize>>,
+    /// Full rows: the order the loops visit them in, by cell (neighbours near in memory).
+    pub visit: Vec<u32>,
     /// Half list (i < j) of pairs within Rᵢ + Rⱼ + skin: the contact candidates.
     pub contact: Vec<(u32, u32)>,
     /// Sphere–wall candidates (sphere, face 2k + side, side 0 the low wall of axis k), in that
@@ -144,8 +150,10 @@ impl NeighborList {
         let mut list = NeighborList {
             cutoff,
             skin,
+            full: super::kernels::full_for(p.len()),
             dipole: Csr::default(),
             blocks: Vec::new(),
+            visit: Vec::new(),
             contact: Vec::new(),
             walls: Vec::new(),
             built_at: [Vec::new(), Vec::new(), Vec::new()],
@@ -173,9 +181,46 @@ impl NeighborList {
         if self.cutoff.is_some() { super::kernels::Rows::List(&self.dipole) } else { super::kernels::Rows::All(n) }
     }
 
-    /// The pairs those rows hold (each once, padding left out).
+    /// The pairs those rows hold (each once, padding left out; full rows evaluate each twice).
     pub fn dipole_pairs(&self, n: usize) -> usize {
-        if self.cutoff.is_some() { self.dipole.pairs() } else { n * n.saturating_sub(1) / 2 }
+        match self.cutoff {
+            Some(_) if self.full => self.dipole.pairs() / 2,
+            Some(_) => self.dipole.pairs(),
+            None => n * n.saturating_sub(1) / 2,
+        }
+    }
+
+    /// Run a dipole pair loop over these rows into `out` (one entry per particle): `work`
+    /// computes one part into its buffer ([`super::kernels::Part`]); with full rows its inputs
+    /// must be in visiting order ([`NeighborList::to_positions`]). Half rows go through
+    /// [`super::kernels::blocked_sum`], full rows through [`super::kernels::gathered`]; both give
+    /// the same result whatever the number of threads.
+    pub fn pair_loop(
+        &self,
+        bufs: &mut Vec<Vec<super::kernels::Acc>>,
+        out: &mut [[f64; 3]],
+        work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
+    ) {
+        use super::kernels::{self, Part};
+        let n = out.len();
+        let (rows, pairs) = (self.rows(n), self.dipole_pairs(n));
+        if self.full {
+            kernels::gathered(&self.visit, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: true }, buf));
+        } else {
+            kernels::blocked_sum(&self.blocks, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: false }, buf));
+        }
+    }
+
+    /// The particle of row (or position) `r` of the dipole list.
+    pub fn particle(&self, r: usize) -> usize {
+        if self.full { self.visit[r] as usize } else { r }
+    }
+
+    /// `src` (one value per particle) in the visiting order of full rows, into `dst`: the
+    /// input arrays of a full loop.
+    pub fn to_positions(&self, src: &[f64], dst: &mut Vec<f64>) {
+        dst.clear();
+        dst.extend(self.visit.iter().map(|&i| src[i as usize]));
     }
 
     /// Build the lists again at the present positions.
@@ -185,36 +230,46 @@ impl NeighborList {
         let contact_reach = 2.0 * rmax + self.skin;
         let dipole_reach = self.cutoff.map(|rc| rc + self.skin);
         let reach = dipole_reach.unwrap_or(0.0).max(contact_reach);
+        let full = self.full;
         // All pairs: one cell unless a cutoff makes cells worth it.
         let cells = Cells::new(p, sbox, if dipole_reach.is_some() { reach } else { f64::INFINITY });
-        let d2 = |i: usize, j: usize| -> f64 {
+        // Coordinates in cell order: the candidates of a cell are then contiguous in memory.
+        let order = &cells.order;
+        let sx: [Vec<f64>; 3] = std::array::from_fn(|k| order.iter().map(|&i| p.x[k][i as usize]).collect());
+        let sr: Vec<f64> = order.iter().map(|&i| p.radius[i as usize]).collect();
+        let d2 = |q: usize, u: usize| -> f64 {
             let mut s = 0.0;
             for k in 0..3 {
-                let d = sbox.wrap_delta(k, p.x[k][i] - p.x[k][j]);
+                let d = sbox.wrap_delta(k, sx[k][q] - sx[k][u]);
                 s += d * d;
             }
             s
         };
+        let both_ends = full && dipole_reach.is_some();
+        // Per position q (particle order[q]): its dipole row (particles, or positions for full
+        // rows, which live in position space: neighbours near in memory as well as in space)
+        // and its contact candidates j > i.
         let rows: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
             .into_par_iter()
-            .map_init(Vec::new, |around, i| {
+            .map_init(Vec::new, |around, q| {
+                let i = order[q] as usize;
                 let mut dip = Vec::new();
                 let mut con = Vec::new();
                 cells.around(i, p, sbox, around);
                 for &c in around.iter() {
-                    for &j in &cells.order[cells.first[c]..cells.first[c + 1]] {
-                        let j = j as usize;
-                        if j <= i {
+                    for u in cells.first[c]..cells.first[c + 1] {
+                        let j = order[u] as usize;
+                        if j < i && !both_ends || j == i {
                             continue;
                         }
-                        let r2 = d2(i, j);
+                        let r2 = d2(q, u);
                         if let Some(reach) = dipole_reach
                             && r2 < reach * reach
                         {
-                            dip.push(j as u32);
+                            dip.push(if full { u as u32 } else { j as u32 });
                         }
-                        let touch = p.radius[i] + p.radius[j] + self.skin;
-                        if r2 < touch * touch {
+                        let touch = sr[q] + sr[u] + self.skin;
+                        if j > i && r2 < touch * touch {
                             con.push(j as u32);
                         }
                     }
@@ -224,25 +279,36 @@ impl NeighborList {
                 (dip, con)
             })
             .collect();
+        let mut pos_of = vec![0u32; n];
+        for (q, &i) in order.iter().enumerate() {
+            pos_of[i as usize] = q as u32;
+        }
         let mut start = Vec::with_capacity(n + 1);
         start.push(0);
         let mut j = Vec::new();
         let mut real = 0;
-        self.contact.clear();
-        for (i, (dip, con)) in rows.into_iter().enumerate() {
+        // Rows are by particle for half lists, by position for full ones.
+        for r in 0..n {
+            let dip = &rows[if full { r } else { pos_of[r] as usize }].0;
             real += dip.len();
-            j.extend_from_slice(&dip);
-            while (j.len() - start[i]) % PAD != 0 {
-                j.push(i as u32);
+            j.extend_from_slice(dip);
+            while (j.len() - start[r]) % PAD != 0 {
+                j.push(r as u32);
             }
             start.push(j.len());
-            self.contact.extend(con.into_iter().map(|c| (i as u32, c)));
+        }
+        self.contact.clear();
+        for i in 0..n {
+            let con = &rows[pos_of[i] as usize].1;
+            self.contact.extend(con.iter().map(|&c| (i as u32, c)));
         }
         self.dipole = Csr { start, j, real };
         self.blocks = match self.cutoff {
+            _ if full => Vec::new(),
             Some(_) => super::kernels::blocks_by_work(n, |i| self.dipole.start[i + 1] - self.dipole.start[i]),
             None => super::kernels::blocks_by_work(n, |i| n - i - 1),
         };
+        self.visit = if full { cells.order.clone() } else { Vec::new() };
         self.walls.clear();
         let near = 1.5 * self.skin;
         for i in 0..n {

@@ -600,7 +600,7 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
                 break;
             }
             done = step;
-            let row = if sys.inter.cutoff.is_some() { sys.list.dipole.pairs() } else { n * (n - 1) };
+            let row = if sys.inter.cutoff.is_some() { sys.list.dipole_pairs(n) } else { n * (n - 1) };
             pairs += row as u64;
             if let Some(m) = &sys.mutual {
                 its += m.iterations;

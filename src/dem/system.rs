@@ -99,6 +99,8 @@ pub struct System {
     /// Per-step inputs of the fixed-moment loop (moments along the field, [x, y, z, m] rows).
     m_along: Vec<f64>,
     xyzm: Vec<[f64; 4]>,
+    /// Inputs of full-row loops in the list's visiting order (x, y, z and up to 3 moments).
+    sorted: [Vec<f64>; 6],
 }
 
 /// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
@@ -174,6 +176,7 @@ impl System {
             gradient: None,
             m_along: Vec::new(),
             xyzm: Vec::new(),
+            sorted: Default::default(),
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
@@ -319,7 +322,6 @@ impl System {
         let per = self.period();
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
         let list = &self.list;
-        let row = list.rows(n);
         let pairs = list.dipole_pairs(n);
         let h = self.inter.h_ext;
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
@@ -331,19 +333,35 @@ impl System {
                 let (m, xyzm) = (&mut self.m_along, &mut self.xyzm);
                 m.clear();
                 m.extend((0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]));
+                let s = &mut self.sorted;
+                let (x, y, z, m): (&[f64], &[f64], &[f64], &[f64]) = if list.full {
+                    // Full rows run in the list's visiting order (`Part::full`).
+                    for (k, src) in [&p.x[0], &p.x[1], &p.x[2], &*m].into_iter().enumerate() {
+                        list.to_positions(src, &mut s[k]);
+                    }
+                    (&s[0], &s[1], &s[2], &s[3])
+                } else {
+                    (&p.x[0], &p.x[1], &p.x[2], m)
+                };
                 xyzm.clear();
-                xyzm.extend((0..n).map(|i| [p.x[0][i], p.x[1][i], p.x[2][i], m[i]]));
-                let k = Parallel { x: &p.x[0], y: &p.x[1], z: &p.x[2], m, e, rc2, period: per, xyzm };
-                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, pairs, |rows, buf| {
-                    kernels::parallel_block(&k, rows, &row, buf)
-                });
+                xyzm.extend((0..n).map(|i| [x[i], y[i], z[i], m[i]]));
+                let k = Parallel { x, y, z, m, e, rc2, period: per, xyzm };
+                list.pair_loop(&mut self.bufs, &mut self.f, |part, buf| kernels::parallel_block(&k, part, buf));
             }
             DipoleModel::Fixed if self.gradient.is_none() => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
             DipoleModel::Fixed | DipoleModel::Mutual(_) => {
-                let k = General { x: &p.x[0], y: &p.x[1], z: &p.x[2], mx: &p.m[0], my: &p.m[1], mz: &p.m[2], rc2, period: per };
-                kernels::blocked_sum(&list.blocks, &mut self.bufs, &mut self.f, pairs, |rows, buf| {
-                    kernels::general_block(&k, rows, &row, false, buf)
-                });
+                let s = &mut self.sorted;
+                let src = [&p.x[0], &p.x[1], &p.x[2], &p.m[0], &p.m[1], &p.m[2]];
+                let a: [&[f64]; 6] = if list.full {
+                    for (k, v) in src.into_iter().enumerate() {
+                        list.to_positions(v, &mut s[k]);
+                    }
+                    std::array::from_fn(|k| s[k].as_slice())
+                } else {
+                    src.map(|v| v.as_slice())
+                };
+                let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, period: per };
+                list.pair_loop(&mut self.bufs, &mut self.f, |part, buf| kernels::general_block(&k, part, false, buf));
             }
         }
         self.pair_evaluations += pairs as u64;
@@ -424,10 +442,11 @@ impl System {
             .into_par_iter()
             .map(|i| {
                 let mut e = 0.0;
-                let js: Vec<usize> = if self.inter.cutoff.is_some() {
-                    self.list.dipole.row(i).iter().map(|&j| j as usize).collect()
+                let (i, js): (usize, Vec<usize>) = if self.inter.cutoff.is_some() {
+                    let l = &self.list;
+                    (l.particle(i), l.dipole.row(i).iter().map(|&q| l.particle(q as usize)).collect())
                 } else {
-                    (0..n).collect()
+                    (i, (0..n).collect())
                 };
                 for j in js {
                     if j <= i {
@@ -540,63 +559,105 @@ mod tests {
     fn pair_loops_match_the_plain_sum() {
         let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
         let base = Scene::read(path).unwrap();
+        for (periodic, cut, mutual, full) in pair_loop_cases() {
+            let mut sc = crate::dem::bench::with_cutoff(&base, cut);
+            sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+            if periodic {
+                sc.sbox.faces = [Faces::Periodic; 3];
+            }
+            let mut sys = crate::dem::run::build(&sc, None).unwrap();
+            // Full rows (each pair from both ends, in cell order) as large systems use.
+            sys.list.full = full;
+            sys.list.build(&sys.p, &sys.sbox);
+            if mutual {
+                // Moments from the fixed model with a twist, so they are not parallel.
+                for i in 0..sys.p.len() {
+                    sys.p.m[0][i] = 1e-11 * ((i % 7) as f64 - 3.0);
+                }
+                sys.inter.dipoles = DipoleModel::Mutual(MutualParams::default());
+            }
+            sys.dipole_forces();
+            let n = sys.p.len();
+            let rc2 = sys.inter.cutoff.map_or(f64::INFINITY, |r| r * r);
+            let mut fmax: f64 = 0.0;
+            let mut want = vec![[0.0; 3]; n];
+            for i in 0..n {
+                for j in 0..n {
+                    if i == j {
+                        continue;
+                    }
+                    let d: Vec3 = std::array::from_fn(|k| sys.sbox.wrap_delta(k, sys.p.x[k][i] - sys.p.x[k][j]));
+                    if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc2 {
+                        let f = crate::dem::dipole::pair_force(sys.p.moment(i), sys.p.moment(j), d);
+                        for k in 0..3 {
+                            want[i][k] += f[k];
+                        }
+                    }
+                }
+                fmax = fmax.max(want[i].iter().map(|v| v.abs()).fold(0.0, f64::max));
+            }
+            // Round-off: each force sums up to n terms of size up to the touching force.
+            let touch = crate::dem::bench::touching_force(&sys);
+            let tol = 16.0 * f64::EPSILON * n as f64 * touch;
+            let mut worst: f64 = 0.0;
+            let mut net = [0.0; 3];
+            for i in 0..n {
+                for k in 0..3 {
+                    worst = worst.max((sys.f[i][k] - want[i][k]).abs());
+                    net[k] += sys.f[i][k];
+                }
+            }
+            assert!(
+                worst <= tol,
+                "periodic {periodic} cutoff {cut:?} mutual {mutual} full {full}: worst {worst:e} > {tol:e} (max |F| {fmax:e})"
+            );
+            for k in 0..3 {
+                assert!(net[k].abs() <= tol, "net force {net:?}");
+            }
+        }
+    }
+
+    /// The mutual solve (its field loop) gives the same moments with full rows as with half
+    /// rows, to the solve's tolerance: both iterate the same map from the same start.
+    #[test]
+    fn mutual_solve_full_rows_match_half_rows() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let mut sc = crate::dem::bench::with_cutoff(&Scene::read(path).unwrap(), Some(4.0));
+        sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+        let params = MutualParams::default();
+        let solve = |full: bool| {
+            let mut sys = crate::dem::run::build(&sc, None).unwrap();
+            sys.list.full = full;
+            sys.list.build(&sys.p, &sys.sbox);
+            sys.inter.dipoles = DipoleModel::Mutual(params);
+            sys.solve_moments().unwrap();
+            (sys.p.m.clone(), sys.mutual.unwrap().iterations)
+        };
+        let (half, it_half) = solve(false);
+        let (full, it_full) = solve(true);
+        let scale = half.iter().flatten().fold(0.0_f64, |a, v| a.max(v.abs()));
+        assert!(it_half > 1, "the field loop was exercised ({it_half} iterations)");
+        for k in 0..3 {
+            for (a, b) in half[k].iter().zip(&full[k]) {
+                // Both stop at a relative change ≤ tol; the remaining error is of that order.
+                assert!((a - b).abs() <= 10.0 * params.tol * scale, "{a:e} vs {b:e} ({it_half} / {it_full} iterations)");
+            }
+        }
+    }
+
+    /// Every (periodic, cutoff in diameters, mutual, full rows) case of the pair-loop test.
+    fn pair_loop_cases() -> Vec<(bool, Option<f64>, bool, bool)> {
+        let mut out = Vec::new();
         for periodic in [false, true] {
             for cut in [Some(4.0), None] {
                 for mutual in [false, true] {
-                    let mut sc = crate::dem::bench::with_cutoff(&base, cut);
-                    sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
-                    if periodic {
-                        sc.sbox.faces = [Faces::Periodic; 3];
-                    }
-                    let mut sys = crate::dem::run::build(&sc, None).unwrap();
-                    if mutual {
-                        // Moments from the fixed model with a twist, so they are not parallel.
-                        for i in 0..sys.p.len() {
-                            sys.p.m[0][i] = 1e-11 * ((i % 7) as f64 - 3.0);
-                        }
-                        sys.inter.dipoles = DipoleModel::Mutual(MutualParams::default());
-                    }
-                    sys.dipole_forces();
-                    let n = sys.p.len();
-                    let rc2 = sys.inter.cutoff.map_or(f64::INFINITY, |r| r * r);
-                    let mut fmax: f64 = 0.0;
-                    let mut want = vec![[0.0; 3]; n];
-                    for i in 0..n {
-                        for j in 0..n {
-                            if i == j {
-                                continue;
-                            }
-                            let d: Vec3 = std::array::from_fn(|k| sys.sbox.wrap_delta(k, sys.p.x[k][i] - sys.p.x[k][j]));
-                            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc2 {
-                                let f = crate::dem::dipole::pair_force(sys.p.moment(i), sys.p.moment(j), d);
-                                for k in 0..3 {
-                                    want[i][k] += f[k];
-                                }
-                            }
-                        }
-                        fmax = fmax.max(want[i].iter().map(|v| v.abs()).fold(0.0, f64::max));
-                    }
-                    // Round-off: each force sums up to n terms of size up to the touching force.
-                    let touch = crate::dem::bench::touching_force(&sys);
-                    let tol = 16.0 * f64::EPSILON * n as f64 * touch;
-                    let mut worst: f64 = 0.0;
-                    let mut net = [0.0; 3];
-                    for i in 0..n {
-                        for k in 0..3 {
-                            worst = worst.max((sys.f[i][k] - want[i][k]).abs());
-                            net[k] += sys.f[i][k];
-                        }
-                    }
-                    assert!(
-                        worst <= tol,
-                        "periodic {periodic} cutoff {cut:?} mutual {mutual}: worst {worst:e} > {tol:e} (max |F| {fmax:e})"
-                    );
-                    for k in 0..3 {
-                        assert!(net[k].abs() <= tol, "net force {net:?}");
+                    for full in [false, true] {
+                        out.push((periodic, cut, mutual, full));
                     }
                 }
             }
         }
+        out
     }
 
     /// A lone sphere in a field gradient feels μ0 G m along the rising |H| and nothing else;
@@ -633,22 +694,25 @@ mod tests {
     }
 
     /// The forces are the same bit for bit on 1 and 3 threads, on the parallel path (8-diameter
-    /// cutoff, above `PARALLEL_PAIRS`), the sequential one (4 diameters) and all pairs.
+    /// cutoff, above `PARALLEL_PAIRS`), the sequential one (4 diameters) and all pairs, with
+    /// half rows and with full ones.
     #[test]
     fn forces_do_not_depend_on_the_thread_count() {
         let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
         let base = Scene::read(path).unwrap();
-        for cut in [Some(8.0), Some(4.0), None] {
+        for (cut, full) in [(Some(8.0), false), (Some(4.0), false), (None, false), (Some(8.0), true), (None, true)] {
             let sc = crate::dem::bench::with_cutoff(&base, cut);
             let forces = |threads: usize| {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
                 pool.install(|| {
                     let mut sys = crate::dem::run::build(&sc, None).unwrap();
+                    sys.list.full = full;
+                    sys.list.build(&sys.p, &sys.sbox);
                     sys.compute_forces(ForceTerms { drag: true, contact_damping: true }).unwrap();
                     sys.f
                 })
             };
-            assert_eq!(forces(1), forces(3), "cutoff {cut:?}");
+            assert_eq!(forces(1), forces(3), "cutoff {cut:?} full rows {full}");
         }
     }
 }
