@@ -30,9 +30,12 @@ fn main() {
         sys.compute_forces(terms).unwrap();
     }
     let f = t.elapsed().as_secs_f64() / reps as f64;
+    let builds: usize = std::env::var("BUILDS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
     let t = Instant::now();
-    sys.list.build(&sys.p, &sys.sbox);
-    let b = t.elapsed().as_secs_f64();
+    for _ in 0..builds {
+        sys.list.build(&sys.p, &sys.sbox);
+    }
+    let b = t.elapsed().as_secs_f64() / builds as f64;
     let step = bench::time_steps(&mut sys, sc.dt, reps as u64).unwrap();
     println!(
         "{n} spheres, {} pairs: forces {:.3} ms, list build {:.3} ms, step {:.3} ms ({:.1} ns per sphere-step)",

@@ -179,6 +179,29 @@ fn what_lammps_cannot_run_is_refused_with_the_reason() {
     p.radius[3] *= 1.1;
     let e = lammps::deck(&s, &p, &DeckOptions::of(&s), None).unwrap_err().to_string();
     assert!(e.contains("particle 4") && e.contains("polydisperse"), "{e}");
+    let far = text.replace("skin_diameters = 0.2", "skin_diameters = 0.2\nnear_diameters = 2.0\nfar_every = 8");
+    let s = Scene::parse(&far, &path).unwrap();
+    let e = lammps::deck(&s, &paper().particles().unwrap(), &DeckOptions::of(&s), None).unwrap_err().to_string();
+    assert!(e.contains("multiple time stepping") && e.contains("far_every = 8"), "{e}");
+}
+
+/// The multiple-time-stepping keys: both or neither, a near radius inside the cutoff, a
+/// whole number of steps ≥ 1; each error names the key.
+#[test]
+fn far_field_keys_are_checked() {
+    let path = small().path.clone();
+    let text = std::fs::read_to_string(root().join("reference/dem/paper.toml")).unwrap();
+    let with =
+        |extra: &str| Scene::parse(&text.replace("skin_diameters = 0.2", &format!("skin_diameters = 0.2\n{extra}")), &path);
+    let s = with("near_diameters = 2.0\nfar_every = 8").unwrap();
+    let far = s.inter.far.unwrap();
+    assert_eq!((far.near, far.every), (2.0 * 2.0 * s.radius, 8));
+    let e = with("near_diameters = 2.0").unwrap_err().to_string();
+    assert!(e.contains("near_diameters") && e.contains("far_every") && e.contains("both"), "{e}");
+    let e = with("near_diameters = 6.0\nfar_every = 8").unwrap_err().to_string();
+    assert!(e.contains("dipoles.near_diameters") && e.contains("below the cutoff"), "{e}");
+    let e = with("near_diameters = 2.0\nfar_every = 0").unwrap_err().to_string();
+    assert!(e.contains("dipoles.far_every") && e.contains("≥ 1"), "{e}");
 }
 
 #[test]

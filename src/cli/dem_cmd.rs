@@ -87,6 +87,7 @@ pub fn pair_force(
         skin: 0.1 * radius,
         contact: ContactLaw { kn: 0.0, xi: 0.0, no_tension: true },
         viscosity: 0.0,
+        far: None,
     };
     let mut sys = System::new(p, sbox, inter).map_err(|e| e.to_string())?;
     sys.compute_forces(crate::dem::system::ForceTerms { drag: false, contact_damping: false }).map_err(|e| e.to_string())?;

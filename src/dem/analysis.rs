@@ -72,7 +72,7 @@ impl UnionFind {
 
 /// The contacts of a configuration: pairs (i < j) with gap below `gap`.
 pub fn contacts(p: &Particles, sbox: &SimBox, gap: f64) -> Vec<(u32, u32)> {
-    let list = NeighborList::new(p, sbox, Some(0.0), gap);
+    let list = NeighborList::new(p, sbox, Some(0.0), gap, None);
     list.contact
         .iter()
         .copied()

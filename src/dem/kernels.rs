@@ -37,6 +37,8 @@ pub struct Parallel<'a> {
     pub e: Vec3,
     /// Squared cutoff, m² (∞ for all pairs).
     pub rc2: f64,
+    /// Pairs with r² below this are left out (the far part of a split loop; 0: none), m².
+    pub rin2: f64,
     /// Periodic box lengths on each axis (0: not periodic).
     pub period: Vec3,
     /// The same positions and moments interleaved, [x, y, z, m] per particle (for the
@@ -53,6 +55,8 @@ pub struct General<'a> {
     pub my: &'a [f64],
     pub mz: &'a [f64],
     pub rc2: f64,
+    /// As [`Parallel::rin2`].
+    pub rin2: f64,
     pub period: Vec3,
 }
 
@@ -215,7 +219,7 @@ fn parallel_block_impl<const PERIODIC: bool, const FULL: bool>(
                     dz[l] = image(dz[l], lz, iz);
                 }
                 let r2 = dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l];
-                let inside = (r2 < k.rc2) & (r2 > 0.0) & (w[l] > 0.0);
+                let inside = (r2 < k.rc2) & (r2 >= k.rin2) & (r2 > 0.0) & (w[l] > 0.0);
                 r2s[l] = if inside { r2 } else { 1.0 };
                 keep[l] = if inside { 1.0 } else { 0.0 };
             }
@@ -310,7 +314,7 @@ fn general_block_impl<const PERIODIC: bool, const FULL: bool>(
                     g[2][l] = image(g[2][l], lz, iz);
                 }
                 let r2 = g[0][l] * g[0][l] + g[1][l] * g[1][l] + g[2][l] * g[2][l];
-                let inside = (r2 < k.rc2) & (r2 > 0.0) & (w[l] > 0.0);
+                let inside = (r2 < k.rc2) & (r2 >= k.rin2) & (r2 > 0.0) & (w[l] > 0.0);
                 r2s[l] = if inside { r2 } else { 1.0 };
                 keep[l] = if inside { 1.0 } else { 0.0 };
             }
@@ -389,6 +393,7 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
     let ey = _mm512_set1_pd(k.e[1]);
     let ez = _mm512_set1_pd(k.e[2]);
     let rc2 = _mm512_set1_pd(k.rc2);
+    let rin2 = _mm512_set1_pd(k.rin2);
     let zero = _mm512_setzero_pd();
     let one = _mm512_set1_pd(1.0);
     let five = _mm512_set1_pd(5.0);
@@ -431,7 +436,9 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
                 let dy = _mm512_sub_pd(yi, yj);
                 let dz = _mm512_sub_pd(zi, zj);
                 let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-                let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2) & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+                let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2)
+                    & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r2, rin2)
+                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
                 let r2s = _mm512_mask_blend_pd(keep, one, r2);
                 let hx = _mm512_mul_pd(r2s, half);
                 let mut y = _mm512_rsqrt14_pd(r2s);

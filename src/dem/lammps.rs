@@ -540,6 +540,13 @@ pub fn exportable(scene: &Scene, p: &Particles) -> Result<()> {
                    that mrbench's minimum-image sum does not (give cutoff_diameters)"
             .into());
     }
+    if let Some(far) = scene.inter.far {
+        return no(format!(
+            "multiple time stepping (near_diameters, far_every = {}): lj/cut/dipole/cut has no r-RESPA levels and LAMMPS \
+             holds no force between steps; export the scene without it (the same physics with every pair every step)",
+            far.every
+        ));
+    }
     if p.is_empty() {
         return no("the scene has no particles".into());
     }

@@ -85,7 +85,7 @@ pub fn solve(
         } else {
             [&p.x[0], &p.x[1], &p.x[2], &p.m[0], &p.m[1], &p.m[2]]
         };
-        let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, period };
+        let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, rin2: 0.0, period };
         list.pair_loop(bufs, &mut hd, |part, buf| kernels::general_block(&k, part, true, buf));
         let next: Vec<Vec3> = hd
             .par_iter()

@@ -133,6 +133,11 @@ pub struct NeighborList {
     pub blocks: Vec<std::ops::Range<usize>>,
     /// Full rows: the order the loops visit them in, by cell (neighbours near in memory).
     pub visit: Vec<u32>,
+    /// A split of the dipole loop (multiple time stepping, [`super::system::FarField`]): the
+    /// near radius r_in, m, and the list of pairs within r_in + skin (rows as in `dipole`).
+    pub near_cut: Option<f64>,
+    pub near: Csr,
+    pub near_blocks: Vec<std::ops::Range<usize>>,
     /// Half list (i < j) of pairs within Rᵢ + Rⱼ + skin: the contact candidates.
     pub contact: Vec<(u32, u32)>,
     /// Sphere–wall candidates (sphere, face 2k + side, side 0 the low wall of axis k), in that
@@ -145,8 +150,8 @@ pub struct NeighborList {
 }
 
 impl NeighborList {
-    /// Build the lists for `p` in `sbox`.
-    pub fn new(p: &Particles, sbox: &SimBox, cutoff: Option<f64>, skin: f64) -> Self {
+    /// Build the lists for `p` in `sbox` (`near_cut`: also the near list of a split loop).
+    pub fn new(p: &Particles, sbox: &SimBox, cutoff: Option<f64>, skin: f64, near_cut: Option<f64>) -> Self {
         let mut list = NeighborList {
             cutoff,
             skin,
@@ -154,6 +159,9 @@ impl NeighborList {
             dipole: Csr::default(),
             blocks: Vec::new(),
             visit: Vec::new(),
+            near_cut,
+            near: Csr::default(),
+            near_blocks: Vec::new(),
             contact: Vec::new(),
             walls: Vec::new(),
             built_at: [Vec::new(), Vec::new(), Vec::new()],
@@ -201,13 +209,40 @@ impl NeighborList {
         out: &mut [[f64; 3]],
         work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
     ) {
-        use super::kernels::{self, Part};
         let n = out.len();
-        let (rows, pairs) = (self.rows(n), self.dipole_pairs(n));
+        self.run_loop(self.rows(n), &self.blocks, self.dipole_pairs(n), bufs, out, work);
+    }
+
+    /// The same over the near list (pairs within r_in + skin; empty without a split).
+    pub fn near_pair_loop(
+        &self,
+        bufs: &mut Vec<Vec<super::kernels::Acc>>,
+        out: &mut [[f64; 3]],
+        work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
+    ) {
+        let rows = super::kernels::Rows::List(&self.near);
+        self.run_loop(rows, &self.near_blocks, self.near_pairs(), bufs, out, work);
+    }
+
+    /// The pairs of the near list (each once).
+    pub fn near_pairs(&self) -> usize {
+        if self.full { self.near.pairs() / 2 } else { self.near.pairs() }
+    }
+
+    fn run_loop(
+        &self,
+        rows: super::kernels::Rows,
+        blocks: &[std::ops::Range<usize>],
+        pairs: usize,
+        bufs: &mut Vec<Vec<super::kernels::Acc>>,
+        out: &mut [[f64; 3]],
+        work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
+    ) {
+        use super::kernels::{self, Part};
         if self.full {
             kernels::gathered(&self.visit, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: true }, buf));
         } else {
-            kernels::blocked_sum(&self.blocks, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: false }, buf));
+            kernels::blocked_sum(blocks, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: false }, buf));
         }
     }
 
@@ -245,68 +280,135 @@ impl NeighborList {
             }
             s
         };
-        let both_ends = full && dipole_reach.is_some();
+        let near_reach = self.near_cut.map(|r| r + self.skin);
+        let periodic = sbox.faces.contains(&Faces::Periodic);
+        let both_ends = full && (dipole_reach.is_some() || near_reach.is_some());
+        let from_rows = dipole_reach.is_some_and(|d| d >= contact_reach);
         // Per position q (particle order[q]): its dipole row (particles, or positions for full
         // rows, which live in position space: neighbours near in memory as well as in space)
         // and its contact candidates j > i.
-        let rows: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
+        let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)> = (0..n)
             .into_par_iter()
-            .map_init(Vec::new, |around, q| {
-                let i = order[q] as usize;
-                let mut dip = Vec::new();
-                let mut con = Vec::new();
-                cells.around(i, p, sbox, around);
-                for &c in around.iter() {
-                    for u in cells.first[c]..cells.first[c + 1] {
-                        let j = order[u] as usize;
-                        if j < i && !both_ends || j == i {
+            .map_init(
+                || (Vec::new(), Vec::new()),
+                |(around, r2s), q| {
+                    let i = order[q] as usize;
+                    let mut dip = Vec::new();
+                    let mut con = Vec::new();
+                    let mut near = Vec::new();
+                    cells.around(i, p, sbox, around);
+                    for &c in around.iter() {
+                        let cand = cells.first[c]..cells.first[c + 1];
+                        // Distances first (a straight loop over contiguous coordinates), then
+                        // the rows appended without branches: `keep` advances the length.
+                        r2s.clear();
+                        if periodic {
+                            r2s.extend(cand.clone().map(|u| d2(q, u)));
+                        } else {
+                            let (a, b, c) = (sx[0][q], sx[1][q], sx[2][q]);
+                            let (xs, ys, zs) = (&sx[0][cand.clone()], &sx[1][cand.clone()], &sx[2][cand.clone()]);
+                            r2s.extend(xs.iter().zip(ys).zip(zs).map(|((x, y), z)| {
+                                let (dx, dy, dz) = (a - x, b - y, c - z);
+                                dx * dx + dy * dy + dz * dz
+                            }));
+                        }
+                        // Dipole rows as positions for now (u), particles only at the end.
+                        if let Some(reach) = dipole_reach {
+                            let reach2 = reach * reach;
+                            let mut len = dip.len();
+                            dip.resize(len + cand.len(), 0);
+                            for (u, &r2) in cand.clone().zip(r2s.iter()) {
+                                let j = order[u] as usize;
+                                dip[len] = u as u32;
+                                len += ((r2 < reach2) & (j != i) & (both_ends | (j > i))) as usize;
+                            }
+                            dip.truncate(len);
+                        }
+                        if from_rows {
                             continue;
                         }
-                        let r2 = d2(q, u);
-                        if let Some(reach) = dipole_reach
-                            && r2 < reach * reach
-                        {
-                            dip.push(if full { u as u32 } else { j as u32 });
-                        }
-                        let touch = sr[q] + sr[u] + self.skin;
-                        if j > i && r2 < touch * touch {
-                            con.push(j as u32);
+                        for (u, &r2) in cand.zip(r2s.iter()) {
+                            let j = order[u] as usize;
+                            if let Some(reach) = near_reach
+                                && (j > i || full)
+                                && j != i
+                                && r2 < reach * reach
+                            {
+                                near.push(if full { u as u32 } else { j as u32 });
+                            }
+                            let touch = sr[q] + sr[u] + self.skin;
+                            if j > i && r2 < touch * touch {
+                                con.push(j as u32);
+                            }
                         }
                     }
-                }
-                dip.sort_unstable();
-                con.sort_unstable();
-                (dip, con)
-            })
+                    // Near and contact candidates lie inside the dipole reach: take them from the
+                    // row (about a tenth of the candidates at the paper's density and 6 diameters).
+                    if from_rows {
+                        for &u in dip.iter() {
+                            let (u, r2) = (u as usize, d2(q, u as usize));
+                            let j = order[u] as usize;
+                            if let Some(reach) = near_reach
+                                && (j > i || full)
+                                && r2 < reach * reach
+                            {
+                                near.push(if full { u as u32 } else { j as u32 });
+                            }
+                            let touch = sr[q] + sr[u] + self.skin;
+                            if j > i && r2 < touch * touch {
+                                con.push(j as u32);
+                            }
+                        }
+                    }
+                    if !full {
+                        dip.iter_mut().for_each(|u| *u = order[*u as usize]);
+                    }
+                    dip.sort_unstable();
+                    con.sort_unstable();
+                    near.sort_unstable();
+                    (dip, con, near)
+                },
+            )
             .collect();
         let mut pos_of = vec![0u32; n];
         for (q, &i) in order.iter().enumerate() {
             pos_of[i as usize] = q as u32;
         }
-        let mut start = Vec::with_capacity(n + 1);
-        start.push(0);
-        let mut j = Vec::new();
-        let mut real = 0;
         // Rows are by particle for half lists, by position for full ones.
-        for r in 0..n {
-            let dip = &rows[if full { r } else { pos_of[r] as usize }].0;
-            real += dip.len();
-            j.extend_from_slice(dip);
-            while (j.len() - start[r]) % PAD != 0 {
-                j.push(r as u32);
+        // `near`: the near rows, else the dipole rows.
+        let csr = |near: bool| {
+            let mut start = Vec::with_capacity(n + 1);
+            start.push(0);
+            let mut j = Vec::new();
+            let mut real = 0;
+            for r in 0..n {
+                let q = &rows[if full { r } else { pos_of[r] as usize }];
+                let row = if near { &q.2 } else { &q.0 };
+                real += row.len();
+                j.extend_from_slice(row);
+                while (j.len() - start[r]) % PAD != 0 {
+                    j.push(r as u32);
+                }
+                start.push(j.len());
             }
-            start.push(j.len());
-        }
+            Csr { start, j, real }
+        };
+        self.dipole = csr(false);
+        self.near = if near_reach.is_some() { csr(true) } else { Csr::default() };
         self.contact.clear();
         for i in 0..n {
             let con = &rows[pos_of[i] as usize].1;
             self.contact.extend(con.iter().map(|&c| (i as u32, c)));
         }
-        self.dipole = Csr { start, j, real };
         self.blocks = match self.cutoff {
             _ if full => Vec::new(),
             Some(_) => super::kernels::blocks_by_work(n, |i| self.dipole.start[i + 1] - self.dipole.start[i]),
             None => super::kernels::blocks_by_work(n, |i| n - i - 1),
+        };
+        self.near_blocks = if near_reach.is_some() && !full {
+            super::kernels::blocks_by_work(n, |i| self.near.start[i + 1] - self.near.start[i])
+        } else {
+            Vec::new()
         };
         self.visit = if full { cells.order.clone() } else { Vec::new() };
         self.walls.clear();

@@ -24,6 +24,8 @@
 //! [dipoles]
 //! model = "fixed"           # or "mutual"
 //! cutoff_diameters = 6.0    # or cutoff = "all"
+//! # near_diameters = 2.0    # with far_every: pairs beyond 2 d summed every 4th step only,
+//! # far_every = 4           # held in between (multiple time stepping, `system::FarField`)
 //! [contact]
 //! kn_n_per_m = 200.0
 //! xi = 0.3
@@ -118,6 +120,8 @@ struct DipolesFile {
     cutoff_diameters: Option<f64>,
     cutoff: Option<String>,
     skin_diameters: Option<f64>,
+    near_diameters: Option<f64>,
+    far_every: Option<u32>,
     mutual_tolerance: Option<f64>,
     mutual_relaxation: Option<f64>,
     mutual_max_iterations: Option<usize>,
@@ -349,6 +353,25 @@ impl Scene {
             }
         }
         let skin = d.skin_diameters.map_or(Ok(0.2), |s| positive("dipoles.skin_diameters", s))? * 2.0 * radius;
+        let far = match (d.near_diameters, d.far_every) {
+            (None, None) => None,
+            (Some(near), Some(every)) => {
+                let near = positive("dipoles.near_diameters", near)?;
+                if every == 0 {
+                    return Err(bad("dipoles.far_every", "expected a whole number of steps ≥ 1, found 0".into()));
+                }
+                if let Some(c) = cutoff_diameters
+                    && near >= c
+                {
+                    return Err(bad(
+                        "dipoles.near_diameters",
+                        format!("the near radius {near} must be below the cutoff, {c} diameters"),
+                    ));
+                }
+                Some(super::system::FarField { near: near * 2.0 * radius, every })
+            }
+            _ => return Err(bad("dipoles", "give both near_diameters and far_every (multiple time stepping) or neither".into())),
+        };
         let c = &f.contact;
         let kn = positive("contact.kn_n_per_m", c.kn_n_per_m)?;
         if !(c.xi >= 0.0 && c.xi.is_finite()) {
@@ -362,6 +385,7 @@ impl Scene {
             skin,
             contact: ContactLaw { kn, xi: c.xi, no_tension: c.no_tension },
             viscosity,
+            far,
         };
         let integrator = IntegratorKind::parse(&f.run.integrator).map_err(|e| bad("run.integrator", e))?;
         let dt = positive("run.dt_s", f.run.dt_s)?;

@@ -17,6 +17,21 @@ pub enum DipoleModel {
     Mutual(MutualParams),
 }
 
+/// Multiple time stepping of the dipole forces: pairs closer than `near` are summed every
+/// step; the rest, out to the cutoff, every `every` force evaluations (one per step), their sum
+/// held in between. The far pairs' forces are small and change slowly (a far pair moves little
+/// against its distance in `every` steps), which is what the scene lets one leave out; the
+/// model-choice study measures what it costs in chain metrics. LAMMPS' `run_style respa` is
+/// the impulse form of the same idea; this is the held-force form, which needs no velocity
+/// kicks in a fluid that damps them within a few steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FarField {
+    /// Near radius r_in, m.
+    pub near: f64,
+    /// Far pairs are summed on evaluations 0, every, 2·every, …
+    pub every: u32,
+}
+
 /// Everything that makes forces.
 #[derive(Clone, Debug)]
 pub struct Interactions {
@@ -31,6 +46,8 @@ pub struct Interactions {
     pub contact: ContactLaw,
     /// Fluid viscosity μ for Stokes drag 6πμR(v_f − v) in an immobile fluid, Pa·s.
     pub viscosity: f64,
+    /// A split of the dipole sum in time ([`FarField`]); `None`: every pair every step.
+    pub far: Option<FarField>,
 }
 
 impl Interactions {
@@ -101,6 +118,9 @@ pub struct System {
     xyzm: Vec<[f64; 4]>,
     /// Inputs of full-row loops in the list's visiting order (x, y, z and up to 3 moments).
     sorted: [Vec<f64>; 6],
+    /// The held far-pair forces of a split loop and the evaluations since they were summed.
+    far_f: Vec<Vec3>,
+    far_age: u32,
 }
 
 /// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
@@ -158,7 +178,7 @@ pub struct ForceTerms {
 
 impl System {
     pub fn new(p: Particles, sbox: SimBox, inter: Interactions) -> Result<Self, MutualError> {
-        let list = NeighborList::new(&p, &sbox, inter.cutoff, inter.skin);
+        let list = NeighborList::new(&p, &sbox, inter.cutoff, inter.skin, inter.far.map(|f| f.near));
         let n = p.len();
         let mut s = System {
             p,
@@ -177,6 +197,8 @@ impl System {
             m_along: Vec::new(),
             xyzm: Vec::new(),
             sorted: Default::default(),
+            far_f: vec![[0.0; 3]; n],
+            far_age: 0,
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
@@ -243,6 +265,12 @@ impl System {
         if !self.list.needs_rebuild(&self.p, &self.sbox) {
             return false;
         }
+        self.rebuild_lists();
+        true
+    }
+
+    /// Rebuild the lists now, keeping the contacts' states.
+    pub fn rebuild_lists(&mut self) {
         let old_pairs = std::mem::take(&mut self.list.contact);
         let old_states = std::mem::take(&mut self.states);
         self.list.build(&self.p, &self.sbox);
@@ -272,7 +300,6 @@ impl System {
                 }
             }
         }
-        true
     }
 
     /// 2√(m_eff k_n) of each contact candidate (m_eff = mᵢmⱼ/(mᵢ + mⱼ)).
@@ -319,10 +346,45 @@ impl System {
 
     fn dipole_forces(&mut self) {
         let n = self.p.len();
-        let per = self.period();
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
+        let mut f = std::mem::take(&mut self.f);
+        match self.inter.far {
+            None => {
+                self.dipole_loop(false, rc2, 0.0, &mut f);
+                self.pair_evaluations += self.list.dipole_pairs(n) as u64;
+            }
+            Some(far) => {
+                let rin2 = far.near * far.near;
+                if self.far_age == 0 {
+                    let mut held = std::mem::take(&mut self.far_f);
+                    self.dipole_loop(false, rc2, rin2, &mut held);
+                    self.far_f = held;
+                    self.pair_evaluations += self.list.dipole_pairs(n) as u64;
+                }
+                self.far_age = (self.far_age + 1) % far.every.max(1);
+                self.dipole_loop(true, rin2, 0.0, &mut f);
+                self.pair_evaluations += self.list.near_pairs() as u64;
+                for (fi, hi) in f.iter_mut().zip(&self.far_f) {
+                    for k in 0..3 {
+                        fi[k] += hi[k];
+                    }
+                }
+            }
+        }
+        self.f = f;
+    }
+
+    /// One dipole pair loop into `out`: the pairs with rin2 ≤ r² < rc2 of the near list
+    /// (`near`) or of the whole list.
+    fn dipole_loop(&mut self, near: bool, rc2: f64, rin2: f64, out: &mut Vec<Vec3>) {
+        let n = self.p.len();
+        out.resize(n, [0.0; 3]);
+        let per = self.period();
         let list = &self.list;
-        let pairs = list.dipole_pairs(n);
+        let run =
+            |bufs: &mut Vec<Vec<kernels::Acc>>, out: &mut [Vec3], work: &(dyn Fn(&kernels::Part, &mut [kernels::Acc]) + Sync)| {
+                if near { list.near_pair_loop(bufs, out, work) } else { list.pair_loop(bufs, out, work) }
+            };
         let h = self.inter.h_ext;
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let p = &self.p;
@@ -345,10 +407,10 @@ impl System {
                 };
                 xyzm.clear();
                 xyzm.extend((0..n).map(|i| [x[i], y[i], z[i], m[i]]));
-                let k = Parallel { x, y, z, m, e, rc2, period: per, xyzm };
-                list.pair_loop(&mut self.bufs, &mut self.f, |part, buf| kernels::parallel_block(&k, part, buf));
+                let k = Parallel { x, y, z, m, e, rc2, rin2, period: per, xyzm };
+                run(&mut self.bufs, out, &|part, buf| kernels::parallel_block(&k, part, buf));
             }
-            DipoleModel::Fixed if self.gradient.is_none() => self.f.iter_mut().for_each(|f| *f = [0.0; 3]),
+            DipoleModel::Fixed if self.gradient.is_none() => out.iter_mut().for_each(|f| *f = [0.0; 3]),
             DipoleModel::Fixed | DipoleModel::Mutual(_) => {
                 let s = &mut self.sorted;
                 let src = [&p.x[0], &p.x[1], &p.x[2], &p.m[0], &p.m[1], &p.m[2]];
@@ -360,11 +422,10 @@ impl System {
                 } else {
                     src.map(|v| v.as_slice())
                 };
-                let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, period: per };
-                list.pair_loop(&mut self.bufs, &mut self.f, |part, buf| kernels::general_block(&k, part, false, buf));
+                let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, rin2, period: per };
+                run(&mut self.bufs, out, &|part, buf| kernels::general_block(&k, part, false, buf));
             }
         }
-        self.pair_evaluations += pairs as u64;
     }
 
     fn contact_forces(&mut self, damping: bool) {
@@ -568,7 +629,7 @@ mod tests {
             let mut sys = crate::dem::run::build(&sc, None).unwrap();
             // Full rows (each pair from both ends, in cell order) as large systems use.
             sys.list.full = full;
-            sys.list.build(&sys.p, &sys.sbox);
+            sys.rebuild_lists();
             if mutual {
                 // Moments from the fixed model with a twist, so they are not parallel.
                 for i in 0..sys.p.len() {
@@ -628,7 +689,7 @@ mod tests {
         let solve = |full: bool| {
             let mut sys = crate::dem::run::build(&sc, None).unwrap();
             sys.list.full = full;
-            sys.list.build(&sys.p, &sys.sbox);
+            sys.rebuild_lists();
             sys.inter.dipoles = DipoleModel::Mutual(params);
             sys.solve_moments().unwrap();
             (sys.p.m.clone(), sys.mutual.unwrap().iterations)
@@ -641,6 +702,77 @@ mod tests {
             for (a, b) in half[k].iter().zip(&full[k]) {
                 // Both stop at a relative change ≤ tol; the remaining error is of that order.
                 assert!((a - b).abs() <= 10.0 * params.tol * scale, "{a:e} vs {b:e} ({it_half} / {it_full} iterations)");
+            }
+        }
+    }
+
+    /// The split loop (multiple time stepping): summed every step it is the plain sum to
+    /// round-off; held, its far part is the far sum of the step it was made on, exactly, and
+    /// the near part is the present one. Half and full rows alike.
+    #[test]
+    fn far_field_split_holds_the_far_sum() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let base = Scene::read(path).unwrap();
+        let terms = ForceTerms { drag: false, contact_damping: false };
+        for full in [false, true] {
+            let mut sc = base.clone();
+            sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+            let build = |far: Option<FarField>| {
+                let mut sc = sc.clone();
+                sc.inter.far = far;
+                let mut sys = crate::dem::run::build(&sc, None).unwrap();
+                sys.list.full = full;
+                sys.rebuild_lists();
+                sys
+            };
+            let near = 2.0 * 2.0 * sc.radius;
+            let mut plain = build(None);
+            plain.compute_forces(terms).unwrap();
+            let mut every1 = build(Some(FarField { near, every: 1 }));
+            every1.compute_forces(terms).unwrap();
+            let n = plain.p.len();
+            let tol = 16.0 * f64::EPSILON * n as f64 * crate::dem::bench::touching_force(&plain);
+            for i in 0..n {
+                for k in 0..3 {
+                    assert!((plain.f[i][k] - every1.f[i][k]).abs() <= tol, "full {full}: sphere {i}");
+                }
+            }
+            // Held for 3 evaluations: move every sphere, then compare with near(now) + far(then).
+            let mut held = build(Some(FarField { near, every: 3 }));
+            held.compute_forces(terms).unwrap();
+            let far_then = held.far_f.clone();
+            for i in 0..n {
+                held.p.x[0][i] += 1e-8 * ((i % 5) as f64 - 2.0);
+            }
+            held.update_list();
+            held.compute_forces(terms).unwrap();
+            let mut fresh = build(Some(FarField { near, every: 1 }));
+            fresh.p = held.p.clone();
+            fresh.rebuild_lists();
+            fresh.compute_forces(terms).unwrap();
+            let mut near_now = fresh.f.clone();
+            for i in 0..n {
+                for k in 0..3 {
+                    near_now[i][k] -= fresh.far_f[i][k];
+                }
+            }
+            let mut moved = false;
+            for i in 0..n {
+                assert_eq!(held.far_f[i], far_then[i], "full {full}: the held far sum changed");
+                for k in 0..3 {
+                    let want = near_now[i][k] + far_then[i][k];
+                    assert!((held.f[i][k] - want).abs() <= tol, "full {full}: sphere {i} {} vs {want}", held.f[i][k]);
+                    moved |= fresh.far_f[i][k] != far_then[i][k];
+                }
+            }
+            assert!(moved, "the far sum must have changed with the positions, or the test shows nothing");
+            // The third evaluation refreshes it.
+            held.compute_forces(terms).unwrap();
+            held.compute_forces(terms).unwrap();
+            for i in 0..n {
+                for k in 0..3 {
+                    assert!((held.far_f[i][k] - fresh.far_f[i][k]).abs() <= tol, "full {full}: refreshed far sum");
+                }
             }
         }
     }
@@ -681,6 +813,7 @@ mod tests {
             skin: 1e-6,
             contact: ContactLaw { kn: 200.0, xi: 0.3, no_tension: true },
             viscosity: 0.25,
+            far: None,
         };
         let mut sys = System::new(p, SimBox::walled_cube(80e-6), inter).unwrap();
         sys.set_gradient(Some(grad)).unwrap();
@@ -707,7 +840,7 @@ mod tests {
                 pool.install(|| {
                     let mut sys = crate::dem::run::build(&sc, None).unwrap();
                     sys.list.full = full;
-                    sys.list.build(&sys.p, &sys.sbox);
+                    sys.rebuild_lists();
                     sys.compute_forces(ForceTerms { drag: true, contact_damping: true }).unwrap();
                     sys.f
                 })
