@@ -94,6 +94,12 @@ fn wrap(sys: &mut System) {
     }
 }
 
+/// Whether no value of `s` is a NaN or an infinity (exponent bits all ones), without a branch
+/// per value.
+pub fn all_finite(s: &[f64]) -> bool {
+    s.iter().fold(0u64, |acc, v| acc | ((v.to_bits() >> 52) & 0x7ff == 0x7ff) as u64) == 0
+}
+
 /// The step limits of one linearised contact mode, s.
 ///
 /// **Derivation.** Near equilibrium the contacts of a cluster of equal spheres (mass m, drag
@@ -309,11 +315,17 @@ impl GuardParams {
             let e = StepEstimates::of(sys);
             Err(DemError::Unstable { step, time: step as f64 * dt, particle, trip, what, dt, estimates: e.describe() })
         };
-        for i in 0..sys.p.len() {
-            let bad = (0..3).any(|k| !sys.p.x[k][i].is_finite() || !sys.p.v[k][i].is_finite() || !sys.f[i][k].is_finite());
-            if bad {
-                return fail(i, Trip::NotFinite, "a position, velocity or force is not finite".into());
-            }
+        // A vectorisable pass over the bits first, the sphere only when something is wrong.
+        let n = sys.p.len();
+        let mut finite = sys.f.iter().all(|f| all_finite(f));
+        for k in 0..3 {
+            finite &= all_finite(&sys.p.x[k]) & all_finite(&sys.p.v[k]);
+        }
+        if !finite
+            && let Some(i) = (0..n)
+                .find(|&i| (0..3).any(|k| !sys.p.x[k][i].is_finite() || !sys.p.v[k][i].is_finite() || !sys.f[i][k].is_finite()))
+        {
+            return fail(i, Trip::NotFinite, "a position, velocity or force is not finite".into());
         }
         let st = &sys.stats;
         if st.max_overlap_ratio > self.max_overlap {
@@ -335,9 +347,14 @@ impl GuardParams {
                 ),
             );
         }
-        if self.max_speed.is_finite() {
-            for i in 0..sys.p.len() {
-                let v2: f64 = (0..3).map(|k| sys.p.v[k][i].powi(2)).sum();
+        let v = &sys.p.v;
+        let speed2 = |i: usize| v[0][i] * v[0][i] + v[1][i] * v[1][i] + v[2][i] * v[2][i];
+        // v² ≥ 0, so its bits order as the values do: an integer maximum (vectorisable).
+        if self.max_speed.is_finite()
+            && f64::from_bits((0..n).map(|i| speed2(i).to_bits()).max().unwrap_or(0)).sqrt() > self.max_speed
+        {
+            for i in 0..n {
+                let v2 = speed2(i);
                 if v2.sqrt() > self.max_speed {
                     return fail(
                         i,
@@ -348,5 +365,21 @@ impl GuardParams {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn all_finite_sees_every_nan_and_infinity() {
+        let ok = [0.0, -0.0, 1.0, -3.5e300, f64::MIN_POSITIVE / 8.0, f64::MAX, f64::MIN];
+        assert!(super::all_finite(&ok));
+        for bad in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for at in 0..ok.len() {
+                let mut v = ok.to_vec();
+                v[at] = bad;
+                assert!(!super::all_finite(&v), "{bad} at {at}");
+            }
+        }
     }
 }

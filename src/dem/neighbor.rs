@@ -174,14 +174,21 @@ impl NeighborList {
     /// Whether some particle moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, p: &Particles, sbox: &SimBox) -> bool {
         let half2 = 0.25 * self.skin * self.skin;
-        (0..p.len()).any(|i| {
-            let mut d2 = 0.0;
-            for k in 0..3 {
-                let d = sbox.wrap_delta(k, p.x[k][i] - self.built_at[k][i]);
-                d2 += d * d;
-            }
-            d2 > half2
-        })
+        if sbox.faces.contains(&Faces::Periodic) {
+            return (0..p.len()).any(|i| {
+                let mut d2 = 0.0;
+                for k in 0..3 {
+                    let d = sbox.wrap_delta(k, p.x[k][i] - self.built_at[k][i]);
+                    d2 += d * d;
+                }
+                d2 > half2
+            });
+        }
+        // Walls only: a straight loop the compiler vectorises (d² ≥ 0, so its bits order as
+        // its values do and the maximum is an integer one).
+        let (x, b) = (&p.x, &self.built_at);
+        let d2 = |i: usize| (0..3).map(|k| (x[k][i] - b[k][i]) * (x[k][i] - b[k][i])).sum::<f64>();
+        f64::from_bits((0..p.len()).map(|i| d2(i).to_bits()).max().unwrap_or(0)) > half2
     }
 
     /// The rows the dipole pair loops visit for `n` particles: the list, or all pairs.

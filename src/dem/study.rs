@@ -67,6 +67,11 @@ pub struct StudyParams {
     pub samples: u64,
     pub cutoffs: Vec<f64>,
     pub all_pairs: bool,
+    /// Multiple time stepping tried: far pairs summed every k steps (each k here), pairs
+    /// within `far_near_diameters` every step; also with the overdamped integrator at the
+    /// largest matching factor of `overdamped_factors` tried so far (1.25).
+    pub far_every: Vec<u32>,
+    pub far_near_diameters: f64,
 }
 
 impl StudyParams {
@@ -89,6 +94,8 @@ impl StudyParams {
             samples: 10,
             cutoffs: vec![4.0, 6.0, 8.0],
             all_pairs: true,
+            far_every: vec![8, 16, 32, 64],
+            far_near_diameters: 1.5,
         }
     }
 
@@ -108,6 +115,7 @@ impl StudyParams {
             samples: 4,
             cutoffs: vec![4.0, 6.0],
             all_pairs: false,
+            far_every: vec![32],
             ..Self::full()
         }
     }
@@ -510,6 +518,8 @@ pub struct ModelSpec {
     pub seed: u64,
     /// Physical length in steps of the scene's dt.
     pub base_steps: u64,
+    /// Multiple time stepping: (near radius in diameters, far pairs every k steps).
+    pub far: Option<(f64, u32)>,
 }
 
 /// A model run: its metric series at the common sample times, its cost and its score.
@@ -548,6 +558,7 @@ fn model_scene(scene: &Scene, spec: &ModelSpec) -> Scene {
     if spec.mutual {
         sc.inter.dipoles = DipoleModel::Mutual(MutualParams { tol: 1e-6, max_iter: 500, relaxation: 0.5 });
     }
+    sc.inter.far = spec.far.map(|(near, every)| crate::dem::system::FarField { near: near * 2.0 * scene.radius, every });
     sc
 }
 
@@ -586,6 +597,7 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
     if let Err(e) = sys.compute_forces(integ.terms()) {
         stopped = Some(e.to_string());
     }
+    let pairs_at_start = sys.pair_evaluations;
     let samples = spec.base_steps / every.max(1);
     let sample_step = |k: u64| ((k * every) as f64 * scene.dt / dt).round() as u64;
     let mut series = vec![run::sample(&sys, &sc, 0, dt)];
@@ -600,12 +612,10 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
                 break;
             }
             done = step;
-            let row = if sys.inter.cutoff.is_some() { sys.list.dipole_pairs(n) } else { n * (n - 1) };
-            pairs += row as u64;
             if let Some(m) = &sys.mutual {
                 its += m.iterations;
                 solves += 1;
-                pairs += (row * m.iterations) as u64;
+                pairs += (sys.list.dipole_pairs(n) * m.iterations) as u64;
             }
             while next <= samples && sample_step(next) == step {
                 series.push(run::sample(&sys, &sc, step, dt));
@@ -614,6 +624,8 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
         }
     }
     let wall = t0.elapsed().as_secs_f64();
+    // The force loops' pairs (each once; a split loop counts what it summed), past the start.
+    pairs += sys.pair_evaluations - pairs_at_start;
     Ok(ModelRun {
         spec: spec.clone(),
         dt_s: dt,
@@ -767,6 +779,7 @@ pub fn mutual_check(scene: &Scene, p: &Particles, name: &'static str, demag: boo
         demagnetisation: demag,
         seed: 1,
         base_steps: 0,
+        far: None,
     };
     let sc = model_scene(scene, &spec);
     let m0 = Material::of(&sc).moment_a_m2;
@@ -821,6 +834,7 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
         demagnetisation: false,
         seed: 1,
         base_steps: prm.model_steps,
+        far: None,
     };
     let mut specs: Vec<ModelSpec> = Vec::new();
     for &s in &prm.seeds {
@@ -836,6 +850,18 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
     }
     if prm.all_pairs {
         specs.push(ModelSpec { cutoff_diameters: None, ..base("verlet, all pairs".into()) });
+    }
+    let near = prm.far_near_diameters;
+    for &k in &prm.far_every {
+        specs.push(ModelSpec { far: Some((near, k)), ..base(format!("verlet, far pairs every {k} steps (near {near} d)")) });
+    }
+    if let Some(&k) = prm.far_every.last() {
+        specs.push(ModelSpec {
+            integrator: IntegratorKind::Overdamped,
+            dt_factor: 1.25,
+            far: Some((near, k)),
+            ..base(format!("overdamped, 1.25× dt, far pairs every {k} steps (near {near} d)"))
+        });
     }
     specs.push(ModelSpec {
         demagnetisation: true,

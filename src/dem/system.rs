@@ -440,15 +440,17 @@ impl System {
                 d[k] = self.sbox.wrap_delta(k, p.x[k][i] - p.x[k][j]);
                 r2 += d[k] * d[k];
             }
-            let r = r2.sqrt();
-            let g = p.radius[i] + p.radius[j] - r;
+            let touch = p.radius[i] + p.radius[j];
             let state = &mut self.states[c];
-            if g <= 0.0 {
+            if r2 >= touch * touch {
                 // Open, but still a candidate: keep its state (see `track`).
                 track_open(state, &mut st, i, j);
                 continue;
             }
-            let n = [d[0] / r, d[1] / r, d[2] / r];
+            let r = r2.sqrt();
+            let g = touch - r;
+            let inv_r = 1.0 / r;
+            let n = [d[0] * inv_r, d[1] * inv_r, d[2] * inv_r];
             let vn = -((p.v[0][i] - p.v[0][j]) * n[0] + (p.v[1][i] - p.v[1][j]) * n[1] + (p.v[2][i] - p.v[2][j]) * n[2]);
             let (f, raw) = law.force_with(g, vn, law.xi * self.contact_cu[c]);
             for k in 0..3 {

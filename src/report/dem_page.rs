@@ -55,7 +55,7 @@ H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</su
     metrics_section(page, root, out, &dir)?;
     two_body(page, out)?;
     stability_section(page, out, study.as_ref())?;
-    speed_section(page, out);
+    speed_section(page, out)?;
     models_section(page, out, study.as_ref())?;
     Ok(())
 }
@@ -653,7 +653,7 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
 
 // ---------------------------------------------------------------- speed
 
-fn speed_section(page: &mut Page, out: &Path) {
+fn speed_section(page: &mut Page, out: &Path) -> Result<()> {
     page.heading("Speed");
     let file = out.join("bench/bench.json");
     let v: Option<Value> = std::fs::read_to_string(&file).ok().and_then(|t| serde_json::from_str(&t).ok());
@@ -664,7 +664,7 @@ fn speed_section(page: &mut Page, out: &Path) {
     };
     if rows.is_empty() {
         page.para("<code>mrbench bench dem</code> has not been run (no DEM rows in <code>reports/bench/bench.json</code>): steps per second on the paper's scene at cutoffs of 4, 6, 8 diameters and all pairs, against LAMMPS, will show here.");
-        return;
+        return Ok(());
     }
     let cell = |r: &Value, k: &str| match &r[k] {
         Value::Number(n) => n.as_f64().map_or("—".into(), |x| format!("{x:.4e}")),
@@ -678,6 +678,45 @@ fn speed_section(page: &mut Page, out: &Path) {
         .collect();
     page.para(&format!("From <code>mrbench bench dem</code> ({}, this machine):", when(&file)));
     page.table(&["task", "input", "size", "mrbench (s)", "external", "external (s)", "ratio"], &table);
+    scaling_chart(page, out)
+}
+
+/// Cost per step against N at the paper's density (`dem_bench.json`), log–log, beside the
+/// line of slope 1 through the smallest size.
+fn scaling_chart(page: &mut Page, out: &Path) -> Result<()> {
+    let file = out.join("bench/dem_bench.json");
+    let Some(b) = std::fs::read_to_string(&file)
+        .ok()
+        .and_then(|t| serde_json::from_str::<crate::dem::bench::DemBench>(&t).ok())
+        .filter(|b| !b.scaling.is_empty())
+    else {
+        page.para("No scaling run yet (<code>reports/bench/dem_bench.json</code>, written by <code>mrbench bench dem</code>).");
+        return Ok(());
+    };
+    let pts: Vec<(f64, f64)> = b.scaling.iter().map(|p| (p.particles as f64, p.seconds_per_step)).collect();
+    let (n0, t0) = pts[0];
+    let mut c = Chart::new(
+        "Cost per Verlet step against the number of spheres (paper's density, 6-diameter cutoff)",
+        "spheres N (1)",
+        "wall time per step (s)",
+    );
+    c.log_x = true;
+    c.log_y = true;
+    c = c.series("mrbench", pts.clone(), Style::Points);
+    c = c.series("∝ N through the smallest run", pts.iter().map(|&(n, _)| (n, t0 * n / n0)).collect(), Style::Line);
+    figure(
+        page,
+        out,
+        "dem_scaling.png",
+        &c,
+        &format!(
+            "Wall time per step on {} threads, the box grown at the paper's number density; fitted exponent {:.3} (1 is linear). From {} spheres on the pair loops use full rows in cell order ({}). List rebuilds, every few hundred steps, are not in these short timings.",
+            b.threads,
+            b.scaling_exponent,
+            crate::dem::kernels::FULL_FROM,
+            esc(&file.display().to_string())
+        ),
+    )
 }
 
 // ---------------------------------------------------------------- models
