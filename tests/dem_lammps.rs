@@ -202,6 +202,12 @@ fn far_field_keys_are_checked() {
     assert!(e.contains("dipoles.near_diameters") && e.contains("below the cutoff"), "{e}");
     let e = with("near_diameters = 2.0\nfar_every = 0").unwrap_err().to_string();
     assert!(e.contains("dipoles.far_every") && e.contains("≥ 1"), "{e}");
+    assert!(far.linear, "the default hold is linear");
+    assert!(!with("near_diameters = 2.0\nfar_every = 8\nfar_hold = \"constant\"").unwrap().inter.far.unwrap().linear);
+    let e = with("near_diameters = 2.0\nfar_every = 8\nfar_hold = \"cubic\"").unwrap_err().to_string();
+    assert!(e.contains("dipoles.far_hold") && e.contains("cubic"), "{e}");
+    let e = with("far_hold = \"linear\"").unwrap_err().to_string();
+    assert!(e.contains("dipoles.far_hold") && e.contains("needs"), "{e}");
 }
 
 #[test]

@@ -24,8 +24,9 @@
 //! [dipoles]
 //! model = "fixed"           # or "mutual"
 //! cutoff_diameters = 6.0    # or cutoff = "all"
-//! # near_diameters = 2.0    # with far_every: pairs beyond 2 d summed every 4th step only,
-//! # far_every = 4           # held in between (multiple time stepping, `system::FarField`)
+//! # near_diameters = 1.5    # with far_every: pairs beyond 1.5 d summed every 8th step only,
+//! # far_every = 8           # extrapolated in between (multiple time stepping, `system::FarField`;
+//! # far_hold = "linear"     # or "constant": the last sum held)
 //! [contact]
 //! kn_n_per_m = 200.0
 //! xi = 0.3
@@ -122,6 +123,7 @@ struct DipolesFile {
     skin_diameters: Option<f64>,
     near_diameters: Option<f64>,
     far_every: Option<u32>,
+    far_hold: Option<String>,
     mutual_tolerance: Option<f64>,
     mutual_relaxation: Option<f64>,
     mutual_max_iterations: Option<usize>,
@@ -354,6 +356,9 @@ impl Scene {
         }
         let skin = d.skin_diameters.map_or(Ok(0.2), |s| positive("dipoles.skin_diameters", s))? * 2.0 * radius;
         let far = match (d.near_diameters, d.far_every) {
+            (None, None) if d.far_hold.is_some() => {
+                return Err(bad("dipoles.far_hold", "needs near_diameters and far_every (multiple time stepping)".into()));
+            }
             (None, None) => None,
             (Some(near), Some(every)) => {
                 let near = positive("dipoles.near_diameters", near)?;
@@ -368,7 +373,12 @@ impl Scene {
                         format!("the near radius {near} must be below the cutoff, {c} diameters"),
                     ));
                 }
-                Some(super::system::FarField { near: near * 2.0 * radius, every })
+                let linear = match d.far_hold.as_deref().unwrap_or("linear") {
+                    "linear" => true,
+                    "constant" => false,
+                    o => return Err(bad("dipoles.far_hold", format!("expected \"linear\" or \"constant\", found '{o}'"))),
+                };
+                Some(super::system::FarField { near: near * 2.0 * radius, every, linear })
             }
             _ => return Err(bad("dipoles", "give both near_diameters and far_every (multiple time stepping) or neither".into())),
         };

@@ -67,11 +67,13 @@ pub struct StudyParams {
     pub samples: u64,
     pub cutoffs: Vec<f64>,
     pub all_pairs: bool,
-    /// Multiple time stepping tried: far pairs summed every k steps (each k here), pairs
-    /// within `far_near_diameters` every step; also with the overdamped integrator at the
-    /// largest matching factor of `overdamped_factors` tried so far (1.25).
+    /// Multiple time stepping tried: far pairs summed every k steps (each k here) and
+    /// extrapolated between, pairs within `far_near_diameters` every step; at
+    /// `far_overdamped_every`, also held instead of extrapolated, and with the overdamped
+    /// integrator at 1.25× dt (its largest matching factor).
     pub far_every: Vec<u32>,
     pub far_near_diameters: f64,
+    pub far_overdamped_every: u32,
 }
 
 impl StudyParams {
@@ -96,6 +98,7 @@ impl StudyParams {
             all_pairs: true,
             far_every: vec![8, 16, 32, 64],
             far_near_diameters: 1.5,
+            far_overdamped_every: 32,
         }
     }
 
@@ -518,8 +521,8 @@ pub struct ModelSpec {
     pub seed: u64,
     /// Physical length in steps of the scene's dt.
     pub base_steps: u64,
-    /// Multiple time stepping: (near radius in diameters, far pairs every k steps).
-    pub far: Option<(f64, u32)>,
+    /// Multiple time stepping: (near radius in diameters, far pairs every k steps, linear hold).
+    pub far: Option<(f64, u32, bool)>,
 }
 
 /// A model run: its metric series at the common sample times, its cost and its score.
@@ -558,7 +561,8 @@ fn model_scene(scene: &Scene, spec: &ModelSpec) -> Scene {
     if spec.mutual {
         sc.inter.dipoles = DipoleModel::Mutual(MutualParams { tol: 1e-6, max_iter: 500, relaxation: 0.5 });
     }
-    sc.inter.far = spec.far.map(|(near, every)| crate::dem::system::FarField { near: near * 2.0 * scene.radius, every });
+    sc.inter.far =
+        spec.far.map(|(near, every, linear)| crate::dem::system::FarField { near: near * 2.0 * scene.radius, every, linear });
     sc
 }
 
@@ -853,14 +857,22 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
     }
     let near = prm.far_near_diameters;
     for &k in &prm.far_every {
-        specs.push(ModelSpec { far: Some((near, k)), ..base(format!("verlet, far pairs every {k} steps (near {near} d)")) });
+        specs.push(ModelSpec {
+            far: Some((near, k, true)),
+            ..base(format!("verlet, far pairs every {k} steps, extrapolated (near {near} d)"))
+        });
     }
-    if let Some(&k) = prm.far_every.last() {
+    if !prm.far_every.is_empty() {
+        let k = prm.far_overdamped_every;
+        specs.push(ModelSpec {
+            far: Some((near, k, false)),
+            ..base(format!("verlet, far pairs every {k} steps, held (near {near} d)"))
+        });
         specs.push(ModelSpec {
             integrator: IntegratorKind::Overdamped,
             dt_factor: 1.25,
-            far: Some((near, k)),
-            ..base(format!("overdamped, 1.25× dt, far pairs every {k} steps (near {near} d)"))
+            far: Some((near, k, true)),
+            ..base(format!("overdamped, 1.25× dt, far pairs every {k} steps, extrapolated (near {near} d)"))
         });
     }
     specs.push(ModelSpec {

@@ -30,6 +30,10 @@ pub struct FarField {
     pub near: f64,
     /// Far pairs are summed on evaluations 0, every, 2·every, …
     pub every: u32,
+    /// Between sums, extrapolate each far force along the line through its last two sums
+    /// (error second order in the interval) instead of holding the last one (first order: a
+    /// held force lags the motion by half an interval on average).
+    pub linear: bool,
 }
 
 /// Everything that makes forces.
@@ -120,7 +124,11 @@ pub struct System {
     sorted: [Vec<f64>; 6],
     /// The held far-pair forces of a split loop and the evaluations since they were summed.
     far_f: Vec<Vec3>,
+    /// The far sum before `far_f` (for the linear hold), once there is one.
+    far_prev: Option<Vec<Vec3>>,
     far_age: u32,
+    /// Whether `far_f` holds a sum yet.
+    far_summed: bool,
 }
 
 /// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
@@ -198,7 +206,9 @@ impl System {
             xyzm: Vec::new(),
             sorted: Default::default(),
             far_f: vec![[0.0; 3]; n],
+            far_prev: None,
             far_age: 0,
+            far_summed: false,
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
@@ -356,17 +366,33 @@ impl System {
             Some(far) => {
                 let rin2 = far.near * far.near;
                 if self.far_age == 0 {
-                    let mut held = std::mem::take(&mut self.far_f);
+                    let mut held = self.far_prev.take().unwrap_or_default();
                     self.dipole_loop(false, rc2, rin2, &mut held);
-                    self.far_f = held;
+                    let before = std::mem::replace(&mut self.far_f, held);
+                    // A first sum has no line yet: it is held until the second.
+                    self.far_prev = (far.linear && self.far_summed).then_some(before);
+                    self.far_summed = true;
                     self.pair_evaluations += self.list.dipole_pairs(n) as u64;
                 }
+                let age = self.far_age;
                 self.far_age = (self.far_age + 1) % far.every.max(1);
                 self.dipole_loop(true, rin2, 0.0, &mut f);
                 self.pair_evaluations += self.list.near_pairs() as u64;
-                for (fi, hi) in f.iter_mut().zip(&self.far_f) {
-                    for k in 0..3 {
-                        fi[k] += hi[k];
+                match &self.far_prev {
+                    Some(prev) if age > 0 => {
+                        let t = age as f64 / far.every as f64;
+                        for ((fi, hi), pi) in f.iter_mut().zip(&self.far_f).zip(prev) {
+                            for k in 0..3 {
+                                fi[k] += hi[k] + t * (hi[k] - pi[k]);
+                            }
+                        }
+                    }
+                    _ => {
+                        for (fi, hi) in f.iter_mut().zip(&self.far_f) {
+                            for k in 0..3 {
+                                fi[k] += hi[k];
+                            }
+                        }
                     }
                 }
             }
@@ -730,7 +756,7 @@ mod tests {
             let near = 2.0 * 2.0 * sc.radius;
             let mut plain = build(None);
             plain.compute_forces(terms).unwrap();
-            let mut every1 = build(Some(FarField { near, every: 1 }));
+            let mut every1 = build(Some(FarField { near, every: 1, linear: false }));
             every1.compute_forces(terms).unwrap();
             let n = plain.p.len();
             let tol = 16.0 * f64::EPSILON * n as f64 * crate::dem::bench::touching_force(&plain);
@@ -740,7 +766,7 @@ mod tests {
                 }
             }
             // Held for 3 evaluations: move every sphere, then compare with near(now) + far(then).
-            let mut held = build(Some(FarField { near, every: 3 }));
+            let mut held = build(Some(FarField { near, every: 3, linear: false }));
             held.compute_forces(terms).unwrap();
             let far_then = held.far_f.clone();
             for i in 0..n {
@@ -748,7 +774,7 @@ mod tests {
             }
             held.update_list();
             held.compute_forces(terms).unwrap();
-            let mut fresh = build(Some(FarField { near, every: 1 }));
+            let mut fresh = build(Some(FarField { near, every: 1, linear: false }));
             fresh.p = held.p.clone();
             fresh.rebuild_lists();
             fresh.compute_forces(terms).unwrap();
@@ -777,6 +803,58 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The linear hold: between sums the far force follows the line through its last two sums
+    /// (the first interval, with one sum only, holds it).
+    #[test]
+    fn far_field_linear_hold_extrapolates() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let mut sc = Scene::read(path).unwrap();
+        sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+        let terms = ForceTerms { drag: false, contact_damping: false };
+        let near = 2.0 * 2.0 * sc.radius;
+        let build = |far: FarField| {
+            let mut sc = sc.clone();
+            sc.inter.far = Some(far);
+            crate::dem::run::build(&sc, None).unwrap()
+        };
+        // The far sum and the near sum at `p`, from a system that sums every step.
+        let sums = |p: &Particles| {
+            let mut s = build(FarField { near, every: 1, linear: false });
+            s.p = p.clone();
+            s.rebuild_lists();
+            s.compute_forces(terms).unwrap();
+            let near: Vec<Vec3> = s.f.iter().zip(&s.far_f).map(|(f, h)| std::array::from_fn(|k| f[k] - h[k])).collect();
+            (s.far_f.clone(), near)
+        };
+        let mut sys = build(FarField { near, every: 2, linear: true });
+        let n = sys.p.len();
+        let tol = 16.0 * f64::EPSILON * n as f64 * crate::dem::bench::touching_force(&sys);
+        let mut far = Vec::new();
+        for eval in 0..4 {
+            if eval > 0 {
+                for i in 0..n {
+                    sys.p.x[2][i] += 2e-8 * ((i % 3) as f64 - 1.0);
+                }
+                sys.update_list();
+            }
+            sys.compute_forces(terms).unwrap();
+            let (f_now, near_now) = sums(&sys.p);
+            far.push(f_now);
+            for i in 0..n {
+                for k in 0..3 {
+                    let want_far = match eval {
+                        0 | 1 => far[0][i][k],
+                        2 => far[2][i][k],
+                        _ => far[2][i][k] + 0.5 * (far[2][i][k] - far[0][i][k]),
+                    };
+                    let want = near_now[i][k] + want_far;
+                    assert!((sys.f[i][k] - want).abs() <= tol, "evaluation {eval}, sphere {i}: {} vs {want}", sys.f[i][k]);
+                }
+            }
+        }
+        assert!((0..n).any(|i| far[2][i] != far[0][i]), "the far sums must differ, or the test shows nothing");
     }
 
     /// Every (periodic, cutoff in diameters, mutual, full rows) case of the pair-loop test.

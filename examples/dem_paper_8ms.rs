@@ -1,0 +1,87 @@
+//! The paper's whole 8 ms test (500 000 steps of 1.6e-8 s, 6-diameter cutoff): the split model
+//! (far pairs every K steps, near radius NEAR diameters; defaults 32 and 1.5) on seed 1, then plain
+//! velocity Verlet on seeds 1..=SEEDS (default 3). Prints each run's wall time and the split
+//! run's score against plain seed 1 beside the seed-to-seed threshold (as `dem study` scores).
+//! HOLD=constant holds the far sum instead of extrapolating it. The plain runs' metrics are kept
+//! in `target/dem_8ms_plain_<seed>_<steps>.json` and read back on later runs.
+//! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, SEEDS, STEPS.
+use mrbench::dem::scene::{IntegratorKind, Scene};
+use mrbench::dem::study::{self, Material, ModelRun, ModelSpec};
+
+fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
+    std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d)
+}
+
+fn main() {
+    let scene = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
+    let (k, near, seeds, steps): (u32, f64, u64, u64) =
+        (env("K", 32), env("NEAR", 1.5), env("SEEDS", 3), env("STEPS", scene.steps));
+    let linear = env("HOLD", "linear".to_string()) != "constant";
+    let guard = study::study_guard(&scene, &Material::of(&scene), 10.0);
+    let spec = |label: String, seed: u64, far: Option<(f64, u32, bool)>| ModelSpec {
+        label,
+        integrator: IntegratorKind::Verlet,
+        dt_factor: 1.0,
+        cutoff_diameters: scene.cutoff_diameters,
+        mutual: false,
+        demagnetisation: false,
+        seed,
+        base_steps: steps,
+        far,
+    };
+    let every = steps / 20;
+    let mut runs: Vec<ModelRun> = Vec::new();
+    let hold = if linear { "extrapolated" } else { "held" };
+    let mut specs = vec![spec(format!("verlet, far every {k} steps {hold} (near {near} d), seed 1"), 1, Some((near, k, linear)))];
+    specs.extend((1..=seeds).map(|s| spec(format!("verlet, seed {s}"), s, None)));
+    for sp in &specs {
+        let cache = std::path::PathBuf::from(format!("target/dem_8ms_plain_{}_{steps}.json", sp.seed));
+        let cached: Option<Vec<mrbench::dem::analysis::Metrics>> = if sp.far.is_none() {
+            std::fs::read_to_string(&cache).ok().and_then(|t| serde_json::from_str(&t).ok())
+        } else {
+            None
+        };
+        let r = match cached {
+            Some(series) => {
+                let mut r = study::model_run(&scene, &guard, &ModelSpec { base_steps: 0, ..sp.clone() }, every).expect("run");
+                r.steps_done = series.last().map_or(0, |m| m.step);
+                r.series = series;
+                r.wall_s = f64::NAN;
+                r
+            }
+            None => study::model_run(&scene, &guard, sp, every).expect("run"),
+        };
+        if sp.far.is_none() && r.stopped.is_none() && !r.wall_s.is_nan() {
+            let _ = std::fs::write(&cache, serde_json::to_string(&r.series).unwrap());
+        }
+        let last = r.series.last().expect("metrics");
+        println!(
+            "{:55} {:>7} steps in {:7.1} s ({:6.0} steps/s){}: contacts {}, clusters {}, largest {}, P2 {:.4}, wall-to-wall {:.4}",
+            sp.label,
+            r.steps_done,
+            r.wall_s,
+            r.steps_done as f64 / r.wall_s,
+            r.stopped.as_ref().map_or(String::new(), |s| format!(" STOPPED {s}")),
+            last.contacts,
+            last.clusters,
+            last.largest_cluster,
+            last.bond_order_p2,
+            last.wall_to_wall_fraction
+        );
+        runs.push(r);
+    }
+    let n = runs[1].final_state.as_ref().map_or(1, |p| p.len());
+    let refs: Vec<&ModelRun> = runs[1..].iter().collect();
+    let sigma = study::spread(&refs, n);
+    let seed_scores: Vec<f64> = runs[2..].iter().filter_map(|r| study::score(r, &runs[1], &sigma, n)).map(|s| s.max).collect();
+    let threshold = seed_scores.iter().copied().fold(f64::INFINITY, f64::min);
+    let s = study::score(&runs[0], &runs[1], &sigma, n).expect("score");
+    println!(
+        "split run against plain seed 1: score {:.3} (worst: {}); seeds' scores {:?}, threshold {:.3}: {}",
+        s.max,
+        s.worst,
+        seed_scores,
+        threshold,
+        if s.max <= threshold { "within the spread" } else { "outside the spread" }
+    );
+}
