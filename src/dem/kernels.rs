@@ -510,6 +510,117 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
 }
 
 /// One of the four (periodic, full) instances of a pair-loop impl.
+/// The parallel-moment loop over *all* pairs with AVX-512 (walled boxes): row i meets every
+/// later j (half) or every j (full), eight consecutive j at a time, so the j data load straight
+/// from the x, y, z, m arrays and the eight j forces go back to `buf` as four contiguous
+/// 64-byte blocks (two [fx, fy, fz, 0] rows each). Lanes past the last particle are masked in
+/// the arithmetic and in the stores. The arithmetic is that of [`parallel_list_avx512`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn parallel_all_avx512<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {
+    use std::arch::x86_64::*;
+    assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n && (FULL || buf.len() >= n));
+    let c3 = 3.0 * MU0_4PI;
+    let (ex, ey, ez) = (_mm512_set1_pd(k.e[0]), _mm512_set1_pd(k.e[1]), _mm512_set1_pd(k.e[2]));
+    let rc2 = _mm512_set1_pd(k.rc2);
+    let rin2 = _mm512_set1_pd(k.rin2);
+    let zero = _mm512_setzero_pd();
+    let one = _mm512_set1_pd(1.0);
+    let five = _mm512_set1_pd(5.0);
+    let half = _mm512_set1_pd(0.5);
+    let th = _mm512_set1_pd(1.5);
+    // Interleave (x0..x3, y0..y3) and (x4..x7, y4..y7); then two rows [x y z 0] per vector.
+    let lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
+    let hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
+    let rows_a = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11);
+    let rows_b = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
+    let buf_ptr = buf.as_mut_ptr() as *mut f64;
+    for pos in part.range.clone() {
+        let (i, dst) = target::<FULL>(part, pos);
+        let xi = _mm512_set1_pd(k.x[i]);
+        let yi = _mm512_set1_pd(k.y[i]);
+        let zi = _mm512_set1_pd(k.z[i]);
+        let c0 = _mm512_set1_pd(c3 * k.m[i]);
+        let (mut ax, mut ay, mut az) = (zero, zero, zero);
+        let first = if FULL { 0 } else { i + 1 };
+        let mut j = first;
+        while j < n {
+            let valid = (n - j).min(LANES);
+            let lanes: __mmask8 = if valid == LANES { 0xff } else { (1u16 << valid) as u8 - 1 };
+            // SAFETY: lanes j..j + valid are inside the arrays (valid ≤ n − j) and the masked
+            // loads and stores touch no other element; unaligned access is allowed.
+            unsafe {
+                let xj = _mm512_maskz_loadu_pd(lanes, k.x.as_ptr().add(j));
+                let yj = _mm512_maskz_loadu_pd(lanes, k.y.as_ptr().add(j));
+                let zj = _mm512_maskz_loadu_pd(lanes, k.z.as_ptr().add(j));
+                let mj = _mm512_maskz_loadu_pd(lanes, k.m.as_ptr().add(j));
+                let dx = _mm512_sub_pd(xi, xj);
+                let dy = _mm512_sub_pd(yi, yj);
+                let dz = _mm512_sub_pd(zi, zj);
+                let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
+                let keep = lanes
+                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2)
+                    & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r2, rin2)
+                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+                let r2s = _mm512_mask_blend_pd(keep, one, r2);
+                let hx = _mm512_mul_pd(r2s, half);
+                let mut y = _mm512_rsqrt14_pd(r2s);
+                for _ in 0..2 {
+                    let yy = _mm512_mul_pd(y, y);
+                    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, th));
+                }
+                let inv_r2 = _mm512_mul_pd(y, y);
+                let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
+                let sdot = _mm512_fmadd_pd(dz, ez, _mm512_fmadd_pd(dy, ey, _mm512_mul_pd(dx, ex)));
+                let c = _mm512_maskz_mul_pd(keep, _mm512_mul_pd(c0, mj), inv_r5);
+                let radial = _mm512_fnmadd_pd(five, _mm512_mul_pd(_mm512_mul_pd(sdot, sdot), inv_r2), one);
+                let cr = _mm512_mul_pd(c, radial);
+                let cs = _mm512_mul_pd(c, _mm512_add_pd(sdot, sdot));
+                let fx = _mm512_fmadd_pd(cs, ex, _mm512_mul_pd(cr, dx));
+                let fy = _mm512_fmadd_pd(cs, ey, _mm512_mul_pd(cr, dy));
+                let fz = _mm512_fmadd_pd(cs, ez, _mm512_mul_pd(cr, dz));
+                ax = _mm512_add_pd(ax, fx);
+                ay = _mm512_add_pd(ay, fy);
+                az = _mm512_add_pd(az, fz);
+                if !FULL {
+                    let p = _mm512_permutex2var_pd(fx, lo, fy); // x0 y0 … x3 y3
+                    let q = _mm512_permutex2var_pd(fx, hi, fy); // x4 y4 … x7 y7
+                    let zp = _mm512_permutex2var_pd(fz, lo, zero); // z0 0 … z3 0
+                    let zq = _mm512_permutex2var_pd(fz, hi, zero);
+                    let blocks = [
+                        _mm512_permutex2var_pd(p, rows_a, zp), // rows 0, 1
+                        _mm512_permutex2var_pd(p, rows_b, zp), // rows 2, 3
+                        _mm512_permutex2var_pd(q, rows_a, zq), // rows 4, 5
+                        _mm512_permutex2var_pd(q, rows_b, zq), // rows 6, 7
+                    ];
+                    for (b, &f) in blocks.iter().enumerate() {
+                        let row = 2 * b;
+                        if row >= valid {
+                            break;
+                        }
+                        let m: __mmask8 = if row + 1 < valid { 0xff } else { 0x0f };
+                        let ptr = buf_ptr.add(4 * (j + row));
+                        let old = _mm512_maskz_loadu_pd(m, ptr);
+                        _mm512_mask_storeu_pd(ptr, m, _mm512_sub_pd(old, f));
+                    }
+                }
+            }
+            j += LANES;
+        }
+        let mut a = [[0.0; LANES]; 3];
+        // SAFETY: each row of `a` holds 8 f64.
+        unsafe {
+            _mm512_storeu_pd(a[0].as_mut_ptr(), ax);
+            _mm512_storeu_pd(a[1].as_mut_ptr(), ay);
+            _mm512_storeu_pd(a[2].as_mut_ptr(), az);
+        }
+        let b = &mut buf[dst];
+        b[0] += reduce(&a[0]);
+        b[1] += reduce(&a[1]);
+        b[2] += reduce(&a[2]);
+    }
+}
+
 macro_rules! pick {
     ($impl:ident, $periodic:expr, $full:expr, $rsqrt:expr, ($($a:expr),*)) => {
         match ($periodic, $full) {
@@ -553,6 +664,16 @@ macro_rules! variants {
 
 /// The fixed parallel-moment pair loop over a part, adding into `buf`.
 pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
+    #[cfg(target_arch = "x86_64")]
+    if let Rows::All(n) = part.rows
+        && k.period.iter().all(|&l| l == 0.0)
+        && std::is_x86_feature_detected!("avx512f")
+    {
+        // SAFETY: the CPU has AVX-512F.
+        return unsafe {
+            if part.full { parallel_all_avx512::<true>(k, part, n, buf) } else { parallel_all_avx512::<false>(k, part, n, buf) }
+        };
+    }
     #[cfg(target_arch = "x86_64")]
     if let Rows::List(list) = part.rows
         && k.period.iter().all(|&l| l == 0.0)
