@@ -5,7 +5,7 @@
 //! HOLD=constant holds the far sum instead of extrapolating it. The plain runs' metrics are kept
 //! in `target/dem_8ms_plain_<seed>_<steps>.json` and read back on later runs.
 //! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, SEEDS, STEPS.
-use mrbench::dem::scene::{IntegratorKind, Scene};
+use mrbench::dem::scene::Scene;
 use mrbench::dem::study::{self, Material, ModelRun, ModelSpec};
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
@@ -19,15 +19,8 @@ fn main() {
     let linear = env("HOLD", "linear".to_string()) != "constant";
     let guard = study::study_guard(&scene, &Material::of(&scene), 10.0);
     let spec = |label: String, seed: u64, far: Option<(f64, u32, bool)>| ModelSpec {
-        label,
-        integrator: IntegratorKind::Verlet,
-        dt_factor: 1.0,
-        cutoff_diameters: scene.cutoff_diameters,
-        mutual: false,
-        demagnetisation: false,
-        seed,
-        base_steps: steps,
         far,
+        ..ModelSpec::verlet(label, &scene, seed, steps)
     };
     let every = steps / 20;
     let mut runs: Vec<ModelRun> = Vec::new();

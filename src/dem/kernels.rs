@@ -372,6 +372,80 @@ fn general_block_impl<const PERIODIC: bool, const FULL: bool>(
     }
 }
 
+/// Add the lane sums of a row's three force vectors to its entry (the same order as
+/// [`reduce`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn add_row_sums(b: &mut Acc, v: [std::arch::x86_64::__m512d; 3]) {
+    use std::arch::x86_64::*;
+    for (k, v) in v.into_iter().enumerate() {
+        let mut a = [0.0; LANES];
+        // SAFETY: `a` holds 8 f64.
+        unsafe { _mm512_storeu_pd(a.as_mut_ptr(), v) };
+        b[k] += reduce(&a);
+    }
+}
+
+/// The constants of the AVX-512 parallel-moment loops.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Wide {
+    e: [std::arch::x86_64::__m512d; 3],
+    rc2: std::arch::x86_64::__m512d,
+    rin2: std::arch::x86_64::__m512d,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Wide {
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    fn of(k: &Parallel) -> Wide {
+        use std::arch::x86_64::*;
+        Wide { e: k.e.map(|v| _mm512_set1_pd(v)), rc2: _mm512_set1_pd(k.rc2), rin2: _mm512_set1_pd(k.rin2) }
+    }
+
+    /// The forces on i of eight j at r = (dx, dy, dz), with c0·mj = 3(μ0/4π)·mᵢmⱼ; lanes
+    /// outside `lanes`, outside rin2 ≤ r² < rc2 or at r = 0 give 0. rsqrt14 and two Newton
+    /// steps (relative error about 2⁻⁵²), then F = c·(1 − 5s²/r²)·r + c·2s·e with
+    /// c = c0·mj/r⁵ and s = r·e.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    fn forces(
+        &self,
+        lanes: std::arch::x86_64::__mmask8,
+        d: [std::arch::x86_64::__m512d; 3],
+        cm: std::arch::x86_64::__m512d,
+    ) -> [std::arch::x86_64::__m512d; 3] {
+        use std::arch::x86_64::*;
+        let [dx, dy, dz] = d;
+        let [ex, ey, ez] = self.e;
+        let (zero, one) = (_mm512_setzero_pd(), _mm512_set1_pd(1.0));
+        let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
+        let keep = lanes
+            & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, self.rc2)
+            & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r2, self.rin2)
+            & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+        let r2s = _mm512_mask_blend_pd(keep, one, r2);
+        let hx = _mm512_mul_pd(r2s, _mm512_set1_pd(0.5));
+        let mut y = _mm512_rsqrt14_pd(r2s);
+        for _ in 0..2 {
+            let yy = _mm512_mul_pd(y, y);
+            y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, _mm512_set1_pd(1.5)));
+        }
+        let inv_r2 = _mm512_mul_pd(y, y);
+        let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
+        let sdot = _mm512_fmadd_pd(dz, ez, _mm512_fmadd_pd(dy, ey, _mm512_mul_pd(dx, ex)));
+        let c = _mm512_maskz_mul_pd(keep, cm, inv_r5);
+        let radial = _mm512_fnmadd_pd(_mm512_set1_pd(5.0), _mm512_mul_pd(_mm512_mul_pd(sdot, sdot), inv_r2), one);
+        let cr = _mm512_mul_pd(c, radial);
+        let cs = _mm512_mul_pd(c, _mm512_add_pd(sdot, sdot));
+        [
+            _mm512_fmadd_pd(cs, ex, _mm512_mul_pd(cr, dx)),
+            _mm512_fmadd_pd(cs, ey, _mm512_mul_pd(cr, dy)),
+            _mm512_fmadd_pd(cs, ez, _mm512_mul_pd(cr, dz)),
+        ]
+    }
+}
+
 /// The parallel-moment loop over a padded half list with AVX-512 (walled boxes): the
 /// expression of [`parallel_block_impl`] with `rsqrt_avx512`, in explicit vectors and with
 /// fused multiply-adds (so it differs from the portable loops by round-off). Each chunk
@@ -389,16 +463,8 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
     let n = k.xyzm.len();
     assert!(k.x.len() == n && (FULL || buf.len() >= n));
     let c3 = 3.0 * MU0_4PI;
-    let ex = _mm512_set1_pd(k.e[0]);
-    let ey = _mm512_set1_pd(k.e[1]);
-    let ez = _mm512_set1_pd(k.e[2]);
-    let rc2 = _mm512_set1_pd(k.rc2);
-    let rin2 = _mm512_set1_pd(k.rin2);
+    let w = Wide::of(k);
     let zero = _mm512_setzero_pd();
-    let one = _mm512_set1_pd(1.0);
-    let five = _mm512_set1_pd(5.0);
-    let half = _mm512_set1_pd(0.5);
-    let th = _mm512_set1_pd(1.5);
     let rows_ptr = k.xyzm.as_ptr() as *const f64;
     let buf_ptr = buf.as_mut_ptr() as *mut f64;
     for pos in part.range.clone() {
@@ -432,31 +498,8 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
                 let zj = _mm512_shuffle_f64x2::<0b11_01_11_01>(u0, u2);
                 let yj = _mm512_shuffle_f64x2::<0b10_00_10_00>(u1, u3);
                 let mj = _mm512_shuffle_f64x2::<0b11_01_11_01>(u1, u3);
-                let dx = _mm512_sub_pd(xi, xj);
-                let dy = _mm512_sub_pd(yi, yj);
-                let dz = _mm512_sub_pd(zi, zj);
-                let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-                let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2)
-                    & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r2, rin2)
-                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
-                let r2s = _mm512_mask_blend_pd(keep, one, r2);
-                let hx = _mm512_mul_pd(r2s, half);
-                let mut y = _mm512_rsqrt14_pd(r2s);
-                for _ in 0..2 {
-                    let yy = _mm512_mul_pd(y, y);
-                    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, th));
-                }
-                let inv_r2 = _mm512_mul_pd(y, y);
-                let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
-                let sdot = _mm512_fmadd_pd(dz, ez, _mm512_fmadd_pd(dy, ey, _mm512_mul_pd(dx, ex)));
-                let c = _mm512_maskz_mul_pd(keep, _mm512_mul_pd(c0, mj), inv_r5);
-                // radial = 1 − 5 s²/r², then F = c·radial·r + c·2s·e.
-                let radial = _mm512_fnmadd_pd(five, _mm512_mul_pd(_mm512_mul_pd(sdot, sdot), inv_r2), one);
-                let cr = _mm512_mul_pd(c, radial);
-                let cs = _mm512_mul_pd(c, _mm512_add_pd(sdot, sdot));
-                let fx = _mm512_fmadd_pd(cs, ex, _mm512_mul_pd(cr, dx));
-                let fy = _mm512_fmadd_pd(cs, ey, _mm512_mul_pd(cr, dy));
-                let fz = _mm512_fmadd_pd(cs, ez, _mm512_mul_pd(cr, dz));
+                let d = [_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)];
+                let [fx, fy, fz] = w.forces(0xff, d, _mm512_mul_pd(c0, mj));
                 ax = _mm512_add_pd(ax, fx);
                 ay = _mm512_add_pd(ay, fy);
                 az = _mm512_add_pd(az, fz);
@@ -495,17 +538,7 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
                 sub(7, _mm512_extractf64x4_pd::<1>(p57));
             }
         }
-        let mut a = [[0.0; LANES]; 3];
-        // SAFETY: each row of `a` holds 8 f64.
-        unsafe {
-            _mm512_storeu_pd(a[0].as_mut_ptr(), ax);
-            _mm512_storeu_pd(a[1].as_mut_ptr(), ay);
-            _mm512_storeu_pd(a[2].as_mut_ptr(), az);
-        }
-        let b = &mut buf[dst];
-        b[0] += reduce(&a[0]);
-        b[1] += reduce(&a[1]);
-        b[2] += reduce(&a[2]);
+        add_row_sums(&mut buf[dst], [ax, ay, az]);
     }
 }
 
@@ -514,21 +547,16 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
 /// later j (half) or every j (full), eight consecutive j at a time, so the j data load straight
 /// from the x, y, z, m arrays and the eight j forces go back to `buf` as four contiguous
 /// 64-byte blocks (two [fx, fy, fz, 0] rows each). Lanes past the last particle are masked in
-/// the arithmetic and in the stores. The arithmetic is that of [`parallel_list_avx512`].
+/// the arithmetic and in the stores. The arithmetic is [`Wide::forces`], as in
+/// [`parallel_list_avx512`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
 fn parallel_all_avx512<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {
     use std::arch::x86_64::*;
     assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n && (FULL || buf.len() >= n));
     let c3 = 3.0 * MU0_4PI;
-    let (ex, ey, ez) = (_mm512_set1_pd(k.e[0]), _mm512_set1_pd(k.e[1]), _mm512_set1_pd(k.e[2]));
-    let rc2 = _mm512_set1_pd(k.rc2);
-    let rin2 = _mm512_set1_pd(k.rin2);
+    let w = Wide::of(k);
     let zero = _mm512_setzero_pd();
-    let one = _mm512_set1_pd(1.0);
-    let five = _mm512_set1_pd(5.0);
-    let half = _mm512_set1_pd(0.5);
-    let th = _mm512_set1_pd(1.5);
     // Interleave (x0..x3, y0..y3) and (x4..x7, y4..y7); then two rows [x y z 0] per vector.
     let lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
     let hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
@@ -554,31 +582,8 @@ fn parallel_all_avx512<const FULL: bool>(k: &Parallel, part: &Part, n: usize, bu
                 let yj = _mm512_maskz_loadu_pd(lanes, k.y.as_ptr().add(j));
                 let zj = _mm512_maskz_loadu_pd(lanes, k.z.as_ptr().add(j));
                 let mj = _mm512_maskz_loadu_pd(lanes, k.m.as_ptr().add(j));
-                let dx = _mm512_sub_pd(xi, xj);
-                let dy = _mm512_sub_pd(yi, yj);
-                let dz = _mm512_sub_pd(zi, zj);
-                let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-                let keep = lanes
-                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, rc2)
-                    & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r2, rin2)
-                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
-                let r2s = _mm512_mask_blend_pd(keep, one, r2);
-                let hx = _mm512_mul_pd(r2s, half);
-                let mut y = _mm512_rsqrt14_pd(r2s);
-                for _ in 0..2 {
-                    let yy = _mm512_mul_pd(y, y);
-                    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, th));
-                }
-                let inv_r2 = _mm512_mul_pd(y, y);
-                let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
-                let sdot = _mm512_fmadd_pd(dz, ez, _mm512_fmadd_pd(dy, ey, _mm512_mul_pd(dx, ex)));
-                let c = _mm512_maskz_mul_pd(keep, _mm512_mul_pd(c0, mj), inv_r5);
-                let radial = _mm512_fnmadd_pd(five, _mm512_mul_pd(_mm512_mul_pd(sdot, sdot), inv_r2), one);
-                let cr = _mm512_mul_pd(c, radial);
-                let cs = _mm512_mul_pd(c, _mm512_add_pd(sdot, sdot));
-                let fx = _mm512_fmadd_pd(cs, ex, _mm512_mul_pd(cr, dx));
-                let fy = _mm512_fmadd_pd(cs, ey, _mm512_mul_pd(cr, dy));
-                let fz = _mm512_fmadd_pd(cs, ez, _mm512_mul_pd(cr, dz));
+                let d = [_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)];
+                let [fx, fy, fz] = w.forces(lanes, d, _mm512_mul_pd(c0, mj));
                 ax = _mm512_add_pd(ax, fx);
                 ay = _mm512_add_pd(ay, fy);
                 az = _mm512_add_pd(az, fz);
@@ -607,17 +612,7 @@ fn parallel_all_avx512<const FULL: bool>(k: &Parallel, part: &Part, n: usize, bu
             }
             j += LANES;
         }
-        let mut a = [[0.0; LANES]; 3];
-        // SAFETY: each row of `a` holds 8 f64.
-        unsafe {
-            _mm512_storeu_pd(a[0].as_mut_ptr(), ax);
-            _mm512_storeu_pd(a[1].as_mut_ptr(), ay);
-            _mm512_storeu_pd(a[2].as_mut_ptr(), az);
-        }
-        let b = &mut buf[dst];
-        b[0] += reduce(&a[0]);
-        b[1] += reduce(&a[1]);
-        b[2] += reduce(&a[2]);
+        add_row_sums(&mut buf[dst], [ax, ay, az]);
     }
 }
 
@@ -739,7 +734,7 @@ pub fn full_for(n: usize) -> bool {
 /// same sums, each row being summed by one piece in its own order).
 const FULL_GRAIN: usize = 256;
 
-/// Run a full loop: its rows (positions p, particle `order[p]`) in pieces of [`FULL_GRAIN`],
+/// Run a full loop: its rows (positions p, particle `order[p]`) in pieces of `FULL_GRAIN` (256),
 /// each writing the sums of its rows in one buffer, which is then copied to `out` by particle.
 /// `pairs` decides whether the pieces run in parallel ([`PARALLEL_PAIRS`]).
 pub fn gathered(

@@ -525,6 +525,24 @@ pub struct ModelSpec {
     pub far: Option<(f64, u32, bool)>,
 }
 
+impl ModelSpec {
+    /// Plain velocity Verlet at the scene's dt and cutoff: fixed dipoles without
+    /// demagnetisation, every pair every step.
+    pub fn verlet(label: String, scene: &Scene, seed: u64, base_steps: u64) -> Self {
+        ModelSpec {
+            label,
+            integrator: IntegratorKind::Verlet,
+            dt_factor: 1.0,
+            cutoff_diameters: scene.cutoff_diameters,
+            mutual: false,
+            demagnetisation: false,
+            seed,
+            base_steps,
+            far: None,
+        }
+    }
+}
+
 /// A model run: its metric series at the common sample times, its cost and its score.
 #[derive(Clone, Debug, Serialize)]
 pub struct ModelRun {
@@ -774,17 +792,7 @@ pub struct MutualCheck {
 }
 
 pub fn mutual_check(scene: &Scene, p: &Particles, name: &'static str, demag: bool) -> MutualCheck {
-    let spec = ModelSpec {
-        label: String::new(),
-        integrator: IntegratorKind::Verlet,
-        dt_factor: 1.0,
-        cutoff_diameters: scene.cutoff_diameters,
-        mutual: true,
-        demagnetisation: demag,
-        seed: 1,
-        base_steps: 0,
-        far: None,
-    };
+    let spec = ModelSpec { mutual: true, demagnetisation: demag, ..ModelSpec::verlet(String::new(), scene, 1, 0) };
     let sc = model_scene(scene, &spec);
     let m0 = Material::of(&sc).moment_a_m2;
     match System::new(p.clone(), sc.sbox, sc.inter.clone()) {
@@ -829,17 +837,7 @@ pub struct Models {
 pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Result<Models> {
     let mat = Material::of(scene);
     let guard = study_guard(scene, &mat, prm.speed_bound);
-    let base = |label: String| ModelSpec {
-        label,
-        integrator: IntegratorKind::Verlet,
-        dt_factor: 1.0,
-        cutoff_diameters: scene.cutoff_diameters,
-        mutual: false,
-        demagnetisation: false,
-        seed: 1,
-        base_steps: prm.model_steps,
-        far: None,
-    };
+    let base = |label: String| ModelSpec::verlet(label, scene, 1, prm.model_steps);
     let mut specs: Vec<ModelSpec> = Vec::new();
     for &s in &prm.seeds {
         specs.push(ModelSpec { seed: s, ..base(format!("verlet reference, seed {s}")) });
