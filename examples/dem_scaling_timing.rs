@@ -10,18 +10,6 @@ fn main() {
     let t = Instant::now();
     let mut sys = run::build(&sc, None).expect("system");
     println!("build {:.3} s", t.elapsed().as_secs_f64());
-    if std::env::var_os("SORTED").is_some() {
-        let c = 10e-6;
-        let key = |i: usize| {
-            let q = |k: usize| (sys.p.x[k][i] / c) as usize;
-            (q(2), q(1), q(0))
-        };
-        let mut idx: Vec<usize> = (0..n).collect();
-        idx.sort_by_key(|&i| key(i));
-        let pos: Vec<[f64; 3]> = idx.iter().map(|&i| sys.p.position(i)).collect();
-        let p = mrbench::dem::particles::Particles::new(&pos, &vec![sys.p.radius[0]; n], 7800.0);
-        sys = mrbench::dem::system::System::new(p, sys.sbox.clone(), sys.inter.clone()).unwrap();
-    }
     let terms = ForceTerms { drag: true, contact_damping: true };
     sys.compute_forces(terms).unwrap();
     let reps = (200_000 / n).clamp(10, 200);

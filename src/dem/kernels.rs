@@ -143,6 +143,39 @@ fn image(d: f64, l: f64, inv_l: f64) -> f64 {
     d - l * (d * inv_l).round()
 }
 
+/// (L, 1/L) per axis for [`image`]; (0, 0) on a walled axis.
+fn images(period: Vec3) -> [(f64, f64); 3] {
+    period.map(|l| if l > 0.0 { (l, 1.0 / l) } else { (0.0, 0.0) })
+}
+
+/// The lanes of a chunk: the separations `d` put to their minimum image (periodic axes), then
+/// per lane r² (1 where the lane is left out) and a weight 1 or 0 — 1 for a real pair (w > 0)
+/// with r > 0 and rin2 ≤ r² < rc2.
+#[inline(always)]
+fn band<const PERIODIC: bool>(
+    d: [&mut [f64; LANES]; 3],
+    w: &[f64; LANES],
+    rc2: f64,
+    rin2: f64,
+    img: [(f64, f64); 3],
+) -> ([f64; LANES], [f64; LANES]) {
+    let [dx, dy, dz] = d;
+    let mut r2s = [0.0; LANES];
+    let mut keep = [0.0; LANES];
+    for l in 0..LANES {
+        if PERIODIC {
+            dx[l] = image(dx[l], img[0].0, img[0].1);
+            dy[l] = image(dy[l], img[1].0, img[1].1);
+            dz[l] = image(dz[l], img[2].0, img[2].1);
+        }
+        let r2 = dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l];
+        let inside = (r2 < rc2) & (r2 >= rin2) & (r2 > 0.0) & (w[l] > 0.0);
+        r2s[l] = if inside { r2 } else { 1.0 };
+        keep[l] = if inside { 1.0 } else { 0.0 };
+    }
+    (r2s, keep)
+}
+
 #[inline(always)]
 fn rsqrt_exact(x: &[f64; LANES]) -> [f64; LANES] {
     let mut y = [0.0; LANES];
@@ -184,9 +217,7 @@ fn parallel_block_impl<const PERIODIC: bool, const FULL: bool>(
     rsqrt: impl Fn(&[f64; LANES]) -> [f64; LANES],
 ) {
     let [ex, ey, ez] = k.e;
-    let [lx, ly, lz] = k.period;
-    let inv = |l: f64| if l > 0.0 { 1.0 / l } else { 0.0 };
-    let (ix, iy, iz) = (inv(lx), inv(ly), inv(lz));
+    let img = images(k.period);
     let c3 = 3.0 * MU0_4PI;
     let mut js = [0usize; LANES];
     let mut w = [0.0; LANES];
@@ -210,19 +241,7 @@ fn parallel_block_impl<const PERIODIC: bool, const FULL: bool>(
                 dz[l] = zi - k.z[js[l]];
                 mj[l] = k.m[js[l]];
             }
-            let mut r2s = [0.0; LANES];
-            let mut keep = [0.0; LANES];
-            for l in 0..LANES {
-                if PERIODIC {
-                    dx[l] = image(dx[l], lx, ix);
-                    dy[l] = image(dy[l], ly, iy);
-                    dz[l] = image(dz[l], lz, iz);
-                }
-                let r2 = dx[l] * dx[l] + dy[l] * dy[l] + dz[l] * dz[l];
-                let inside = (r2 < k.rc2) & (r2 >= k.rin2) & (r2 > 0.0) & (w[l] > 0.0);
-                r2s[l] = if inside { r2 } else { 1.0 };
-                keep[l] = if inside { 1.0 } else { 0.0 };
-            }
+            let (r2s, keep) = band::<PERIODIC>([&mut dx, &mut dy, &mut dz], &w, k.rc2, k.rin2, img);
             let inv_r = rsqrt(&r2s);
             let mut fx = [0.0; LANES];
             let mut fy = [0.0; LANES];
@@ -278,9 +297,7 @@ fn general_block_impl<const PERIODIC: bool, const FULL: bool>(
     buf: &mut [Acc],
     rsqrt: impl Fn(&[f64; LANES]) -> [f64; LANES],
 ) {
-    let [lx, ly, lz] = k.period;
-    let inv = |l: f64| if l > 0.0 { 1.0 / l } else { 0.0 };
-    let (ix, iy, iz) = (inv(lx), inv(ly), inv(lz));
+    let img = images(k.period);
     let mut js = [0usize; LANES];
     let mut w = [0.0; LANES];
     let c4 = 1.0 / (4.0 * std::f64::consts::PI);
@@ -305,19 +322,8 @@ fn general_block_impl<const PERIODIC: bool, const FULL: bool>(
                 g[4][l] = k.my[j];
                 g[5][l] = k.mz[j];
             }
-            let mut r2s = [0.0; LANES];
-            let mut keep = [0.0; LANES];
-            for l in 0..LANES {
-                if PERIODIC {
-                    g[0][l] = image(g[0][l], lx, ix);
-                    g[1][l] = image(g[1][l], ly, iy);
-                    g[2][l] = image(g[2][l], lz, iz);
-                }
-                let r2 = g[0][l] * g[0][l] + g[1][l] * g[1][l] + g[2][l] * g[2][l];
-                let inside = (r2 < k.rc2) & (r2 >= k.rin2) & (r2 > 0.0) & (w[l] > 0.0);
-                r2s[l] = if inside { r2 } else { 1.0 };
-                keep[l] = if inside { 1.0 } else { 0.0 };
-            }
+            let [gx, gy, gz, ..] = &mut g;
+            let (r2s, keep) = band::<PERIODIC>([gx, gy, gz], &w, k.rc2, k.rin2, img);
             let inv_r = rsqrt(&r2s);
             let mut o = [[0.0; LANES]; 3];
             for l in 0..LANES {
