@@ -2,10 +2,12 @@
 //! (far pairs every K steps, near radius NEAR diameters; defaults 32 and 1.5) on seed 1, then plain
 //! velocity Verlet on seeds 1..=SEEDS (default 3). Prints each run's wall time and the split
 //! run's score against plain seed 1 beside the seed-to-seed threshold (as `dem study` scores).
-//! HOLD=constant holds the far sum instead of extrapolating it. The plain runs' metrics are kept
+//! HOLD=constant holds the far sum instead of extrapolating it; K=0 sums every pair every step.
+//! INTEGRATOR (verlet, overdamped, overdamped-implicit) and FACTOR (× the paper's dt) choose the
+//! first run's integrator. The plain runs' metrics are kept
 //! in `target/dem_8ms_plain_<seed>_<steps>.json` and read back on later runs.
-//! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, SEEDS, STEPS.
-use mrbench::dem::scene::Scene;
+//! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, INTEGRATOR, FACTOR, SEEDS, STEPS.
+use mrbench::dem::scene::{IntegratorKind, Scene};
 use mrbench::dem::study::{self, Material, ModelRun, ModelSpec};
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
@@ -14,9 +16,14 @@ fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
 
 fn main() {
     let scene = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
+    // SKIN (diameters) widens the lists' skin of the first run only (steps of the implicit
+    // model may move a sphere by up to half of it).
+    let skin: Option<f64> = std::env::var("SKIN").ok().and_then(|s| s.parse().ok());
     let (k, near, seeds, steps): (u32, f64, u64, u64) =
         (env("K", 32), env("NEAR", 1.5), env("SEEDS", 3), env("STEPS", scene.steps));
     let linear = env("HOLD", "linear".to_string()) != "constant";
+    let kind = IntegratorKind::parse(&env("INTEGRATOR", "verlet".to_string())).expect("INTEGRATOR");
+    let factor: f64 = env("FACTOR", 1.0);
     let guard = study::study_guard(&scene, &Material::of(&scene), 10.0);
     let spec = |label: String, seed: u64, far: Option<(f64, u32, bool)>| ModelSpec {
         far,
@@ -25,26 +32,48 @@ fn main() {
     let every = steps / 20;
     let mut runs: Vec<ModelRun> = Vec::new();
     let hold = if linear { "extrapolated" } else { "held" };
-    let mut specs = vec![spec(format!("verlet, far every {k} steps {hold} (near {near} d), seed 1"), 1, Some((near, k, linear)))];
+    let first = if k == 0 {
+        ModelSpec { integrator: kind, dt_factor: factor, ..spec(format!("{}, {factor}× dt, seed 1", kind.name()), 1, None) }
+    } else {
+        ModelSpec {
+            integrator: kind,
+            dt_factor: factor,
+            ..spec(
+                format!("{}, {factor}× dt, far every {k} steps {hold} (near {near} d), seed 1", kind.name()),
+                1,
+                Some((near, k, linear)),
+            )
+        }
+    };
+    let mut specs = vec![first];
     specs.extend((1..=seeds).map(|s| spec(format!("verlet, seed {s}"), s, None)));
-    for sp in &specs {
-        let cache = std::path::PathBuf::from(format!("target/dem_8ms_plain_{}_{steps}.json", sp.seed));
-        let cached: Option<Vec<mrbench::dem::analysis::Metrics>> = if sp.far.is_none() {
-            std::fs::read_to_string(&cache).ok().and_then(|t| serde_json::from_str(&t).ok())
+    let plain_scene = scene.clone();
+    for (n, sp) in specs.iter().enumerate() {
+        let scene = if n == 0
+            && let Some(s) = skin
+        {
+            let mut sc = plain_scene.clone();
+            sc.inter.skin = s * 2.0 * sc.radius;
+            sc
         } else {
-            None
+            plain_scene.clone()
         };
+        let scene = &scene;
+        let cache = std::path::PathBuf::from(format!("target/dem_8ms_plain_{}_{steps}.json", sp.seed));
+        let plain = sp.far.is_none() && sp.integrator == IntegratorKind::Verlet && sp.dt_factor == 1.0;
+        let cached: Option<Vec<mrbench::dem::analysis::Metrics>> =
+            if plain { std::fs::read_to_string(&cache).ok().and_then(|t| serde_json::from_str(&t).ok()) } else { None };
         let r = match cached {
             Some(series) => {
-                let mut r = study::model_run(&scene, &guard, &ModelSpec { base_steps: 0, ..sp.clone() }, every).expect("run");
+                let mut r = study::model_run(scene, &guard, &ModelSpec { base_steps: 0, ..sp.clone() }, every).expect("run");
                 r.steps_done = series.last().map_or(0, |m| m.step);
                 r.series = series;
                 r.wall_s = f64::NAN;
                 r
             }
-            None => study::model_run(&scene, &guard, sp, every).expect("run"),
+            None => study::model_run(scene, &guard, sp, every).expect("run"),
         };
-        if sp.far.is_none() && r.stopped.is_none() && !r.wall_s.is_nan() {
+        if plain && r.stopped.is_none() && !r.wall_s.is_nan() {
             let _ = std::fs::write(&cache, serde_json::to_string(&r.series).unwrap());
         }
         let last = r.series.last().expect("metrics");
@@ -70,7 +99,7 @@ fn main() {
     let threshold = seed_scores.iter().copied().fold(f64::INFINITY, f64::min);
     let s = study::score(&runs[0], &runs[1], &sigma, n).expect("score");
     println!(
-        "split run against plain seed 1: score {:.3} (worst: {}); seeds' scores {:?}, threshold {:.3}: {}",
+        "first run against plain seed 1: score {:.3} (worst: {}); seeds' scores {:?}, threshold {:.3}: {}",
         s.max,
         s.worst,
         seed_scores,

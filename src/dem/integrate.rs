@@ -7,12 +7,15 @@
 //!   Euler in x. Legitimate when the drag relaxation time m/(6πμR) (4.3e-8 s for the paper's
 //!   spheres) is short against the motion. A first-order system has no contact oscillation to
 //!   damp, so the dashpot is left out (it would only rescale the contact's relaxation rate).
+//! * [`OverdampedImplicit`]: the same dynamics with the contact forces at the end of the step
+//!   ([`super::implicit`]), so the contacts no longer bound the step.
 //!
 //! The guard stops a run on a NaN, an overlap beyond a fraction of R, a speed beyond a bound, or
 //! *chatter* — a contact whose force changes sign on many consecutive steps, the sign of a
 //! step above the damped contact's limit even while velocities stay bounded — and names the
 //! step, the particle and the stable-step estimates ([`StepEstimates`]).
 
+use super::implicit::{self, ContactSolveError, ContactSolveParams};
 use super::system::{ForceTerms, System};
 use std::f64::consts::PI;
 
@@ -33,6 +36,16 @@ pub struct VelocityVerlet;
 /// First-order overdamped dynamics, v = F / (6πμR).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Overdamped;
+
+/// The overdamped dynamics with the contacts implicit and the rest explicit
+/// ([`super::implicit`]): no contact limit on the step.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct OverdampedImplicit {
+    pub params: ContactSolveParams,
+    /// Heun's predictor–corrector on the explicit forces (second order in them; two force
+    /// evaluations and two solves per step).
+    pub corrector: bool,
+}
 
 impl Integrator for VelocityVerlet {
     fn name(&self) -> &'static str {
@@ -81,6 +94,94 @@ impl Integrator for Overdamped {
         wrap(sys);
         sys.update_list();
         sys.compute_forces(self.terms()).map_err(DemError::Mutual)
+    }
+}
+
+impl Integrator for OverdampedImplicit {
+    fn name(&self) -> &'static str {
+        if self.corrector { "overdamped-implicit-heun" } else { "overdamped-implicit" }
+    }
+    /// As [`Overdamped`]: every force but drag, contacts without dashpot (the step takes the
+    /// contact part out again and treats it implicitly).
+    fn terms(&self) -> ForceTerms {
+        Overdamped.terms()
+    }
+    fn step(&self, sys: &mut System, dt: f64) -> Result<(), DemError> {
+        let mut st = std::mem::take(&mut sys.implicit);
+        let r = self.advance(sys, dt, &mut st);
+        sys.implicit = st;
+        r?;
+        wrap(sys);
+        sys.update_list();
+        sys.compute_forces(self.terms()).map_err(DemError::Mutual)
+    }
+}
+
+impl OverdampedImplicit {
+    /// Move `sys` by one step (its forces are then stale).
+    fn advance(&self, sys: &mut System, dt: f64, st: &mut implicit::StepState) -> Result<(), DemError> {
+        let kn = sys.inter.contact.kn;
+        implicit::linearize(sys, dt, st);
+        implicit::solve_linearized(st, kn, &self.params)?;
+        if covered(sys, st, dt).is_err() {
+            // The lists' contact candidates may miss a contact this step closes: rebuild them
+            // here and solve again; if the step itself is longer than half the skin, stop.
+            sys.rebuild_lists();
+            implicit::linearize(sys, dt, st);
+            implicit::solve_linearized(st, kn, &self.params)?;
+            covered(sys, st, dt)?;
+        }
+        if self.corrector {
+            // Heun on Fᵉ: its value at the predicted positions, averaged with the start's, in a
+            // second solve linearised at the start (warm: the predicted step).
+            for k in 0..3 {
+                st.x0[k].clone_from(&sys.p.x[k]);
+            }
+            move_by(sys, &st.u, dt);
+            wrap(sys);
+            sys.update_list();
+            sys.magnetic_forces().map_err(DemError::Mutual)?;
+            for k in 0..3 {
+                sys.p.x[k].clone_from(&st.x0[k]);
+            }
+            for (a, b) in st.fe.iter_mut().zip(&sys.f) {
+                for k in 0..3 {
+                    a[k] = 0.5 * (a[k] + b[k]);
+                }
+            }
+            implicit::solve_linearized(st, kn, &self.params)?;
+            if covered(sys, st, dt).is_err() {
+                sys.rebuild_lists();
+                implicit::regap(sys, st);
+                implicit::solve_linearized(st, kn, &self.params)?;
+                covered(sys, st, dt)?;
+            }
+        }
+        move_by(sys, &st.u, dt);
+        Ok(())
+    }
+}
+
+/// Whether the step `st.u` keeps every sphere within half the lists' skin of where they were
+/// built (so their contact candidates hold every contact it can close).
+fn covered(sys: &System, st: &implicit::StepState, dt: f64) -> Result<(), DemError> {
+    let (particle, moved) = sys.list.reach_after(&sys.p, &sys.sbox, &st.u);
+    let half_skin = 0.5 * sys.list.skin;
+    if moved <= half_skin {
+        return Ok(());
+    }
+    let step = st.u[particle];
+    let step_m = (step[0] * step[0] + step[1] * step[1] + step[2] * step[2]).sqrt();
+    Err(DemError::StepTooLong { particle, moved, step_m, half_skin, dt })
+}
+
+/// x += u, v = u/dt.
+fn move_by(sys: &mut System, u: &[[f64; 3]], dt: f64) {
+    for (i, u) in u.iter().enumerate() {
+        for k in 0..3 {
+            sys.p.x[k][i] += u[k];
+            sys.p.v[k][i] = u[k] / dt;
+        }
     }
 }
 
@@ -278,6 +379,12 @@ impl Default for GuardParams {
 pub enum DemError {
     #[error("{0}")]
     Mutual(#[from] super::mutual::MutualError),
+    #[error("{0}")]
+    Contacts(#[from] ContactSolveError),
+    #[error(
+        "the implicit step of {dt:.3e} s moves sphere {particle} by {step_m:.3e} m, to {moved:.3e} m from where the lists were built, beyond half their skin ({half_skin:.3e} m), so a contact could be missed: lower dt or raise dipoles.skin_diameters"
+    )]
+    StepTooLong { particle: usize, moved: f64, step_m: f64, half_skin: f64, dt: f64 },
     #[error(
         "unstable at step {step} (t = {time:.4e} s): {what} at particle {particle}; dt = {dt:.3e} s against the stable-step estimates {estimates}"
     )]

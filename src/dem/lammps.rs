@@ -518,8 +518,8 @@ pub fn exportable(scene: &Scene, p: &Particles) -> Result<()> {
                    a per-atom force μ0 G m and moments that follow H(x))"
             .into());
     }
-    if scene.integrator == IntegratorKind::Overdamped {
-        return no("the overdamped integrator has no equivalent in this LAMMPS deck, which integrates Newton's law with \
+    if scene.integrator != IntegratorKind::Verlet {
+        return no("the overdamped integrators have no equivalent in this LAMMPS deck, which integrates Newton's law with \
                    fix nve (use integrator = \"verlet\")"
             .into());
     }

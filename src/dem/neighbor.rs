@@ -171,6 +171,24 @@ impl NeighborList {
         list
     }
 
+    /// The sphere that would be farthest from where the list was built after moving by `u`,
+    /// and that distance, m: the list holds every pair inside r_c and every contact while it is
+    /// at most skin/2.
+    pub fn reach_after(&self, p: &Particles, sbox: &SimBox, u: &[[f64; 3]]) -> (usize, f64) {
+        let mut worst = (0, 0.0f64);
+        for (i, ui) in u.iter().enumerate() {
+            let mut d2 = 0.0;
+            for k in 0..3 {
+                let d = sbox.wrap_delta(k, p.x[k][i] + ui[k] - self.built_at[k][i]);
+                d2 += d * d;
+            }
+            if d2 > worst.1 {
+                worst = (i, d2);
+            }
+        }
+        (worst.0, worst.1.sqrt())
+    }
+
     /// Whether some particle moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, p: &Particles, sbox: &SimBox) -> bool {
         let half2 = 0.25 * self.skin * self.skin;

@@ -31,13 +31,13 @@
 //! kn_n_per_m = 200.0
 //! xi = 0.3
 //! [run]
-//! integrator = "verlet"     # or "overdamped"
+//! integrator = "verlet"     # or "overdamped", "overdamped-implicit" (contacts implicit)
 //! dt_s = 1.6e-8
 //! steps = 500000
 //! ```
 
 use super::contact::ContactLaw;
-use super::integrate::{GuardParams, Integrator, Overdamped, VelocityVerlet};
+use super::integrate::{GuardParams, Integrator, Overdamped, OverdampedImplicit, VelocityVerlet};
 use super::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
 use super::mutual::MutualParams;
 use super::particles::{Faces, Particles, SimBox, Vec3};
@@ -183,6 +183,10 @@ fn thousand() -> u64 {
 pub enum IntegratorKind {
     Verlet,
     Overdamped,
+    /// Overdamped with implicit contacts.
+    OverdampedImplicit,
+    /// The same with Heun's corrector on the magnetic forces.
+    OverdampedImplicitHeun,
 }
 
 impl IntegratorKind {
@@ -190,19 +194,27 @@ impl IntegratorKind {
         match s {
             "verlet" => Ok(IntegratorKind::Verlet),
             "overdamped" => Ok(IntegratorKind::Overdamped),
-            other => Err(format!("unknown integrator '{other}'; expected one of: verlet, overdamped")),
+            "overdamped-implicit" => Ok(IntegratorKind::OverdampedImplicit),
+            "overdamped-implicit-heun" => Ok(IntegratorKind::OverdampedImplicitHeun),
+            other => Err(format!(
+                "unknown integrator '{other}'; expected one of: verlet, overdamped, overdamped-implicit, overdamped-implicit-heun"
+            )),
         }
     }
     pub fn name(self) -> &'static str {
         match self {
             IntegratorKind::Verlet => "verlet",
             IntegratorKind::Overdamped => "overdamped",
+            IntegratorKind::OverdampedImplicit => "overdamped-implicit",
+            IntegratorKind::OverdampedImplicitHeun => "overdamped-implicit-heun",
         }
     }
     pub fn integrator(self) -> Box<dyn Integrator> {
         match self {
             IntegratorKind::Verlet => Box::new(VelocityVerlet),
             IntegratorKind::Overdamped => Box::new(Overdamped),
+            IntegratorKind::OverdampedImplicit => Box::new(OverdampedImplicit::default()),
+            IntegratorKind::OverdampedImplicitHeun => Box::new(OverdampedImplicit { corrector: true, ..Default::default() }),
         }
     }
 }

@@ -360,7 +360,8 @@ pub fn stability(scene: &Scene, prm: &StudyParams, progress: Progress) -> Vec<St
         let est = mat.chain_limits(&law, n, walls);
         let (guess, est_stable, est_chatter, old) = match kind {
             IntegratorKind::Verlet => (est.verlet_stable_s, est.verlet_stable_s, est.verlet_chatter_s, (mat.mass_kg / kn).sqrt()),
-            IntegratorKind::Overdamped => {
+            // The implicit step is not bound by these: they are the explicit step's, for comparison.
+            IntegratorKind::Overdamped | IntegratorKind::OverdampedImplicit | IntegratorKind::OverdampedImplicitHeun => {
                 (est.overdamped_stable_s, est.overdamped_stable_s, est.overdamped_alternate_s, 2.0 * mat.drag_kg_s / (4.0 * kn))
             }
         };
@@ -471,7 +472,7 @@ pub fn scene_case(
             }
             let fatal = match &e {
                 DemError::Unstable { trip, .. } => matches!(trip, Trip::NotFinite | Trip::Overlap),
-                DemError::Mutual(_) => true,
+                DemError::Mutual(_) | DemError::Contacts(_) | DemError::StepTooLong { .. } => true,
             };
             if fatal {
                 case.ended_early = true;
@@ -628,22 +629,26 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
     let (mut its, mut solves, mut pairs) = (0usize, 0usize, 0u64);
     let n = sys.p.len();
     if stopped.is_none() {
-        for step in 1..=steps {
-            if let Err(e) = integ.step(&mut sys, dt).and_then(|_| guard.check(&sys, step, dt)) {
-                stopped = Some(format!("step {step}: {e}"));
-                break;
+        // Inside the pool, as `run::run` does: the pair loops' parallel parts then start
+        // without waking and blocking this thread every step.
+        rayon::scope(|_| {
+            for step in 1..=steps {
+                if let Err(e) = integ.step(&mut sys, dt).and_then(|_| guard.check(&sys, step, dt)) {
+                    stopped = Some(format!("step {step}: {e}"));
+                    break;
+                }
+                done = step;
+                if let Some(m) = &sys.mutual {
+                    its += m.iterations;
+                    solves += 1;
+                    pairs += (sys.list.dipole_pairs(n) * m.iterations) as u64;
+                }
+                while next <= samples && sample_step(next) == step {
+                    series.push(run::sample(&sys, &sc, step, dt));
+                    next += 1;
+                }
             }
-            done = step;
-            if let Some(m) = &sys.mutual {
-                its += m.iterations;
-                solves += 1;
-                pairs += (sys.list.dipole_pairs(n) * m.iterations) as u64;
-            }
-            while next <= samples && sample_step(next) == step {
-                series.push(run::sample(&sys, &sc, step, dt));
-                next += 1;
-            }
-        }
+        });
     }
     let wall = t0.elapsed().as_secs_f64();
     // The force loops' pairs (each once; a split loop counts what it summed), past the start.

@@ -1,6 +1,7 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
 use super::contact::ContactLaw;
+use super::implicit;
 use super::kernels::{self, General, Parallel};
 use super::magnetization::Sphere;
 use super::mutual::{self, MutualError, MutualInfo, MutualParams};
@@ -129,6 +130,8 @@ pub struct System {
     far_age: u32,
     /// Whether `far_f` holds a sum yet.
     far_summed: bool,
+    /// The implicit overdamped step's buffers and its last solve ([`super::implicit`]).
+    pub implicit: implicit::StepState,
 }
 
 /// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
@@ -209,6 +212,7 @@ impl System {
             far_prev: None,
             far_age: 0,
             far_summed: false,
+            implicit: Default::default(),
             inter,
         };
         s.states = vec![ContactState::default(); s.list.contact.len()];
@@ -328,6 +332,22 @@ impl System {
 
     /// Compute all forces into `self.f` with the current positions, velocities and moments.
     pub fn compute_forces(&mut self, terms: ForceTerms) -> Result<(), MutualError> {
+        self.magnetic_forces()?;
+        self.contact_forces(terms.contact_damping);
+        if terms.drag {
+            for i in 0..self.p.len() {
+                let g = 6.0 * std::f64::consts::PI * self.inter.viscosity * self.p.radius[i];
+                for k in 0..3 {
+                    self.f[i][k] -= g * self.p.v[k][i];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The magnetic forces alone into `self.f` (moments solved as the model asks, dipole pairs,
+    /// the field's gradient): no contacts, no drag, and no contact state touched.
+    pub fn magnetic_forces(&mut self) -> Result<(), MutualError> {
         match self.inter.dipoles {
             DipoleModel::Mutual(_) => self.solve_moments()?,
             DipoleModel::Fixed if self.gradient.is_some() => self.set_fixed_moments(),
@@ -339,15 +359,6 @@ impl System {
                 let f = g.force(self.p.moment(i));
                 for k in 0..3 {
                     self.f[i][k] += f[k];
-                }
-            }
-        }
-        self.contact_forces(terms.contact_damping);
-        if terms.drag {
-            for i in 0..self.p.len() {
-                let g = 6.0 * std::f64::consts::PI * self.inter.viscosity * self.p.radius[i];
-                for k in 0..3 {
-                    self.f[i][k] -= g * self.p.v[k][i];
                 }
             }
         }

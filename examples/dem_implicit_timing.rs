@@ -1,0 +1,54 @@
+//! Runs the paper's scene with the implicit overdamped step at FACTOR × the paper's dt for
+//! 0.32 ms (or STEPS steps) and prints what the contact solves took: Newton steps, CG
+//! iterations and closed contacts per step, list builds, and the time in the solve against the
+//! whole step. `cargo run --release --example dem_implicit_timing`; env FACTOR (10), STEPS,
+//! SKIN (diameters), HEUN=1 (the corrector; the solve timed is the predictor's).
+use mrbench::dem::integrate::{Integrator, OverdampedImplicit};
+use mrbench::dem::{implicit, run, scene::Scene};
+use std::time::Instant;
+
+fn main() {
+    let mut scene = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
+    if let Some(skin) = std::env::var("SKIN").ok().and_then(|s| s.parse::<f64>().ok()) {
+        scene.inter.skin = skin * 2.0 * scene.radius;
+    }
+    let corrector = std::env::var("HEUN").is_ok_and(|s| s == "1");
+    let factor: f64 = std::env::var("FACTOR").ok().and_then(|s| s.parse().ok()).unwrap_or(10.0);
+    let dt = factor * scene.dt;
+    let steps: u64 = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or((3.2e-4 / dt).round() as u64);
+    let mut sys = run::build(&scene, None).expect("system");
+    let integ = OverdampedImplicit { corrector, ..Default::default() };
+    sys.compute_forces(integ.terms()).unwrap();
+    let (mut newton, mut cg, mut active, mut solve_s) = (0u64, 0u64, 0u64, 0.0);
+    let builds0 = sys.list.builds;
+    let t0 = Instant::now();
+    let mut st = implicit::StepState::default();
+    for _ in 0..steps {
+        // The solve alone, timed on a copy of the state, then the real step.
+        let t = Instant::now();
+        let info = implicit::solve_step(&sys, dt, &integ.params, &mut st).expect("solve");
+        solve_s += t.elapsed().as_secs_f64();
+        newton += info.newton as u64;
+        cg += info.cg as u64;
+        active += info.active as u64;
+        integ.step(&mut sys, dt).expect("step");
+    }
+    let wall = t0.elapsed().as_secs_f64() - solve_s;
+    let s = steps as f64;
+    println!(
+        "dt = {factor}× ({dt:.3e} s), {steps} steps: {:.2} Newton, {:.1} CG, {:.0} closed contacts per step; {} list builds; step {:.1} µs, of it the solve {:.1} µs",
+        newton as f64 / s,
+        cg as f64 / s,
+        active as f64 / s,
+        sys.list.builds - builds0,
+        wall / s * 1e6,
+        solve_s / s * 1e6
+    );
+    println!(
+        "line searches {} evals {} pairs {} walls {}",
+        implicit::LS_CALLS.load(std::sync::atomic::Ordering::Relaxed),
+        implicit::LS_EVALS.load(std::sync::atomic::Ordering::Relaxed),
+        sys.list.contact.len(),
+        sys.list.walls.len()
+    );
+}

@@ -1,0 +1,643 @@
+//! Implicit contacts for the overdamped model: one linearly implicit Euler step.
+//!
+//! The explicit overdamped step x ← x + h F(x)/γ is bounded by the contact stiffness: a long
+//! chain alternates above h = γ/(4k_n) and diverges above 2γ/(4k_n), 2.9e-8 s for the paper's
+//! spheres ([`super::integrate::ModeLimits`]), while the chains form over milliseconds. Here the
+//! contact forces are taken at the *end* of the step and everything else (dipoles, the field's
+//! gradient) at its start:
+//!
+//! γᵢ uᵢ / h = Fᵉᵢ(xⁿ) + Fᶜᵢ(xⁿ + u),   xⁿ⁺¹ = xⁿ + u,
+//!
+//! with each contact's gap linearised about xⁿ along its present normal n̂ (from j to i):
+//! g_c(u) = g⁰_c − n̂·(uᵢ − uⱼ), a wall's g⁰ − s·uᵢₖ, and the force k_n·max(0, g_c) — a spring
+//! that never pulls. That is the stationarity condition of the convex, piecewise quadratic
+//!
+//! Φ(u) = Σᵢ γᵢ|uᵢ|²/(2h) − Fᵉ·u + Σ_c ½ k_n max(0, g_c(u))²,
+//!
+//! so the step has exactly one solution for every h: it cannot chatter or blow up through the
+//! contacts, and an equilibrium of the forces (k_n g = the magnetic pull) is its fixed point
+//! whatever h. What bounds h instead is accuracy: the dipole forces stay explicit.
+//!
+//! [`solve`] minimises Φ by Newton's method on the active set (contacts with g_c(u) > 0), each
+//! Newton system (D + k_n Σ_active a aᵀ) δ = R solved by conjugate gradients with a 3×3 block
+//! Jacobi preconditioner, and an exact line search on Φ (which makes it converge from any
+//! start; on a fixed active set one exact Newton step is the answer). It is warm-started from
+//! the last step's displacement. The residual R = Fᵉ + Fᶜ(u) − γu/h is the force balance that
+//! is left, N; the solve stops when ‖R‖ ≤ `rel_tol`·(‖Fᵉ‖ + ‖Fᶜ(u)‖) and fails with
+//! [`ContactSolveError`] otherwise.
+
+use super::ldl::BlockLdl;
+use super::particles::Vec3;
+use super::system::System;
+
+pub static LS_CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+pub static LS_EVALS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+/// Parameters of the implicit contact solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactSolveParams {
+    /// Stop when ‖R‖₂ ≤ rel_tol · (‖Fᵉ‖₂ + ‖Fᶜ‖₂).
+    pub rel_tol: f64,
+    pub max_newton: u32,
+    /// Conjugate-gradient iterations per Newton step.
+    pub max_cg: u32,
+    /// How each Newton system is solved.
+    pub linear: Linear,
+}
+
+/// The Newton systems' solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Linear {
+    /// Block LDLᵀ ([`super::ldl`]) on the graph of all contact candidates, analysed once per
+    /// list build: exact, so a Newton step on the right active set is the last.
+    Cholesky,
+    /// Conjugate gradients with a 3×3 block Jacobi preconditioner, each to 10⁻³ of ‖R‖.
+    Cg,
+}
+
+impl Default for ContactSolveParams {
+    fn default() -> Self {
+        ContactSolveParams { rel_tol: 1e-9, max_newton: 40, max_cg: 3000, linear: Linear::Cholesky }
+    }
+}
+
+/// What the last solve took.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct ContactSolveInfo {
+    pub newton: u32,
+    pub cg: u32,
+    /// ‖R‖₂ at the end, N, and the tolerance it met, N.
+    pub residual_n: f64,
+    pub tol_n: f64,
+    /// Contacts (spheres and walls) closed at the solution.
+    pub active: usize,
+}
+
+/// The solve did not converge.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "implicit contact solve did not converge: ‖R‖ = {residual_n:.3e} N after {newton} Newton steps ({cg} CG iterations), tolerance {tol_n:.3e} N; {why}"
+)]
+pub struct ContactSolveError {
+    pub newton: u32,
+    pub cg: u32,
+    pub residual_n: f64,
+    pub tol_n: f64,
+    pub why: String,
+}
+
+/// A sphere–sphere contact candidate: the gap along n̂ (from j to i) at the step's start, m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairGap {
+    pub i: u32,
+    pub j: u32,
+    pub n: Vec3,
+    pub g0: f64,
+}
+
+/// A sphere–wall candidate: g = g0 − s·u_i[k].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallGap {
+    pub i: u32,
+    pub k: u8,
+    pub s: f64,
+    pub g0: f64,
+}
+
+/// One step's problem: Φ(u) of the module docs.
+pub struct Problem<'a> {
+    /// γᵢ/h per sphere, kg/s².
+    pub d: &'a [f64],
+    /// The explicit forces Fᵉ, N.
+    pub fe: &'a [Vec3],
+    pub pairs: &'a [PairGap],
+    pub walls: &'a [WallGap],
+    /// k_n, N/m.
+    pub kn: f64,
+}
+
+/// Buffers kept between steps.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    r: Vec<Vec3>,
+    delta: Vec<Vec3>,
+    gaps: Vec<[f64; 2]>,
+    cg_r: Vec<Vec3>,
+    cg_z: Vec<Vec3>,
+    cg_p: Vec<Vec3>,
+    cg_q: Vec<Vec3>,
+    pre: Vec<[f64; 6]>,
+    active_pairs: Vec<u32>,
+    active_walls: Vec<u32>,
+    direct: Direct,
+}
+
+/// The Newton matrix D + k_n Σ a aᵀ on the graph of every candidate pair, factored by block
+/// LDLᵀ ([`super::ldl`]); its symbolic part is kept while the candidates stay the same.
+#[derive(Clone, Debug, Default)]
+struct Direct {
+    ldl: BlockLdl,
+}
+
+impl Direct {
+    /// Assemble the active set's Newton matrix, factor it, and solve it for `r` into `delta`.
+    fn solve(&mut self, pb: &Problem, ap: &[u32], aw: &[u32], r: &[Vec3], delta: &mut [Vec3]) -> Result<(), String> {
+        let n = pb.d.len();
+        if !self.ldl.fits(n, pb.pairs.iter().map(|p| (p.i, p.j))) {
+            let edges: Vec<(u32, u32)> = pb.pairs.iter().map(|p| (p.i, p.j)).collect();
+            self.ldl = BlockLdl::new(n, &edges);
+        }
+        let f = &mut self.ldl;
+        f.clear();
+        for (b, &d) in f.diag.iter_mut().zip(pb.d) {
+            for a in 0..3 {
+                b[a][a] = d;
+            }
+        }
+        let k = pb.kn;
+        for &c in ap {
+            let p = &pb.pairs[c as usize];
+            let knn: [[f64; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|b| k * p.n[a] * p.n[b]));
+            let off = f.edge_block(c as usize);
+            for a in 0..3 {
+                for b in 0..3 {
+                    off[a][b] -= knn[a][b];
+                }
+            }
+            for s in [p.i, p.j] {
+                let d = &mut f.diag[s as usize];
+                for a in 0..3 {
+                    for b in 0..3 {
+                        d[a][b] += knn[a][b];
+                    }
+                }
+            }
+        }
+        for &c in aw {
+            let w = &pb.walls[c as usize];
+            f.diag[w.i as usize][w.k as usize][w.k as usize] += k;
+        }
+        f.factor().map_err(|i| format!("pivot block of sphere {i} is not positive definite"))?;
+        delta.copy_from_slice(r);
+        f.solve(delta);
+        Ok(())
+    }
+}
+
+fn dot(a: &[Vec3], b: &[Vec3]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2]).sum()
+}
+
+fn norm(a: &[Vec3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+impl PairGap {
+    #[inline]
+    fn gap(&self, u: &[Vec3]) -> f64 {
+        let (a, b) = (&u[self.i as usize], &u[self.j as usize]);
+        self.g0 - (self.n[0] * (a[0] - b[0]) + self.n[1] * (a[1] - b[1]) + self.n[2] * (a[2] - b[2]))
+    }
+}
+
+impl WallGap {
+    #[inline]
+    fn gap(&self, u: &[Vec3]) -> f64 {
+        self.g0 - self.s * u[self.i as usize][self.k as usize]
+    }
+}
+
+impl Problem<'_> {
+    /// Φ(u), J.
+    pub fn energy(&self, u: &[Vec3]) -> f64 {
+        let mut e = 0.0;
+        for ((ui, &d), f) in u.iter().zip(self.d).zip(self.fe) {
+            e += 0.5 * d * (ui[0] * ui[0] + ui[1] * ui[1] + ui[2] * ui[2]) - (f[0] * ui[0] + f[1] * ui[1] + f[2] * ui[2]);
+        }
+        let mut c = 0.0;
+        for p in self.pairs {
+            let g = p.gap(u).max(0.0);
+            c += g * g;
+        }
+        for w in self.walls {
+            let g = w.gap(u).max(0.0);
+            c += g * g;
+        }
+        e + 0.5 * self.kn * c
+    }
+
+    /// The residual R = Fᵉ + Fᶜ(u) − D u into `r` and the active contacts into `ap`, `aw`;
+    /// returns ‖Fᶜ(u)‖₂², each contact's force counted on both its spheres.
+    fn residual(&self, u: &[Vec3], r: &mut Vec<Vec3>, ap: &mut Vec<u32>, aw: &mut Vec<u32>) -> f64 {
+        r.clear();
+        r.extend(u.iter().zip(self.d).zip(self.fe).map(|((ui, &d), f)| [f[0] - d * ui[0], f[1] - d * ui[1], f[2] - d * ui[2]]));
+        ap.clear();
+        aw.clear();
+        let mut fc2 = 0.0;
+        for (c, p) in self.pairs.iter().enumerate() {
+            let g = p.gap(u);
+            if g > 0.0 {
+                ap.push(c as u32);
+                let f = self.kn * g;
+                fc2 += 2.0 * f * f;
+                let (i, j) = (p.i as usize, p.j as usize);
+                for k in 0..3 {
+                    r[i][k] += f * p.n[k];
+                    r[j][k] -= f * p.n[k];
+                }
+            }
+        }
+        for (c, w) in self.walls.iter().enumerate() {
+            let g = w.gap(u);
+            if g > 0.0 {
+                aw.push(c as u32);
+                let f = self.kn * g;
+                fc2 += f * f;
+                r[w.i as usize][w.k as usize] += w.s * f;
+            }
+        }
+        fc2
+    }
+
+    /// y = (D + k_n Σ_active a aᵀ) x.
+    fn apply(&self, ap: &[u32], aw: &[u32], x: &[Vec3], y: &mut [Vec3]) {
+        for ((yi, xi), &d) in y.iter_mut().zip(x).zip(self.d) {
+            *yi = [d * xi[0], d * xi[1], d * xi[2]];
+        }
+        for &c in ap {
+            let p = &self.pairs[c as usize];
+            let (i, j) = (p.i as usize, p.j as usize);
+            let s = self.kn * (p.n[0] * (x[i][0] - x[j][0]) + p.n[1] * (x[i][1] - x[j][1]) + p.n[2] * (x[i][2] - x[j][2]));
+            for k in 0..3 {
+                y[i][k] += s * p.n[k];
+                y[j][k] -= s * p.n[k];
+            }
+        }
+        for &c in aw {
+            let w = &self.walls[c as usize];
+            y[w.i as usize][w.k as usize] += self.kn * x[w.i as usize][w.k as usize];
+        }
+    }
+
+    /// The step α ∈ (0, 1] along `delta` from `u` where Φ stops falling: 1 if it still falls
+    /// there, else the root of φ'(α) = −R(u + αδ)·δ by the Illinois method. `r` is R(u).
+    fn line_search(&self, u: &[Vec3], delta: &[Vec3], r: &[Vec3], gaps: &mut Vec<[f64; 2]>) -> f64 {
+        // R(u + αδ)·δ = a − αb + k Σ_c max(0, g_c − α s_c) s_c, with g_c the gap at u and
+        // s_c = a_c·δ its rate of closing along δ.
+        let mut a = dot(r, delta);
+        let b: f64 = delta.iter().zip(self.d).map(|(x, &d)| d * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2])).sum();
+        gaps.clear();
+        for p in self.pairs {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let s = p.n[0] * (delta[i][0] - delta[j][0])
+                + p.n[1] * (delta[i][1] - delta[j][1])
+                + p.n[2] * (delta[i][2] - delta[j][2]);
+            let g = p.gap(u);
+            if g > 0.0 || s < 0.0 {
+                gaps.push([g, s]);
+            }
+        }
+        for w in self.walls {
+            let s = w.s * delta[w.i as usize][w.k as usize];
+            let g = w.gap(u);
+            if g > 0.0 || s < 0.0 {
+                gaps.push([g, s]);
+            }
+        }
+        // R(u)·δ counts the contact forces at u already: take them out of a.
+        for &[g, s] in gaps.iter() {
+            a -= self.kn * g.max(0.0) * s;
+        }
+        let h = |alpha: f64| a - alpha * b + self.kn * gaps.iter().map(|&[g, s]| (g - alpha * s).max(0.0) * s).sum::<f64>();
+        LS_CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let (h0, h1) = (h(0.0), h(1.0));
+        if h1 >= 0.0 || h0 <= 0.0 {
+            return 1.0;
+        }
+        let (mut lo, mut hi, mut flo, mut fhi) = (0.0, 1.0, h0, h1);
+        let mut side = 0;
+        for _ in 0..60 {
+            let x = (lo * fhi - hi * flo) / (fhi - flo);
+            let fx = h(x);
+            LS_EVALS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if fx.abs() <= 1e-12 * h0 || hi - lo <= 1e-15 {
+                return x;
+            }
+            if fx > 0.0 {
+                (lo, flo) = (x, fx);
+                if side == 1 {
+                    fhi *= 0.5;
+                }
+                side = 1;
+            } else {
+                (hi, fhi) = (x, fx);
+                if side == -1 {
+                    flo *= 0.5;
+                }
+                side = -1;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// The inverse 3×3 diagonal blocks of the Newton matrix (upper triangle, row major).
+    fn preconditioner(&self, ap: &[u32], aw: &[u32], pre: &mut Vec<[f64; 6]>) {
+        pre.clear();
+        pre.extend(self.d.iter().map(|&d| [d, 0.0, 0.0, d, 0.0, d]));
+        let add = |b: &mut [f64; 6], n: &Vec3, k: f64| {
+            b[0] += k * n[0] * n[0];
+            b[1] += k * n[0] * n[1];
+            b[2] += k * n[0] * n[2];
+            b[3] += k * n[1] * n[1];
+            b[4] += k * n[1] * n[2];
+            b[5] += k * n[2] * n[2];
+        };
+        for &c in ap {
+            let p = &self.pairs[c as usize];
+            add(&mut pre[p.i as usize], &p.n, self.kn);
+            add(&mut pre[p.j as usize], &p.n, self.kn);
+        }
+        for &c in aw {
+            let w = &self.walls[c as usize];
+            pre[w.i as usize][[0, 3, 5][w.k as usize]] += self.kn;
+        }
+        for b in pre.iter_mut() {
+            *b = inverse_sym3(b);
+        }
+    }
+}
+
+/// The inverse of a symmetric positive definite 3×3 [a, b, c; b, d, e; c, e, f] by its
+/// adjugate, in the same packing.
+fn inverse_sym3(m: &[f64; 6]) -> [f64; 6] {
+    let [a, b, c, d, e, f] = *m;
+    let (c00, c01, c02) = (d * f - e * e, c * e - b * f, b * e - c * d);
+    let det = a * c00 + b * c01 + c * c02;
+    let s = 1.0 / det;
+    [c00 * s, c01 * s, c02 * s, (a * f - c * c) * s, (b * c - a * e) * s, (a * d - b * b) * s]
+}
+
+fn precondition(pre: &[[f64; 6]], r: &[Vec3], z: &mut [Vec3]) {
+    for ((zi, ri), b) in z.iter_mut().zip(r).zip(pre) {
+        *zi = [
+            b[0] * ri[0] + b[1] * ri[1] + b[2] * ri[2],
+            b[1] * ri[0] + b[3] * ri[1] + b[4] * ri[2],
+            b[2] * ri[0] + b[4] * ri[1] + b[5] * ri[2],
+        ];
+    }
+}
+
+/// Minimise Φ over `u` (warm start: its value on entry).
+pub fn solve(
+    pb: &Problem,
+    u: &mut [Vec3],
+    params: &ContactSolveParams,
+    ws: &mut Workspace,
+) -> Result<ContactSolveInfo, ContactSolveError> {
+    let n = u.len();
+    assert!(pb.d.len() == n && pb.fe.len() == n);
+    let fe_norm = norm(pb.fe);
+    let (mut newton, mut cg_total) = (0u32, 0u32);
+    let Workspace { r, delta, gaps, cg_r, cg_z, cg_p, cg_q, pre, active_pairs, active_walls, direct } = ws;
+    for v in [&mut *delta, &mut *cg_r, &mut *cg_z, &mut *cg_p, &mut *cg_q] {
+        v.clear();
+        v.resize(n, [0.0; 3]);
+    }
+    loop {
+        let fc2 = pb.residual(u, r, active_pairs, active_walls);
+        let rn = norm(r);
+        let tol = params.rel_tol * (fe_norm + fc2.sqrt());
+        let info = |newton, cg| ContactSolveInfo {
+            newton,
+            cg,
+            residual_n: rn,
+            tol_n: tol,
+            active: active_pairs.len() + active_walls.len(),
+        };
+        if rn <= tol || rn == 0.0 {
+            return Ok(info(newton, cg_total));
+        }
+        let done = newton;
+        let fail = |why: String| ContactSolveError { newton: done, cg: cg_total, residual_n: rn, tol_n: tol, why };
+        if !rn.is_finite() {
+            return Err(fail("the residual is not finite".into()));
+        }
+        if newton >= params.max_newton {
+            return Err(fail(format!("the Newton limit of {} was reached", params.max_newton)));
+        }
+        newton += 1;
+        if params.linear == Linear::Cholesky {
+            direct
+                .solve(pb, active_pairs, active_walls, r, delta)
+                .map_err(|e| fail(format!("the Cholesky solve failed: {e}")))?;
+            let step = pb.line_search(u, delta, r, gaps);
+            for k in 0..n {
+                for c in 0..3 {
+                    u[k][c] += step * delta[k][c];
+                }
+            }
+            continue;
+        }
+        // Conjugate gradients on (D + k_n Σ a aᵀ) δ = R, δ from zero, to a small fraction of ‖R‖.
+        pb.preconditioner(active_pairs, active_walls, pre);
+        let target = (1e-3 * rn).max(0.1 * tol);
+        delta.iter_mut().for_each(|x| *x = [0.0; 3]);
+        cg_r.copy_from_slice(r);
+        precondition(pre, cg_r, cg_z);
+        cg_p.copy_from_slice(cg_z);
+        let mut rz = dot(cg_r, cg_z);
+        let mut it = 0;
+        while norm(cg_r) > target {
+            if it >= params.max_cg {
+                return Err(fail(format!("conjugate gradients reached their limit of {} iterations", params.max_cg)));
+            }
+            it += 1;
+            pb.apply(active_pairs, active_walls, cg_p, cg_q);
+            let pq = dot(cg_p, cg_q);
+            if !(pq > 0.0) {
+                return Err(fail(format!("the Newton matrix is not positive definite (pᵀHp = {pq:.3e})")));
+            }
+            let alpha = rz / pq;
+            for k in 0..n {
+                for c in 0..3 {
+                    delta[k][c] += alpha * cg_p[k][c];
+                    cg_r[k][c] -= alpha * cg_q[k][c];
+                }
+            }
+            precondition(pre, cg_r, cg_z);
+            let rz_new = dot(cg_r, cg_z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for k in 0..n {
+                for c in 0..3 {
+                    cg_p[k][c] = cg_z[k][c] + beta * cg_p[k][c];
+                }
+            }
+        }
+        cg_total += it;
+        // A line search on Φ along δ by its slope, not its value (whose changes near the
+        // answer drown in round-off): φ'(α) = −R(u + αδ)·δ is piecewise linear and rising.
+        let step = pb.line_search(u, delta, r, gaps);
+        for k in 0..n {
+            for c in 0..3 {
+                u[k][c] += step * delta[k][c];
+            }
+        }
+    }
+}
+
+/// A step's buffers, kept in the [`System`] between steps.
+#[derive(Clone, Debug, Default)]
+pub struct StepState {
+    ws: Workspace,
+    pairs: Vec<PairGap>,
+    walls: Vec<WallGap>,
+    d: Vec<f64>,
+    /// Fᵉ of the step, N.
+    pub fe: Vec<Vec3>,
+    /// The step's displacement, m (its solve's warm start on entry).
+    pub u: Vec<Vec3>,
+    /// What the last solve took.
+    pub last: Option<ContactSolveInfo>,
+    /// The corrector's scratch: the start positions.
+    pub x0: [Vec<f64>; 3],
+    scratch: Vec<Vec3>,
+}
+
+/// The gaps and normals of `sys`'s contact candidates at its present positions into `pairs`
+/// and `walls`, and Fᵉ = `sys.f` less the explicit contact forces there into `fe` (the forces
+/// of [`super::integrate::OverdampedImplicit::terms`]: springs without dashpot).
+pub fn gaps_and_explicit(sys: &System, pairs: &mut Vec<PairGap>, walls: &mut Vec<WallGap>, fe: &mut Vec<Vec3>) {
+    let (p, b) = (&sys.p, &sys.sbox);
+    let kn = sys.inter.contact.kn;
+    fe.clear();
+    fe.extend_from_slice(&sys.f);
+    pairs.clear();
+    for &(i, j) in &sys.list.contact {
+        let (iu, ju) = (i as usize, j as usize);
+        let d: Vec3 = std::array::from_fn(|k| b.wrap_delta(k, p.x[k][iu] - p.x[k][ju]));
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let touch = p.radius[iu] + p.radius[ju];
+        let r = r2.sqrt();
+        let inv_r = 1.0 / r;
+        let nn = [d[0] * inv_r, d[1] * inv_r, d[2] * inv_r];
+        let g0 = touch - r;
+        if r2 < touch * touch {
+            // The force System::contact_forces added.
+            let f = kn * g0;
+            for k in 0..3 {
+                fe[iu][k] -= f * nn[k];
+                fe[ju][k] += f * nn[k];
+            }
+        }
+        pairs.push(PairGap { i, j, n: nn, g0 });
+    }
+    walls.clear();
+    for &(i, face) in &sys.list.walls {
+        let (iu, k, side) = (i as usize, face as usize / 2, face % 2);
+        let (wall, s) = if side == 0 { (b.lo[k], 1.0) } else { (b.hi[k], -1.0) };
+        let g0 = p.radius[iu] - s * (p.x[k][iu] - wall);
+        if g0 > 0.0 {
+            fe[iu][k] -= s * kn * g0;
+        }
+        walls.push(WallGap { i, k: k as u8, s, g0 });
+    }
+}
+
+/// Linearise one implicit overdamped step of `dt` at `sys`'s present state into `st` (gaps,
+/// γ/h, Fᵉ) and start `st.u` from `sys`'s velocities. `sys` is not changed.
+pub fn linearize(sys: &System, dt: f64, st: &mut StepState) {
+    gaps_and_explicit(sys, &mut st.pairs, &mut st.walls, &mut st.fe);
+    let (p, mu) = (&sys.p, sys.inter.viscosity);
+    st.d.clear();
+    st.d.extend(p.radius.iter().map(|&r| 6.0 * std::f64::consts::PI * mu * r / dt));
+    st.u.clear();
+    st.u.extend((0..p.len()).map(|i| [p.v[0][i] * dt, p.v[1][i] * dt, p.v[2][i] * dt]));
+}
+
+/// Recompute the gaps in `st` at `sys`'s present state (after its lists were rebuilt),
+/// keeping `st.fe`.
+pub fn regap(sys: &System, st: &mut StepState) {
+    gaps_and_explicit(sys, &mut st.pairs, &mut st.walls, &mut st.scratch);
+}
+
+/// Solve the linearised step in `st` with its present `fe` into `st.u` (warm start: `st.u`).
+pub fn solve_linearized(st: &mut StepState, kn: f64, params: &ContactSolveParams) -> Result<ContactSolveInfo, ContactSolveError> {
+    let pb = Problem { d: &st.d, fe: &st.fe, pairs: &st.pairs, walls: &st.walls, kn };
+    let info = solve(&pb, &mut st.u, params, &mut st.ws)?;
+    st.last = Some(info);
+    Ok(info)
+}
+
+/// [`linearize`] and [`solve_linearized`]: one first-order step's displacement into `st.u`.
+pub fn solve_step(
+    sys: &System,
+    dt: f64,
+    params: &ContactSolveParams,
+    st: &mut StepState,
+) -> Result<ContactSolveInfo, ContactSolveError> {
+    linearize(sys, dt, st);
+    solve_linearized(st, sys.inter.contact.kn, params)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_of_a_symmetric_block() {
+        let m = [4.0, 1.0, 0.5, 3.0, -0.25, 2.0];
+        let inv = inverse_sym3(&m);
+        let full = |b: &[f64; 6]| [[b[0], b[1], b[2]], [b[1], b[3], b[4]], [b[2], b[4], b[5]]];
+        let (a, b) = (full(&m), full(&inv));
+        for i in 0..3 {
+            for j in 0..3 {
+                let s: f64 = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+                assert!((s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-15, "{i}{j}: {s}");
+            }
+        }
+    }
+
+    /// Two spheres pushed into each other along x with no other force: backward Euler on
+    /// γ ġ = −2k g gives g₁ = g₀/(1 + 2k h/γ) exactly, for any h.
+    #[test]
+    fn a_pressed_pair_relaxes_as_backward_euler() {
+        for h_over in [0.1, 1.0, 100.0, 1e6] {
+            let (gamma, kn) = (1.2e-5, 200.0);
+            let h = h_over * gamma / kn;
+            let d = [gamma / h; 2];
+            let fe = [[0.0; 3]; 2];
+            let pairs = [PairGap { i: 0, j: 1, n: [1.0, 0.0, 0.0], g0: 1e-7 }];
+            let pb = Problem { d: &d, fe: &fe, pairs: &pairs, walls: &[], kn };
+            let mut u = [[0.0; 3]; 2];
+            let info = solve(&pb, &mut u, &ContactSolveParams::default(), &mut Workspace::default()).unwrap();
+            let g1 = pairs[0].gap(&u);
+            let want = 1e-7 / (1.0 + 2.0 * kn * h / gamma);
+            assert!((g1 - want).abs() <= 1e-12 * 1e-7, "h = {h_over} γ/k: {g1} against {want} ({info:?})");
+            assert!(u[0][1] == 0.0 && u[0][2] == 0.0 && (u[0][0] + u[1][0]).abs() < 1e-22);
+        }
+    }
+
+    /// A sphere pulled into a wall by a constant force comes to rest at the overlap F/k_n in
+    /// one step when the step is long, and a contact that would pull stays open.
+    #[test]
+    fn a_wall_holds_a_pulled_sphere_and_never_pulls() {
+        let (gamma, kn, f) = (1.2e-5, 200.0, 3e-6);
+        let h = 1e3 * gamma / kn;
+        let d = [gamma / h];
+        let walls = [WallGap { i: 0, k: 2, s: 1.0, g0: -1e-9 }];
+        for (force, want_gap) in [(-f, f / kn), (f, 0.0)] {
+            let fe = [[0.0, 0.0, force]];
+            let pb = Problem { d: &d, fe: &fe, pairs: &[], walls: &walls, kn };
+            let mut u = [[0.0; 3]];
+            solve(&pb, &mut u, &ContactSolveParams::default(), &mut Workspace::default()).unwrap();
+            let g = walls[0].gap(&u).max(0.0);
+            // The exact step (u the z move): D u = F + k max(0, g0 − u), so pulled the gap is
+            // (D g0 − F)/(D + k); pushed away, the contact stays open.
+            let exact = if force < 0.0 { (d[0] * walls[0].g0 - force) / (d[0] + kn) } else { 0.0 };
+            assert!((g - exact).abs() <= 1e-9 * want_gap.max(1e-12), "F = {force}: gap {g} against {exact}");
+            // One long step lands within D/(D + k) of the way from the start to equilibrium.
+            let lag = d[0] / (d[0] + kn) * (want_gap + walls[0].g0.abs());
+            assert!((g - want_gap).abs() <= lag * (1.0 + 1e-9), "F = {force}: gap {g} against the equilibrium {want_gap}");
+        }
+    }
+}

@@ -1,0 +1,312 @@
+//! Sparse block LDLᵀ for symmetric positive definite matrices on a graph of spheres: one 3×3
+//! block per sphere and one per edge (a contact candidate), as the implicit contact step's
+//! Newton matrix D + k_n Σ n̂n̂ᵀ (`super::implicit`) is.
+//!
+//! Why not faer's sparse Cholesky: on these matrices (3000 unknowns, chains of 3×3 blocks,
+//! a few thousand nonzero blocks) its simplicial path spent more time permuting the input and
+//! checking indices than factoring (measured: 0.4 ms per factor and solve against ~0.05 ms of
+//! arithmetic), and it works in scalars where every operation here is a 3×3 block.
+//!
+//! The elimination order is minimum degree on the sphere graph (chains are eliminated from
+//! their ends, with no fill); the symbolic part (order, fill, where each update lands) is made
+//! once per pattern, and each numeric factorisation reuses it.
+
+use std::collections::HashMap;
+
+type B3 = [[f64; 3]; 3];
+
+fn mul(a: &B3, b: &B3) -> B3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j]))
+}
+
+fn transpose(a: &B3) -> B3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| a[j][i]))
+}
+
+/// a bᵀ.
+fn mul_t(a: &B3, b: &B3) -> B3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[j][0] + a[i][1] * b[j][1] + a[i][2] * b[j][2]))
+}
+
+fn mv(a: &B3, x: &[f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| a[i][0] * x[0] + a[i][1] * x[1] + a[i][2] * x[2])
+}
+
+/// aᵀ x.
+fn mtv(a: &B3, x: &[f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| a[0][i] * x[0] + a[1][i] * x[1] + a[2][i] * x[2])
+}
+
+/// The inverse of a symmetric positive definite block, or `None` if a pivot is not positive.
+fn inverse_spd(m: &B3) -> Option<B3> {
+    let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
+    let c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
+    let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
+    let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
+    let minor2 = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    if !(m[0][0] > 0.0 && minor2 > 0.0 && det > 0.0) {
+        return None;
+    }
+    let s = 1.0 / det;
+    Some([
+        [c00 * s, (m[0][2] * m[2][1] - m[0][1] * m[2][2]) * s, (m[0][1] * m[1][2] - m[0][2] * m[1][1]) * s],
+        [c01 * s, (m[0][0] * m[2][2] - m[0][2] * m[2][0]) * s, (m[0][2] * m[1][0] - m[0][0] * m[1][2]) * s],
+        [c02 * s, (m[0][1] * m[2][0] - m[0][0] * m[2][1]) * s, minor2 * s],
+    ])
+}
+
+/// A factorisation bound to one graph: the symbolic part and the numeric blocks.
+#[derive(Clone, Debug, Default)]
+pub struct BlockLdl {
+    n: usize,
+    /// The graph it was made for (edges as given).
+    edges: Vec<(u32, u32)>,
+    /// Spheres in elimination order.
+    order: Vec<u32>,
+    /// Per sphere (by its place in `order`), its later neighbours at elimination as
+    /// (sphere, slot of their block) in `start[p]..start[p + 1]`; after factoring, that slot
+    /// holds L(later, this).
+    start: Vec<u32>,
+    later: Vec<(u32, u32)>,
+    /// Per sphere (by place), the targets of its updates, one per pair (a, b) of later
+    /// neighbours with a at or after b in its list: an off-diagonal slot, or −1 − a for a's
+    /// diagonal block.
+    ustart: Vec<u32>,
+    update: Vec<i64>,
+    /// The slot of each given edge.
+    edge_slot: Vec<u32>,
+    /// Numeric: diagonal blocks (then their inverses), off-diagonal blocks A(lo, hi) by sphere
+    /// index (then L's).
+    pub diag: Vec<B3>,
+    pub off: Vec<B3>,
+}
+
+impl BlockLdl {
+    /// The symbolic factorisation of the graph of `n` spheres with `edges` (i ≠ j, each once).
+    pub fn new(n: usize, edges: &[(u32, u32)]) -> Self {
+        let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+        let mut slot_of: HashMap<(u32, u32), u32> = HashMap::with_capacity(2 * edges.len());
+        let key = |a: u32, b: u32| if a < b { (a, b) } else { (b, a) };
+        let mut edge_slot = Vec::with_capacity(edges.len());
+        for &(i, j) in edges {
+            let next = slot_of.len() as u32;
+            let s = *slot_of.entry(key(i, j)).or_insert_with(|| {
+                adj[i as usize].push(j);
+                adj[j as usize].push(i);
+                next
+            });
+            edge_slot.push(s);
+        }
+        // Minimum degree, ties by index, with a lazy heap.
+        let mut heap: std::collections::BinaryHeap<std::cmp::Reverse<(u32, u32)>> =
+            (0..n as u32).map(|v| std::cmp::Reverse((adj[v as usize].len() as u32, v))).collect();
+        let mut done = vec![false; n];
+        let (mut order, mut start, mut later) = (Vec::with_capacity(n), vec![0u32], Vec::new());
+        let mut pairs: Vec<Vec<i64>> = Vec::with_capacity(n);
+        while let Some(std::cmp::Reverse((deg, v))) = heap.pop() {
+            let vu = v as usize;
+            if done[vu] || deg != adj[vu].len() as u32 {
+                continue;
+            }
+            done[vu] = true;
+            order.push(v);
+            let nb = std::mem::take(&mut adj[vu]);
+            for &a in &nb {
+                later.push((a, slot_of[&key(a, v)]));
+                let l = &mut adj[a as usize];
+                l.retain(|&x| x != v);
+            }
+            // The eliminated sphere couples all its later neighbours (fill where new).
+            let mut targets = Vec::with_capacity(nb.len() * (nb.len() + 1) / 2);
+            for (x, &a) in nb.iter().enumerate() {
+                for &b in &nb[..=x] {
+                    if a == b {
+                        targets.push(-1 - a as i64);
+                        continue;
+                    }
+                    let next = slot_of.len() as u32;
+                    let s = *slot_of.entry(key(a, b)).or_insert_with(|| {
+                        adj[a as usize].push(b);
+                        adj[b as usize].push(a);
+                        next
+                    });
+                    targets.push(s as i64);
+                }
+            }
+            pairs.push(targets);
+            start.push(later.len() as u32);
+            for &a in &nb {
+                heap.push(std::cmp::Reverse((adj[a as usize].len() as u32, a)));
+            }
+        }
+        let mut ustart = vec![0u32];
+        let mut update = Vec::new();
+        for t in pairs {
+            update.extend(t);
+            ustart.push(update.len() as u32);
+        }
+        let slots = slot_of.len();
+        BlockLdl {
+            n,
+            edges: edges.to_vec(),
+            order,
+            start,
+            later,
+            ustart,
+            update,
+            edge_slot,
+            diag: vec![[[0.0; 3]; 3]; n],
+            off: vec![[[0.0; 3]; 3]; slots],
+        }
+    }
+
+    /// Whether this was made for `n` spheres and these edges.
+    pub fn fits(&self, n: usize, edges: impl ExactSizeIterator<Item = (u32, u32)>) -> bool {
+        self.n == n && self.edges.len() == edges.len() && self.edges.iter().copied().eq(edges)
+    }
+
+    /// Zero the blocks (before assembling).
+    pub fn clear(&mut self) {
+        self.diag.iter_mut().for_each(|b| *b = [[0.0; 3]; 3]);
+        self.off.iter_mut().for_each(|b| *b = [[0.0; 3]; 3]);
+    }
+
+    /// The off-diagonal block A(lo, hi) of given edge `e` (lo < hi, its spheres).
+    pub fn edge_block(&mut self, e: usize) -> &mut B3 {
+        &mut self.off[self.edge_slot[e] as usize]
+    }
+
+    /// Factor the assembled blocks in place; `Err(sphere)` names a non-positive pivot.
+    pub fn factor(&mut self) -> Result<(), usize> {
+        let (mut w, mut l): (Vec<B3>, Vec<B3>) = (Vec::new(), Vec::new());
+        for (p, &v) in self.order.iter().enumerate() {
+            let vu = v as usize;
+            let inv = inverse_spd(&self.diag[vu]).ok_or(vu)?;
+            self.diag[vu] = inv;
+            let nb = &self.later[self.start[p] as usize..self.start[p + 1] as usize];
+            // W_a = A(a, v) (slots hold A(lo, hi) by sphere index), L_a = W_a D⁻¹, and the
+            // Schur update A(a, b) −= W_a D⁻¹ W_bᵀ = L_a W_bᵀ, kept in (lo, hi) orientation.
+            w.clear();
+            l.clear();
+            for &(a, s) in nb {
+                let b = self.off[s as usize];
+                let wa = if a < v { b } else { transpose(&b) };
+                l.push(mul(&wa, &inv));
+                w.push(wa);
+            }
+            let mut t = self.ustart[p] as usize;
+            for (x, &(a, _)) in nb.iter().enumerate() {
+                for (y, &(b, _)) in nb[..=x].iter().enumerate() {
+                    let target = self.update[t];
+                    t += 1;
+                    let (upd, dst) = if target < 0 {
+                        (mul_t(&l[x], &w[x]), &mut self.diag[a as usize])
+                    } else if a < b {
+                        (mul_t(&l[x], &w[y]), &mut self.off[target as usize])
+                    } else {
+                        (mul_t(&l[y], &w[x]), &mut self.off[target as usize])
+                    };
+                    for r in 0..3 {
+                        for c in 0..3 {
+                            dst[r][c] -= upd[r][c];
+                        }
+                    }
+                }
+            }
+            for (x, &(_, s)) in nb.iter().enumerate() {
+                self.off[s as usize] = l[x];
+            }
+        }
+        Ok(())
+    }
+
+    /// Solve with the factor, in place.
+    pub fn solve(&self, x: &mut [[f64; 3]]) {
+        for (p, &v) in self.order.iter().enumerate() {
+            let xv = x[v as usize];
+            for &(a, s) in &self.later[self.start[p] as usize..self.start[p + 1] as usize] {
+                let d = mv(&self.off[s as usize], &xv);
+                for k in 0..3 {
+                    x[a as usize][k] -= d[k];
+                }
+            }
+        }
+        for &v in &self.order {
+            x[v as usize] = mv(&self.diag[v as usize], &x[v as usize]);
+        }
+        for (p, &v) in self.order.iter().enumerate().rev() {
+            let mut xv = x[v as usize];
+            for &(a, s) in &self.later[self.start[p] as usize..self.start[p + 1] as usize] {
+                let d = mtv(&self.off[s as usize], &x[a as usize]);
+                for k in 0..3 {
+                    xv[k] -= d[k];
+                }
+            }
+            x[v as usize] = xv;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A graph with chains, a cycle, a hub and an isolated sphere; symmetric edge blocks
+    /// −k n̂n̂ᵀ on a dominant diagonal: the solve against the matrix applied to a known x.
+    #[test]
+    fn solves_a_graph_with_cycles_and_fill() {
+        let n = 12;
+        let edges: Vec<(u32, u32)> =
+            vec![(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (4, 6), (8, 1), (8, 5), (8, 9), (8, 10)];
+        let mut rng = 1u64;
+        let mut next = || {
+            rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let blocks: Vec<B3> = edges
+            .iter()
+            .map(|_| {
+                let v = [next(), next(), next()];
+                let s = 1.0 / (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                let u = v.map(|x| x * s);
+                std::array::from_fn(|i| std::array::from_fn(|j| -200.0 * u[i] * u[j]))
+            })
+            .collect();
+        let mut diag: Vec<B3> =
+            (0..n).map(|_| std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 10.0 } else { 0.0 }))).collect();
+        for (&(i, j), b) in edges.iter().zip(&blocks) {
+            for r in 0..3 {
+                for c in 0..3 {
+                    diag[i as usize][r][c] -= b[r][c];
+                    diag[j as usize][r][c] -= b[r][c];
+                }
+            }
+        }
+        let x: Vec<[f64; 3]> = (0..n).map(|_| [next(), next(), next()]).collect();
+        let mut y: Vec<[f64; 3]> = (0..n).map(|i| mv(&diag[i], &x[i])).collect();
+        for (&(i, j), b) in edges.iter().zip(&blocks) {
+            let (a, c) = (mv(b, &x[j as usize]), mv(b, &x[i as usize]));
+            for k in 0..3 {
+                y[i as usize][k] += a[k];
+                y[j as usize][k] += c[k];
+            }
+        }
+        let mut f = BlockLdl::new(n, &edges);
+        assert!(f.fits(n, edges.iter().copied()));
+        f.clear();
+        f.diag.clone_from(&diag);
+        for (e, b) in blocks.iter().enumerate() {
+            *f.edge_block(e) = *b;
+        }
+        f.factor().unwrap();
+        f.solve(&mut y);
+        for i in 0..n {
+            for k in 0..3 {
+                assert!((y[i][k] - x[i][k]).abs() < 1e-12, "{i}.{k}: {} against {}", y[i][k], x[i][k]);
+            }
+        }
+        // A singular matrix (no diagonal) names its pivot.
+        f.clear();
+        assert!(f.factor().is_err());
+    }
+}
