@@ -44,11 +44,4 @@ fn main() {
         wall / s * 1e6,
         solve_s / s * 1e6
     );
-    println!(
-        "line searches {} evals {} pairs {} walls {}",
-        implicit::LS_CALLS.load(std::sync::atomic::Ordering::Relaxed),
-        implicit::LS_EVALS.load(std::sync::atomic::Ordering::Relaxed),
-        sys.list.contact.len(),
-        sys.list.walls.len()
-    );
 }

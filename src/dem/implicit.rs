@@ -30,8 +30,6 @@ use super::ldl::BlockLdl;
 use super::particles::Vec3;
 use super::system::System;
 
-pub static LS_CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-pub static LS_EVALS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 /// Parameters of the implicit contact solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactSolveParams {
@@ -308,7 +306,6 @@ impl Problem<'_> {
             a -= self.kn * g.max(0.0) * s;
         }
         let h = |alpha: f64| a - alpha * b + self.kn * gaps.iter().map(|&[g, s]| (g - alpha * s).max(0.0) * s).sum::<f64>();
-        LS_CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let (h0, h1) = (h(0.0), h(1.0));
         if h1 >= 0.0 || h0 <= 0.0 {
             return 1.0;
@@ -318,7 +315,6 @@ impl Problem<'_> {
         for _ in 0..60 {
             let x = (lo * fhi - hi * flo) / (fhi - flo);
             let fx = h(x);
-            LS_EVALS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if fx.abs() <= 1e-12 * h0 || hi - lo <= 1e-15 {
                 return x;
             }
@@ -613,7 +609,10 @@ mod tests {
             let g1 = pairs[0].gap(&u);
             let want = 1e-7 / (1.0 + 2.0 * kn * h / gamma);
             assert!((g1 - want).abs() <= 1e-12 * 1e-7, "h = {h_over} γ/k: {g1} against {want} ({info:?})");
-            assert!(u[0][1] == 0.0 && u[0][2] == 0.0 && (u[0][0] + u[1][0]).abs() < 1e-22);
+            // Symmetric to the round-off of a solve with condition (D + 2k)/D.
+            let cond = (d[0] + 2.0 * kn) / d[0];
+            let asym = (u[0][0] + u[1][0]).abs();
+            assert!(u[0][1] == 0.0 && u[0][2] == 0.0 && asym <= 4.0 * cond * f64::EPSILON * u[0][0].abs(), "{u:?}");
         }
     }
 

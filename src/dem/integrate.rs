@@ -10,8 +10,8 @@
 //! * [`OverdampedImplicit`]: the same dynamics with the contact forces at the end of the step
 //!   ([`super::implicit`]), so the contacts no longer bound the step.
 //!
-//! The guard stops a run on a NaN, an overlap beyond a fraction of R, a speed beyond a bound, or
-//! *chatter* — a contact whose force changes sign on many consecutive steps, the sign of a
+//! The guard stops a run on a NaN, an overlap beyond a fraction of R, a speed beyond a bound (and
+//! always a step longer than half the lists' skin), or *chatter* — a contact whose force changes sign on many consecutive steps, the sign of a
 //! step above the damped contact's limit even while velocities stay bounded — and names the
 //! step, the particle and the stable-step estimates ([`StepEstimates`]).
 
@@ -399,6 +399,8 @@ pub enum Trip {
     Overlap,
     Chatter,
     Speed,
+    /// A step longer than half the lists' skin.
+    Reach,
 }
 
 impl Trip {
@@ -408,6 +410,7 @@ impl Trip {
             Trip::Overlap => "overlap",
             Trip::Chatter => "chatter",
             Trip::Speed => "speed",
+            Trip::Reach => "reach",
         }
     }
 }
@@ -456,18 +459,27 @@ impl GuardParams {
         }
         let v = &sys.p.v;
         let speed2 = |i: usize| v[0][i] * v[0][i] + v[1][i] * v[1][i] + v[2][i] * v[2][i];
+        // A step longer than half the lists' skin may carry a sphere past a pair or a contact
+        // that the lists do not hold: a speed bound of skin/(2dt), whatever `max_speed`.
+        let reach = 0.5 * sys.list.skin / dt;
+        let bound = self.max_speed.min(reach);
         // v² ≥ 0, so its bits order as the values do: an integer maximum (vectorisable).
-        if self.max_speed.is_finite()
-            && f64::from_bits((0..n).map(|i| speed2(i).to_bits()).max().unwrap_or(0)).sqrt() > self.max_speed
-        {
+        if f64::from_bits((0..n).map(|i| speed2(i).to_bits()).max().unwrap_or(0)).sqrt() > bound {
             for i in 0..n {
-                let v2 = speed2(i);
-                if v2.sqrt() > self.max_speed {
+                let v = speed2(i).sqrt();
+                if v > reach {
                     return fail(
                         i,
-                        Trip::Speed,
-                        format!("speed {:.3e} m/s exceeds the bound {:.3e} m/s", v2.sqrt(), self.max_speed),
+                        Trip::Reach,
+                        format!(
+                            "speed {v:.3e} m/s carries it {:.3e} m in one step, beyond half the lists' skin ({:.3e} m), so a pair or a contact could be missed",
+                            v * dt,
+                            0.5 * sys.list.skin
+                        ),
                     );
+                }
+                if v > self.max_speed {
+                    return fail(i, Trip::Speed, format!("speed {v:.3e} m/s exceeds the bound {:.3e} m/s", self.max_speed));
                 }
             }
         }

@@ -74,6 +74,8 @@ pub struct StudyParams {
     pub far_every: Vec<u32>,
     pub far_near_diameters: f64,
     pub far_overdamped_every: u32,
+    /// The overdamped integrators with implicit contacts tried, with their dt factors.
+    pub implicit: Vec<(IntegratorKind, f64)>,
 }
 
 impl StudyParams {
@@ -99,6 +101,13 @@ impl StudyParams {
             far_every: vec![8, 16, 32, 64],
             far_near_diameters: 1.5,
             far_overdamped_every: 32,
+            implicit: vec![
+                (IntegratorKind::OverdampedImplicit, 10.0),
+                (IntegratorKind::OverdampedImplicit, 25.0),
+                (IntegratorKind::OverdampedImplicitHeun, 25.0),
+                (IntegratorKind::OverdampedImplicitHeun, 50.0),
+                (IntegratorKind::OverdampedImplicitHeun, 100.0),
+            ],
         }
     }
 
@@ -119,6 +128,7 @@ impl StudyParams {
             cutoffs: vec![4.0, 6.0],
             all_pairs: false,
             far_every: vec![32],
+            implicit: vec![(IntegratorKind::OverdampedImplicitHeun, 25.0)],
             ..Self::full()
         }
     }
@@ -471,7 +481,7 @@ pub fn scene_case(
                 case.estimates = StepEstimates::of(&sys);
             }
             let fatal = match &e {
-                DemError::Unstable { trip, .. } => matches!(trip, Trip::NotFinite | Trip::Overlap),
+                DemError::Unstable { trip, .. } => matches!(trip, Trip::NotFinite | Trip::Overlap | Trip::Reach),
                 DemError::Mutual(_) | DemError::Contacts(_) | DemError::StepTooLong { .. } => true,
             };
             if fatal {
@@ -857,6 +867,9 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
     }
     if prm.all_pairs {
         specs.push(ModelSpec { cutoff_diameters: None, ..base("verlet, all pairs".into()) });
+    }
+    for &(kind, f) in &prm.implicit {
+        specs.push(ModelSpec { integrator: kind, dt_factor: f, ..base(format!("{}, {f}× dt", kind.name())) });
     }
     let near = prm.far_near_diameters;
     for &k in &prm.far_every {
