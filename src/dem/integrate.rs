@@ -55,21 +55,20 @@ impl Integrator for VelocityVerlet {
         ForceTerms { drag: true, contact_damping: true }
     }
     fn step(&self, sys: &mut System, dt: f64) -> Result<(), DemError> {
-        let n = sys.p.len();
-        for i in 0..n {
-            let h = 0.5 * dt / sys.p.mass[i];
-            for k in 0..3 {
-                sys.p.v[k][i] += h * sys.f[i][k];
-                sys.p.x[k][i] += dt * sys.p.v[k][i];
+        // One component at a time over all spheres: straight loops the compiler vectorises.
+        let half: Vec<f64> = sys.p.mass.iter().map(|&m| 0.5 * dt / m).collect();
+        for k in 0..3 {
+            for (((v, x), f), &h) in sys.p.v[k].iter_mut().zip(sys.p.x[k].iter_mut()).zip(&sys.f).zip(&half) {
+                *v += h * f[k];
+                *x += dt * *v;
             }
         }
         wrap(sys);
         sys.update_list();
         sys.compute_forces(self.terms()).map_err(DemError::Mutual)?;
-        for i in 0..n {
-            let h = 0.5 * dt / sys.p.mass[i];
-            for k in 0..3 {
-                sys.p.v[k][i] += h * sys.f[i][k];
+        for k in 0..3 {
+            for ((v, f), &h) in sys.p.v[k].iter_mut().zip(&sys.f).zip(&half) {
+                *v += h * f[k];
             }
         }
         Ok(())

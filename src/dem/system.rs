@@ -469,6 +469,10 @@ impl System {
         let law = if damping { self.inter.contact } else { ContactLaw { xi: 0.0, ..self.inter.contact } };
         let mut st = ContactStats::default();
         let p = &self.p;
+        // Without branches on whether a candidate is closed (about half are, unpredictably):
+        // an open one computes a force it then multiplies by zero (measured: 15 % off a
+        // split-loop step of the paper's scene). Splitting the loop in two, the geometry
+        // without dependences first and the sums after, was slower.
         for (c, &(i, j)) in self.list.contact.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             let mut d = [0.0; 3];
@@ -478,25 +482,22 @@ impl System {
                 r2 += d[k] * d[k];
             }
             let touch = p.radius[i] + p.radius[j];
-            let state = &mut self.states[c];
-            if r2 >= touch * touch {
-                // Open, but still a candidate: keep its state (see `track`).
-                track_open(state, &mut st, i, j);
-                continue;
-            }
+            let closed = r2 < touch * touch;
             let r = r2.sqrt();
             let g = touch - r;
             let inv_r = 1.0 / r;
             let n = [d[0] * inv_r, d[1] * inv_r, d[2] * inv_r];
             let vn = -((p.v[0][i] - p.v[0][j]) * n[0] + (p.v[1][i] - p.v[1][j]) * n[1] + (p.v[2][i] - p.v[2][j]) * n[2]);
             let (f, raw) = law.force_with(g, vn, law.xi * self.contact_cu[c]);
+            let (f, g) = if closed { (f, g) } else { (0.0, 0.0) };
             for k in 0..3 {
                 self.f[i][k] += f * n[k];
                 self.f[j][k] -= f * n[k];
             }
-            st.contacts += 1;
+            st.contacts += closed as usize;
             st.elastic_energy += 0.5 * law.kn * g * g;
-            track(state, raw, &mut st, i, j);
+            // Open, but still a candidate: its state is kept (see `track`).
+            track_either(&mut self.states[c], closed, raw, &mut st, i, j);
             let ratio = g / p.radius[i].min(p.radius[j]);
             if ratio > st.max_overlap_ratio {
                 st.max_overlap_ratio = ratio;
@@ -631,6 +632,28 @@ fn track_open(state: &mut ContactState, st: &mut ContactStats, i: usize, j: usiz
         return;
     }
     track(state, -1.0, st, i, j);
+}
+
+/// [`track`] for a closed contact with unclipped force `raw`, [`track_open`] for an open one,
+/// without a branch on which.
+#[inline]
+fn track_either(state: &mut ContactState, closed: bool, raw: f64, st: &mut ContactStats, i: usize, j: usize) {
+    let sign: i8 = if closed && raw > 0.0 { 1 } else { -1 };
+    // A candidate never closed stays unsigned while open.
+    let tracked = closed | (state.sign != 0);
+    let flip = tracked & (state.sign != 0) & (sign != state.sign);
+    state.run = if flip {
+        state.run + 1
+    } else if tracked {
+        0
+    } else {
+        state.run
+    };
+    st.flips += flip as usize;
+    state.sign = if tracked { sign } else { state.sign };
+    if state.run > st.worst_run.2 {
+        st.worst_run = (i, j, state.run);
+    }
 }
 
 /// See [`track_open`].
