@@ -92,7 +92,7 @@ pub struct PairGap {
     pub g0: f64,
 }
 
-/// A sphere–wall candidate: g = g0 − s·u_i[k].
+/// A sphere–wall candidate: g = g0 − s·uᵢ along axis k.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WallGap {
     pub i: u32,
@@ -501,7 +501,7 @@ pub struct StepState {
 
 /// The gaps and normals of `sys`'s contact candidates at its present positions into `pairs`
 /// and `walls`, and Fᵉ = `sys.f` less the explicit contact forces there into `fe` (the forces
-/// of [`super::integrate::OverdampedImplicit::terms`]: springs without dashpot).
+/// of `OverdampedImplicit::terms`: springs without dashpot).
 pub fn gaps_and_explicit(sys: &System, pairs: &mut Vec<PairGap>, walls: &mut Vec<WallGap>, fe: &mut Vec<Vec3>) {
     let (p, b) = (&sys.p, &sys.sbox);
     let kn = sys.inter.contact.kn;
