@@ -16,7 +16,7 @@ fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
 
 fn main() {
     let scene = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
-    // SKIN (diameters) widens the lists' skin of the first run only (steps of the implicit
+    // SKIN (diameters) sets the lists' skin of the first run only (steps of the implicit
     // model may move a sphere by up to half of it).
     let skin: Option<f64> = std::env::var("SKIN").ok().and_then(|s| s.parse().ok());
     let (k, near, seeds, steps): (u32, f64, u64, u64) =
@@ -45,33 +45,23 @@ fn main() {
             )
         }
     };
-    let mut specs = vec![first];
+    let mut specs = vec![ModelSpec { skin_diameters: skin, ..first }];
     specs.extend((1..=seeds).map(|s| spec(format!("verlet, seed {s}"), s, None)));
-    let plain_scene = scene.clone();
-    for (n, sp) in specs.iter().enumerate() {
-        let scene = if n == 0
-            && let Some(s) = skin
-        {
-            let mut sc = plain_scene.clone();
-            sc.inter.skin = s * 2.0 * sc.radius;
-            sc
-        } else {
-            plain_scene.clone()
-        };
-        let scene = &scene;
+    for sp in &specs {
         let cache = std::path::PathBuf::from(format!("target/dem_8ms_plain_{}_{steps}.json", sp.seed));
-        let plain = sp.far.is_none() && sp.integrator == IntegratorKind::Verlet && sp.dt_factor == 1.0;
+        let plain =
+            sp.far.is_none() && sp.integrator == IntegratorKind::Verlet && sp.dt_factor == 1.0 && sp.skin_diameters.is_none();
         let cached: Option<Vec<mrbench::dem::analysis::Metrics>> =
             if plain { std::fs::read_to_string(&cache).ok().and_then(|t| serde_json::from_str(&t).ok()) } else { None };
         let r = match cached {
             Some(series) => {
-                let mut r = study::model_run(scene, &guard, &ModelSpec { base_steps: 0, ..sp.clone() }, every).expect("run");
+                let mut r = study::model_run(&scene, &guard, &ModelSpec { base_steps: 0, ..sp.clone() }, every).expect("run");
                 r.steps_done = series.last().map_or(0, |m| m.step);
                 r.series = series;
                 r.wall_s = f64::NAN;
                 r
             }
-            None => study::model_run(scene, &guard, sp, every).expect("run"),
+            None => study::model_run(&scene, &guard, sp, every).expect("run"),
         };
         if plain && r.stopped.is_none() && !r.wall_s.is_nan() {
             let _ = std::fs::write(&cache, serde_json::to_string(&r.series).unwrap());

@@ -74,8 +74,9 @@ pub struct StudyParams {
     pub far_every: Vec<u32>,
     pub far_near_diameters: f64,
     pub far_overdamped_every: u32,
-    /// The overdamped integrators with implicit contacts tried, with their dt factors.
-    pub implicit: Vec<(IntegratorKind, f64)>,
+    /// The overdamped integrators with implicit contacts tried, with their dt factors and
+    /// the lists' skin in diameters.
+    pub implicit: Vec<(IntegratorKind, f64, f64)>,
 }
 
 impl StudyParams {
@@ -102,11 +103,13 @@ impl StudyParams {
             far_near_diameters: 1.5,
             far_overdamped_every: 32,
             implicit: vec![
-                (IntegratorKind::OverdampedImplicit, 10.0),
-                (IntegratorKind::OverdampedImplicit, 25.0),
-                (IntegratorKind::OverdampedImplicitHeun, 25.0),
-                (IntegratorKind::OverdampedImplicitHeun, 50.0),
-                (IntegratorKind::OverdampedImplicitHeun, 100.0),
+                (IntegratorKind::OverdampedImplicit, 10.0, 0.2),
+                (IntegratorKind::OverdampedImplicit, 25.0, 0.2),
+                (IntegratorKind::OverdampedImplicitHeun, 25.0, 0.5),
+                (IntegratorKind::OverdampedImplicitHeun, 50.0, 0.5),
+                (IntegratorKind::OverdampedImplicitHeun, 100.0, 0.5),
+                // At the scene's skin (0.2 d) a step of 100× is refused: one sphere moves 0.55 µm.
+                (IntegratorKind::OverdampedImplicitHeun, 100.0, 0.2),
             ],
         }
     }
@@ -128,7 +131,7 @@ impl StudyParams {
             cutoffs: vec![4.0, 6.0],
             all_pairs: false,
             far_every: vec![32],
-            implicit: vec![(IntegratorKind::OverdampedImplicitHeun, 25.0)],
+            implicit: vec![(IntegratorKind::OverdampedImplicitHeun, 25.0, 0.5)],
             ..Self::full()
         }
     }
@@ -534,6 +537,9 @@ pub struct ModelSpec {
     pub base_steps: u64,
     /// Multiple time stepping: (near radius in diameters, far pairs every k steps, linear hold).
     pub far: Option<(f64, u32, bool)>,
+    /// The lists' skin in diameters (`None`: the scene's). Long implicit steps need more: a
+    /// step may move a sphere by up to half of it.
+    pub skin_diameters: Option<f64>,
 }
 
 impl ModelSpec {
@@ -550,6 +556,7 @@ impl ModelSpec {
             seed,
             base_steps,
             far: None,
+            skin_diameters: None,
         }
     }
 }
@@ -592,6 +599,9 @@ fn model_scene(scene: &Scene, spec: &ModelSpec) -> Scene {
     }
     sc.inter.far =
         spec.far.map(|(near, every, linear)| crate::dem::system::FarField { near: near * 2.0 * scene.radius, every, linear });
+    if let Some(skin) = spec.skin_diameters {
+        sc.inter.skin = skin * 2.0 * scene.radius;
+    }
     sc
 }
 
@@ -868,8 +878,13 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
     if prm.all_pairs {
         specs.push(ModelSpec { cutoff_diameters: None, ..base("verlet, all pairs".into()) });
     }
-    for &(kind, f) in &prm.implicit {
-        specs.push(ModelSpec { integrator: kind, dt_factor: f, ..base(format!("{}, {f}× dt", kind.name())) });
+    for &(kind, f, skin) in &prm.implicit {
+        specs.push(ModelSpec {
+            integrator: kind,
+            dt_factor: f,
+            skin_diameters: Some(skin),
+            ..base(format!("{}, {f}× dt, skin {skin} d", kind.name()))
+        });
     }
     let near = prm.far_near_diameters;
     for &k in &prm.far_every {
