@@ -494,8 +494,10 @@ pub struct StepState {
     pub u: Vec<Vec3>,
     /// What the last solve took.
     pub last: Option<ContactSolveInfo>,
-    /// The corrector's scratch: the start positions.
+    /// The corrector's scratch: the start positions, and the magnetic forces at the predicted
+    /// ones (the next step's start forces).
     pub x0: [Vec<f64>; 3],
+    pub magnetic: Vec<Vec3>,
     scratch: Vec<Vec3>,
 }
 

@@ -112,7 +112,16 @@ impl Integrator for OverdampedImplicit {
         r?;
         wrap(sys);
         sys.update_list();
-        sys.compute_forces(self.terms()).map_err(DemError::Mutual)
+        if self.corrector {
+            // The corrector's magnetic forces, at the predicted positions, stand for those at
+            // the new ones (which differ by O(dt²)): one pair sum per step, still second order.
+            let m = std::mem::take(&mut sys.implicit.magnetic);
+            sys.forces_with_magnetic(&m, self.terms());
+            sys.implicit.magnetic = m;
+            Ok(())
+        } else {
+            sys.compute_forces(self.terms()).map_err(DemError::Mutual)
+        }
     }
 }
 
@@ -140,6 +149,7 @@ impl OverdampedImplicit {
             wrap(sys);
             sys.update_list();
             sys.magnetic_forces().map_err(DemError::Mutual)?;
+            st.magnetic.clone_from(&sys.f);
             for k in 0..3 {
                 sys.p.x[k].clone_from(&st.x0[k]);
             }

@@ -333,6 +333,18 @@ impl System {
     /// Compute all forces into `self.f` with the current positions, velocities and moments.
     pub fn compute_forces(&mut self, terms: ForceTerms) -> Result<(), MutualError> {
         self.magnetic_forces()?;
+        self.add_contact_and_drag(terms);
+        Ok(())
+    }
+
+    /// `self.f` = the given magnetic forces plus the contact and drag forces at the present
+    /// state (for an integrator that has the magnetic part already).
+    pub fn forces_with_magnetic(&mut self, magnetic: &[Vec3], terms: ForceTerms) {
+        self.f.copy_from_slice(magnetic);
+        self.add_contact_and_drag(terms);
+    }
+
+    fn add_contact_and_drag(&mut self, terms: ForceTerms) {
         self.contact_forces(terms.contact_damping);
         if terms.drag {
             for i in 0..self.p.len() {
@@ -342,7 +354,6 @@ impl System {
                 }
             }
         }
-        Ok(())
     }
 
     /// The magnetic forces alone into `self.f` (moments solved as the model asks, dipole pairs,
