@@ -111,6 +111,9 @@ pub struct Problem<'a> {
     pub walls: &'a [WallGap],
     /// k_n, N/m.
     pub kn: f64,
+    /// Names (d, pairs, walls, kn): problems with the same nonzero id have the same Newton
+    /// matrix on the same active set, so a factor made for one serves the other (0: never).
+    pub matrix_id: u64,
 }
 
 /// Buffers kept between steps.
@@ -134,12 +137,21 @@ pub struct Workspace {
 #[derive(Clone, Debug, Default)]
 struct Direct {
     ldl: BlockLdl,
+    /// What `ldl` holds the factor of: (matrix id, active pairs, active walls).
+    factored: Option<(u64, Vec<u32>, Vec<u32>)>,
 }
 
 impl Direct {
     /// Assemble the active set's Newton matrix, factor it, and solve it for `r` into `delta`.
     fn solve(&mut self, pb: &Problem, ap: &[u32], aw: &[u32], r: &[Vec3], delta: &mut [Vec3]) -> Result<(), String> {
         let n = pb.d.len();
+        let same = |k: &(u64, Vec<u32>, Vec<u32>)| pb.matrix_id != 0 && k.0 == pb.matrix_id && k.1 == ap && k.2 == aw;
+        if self.factored.as_ref().is_some_and(same) {
+            delta.copy_from_slice(r);
+            self.ldl.solve(delta);
+            return Ok(());
+        }
+        self.factored = None;
         if !self.ldl.fits(n, pb.pairs.iter().map(|p| (p.i, p.j))) {
             let edges: Vec<(u32, u32)> = pb.pairs.iter().map(|p| (p.i, p.j)).collect();
             self.ldl = BlockLdl::new(n, &edges);
@@ -175,8 +187,9 @@ impl Direct {
             f.diag[w.i as usize][w.k as usize][w.k as usize] += k;
         }
         f.factor().map_err(|i| format!("pivot block of sphere {i} is not positive definite"))?;
+        self.factored = Some((pb.matrix_id, ap.to_vec(), aw.to_vec()));
         delta.copy_from_slice(r);
-        f.solve(delta);
+        self.ldl.solve(delta);
         Ok(())
     }
 }
@@ -283,33 +296,31 @@ impl Problem<'_> {
         // s_c = a_c·δ its rate of closing along δ.
         let mut a = dot(r, delta);
         let b: f64 = delta.iter().zip(self.d).map(|(x, &d)| d * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2])).sum();
-        gaps.clear();
-        for p in self.pairs {
+        // One pass for φ' at 0 and 1 (a contact open at both ends adds zeros), and the list of
+        // the others only when the step overshoots.
+        let pair_gs = |p: &PairGap| {
             let (i, j) = (p.i as usize, p.j as usize);
             let s = p.n[0] * (delta[i][0] - delta[j][0])
                 + p.n[1] * (delta[i][1] - delta[j][1])
                 + p.n[2] * (delta[i][2] - delta[j][2]);
-            let g = p.gap(u);
-            if g > 0.0 || s < 0.0 {
-                gaps.push([g, s]);
-            }
-        }
-        for w in self.walls {
-            let s = w.s * delta[w.i as usize][w.k as usize];
-            let g = w.gap(u);
-            if g > 0.0 || s < 0.0 {
-                gaps.push([g, s]);
-            }
-        }
-        // R(u)·δ counts the contact forces at u already: take them out of a.
-        for &[g, s] in gaps.iter() {
+            [p.gap(u), s]
+        };
+        let wall_gs = |w: &WallGap| [w.gap(u), w.s * delta[w.i as usize][w.k as usize]];
+        let all = || self.pairs.iter().map(pair_gs).chain(self.walls.iter().map(wall_gs));
+        let (mut sum0, mut sum1) = (-0.0, -0.0);
+        for [g, s] in all() {
+            // R(u)·δ counts the contact forces at u already: take them out of a.
             a -= self.kn * g.max(0.0) * s;
+            sum0 += g.max(0.0) * s;
+            sum1 += (g - s).max(0.0) * s;
         }
-        let h = |alpha: f64| a - alpha * b + self.kn * gaps.iter().map(|&[g, s]| (g - alpha * s).max(0.0) * s).sum::<f64>();
-        let (h0, h1) = (h(0.0), h(1.0));
+        let (h0, h1) = (a - 0.0 * b + self.kn * sum0, a - b + self.kn * sum1);
         if h1 >= 0.0 || h0 <= 0.0 {
             return 1.0;
         }
+        gaps.clear();
+        gaps.extend(all().filter(|&[g, s]| g > 0.0 || s < 0.0));
+        let h = |alpha: f64| a - alpha * b + self.kn * gaps.iter().map(|&[g, s]| (g - alpha * s).max(0.0) * s).sum::<f64>();
         let (mut lo, mut hi, mut flo, mut fhi) = (0.0, 1.0, h0, h1);
         let mut side = 0;
         for _ in 0..60 {
@@ -494,6 +505,8 @@ pub struct StepState {
     pub u: Vec<Vec3>,
     /// What the last solve took.
     pub last: Option<ContactSolveInfo>,
+    /// Counts linearisations: the id of the present one's Newton matrices.
+    generation: u64,
     /// The corrector's scratch: the start positions, and the magnetic forces at the predicted
     /// ones (the next step's start forces).
     pub x0: [Vec<f64>; 3],
@@ -544,6 +557,7 @@ pub fn gaps_and_explicit(sys: &System, pairs: &mut Vec<PairGap>, walls: &mut Vec
 /// Linearise one implicit overdamped step of `dt` at `sys`'s present state into `st` (gaps,
 /// γ/h, Fᵉ) and start `st.u` from `sys`'s velocities. `sys` is not changed.
 pub fn linearize(sys: &System, dt: f64, st: &mut StepState) {
+    st.generation += 1;
     gaps_and_explicit(sys, &mut st.pairs, &mut st.walls, &mut st.fe);
     let (p, mu) = (&sys.p, sys.inter.viscosity);
     st.d.clear();
@@ -555,12 +569,13 @@ pub fn linearize(sys: &System, dt: f64, st: &mut StepState) {
 /// Recompute the gaps in `st` at `sys`'s present state (after its lists were rebuilt),
 /// keeping `st.fe`.
 pub fn regap(sys: &System, st: &mut StepState) {
+    st.generation += 1;
     gaps_and_explicit(sys, &mut st.pairs, &mut st.walls, &mut st.scratch);
 }
 
 /// Solve the linearised step in `st` with its present `fe` into `st.u` (warm start: `st.u`).
 pub fn solve_linearized(st: &mut StepState, kn: f64, params: &ContactSolveParams) -> Result<ContactSolveInfo, ContactSolveError> {
-    let pb = Problem { d: &st.d, fe: &st.fe, pairs: &st.pairs, walls: &st.walls, kn };
+    let pb = Problem { d: &st.d, fe: &st.fe, pairs: &st.pairs, walls: &st.walls, kn, matrix_id: st.generation };
     let info = solve(&pb, &mut st.u, params, &mut st.ws)?;
     st.last = Some(info);
     Ok(info)
@@ -605,7 +620,7 @@ mod tests {
             let d = [gamma / h; 2];
             let fe = [[0.0; 3]; 2];
             let pairs = [PairGap { i: 0, j: 1, n: [1.0, 0.0, 0.0], g0: 1e-7 }];
-            let pb = Problem { d: &d, fe: &fe, pairs: &pairs, walls: &[], kn };
+            let pb = Problem { d: &d, fe: &fe, pairs: &pairs, walls: &[], kn, matrix_id: 0 };
             let mut u = [[0.0; 3]; 2];
             let info = solve(&pb, &mut u, &ContactSolveParams::default(), &mut Workspace::default()).unwrap();
             let g1 = pairs[0].gap(&u);
@@ -628,7 +643,7 @@ mod tests {
         let walls = [WallGap { i: 0, k: 2, s: 1.0, g0: -1e-9 }];
         for (force, want_gap) in [(-f, f / kn), (f, 0.0)] {
             let fe = [[0.0, 0.0, force]];
-            let pb = Problem { d: &d, fe: &fe, pairs: &[], walls: &walls, kn };
+            let pb = Problem { d: &d, fe: &fe, pairs: &[], walls: &walls, kn, matrix_id: 0 };
             let mut u = [[0.0; 3]];
             solve(&pb, &mut u, &ContactSolveParams::default(), &mut Workspace::default()).unwrap();
             let g = walls[0].gap(&u).max(0.0);
