@@ -3,10 +3,12 @@
 //! velocity Verlet on seeds 1..=SEEDS (default 3). Prints each run's wall time and the split
 //! run's score against plain seed 1 beside the seed-to-seed threshold (as `dem study` scores).
 //! HOLD=constant holds the far sum instead of extrapolating it; K=0 sums every pair every step.
-//! INTEGRATOR (verlet, overdamped, overdamped-implicit) and FACTOR (× the paper's dt) choose the
-//! first run's integrator. The plain runs' metrics are kept
+//! INTEGRATOR (verlet, overdamped, overdamped-implicit, overdamped-implicit-heun), FACTOR (× the
+//! paper's dt), SKIN (the lists' skin, diameters) and SEED (its start, scored against the plain
+//! run from the same start) choose the first run. The plain runs' metrics are kept
 //! in `target/dem_8ms_plain_<seed>_<steps>.json` and read back on later runs.
-//! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, INTEGRATOR, FACTOR, SEEDS, STEPS.
+//! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, INTEGRATOR, FACTOR, SKIN, SEED,
+//! SEEDS, STEPS.
 use mrbench::dem::scene::{IntegratorKind, Scene};
 use mrbench::dem::study::{self, Material, ModelRun, ModelSpec};
 
@@ -24,6 +26,8 @@ fn main() {
     let linear = env("HOLD", "linear".to_string()) != "constant";
     let kind = IntegratorKind::parse(&env("INTEGRATOR", "verlet".to_string())).expect("INTEGRATOR");
     let factor: f64 = env("FACTOR", 1.0);
+    // SEED: the first run's start; it is scored against the plain run from the same start.
+    let seed: u64 = env("SEED", 1);
     let guard = study::study_guard(&scene, &Material::of(&scene), 10.0);
     let spec = |label: String, seed: u64, far: Option<(f64, u32, bool)>| ModelSpec {
         far,
@@ -33,14 +37,18 @@ fn main() {
     let mut runs: Vec<ModelRun> = Vec::new();
     let hold = if linear { "extrapolated" } else { "held" };
     let first = if k == 0 {
-        ModelSpec { integrator: kind, dt_factor: factor, ..spec(format!("{}, {factor}× dt, seed 1", kind.name()), 1, None) }
+        ModelSpec {
+            integrator: kind,
+            dt_factor: factor,
+            ..spec(format!("{}, {factor}× dt, seed {seed}", kind.name()), seed, None)
+        }
     } else {
         ModelSpec {
             integrator: kind,
             dt_factor: factor,
             ..spec(
-                format!("{}, {factor}× dt, far every {k} steps {hold} (near {near} d), seed 1", kind.name()),
-                1,
+                format!("{}, {factor}× dt, far every {k} steps {hold} (near {near} d), seed {seed}", kind.name()),
+                seed,
                 Some((near, k, linear)),
             )
         }
@@ -85,11 +93,17 @@ fn main() {
     let n = runs[1].final_state.as_ref().map_or(1, |p| p.len());
     let refs: Vec<&ModelRun> = runs[1..].iter().collect();
     let sigma = study::spread(&refs, n);
-    let seed_scores: Vec<f64> = runs[2..].iter().filter_map(|r| study::score(r, &runs[1], &sigma, n)).map(|s| s.max).collect();
+    let base = runs[1..].iter().find(|r| r.spec.seed == seed).expect("SEED among 1..=SEEDS");
+    let seed_scores: Vec<f64> = runs[1..]
+        .iter()
+        .filter(|r| r.spec.seed != seed)
+        .filter_map(|r| study::score(r, base, &sigma, n))
+        .map(|s| s.max)
+        .collect();
     let threshold = seed_scores.iter().copied().fold(f64::INFINITY, f64::min);
-    let s = study::score(&runs[0], &runs[1], &sigma, n).expect("score");
+    let s = study::score(&runs[0], base, &sigma, n).expect("score");
     println!(
-        "first run against plain seed 1: score {:.3} (worst: {}); seeds' scores {:?}, threshold {:.3}: {}",
+        "first run against plain seed {seed}: score {:.3} (worst: {}); seeds' scores {:?}, threshold {:.3}: {}",
         s.max,
         s.worst,
         seed_scores,
