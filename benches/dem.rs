@@ -1,10 +1,12 @@
 //! Speed of the particle model (criterion): one force evaluation and one velocity-Verlet
 //! step on the paper's 1000-sphere start (reference/dem/paper.toml, seed 1) at dipole cutoffs
-//! of 4, 6 and 8 diameters and with all pairs; and one overdamped step. `mrbench bench dem`
-//! sets the same steps beside LAMMPS on the same scene.
+//! of 4, 6 and 8 diameters and with all pairs; one overdamped step; and one step of the implicit
+//! overdamped model with Heun's corrector at 75× the paper's dt (its cheapest step that matched the
+//! chains on the whole 8 ms test from two of three starts). `mrbench bench dem` sets the Verlet
+//! steps beside LAMMPS on the same scene.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use mrbench::dem::integrate::{Integrator, Overdamped, VelocityVerlet};
+use mrbench::dem::integrate::{Integrator, Overdamped, OverdampedImplicit, VelocityVerlet};
 use mrbench::dem::run;
 use mrbench::dem::scene::Scene;
 use mrbench::dem::system::ForceTerms;
@@ -38,6 +40,12 @@ fn forces(c: &mut Criterion) {
     let mut sys = run::build(&sc, None).expect("system");
     sys.compute_forces(Overdamped.terms()).unwrap();
     g.bench_function("overdamped_step_cutoff_4d", |b| b.iter(|| Overdamped.step(&mut sys, sc.dt).unwrap()));
+    let mut sc = scene(Some(6.0));
+    sc.inter.skin = 0.4 * 2.0 * sc.radius;
+    let heun = OverdampedImplicit { corrector: true, ..Default::default() };
+    let mut sys = run::build(&sc, None).expect("system");
+    sys.compute_forces(heun.terms()).unwrap();
+    g.bench_function("implicit_heun_step_75dt_cutoff_6d", |b| b.iter(|| heun.step(&mut sys, 75.0 * sc.dt).unwrap()));
     g.finish();
 }
 

@@ -42,8 +42,9 @@ pub struct Overdamped;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct OverdampedImplicit {
     pub params: ContactSolveParams,
-    /// Heun's predictor–corrector on the explicit forces (second order in them; two force
-    /// evaluations and two solves per step).
+    /// Heun's predictor–corrector on the explicit forces: second order in them, two solves and
+    /// one pair sum per step (the corrector's magnetic forces, at the predicted positions, start
+    /// the next step, so `System::f`'s magnetic part is theirs, O(dt²) from the new positions').
     pub corrector: bool,
 }
 
