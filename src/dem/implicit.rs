@@ -16,15 +16,19 @@
 //!
 //! so the step has exactly one solution for every h: it cannot chatter or blow up through the
 //! contacts, and an equilibrium of the forces (k_n g = the magnetic pull) is its fixed point
-//! whatever h. What bounds h instead is accuracy: the dipole forces stay explicit.
+//! whatever h. What bounds h instead is the explicit part: its accuracy, and the magnetic
+//! forces' own stiffness (near 8e-6 s for the paper's spheres). A step may also not carry a
+//! sphere beyond half the lists' skin, or a contact could be missed
+//! (`integrate::DemError::StepTooLong`).
 //!
-//! [`solve`] minimises Φ by Newton's method on the active set (contacts with g_c(u) > 0), each
-//! Newton system (D + k_n Σ_active a aᵀ) δ = R solved by conjugate gradients with a 3×3 block
-//! Jacobi preconditioner, and an exact line search on Φ (which makes it converge from any
-//! start; on a fixed active set one exact Newton step is the answer). It is warm-started from
-//! the last step's displacement. The residual R = Fᵉ + Fᶜ(u) − γu/h is the force balance that
-//! is left, N; the solve stops when ‖R‖ ≤ `rel_tol`·(‖Fᵉ‖ + ‖Fᶜ(u)‖) and fails with
-//! [`ContactSolveError`] otherwise.
+//! [`solve`] minimises Φ by Newton's method on the active set (contacts with g_c(u) > 0). Each
+//! Newton system (D + k_n Σ_active a aᵀ) δ = R is solved exactly by a block LDLᵀ of the sphere
+//! graph ([`super::ldl`], [`Linear::Cholesky`]; the factor is kept while the matrix is the same)
+//! or by conjugate gradients with a 3×3 block Jacobi preconditioner ([`Linear::Cg`]). An exact
+//! line search on Φ (by its slope) makes it converge from any start; on the right active set one
+//! exact Newton step is the answer. It is warm-started from the last step's displacement. The
+//! residual R = Fᵉ + Fᶜ(u) − γu/h is the force balance that is left, N; the solve stops when
+//! ‖R‖ ≤ `rel_tol`·(‖Fᵉ‖ + ‖Fᶜ(u)‖) and fails with [`ContactSolveError`] otherwise.
 
 use super::ldl::BlockLdl;
 use super::particles::Vec3;
@@ -624,6 +628,15 @@ mod tests {
             let mut u = [[0.0; 3]; 2];
             let info = solve(&pb, &mut u, &ContactSolveParams::default(), &mut Workspace::default()).unwrap();
             let g1 = pairs[0].gap(&u);
+            // The answer minimises Φ: a small move any way raises it.
+            let phi = pb.energy(&u);
+            for (s, k) in [(0, 0), (0, 1), (1, 0), (1, 2)] {
+                for e in [1e-12, -1e-12] {
+                    let mut w = u;
+                    w[s][k] += e;
+                    assert!(pb.energy(&w) >= phi, "h = {h_over} γ/k: Φ falls along sphere {s}, axis {k}");
+                }
+            }
             let want = 1e-7 / (1.0 + 2.0 * kn * h / gamma);
             assert!((g1 - want).abs() <= 1e-12 * 1e-7, "h = {h_over} γ/k: {g1} against {want} ({info:?})");
             // Symmetric to the round-off of a solve with condition (D + 2k)/D.
