@@ -44,7 +44,8 @@ pub struct OverdampedImplicit {
     pub params: ContactSolveParams,
     /// Heun's predictor–corrector on the explicit forces: second order in them, two solves and
     /// one pair sum per step (the corrector's magnetic forces, at the predicted positions, start
-    /// the next step, so `System::f`'s magnetic part is theirs, O(dt²) from the new positions').
+    /// the next step, so `System::f`'s magnetic part, and mutual moments, are theirs: O(dt²) from
+    /// the new positions').
     pub corrector: bool,
 }
 

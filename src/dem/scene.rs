@@ -31,7 +31,7 @@
 //! kn_n_per_m = 200.0
 //! xi = 0.3
 //! [run]
-//! integrator = "verlet"     # or "overdamped", "overdamped-implicit" (contacts implicit)
+//! integrator = "verlet"     # or "overdamped"; "overdamped-implicit"(-heun): contacts implicit
 //! dt_s = 1.6e-8
 //! steps = 500000
 //! ```
