@@ -30,7 +30,7 @@
 //! residual R = Fᵉ + Fᶜ(u) − γu/h is the force balance that is left, N; the solve stops when
 //! ‖R‖ ≤ `rel_tol`·(‖Fᵉ‖ + ‖Fᶜ(u)‖) and fails with [`ContactSolveError`] otherwise.
 
-use super::ldl::BlockLdl;
+use super::ldl::{B3, BlockLdl, inverse_spd, mv};
 use super::particles::Vec3;
 use super::system::System;
 
@@ -130,7 +130,7 @@ pub struct Workspace {
     cg_z: Vec<Vec3>,
     cg_p: Vec<Vec3>,
     cg_q: Vec<Vec3>,
-    pre: Vec<[f64; 6]>,
+    pre: Vec<B3>,
     active_pairs: Vec<u32>,
     active_walls: Vec<u32>,
     direct: Direct,
@@ -162,33 +162,15 @@ impl Direct {
         }
         let f = &mut self.ldl;
         f.clear();
-        for (b, &d) in f.diag.iter_mut().zip(pb.d) {
-            for a in 0..3 {
-                b[a][a] = d;
-            }
-        }
-        let k = pb.kn;
+        pb.diagonal_blocks(ap, aw, &mut f.diag);
         for &c in ap {
             let p = &pb.pairs[c as usize];
-            let knn: [[f64; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|b| k * p.n[a] * p.n[b]));
             let off = f.edge_block(c as usize);
             for a in 0..3 {
                 for b in 0..3 {
-                    off[a][b] -= knn[a][b];
+                    off[a][b] -= pb.kn * p.n[a] * p.n[b];
                 }
             }
-            for s in [p.i, p.j] {
-                let d = &mut f.diag[s as usize];
-                for a in 0..3 {
-                    for b in 0..3 {
-                        d[a][b] += knn[a][b];
-                    }
-                }
-            }
-        }
-        for &c in aw {
-            let w = &pb.walls[c as usize];
-            f.diag[w.i as usize][w.k as usize][w.k as usize] += k;
         }
         f.factor().map_err(|i| format!("pivot block of sphere {i} is not positive definite"))?;
         self.factored = Some((pb.matrix_id, ap.to_vec(), aw.to_vec()));
@@ -350,50 +332,48 @@ impl Problem<'_> {
         0.5 * (lo + hi)
     }
 
-    /// The inverse 3×3 diagonal blocks of the Newton matrix (upper triangle, row major).
-    fn preconditioner(&self, ap: &[u32], aw: &[u32], pre: &mut Vec<[f64; 6]>) {
-        pre.clear();
-        pre.extend(self.d.iter().map(|&d| [d, 0.0, 0.0, d, 0.0, d]));
-        let add = |b: &mut [f64; 6], n: &Vec3, k: f64| {
-            b[0] += k * n[0] * n[0];
-            b[1] += k * n[0] * n[1];
-            b[2] += k * n[0] * n[2];
-            b[3] += k * n[1] * n[1];
-            b[4] += k * n[1] * n[2];
-            b[5] += k * n[2] * n[2];
-        };
+    /// The 3×3 diagonal blocks of the Newton matrix on the active set, D + k_n Σ n̂n̂ᵀ (and k_n
+    /// on a wall's axis), into `out`: the direct solve's pivots and the preconditioner's blocks.
+    fn diagonal_blocks(&self, ap: &[u32], aw: &[u32], out: &mut Vec<B3>) {
+        out.clear();
+        out.resize(self.d.len(), [[0.0; 3]; 3]);
+        for (blk, &d) in out.iter_mut().zip(self.d) {
+            for a in 0..3 {
+                blk[a][a] = d;
+            }
+        }
         for &c in ap {
             let p = &self.pairs[c as usize];
-            add(&mut pre[p.i as usize], &p.n, self.kn);
-            add(&mut pre[p.j as usize], &p.n, self.kn);
+            let knn: B3 = std::array::from_fn(|a| std::array::from_fn(|b| self.kn * p.n[a] * p.n[b]));
+            for s in [p.i, p.j] {
+                let blk = &mut out[s as usize];
+                for a in 0..3 {
+                    for b in 0..3 {
+                        blk[a][b] += knn[a][b];
+                    }
+                }
+            }
         }
         for &c in aw {
             let w = &self.walls[c as usize];
-            pre[w.i as usize][[0, 3, 5][w.k as usize]] += self.kn;
+            out[w.i as usize][w.k as usize][w.k as usize] += self.kn;
         }
-        for b in pre.iter_mut() {
-            *b = inverse_sym3(b);
+    }
+
+    /// The block Jacobi preconditioner: the inverse diagonal blocks; `Err(sphere)` names one
+    /// that is not positive definite.
+    fn preconditioner(&self, ap: &[u32], aw: &[u32], pre: &mut Vec<B3>) -> Result<(), usize> {
+        self.diagonal_blocks(ap, aw, pre);
+        for (i, b) in pre.iter_mut().enumerate() {
+            *b = inverse_spd(b).ok_or(i)?;
         }
+        Ok(())
     }
 }
 
-/// The inverse of a symmetric positive definite 3×3 [a, b, c; b, d, e; c, e, f] by its
-/// adjugate, in the same packing.
-fn inverse_sym3(m: &[f64; 6]) -> [f64; 6] {
-    let [a, b, c, d, e, f] = *m;
-    let (c00, c01, c02) = (d * f - e * e, c * e - b * f, b * e - c * d);
-    let det = a * c00 + b * c01 + c * c02;
-    let s = 1.0 / det;
-    [c00 * s, c01 * s, c02 * s, (a * f - c * c) * s, (b * c - a * e) * s, (a * d - b * b) * s]
-}
-
-fn precondition(pre: &[[f64; 6]], r: &[Vec3], z: &mut [Vec3]) {
+fn precondition(pre: &[B3], r: &[Vec3], z: &mut [Vec3]) {
     for ((zi, ri), b) in z.iter_mut().zip(r).zip(pre) {
-        *zi = [
-            b[0] * ri[0] + b[1] * ri[1] + b[2] * ri[2],
-            b[1] * ri[0] + b[3] * ri[1] + b[4] * ri[2],
-            b[2] * ri[0] + b[4] * ri[1] + b[5] * ri[2],
-        ];
+        *zi = mv(b, ri);
     }
 }
 
@@ -449,7 +429,8 @@ pub fn solve(
             continue;
         }
         // Conjugate gradients on (D + k_n Σ a aᵀ) δ = R, δ from zero, to a small fraction of ‖R‖.
-        pb.preconditioner(active_pairs, active_walls, pre);
+        pb.preconditioner(active_pairs, active_walls, pre)
+            .map_err(|i| fail(format!("the preconditioner's block of sphere {i} is not positive definite")))?;
         let target = (1e-3 * rn).max(0.1 * tol);
         delta.iter_mut().for_each(|x| *x = [0.0; 3]);
         cg_r.copy_from_slice(r);
@@ -599,20 +580,6 @@ pub fn solve_step(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn inverse_of_a_symmetric_block() {
-        let m = [4.0, 1.0, 0.5, 3.0, -0.25, 2.0];
-        let inv = inverse_sym3(&m);
-        let full = |b: &[f64; 6]| [[b[0], b[1], b[2]], [b[1], b[3], b[4]], [b[2], b[4], b[5]]];
-        let (a, b) = (full(&m), full(&inv));
-        for i in 0..3 {
-            for j in 0..3 {
-                let s: f64 = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-                assert!((s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-15, "{i}{j}: {s}");
-            }
-        }
-    }
 
     /// Two spheres pushed into each other along x with no other force: backward Euler on
     /// γ ġ = −2k g gives g₁ = g₀/(1 + 2k h/γ) exactly, for any h.

@@ -11,9 +11,10 @@
 //!   ([`super::implicit`]), so the contacts no longer bound the step.
 //!
 //! The guard stops a run on a NaN, an overlap beyond a fraction of R, a speed beyond a bound (and
-//! always a step longer than half the lists' skin), or *chatter* — a contact whose force changes sign on many consecutive steps, the sign of a
-//! step above the damped contact's limit even while velocities stay bounded — and names the
-//! step, the particle and the stable-step estimates ([`StepEstimates`]).
+//! always a step longer than half the lists' skin), or *chatter* — a contact whose force
+//! changes sign on many consecutive steps, the sign of a step above the damped contact's limit
+//! even while velocities stay bounded — and names the step, the particle and the stable-step
+//! estimates ([`StepEstimates`]).
 
 use super::implicit::{self, ContactSolveError, ContactSolveParams};
 use super::system::{ForceTerms, System};
@@ -130,17 +131,8 @@ impl Integrator for OverdampedImplicit {
 impl OverdampedImplicit {
     /// Move `sys` by one step (its forces are then stale).
     fn advance(&self, sys: &mut System, dt: f64, st: &mut implicit::StepState) -> Result<(), DemError> {
-        let kn = sys.inter.contact.kn;
         implicit::linearize(sys, dt, st);
-        implicit::solve_linearized(st, kn, &self.params)?;
-        if covered(sys, st, dt).is_err() {
-            // The lists' contact candidates may miss a contact this step closes: rebuild them
-            // here and solve again; if the step itself is longer than half the skin, stop.
-            sys.rebuild_lists();
-            implicit::linearize(sys, dt, st);
-            implicit::solve_linearized(st, kn, &self.params)?;
-            covered(sys, st, dt)?;
-        }
+        self.solve_covered(sys, st, |sys, st| implicit::linearize(sys, dt, st), dt)?;
         if self.corrector {
             // Heun on Fᵉ: its value at the predicted positions, averaged with the start's, in a
             // second solve linearised at the start (warm: the predicted step).
@@ -160,15 +152,31 @@ impl OverdampedImplicit {
                     a[k] = 0.5 * (a[k] + b[k]);
                 }
             }
-            implicit::solve_linearized(st, kn, &self.params)?;
-            if covered(sys, st, dt).is_err() {
-                sys.rebuild_lists();
-                implicit::regap(sys, st);
-                implicit::solve_linearized(st, kn, &self.params)?;
-                covered(sys, st, dt)?;
-            }
+            // Fᵉ stays averaged if the lists are rebuilt: only the gaps are taken again.
+            self.solve_covered(sys, st, implicit::regap, dt)?;
         }
         move_by(sys, &st.u, dt);
+        Ok(())
+    }
+
+    /// Solve the linearised step in `st`. If it leaves the lists' cover (`covered`), their
+    /// contact candidates may miss a contact it closes: rebuild them at the present positions,
+    /// `relinearize`, and solve once more; if the step itself is longer than half the skin, stop.
+    fn solve_covered(
+        &self,
+        sys: &mut System,
+        st: &mut implicit::StepState,
+        relinearize: impl Fn(&System, &mut implicit::StepState),
+        dt: f64,
+    ) -> Result<(), DemError> {
+        let kn = sys.inter.contact.kn;
+        implicit::solve_linearized(st, kn, &self.params)?;
+        if covered(sys, st, dt).is_err() {
+            sys.rebuild_lists();
+            relinearize(sys, st);
+            implicit::solve_linearized(st, kn, &self.params)?;
+            covered(sys, st, dt)?;
+        }
         Ok(())
     }
 }

@@ -13,7 +13,8 @@
 
 use std::collections::HashMap;
 
-type B3 = [[f64; 3]; 3];
+/// A 3×3 block, row major.
+pub type B3 = [[f64; 3]; 3];
 
 fn mul(a: &B3, b: &B3) -> B3 {
     std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j]))
@@ -28,7 +29,8 @@ fn mul_t(a: &B3, b: &B3) -> B3 {
     std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[j][0] + a[i][1] * b[j][1] + a[i][2] * b[j][2]))
 }
 
-fn mv(a: &B3, x: &[f64; 3]) -> [f64; 3] {
+/// a x.
+pub fn mv(a: &B3, x: &[f64; 3]) -> [f64; 3] {
     std::array::from_fn(|i| a[i][0] * x[0] + a[i][1] * x[1] + a[i][2] * x[2])
 }
 
@@ -38,7 +40,7 @@ fn mtv(a: &B3, x: &[f64; 3]) -> [f64; 3] {
 }
 
 /// The inverse of a symmetric positive definite block, or `None` if a pivot is not positive.
-fn inverse_spd(m: &B3) -> Option<B3> {
+pub fn inverse_spd(m: &B3) -> Option<B3> {
     let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
     let c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
     let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
@@ -250,6 +252,18 @@ impl BlockLdl {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn inverse_of_a_symmetric_block() {
+        let a = [[4.0, 1.0, 0.5], [1.0, 3.0, -0.25], [0.5, -0.25, 2.0]];
+        let b = inverse_spd(&a).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let s: f64 = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+                assert!((s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-15, "{i}{j}: {s}");
+            }
+        }
+    }
 
     /// A graph with chains, a cycle, a hub and an isolated sphere; symmetric edge blocks
     /// −k n̂n̂ᵀ on a dominant diagonal: the solve against the matrix applied to a known x.
