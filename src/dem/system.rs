@@ -1,6 +1,6 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
-use super::contact::ContactLaw;
+use super::contact::{self, CandidateForces, Candidates, ContactLaw};
 use super::implicit;
 use super::kernels::{self, General, Parallel};
 use super::magnetization::Sphere;
@@ -109,6 +109,8 @@ pub struct System {
     states: Vec<ContactState>,
     /// Per contact candidate, 2√(m_eff k_n): its dashpot is ξ times this (kept from the build).
     contact_cu: Vec<f64>,
+    /// The candidates' forces of the last contact loop (a buffer kept between steps).
+    candidate_forces: CandidateForces,
     /// Per sphere, 2√(m k_n), the same for its wall contacts (a wall has infinite mass).
     wall_cu: Vec<f64>,
     wall_states: Vec<[ContactState; 6]>,
@@ -200,6 +202,7 @@ impl System {
             mutual: None,
             states: Vec::new(),
             contact_cu: Vec::new(),
+            candidate_forces: CandidateForces::default(),
             wall_cu: Vec::new(),
             wall_states: vec![[ContactState::default(); 6]; n],
             pair_evaluations: 0,
@@ -480,40 +483,30 @@ impl System {
         let law = if damping { self.inter.contact } else { ContactLaw { xi: 0.0, ..self.inter.contact } };
         let mut st = ContactStats::default();
         let p = &self.p;
-        // Without branches on whether a candidate is closed (about half are, unpredictably):
-        // an open one computes a force it then multiplies by zero (measured: 15 % off a
-        // split-loop step of the paper's scene). Splitting the loop in two, the geometry
-        // without dependences first and the sums after, was slower.
-        for (c, &(i, j)) in self.list.contact.iter().enumerate() {
+        let sbox = &self.sbox;
+        let candidates = Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &self.list.contact, cu: &self.contact_cu };
+        let periodic = sbox.faces.contains(&Faces::Periodic);
+        contact::evaluate(&law, &candidates, periodic, |k, d| sbox.wrap_delta(k, d), &mut self.candidate_forces);
+        // The sums into the spheres, the states and the statistics in list order: the same
+        // bits whichever path evaluated the candidates.
+        let cf = &self.candidate_forces;
+        let [fx, fy, fz] = &cf.f;
+        for (c, ((&(i, j), state), ((fx, fy), fz))) in
+            self.list.contact.iter().zip(self.states.iter_mut()).zip(fx.iter().zip(fy).zip(fz)).enumerate()
+        {
             let (i, j) = (i as usize, j as usize);
-            let mut d = [0.0; 3];
-            let mut r2 = 0.0;
-            for k in 0..3 {
-                d[k] = self.sbox.wrap_delta(k, p.x[k][i] - p.x[k][j]);
-                r2 += d[k] * d[k];
+            for (k, fk) in [*fx, *fy, *fz].into_iter().enumerate() {
+                self.f[i][k] += fk;
+                self.f[j][k] -= fk;
             }
-            let touch = p.radius[i] + p.radius[j];
-            let closed = r2 < touch * touch;
-            let r = r2.sqrt();
-            let g = touch - r;
-            let inv_r = 1.0 / r;
-            let n = [d[0] * inv_r, d[1] * inv_r, d[2] * inv_r];
-            let vn = -((p.v[0][i] - p.v[0][j]) * n[0] + (p.v[1][i] - p.v[1][j]) * n[1] + (p.v[2][i] - p.v[2][j]) * n[2]);
-            let (f, raw) = law.force_with(g, vn, law.xi * self.contact_cu[c]);
-            let (f, g) = if closed { (f, g) } else { (0.0, 0.0) };
-            for k in 0..3 {
-                self.f[i][k] += f * n[k];
-                self.f[j][k] -= f * n[k];
-            }
-            st.contacts += closed as usize;
-            st.elastic_energy += 0.5 * law.kn * g * g;
             // Open, but still a candidate: its state is kept (see `track`).
-            track_either(&mut self.states[c], closed, raw, &mut st, i, j);
-            let ratio = g / p.radius[i].min(p.radius[j]);
-            if ratio > st.max_overlap_ratio {
-                st.max_overlap_ratio = ratio;
-                st.max_overlap_particle = i;
-            }
+            track_either(state, cf.closed(c), cf.pushing(c), &mut st, i, j);
+        }
+        st.contacts = cf.contacts;
+        st.elastic_energy = cf.elastic_energy;
+        if let Some(c) = cf.max_at {
+            st.max_overlap_ratio = cf.max_ratio;
+            st.max_overlap_particle = self.list.contact[c].0 as usize;
         }
         for &(i, face) in &self.list.walls {
             let (i, face) = (i as usize, face as usize);
@@ -645,11 +638,11 @@ fn track_open(state: &mut ContactState, st: &mut ContactStats, i: usize, j: usiz
     track(state, -1.0, st, i, j);
 }
 
-/// [`track`] for a closed contact with unclipped force `raw`, [`track_open`] for an open one,
-/// without a branch on which.
+/// [`track`] for a closed contact (`pushing`: its unclipped force is > 0), [`track_open`] for
+/// an open one, without a branch on which.
 #[inline]
-fn track_either(state: &mut ContactState, closed: bool, raw: f64, st: &mut ContactStats, i: usize, j: usize) {
-    let sign: i8 = if closed && raw > 0.0 { 1 } else { -1 };
+fn track_either(state: &mut ContactState, closed: bool, pushing: bool, st: &mut ContactStats, i: usize, j: usize) {
+    let sign: i8 = if pushing { 1 } else { -1 };
     // A candidate never closed stays unsigned while open.
     let tracked = closed | (state.sign != 0);
     let flip = tracked & (state.sign != 0) & (sign != state.sign);
