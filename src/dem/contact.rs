@@ -7,6 +7,7 @@
 //! contact never pulls (LAMMPS' `limit_damping`). A wall is a sphere of infinite mass:
 //! m_eff = mᵢ. The restitution coefficient of a lone contact is e = exp(−πξ/√(1 − ξ²)).
 
+use super::dipole::MU0_4PI;
 use super::particles::Vec3;
 
 /// The normal contact law.
@@ -111,6 +112,20 @@ pub struct Candidates<'a> {
     pub radius: &'a [f64],
     pub pairs: &'a [(u32, u32)],
     pub cu: &'a [f64],
+    /// The near part of a split dipole loop, summed with the contacts in the same pass.
+    pub dipoles: Option<NearDipoles<'a>>,
+}
+
+/// Parallel fixed moments for [`Candidates::dipoles`]: each candidate with 0 < r² < `r2_max`
+/// adds the dipole force between its spheres (the fixed kernel's expression,
+/// F = 3(μ0/4π) mᵢmⱼ/r⁵ · (2s e + (1 − 5s²/r²) r), s = r·e, here with the exact 1/r).
+#[derive(Clone, Copy)]
+pub struct NearDipoles<'a> {
+    /// Signed moment magnitudes along `e`, A·m².
+    pub m: &'a [f64],
+    pub e: Vec3,
+    /// The split's near radius squared, m².
+    pub r2_max: f64,
 }
 
 /// Evaluate every candidate with `law` into `out`. `delta(k, d)` puts a separation along axis
@@ -119,6 +134,7 @@ pub struct Candidates<'a> {
 pub fn evaluate(law: &ContactLaw, c: &Candidates, periodic: bool, delta: impl Fn(usize, f64) -> f64, out: &mut CandidateForces) {
     let n = c.radius.len();
     assert!(c.x.iter().chain(c.v).all(|a| a.len() == n) && c.cu.len() == c.pairs.len());
+    assert!(c.dipoles.is_none_or(|d| d.m.len() == n));
     assert!(c.pairs.iter().all(|&(i, j)| (i as usize) < n && (j as usize) < n), "a contact candidate past the last sphere");
     out.resize(c.pairs.len());
     #[cfg(target_arch = "x86_64")]
@@ -148,8 +164,26 @@ pub fn evaluate(law: &ContactLaw, c: &Candidates, periodic: bool, delta: impl Fn
         let vn = -((c.v[0][i] - c.v[0][j]) * nrm[0] + (c.v[1][i] - c.v[1][j]) * nrm[1] + (c.v[2][i] - c.v[2][j]) * nrm[2]);
         let (f, raw) = law.force_with(g, vn, law.xi * c.cu[q]);
         let (f, g) = if closed { (f, g) } else { (0.0, 0.0) };
+        // Off the near pairs a dipole term of +0 is added, as the vector path does.
+        let fd = c.dipoles.map(|dip| {
+            if r2 < dip.r2_max && r2 > 0.0 {
+                let e = dip.e;
+                let inv_r2 = inv_r * inv_r;
+                let inv_r5 = inv_r2 * inv_r2 * inv_r;
+                let s = d[0] * e[0] + d[1] * e[1] + d[2] * e[2];
+                let cd = 3.0 * MU0_4PI * dip.m[i] * dip.m[j] * inv_r5;
+                let radial = 1.0 - 5.0 * s * s * inv_r2;
+                let two_s = 2.0 * s;
+                [0, 1, 2].map(|k| cd * (two_s * e[k] + radial * d[k]))
+            } else {
+                [0.0; 3]
+            }
+        });
         for k in 0..3 {
-            out.f[k][q] = f * nrm[k];
+            out.f[k][q] = match fd {
+                Some(fd) => f * nrm[k] + fd[k],
+                None => f * nrm[k],
+            };
         }
         out.closed[q / 8] |= (closed as u8) << (q % 8);
         out.pushing[q / 8] |= ((closed && raw > 0.0) as u8) << (q % 8);
@@ -219,8 +253,30 @@ unsafe fn evaluate_avx512(law: &ContactLaw, c: &Candidates, out: &mut CandidateF
             let raw = _mm512_add_pd(_mm512_mul_pd(kn, g), _mm512_mul_pd(_mm512_mul_pd(xi, cu), vn));
             let f = if law.no_tension { _mm512_max_pd(raw, zero) } else { raw };
             let f = _mm512_maskz_mov_pd(closed, f);
+            let mut fk: [__m512d; 3] = std::array::from_fn(|k| _mm512_mul_pd(f, nrm[k]));
+            if let Some(dip) = c.dipoles {
+                // The scalar path's expression, operation for operation.
+                let near = lanes
+                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_set1_pd(dip.r2_max))
+                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+                let e = dip.e.map(|v| _mm512_set1_pd(v));
+                let inv_r2 = _mm512_mul_pd(inv_r, inv_r);
+                let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), inv_r);
+                let s =
+                    _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(d[0], e[0]), _mm512_mul_pd(d[1], e[1])), _mm512_mul_pd(d[2], e[2]));
+                let mm = _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(3.0 * MU0_4PI), at(dip.m, vi)), at(dip.m, vj));
+                let cd = _mm512_mul_pd(mm, inv_r5);
+                let five_ss = _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(5.0), s), s);
+                let radial = _mm512_sub_pd(_mm512_set1_pd(1.0), _mm512_mul_pd(five_ss, inv_r2));
+                let two_s = _mm512_mul_pd(_mm512_set1_pd(2.0), s);
+                for k in 0..3 {
+                    let fd = _mm512_mul_pd(cd, _mm512_add_pd(_mm512_mul_pd(two_s, e[k]), _mm512_mul_pd(radial, d[k])));
+                    // +0 off the near lanes, as the scalar path adds.
+                    fk[k] = _mm512_add_pd(fk[k], _mm512_maskz_mov_pd(near, fd));
+                }
+            }
             for k in 0..3 {
-                _mm512_storeu_pd(out.f[k].as_mut_ptr().add(8 * b), _mm512_mul_pd(f, nrm[k]));
+                _mm512_storeu_pd(out.f[k].as_mut_ptr().add(8 * b), fk[k]);
             }
             out.closed[b] = closed;
             out.pushing[b] = closed & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(raw, zero);
@@ -291,8 +347,18 @@ mod tests {
     fn both_paths_give_the_same_bits() {
         let (x, v, radius, pairs, cu) = pressed(64, 3);
         assert!(pairs.len() % 8 != 0, "the case should end on a partial chunk");
-        let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu };
-        for law in [ContactLaw { kn: 200.0, xi: 0.3, no_tension: true }, ContactLaw { kn: 200.0, xi: 0.9, no_tension: false }] {
+        // Moments of either sign; a near radius inside the candidates' reach, so some
+        // candidates are near and some are not.
+        let m: Vec<f64> = (0..radius.len()).map(|i| 6e-11 * (1.0 - 0.3 * (i % 3) as f64)).collect();
+        let near = NearDipoles { m: &m, e: [0.36, -0.48, 0.8], r2_max: 2.1e-6f64.powi(2) };
+        let far = (0..pairs.len()).filter(|&q| {
+            let (i, j) = (pairs[q].0 as usize, pairs[q].1 as usize);
+            (0..3).map(|k| (x[k][i] - x[k][j]).powi(2)).sum::<f64>() >= near.r2_max
+        });
+        assert!(far.count() > 0, "every candidate is near: the case does not test the cut");
+        let laws = [ContactLaw { kn: 200.0, xi: 0.3, no_tension: true }, ContactLaw { kn: 200.0, xi: 0.9, no_tension: false }];
+        for (law, dipoles) in laws.into_iter().flat_map(|l| [(l, None), (l, Some(near))]) {
+            let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles };
             let (mut wide, mut plain) = (CandidateForces::default(), CandidateForces::default());
             evaluate(&law, &c, false, |_, d| d, &mut wide);
             evaluate(&law, &c, true, |_, d| d, &mut plain);
@@ -302,7 +368,12 @@ mod tests {
             assert!(law.xi < 0.5 || pulling > 0, "no closed candidate pulls: the case does not test the flags");
             for q in 0..pairs.len() {
                 for k in 0..3 {
-                    assert_eq!(wide.f[k][q].to_bits(), plain.f[k][q].to_bits(), "candidate {q}, axis {k}");
+                    assert_eq!(
+                        wide.f[k][q].to_bits(),
+                        plain.f[k][q].to_bits(),
+                        "candidate {q}, axis {k}, near dipoles {}",
+                        dipoles.is_some()
+                    );
                 }
                 assert_eq!((wide.closed(q), wide.pushing(q)), (plain.closed(q), plain.pushing(q)), "candidate {q}");
             }
@@ -311,6 +382,11 @@ mod tests {
             assert_eq!(wide.elastic_energy.to_bits(), plain.elastic_energy.to_bits());
             assert_eq!(wide.max_ratio.to_bits(), plain.max_ratio.to_bits());
             assert!(wide.max_ratio > 0.0 && wide.elastic_energy > 0.0);
+            if dipoles.is_some() {
+                let mut bare = CandidateForces::default();
+                evaluate(&law, &Candidates { dipoles: None, ..c }, false, |_, d| d, &mut bare);
+                assert!((0..pairs.len()).any(|q| bare.f[2][q] != wide.f[2][q]), "the near dipoles added nothing");
+            }
         }
     }
 }

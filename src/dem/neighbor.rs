@@ -138,7 +138,8 @@ pub struct NeighborList {
     pub near_cut: Option<f64>,
     pub near: Csr,
     pub near_blocks: Vec<std::ops::Range<usize>>,
-    /// Half list (i < j) of pairs within Rᵢ + Rⱼ + skin: the contact candidates.
+    /// Half list (i < j) of pairs within Rᵢ + Rⱼ + skin, or within r_in + skin where that is
+    /// farther (a split loop's near radius): the contact candidates.
     pub contact: Vec<(u32, u32)>,
     /// Sphere–wall candidates (sphere, face 2k + side, side 0 the low wall of axis k), in that
     /// order: spheres whose centre is within R + 1.5·skin of a wall at the build, so every
@@ -287,7 +288,10 @@ impl NeighborList {
     pub fn build(&mut self, p: &Particles, sbox: &SimBox) {
         let n = p.len();
         let rmax = p.max_radius();
-        let contact_reach = 2.0 * rmax + self.skin;
+        // With a split loop the contact candidates also carry the near dipole pairs
+        // (`System::contact_forces`): every pair within max(Rᵢ + Rⱼ, r_in) + skin.
+        let near_cut = self.near_cut.unwrap_or(0.0);
+        let contact_reach = (2.0 * rmax).max(near_cut) + self.skin;
         let dipole_reach = self.cutoff.map(|rc| rc + self.skin);
         let reach = dipole_reach.unwrap_or(0.0).max(contact_reach);
         let full = self.full;
@@ -361,7 +365,7 @@ impl NeighborList {
                             {
                                 near.push(if full { u as u32 } else { j as u32 });
                             }
-                            let touch = sr[q] + sr[u] + self.skin;
+                            let touch = (sr[q] + sr[u]).max(near_cut) + self.skin;
                             if j > i && r2 < touch * touch {
                                 con.push(j as u32);
                             }
@@ -379,7 +383,7 @@ impl NeighborList {
                             {
                                 near.push(if full { u as u32 } else { j as u32 });
                             }
-                            let touch = sr[q] + sr[u] + self.skin;
+                            let touch = (sr[q] + sr[u]).max(near_cut) + self.skin;
                             if j > i && r2 < touch * touch {
                                 con.push(j as u32);
                             }

@@ -1,6 +1,6 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
-use super::contact::{self, CandidateForces, Candidates, ContactLaw};
+use super::contact::{self, CandidateForces, Candidates, ContactLaw, NearDipoles};
 use super::implicit;
 use super::kernels::{self, General, Parallel};
 use super::magnetization::Sphere;
@@ -335,20 +335,38 @@ impl System {
 
     /// Compute all forces into `self.f` with the current positions, velocities and moments.
     pub fn compute_forces(&mut self, terms: ForceTerms) -> Result<(), MutualError> {
-        self.magnetic_forces()?;
-        self.add_contact_and_drag(terms);
+        // A split loop's near dipole pairs ride with the contact candidates (which cover them):
+        // one pass over those pairs instead of two.
+        let near = self.near_along_field();
+        if near.is_some() {
+            self.dipole_forces(false);
+        } else {
+            self.magnetic_forces()?;
+        }
+        self.add_contact_and_drag(terms, near);
         Ok(())
+    }
+
+    /// With a split loop of parallel fixed moments (uniform field: the moments never change),
+    /// the field's direction: the near dipole pairs can then go with the contacts.
+    fn near_along_field(&self) -> Option<Vec3> {
+        let h = self.inter.h_ext;
+        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+        let fixed = matches!(self.inter.dipoles, DipoleModel::Fixed) && self.gradient.is_none();
+        (self.inter.far.is_some() && fixed && hn > 0.0).then(|| [h[0] / hn, h[1] / hn, h[2] / hn])
     }
 
     /// `self.f` = the given magnetic forces plus the contact and drag forces at the present
     /// state (for an integrator that has the magnetic part already).
     pub fn forces_with_magnetic(&mut self, magnetic: &[Vec3], terms: ForceTerms) {
         self.f.copy_from_slice(magnetic);
-        self.add_contact_and_drag(terms);
+        self.add_contact_and_drag(terms, None);
     }
 
-    fn add_contact_and_drag(&mut self, terms: ForceTerms) {
-        self.contact_forces(terms.contact_damping);
+    /// Contacts and drag into `self.f`; with `near` (the field's direction), the near dipole
+    /// pairs of a split loop too.
+    fn add_contact_and_drag(&mut self, terms: ForceTerms, near: Option<Vec3>) {
+        self.contact_forces(terms.contact_damping, near);
         if terms.drag {
             for i in 0..self.p.len() {
                 let g = 6.0 * std::f64::consts::PI * self.inter.viscosity * self.p.radius[i];
@@ -367,7 +385,7 @@ impl System {
             DipoleModel::Fixed if self.gradient.is_some() => self.set_fixed_moments(),
             DipoleModel::Fixed => {}
         }
-        self.dipole_forces();
+        self.dipole_forces(true);
         if let Some(g) = self.gradient {
             for i in 0..self.p.len() {
                 let f = g.force(self.p.moment(i));
@@ -379,7 +397,9 @@ impl System {
         Ok(())
     }
 
-    fn dipole_forces(&mut self) {
+    /// The dipole pair forces into `self.f`; of a split loop, the near pairs only with
+    /// `near_loop` (else the caller sums them with the contacts).
+    fn dipole_forces(&mut self, near_loop: bool) {
         let n = self.p.len();
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
         let mut f = std::mem::take(&mut self.f);
@@ -401,7 +421,11 @@ impl System {
                 }
                 let age = self.far_age;
                 self.far_age = (self.far_age + 1) % far.every.max(1);
-                self.dipole_loop(true, rin2, 0.0, &mut f);
+                if near_loop {
+                    self.dipole_loop(true, rin2, 0.0, &mut f);
+                } else {
+                    f.iter_mut().for_each(|v| *v = [0.0; 3]);
+                }
                 self.pair_evaluations += self.list.near_pairs() as u64;
                 match &self.far_prev {
                     Some(prev) if age > 0 => {
@@ -479,12 +503,21 @@ impl System {
         }
     }
 
-    fn contact_forces(&mut self, damping: bool) {
+    /// The contact forces into `self.f` (and with `near`, the field's direction, a split loop's
+    /// near dipole pairs, which the candidates cover).
+    fn contact_forces(&mut self, damping: bool, near: Option<Vec3>) {
         let law = if damping { self.inter.contact } else { ContactLaw { xi: 0.0, ..self.inter.contact } };
         let mut st = ContactStats::default();
         let p = &self.p;
         let sbox = &self.sbox;
-        let candidates = Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &self.list.contact, cu: &self.contact_cu };
+        let m = &mut self.m_along;
+        if let Some(e) = near {
+            m.clear();
+            m.extend((0..p.len()).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]));
+        }
+        let dipoles = near.zip(self.inter.far).map(|(e, far)| NearDipoles { m, e, r2_max: far.near * far.near });
+        let candidates =
+            Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &self.list.contact, cu: &self.contact_cu, dipoles };
         let periodic = sbox.faces.contains(&Faces::Periodic);
         contact::evaluate(&law, &candidates, periodic, |k, d| sbox.wrap_delta(k, d), &mut self.candidate_forces);
         // The sums into the spheres, the states and the statistics in list order: the same
@@ -703,7 +736,7 @@ mod tests {
                 }
                 sys.inter.dipoles = DipoleModel::Mutual(MutualParams::default());
             }
-            sys.dipole_forces();
+            sys.dipole_forces(true);
             let n = sys.p.len();
             let rc2 = sys.inter.cutoff.map_or(f64::INFINITY, |r| r * r);
             let mut fmax: f64 = 0.0;
@@ -839,6 +872,46 @@ mod tests {
                 for k in 0..3 {
                     assert!((held.far_f[i][k] - fresh.far_f[i][k]).abs() <= tol, "full {full}: refreshed far sum");
                 }
+            }
+        }
+    }
+
+    /// A split loop's near dipole pairs summed with the contact candidates (`compute_forces`)
+    /// against the near pair loop and the contact loop apart (`magnetic_forces` then
+    /// `forces_with_magnetic`), on pressed spheres with velocities (contacts and dashpots
+    /// acting): the same forces to round-off and the same contact statistics.
+    #[test]
+    fn near_pairs_with_the_contacts_match_the_near_loop() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let mut sc = Scene::read(path).unwrap();
+        sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+        sc.inter.far = Some(FarField { near: 1.5 * 2.0 * sc.radius, every: 1, linear: false });
+        let terms = ForceTerms { drag: true, contact_damping: true };
+        let mut sys = crate::dem::run::build(&sc, None).unwrap();
+        // Press the spheres towards the box's centre until many overlap.
+        let n = sys.p.len();
+        for k in 0..3 {
+            let c = 0.5 * (sys.sbox.lo[k] + sys.sbox.hi[k]);
+            for i in 0..n {
+                sys.p.x[k][i] = c + 0.55 * (sys.p.x[k][i] - c);
+                sys.p.v[k][i] = 1e-3 * (((i * 7 + k * 3) % 11) as f64 - 5.0);
+            }
+        }
+        sys.rebuild_lists();
+        sys.magnetic_forces().unwrap();
+        let magnetic = sys.f.clone();
+        sys.forces_with_magnetic(&magnetic, terms);
+        let (apart, stats_apart) = (sys.f.clone(), sys.stats);
+        sys.compute_forces(terms).unwrap();
+        assert!(stats_apart.contacts > n / 4, "{} contacts: the case does not test the contacts", stats_apart.contacts);
+        assert_eq!((sys.stats.contacts, sys.stats.flips), (stats_apart.contacts, stats_apart.flips));
+        assert_eq!(sys.stats.max_overlap_ratio, stats_apart.max_overlap_ratio);
+        // Forces of magnitude up to the largest contact force, summed over ~20 terms per sphere.
+        let scale = sys.inter.contact.kn * stats_apart.max_overlap_ratio * sys.p.radius[0];
+        let tol = 64.0 * f64::EPSILON * (scale + crate::dem::bench::touching_force(&sys));
+        for i in 0..n {
+            for k in 0..3 {
+                assert!((sys.f[i][k] - apart[i][k]).abs() <= tol, "sphere {i}: {} vs {}", sys.f[i][k], apart[i][k]);
             }
         }
     }
