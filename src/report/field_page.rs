@@ -41,7 +41,7 @@ pub fn build(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
     let linear = Scene::read(&root.join("reference/scenes/valve_linear.toml"))?;
     page.para(&format!(
         "The valve's magnetic circuit (<code>gmsh/valve.geo</code>: C-core, 3 mm pole gap holding the 1 mm MR channel between \
-aluminium plates, 140-turn coil), planar with {} m depth, P1 on {} triangles. Iron: <code>reference/materials/steel_generic_getdp.csv</code> \
+aluminium plates, 140-turn coil), planar with {} m depth, P1 on {} triangles. Iron: <code>reference/materials/m19_steel_femm.csv</code> (M-19 silicon steel, FEMM material library) \
 (the GetDP template steel curve; the paper's silicon iron is not specified further). GetDP 3.2 solved the same scenes on the same \
 meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</code> from the scene files).",
         match scene.formulation {
