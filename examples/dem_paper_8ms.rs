@@ -101,13 +101,21 @@ fn main() {
         .map(|s| s.max)
         .collect();
     let threshold = seed_scores.iter().copied().fold(f64::INFINITY, f64::min);
-    let s = study::score(&runs[0], base, &sigma, n).expect("score");
-    println!(
-        "first run against plain seed {seed}: score {:.3} (worst: {}); seeds' scores {:?}, threshold {:.3}: {}",
-        s.max,
-        s.worst,
-        seed_scores,
-        threshold,
-        if s.max <= threshold { "within the spread" } else { "outside the spread" }
-    );
+    // A run that stopped is not a match, whatever its samples before the stop scored.
+    match (study::score(&runs[0], base, &sigma, n), &runs[0].stopped) {
+        (Some(s), stopped) => println!(
+            "first run against plain seed {seed}: score {:.3} over {} samples (worst: {}); seeds' scores {:?}, threshold {:.3}: {}",
+            s.max,
+            s.samples,
+            s.worst,
+            seed_scores,
+            threshold,
+            match stopped {
+                Some(_) => "stopped, so not a match",
+                None if s.max <= threshold => "within the spread",
+                None => "outside the spread",
+            }
+        ),
+        (None, _) => println!("first run against plain seed {seed}: stopped before its first sample, not scored"),
+    }
 }

@@ -18,8 +18,12 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 /// One timed task.
-#[derive(Serialize)]
+#[derive(Clone, Serialize, serde::Deserialize)]
 struct Timing {
+    /// The `bench` family that made the row (mesh, flow, field, valve, dem); empty in rows
+    /// written before rows carried it.
+    #[serde(default)]
+    family: String,
     task: String,
     input: String,
     /// Problem size: nodes for meshes, DOFs for FE solves, points for curves.
@@ -53,19 +57,24 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
     let out = out_dir(c, "bench");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     let mut rows = Vec::new();
-    match a.family {
-        None => {
-            rows.extend(mesh_rows(c, &a, &out)?);
-            rows.extend(flow_rows(c, &a)?);
-            rows.extend(field_rows(c, &a, &out)?);
-            rows.extend(valve_rows(c)?);
-            rows.extend(dem_rows(c, &a, &out)?);
-        }
-        Some(FamilyArg::Mesh) => rows.extend(mesh_rows(c, &a, &out)?),
-        Some(FamilyArg::Flow) => rows.extend(flow_rows(c, &a)?),
-        Some(FamilyArg::Field) => rows.extend(field_rows(c, &a, &out)?),
-        Some(FamilyArg::Valve) => rows.extend(valve_rows(c)?),
-        Some(FamilyArg::Dem) => rows.extend(dem_rows(c, &a, &out)?),
+    fn tagged(family: &str, rows: Vec<Timing>) -> Vec<Timing> {
+        rows.into_iter().map(|r| Timing { family: family.to_string(), ..r }).collect()
+    }
+    let all = a.family.is_none();
+    if all || a.family == Some(FamilyArg::Mesh) {
+        rows.extend(tagged("mesh", mesh_rows(c, &a, &out)?));
+    }
+    if all || a.family == Some(FamilyArg::Flow) {
+        rows.extend(tagged("flow", flow_rows(c, &a)?));
+    }
+    if all || a.family == Some(FamilyArg::Field) {
+        rows.extend(tagged("field", field_rows(c, &a, &out)?));
+    }
+    if all || a.family == Some(FamilyArg::Valve) {
+        rows.extend(tagged("valve", valve_rows(c)?));
+    }
+    if all || a.family == Some(FamilyArg::Dem) {
+        rows.extend(tagged("dem", dem_rows(c, &a, &out)?));
     }
     let sci = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_else(|| "—".into());
     let mut t =
@@ -83,7 +92,25 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
             sci(r.speedup, &|v| format!("{v:.1}×")),
         ]);
     }
-    let json = serde_json::to_string_pretty(&rows).map_err(|e| Error::External(e.to_string()))?;
+    // One family's run replaces that family's rows in bench.json and keeps the others (the
+    // report pages read each family's rows from the one file).
+    let mut kept: Vec<Timing> = Vec::new();
+    if !all && let Ok(text) = std::fs::read_to_string(out.join("bench.json")) {
+        let old: Vec<Timing> = serde_json::from_str(&text).map_err(|e| {
+            Error::Usage(format!(
+                "{}: not a bench.json this version can merge into ({e}); move it away or run every family",
+                out.join("bench.json").display()
+            ))
+        })?;
+        // Rows from before rows carried their family: the task's first word names it.
+        let family = |r: &Timing| match r.family.as_str() {
+            "" => r.task.split([' ', ',']).next().unwrap_or("").to_string(),
+            f => f.to_string(),
+        };
+        kept.extend(old.into_iter().filter(|r| rows.iter().all(|n| n.family != family(r))));
+    }
+    kept.extend(rows.iter().cloned());
+    let json = serde_json::to_string_pretty(&kept).map_err(|e| Error::External(e.to_string()))?;
     write_atomic(&out.join("bench.json"), json.as_bytes())?;
     emit(c.format, &rows, &t)?;
     note(
@@ -139,6 +166,7 @@ fn mesh_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Tim
             None
         };
         rows.push(Timing {
+            family: String::new(),
             task: "read mesh".into(),
             input: input.display().to_string(),
             size: nodes,
@@ -195,6 +223,7 @@ fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<Timing>> {
         })? / 100.0;
         let round_trip = qs.iter().zip(&dps).skip(1).map(|(&q, &dp)| (slit.flow_rate(p, dp) - q).abs() / q).fold(0.0, f64::max);
         rows.push(Timing {
+            family: String::new(),
             task: "slit Δp(Q), 200 points".into(),
             input: (*name).into(),
             size: qs.len(),
@@ -235,6 +264,7 @@ fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<Timing>> {
             Ok(())
         })?;
         rows.push(Timing {
+            family: String::new(),
             task: "duct Bingham, τ0/(G H) = 0.2, ALG2 to 1e-6".into(),
             input: format!("3 × 1 mm, {order:?}, h = H/{n}"),
             size: dofs,
@@ -358,6 +388,7 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
         }
         let b_ours = centre.map(|f| f.b_abs_t);
         rows.push(Timing {
+            family: String::new(),
             task: format!(
                 "field, nonlinear valve at 5 A, Newton to 1e-10 ({} iterations); |B| gap centre {} T (GetDP {} T); peak memory {} (GetDP {})",
                 s.info.iterations,
@@ -433,6 +464,7 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
     }
     Ok(vec![
         Timing {
+            family: String::new(),
             task: format!(
                 "valve pipeline, field + slit models: {} currents (search for 0.6 T included), {} slit models × {} flow rates; error = max |ΔB|/B at the channel centre against GetDP",
                 run.currents.len(),
@@ -449,6 +481,7 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
             speedup: ext.map(|e| e / ours_field),
         },
         Timing {
+            family: String::new(),
             task: format!(
                 "valve pipeline, whole default run (duct models (e), (f) at every point, the reference's h/2 check): {:.1} s of it in the duct models",
                 t.duct_models_s
@@ -504,6 +537,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         let name = cut.map_or("all pairs".to_string(), |d| format!("cutoff {d} diameters"));
         for (who, v) in [("lammps serial", serial), ("lammps mpirun -np 2", np2)] {
             rows.push(Timing {
+                family: String::new(),
                 task: format!("dem verlet step, {name} (error: rms force vs all pairs / touching force)"),
                 input: "reference/dem/paper.toml".into(),
                 size: pairs,
@@ -542,6 +576,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
             ns_per_particle_step: s_step / n as f64 * 1e9,
         });
         rows.push(Timing {
+            family: String::new(),
             task: "dem verlet step, scaling at the paper's density, cutoff 6 diameters".into(),
             input: format!("{n} spheres"),
             size: n,

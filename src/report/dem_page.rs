@@ -10,6 +10,7 @@
 
 use super::html::{Page, esc};
 use super::plot::{Chart, Disc, Legend, Series, SphereMap, Style};
+use super::when;
 use crate::dem::analysis::{self, Metrics};
 use crate::dem::contact::ContactLaw;
 use crate::dem::magnetization::{Demagnetisation, Linear, Sphere, Tanh};
@@ -26,13 +27,6 @@ use std::sync::Arc;
 fn figure(page: &mut Page, out: &Path, name: &str, chart: &Chart, caption: &str) -> Result<()> {
     page.figure(&chart.svg()?, name, caption);
     chart.png(&out.join(name))
-}
-
-fn when(path: &Path) -> String {
-    std::fs::metadata(path)
-        .and_then(|m| m.modified())
-        .map(|t| chrono::DateTime::<chrono::Utc>::from(t).format("%Y-%m-%d %H:%M UTC").to_string())
-        .unwrap_or_default()
 }
 
 pub fn build(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
@@ -655,29 +649,10 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
 
 fn speed_section(page: &mut Page, out: &Path) -> Result<()> {
     page.heading("Speed");
-    let file = out.join("bench/bench.json");
-    let v: Option<Value> = std::fs::read_to_string(&file).ok().and_then(|t| serde_json::from_str(&t).ok());
-    let rows: Vec<Value> = match &v {
-        Some(Value::Object(o)) => o.get("dem").and_then(|d| d.as_array()).cloned().unwrap_or_default(),
-        Some(Value::Array(a)) => a.iter().filter(|r| r["task"].as_str().is_some_and(|t| t.starts_with("dem"))).cloned().collect(),
-        _ => Vec::new(),
-    };
-    if rows.is_empty() {
-        page.para("<code>mrbench bench dem</code> has not been run (no DEM rows in <code>reports/bench/bench.json</code>): steps per second on the paper's scene at cutoffs of 4, 6, 8 diameters and all pairs, against LAMMPS, will show here.");
+    let missing = "<code>mrbench bench dem</code> has not been run (no DEM rows in <code>reports/bench/bench.json</code>): steps per second on the paper's scene at cutoffs of 4, 6, 8 diameters and all pairs, against LAMMPS, will show here.";
+    if !super::bench_table(page, out, "dem", missing) {
         return Ok(());
     }
-    let cell = |r: &Value, k: &str| match &r[k] {
-        Value::Number(n) => n.as_f64().map_or("—".into(), |x| format!("{x:.4e}")),
-        Value::String(s) => esc(s),
-        Value::Null => "—".into(),
-        o => esc(&o.to_string()),
-    };
-    let table: Vec<Vec<String>> = rows
-        .iter()
-        .map(|r| ["task", "input", "size", "mrbench_s", "external", "external_s", "speedup"].iter().map(|k| cell(r, k)).collect())
-        .collect();
-    page.para(&format!("From <code>mrbench bench dem</code> ({}, this machine):", when(&file)));
-    page.table(&["task", "input", "size", "mrbench (s)", "external", "external (s)", "ratio"], &table);
     scaling_chart(page, out)
 }
 

@@ -1,6 +1,7 @@
 //! The field page: the valve's |B| map, B across the gap per current from mrbench and GetDP
 //! (the committed records), B at the gap centre against current, Newton against Picard near
-//! saturation, manufactured-solution convergence with fitted rates, and cost per mesh size.
+//! saturation, manufactured-solution convergence with fitted rates, cost per mesh size, and the
+//! speed table of `mrbench bench field` against GetDP.
 
 use super::html::{Page, esc};
 use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
@@ -238,6 +239,11 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
     }
     page.para(&esc("Nonlinear valve at 5 A, Newton to 1e-10, mesh + assembly + solve on this machine. `mrbench bench field` times GetDP beside mrbench on the same meshes, up to ~800k DOFs."));
     page.table(&["mesh", "DOFs", "Newton iterations", "wall time (s)", "|B| at gap centre (T)"], &rows);
+
+    // ---- speed against GetDP
+    page.heading("Speed against GetDP");
+    let missing = "<code>mrbench bench field</code> has not been run (no field rows in <code>reports/bench/bench.json</code>): the nonlinear valve at ~50k, 200k and 800k DOFs against GetDP on the same meshes, wall time, peak memory and B at the gap centre from both, will show here.";
+    super::bench_table(page, out, "field", missing);
     Ok(())
 }
 

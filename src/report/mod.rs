@@ -108,6 +108,50 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
     Ok(out.join("index.html"))
 }
 
+/// When `path` was last written, for a caption.
+pub(crate) fn when(path: &Path) -> String {
+    std::fs::metadata(path)
+        .and_then(|m| m.modified())
+        .map(|t| chrono::DateTime::<chrono::Utc>::from(t).format("%Y-%m-%d %H:%M UTC").to_string())
+        .unwrap_or_default()
+}
+
+/// The rows of one `mrbench bench` family from `OUT/bench/bench.json` as a table (rows written
+/// before they carried their family are recognised by their task's first word); `missing` is
+/// said instead when there are none. Returns whether there were rows.
+pub(crate) fn bench_table(page: &mut Page, out: &Path, family: &str, missing: &str) -> bool {
+    use serde_json::Value;
+    let file = out.join("bench/bench.json");
+    let v: Option<Value> = std::fs::read_to_string(&file).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let ours = |r: &&Value| match r["family"].as_str() {
+        Some(f) if !f.is_empty() => f == family,
+        _ => r["task"].as_str().is_some_and(|t| t.split([' ', ',']).next() == Some(family)),
+    };
+    let rows: Vec<Value> = match &v {
+        Some(Value::Array(a)) => a.iter().filter(ours).cloned().collect(),
+        _ => Vec::new(),
+    };
+    if rows.is_empty() {
+        page.para(missing);
+        return false;
+    }
+    let cell = |r: &Value, k: &str| match &r[k] {
+        Value::Number(n) if k == "speedup" => n.as_f64().map_or("—".into(), |x| format!("{x:.1}×")),
+        Value::Number(n) if k == "size" => n.to_string(),
+        Value::Number(n) => n.as_f64().map_or("—".into(), |x| format!("{x:.4e}")),
+        Value::String(s) => esc(s),
+        Value::Null => "—".into(),
+        o => esc(&o.to_string()),
+    };
+    let table: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| ["task", "input", "size", "mrbench_s", "external", "external_s", "speedup"].iter().map(|k| cell(r, k)).collect())
+        .collect();
+    page.para(&format!("From <code>mrbench bench {family}</code> ({}, this machine):", when(&file)));
+    page.table(&["task", "input", "size", "mrbench (s)", "external", "external (s)", "ratio"], &table);
+    true
+}
+
 fn check_section(page: &mut Page, check: &CheckReport) {
     page.heading("Accuracy gate");
     let verdict = if check.passed() { "all checks pass" } else { "some checks FAIL" };
