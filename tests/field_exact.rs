@@ -240,3 +240,57 @@ fn a_kinked_bh_table_and_a_very_coarse_mesh_still_converge() {
         }
     }
 }
+
+/// The permanent-magnet disc (reference/scenes/magnet_disc.toml): the field reverses with the
+/// magnetisation and scales with H_c, the discrete Ampère law holds around the magnet (no
+/// current: ∮ H·dl = 0, H = ν B − H_c inside), and a magnet the scene cannot state is an error
+/// naming the file and the key.
+#[test]
+fn a_magnet_disc_reverses_scales_and_bad_magnets_are_named() {
+    use mrbench::field::scene::Scene;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("reference/scenes/magnet_disc.toml")).unwrap();
+    let text = text.replace("../../gmsh/cylinder.msh", &root.join("gmsh/cylinder.msh").display().to_string());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("magnet.toml");
+    let centre = |t: &str| {
+        std::fs::write(&path, t).unwrap();
+        let sc = Scene::read(&path).unwrap();
+        let p = sc.problem().unwrap();
+        let s = p.solve(1.0, &FieldParams::default(), None).unwrap();
+        let b = p.element_b(&s.a);
+        let e = (0..b.len()).find(|&e| p.coercivity(e) != [0.0; 2]).unwrap();
+        // Ampère around the magnet (the disc's nodes): no current, so the circulation is the
+        // solve's residual, far below H_c × the disc's circumference (depth 1 cm)
+        let (circ, enclosed) = p.weak_circulation(&s.a, 1.0, |x| x[0].hypot(x[1]) < 5e-3 * 0.999);
+        assert_eq!(enclosed, 0.0);
+        assert!(circ.abs() <= 1e-9 * 883310.0 * 2.0 * std::f64::consts::PI * 5e-3 * 0.01, "∮H·dl = {circ:e} A·m");
+        b[e]
+    };
+    let b0 = centre(&text);
+    let b_rev = centre(&text.replace("magnetization_deg = 30.0", "magnetization_deg = 210.0"));
+    let b_half = centre(&text.replace("coercivity_A_per_m = 883310.0", "coercivity_A_per_m = 441655.0"));
+    let mag = b0[0].hypot(b0[1]);
+    assert!(mag > 0.5, "{b0:?}");
+    for k in 0..2 {
+        assert!((b_rev[k] + b0[k]).abs() <= 1e-9 * mag, "reversed: {b_rev:?} against {b0:?}");
+        assert!((2.0 * b_half[k] - b0[k]).abs() <= 1e-9 * mag, "half H_c: {b_half:?} against {b0:?}");
+    }
+    for (bad, key) in [
+        ("magnetization_deg = 30.0\n", "magnetization_deg"),
+        ("coercivity_A_per_m = 883310.0", "coercivity_A_per_m must be"),
+        ("mu_r = 1.045", "linear recoil law"),
+    ] {
+        let t = match key {
+            "magnetization_deg" => text.replace(bad, ""),
+            "coercivity_A_per_m must be" => text.replace(bad, "coercivity_A_per_m = -1.0"),
+            _ => text.replace(bad, "bh_curve = \"steel.csv\""),
+        };
+        if key == "linear recoil law" {
+            std::fs::copy(root.join("reference/materials/m19_steel_femm.csv"), dir.path().join("steel.csv")).unwrap();
+        }
+        std::fs::write(&path, t).unwrap();
+        let e = Scene::read(&path).unwrap_err().to_string();
+        assert!(e.contains("magnet.toml") && e.contains("ndfeb") && e.contains(key), "{key}: {e}");
+    }
+}

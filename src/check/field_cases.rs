@@ -2,9 +2,9 @@
 
 use super::{Case, Ctx, Family, Rows, Source, fresh_record};
 use crate::error::{Error, Result};
-use crate::field::FieldParams;
 use crate::field::getdp::{read_node_table, read_triangle_b};
 use crate::field::scene::Scene;
+use crate::field::{FieldParams, Material};
 use crate::reference::Tolerance;
 use crate::units::MU0;
 
@@ -87,6 +87,18 @@ pub fn cases() -> Vec<Case> {
             family: Family::Field,
             description: "The C-core with the open (asymptotic) boundary against GetDP on the same mesh (the boundary term exported as a Galerkin term): A node by node, B element by element.",
             run: |c, r| against_getdp(c, r, "getdp/c_core_open"),
+        },
+        Case {
+            name: "field/magnet_disc_exact",
+            family: Family::Field,
+            description: "A permanent-magnet disc (μr = 1.045, H_c = 883 310 A/m at 30°) inside a circular A = 0 boundary (reference/scenes/magnet_disc.toml on gmsh/cylinder*.msh): the uniform B inside against the exact solution on three meshes, with its convergence rate.",
+            run: magnet_disc_exact,
+        },
+        Case {
+            name: "field/magnet_disc_getdp",
+            family: Family::Field,
+            description: "The permanent-magnet disc against GetDP on the same mesh (the magnet exported as the Galerkin term −∫ H_c·curl a'): A node by node, B element by element.",
+            run: |c, r| against_getdp(c, r, "getdp/magnet_disc"),
         },
         Case {
             name: "field/cylinder_exact",
@@ -438,6 +450,78 @@ fn cylinder_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
         &h,
         &errs,
         "cylinder",
+        0.8,
+        "P1: B converges at rate 1 (0.8 allows for the fit over three unstructured meshes)",
+    );
+    Ok(())
+}
+
+/// A disc of radius a magnetised uniformly (B = μ0μr(H + H_c)) inside a circle of radius b
+/// where A = 0: with A = B r sin(θ − α) inside (uniform B along the magnetisation α) and
+/// A = (C r + D/r) sin(θ − α) outside, A(b) = 0 and the continuity of A and of H_θ at r = a
+/// give B = μ0 H_c / (1/μr + (b² + a²)/(b² − a²)); for b → ∞, μ0 μr H_c/(μr + 1).
+fn magnet_disc_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
+    let (a, b_out) = (5e-3, 50e-3);
+    let scene_path = ctx.root.join("reference/scenes/magnet_disc.toml");
+    let base = Scene::read(&scene_path)?;
+    let magnet =
+        base.materials.iter().find(|m| m.coercivity != [0.0; 2]).ok_or_else(|| Error::input(&scene_path, "no magnet"))?;
+    let Material::Linear { mu_r } = magnet.material else {
+        return Err(Error::input(&scene_path, "the magnet's recoil law must be linear"));
+    };
+    let hc = magnet.coercivity;
+    let hn = hc[0].hypot(hc[1]);
+    let b_in = MU0 * hn / (1.0 / mu_r + (b_out * b_out + a * a) / (b_out * b_out - a * a));
+    let exact = [b_in * hc[0] / hn, b_in * hc[1] / hn];
+    let inside =
+        |sc: &Scene, p: &crate::field::FieldProblem, e: usize| sc.materials[p.element_material[e]].coercivity != [0.0; 2];
+    let (mut h, mut errs) = (Vec::new(), Vec::new());
+    let mut mean = [0.0; 2];
+    for (suffix, scale) in SIZES {
+        let sc = Scene::read_with_mesh(&scene_path, Some(&ctx.root.join(format!("gmsh/cylinder{suffix}.msh"))))?;
+        let p = sc.problem()?;
+        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(e.to_string()))?;
+        // The L2 error over the magnet (P1: O(h)); the largest element error is not a norm
+        // with a rate here, the polygonal disc's corners making B weakly singular next to them.
+        let (mut e2, mut sum, mut w) = (0.0, [0.0; 2], 0.0);
+        for (e, bb) in p.element_b(&s.a).iter().enumerate() {
+            if inside(&sc, &p, e) {
+                let ar = p.space.area(e);
+                e2 += ar * ((bb[0] - exact[0]).powi(2) + (bb[1] - exact[1]).powi(2));
+                (sum[0], sum[1], w) = (sum[0] + bb[0] * ar, sum[1] + bb[1] * ar, w + ar);
+            }
+        }
+        if suffix.is_empty() {
+            mean = [sum[0] / w, sum[1] / w];
+        }
+        h.push(scale);
+        errs.push((e2 / w).sqrt() / b_in);
+    }
+    let tol = Tolerance {
+        abs: None,
+        rel: Some(0.02),
+        why: "P1 on a polygonal disc (h = a/10): B piecewise constant, O(h) error".into(),
+    };
+    let along = (mean[0] * hc[0] + mean[1] * hc[1]) / hn;
+    rows.compare("mean B along the magnetisation inside the disc, default mesh", "T", along, b_in, &tol, Source::Exact);
+    let across = (mean[1] * hc[0] - mean[0] * hc[1]) / hn;
+    let tol_across = Tolerance {
+        abs: Some(0.02 * b_in),
+        rel: None,
+        why: "the exact B has no component across the magnetisation; the polygonal disc's, O(h)".into(),
+    };
+    rows.compare("mean B across the magnetisation inside the disc, default mesh", "T", across, 0.0, &tol_across, Source::Exact);
+    rows.notes.push(format!(
+        "magnet_disc: exact interior B = {b_in:.6} T along {:.1}° (unbounded domain: μ0μrHc/(μr+1) = {:.6} T)",
+        hc[1].atan2(hc[0]).to_degrees(),
+        MU0 * mu_r * hn / (mu_r + 1.0)
+    ));
+    rate_rows(
+        rows,
+        "‖B − B_exact‖_L2/(B_exact √area) over the magnet",
+        &h,
+        &errs,
+        "magnet_disc",
         0.8,
         "P1: B converges at rate 1 (0.8 allows for the fit over three unstructured meshes)",
     );

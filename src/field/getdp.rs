@@ -29,7 +29,7 @@ pub fn pro(scene: &Scene, scale: f64, tolerance: f64) -> Result<String> {
     }
     let mut s = String::new();
     let w = &mut s;
-    let Header { nl, open, dirichlet, sources } = header(w, scene, scale, true)?;
+    let Header { nl, open, dirichlet, sources, magnets } = header(w, scene, scale, true)?;
     let nonlinear = !nl.is_empty();
     write!(
         w,
@@ -51,7 +51,7 @@ Formulation {{
     Equation {{
       Galerkin {{ [ nu[{{d a}}] * Dof{{d a}}, {{d a}} ]; In Domain; Jacobian Vol; Integration I1; }}
       Galerkin {{ JacNL [ dhdb_NL[{{d a}}] * Dof{{d a}}, {{d a}} ]; In Domain_NL; Jacobian Vol; Integration I1; }}
-{source_term}{robin_term}    }}
+{source_term}{magnet_term}{robin_term}    }}
   }}
 }}
 Resolution {{
@@ -81,6 +81,9 @@ PostOperation {{
 "#,
         sur_def = if open.is_empty() { "" } else { "\n  { Name Sur; Case { { Region All; Jacobian Sur; } } }" },
         source_term = if sources { "      Galerkin { [ -js[], {a} ]; In DomainS; Jacobian Vol; Integration I1; }\n" } else { "" },
+        // H = ν B − H_c in a magnet: the weak form's ∫ H·curl a' gains −∫ H_c·curl a'.
+        magnet_term =
+            if magnets { "      Galerkin { [ -hc[], {d a} ]; In Magnets; Jacobian Vol; Integration I1; }\n" } else { "" },
         line_rule = if open.is_empty() { "" } else { " { GeoElement Line; NumberOfPoints 3; }" },
         support = if open.is_empty() { "Domain" } else { "Region[{Domain, Open}]" },
         robin_term = if open.is_empty() {
@@ -99,12 +102,13 @@ PostOperation {{
 }
 
 /// What [`header`] found: the nonlinear regions' tags, the open boundaries (tag, ν0 n/r0),
-/// the constraint cases, and whether any region carries current.
+/// the constraint cases, and whether any region carries current or is a magnet.
 struct Header {
     nl: String,
     open: Vec<(i32, f64)>,
     dirichlet: String,
     sources: bool,
+    magnets: bool,
 }
 
 /// Writes the `Group` and `Function` sections shared by both formulations (`planar`: the
@@ -122,6 +126,13 @@ fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Hea
         ));
     }
     let coils: Vec<i32> = scene.region_current_density.iter().filter(|(_, j)| **j != 0.0).map(|(t, _)| *t).collect();
+    let magnets = tags(&|m| scene.materials[m].coercivity != [0.0; 2]);
+    if !planar && !magnets.is_empty() {
+        return Err(Error::Usage(
+            "export-getdp: the axisymmetric export has no permanent magnets (mrbench solves them; GetDP's references are planar)"
+                .into(),
+        ));
+    }
     let bnd: Vec<String> =
         scene.boundaries.iter().filter(|b| !matches!(b.kind, BoundaryKind::Open { .. })).map(|b| b.tag.to_string()).collect();
     // open boundaries: (tag, ν0 n / r0)
@@ -143,6 +154,9 @@ fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Hea
     }
     writeln!(w, "  DomainS = Region[{{{}}}];", coils.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", ")).ok();
     writeln!(w, "  Dirichlet = Region[{{{}}}];", bnd.join(", ")).ok();
+    if !magnets.is_empty() {
+        writeln!(w, "  Magnets = Region[{{{magnets}}}];").ok();
+    }
     if !open.is_empty() {
         writeln!(w, "  Open = Region[{{{}}}];", open.iter().map(|o| o.0.to_string()).collect::<Vec<_>>().join(", ")).ok();
     }
@@ -169,6 +183,12 @@ fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Hea
                 )
                 .ok();
             }
+        }
+    }
+    for (k, m) in scene.materials.iter().enumerate() {
+        let t = tags(&|i| i == k);
+        if m.coercivity != [0.0; 2] && !t.is_empty() {
+            writeln!(w, "  hc[Region[{{{t}}}]] = Vector[{:.17e}, {:.17e}, 0];", m.coercivity[0], m.coercivity[1]).ok();
         }
     }
     for t in &coils {
@@ -206,7 +226,7 @@ fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Hea
     for t in axis {
         dirichlet += &format!("      {{ Region Region[{t}]; Value 0; }}\n");
     }
-    Ok(Header { nl, open, dirichlet, sources: !coils.is_empty() })
+    Ok(Header { nl, open, dirichlet, sources: !coils.is_empty(), magnets: !magnets.is_empty() })
 }
 
 /// The line groups of an axisymmetric mesh that lie on the axis (every node at r = 0); an

@@ -103,13 +103,15 @@ impl FieldProblem {
         let b = self.b_at_reference(a, l.element, xi);
         let b2 = b[0] * b[0] + b[1] * b[1];
         let (nu, _) = self.materials[self.element_material[l.element]].nu(b2);
+        let hc = self.coercivity(l.element);
+        let h = [nu * b[0] - hc[0], nu * b[1] - hc[1]];
         Some(PointField {
             x_m: p[0],
             y_m: p[1],
             b_x_t: b[0],
             b_y_t: b[1],
             b_abs_t: b2.sqrt(),
-            h_abs_a_m: nu * b2.sqrt(),
+            h_abs_a_m: h[0].hypot(h[1]),
             element: l.element,
         })
     }
@@ -148,7 +150,8 @@ impl FieldProblem {
         acc.into_iter().map(|(t, (bw, w))| (t, if w > 0.0 { bw / w } else { 0.0 })).collect()
     }
 
-    /// Stored magnetic energy W = ∫ w(B) dV and co-energy W' = ∫ (H·B − w) dV, J; with an
+    /// Stored magnetic energy W = ∫ w(B) dV and co-energy W' = ∫ (ν B·B − w) dV, J (in a magnet
+    /// these count the recoil law ν B only, not the H_c term); with an
     /// open boundary both include the exterior field's energy ½ν0(n/r0)∮A² dS (linear air,
     /// where W = W').
     pub fn energies(&self, a: &[f64]) -> (f64, f64) {
@@ -209,6 +212,13 @@ impl FieldProblem {
             let mat = &self.materials[self.element_material[e]];
             for k in 0..nq {
                 let q = e * nq + k;
+                if self.coercivity(e) != [0.0; 2] {
+                    let c = points[q];
+                    return Err(format!(
+                        "the layer of elements around the region is in a magnet (at ({:e}, {:e}) m): the stress tensor needs a layer of air; leave a gap between the region and the magnet, or take the magnet into the region",
+                        c[0], c[1]
+                    ));
+                }
                 if scale * self.source_at(q) != 0.0 {
                     let c = points[q];
                     return Err(format!(

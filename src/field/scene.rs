@@ -13,6 +13,10 @@
 //! fill_factor = 0.95
 //! [materials.air]
 //! mu_r = 1.0
+//! [materials.magnet]          # a permanent magnet: B = μ0 μr (H + H_c), H_c along the angle
+//! mu_r = 1.045
+//! coercivity_A_per_m = 883310.0
+//! magnetization_deg = 90.0    # from +x in the mesh plane (axisymmetric: from +r towards +z)
 //! [[regions]]                 # physical group name or tag → material and source
 //! group = "coil_plus"
 //! material = "air"
@@ -79,6 +83,11 @@ struct MaterialFile {
     mu_r: Option<f64>,
     bh_curve: Option<PathBuf>,
     fill_factor: Option<f64>,
+    /// A permanent magnet: the coercivity H_c (A/m) of B = μ0 μr (H + H_c) and its direction
+    /// in the mesh plane (degrees from +x; axisymmetric: from +r towards +z).
+    #[serde(rename = "coercivity_A_per_m")]
+    coercivity: Option<f64>,
+    magnetization_deg: Option<f64>,
 }
 
 #[derive(Deserialize, Debug, Clone, PartialEq)]
@@ -234,6 +243,8 @@ pub struct CoilSide {
 pub struct NamedMaterial {
     pub name: String,
     pub material: Material,
+    /// A permanent magnet's H_c vector in the mesh plane, A/m ([0, 0] for none).
+    pub coercivity: [f64; 2],
 }
 
 /// A loaded scene: the mesh and everything needed to build the problem at any current.
@@ -315,8 +326,28 @@ impl Scene {
                 }
                 _ => return Err(bad(format!("materials.{name}: give exactly one of mu_r and bh_curve"))),
             };
+            let coercivity = match (m.coercivity, m.magnetization_deg) {
+                (None, None) => [0.0; 2],
+                (Some(hc), Some(deg)) if hc.is_finite() && hc >= 0.0 && deg.is_finite() => {
+                    if !material.is_linear() {
+                        return Err(bad(format!(
+                            "materials.{name}: a magnet (coercivity_A_per_m) needs a linear recoil law, mu_r, not bh_curve"
+                        )));
+                    }
+                    let t = deg.to_radians();
+                    [hc * t.cos(), hc * t.sin()]
+                }
+                (Some(hc), Some(_)) => {
+                    return Err(bad(format!("materials.{name}.coercivity_A_per_m must be ≥ 0 and finite, got {hc}")));
+                }
+                _ => {
+                    return Err(bad(format!(
+                        "materials.{name}: a magnet needs both coercivity_A_per_m (A/m) and magnetization_deg (degrees from +x)"
+                    )));
+                }
+            };
             index.insert(name.clone(), materials.len());
-            materials.push(NamedMaterial { name: name.clone(), material });
+            materials.push(NamedMaterial { name: name.clone(), material, coercivity });
         }
         let group_of = |g: &GroupFile, dim: u8, what: &str| -> Result<(i32, String)> {
             let r = g.to_ref();
@@ -513,12 +544,14 @@ impl Scene {
             }
         }
         let materials = self.materials.iter().map(|m| m.material.clone()).collect();
-        FieldProblem::with_open(space, self.formulation, materials, element_material, element_j, fixed, &open).map_err(
+        let hc: Vec<[f64; 2]> = element_material.iter().map(|&m| self.materials[m].coercivity).collect();
+        let p = FieldProblem::with_open(space, self.formulation, materials, element_material, element_j, fixed, &open).map_err(
             |e| match e {
                 FieldError::Input(m) => Error::input(&self.path, m),
                 other => Error::External(other.to_string()),
             },
-        )
+        )?;
+        Ok(if hc.iter().any(|h| h != &[0.0; 2]) { p.with_magnets(hc) } else { p })
     }
 
     /// The `[[forces]]` of the scene on the solution `a` at current scale `scale`: (name,

@@ -193,6 +193,10 @@ pub struct FieldProblem {
     points: Vec<[f64; 2]>,
     /// Source current density at every quadrature point, A/m².
     source: Vec<f64>,
+    /// Permanent magnets: H_c per element (A/m, in the mesh plane), empty when there are none.
+    /// In a magnet H = ν B − H_c (B = μ0μr(H + H_c)), so the weak form gains the source
+    /// ∫ H_c·curl φ_i dV and the energy −∫ H_c·B dV; magnets do not scale with the currents.
+    magnets: Vec<[f64; 2]>,
     /// Open-boundary edge terms.
     robin: Vec<RobinEdge>,
 }
@@ -310,8 +314,22 @@ impl FieldProblem {
             values,
             points,
             source,
+            magnets: Vec::new(),
             robin,
         })
+    }
+
+    /// Adds permanent magnets: H_c (A/m, in the mesh plane) of every element, [0, 0] outside
+    /// magnets (the materials there should be linear: the recoil law of the magnet).
+    pub fn with_magnets(mut self, hc: Vec<[f64; 2]>) -> FieldProblem {
+        assert_eq!(hc.len(), self.space.n_elements(), "one H_c per element");
+        self.magnets = if hc.iter().all(|h| h == &[0.0; 2]) { Vec::new() } else { hc };
+        self
+    }
+
+    /// H_c of element `e`, A/m ([0, 0] outside magnets).
+    pub fn coercivity(&self, e: usize) -> [f64; 2] {
+        self.magnets.get(e).copied().unwrap_or([0.0; 2])
     }
 
     /// Replaces the source by a current density J(x, y) (A/m²) sampled at the quadrature
@@ -360,7 +378,7 @@ impl FieldProblem {
         b
     }
 
-    /// The energy functional Π(A) = ∫ w(|B|²) dV + ½ν0(n/r0)∮A² dS − scale·∫ J A dV (J),
+    /// The energy functional Π(A) = ∫ w(|B|²) dV + ½ν0(n/r0)∮A² dS − ∫ H_c·B dV − scale·∫ J A dV (J),
     /// minimised by the solution (w the energy density of each material; the boundary term
     /// on open boundaries only).
     pub fn functional(&self, a: &[f64], scale: f64) -> f64 {
@@ -376,7 +394,10 @@ impl FieldProblem {
                         let q = e * self.nq + k;
                         let b = self.b_at(a, e, k);
                         let av: f64 = (0..nloc).map(|i| a[d[i] as usize] * self.values[q * nloc + i]).sum();
-                        t += self.weights[q] * (mat.energy_density(b[0] * b[0] + b[1] * b[1]) - scale * self.source[q] * av);
+                        let hc = self.coercivity(e);
+                        let magnet = hc[0] * b[0] + hc[1] * b[1];
+                        t += self.weights[q]
+                            * (mat.energy_density(b[0] * b[0] + b[1] * b[1]) - magnet - scale * self.source[q] * av);
                     }
                     t
                 })
@@ -406,7 +427,7 @@ impl FieldProblem {
     }
 
     /// The discrete Ampère law: with v the finite-element function that is 1 at the DOFs
-    /// inside a region and 0 elsewhere, (∫ ν B·curl v dV, ∫ J v dV), source times `scale`.
+    /// inside a region and 0 elsewhere, (∫ (ν B − H_c)·curl v dV, ∫ J v dV), source times `scale`.
     /// The first is the circulation of H around the region's boundary band, the second the
     /// current it encloses; a Galerkin solution makes them equal up to its residual.
     pub fn weak_circulation(&self, a: &[f64], scale: f64, inside: impl Fn([f64; 2]) -> bool) -> (f64, f64) {
@@ -423,11 +444,13 @@ impl FieldProblem {
                 let q = e * self.nq + k;
                 let b = self.b_at(a, e, k);
                 let (nu, _) = mat.nu(b[0] * b[0] + b[1] * b[1]);
+                let hc = self.coercivity(e);
+                let h = [nu * b[0] - hc[0], nu * b[1] - hc[1]];
                 let w = self.weights[q];
                 for i in 0..nloc {
                     let vi = v[d[i] as usize];
                     let c = self.curls[q * nloc + i];
-                    circ += w * nu * vi * (b[0] * c[0] + b[1] * c[1]);
+                    circ += w * vi * (h[0] * c[0] + h[1] * c[1]);
                     enclosed += w * scale * self.source[q] * vi * self.values[q * nloc + i];
                 }
             }
@@ -444,15 +467,25 @@ impl FieldProblem {
         a
     }
 
-    /// The source vector F_i = scale·∫ J φ_i dV on the free DOFs (`scale` the factor on every
-    /// current density).
+    /// The source vector F_i = scale·∫ J φ_i dV + ∫ H_c·curl φ_i dV on the free DOFs (`scale`
+    /// the factor on every current density; magnets are not scaled).
     fn source_vector(&self, scale: f64) -> Vec<f64> {
         let nloc = self.space.order.nodes();
         let mut f = vec![0.0; self.pattern.n_free];
         for e in 0..self.space.n_elements() {
             let d = self.space.element_dofs(e);
+            let hc = self.coercivity(e);
             for k in 0..self.nq {
                 let q = e * self.nq + k;
+                if hc != [0.0; 2] {
+                    for i in 0..nloc {
+                        let fi = self.pattern.free[d[i] as usize];
+                        if fi != u32::MAX {
+                            let c = self.curls[q * nloc + i];
+                            f[fi as usize] += self.weights[q] * (hc[0] * c[0] + hc[1] * c[1]);
+                        }
+                    }
+                }
                 let wj = self.weights[q] * scale * self.source[q];
                 if wj == 0.0 {
                     continue;

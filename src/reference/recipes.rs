@@ -202,6 +202,13 @@ pub fn recipes() -> Vec<Recipe> {
             description: "The C-core (reference/scenes/c_core.toml, μr = 1e4, 100 turns at 1 A) closed by the open (asymptotic) boundary, exported with its Galerkin boundary term ν0(n/r0)∮A v ds and solved by GetDP (first-order planar A_z): A at every node, B per element.",
             run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/c_core.toml", None, 1.0, "c_core_open"),
         },
+        Recipe {
+            id: "getdp/magnet_disc",
+            program: "getdp",
+            package: "getdp",
+            description: "A permanent-magnet disc (reference/scenes/magnet_disc.toml: μr = 1.045, H_c = 883 310 A/m at 30°, no coil) in air inside A = 0 on a circle, exported with the magnet's Galerkin term −∫ H_c·curl a' and solved by GetDP (first-order planar A_z): A at every node, B per element.",
+            run: |root, tmp| getdp_scene(root, tmp, "reference/scenes/magnet_disc.toml", None, 0.0, "magnet_disc"),
+        },
     ]
 }
 
