@@ -211,8 +211,30 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
         db,
         0.0,
         &Tolerance { abs: Some(1e-8 * bmax), rel: None, why: why.into() },
-        src,
+        src.clone(),
     );
+    // The global quantities GetDP integrated itself (field::getdp::Globals), where recorded.
+    let global = |f: &str| -> Result<Option<f64>> {
+        let path = dir.join(f);
+        if !rec.record.outputs.iter().any(|o| o.path.ends_with(f)) {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        let v = text.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok());
+        v.map(Some).ok_or_else(|| Error::input(&path, "expected a GetDP OnGlobal table line: 0 <value>"))
+    };
+    let why_global = "issue #3: flux linkage and energy agree with GetDP's own integrals of its field like A and B                       (1e-8; the same one-point rule on the same mesh)";
+    if let Some(lambda) = global("linkage.txt")? {
+        let ours = scene.flux_linkage(&p, &s.a);
+        let tol = Tolerance { abs: None, rel: Some(1e-8), why: why_global.into() };
+        rows.compare("flux linkage of the coils, λ = Σ (N/S)(I/I_max) ∫ A dV", "Wb", ours, lambda, &tol, src.clone());
+    }
+    if let Some(w) = global("energy.txt")? {
+        let w = w + global("energy_open.txt")?.unwrap_or(0.0);
+        let (ours, _) = p.energies(&s.a);
+        let tol = Tolerance { abs: None, rel: Some(1e-8), why: why_global.into() };
+        rows.compare("stored energy ½∫ν|B|² dV (linear)", "J", ours, w, &tol, src);
+    }
     Ok(())
 }
 

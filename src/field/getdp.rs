@@ -31,6 +31,7 @@ pub fn pro(scene: &Scene, scale: f64, tolerance: f64) -> Result<String> {
     let w = &mut s;
     let Header { nl, open, dirichlet, sources, magnets } = header(w, scene, scale, true)?;
     let nonlinear = !nl.is_empty();
+    let globals = Globals::planar(scene, sources, nonlinear, !open.is_empty());
     write!(
         w,
         r#"Constraint {{
@@ -67,7 +68,7 @@ PostProcessing {{
     Quantity {{
       {{ Name az; Value {{ Local {{ [ CompZ[{{a}}] ]; In Domain; Jacobian Vol; }} }} }}
       {{ Name b; Value {{ Local {{ [ {{d a}} ]; In Domain; Jacobian Vol; }} }} }}
-    }}
+{globals_def}    }}
   }}
 }}
 PostOperation {{
@@ -75,10 +76,12 @@ PostOperation {{
     Operation {{
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
-    }}
+{globals_print}    }}
   }}
 }}
 "#,
+        globals_def = globals.def,
+        globals_print = globals.print,
         sur_def = if open.is_empty() { "" } else { "\n  { Name Sur; Case { { Region All; Jacobian Sur; } } }" },
         source_term = if sources { "      Galerkin { [ -js[], {a} ]; In DomainS; Jacobian Vol; Integration I1; }\n" } else { "" },
         // H = ν B − H_c in a magnet: the weak form's ∫ H·curl a' gains −∫ H_c·curl a'.
@@ -99,6 +102,35 @@ PostOperation {{
     )
     .ok();
     Ok(s)
+}
+
+/// The global quantities GetDP integrates itself (planar): the coils' flux linkage λ =
+/// Σ (N/S)(I/I_max) ∫ A dV (`linkage.txt`, when there are coils) and, for linear materials,
+/// the stored energy ½ ∫ ν |B|² dV (`energy.txt`) plus, with an open boundary, the exterior's
+/// ½ ν0 (n/r0) ∮ A² dS (`energy_open.txt`). A nonlinear energy ∫∫ H dB is not written: GetDP
+/// has no integral of its ν(B²) table.
+struct Globals {
+    def: String,
+    print: String,
+}
+
+impl Globals {
+    fn planar(scene: &Scene, coils: bool, nonlinear: bool, open: bool) -> Globals {
+        let (mut def, mut print) = (String::new(), String::new());
+        if coils {
+            def += "      { Name linkage; Value { Integral { [ depth * lw[] * CompZ[{a}] ]; In DomainS; Jacobian Vol; Integration I1; } } }\n";
+            print += "      Print[ linkage[DomainS], OnGlobal, Format Table, File \"linkage.txt\" ];\n";
+        }
+        if !nonlinear && scene.materials.iter().all(|m| m.coercivity == [0.0; 2]) {
+            def += "      { Name energy; Value { Integral { [ depth * 0.5 * nu[{d a}] * SquNorm[{d a}] ]; In Domain; Jacobian Vol; Integration I1; } } }\n";
+            print += "      Print[ energy[Domain], OnGlobal, Format Table, File \"energy.txt\" ];\n";
+            if open {
+                def += "      { Name energy_open; Value { Integral { [ depth * 0.5 * robin[] * SquNorm[{a}] ]; In Open; Jacobian Sur; Integration I1; } } }\n";
+                print += "      Print[ energy_open[Open], OnGlobal, Format Table, File \"energy_open.txt\" ];\n";
+            }
+        }
+        Globals { def, print }
+    }
 }
 
 /// What [`header`] found: the nonlinear regions' tags, the open boundaries (tag, ν0 n/r0),
@@ -198,6 +230,11 @@ fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Hea
         } else {
             writeln!(w, "  js[Region[{t}]] = {j:.17e};").ok();
         }
+    }
+    // the flux linkage's weights (N/S)(I/I_max), as Scene::flux_linkage takes them
+    let imax = scene.max_current();
+    for c in scene.coils.iter().filter(|_| planar && imax > 0.0) {
+        writeln!(w, "  lw[Region[{}]] = {:.17e};", c.tag, c.turns / c.area * c.current / imax).ok();
     }
     for (t, c) in &open {
         writeln!(w, "  robin[Region[{t}]] = {c:.17e};").ok();

@@ -243,11 +243,13 @@ fn getdp_scene(root: &Path, tmp: &Path, scene_rel: &str, mesh: Option<&str>, cur
                     .map(|f| crate::io::normalise(f.strip_prefix(root).unwrap_or(f)).display().to_string()),
             )
             .collect(),
-        outputs: vec![
-            (tmp.join("field.pro"), dest("field.pro")),
-            (tmp.join("a.txt"), dest("a.txt")),
-            (tmp.join("b.txt"), dest("b.txt")),
-        ],
+        // and the global quantities GetDP integrated itself, where the scene has them
+        // (field::getdp::Globals: flux linkage, linear energy)
+        outputs: ["field.pro", "a.txt", "b.txt", "linkage.txt", "energy.txt", "energy_open.txt"]
+            .into_iter()
+            .filter(|f| tmp.join(f).exists())
+            .map(|f| (tmp.join(f), dest(f)))
+            .collect(),
         values: BTreeMap::from([("current_A".to_string(), current)]),
         tolerances: BTreeMap::from([(
             "current_A".to_string(),

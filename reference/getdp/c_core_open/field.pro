@@ -14,6 +14,8 @@ Function {
   dhdb_NL[Region[{1, 2}]] = 0*TensorDiag[1,1,1];
   js[Region[3]] = Vector[0, 0, 2.77777777777777845e6];
   js[Region[4]] = Vector[0, 0, -2.77777777777777705e6];
+  lw[Region[3]] = 2.77777777777777845e6;
+  lw[Region[4]] = -2.77777777777777705e6;
   robin[Region[6]] = 1.06103295336836837e7;
   depth = 2e-2;
 }
@@ -55,6 +57,9 @@ PostProcessing {
     Quantity {
       { Name az; Value { Local { [ CompZ[{a}] ]; In Domain; Jacobian Vol; } } }
       { Name b; Value { Local { [ {d a} ]; In Domain; Jacobian Vol; } } }
+      { Name linkage; Value { Integral { [ depth * lw[] * CompZ[{a}] ]; In DomainS; Jacobian Vol; Integration I1; } } }
+      { Name energy; Value { Integral { [ depth * 0.5 * nu[{d a}] * SquNorm[{d a}] ]; In Domain; Jacobian Vol; Integration I1; } } }
+      { Name energy_open; Value { Integral { [ depth * 0.5 * robin[] * SquNorm[{a}] ]; In Open; Jacobian Sur; Integration I1; } } }
     }
   }
 }
@@ -63,6 +68,9 @@ PostOperation {
     Operation {
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
+      Print[ linkage[DomainS], OnGlobal, Format Table, File "linkage.txt" ];
+      Print[ energy[Domain], OnGlobal, Format Table, File "energy.txt" ];
+      Print[ energy_open[Open], OnGlobal, Format Table, File "energy_open.txt" ];
     }
   }
 }

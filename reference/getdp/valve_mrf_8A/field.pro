@@ -19,6 +19,8 @@ Function {
   dhdb_NL[Region[{2}]] = 2*dInterpolationLinear[SquNorm[$1]]{nu_3_data()} * SquDyadicProduct[$1];
   js[Region[4]] = Vector[0, 0, 1.11999999999999925e7];
   js[Region[5]] = Vector[0, 0, -1.12000000000000335e7];
+  lw[Region[4]] = 1.39999999999999907e6;
+  lw[Region[5]] = -1.40000000000000419e6;
   depth = 2e-2;
 }
 Constraint {
@@ -58,6 +60,7 @@ PostProcessing {
     Quantity {
       { Name az; Value { Local { [ CompZ[{a}] ]; In Domain; Jacobian Vol; } } }
       { Name b; Value { Local { [ {d a} ]; In Domain; Jacobian Vol; } } }
+      { Name linkage; Value { Integral { [ depth * lw[] * CompZ[{a}] ]; In DomainS; Jacobian Vol; Integration I1; } } }
     }
   }
 }
@@ -66,6 +69,7 @@ PostOperation {
     Operation {
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
+      Print[ linkage[DomainS], OnGlobal, Format Table, File "linkage.txt" ];
     }
   }
 }

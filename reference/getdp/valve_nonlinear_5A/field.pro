@@ -18,6 +18,8 @@ Function {
   dhdb_NL[Region[{2}]] = 0*TensorDiag[1,1,1];
   js[Region[4]] = Vector[0, 0, 6.99999999999999534e6];
   js[Region[5]] = Vector[0, 0, -7.00000000000002049e6];
+  lw[Region[4]] = 1.39999999999999907e6;
+  lw[Region[5]] = -1.40000000000000419e6;
   depth = 2e-2;
 }
 Constraint {
@@ -57,6 +59,7 @@ PostProcessing {
     Quantity {
       { Name az; Value { Local { [ CompZ[{a}] ]; In Domain; Jacobian Vol; } } }
       { Name b; Value { Local { [ {d a} ]; In Domain; Jacobian Vol; } } }
+      { Name linkage; Value { Integral { [ depth * lw[] * CompZ[{a}] ]; In DomainS; Jacobian Vol; Integration I1; } } }
     }
   }
 }
@@ -65,6 +68,7 @@ PostOperation {
     Operation {
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
+      Print[ linkage[DomainS], OnGlobal, Format Table, File "linkage.txt" ];
     }
   }
 }
