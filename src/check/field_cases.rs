@@ -234,6 +234,23 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
         let (ours, _) = p.energies(&s.a);
         let tol = Tolerance { abs: None, rel: Some(1e-8), why: why_global.into() };
         rows.compare("stored energy ½∫ν|B|² dV (linear)", "J", ours, w, &tol, src);
+    } else if let (crate::field::Formulation::Planar { depth }, 1) = (p.formulation, p.points_per_element()) {
+        // Nonlinear (or with magnets, whose H_c term GetDP's energy.txt would not count): GetDP
+        // cannot integrate its ν(B²) table, so the energy ∫ w(B) dV of its
+        // field (b.txt, one value per element: P1 with the one-point rule) is taken with
+        // mrbench's w, on the same rule as mrbench's own.
+        let theirs: f64 = b_ref
+            .iter()
+            .map(|&(e, b)| p.space.area(e) * depth * p.materials[p.element_material[e]].energy_density(b[0] * b[0] + b[1] * b[1]))
+            .sum();
+        let (ours, _) = p.energies(&s.a);
+        let tol = Tolerance {
+            abs: None,
+            rel: Some(1e-8),
+            why: "issue #3: the energy ∫∫H dB of GetDP's field (its B per element, mrbench's w(B)) against mrbench's, like B"
+                .into(),
+        };
+        rows.compare("stored energy ∫ w(B) dV of GetDP's B per element", "J", ours, theirs, &tol, src);
     }
     Ok(())
 }
