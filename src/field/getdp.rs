@@ -11,7 +11,7 @@
 //! template, `pro_axisymmetric` (its doc says why).
 
 use super::material::Material;
-use super::scene::{BoundaryKind, Scene};
+use super::scene::{BoundaryKind, Probe, Scene};
 use super::solver::Formulation;
 use crate::error::{Error, Result};
 use crate::fem::Order;
@@ -76,12 +76,13 @@ PostOperation {{
     Operation {{
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
-{globals_print}    }}
+{globals_print}{probes}    }}
   }}
 }}
 "#,
         globals_def = globals.def,
         globals_print = globals.print,
+        probes = probe_prints(scene),
         sur_def = if open.is_empty() { "" } else { "\n  { Name Sur; Case { { Region All; Jacobian Sur; } } }" },
         source_term = if sources { "      Galerkin { [ -js[], {a} ]; In DomainS; Jacobian Vol; Integration I1; }\n" } else { "" },
         // H = ν B − H_c in a magnet: the weak form's ∫ H·curl a' gains −∫ H_c·curl a'.
@@ -368,13 +369,50 @@ PostOperation {{
     Operation {{
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
-    }}
+{probes}    }}
   }}
 }}
-"#
+"#,
+        probes = probe_prints(scene),
     )
     .ok();
     Ok(s)
+}
+
+/// The scene's probes as GetDP prints of B: a point with `OnPoint`, a line of n points with
+/// `OnLine` in n − 1 steps, each into `probe_<name>.txt` (characters other than letters,
+/// digits, `-` and `_` in the name become `_`).
+fn probe_prints(scene: &Scene) -> String {
+    let file = |name: &str| -> String {
+        let safe: String =
+            name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+        format!("probe_{safe}.txt")
+    };
+    let mut out = String::new();
+    for p in &scene.probes {
+        match p {
+            Probe::Point { name, at } => {
+                out += &format!(
+                    "      Print[ b, OnPoint {{{:e}, {:e}, 0}}, Format Table, File \"{}\" ];\n",
+                    at[0],
+                    at[1],
+                    file(name)
+                );
+            }
+            Probe::Line { name, from, to, n } => {
+                out += &format!(
+                    "      Print[ b, OnLine {{{{{:e}, {:e}, 0}}{{{:e}, {:e}, 0}}}} {{{}}}, Format Table, File \"{}\" ];\n",
+                    from[0],
+                    from[1],
+                    to[0],
+                    to[1],
+                    n - 1,
+                    file(name)
+                );
+            }
+        }
+    }
+    out
 }
 
 /// GetDP's `Format NodeTable`: a count, then `node value` lines (nodes numbered 1..n).

@@ -71,6 +71,8 @@ PostOperation {
       Print[ linkage[DomainS], OnGlobal, Format Table, File "linkage.txt" ];
       Print[ energy[Domain], OnGlobal, Format Table, File "energy.txt" ];
       Print[ energy_open[Open], OnGlobal, Format Table, File "energy_open.txt" ];
+      Print[ b, OnPoint {2e-2, 5e-4, 0}, Format Table, File "probe_gap_centre.txt" ];
+      Print[ b, OnLine {{2e-2, 0e0, 0}{2e-2, 1e-3, 0}} {10}, Format Table, File "probe_across_gap.txt" ];
     }
   }
 }

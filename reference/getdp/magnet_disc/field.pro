@@ -60,6 +60,7 @@ PostOperation {
     Operation {
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
+      Print[ b, OnPoint {0e0, 0e0, 0}, Format Table, File "probe_centre.txt" ];
     }
   }
 }

@@ -56,6 +56,8 @@ PostOperation {
     Operation {
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
+      Print[ b, OnPoint {1e-3, 0e0, 0}, Format Table, File "probe_centre.txt" ];
+      Print[ b, OnLine {{0e0, -5e-2, 0}{0e0, 5e-2, 0}} {100}, Format Table, File "probe_axis.txt" ];
     }
   }
 }

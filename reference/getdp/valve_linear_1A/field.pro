@@ -70,6 +70,8 @@ PostOperation {
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
       Print[ linkage[DomainS], OnGlobal, Format Table, File "linkage.txt" ];
       Print[ energy[Domain], OnGlobal, Format Table, File "energy.txt" ];
+      Print[ b, OnPoint {0e0, 0e0, 0}, Format Table, File "probe_gap_centre.txt" ];
+      Print[ b, OnLine {{0e0, -1.5e-3, 0}{0e0, 1.5e-3, 0}} {30}, Format Table, File "probe_pole_to_pole.txt" ];
     }
   }
 }

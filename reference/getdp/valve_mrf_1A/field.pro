@@ -70,6 +70,9 @@ PostOperation {
       Print[ az, OnElementsOf Domain, Format NodeTable, File "a.txt" ];
       Print[ b, OnElementsOf Domain, Depth 0, Format Table, File "b.txt" ];
       Print[ linkage[DomainS], OnGlobal, Format Table, File "linkage.txt" ];
+      Print[ b, OnPoint {0e0, 0e0, 0}, Format Table, File "probe_gap_centre.txt" ];
+      Print[ b, OnLine {{0e0, -1.5e-3, 0}{0e0, 1.5e-3, 0}} {30}, Format Table, File "probe_pole_to_pole.txt" ];
+      Print[ b, OnLine {{-5e-4, 0e0, 0}{5e-4, 0e0, 0}} {20}, Format Table, File "probe_wall_to_wall.txt" ];
     }
   }
 }
