@@ -102,12 +102,7 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
                 out.join("bench.json").display()
             ))
         })?;
-        // Rows from before rows carried their family: the task's first word names it.
-        let family = |r: &Timing| match r.family.as_str() {
-            "" => r.task.split([' ', ',']).next().unwrap_or("").to_string(),
-            f => f.to_string(),
-        };
-        kept.extend(old.into_iter().filter(|r| rows.iter().all(|n| n.family != family(r))));
+        kept.extend(old.into_iter().filter(|r| rows.iter().all(|n| n.family != crate::report::row_family(&r.family, &r.task))));
     }
     kept.extend(rows.iter().cloned());
     let json = serde_json::to_string_pretty(&kept).map_err(|e| Error::External(e.to_string()))?;

@@ -8,6 +8,7 @@
 //! m_eff = mᵢ. The restitution coefficient of a lone contact is e = exp(−πξ/√(1 − ξ²)).
 
 use super::dipole::MU0_4PI;
+use super::kernels::reduce;
 use super::particles::Vec3;
 
 /// The normal contact law.
@@ -194,12 +195,7 @@ pub fn evaluate(law: &ContactLaw, c: &Candidates, periodic: bool, delta: impl Fn
             (max_ratio, max_at) = (ratio, Some(q));
         }
     }
-    (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, lane_sum(&energy), max_ratio, max_at);
-}
-
-/// The 8 lanes' sum, in the order [`evaluate_avx512`] reduces them.
-fn lane_sum(a: &[f64; 8]) -> f64 {
-    ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
+    (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, reduce(&energy), max_ratio, max_at);
 }
 
 /// [`evaluate`] for a walled box, eight candidates at a time: the same operations in the same
@@ -306,7 +302,7 @@ unsafe fn evaluate_avx512(law: &ContactLaw, c: &Candidates, out: &mut CandidateF
             (max_ratio, max_at) = (r[l], Some(at[l] as usize));
         }
     }
-    (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, lane_sum(&e), max_ratio, max_at);
+    (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, reduce(&e), max_ratio, max_at);
 }
 
 #[cfg(test)]

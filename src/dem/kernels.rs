@@ -282,8 +282,10 @@ fn target<const FULL: bool>(part: &Part, pos: usize) -> (usize, usize) {
     (pos, if FULL { pos - part.range.start } else { pos })
 }
 
+/// The sum of 8 lanes in a fixed order (pairs 4 apart, then 2, then 1), the order the vector
+/// loops reduce in.
 #[inline(always)]
-fn reduce(a: &[f64; LANES]) -> f64 {
+pub(crate) fn reduce(a: &[f64; LANES]) -> f64 {
     ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
 }
 

@@ -347,13 +347,19 @@ impl System {
         Ok(())
     }
 
-    /// With a split loop of parallel fixed moments (uniform field: the moments never change),
-    /// the field's direction: the near dipole pairs can then go with the contacts.
+    /// With a split loop of parallel fixed moments, the field's direction: the near dipole
+    /// pairs can then go with the contacts.
     fn near_along_field(&self) -> Option<Vec3> {
+        self.inter.far.and(self.parallel_direction())
+    }
+
+    /// The common direction of parallel moments (fixed moments in a uniform, nonzero field),
+    /// the field's unit vector; `None` for any other moments.
+    fn parallel_direction(&self) -> Option<Vec3> {
         let h = self.inter.h_ext;
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let fixed = matches!(self.inter.dipoles, DipoleModel::Fixed) && self.gradient.is_none();
-        (self.inter.far.is_some() && fixed && hn > 0.0).then(|| [h[0] / hn, h[1] / hn, h[2] / hn])
+        (fixed && hn > 0.0).then(|| [h[0] / hn, h[1] / hn, h[2] / hn])
     }
 
     /// `self.f` = the given magnetic forces plus the contact and drag forces at the present
@@ -460,16 +466,12 @@ impl System {
             |bufs: &mut Vec<Vec<kernels::Acc>>, out: &mut [Vec3], work: &(dyn Fn(&kernels::Part, &mut [kernels::Acc]) + Sync)| {
                 if near { list.near_pair_loop(bufs, out, work) } else { list.pair_loop(bufs, out, work) }
             };
-        let h = self.inter.h_ext;
-        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let p = &self.p;
-        match self.inter.dipoles {
-            DipoleModel::Fixed if hn > 0.0 && self.gradient.is_none() => {
-                let e = [h[0] / hn, h[1] / hn, h[2] / hn];
+        match (&self.inter.dipoles, self.parallel_direction()) {
+            (_, Some(e)) => {
                 // The signed moments along e and the interleaved rows, in buffers kept across steps.
                 let (m, xyzm) = (&mut self.m_along, &mut self.xyzm);
-                m.clear();
-                m.extend((0..n).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]));
+                moments_along(p, e, m);
                 let s = &mut self.sorted;
                 let (x, y, z, m): (&[f64], &[f64], &[f64], &[f64]) = if list.full {
                     // Full rows run in the list's visiting order (`Part::full`).
@@ -485,8 +487,9 @@ impl System {
                 let k = Parallel { x, y, z, m, e, rc2, rin2, period: per, xyzm };
                 run(&mut self.bufs, out, &|part, buf| kernels::parallel_block(&k, part, buf));
             }
-            DipoleModel::Fixed if self.gradient.is_none() => out.iter_mut().for_each(|f| *f = [0.0; 3]),
-            DipoleModel::Fixed | DipoleModel::Mutual(_) => {
+            // fixed moments in no field
+            (DipoleModel::Fixed, None) if self.gradient.is_none() => out.iter_mut().for_each(|f| *f = [0.0; 3]),
+            (DipoleModel::Fixed | DipoleModel::Mutual(_), None) => {
                 let s = &mut self.sorted;
                 let src = [&p.x[0], &p.x[1], &p.x[2], &p.m[0], &p.m[1], &p.m[2]];
                 let a: [&[f64]; 6] = if list.full {
@@ -512,8 +515,7 @@ impl System {
         let sbox = &self.sbox;
         let m = &mut self.m_along;
         if let Some(e) = near {
-            m.clear();
-            m.extend((0..p.len()).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]));
+            moments_along(p, e, m);
         }
         let dipoles = near.zip(self.inter.far).map(|(e, far)| NearDipoles { m, e, r2_max: far.near * far.near });
         let candidates =
@@ -669,6 +671,12 @@ fn track_open(state: &mut ContactState, st: &mut ContactStats, i: usize, j: usiz
         return;
     }
     track(state, -1.0, st, i, j);
+}
+
+/// The signed moment magnitudes of `p` along the unit vector `e` into `out`, A·m².
+fn moments_along(p: &Particles, e: Vec3, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend((0..p.len()).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]));
 }
 
 /// [`track`] for a closed contact (`pushing`: its unclipped force is > 0), [`track_open`] for

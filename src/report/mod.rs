@@ -116,6 +116,12 @@ pub(crate) fn when(path: &Path) -> String {
         .unwrap_or_default()
 }
 
+/// The `mrbench bench` family of a `bench.json` row: its `family`, or for rows written before
+/// rows carried it, its task's first word.
+pub(crate) fn row_family<'a>(family: &'a str, task: &'a str) -> &'a str {
+    if family.is_empty() { task.split([' ', ',']).next().unwrap_or("") } else { family }
+}
+
 /// The rows of one `mrbench bench` family from `OUT/bench/bench.json` as a table (rows written
 /// before they carried their family are recognised by their task's first word); `missing` is
 /// said instead when there are none. Returns whether there were rows.
@@ -123,10 +129,7 @@ pub(crate) fn bench_table(page: &mut Page, out: &Path, family: &str, missing: &s
     use serde_json::Value;
     let file = out.join("bench/bench.json");
     let v: Option<Value> = std::fs::read_to_string(&file).ok().and_then(|t| serde_json::from_str(&t).ok());
-    let ours = |r: &&Value| match r["family"].as_str() {
-        Some(f) if !f.is_empty() => f == family,
-        _ => r["task"].as_str().is_some_and(|t| t.split([' ', ',']).next() == Some(family)),
-    };
+    let ours = |r: &&Value| row_family(r["family"].as_str().unwrap_or(""), r["task"].as_str().unwrap_or("")) == family;
     let rows: Vec<Value> = match &v {
         Some(Value::Array(a)) => a.iter().filter(ours).cloned().collect(),
         _ => Vec::new(),
