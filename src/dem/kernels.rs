@@ -20,11 +20,14 @@ const LANES: usize = 8;
 /// A per-particle accumulator: x, y, z and a pad that keeps each 32 bytes wide.
 pub type Acc = [f64; 4];
 
-/// Number of blocks the pair loop of n particles is split into: one per 256 particles, at
-/// most 64 (from n alone: results never depend on the thread count). Each block clears and
-/// sums a buffer of n entries, so fewer blocks cost less memory traffic.
+/// Number of blocks the pair loop of n particles is split into: one per 128 particles, rounded
+/// up to a multiple of 4, at most 64 (from n alone: results never depend on the thread count).
+/// Each block clears and sums a buffer of n entries, so fewer blocks cost less memory traffic;
+/// a multiple of 4 shares out evenly over 2 or 4 threads (the paper's 1000 spheres had 3
+/// blocks, which left one of 2 cores idle a third of the loop: 8 blocks ran the 6-diameter step
+/// in 199 µs instead of 265).
 pub fn blocks_for(n: usize) -> usize {
-    (n / 256).clamp(1, 64)
+    (n / 128).clamp(1, 64).next_multiple_of(4).min(64)
 }
 
 /// Positions, signed moments along the common direction, and cutoff for the parallel kernel.
@@ -398,8 +401,12 @@ fn add_row_sums(b: &mut Acc, v: [std::arch::x86_64::__m512d; 3]) {
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
 struct Wide {
+    /// 2e: the field's direction, doubled (the 2s·e term of the force).
+    e2: [std::arch::x86_64::__m512d; 3],
     e: [std::arch::x86_64::__m512d; 3],
     rc2: std::arch::x86_64::__m512d,
+    /// max(rin2, the least positive normal f64): one compare leaves out r = 0 (padding, and i
+    /// itself in full rows) and the near pairs of a split loop's far part.
     rin2: std::arch::x86_64::__m512d,
 }
 
@@ -408,13 +415,19 @@ impl Wide {
     #[target_feature(enable = "avx512f,avx2,fma")]
     fn of(k: &Parallel) -> Wide {
         use std::arch::x86_64::*;
-        Wide { e: k.e.map(|v| _mm512_set1_pd(v)), rc2: _mm512_set1_pd(k.rc2), rin2: _mm512_set1_pd(k.rin2) }
+        Wide {
+            e2: k.e.map(|v| _mm512_set1_pd(2.0 * v)),
+            e: k.e.map(|v| _mm512_set1_pd(v)),
+            rc2: _mm512_set1_pd(k.rc2),
+            rin2: _mm512_set1_pd(k.rin2.max(f64::MIN_POSITIVE)),
+        }
     }
 
     /// The forces on i of eight j at r = (dx, dy, dz), with c0·mj = 3(μ0/4π)·mᵢmⱼ; lanes
     /// outside `lanes`, outside rin2 ≤ r² < rc2 or at r = 0 give 0. rsqrt14 and two Newton
-    /// steps (relative error about 2⁻⁵²), then F = c·(1 − 5s²/r²)·r + c·2s·e with
-    /// c = c0·mj/r⁵ and s = r·e.
+    /// steps (relative error about 2⁻⁵²), then F = c·(1 − 5s²/r²)·r + c·s·2e with
+    /// c = c0·mj/r⁵ and s = r·e. The lanes left out start from 1/r = 0 (a masked rsqrt14), so
+    /// every product after it is 0 there.
     #[target_feature(enable = "avx512f,avx2,fma")]
     #[inline]
     fn forces(
@@ -426,15 +439,12 @@ impl Wide {
         use std::arch::x86_64::*;
         let [dx, dy, dz] = d;
         let [ex, ey, ez] = self.e;
-        let (zero, one) = (_mm512_setzero_pd(), _mm512_set1_pd(1.0));
+        let [e2x, e2y, e2z] = self.e2;
+        let one = _mm512_set1_pd(1.0);
         let r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-        let keep = lanes
-            & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, self.rc2)
-            & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r2, self.rin2)
-            & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
-        let r2s = _mm512_mask_blend_pd(keep, one, r2);
-        let hx = _mm512_mul_pd(r2s, _mm512_set1_pd(0.5));
-        let mut y = _mm512_rsqrt14_pd(r2s);
+        let keep = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(lanes, r2, self.rc2) & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r2, self.rin2);
+        let hx = _mm512_mul_pd(r2, _mm512_set1_pd(0.5));
+        let mut y = _mm512_maskz_rsqrt14_pd(keep, r2);
         for _ in 0..2 {
             let yy = _mm512_mul_pd(y, y);
             y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, yy, _mm512_set1_pd(1.5)));
@@ -442,14 +452,14 @@ impl Wide {
         let inv_r2 = _mm512_mul_pd(y, y);
         let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
         let sdot = _mm512_fmadd_pd(dz, ez, _mm512_fmadd_pd(dy, ey, _mm512_mul_pd(dx, ex)));
-        let c = _mm512_maskz_mul_pd(keep, cm, inv_r5);
+        let c = _mm512_mul_pd(cm, inv_r5);
         let radial = _mm512_fnmadd_pd(_mm512_set1_pd(5.0), _mm512_mul_pd(_mm512_mul_pd(sdot, sdot), inv_r2), one);
         let cr = _mm512_mul_pd(c, radial);
-        let cs = _mm512_mul_pd(c, _mm512_add_pd(sdot, sdot));
+        let cs = _mm512_mul_pd(c, sdot);
         [
-            _mm512_fmadd_pd(cs, ex, _mm512_mul_pd(cr, dx)),
-            _mm512_fmadd_pd(cs, ey, _mm512_mul_pd(cr, dy)),
-            _mm512_fmadd_pd(cs, ez, _mm512_mul_pd(cr, dz)),
+            _mm512_fmadd_pd(cs, e2x, _mm512_mul_pd(cr, dx)),
+            _mm512_fmadd_pd(cs, e2y, _mm512_mul_pd(cr, dy)),
+            _mm512_fmadd_pd(cs, e2z, _mm512_mul_pd(cr, dz)),
         ]
     }
 }
@@ -719,11 +729,12 @@ pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::
     out
 }
 
-/// Below this many pair evaluations a pair loop runs its blocks on the calling thread: waking
-/// the pool's workers costs more than they save (measured on the paper's 1000 spheres, 2 cores:
-/// 31k pairs ran 6500 steps/s on one thread against 5300 on two; 85k pairs the same on both;
-/// 163k pairs faster on two). The blocks and their order are the same either way.
-pub const PARALLEL_PAIRS: usize = 60_000;
+/// Below this many pair evaluations a pair loop runs its blocks on the calling thread, from it
+/// on over the cores with [`super::team`] (whose helpers spin between the loops of a run; with
+/// rayon's, which sleep, 31k pairs ran slower on two threads than on one). Measured on the
+/// paper's 1000 spheres, 2 cores: the force evaluation at 31k pairs took 80 µs on two threads
+/// against 102 µs on one. The blocks and their order are the same either way.
+pub const PARALLEL_PAIRS: usize = 20_000;
 
 /// From this many particles on, the pair loops use *full* rows (each pair seen from both
 /// ends, nothing written to j) visited in cell order ([`gathered`]) instead of half rows and
@@ -752,26 +763,29 @@ pub fn gathered(
     pairs: usize,
     work: impl Fn(std::ops::Range<usize>, &mut [Acc]) + Sync,
 ) {
-    use rayon::prelude::*;
     let n = out.len();
     assert_eq!(order.len(), n, "a full loop visits every row once");
     bufs.resize_with(1, Vec::new);
     let buf = &mut bufs[0];
     buf.resize(n, [0.0; 4]);
-    let one = |(c, piece): (usize, &mut [Acc])| {
+    let one = |c: usize, piece: &mut &mut [Acc]| {
         piece.fill([0.0; 4]);
         let start = c * FULL_GRAIN;
         work(start..start + piece.len(), piece);
     };
+    let mut pieces: Vec<&mut [Acc]> = buf.chunks_mut(FULL_GRAIN).collect();
     if pairs >= PARALLEL_PAIRS {
-        buf.par_chunks_mut(FULL_GRAIN).enumerate().for_each(one);
+        super::team::for_each_mut(&mut pieces, one);
     } else {
-        buf.chunks_mut(FULL_GRAIN).enumerate().for_each(one);
+        pieces.iter_mut().enumerate().for_each(|(c, p)| one(c, p));
     }
     for (b, &i) in buf.iter().zip(order) {
         out[i as usize] = [b[0], b[1], b[2]];
     }
 }
+
+/// Entries per piece of the parallel sum of [`blocked_sum`]'s buffers.
+const SUM_GRAIN: usize = 512;
 
 /// Run `work` on every block, each into its own buffer, then sum the buffers in block order
 /// into `out` (length n). A block of rows a..b only touches entries ≥ a (half lists have
@@ -784,18 +798,18 @@ pub fn blocked_sum(
     pairs: usize,
     work: impl Fn(std::ops::Range<usize>, &mut [Acc]) + Sync,
 ) {
-    use rayon::prelude::*;
     let n = out.len();
     bufs.resize_with(blocks.len(), Vec::new);
-    let one = |(buf, range): (&mut Vec<Acc>, &std::ops::Range<usize>)| {
+    let one = |b: usize, buf: &mut Vec<Acc>| {
+        let range = &blocks[b];
         buf.resize(n, [0.0; 4]);
         buf[range.start..].iter_mut().for_each(|b| *b = [0.0; 4]);
         work(range.clone(), buf);
     };
     if pairs >= PARALLEL_PAIRS {
-        bufs.par_iter_mut().zip(blocks.par_iter()).for_each(one);
+        super::team::for_each_mut(bufs, one);
     } else {
-        bufs.iter_mut().zip(blocks.iter()).for_each(one);
+        bufs.iter_mut().enumerate().for_each(|(b, buf)| one(b, buf));
     }
     let bufs = &*bufs;
     let sum = |(i, o): (usize, &mut Vec3)| {
@@ -811,7 +825,10 @@ pub fn blocked_sum(
         *o = s;
     };
     if pairs >= PARALLEL_PAIRS {
-        out.par_iter_mut().enumerate().with_min_len(256).for_each(sum);
+        let mut pieces: Vec<&mut [Vec3]> = out.chunks_mut(SUM_GRAIN).collect();
+        super::team::for_each_mut(&mut pieces, |c, piece| {
+            piece.iter_mut().enumerate().for_each(|(k, o)| sum((c * SUM_GRAIN + k, o)))
+        });
     } else {
         out.iter_mut().enumerate().for_each(sum);
     }

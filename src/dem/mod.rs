@@ -26,3 +26,4 @@ pub mod run;
 pub mod scene;
 pub mod study;
 pub mod system;
+pub mod team;

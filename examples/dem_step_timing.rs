@@ -1,0 +1,40 @@
+//! Times velocity-Verlet steps of the paper's start at a dipole cutoff (diameters; `all` for all
+//! pairs), as `mrbench bench dem` does but without LAMMPS: steps per second, median of REPEAT
+//! runs of STEPS steps. `cargo run --release --example dem_step_timing [cutoff]`.
+use mrbench::dem::{bench, run, scene::Scene, system::ForceTerms};
+
+fn main() {
+    let cut: Option<f64> = match std::env::args().nth(1).as_deref() {
+        None => Some(6.0),
+        Some("all") => None,
+        Some(s) => Some(s.parse().expect("a cutoff in diameters, or all")),
+    };
+    let env = |k: &str, d: u64| std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d);
+    let steps = env("STEPS", if cut.is_some() { 2000 } else { 200 });
+    let s = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
+    let sc = bench::with_cutoff(&s, cut);
+    let mut per_step = Vec::new();
+    let mut builds = 0;
+    for _ in 0..env("REPEAT", 3) {
+        let mut sys = run::build(&sc, None).expect("system");
+        sys.compute_forces(ForceTerms { drag: true, contact_damping: true }).unwrap();
+        let b0 = sys.list.builds;
+        per_step.push(bench::time_steps(&mut sys, sc.dt, steps).expect("steps"));
+        builds = sys.list.builds - b0;
+    }
+    per_step.sort_by(f64::total_cmp);
+    let mut sys = run::build(&sc, None).expect("system");
+    let t = std::time::Instant::now();
+    let rebuilds = env("BUILDS", 20);
+    for _ in 0..rebuilds {
+        sys.rebuild_lists();
+    }
+    println!("list build {:.1} µs", t.elapsed().as_secs_f64() / rebuilds as f64 * 1e6);
+    let m = per_step[per_step.len() / 2];
+    let us: Vec<f64> = per_step.iter().map(|s| (s * 1e7).round() / 10.0).collect();
+    println!(
+        "cutoff {cut:?}: {:.0} steps/s ({:.1} µs per step; runs {us:?} µs; {builds} list builds in {steps} steps)",
+        1.0 / m,
+        m * 1e6
+    );
+}

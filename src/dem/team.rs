@@ -1,0 +1,236 @@
+//! A fork–join for the pair loops of one time step: helper threads that wait for the next loop
+//! by spinning, so that a loop of 50 µs can be split over the cores.
+//!
+//! A time step of the paper's scene is 60–130 µs, of which the dipole pair loop is most; the
+//! rest (contacts, the integrator) runs on one thread in between. rayon's idle workers sleep
+//! after a few dozen `sched_yield` rounds, and waking them again costs more than half the loop
+//! would save: on this project's 2-core machine, the 31 000-pair loop of the 4-diameter cutoff
+//! ran slower on two rayon threads than on one. Here a helper that has just finished a loop
+//! spins on an atomic for up to [`SPIN`] before it parks, so in a run of steps it is always
+//! awake for the next loop and starts within a fraction of a microsecond.
+//!
+//! (fork_union on crates.io does the same but builds a C++ library and its workers spin until
+//! told to sleep; this module is a few dozen lines, parks by itself, and follows rayon's thread
+//! count.)
+//!
+//! [`run`] executes `tasks` closures `f(0) … f(tasks − 1)`; each index runs exactly once, on the
+//! calling thread or on a helper. Callers make each task write only its own output, so the
+//! result does not depend on which thread ran which task, nor on how many there were. The team
+//! takes part only up to `rayon::current_num_threads()` threads (a 1-thread rayon pool runs
+//! every task on the caller), and one loop at a time: a second caller that finds the team busy
+//! runs its tasks itself.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::thread::Thread;
+use std::time::{Duration, Instant};
+
+/// How long a helper spins for the next loop before it parks.
+pub const SPIN: Duration = Duration::from_micros(500);
+
+type Job = dyn Fn(usize) + Sync;
+
+/// The loop being run: the job (its borrow's lifetime erased while it is published) and its
+/// task count.
+struct Shared {
+    /// Published by the caller for each loop: a generation count times 256 plus the number of
+    /// helpers taking part (the first ones), read by a helper in one load.
+    epoch: AtomicU64,
+    /// A `*const Job` boxed once per loop, valid while `pending` > 0 (written before `epoch`).
+    job: AtomicPtr<&'static Job>,
+    tasks: AtomicUsize,
+    /// Helpers that have not yet finished this loop.
+    pending: AtomicUsize,
+    panicked: AtomicBool,
+}
+
+struct Helper {
+    thread: Thread,
+    parked: Arc<AtomicBool>,
+}
+
+struct Team {
+    shared: Arc<Shared>,
+    helpers: Vec<Helper>,
+    /// One loop at a time.
+    busy: Mutex<()>,
+}
+
+fn team() -> &'static Team {
+    static TEAM: OnceLock<Team> = OnceLock::new();
+    TEAM.get_or_init(|| {
+        let shared = Arc::new(Shared {
+            epoch: AtomicU64::new(0),
+            job: AtomicPtr::new(std::ptr::null_mut()),
+            tasks: AtomicUsize::new(0),
+            pending: AtomicUsize::new(0),
+            panicked: AtomicBool::new(false),
+        });
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let mut helpers = Vec::new();
+        for id in 0..cores.saturating_sub(1).min(255) {
+            let parked = Arc::new(AtomicBool::new(false));
+            let (s, p) = (shared.clone(), parked.clone());
+            let spawned = std::thread::Builder::new().name(format!("mrbench-team-{id}")).spawn(move || helper(id, &s, &p));
+            match spawned {
+                Ok(h) => helpers.push(Helper { thread: h.thread().clone(), parked }),
+                // Without a helper the loops run on the caller: slower, the same result.
+                Err(_) => break,
+            }
+        }
+        Team { shared, helpers, busy: Mutex::new(()) }
+    })
+}
+
+/// Run the tasks of member `member` of `members`: `member`, `member + members`, … Each task
+/// stays on the same thread from one loop to the next, so the buffers it writes stay in that
+/// core's cache (claiming tasks as they come moved them between the cores and cost a quarter
+/// of the loop).
+fn work(s: &Shared, member: usize, members: usize, job: &(dyn Fn(usize) + Sync + '_)) {
+    let tasks = s.tasks.load(Ordering::Acquire);
+    (member..tasks).step_by(members).for_each(job);
+}
+
+fn helper(id: usize, s: &Shared, parked: &AtomicBool) {
+    let mut seen = 0u64;
+    loop {
+        // Wait for a new epoch: spin, then park.
+        let start = Instant::now();
+        let mut spins = 0u32;
+        let epoch = loop {
+            let e = s.epoch.load(Ordering::Acquire);
+            if e != seen {
+                break e;
+            }
+            spins = spins.wrapping_add(1);
+            if spins % 256 == 0 && start.elapsed() > SPIN {
+                parked.store(true, Ordering::SeqCst);
+                if s.epoch.load(Ordering::SeqCst) == seen {
+                    std::thread::park();
+                }
+                parked.store(false, Ordering::SeqCst);
+            } else {
+                std::hint::spin_loop();
+            }
+        };
+        seen = epoch;
+        if id >= (epoch % 256) as usize {
+            continue;
+        }
+        // SAFETY: this helper is counted in `pending` for this generation, so the caller keeps
+        // the job alive (and publishes no other) until it signals below, after its last use.
+        let job: &Job = unsafe { *s.job.load(Ordering::Acquire) };
+        let members = (epoch % 256) as usize + 1;
+        if catch_unwind(AssertUnwindSafe(|| work(s, id + 1, members, job))).is_err() {
+            s.panicked.store(true, Ordering::Release);
+        }
+        s.pending.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
+/// Waits for the helpers of a published loop to finish, also when the caller's own tasks
+/// unwind (the job must outlive every use).
+struct Join<'a>(&'a Shared);
+
+impl Drop for Join<'_> {
+    fn drop(&mut self) {
+        while self.0.pending.load(Ordering::Acquire) > 0 {
+            std::hint::spin_loop();
+        }
+        self.0.job.store(std::ptr::null_mut(), Ordering::Release);
+    }
+}
+
+/// Run `f(0)`, …, `f(tasks − 1)`, each once, over the calling thread and up to
+/// `rayon::current_num_threads() − 1` helpers; returns when all have finished. A panic in a
+/// task is raised again on the caller.
+pub fn run(tasks: usize, f: &(dyn Fn(usize) + Sync)) {
+    let serial = || (0..tasks).for_each(f);
+    let want = rayon::current_num_threads().min(tasks).saturating_sub(1);
+    if want == 0 {
+        return serial();
+    }
+    let t = team();
+    let Ok(_guard) = t.busy.try_lock() else {
+        return serial();
+    };
+    let helpers = want.min(t.helpers.len());
+    if helpers == 0 {
+        return serial();
+    }
+    let s = &*t.shared;
+    // SAFETY (lifetime): `Join` below does not return before every helper has finished with
+    // the job, so the erased borrow never outlives `f`.
+    let erased: &'static Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync + '_), &'static Job>(f) };
+    let boxed = Box::new(erased);
+    s.tasks.store(tasks, Ordering::Release);
+    s.pending.store(helpers, Ordering::Release);
+    s.panicked.store(false, Ordering::Release);
+    s.job.store(&*boxed as *const &'static Job as *mut &'static Job, Ordering::Release);
+    let generation = s.epoch.load(Ordering::Relaxed) / 256 + 1;
+    s.epoch.store(generation * 256 + helpers as u64, Ordering::SeqCst);
+    for h in &t.helpers[..helpers] {
+        if h.parked.load(Ordering::SeqCst) {
+            h.thread.unpark();
+        }
+    }
+    {
+        let _join = Join(s);
+        work(s, 0, helpers + 1, f);
+    }
+    drop(boxed);
+    if s.panicked.load(Ordering::Acquire) {
+        panic!("a task of a team loop panicked on a helper thread");
+    }
+}
+
+/// [`run`] over the items of a slice, each task given its index and its item alone.
+pub fn for_each_mut<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
+    // Each item behind its own lock, taken once by the one task that owns it: safe code
+    // for disjoint mutable access, at one uncontended lock per task.
+    let cells: Vec<Mutex<&mut T>> = items.iter_mut().map(Mutex::new).collect();
+    run(cells.len(), &|t| {
+        let mut item = cells[t].lock().unwrap_or_else(|e| e.into_inner());
+        f(t, &mut item)
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_task_runs_once_whatever_the_thread_count() {
+        for threads in [1, 2, 4] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                for tasks in [0, 1, 3, 64] {
+                    let hits: Vec<AtomicUsize> = (0..tasks).map(|_| AtomicUsize::new(0)).collect();
+                    for _ in 0..50 {
+                        run(tasks, &|t| {
+                            hits[t].fetch_add(1, Ordering::Relaxed);
+                        });
+                    }
+                    assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 50), "{threads} threads, {tasks} tasks");
+                }
+            });
+        }
+    }
+
+    #[test]
+    fn a_parked_team_wakes_for_the_next_loop() {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        pool.install(|| {
+            let sum = AtomicUsize::new(0);
+            run(8, &|t| {
+                sum.fetch_add(t, Ordering::Relaxed);
+            });
+            std::thread::sleep(SPIN * 4);
+            run(8, &|t| {
+                sum.fetch_add(t, Ordering::Relaxed);
+            });
+            assert_eq!(sum.load(Ordering::Relaxed), 56);
+        });
+    }
+}
