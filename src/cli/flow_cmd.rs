@@ -115,21 +115,10 @@ fn field_profile(scene_path: &Path, probe: &str, current: Option<f64>, gap: f64,
     let mid = [0.5 * (from[0] + to[0]), 0.5 * (from[1] + to[1])];
     let dir = [(to[0] - from[0]) / len, (to[1] - from[1]) / len];
     let half = n.max(3) / 2;
-    let mut pts = Vec::with_capacity(half + 1);
-    for k in 0..=half {
-        let d = 0.5 * len * k as f64 / half as f64;
-        let mut b = 0.0;
-        for sign in [-1.0, 1.0] {
-            // just inside the ends, so that the wall point is in the fluid side's element
-            let dd = sign * d.min(0.5 * len * (1.0 - 1e-9));
-            let x = [mid[0] + dd * dir[0], mid[1] + dd * dir[1]];
-            let f = p.field_at(&scene.mesh, &loc, &s.a, x).ok_or_else(|| {
-                Error::input(scene_path, format!("probe {probe}: the point ({}, {}) m is outside the mesh", x[0], x[1]))
-            })?;
-            b += 0.5 * f.b_abs_t;
-        }
-        pts.push((d * gap / len, law.yield_stress(b)));
-    }
+    let b = p
+        .half_gap_b(&scene.mesh, &loc, &s.a, mid, dir, 0.5 * len, half + 1)
+        .map_err(|x| Error::input(scene_path, format!("probe {probe}: the point ({}, {}) m is outside the mesh", x[0], x[1])))?;
+    let pts: Vec<(f64, f64)> = b.into_iter().map(|(d, b)| (d * gap / len, law.yield_stress(b))).collect();
     YieldProfile::table(&pts).map_err(|e| Error::input(scene_path, e))
 }
 

@@ -116,6 +116,35 @@ impl FieldProblem {
         })
     }
 
+    /// |B| across a gap, averaged over its two halves: the segment from `mid` along the unit
+    /// vector `dir` to ±`half` (m), sampled at `n` ≥ 2 points s = 0 … half, the wall points taken
+    /// just inside (1e-9 of `half`) so they fall in the gap's elements. Returns (s, |B|) pairs,
+    /// or the first point outside the mesh.
+    pub fn half_gap_b(
+        &self,
+        mesh: &Mesh,
+        locator: &PointLocator,
+        a: &[f64],
+        mid: [f64; 2],
+        dir: [f64; 2],
+        half: f64,
+        n: usize,
+    ) -> Result<Vec<(f64, f64)>, [f64; 2]> {
+        let n = n.max(2);
+        (0..n)
+            .map(|k| {
+                let s = half * k as f64 / (n - 1) as f64;
+                let d = s.min(half * (1.0 - 1e-9));
+                let mut b = 0.0;
+                for sign in [-1.0, 1.0] {
+                    let x = [mid[0] + sign * d * dir[0], mid[1] + sign * d * dir[1]];
+                    b += 0.5 * self.field_at(mesh, locator, a, x).ok_or(x)?.b_abs_t;
+                }
+                Ok((s, b))
+            })
+            .collect()
+    }
+
     /// A at a point (m); `None` outside the mesh.
     pub fn potential_at(&self, locator: &PointLocator, a: &[f64], p: [f64; 2]) -> Option<f64> {
         let l = locator.locate(p)?;

@@ -302,19 +302,11 @@ impl FieldStage<'_> {
 
 /// Half-gap profile of |B| along the segment from the mid-point `mid` in direction `dir`
 /// (unit) over half-length `half`: |B| averaged over the two halves (s from the mid-plane),
-/// `n` points from s = 0 to s = half (the wall point taken just inside the fluid).
+/// `n` points from s = 0 to s = half ([`crate::field::FieldProblem::half_gap_b`]).
 fn half_profile(f: &FieldStage, a: &[f64], mid: [f64; 2], dir: [f64; 2], half: f64, n: usize) -> Result<Vec<(f64, f64)>> {
-    let mut pts = Vec::with_capacity(n);
-    for k in 0..n {
-        let s = half * k as f64 / (n - 1) as f64;
-        let d = s.min(half * (1.0 - 1e-9));
-        let mut b = 0.0;
-        for sign in [-1.0, 1.0] {
-            b += 0.5 * f.b_at(a, [mid[0] + sign * d * dir[0], mid[1] + sign * d * dir[1]])?;
-        }
-        pts.push((s, b));
-    }
-    Ok(pts)
+    f.problem
+        .half_gap_b(&f.scene.mesh, &f.locator, a, mid, dir, half, n)
+        .map_err(|p| Error::input(&f.scene.path, format!("the channel point ({}, {}) m is outside the mesh", p[0], p[1])))
 }
 
 /// Full line of |B| from `from` to `to` (n points, the ends just inside).
