@@ -1025,14 +1025,15 @@ mod tests {
         assert_eq!((sys.f[0][0], sys.f[0][1]), (0.0, 0.0));
     }
 
-    /// The forces are the same bit for bit on 1 and 3 threads, on the parallel path (8-diameter
-    /// cutoff, above `PARALLEL_PAIRS`), the sequential one (4 diameters) and all pairs, with
-    /// half rows and with full ones.
+    /// The forces are the same bit for bit on 1 and 3 threads, on the parallel path (8- and
+    /// 4-diameter cutoffs, above `PARALLEL_PAIRS`, over `team`), the sequential one (2 diameters)
+    /// and all pairs, with half rows and with full ones.
     #[test]
     fn forces_do_not_depend_on_the_thread_count() {
         let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
         let base = Scene::read(path).unwrap();
-        for (cut, full) in [(Some(8.0), false), (Some(4.0), false), (None, false), (Some(8.0), true), (None, true)] {
+        let cases = [(Some(8.0), false), (Some(4.0), false), (Some(2.0), false), (None, false), (Some(8.0), true), (None, true)];
+        for (cut, full) in cases {
             let sc = crate::dem::bench::with_cutoff(&base, cut);
             let forces = |threads: usize| {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();

@@ -6,8 +6,9 @@
 //! after a few dozen `sched_yield` rounds, and waking them again costs more than half the loop
 //! would save: on this project's 2-core machine, the 31 000-pair loop of the 4-diameter cutoff
 //! ran slower on two rayon threads than on one. Here a helper that has just finished a loop
-//! spins on an atomic for up to [`SPIN`] before it parks, so in a run of steps it is always
-//! awake for the next loop and starts within a fraction of a microsecond.
+//! spins on an atomic for up to [`SPIN`] before it parks (yielding its core between looks after
+//! [`SPIN_HOT`]), so in a run of steps it is always awake for the next loop and starts within a
+//! fraction of a microsecond.
 //!
 //! (fork_union on crates.io does the same but builds a C++ library and its workers spin until
 //! told to sleep; this module is a few dozen lines, parks by itself, and follows rayon's thread
@@ -28,6 +29,10 @@ use std::time::{Duration, Instant};
 
 /// How long a helper spins for the next loop before it parks.
 pub const SPIN: Duration = Duration::from_micros(500);
+
+/// For how much of [`SPIN`] it spins on the CPU alone; after that it yields between looks, so
+/// that other threads on its core (rayon's, building a neighbour list) run while it waits.
+pub const SPIN_HOT: Duration = Duration::from_micros(50);
 
 type Job = dyn Fn(usize) + Sync;
 
@@ -98,18 +103,23 @@ fn helper(id: usize, s: &Shared, parked: &AtomicBool) {
         // Wait for a new epoch: spin, then park.
         let start = Instant::now();
         let mut spins = 0u32;
+        let mut cooled = false;
         let epoch = loop {
             let e = s.epoch.load(Ordering::Acquire);
             if e != seen {
                 break e;
             }
             spins = spins.wrapping_add(1);
-            if spins % 256 == 0 && start.elapsed() > SPIN {
+            let waited = if spins % 256 == 0 || cooled { start.elapsed() } else { Duration::ZERO };
+            if waited > SPIN {
                 parked.store(true, Ordering::SeqCst);
                 if s.epoch.load(Ordering::SeqCst) == seen {
                     std::thread::park();
                 }
                 parked.store(false, Ordering::SeqCst);
+            } else if cooled || waited > SPIN_HOT {
+                cooled = true;
+                std::thread::yield_now();
             } else {
                 std::hint::spin_loop();
             }
