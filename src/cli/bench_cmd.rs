@@ -291,7 +291,7 @@ fn peak_rss() -> Option<u64> {
 /// the committed coarse/default/fine meshes are used; without getdp mrbench runs alone.
 fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
     use crate::field::FieldParams;
-    use crate::field::getdp::{pro, read_triangle_b};
+    use crate::field::getdp::read_triangle_b;
     use crate::field::scene::Scene;
     use crate::mesh::PointLocator;
     let scene_path = c.root.join("reference/scenes/valve_nonlinear.toml");
@@ -351,29 +351,9 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
         if getdp {
             let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
             let t = Instant::now();
-            write_atomic(&dir.path().join("field.pro"), pro(&scene, scale, 1e-10)?.as_bytes())?;
-            write_msh22(&dir.path().join("field.msh"), &scene.mesh, &[])?;
-            let timed = std::path::Path::new("/usr/bin/time").exists();
-            let mut cmd = if timed {
-                let mut k = std::process::Command::new("/usr/bin/time");
-                k.args(["-f", "MAXRSS_KB %M", "getdp"]);
-                k
-            } else {
-                std::process::Command::new("getdp")
-            };
-            let o = cmd
-                .args(["field.pro", "-msh", "field.msh", "-solve", "MS", "-pos", "MS", "-v", "2"])
-                .current_dir(dir.path())
-                .output()
-                .map_err(|e| Error::External(format!("getdp: {e}")))?;
-            if !o.status.success() {
-                return Err(Error::External(format!("getdp failed on {}: {}", m.display(), String::from_utf8_lossy(&o.stderr))));
-            }
+            ext_mem = crate::field::getdp::solve_in(&scene, scale, dir.path())
+                .map_err(|e| Error::External(format!("bench field, GetDP on {}: {e}", m.display())))?;
             ext = Some(t.elapsed().as_secs_f64());
-            ext_mem = String::from_utf8_lossy(&o.stderr)
-                .lines()
-                .find_map(|l| l.strip_prefix("MAXRSS_KB ").and_then(|v| v.trim().parse::<u64>().ok()))
-                .map(|kb| kb * 1024);
             if let Some(f) = &centre {
                 ext_b = read_triangle_b(&dir.path().join("b.txt"), &scene.mesh)?
                     .into_iter()

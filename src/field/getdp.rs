@@ -475,17 +475,26 @@ pub fn read_triangle_b(path: &Path, mesh: &crate::mesh::Mesh) -> Result<Vec<(usi
 
 /// Writes the scene at current scale `scale` as `field.pro` and `field.msh` into `dir` and runs
 /// `getdp field.pro -msh field.msh -solve MS -pos MS -v 2` there (Newton to 1e-10), leaving
-/// GetDP's `a.txt` and `b.txt` beside them. An error carries GetDP's stderr.
-pub fn solve_in(scene: &Scene, scale: f64, dir: &std::path::Path) -> Result<()> {
+/// GetDP's `a.txt` and `b.txt` beside them. Under `/usr/bin/time` where it exists, so that
+/// GetDP's peak resident memory (bytes) comes back too. An error carries GetDP's stderr.
+pub fn solve_in(scene: &Scene, scale: f64, dir: &std::path::Path) -> Result<Option<u64>> {
     crate::io::write_atomic(&dir.join("field.pro"), pro(scene, scale, 1e-10)?.as_bytes())?;
     crate::mesh::write_msh22(&dir.join("field.msh"), &scene.mesh, &[])?;
-    let out = std::process::Command::new("getdp")
+    let mut cmd = if std::path::Path::new("/usr/bin/time").exists() {
+        let mut k = std::process::Command::new("/usr/bin/time");
+        k.args(["-f", "MAXRSS_KB %M", "getdp"]);
+        k
+    } else {
+        std::process::Command::new("getdp")
+    };
+    let out = cmd
         .args(["field.pro", "-msh", "field.msh", "-solve", "MS", "-pos", "MS", "-v", "2"])
         .current_dir(dir)
         .output()
         .map_err(|e| Error::External(format!("cannot run getdp: {e}")))?;
+    let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() {
-        return Err(Error::External(format!("getdp failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr))));
+        return Err(Error::External(format!("getdp failed ({}):\n{stderr}", out.status)));
     }
-    Ok(())
+    Ok(stderr.lines().find_map(|l| l.strip_prefix("MAXRSS_KB ").and_then(|v| v.trim().parse::<u64>().ok())).map(|kb| kb * 1024))
 }
