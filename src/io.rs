@@ -50,34 +50,13 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     d.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn failed_write_leaves_old_file() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("a.txt");
-        write_atomic(&p, b"good").unwrap();
-        let r = write_atomic_with(&p, |w| {
-            w.write_all(b"half")?;
-            Err(std::io::Error::other("disk full"))
-        });
-        assert!(r.is_err());
-        assert_eq!(std::fs::read(&p).unwrap(), b"good");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporary file removed");
-    }
-
-    #[test]
-    fn sha256_known_vector() {
-        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-    }
-}
+/// The rows of a two-column CSV and its `# source:` line, if any.
+pub type TwoColumns = (Vec<(f64, f64)>, Option<String>);
 
 /// A two-column numeric CSV: the header must be exactly `header`; blank lines and lines
 /// starting with `#` are skipped, and a `# source: …` comment is returned. Errors name the
 /// file and line.
-pub fn read_two_columns(path: &Path, header: [&str; 2]) -> Result<(Vec<(f64, f64)>, Option<String>)> {
+pub fn read_two_columns(path: &Path, header: [&str; 2]) -> Result<TwoColumns> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut points = Vec::new();
     let mut source = None;
@@ -132,4 +111,28 @@ pub fn normalise(p: &Path) -> std::path::PathBuf {
         }
     }
     out.iter().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_write_leaves_old_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.txt");
+        write_atomic(&p, b"good").unwrap();
+        let r = write_atomic_with(&p, |w| {
+            w.write_all(b"half")?;
+            Err(std::io::Error::other("disk full"))
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read(&p).unwrap(), b"good");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporary file removed");
+    }
+
+    #[test]
+    fn sha256_known_vector() {
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    }
 }

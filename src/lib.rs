@@ -17,6 +17,11 @@
 //! * Files are written atomically ([`io`]): a failed run never leaves a half-written output
 //!   over a good one.
 
+// Numerical loops index several arrays by the same i or k (x[k][i], f[i][k], …): a range loop
+// says that more plainly than zipped iterators. Negated comparisons (`!(x > 0.0)`) are how
+// the input checks reject NaN along with the out-of-range values.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod check;
 pub mod cli;
 pub mod dem;

@@ -106,7 +106,7 @@ fn bad_data_files_name_file_line_and_what_was_expected() {
         ("too_few_columns", edit(11, &cols[..10].join(" ")), "line 12: expected 11 columns (hybrid sphere dipole"),
         ("bad_number", edit(11, &first.replacen(cols[3], "1.0e-5x", 1)), "line 12: column 4: expected y, m, found '1.0e-5x'"),
         ("bad_id", edit(11, &first.replacen("1 1 ", "13 1 ", 1)), "line 12: expected an atom id from 1 to 12, found '13'"),
-        ("duplicate_atom", edit(12, &first.replacen("1 1 ", "1 1 ", 1)), "line 13: atom 1 is defined twice (first on line 12)"),
+        ("duplicate_atom", edit(12, first), "line 13: atom 1 is defined twice (first on line 12)"),
         ("zero_diameter", edit(11, &first.replacen(cols[5], "0", 1)), "line 12: column 6: diameter 0 is not positive"),
         ("truncated", lines[..15].join("\n") + "\n", "the Atoms section ends after 4 of 12 lines"),
         ("unknown_section", edit(9, "Bonds"), "line 10: unsupported section 'Bonds'"),

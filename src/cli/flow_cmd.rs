@@ -227,7 +227,7 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
             let n = s.info.iterations;
             (s, 1, n, dp)
         }
-        Given::Q(q) if q == 0.0 => {
+        Given::Q(0.0) => {
             return Err(Error::Usage(
                 "--flow-rate 0: the duct's arrest pressure drop is not unique on a mesh; give Q > 0".into(),
             ));

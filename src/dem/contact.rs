@@ -310,9 +310,12 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
+    /// Positions, velocities, radii, candidate pairs and dashpot units of a test packing.
+    type Pressed = ([Vec<f64>; 3], [Vec<f64>; 3], Vec<f64>, Vec<(u32, u32)>, Vec<f64>);
+
     /// Spheres of mixed radii packed tighter than touching (most candidates closed, some
     /// pulling apart, a tail chunk shorter than 8): the vector path against the scalar one.
-    fn pressed(n: usize, seed: u64) -> ([Vec<f64>; 3], [Vec<f64>; 3], Vec<f64>, Vec<(u32, u32)>, Vec<f64>) {
+    fn pressed(n: usize, seed: u64) -> Pressed {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
         let side = (n as f64).cbrt().ceil() as usize;
         let (mut x, mut v): ([Vec<f64>; 3], [Vec<f64>; 3]) = Default::default();

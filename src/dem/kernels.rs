@@ -488,7 +488,7 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
     for pos in part.range.clone() {
         let (i, dst) = target::<FULL>(part, pos);
         let js = list.row(i);
-        debug_assert!(js.len() % LANES == 0);
+        debug_assert!(js.len().is_multiple_of(LANES));
         let xi = _mm512_set1_pd(k.xyzm[i][0]);
         let yi = _mm512_set1_pd(k.xyzm[i][1]);
         let zi = _mm512_set1_pd(k.xyzm[i][2]);

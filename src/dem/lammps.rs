@@ -673,7 +673,7 @@ pub fn deck(scene: &Scene, p: &Particles, opts: &DeckOptions, seed: Option<u64>)
     );
     t.push_str("dump_modify     traj format float %.17g sort id\n");
     let _ = writeln!(t, "run             {}", opts.steps);
-    if opts.steps % opts.dump_every.max(1) != 0 {
+    if !opts.steps.is_multiple_of(opts.dump_every.max(1)) {
         t.push_str("# the last step is not a multiple of the dump interval: write it separately\n");
         t.push_str(
             "write_dump      all custom final.lammpstrj id type x y z vx vy vz radius fx fy fz modify format float %.17g sort id\n",
@@ -760,11 +760,12 @@ pub fn run_in(dir: &Path, np: usize) -> Result<LammpsRun> {
     // "Loop time of 1.234 on 2 procs for 2000 steps with 1000 atoms"
     let (loop_s, steps) = screen
         .lines()
+        .rev()
         .filter_map(|l| {
             let f: Vec<&str> = l.strip_prefix("Loop time of ")?.split_whitespace().collect();
             Some((f.first()?.parse::<f64>().ok()?, f.get(5)?.parse::<u64>().ok()?))
         })
-        .last()
+        .next()
         .ok_or_else(|| Error::External(format!("lmp printed no 'Loop time' line in {}:\n{}", dir.display(), tail())))?;
     Ok(LammpsRun { dir: dir.to_path_buf(), procs: np, steps, wall_s, loop_s, steps_per_s: steps as f64 / loop_s.max(1e-12) })
 }

@@ -110,7 +110,7 @@ fn helper(id: usize, s: &Shared, parked: &AtomicBool) {
                 break e;
             }
             spins = spins.wrapping_add(1);
-            let waited = if spins % 256 == 0 || cooled { start.elapsed() } else { Duration::ZERO };
+            let waited = if spins.is_multiple_of(256) || cooled { start.elapsed() } else { Duration::ZERO };
             if waited > SPIN {
                 parked.store(true, Ordering::SeqCst);
                 if s.epoch.load(Ordering::SeqCst) == seen {

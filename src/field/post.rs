@@ -120,6 +120,7 @@ impl FieldProblem {
     /// vector `dir` to ±`half` (m), sampled at `n` ≥ 2 points s = 0 … half, the wall points taken
     /// just inside (1e-9 of `half`) so they fall in the gap's elements. Returns (s, |B|) pairs,
     /// or the first point outside the mesh.
+    #[allow(clippy::too_many_arguments)] // a field, where to look it up, and the line: all needed
     pub fn half_gap_b(
         &self,
         mesh: &Mesh,

@@ -243,10 +243,10 @@ impl FieldProblem {
             (Formulation::Axisymmetric, Order::P1) => 2,
             (Formulation::Axisymmetric, Order::P2) => 4,
         };
-        if let Formulation::Planar { depth } = formulation {
-            if !(depth.is_finite() && depth > 0.0) {
-                return Err(FieldError::Input(format!("depth must be > 0 m, got {depth}")));
-            }
+        if let Formulation::Planar { depth } = formulation
+            && !(depth.is_finite() && depth > 0.0)
+        {
+            return Err(FieldError::Input(format!("depth must be > 0 m, got {depth}")));
         }
         if formulation == Formulation::Axisymmetric {
             let size = space.coords.iter().fold(0.0f64, |m, c| m.max(c[0].abs()).max(c[1].abs()));

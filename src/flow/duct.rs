@@ -7,10 +7,11 @@
 //! a non-smooth convex problem (a variational inequality). It is solved *as such* by the
 //! augmented Lagrangian ALG2 of Fortin & Glowinski (1983): with q ≈ ∇u, a multiplier λ and
 //! r > 0, iterate
-//!   1. u:  r ∫∇u·∇v = ∫ G v + ∫ (r q − λ)·∇v      (one matrix r·K, factored once),
-//!   2. q:  pointwise, t = λ + r∇u;  q = 0 if |t| ≤ τ0, else q = ((|t| − τ0)/(μ + r)) t/|t|
-//!          (for H–B, |q| solves K|q|ⁿ + r|q| = |t| − τ0),
-//!   3. λ ← λ + r (∇u − q),
+//! 1. u:  r ∫∇u·∇v = ∫ G v + ∫ (r q − λ)·∇v      (one matrix r·K, factored once),
+//! 2. q:  pointwise, t = λ + r∇u;  q = 0 if |t| ≤ τ0, else q = ((|t| − τ0)/(μ + r)) t/|t|
+//!    (for H–B, |q| solves K|q|ⁿ + r|q| = |t| − τ0),
+//! 3. λ ← λ + r (∇u − q),
+//!
 //! until both the velocity increment and the strain-rate residual ‖∇u − q‖ fall below the
 //! tolerance, scaled by the Newtonian solution at the same G. Unyielded zones are where q = 0
 //! exactly. q, λ and τ0 live at the quadrature points (1 per P1 element, 3 per P2 element,
@@ -78,6 +79,9 @@ impl Default for Alg2Params {
     }
 }
 
+/// (q, λ) at the quadrature points: an ALG2 solve's state, kept to warm-start the next.
+type Warm = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
 /// What an ALG2 run did.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Alg2Info {
@@ -140,7 +144,7 @@ pub struct DuctSolution {
     pub unyielded_fraction: f64,
     pub info: Alg2Info,
     /// Warm start for the next solve: (q, λ) at the quadrature points.
-    state: Option<(Vec<[f64; 2]>, Vec<[f64; 2]>)>,
+    state: Option<Warm>,
 }
 
 impl Duct {

@@ -238,6 +238,9 @@ pub fn lammps_metrics(root: &Path) -> Vec<(String, Vec<Metrics>)> {
     out
 }
 
+/// A chain metric's chart: its name, its axis label and how to read it from the metrics.
+type MetricChart = (&'static str, &'static str, fn(&Metrics) -> f64);
+
 fn metrics_section(page: &mut Page, root: &Path, out: &Path, dir: &Path) -> Result<()> {
     page.heading("Chain metrics against time");
     let file = dir.join("model_series.csv");
@@ -250,7 +253,7 @@ fn metrics_section(page: &mut Page, root: &Path, out: &Path, dir: &Path) -> Resu
     let seeds: Vec<&(String, Vec<Metrics>)> = series.iter().filter(|(n, _)| n.starts_with("verlet reference")).collect();
     let others: Vec<&(String, Vec<Metrics>)> =
         series.iter().filter(|(n, _)| n.starts_with("overdamped") || n.contains("all pairs")).collect();
-    let metrics: [(&str, &str, fn(&Metrics) -> f64); 4] = [
+    let metrics: [MetricChart; 4] = [
         ("contacts per sphere", "2·contacts/N (1)", |m| m.coordination),
         ("largest cluster", "spheres in the largest cluster (1)", |m| m.largest_cluster as f64),
         ("bond order", "⟨P2(cos θ)⟩ against the field (1)", |m| m.bond_order_p2),

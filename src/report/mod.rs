@@ -183,7 +183,7 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
     for (name, zoom) in [("valve", Some([-8e-3, 8e-3, -8e-3, 8e-3])), ("square", None)] {
         let rel = format!("gmsh/{name}.msh");
         let mesh = read_msh(&root.join(&rel), ReadOptions::default())?;
-        page.heading(&format!("{rel}"));
+        page.heading(&rel);
         info_table(page, &mesh);
         let tri = mesh.triangles().map_err(crate::Error::Usage)?;
         let regions = MeshMap {
