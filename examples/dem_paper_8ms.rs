@@ -7,10 +7,12 @@
 //! paper's dt), SKIN (the lists' skin, diameters) and SEED (its start, scored against the plain
 //! run from the same start) choose the first run. The plain runs' metrics are kept
 //! in `target/dem_8ms_plain_<seed>_<steps>.json` and read back on later runs.
+//! Each scored run (SEEDS > 1) is also recorded in `reports/dem/paper_8ms.json`, one entry per
+//! model and start, which the DEM page of `mrbench report` charts as wall time against score.
 //! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, INTEGRATOR, FACTOR, SKIN, SEED,
 //! SEEDS, STEPS.
 use mrbench::dem::scene::{IntegratorKind, Scene};
-use mrbench::dem::study::{self, Material, ModelRun, ModelSpec};
+use mrbench::dem::study::{self, Material, ModelRun, ModelSpec, WholeTestRun};
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
     std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d)
@@ -102,7 +104,8 @@ fn main() {
         .collect();
     let threshold = seed_scores.iter().copied().fold(f64::INFINITY, f64::min);
     // A run that stopped is not a match, whatever its samples before the stop scored.
-    match (study::score(&runs[0], base, &sigma, n), &runs[0].stopped) {
+    let scored = study::score(&runs[0], base, &sigma, n);
+    match (&scored, &runs[0].stopped) {
         (Some(s), stopped) => println!(
             "first run against plain seed {seed}: score {:.3} over {} samples (worst: {}); seeds' scores {:?}, threshold {:.3}: {}",
             s.max,
@@ -117,5 +120,28 @@ fn main() {
             }
         ),
         (None, _) => println!("first run against plain seed {seed}: stopped before its first sample, not scored"),
+    }
+    // The scored run goes into the record the DEM page charts (wall time against score), when
+    // there were other starts to make the threshold.
+    if threshold.is_finite() && !runs[0].wall_s.is_nan() {
+        let first = &runs[0];
+        let model = first.spec.label.trim_end_matches(&format!(", seed {seed}")).to_string();
+        let record = WholeTestRun {
+            model,
+            seed,
+            steps,
+            wall_s: first.wall_s,
+            score: if first.stopped.is_some() { None } else { scored.as_ref().map(|s| s.max) },
+            threshold,
+            within_spread: first.stopped.is_none() && scored.as_ref().is_some_and(|s| s.max <= threshold),
+            worst: first.stopped.clone().or_else(|| scored.as_ref().map(|s| s.worst.clone())).unwrap_or_default(),
+            date: chrono::Utc::now().format("%Y-%m-%d").to_string(),
+            machine: mrbench::report::machine(),
+        };
+        let path = std::path::Path::new("reports/dem/paper_8ms.json");
+        match study::record_whole_test_run(path, record) {
+            Ok(all) => println!("recorded in {} ({} runs)", path.display(), all.len()),
+            Err(e) => eprintln!("not recorded: {e}"),
+        }
     }
 }

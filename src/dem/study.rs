@@ -1046,8 +1046,76 @@ pub fn configuration_csv(p: &Particles, sbox: &SimBox, gap: f64) -> String {
     s
 }
 
+/// One model's run of the paper's whole 8 ms test, scored against the plain velocity-Verlet run
+/// from the same start (`examples/dem_paper_8ms.rs` writes these; the DEM page charts them).
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
+pub struct WholeTestRun {
+    /// The model without its start, e.g. "verlet, 1× dt, far every 8 steps extrapolated (near 1.5 d)".
+    pub model: String,
+    /// The start (seed of the random insertion).
+    pub seed: u64,
+    pub steps: u64,
+    /// Wall time of the run, s (2 cores here; `machine` says which).
+    pub wall_s: f64,
+    /// Its score against the plain run from the same start, and the smallest score of a change
+    /// of seed (the threshold of "within the spread"); `None` when it stopped.
+    pub score: Option<f64>,
+    pub threshold: f64,
+    pub within_spread: bool,
+    /// Where the score's largest deviation is, or why the run stopped.
+    pub worst: String,
+    pub date: String,
+    pub machine: String,
+}
+
+/// Add `run` to the whole-test record at `path` (a JSON array), replacing an earlier run of the
+/// same model from the same start; written atomically. An unreadable record is an error, not
+/// silently replaced.
+pub fn record_whole_test_run(path: &std::path::Path, run: WholeTestRun) -> Result<Vec<WholeTestRun>> {
+    let mut runs: Vec<WholeTestRun> = match std::fs::read_to_string(path) {
+        Ok(text) => serde_json::from_str(&text)
+            .map_err(|e| Error::input(path, format!("not a list of whole-test runs ({e}); move it away to start a new one")))?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => return Err(Error::io(path, e)),
+    };
+    runs.retain(|r| !(r.model == run.model && r.seed == run.seed));
+    runs.push(run);
+    runs.sort_by(|a, b| a.model.cmp(&b.model).then(a.seed.cmp(&b.seed)));
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    }
+    let json = serde_json::to_string_pretty(&runs).map_err(|e| Error::External(e.to_string()))?;
+    crate::io::write_atomic(path, json.as_bytes())?;
+    Ok(runs)
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_whole_test_record_keeps_one_run_per_model_and_start() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("dem/paper_8ms.json");
+        let run = |model: &str, seed: u64, wall_s: f64| WholeTestRun {
+            model: model.into(),
+            seed,
+            steps: 500_000,
+            wall_s,
+            score: Some(1.0),
+            threshold: 2.5,
+            within_spread: true,
+            worst: "w".into(),
+            date: "d".into(),
+            machine: "m".into(),
+        };
+        record_whole_test_run(&path, run("b", 2, 1.0)).unwrap();
+        record_whole_test_run(&path, run("a", 1, 2.0)).unwrap();
+        let all = record_whole_test_run(&path, run("b", 2, 3.0)).unwrap();
+        assert_eq!(all, vec![run("a", 1, 2.0), run("b", 2, 3.0)]);
+        std::fs::write(&path, "{").unwrap();
+        let e = record_whole_test_run(&path, run("a", 1, 2.0)).unwrap_err().to_string();
+        assert!(e.contains("paper_8ms.json") && e.contains("not a list of whole-test runs"), "{e}");
+    }
+
     use super::*;
 
     fn paper() -> Scene {

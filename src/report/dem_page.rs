@@ -1,11 +1,13 @@
 //! The particles page (issue #5): the paper's scene before and after (projections coloured by
 //! cluster), chain metrics against time (mrbench, and LAMMPS where its metrics exist), the
 //! two-body force ratios of the mutual model against their closed forms, the stability chart,
-//! the speed table and the cost against accuracy of the model choices.
+//! the speed table, the cost against accuracy of the model choices, and the whole 8 ms test's
+//! wall time against its score per model and start.
 //!
 //! Only the two-body forces and the initial configuration are computed here (milliseconds);
-//! everything else is read from what `mrbench dem study` and `mrbench bench dem` wrote beside
-//! the report, in `OUT/dem/` and `OUT/bench/` (their default folders when OUT is `reports/`).
+//! everything else is read from what `mrbench dem study`, `mrbench bench dem` and
+//! `examples/dem_paper_8ms.rs` wrote beside the report, in `OUT/dem/` and `OUT/bench/` (their
+//! default folders when OUT is `reports/`).
 //! A missing file is said on the page.
 
 use super::html::{Page, esc};
@@ -51,6 +53,7 @@ H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</su
     stability_section(page, out, study.as_ref())?;
     speed_section(page, out)?;
     models_section(page, out, study.as_ref())?;
+    whole_test_section(page, out, &dir)?;
     Ok(())
 }
 
@@ -699,6 +702,16 @@ fn scaling_chart(page: &mut Page, out: &Path) -> Result<()> {
 
 // ---------------------------------------------------------------- models
 
+/// A log–log chart of a model's cost (x) against its score, with the legend beside it.
+fn score_chart(title: &str, cost: &str) -> Chart {
+    let mut c = Chart::new(title, cost, "score max |M − M_ref|/σ (1)");
+    c.log_x = true;
+    c.log_y = true;
+    c.legend = Legend::Right;
+    c.size = (1000, 520);
+    c
+}
+
 fn models_section(page: &mut Page, out: &Path, study: Option<&Value>) -> Result<()> {
     page.heading("Model no more than the scene needs");
     let Some(s) = study else {
@@ -722,15 +735,7 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
         esc(&super::machine())
     ));
     let get = |r: &Value, k: &str| num(&r[k]).unwrap_or(f64::NAN);
-    let mut c = Chart::new(
-        "cost against accuracy of the model choices",
-        "dipole pair evaluations per simulated ms (1)",
-        "score max |M − M_ref|/σ (1)",
-    );
-    c.log_x = true;
-    c.log_y = true;
-    c.legend = Legend::Right;
-    c.size = (1000, 520);
+    let mut c = score_chart("cost against accuracy of the model choices", "dipole pair evaluations per simulated ms (1)");
     let (mut xmin, mut xmax) = (f64::INFINITY, 0.0f64);
     for (k, r) in runs.iter().enumerate() {
         let (x, y) = (get(r, "pair_evaluations_per_ms"), num(&r["score"]["max"]).unwrap_or(f64::NAN));
@@ -845,6 +850,113 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
     Ok(())
 }
 
+// ---------------------------------------------------------------- the whole 8 ms test
+
+/// A whole-test model's name short enough for the chart's legend (the table keeps it whole).
+fn legend_name(model: &str) -> String {
+    model
+        .replace("overdamped-implicit-heun", "implicit Heun")
+        .replace("overdamped-implicit", "implicit Euler")
+        .replace(", 1× dt", "")
+        .replace(" steps extrapolated", "")
+}
+
+/// The paper's whole test (500 000 steps, 8 ms) by each model from each start, as
+/// `examples/dem_paper_8ms.rs` recorded it in `OUT/dem/paper_8ms.json`: wall time against the
+/// score, with the issue's two time goals and the threshold of "within the spread".
+fn whole_test_section(page: &mut Page, out: &Path, dir: &Path) -> Result<()> {
+    use crate::dem::study::WholeTestRun;
+    page.heading("The whole 8 ms test: wall time against accuracy");
+    let file = dir.join("paper_8ms.json");
+    let runs: Vec<WholeTestRun> = match std::fs::read_to_string(&file) {
+        Ok(t) => serde_json::from_str(&t).map_err(|e| crate::error::Error::input(&file, e.to_string()))?,
+        Err(_) => {
+            page.para("No whole-test runs recorded yet: <code>cargo run --release --example dem_paper_8ms</code> (with <code>SEEDS=6</code>, and <code>SEED</code> for the start) scores one model over the paper's 8 ms against the plain Verlet run from the same start and records it in <code>reports/dem/paper_8ms.json</code>.");
+            return Ok(());
+        }
+    };
+    page.para(&format!(
+        "Each model runs the paper's scene for its 8 ms from a start (the seed of the random insertion) and is scored against the plain velocity-Verlet run \
+from the same start, in units of the spread of six plain starts (as in the table above); it is <b>within the spread</b> when its score is at most the \
+smallest score of a change of start (the threshold, about 2.5). The goals of issue #5: the whole test with chains matching in under 40 s by velocity \
+Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that matches. Wall times on the machine each run names (read from <code>{}</code>, {}).",
+        esc(&file.display().to_string()),
+        when(&file)
+    ));
+    let mut models: Vec<&str> = runs.iter().map(|r| r.model.as_str()).collect();
+    models.dedup();
+    let mut c = score_chart("the whole 8 ms test: wall time against score", "wall time (s)");
+    let (mut ymin, mut ymax) = (f64::INFINITY, 0.0f64);
+    for (k, m) in models.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = runs
+            .iter()
+            .filter(|r| r.model == *m)
+            .filter_map(|r| r.score.map(|s| (r.wall_s, s.max(1e-2))))
+            .filter(|(x, y)| x.is_finite() && *x > 0.0 && y.is_finite())
+            .collect();
+        for &(_, y) in &pts {
+            ymin = ymin.min(y);
+            ymax = ymax.max(y);
+        }
+        if !pts.is_empty() {
+            c = c.series_in(&legend_name(m), pts, Style::Points, k);
+        }
+    }
+    let threshold = runs.iter().map(|r| r.threshold).fold(f64::INFINITY, f64::min);
+    if ymax > 0.0 {
+        let (lo, hi) = (ymin.min(threshold) * 0.8, ymax.max(threshold) * 1.25);
+        let xs: Vec<f64> = runs.iter().map(|r| r.wall_s).filter(|x| x.is_finite() && *x > 0.0).collect();
+        let (xlo, xhi) = (xs.iter().copied().fold(5.0, f64::min) * 0.8, xs.iter().copied().fold(40.0, f64::max) * 1.25);
+        c = c
+            .series_in(
+                &format!("within the spread: score ≤ {threshold:.2}"),
+                vec![(xlo, threshold), (xhi, threshold)],
+                Style::Dashed,
+                7,
+            )
+            .series_in("goals: 5 s (cheapest model), 40 s (Verlet, 6 d)", vec![(5.0, lo), (5.0, hi)], Style::Dashed, 8)
+            .series_in("", vec![(40.0, lo), (40.0, hi)], Style::Dashed, 8);
+        figure(
+            page,
+            out,
+            "dem_whole_test.png",
+            &c,
+            "One point per model and start: the run's wall time and its score against the plain run from the same start. Below the horizontal line the chains match as closely as the nearest other start; left of the vertical lines the issue's time goals are met.",
+        )?;
+    }
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            vec![
+                esc(&r.model),
+                r.seed.to_string(),
+                r.steps.to_string(),
+                format!("{:.1}", r.wall_s),
+                r.score.map_or("—".into(), |s| format!("{s:.2}")),
+                format!("{:.2}", r.threshold),
+                if r.within_spread { "<span class=pass>yes</span>".into() } else { "<span class=fail>no</span>".into() },
+                esc(&r.worst),
+                esc(&format!("{}, {}", r.date, r.machine)),
+            ]
+        })
+        .collect();
+    page.table(
+        &[
+            "model",
+            "start",
+            "steps",
+            "wall (s)",
+            "score",
+            "threshold",
+            "within the spread",
+            "largest deviation (or why it stopped)",
+            "run on",
+        ],
+        &rows,
+    );
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -861,11 +973,46 @@ mod tests {
         let mut page = Page::new("Particles", &stamp, &[]);
         build(&mut page, root.path(), out.path()).unwrap();
         let html = page.finish();
-        for missing in ["final configuration is missing", "No metrics yet", "Not run yet", "has not been run"] {
+        for missing in [
+            "final configuration is missing",
+            "No metrics yet",
+            "Not run yet",
+            "has not been run",
+            "No whole-test runs recorded yet",
+        ] {
             assert!(html.contains(missing), "{missing}");
         }
         for png in ["dem_initial_xz.png", "dem_initial_xy.png", "dem_two_body_along.png", "dem_two_body_across.png"] {
             assert_eq!(&std::fs::read(out.path().join(png)).unwrap()[1..4], b"PNG", "{png}");
         }
+    }
+
+    /// Recorded whole-test runs come out as the chart and one table row per model and start.
+    #[test]
+    fn charts_the_recorded_whole_test_runs() {
+        use crate::dem::study::{WholeTestRun, record_whole_test_run};
+        let out = tempfile::tempdir().unwrap();
+        let run = |model: &str, seed: u64, wall_s: f64, score: f64| WholeTestRun {
+            model: model.into(),
+            seed,
+            steps: 500_000,
+            wall_s,
+            score: Some(score),
+            threshold: 2.52,
+            within_spread: score <= 2.52,
+            worst: "wall-to-wall fraction at t = 6.8e-3 s".into(),
+            date: "2026-12-15".into(),
+            machine: "test".into(),
+        };
+        let file = out.path().join("dem/paper_8ms.json");
+        record_whole_test_run(&file, run("verlet, far every 8", 1, 28.0, 0.64)).unwrap();
+        record_whole_test_run(&file, run("heun 75×", 3, 4.2, 4.88)).unwrap();
+        let stamp = super::super::Stamp { date: "today".into(), revision: "r".into(), machine: "m".into() };
+        let mut page = Page::new("Particles", &stamp, &[]);
+        whole_test_section(&mut page, out.path(), &out.path().join("dem")).unwrap();
+        let html = page.finish();
+        assert!(html.contains("heun 75×") && html.contains("4.88") && html.contains("<span class=fail>no</span>"));
+        assert!(html.contains("verlet, far every 8") && html.contains("0.64") && html.contains("<span class=pass>yes</span>"));
+        assert_eq!(&std::fs::read(out.path().join("dem_whole_test.png")).unwrap()[1..4], b"PNG");
     }
 }
