@@ -162,8 +162,12 @@ pub fn run(tasks: usize, f: &(dyn Fn(usize) + Sync)) {
         return serial();
     }
     let t = team();
-    let Ok(_guard) = t.busy.try_lock() else {
-        return serial();
+    // A busy team runs this loop on the caller. A poisoned lock (a task panicked under it
+    // earlier) still guards nothing but the turn: take it.
+    let _guard = match t.busy.try_lock() {
+        Ok(g) => g,
+        Err(std::sync::TryLockError::Poisoned(p)) => p.into_inner(),
+        Err(std::sync::TryLockError::WouldBlock) => return serial(),
     };
     let helpers = want.min(t.helpers.len());
     if helpers == 0 {
@@ -226,6 +230,28 @@ mod tests {
                 }
             });
         }
+    }
+
+    #[test]
+    fn a_panic_in_a_task_reaches_the_caller_and_later_loops_run() {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        pool.install(|| {
+            for bad in [0, 1] {
+                let r = std::panic::catch_unwind(|| {
+                    run(2, &|t| {
+                        if t == bad {
+                            panic!("task {t}");
+                        }
+                    })
+                });
+                assert!(r.is_err(), "task {bad} panicked");
+            }
+            let sum = AtomicUsize::new(0);
+            run(8, &|t| {
+                sum.fetch_add(t, Ordering::Relaxed);
+            });
+            assert_eq!(sum.load(Ordering::Relaxed), 28);
+        });
     }
 
     #[test]
