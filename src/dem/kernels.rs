@@ -24,8 +24,8 @@ pub type Acc = [f64; 4];
 /// up to a multiple of 4, at most 64 (from n alone: results never depend on the thread count).
 /// Each block clears and sums a buffer of n entries, so fewer blocks cost less memory traffic;
 /// a multiple of 4 shares out evenly over 2 or 4 threads (the paper's 1000 spheres had 3
-/// blocks, which left one of 2 cores idle a third of the loop: 8 blocks ran the 6-diameter step
-/// in 199 µs instead of 265).
+/// blocks, which left one of 2 cores idle a third of the loop: 4 blocks ran the 6-diameter step
+/// in 199 µs instead of 265; now 8).
 pub fn blocks_for(n: usize) -> usize {
     (n / 128).clamp(1, 64).next_multiple_of(4).min(64)
 }
