@@ -223,7 +223,7 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
         let v = text.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok());
         v.map(Some).ok_or_else(|| Error::input(&path, "expected a GetDP OnGlobal table line: 0 <value>"))
     };
-    let why_global = "issue #3: flux linkage and energy agree with GetDP's own integrals of its field like A and B                       (1e-8; the same one-point rule on the same mesh)";
+    let why_global = "issue #3: flux linkage and energy agree with GetDP's own integrals of its field like A and B (1e-8; the same one-point rule on the same mesh)";
     if let Some(lambda) = global("linkage.txt")? {
         let ours = scene.flux_linkage(&p, &s.a);
         let tol = Tolerance { abs: None, rel: Some(1e-8), why: why_global.into() };
@@ -503,8 +503,7 @@ fn magnet_disc_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let (a, b_out) = (5e-3, 50e-3);
     let scene_path = ctx.root.join("reference/scenes/magnet_disc.toml");
     let base = Scene::read(&scene_path)?;
-    let magnet =
-        base.materials.iter().find(|m| m.coercivity != [0.0; 2]).ok_or_else(|| Error::input(&scene_path, "no magnet"))?;
+    let magnet = base.materials.iter().find(|m| m.is_magnet()).ok_or_else(|| Error::input(&scene_path, "no magnet"))?;
     let Material::Linear { mu_r } = magnet.material else {
         return Err(Error::input(&scene_path, "the magnet's recoil law must be linear"));
     };
@@ -512,8 +511,7 @@ fn magnet_disc_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let hn = hc[0].hypot(hc[1]);
     let b_in = MU0 * hn / (1.0 / mu_r + (b_out * b_out + a * a) / (b_out * b_out - a * a));
     let exact = [b_in * hc[0] / hn, b_in * hc[1] / hn];
-    let inside =
-        |sc: &Scene, p: &crate::field::FieldProblem, e: usize| sc.materials[p.element_material[e]].coercivity != [0.0; 2];
+    let inside = |sc: &Scene, p: &crate::field::FieldProblem, e: usize| sc.materials[p.element_material[e]].is_magnet();
     let (mut h, mut errs) = (Vec::new(), Vec::new());
     let mut mean = [0.0; 2];
     for (suffix, scale) in SIZES {

@@ -122,7 +122,7 @@ impl Globals {
             def += "      { Name linkage; Value { Integral { [ depth * lw[] * CompZ[{a}] ]; In DomainS; Jacobian Vol; Integration I1; } } }\n";
             print += "      Print[ linkage[DomainS], OnGlobal, Format Table, File \"linkage.txt\" ];\n";
         }
-        if !nonlinear && scene.materials.iter().all(|m| m.coercivity == [0.0; 2]) {
+        if !nonlinear && !scene.materials.iter().any(|m| m.is_magnet()) {
             def += "      { Name energy; Value { Integral { [ depth * 0.5 * nu[{d a}] * SquNorm[{d a}] ]; In Domain; Jacobian Vol; Integration I1; } } }\n";
             print += "      Print[ energy[Domain], OnGlobal, Format Table, File \"energy.txt\" ];\n";
             if open {
@@ -159,7 +159,7 @@ fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Hea
         ));
     }
     let coils: Vec<i32> = scene.region_current_density.iter().filter(|(_, j)| **j != 0.0).map(|(t, _)| *t).collect();
-    let magnets = tags(&|m| scene.materials[m].coercivity != [0.0; 2]);
+    let magnets = tags(&|m| scene.materials[m].is_magnet());
     if !planar && !magnets.is_empty() {
         return Err(Error::Usage(
             "export-getdp: the axisymmetric export has no permanent magnets (mrbench solves them; GetDP's references are planar)"
@@ -220,7 +220,7 @@ fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Hea
     }
     for (k, m) in scene.materials.iter().enumerate() {
         let t = tags(&|i| i == k);
-        if m.coercivity != [0.0; 2] && !t.is_empty() {
+        if m.is_magnet() && !t.is_empty() {
             writeln!(w, "  hc[Region[{{{t}}}]] = Vector[{:.17e}, {:.17e}, 0];", m.coercivity[0], m.coercivity[1]).ok();
         }
     }

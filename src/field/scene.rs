@@ -247,6 +247,13 @@ pub struct NamedMaterial {
     pub coercivity: [f64; 2],
 }
 
+impl NamedMaterial {
+    /// Whether it is a permanent magnet (a nonzero H_c).
+    pub fn is_magnet(&self) -> bool {
+        self.coercivity != [0.0; 2]
+    }
+}
+
 /// A loaded scene: the mesh and everything needed to build the problem at any current.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -551,7 +558,8 @@ impl Scene {
                 other => Error::External(other.to_string()),
             },
         )?;
-        Ok(if hc.iter().any(|h| h != &[0.0; 2]) { p.with_magnets(hc) } else { p })
+        // (with_magnets keeps no table when every H_c is zero)
+        Ok(p.with_magnets(hc))
     }
 
     /// The `[[forces]]` of the scene on the solution `a` at current scale `scale`: (name,
