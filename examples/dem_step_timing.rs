@@ -1,6 +1,8 @@
 //! Times velocity-Verlet steps of the paper's start at a dipole cutoff (diameters; `all` for all
 //! pairs), as `mrbench bench dem` does but without LAMMPS: steps per second, median of REPEAT
-//! runs of STEPS steps. `cargo run --release --example dem_step_timing [cutoff]`.
+//! runs of STEPS steps, and BUILDS list builds (median and least); SPHERES scales the scene
+//! to that many spheres at the same density (`mrbench bench dem`'s scaling runs). `cargo run --release --example
+//! dem_step_timing [cutoff]`.
 use mrbench::dem::{bench, run, scene::Scene, system::ForceTerms};
 
 fn main() {
@@ -12,6 +14,10 @@ fn main() {
     let env = |k: &str, d: u64| std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d);
     let steps = env("STEPS", if cut.is_some() { 2000 } else { 200 });
     let s = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
+    let s = match env("SPHERES", 0) {
+        0 => s,
+        n => bench::scaled(&s, n as usize),
+    };
     let sc = bench::with_cutoff(&s, cut);
     let mut per_step = Vec::new();
     let mut builds = 0;
@@ -24,12 +30,15 @@ fn main() {
     }
     per_step.sort_by(f64::total_cmp);
     let mut sys = run::build(&sc, None).expect("system");
-    let t = std::time::Instant::now();
-    let rebuilds = env("BUILDS", 20);
-    for _ in 0..rebuilds {
-        sys.rebuild_lists();
-    }
-    println!("list build {:.1} µs", t.elapsed().as_secs_f64() / rebuilds as f64 * 1e6);
+    let mut builds_us: Vec<f64> = (0..env("BUILDS", 20))
+        .map(|_| {
+            let t = std::time::Instant::now();
+            sys.rebuild_lists();
+            t.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    builds_us.sort_by(f64::total_cmp);
+    println!("list build {:.1} µs (median; least {:.1} µs)", builds_us[builds_us.len() / 2], builds_us[0]);
     let m = per_step[per_step.len() / 2];
     let us: Vec<f64> = per_step.iter().map(|s| (s * 1e7).round() / 10.0).collect();
     println!(

@@ -117,6 +117,97 @@ impl Cells {
     }
 }
 
+/// The reaches of [`NeighborList::build`]'s vector path (a walled box whose dipole reach
+/// covers the contact and near reaches), squared where named so.
+#[cfg(target_arch = "x86_64")]
+struct RowReach {
+    dipole2: f64,
+    near2: Option<f64>,
+    near_cut: f64,
+    skin: f64,
+    full: bool,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl RowReach {
+    /// The rows of position q (particle i = order[q]) from the candidates `cand` (consecutive
+    /// positions), appended to `rows` = [dipole, contact, near] as the scalar loops of
+    /// [`NeighborList::build`] would: dipole, positions u ≠ q within the dipole reach whose
+    /// particle comes after i (any, with full rows); contact, particles j > i within
+    /// max(Rᵢ + Rⱼ, r_in) + skin; near, particles (positions with full rows) within the near
+    /// reach, j > i unless full. The same r² expression as the scalar path, so the same rows;
+    /// sixteen candidates at a time, kept lanes compressed into place.
+    #[target_feature(enable = "avx512f")]
+    fn append_avx512(
+        &self,
+        rows: [&mut Vec<u32>; 3],
+        q: usize,
+        cand: std::ops::Range<usize>,
+        sx: &[Vec<f64>; 3],
+        sr: &[f64],
+        order: &[u32],
+    ) {
+        use std::arch::x86_64::*;
+        let n = order.len();
+        assert!(cand.end <= n && sx.iter().all(|v| v.len() == n) && sr.len() == n && q < n && n <= i32::MAX as usize);
+        let [dip, con, near] = rows;
+        for r in [&mut *dip, &mut *con, &mut *near] {
+            r.reserve(cand.len());
+        }
+        let base = [dip.len(), con.len(), near.len()];
+        let mut kept = [0usize; 3];
+        let at = [0, 1, 2].map(|k| _mm512_set1_pd(sx[k][q]));
+        let dipole2 = _mm512_set1_pd(self.dipole2);
+        let near2 = _mm512_set1_pd(self.near2.unwrap_or(f64::NEG_INFINITY));
+        let (ri, near_cut, skin) = (_mm512_set1_pd(sr[q]), _mm512_set1_pd(self.near_cut), _mm512_set1_pd(self.skin));
+        let (qv, iv) = (_mm512_set1_epi32(q as i32), _mm512_set1_epi32(order[q] as i32));
+        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let mut u = cand.start;
+        while u < cand.end {
+            let valid = (cand.end - u).min(16);
+            let m16: __mmask16 = if valid == 16 { 0xffff } else { ((1u32 << valid) - 1) as u16 };
+            // SAFETY: lanes u..u + valid are inside `order`, `sx` and `sr` (cand.end ≤ n), the
+            // masked loads touch no other element, and each row has room for cand.len() ≥
+            // kept + valid more entries.
+            unsafe {
+                // Masks of the eight lanes from `off`: within the dipole, contact, near reach.
+                let within = |off: usize, m: __mmask8| {
+                    let d = [0, 1, 2].map(|k| _mm512_sub_pd(at[k], _mm512_maskz_loadu_pd(m, sx[k].as_ptr().add(u + off))));
+                    let r2 = _mm512_add_pd(
+                        _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
+                        _mm512_mul_pd(d[2], d[2]),
+                    );
+                    let rj = _mm512_maskz_loadu_pd(m, sr.as_ptr().add(u + off));
+                    let touch = _mm512_add_pd(_mm512_max_pd(_mm512_add_pd(ri, rj), near_cut), skin);
+                    [
+                        _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, r2, dipole2),
+                        _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, r2, _mm512_mul_pd(touch, touch)),
+                        _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, r2, near2),
+                    ]
+                };
+                let (lo, hi) = (within(0, m16 as u8), within(8, (m16 >> 8) as u8));
+                let [kd, kc, kn] = [0, 1, 2].map(|r| lo[r] as u16 | (hi[r] as u16) << 8);
+                let uv = _mm512_add_epi32(_mm512_set1_epi32(u as i32), lane);
+                let j = _mm512_maskz_loadu_epi32(m16, order.as_ptr().add(u) as *const i32);
+                let after = _mm512_cmpgt_epu32_mask(j, iv);
+                let other = _mm512_cmpneq_epi32_mask(uv, qv);
+                let later_or_full = if self.full { other } else { after };
+                let keep = [kd & later_or_full, kc & after, kn & later_or_full];
+                let value = [uv, j, if self.full { uv } else { j }];
+                for (r, row) in [&mut *dip, &mut *con, &mut *near].into_iter().enumerate() {
+                    _mm512_mask_compressstoreu_epi32(row.as_mut_ptr().add(base[r] + kept[r]) as *mut i32, keep[r], value[r]);
+                    kept[r] += keep[r].count_ones() as usize;
+                }
+            }
+            u += 16;
+        }
+        // SAFETY: the first kept[r] entries after base[r] of each row were written above.
+        for (r, row) in [dip, con, near].into_iter().enumerate() {
+            unsafe { row.set_len(base[r] + kept[r]) };
+        }
+    }
+}
+
 /// The Verlet lists of a system and the positions they were built at.
 #[derive(Clone, Debug)]
 pub struct NeighborList {
@@ -286,6 +377,12 @@ impl NeighborList {
 
     /// Build the lists again at the present positions.
     pub fn build(&mut self, p: &Particles, sbox: &SimBox) {
+        self.build_with(p, sbox, true);
+    }
+
+    /// [`Self::build`], with `vector` false keeping to the scalar loops (the tests hold the
+    /// two paths to the same lists).
+    fn build_with(&mut self, p: &Particles, sbox: &SimBox, vector: bool) {
         let n = p.len();
         let rmax = p.max_radius();
         // With a split loop the contact candidates also carry the near dipole pairs
@@ -313,21 +410,47 @@ impl NeighborList {
         let periodic = sbox.faces.contains(&Faces::Periodic);
         let both_ends = full && (dipole_reach.is_some() || near_reach.is_some());
         let from_rows = dipole_reach.is_some_and(|d| d >= contact_reach);
+        // All three rows from each cell in one pass, sixteen candidates at a time, where the
+        // vector unit has AVX-512 and the box has walls.
+        #[cfg(target_arch = "x86_64")]
+        let wide = (vector && from_rows && !periodic && std::is_x86_feature_detected!("avx512f")).then(|| RowReach {
+            dipole2: dipole_reach.map_or(0.0, |r| r * r),
+            near2: near_reach.map(|r| r * r),
+            near_cut,
+            skin: self.skin,
+            full,
+        });
+        #[cfg(target_arch = "x86_64")]
+        let has_wide = wide.is_some();
+        #[cfg(not(target_arch = "x86_64"))]
+        let has_wide = {
+            let _ = vector;
+            false
+        };
         // Per position q (particle order[q]): its dipole row (particles, or positions for full
         // rows, which live in position space: neighbours near in memory as well as in space)
         // and its contact candidates j > i.
         let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)> = (0..n)
             .into_par_iter()
             .map_init(
-                || (Vec::new(), Vec::new()),
-                |(around, r2s), q| {
+                || (Vec::new(), Vec::new(), [Vec::new(), Vec::new(), Vec::new()]),
+                |(around, r2s, scratch), q| {
                     let i = order[q] as usize;
-                    let mut dip = Vec::new();
-                    let mut con = Vec::new();
-                    let mut near = Vec::new();
                     cells.around(i, p, sbox, around);
+                    // The rows grow in this thread's scratch rows (which keep their room from
+                    // one row to the next) and leave as exact copies.
+                    let [dip, con, near] = scratch;
+                    for r in [&mut *dip, &mut *con, &mut *near] {
+                        r.clear();
+                    }
                     for &c in around.iter() {
                         let cand = cells.first[c]..cells.first[c + 1];
+                        #[cfg(target_arch = "x86_64")]
+                        if let Some(w) = &wide {
+                            // SAFETY: the CPU has AVX-512F (`wide` is only set then).
+                            unsafe { w.append_avx512([&mut *dip, &mut *con, &mut *near], q, cand, &sx, &sr, order) };
+                            continue;
+                        }
                         // Distances first (a straight loop over contiguous coordinates), then
                         // the rows appended without branches: `keep` advances the length.
                         r2s.clear();
@@ -373,7 +496,7 @@ impl NeighborList {
                     }
                     // Near and contact candidates lie inside the dipole reach: take them from the
                     // row (about a tenth of the candidates at the paper's density and 6 diameters).
-                    if from_rows {
+                    if from_rows && !has_wide {
                         for &u in dip.iter() {
                             let (u, r2) = (u as usize, d2(q, u as usize));
                             let j = order[u] as usize;
@@ -389,13 +512,16 @@ impl NeighborList {
                             }
                         }
                     }
+                    // A row lists its neighbours in cell order (the cells of `around` ascending,
+                    // each by position): already sorted by position, and left in that order as
+                    // particles (sorting them took a quarter of the build; the pair loop is as
+                    // fast either way).
                     if !full {
                         dip.iter_mut().for_each(|u| *u = order[*u as usize]);
                     }
-                    dip.sort_unstable();
                     con.sort_unstable();
                     near.sort_unstable();
-                    (dip, con, near)
+                    (dip.to_vec(), con.to_vec(), near.to_vec())
                 },
             )
             .collect();
@@ -457,5 +583,97 @@ impl NeighborList {
         }
         self.built_at = p.x.clone();
         self.builds += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::particles::Particles;
+
+    /// A walled 40 µm box of `n` spheres of radii 2–3 µm at pseudo-random places (overlaps
+    /// allowed: the lists only see centres).
+    fn spheres(n: usize, seed: u64) -> (Particles, SimBox) {
+        let mut s = seed;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let l = 40e-6;
+        let pos: Vec<[f64; 3]> = (0..n).map(|_| [next() * l, next() * l, next() * l]).collect();
+        let radii: Vec<f64> = (0..n).map(|_| 2e-6 + 1e-6 * next()).collect();
+        let sbox = SimBox::walled_cube(l);
+        (Particles::new(&pos, &radii, 7800.0), sbox)
+    }
+
+    fn lists(p: &Particles, sbox: &SimBox, cutoff: f64, near: Option<f64>, full: bool, vector: bool) -> NeighborList {
+        let mut l = NeighborList::new(p, sbox, Some(cutoff), 0.5e-6, near);
+        l.full = full;
+        l.build_with(p, sbox, vector);
+        l
+    }
+
+    /// The rows as sorted particle pairs (i, j) (rows by particle for half lists, by position
+    /// for full ones, which list positions).
+    fn pairs(l: &NeighborList, c: &Csr, n: usize) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        for r in 0..n {
+            let i = l.particle(r);
+            for &e in c.row(r) {
+                let j = l.particle(e as usize);
+                if j != i {
+                    out.push((i, j));
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    /// The vector path (AVX-512 where the CPU has it) and the scalar loops build the same
+    /// lists, entry for entry, half and full, with and without a split loop's near list; and
+    /// the dipole, near and contact lists hold exactly the pairs within their reach (checked
+    /// against every pair).
+    #[test]
+    fn the_lists_hold_every_pair_within_reach_on_both_paths() {
+        let (p, sbox) = spheres(700, 7);
+        let n = p.len();
+        let skin = 0.5e-6;
+        // 9 µm: four cells a side, contacts taken from the dipole rows; 4 µm: the contact
+        // reach beyond the dipole reach (the scalar loops alone).
+        for (cutoff, near) in [(9e-6, None), (9e-6, Some(7e-6)), (4e-6, None)] {
+            for full in [false, true] {
+                let a = lists(&p, &sbox, cutoff, near, full, true);
+                let b = lists(&p, &sbox, cutoff, near, full, false);
+                assert_eq!((&a.dipole.start, &a.dipole.j, a.dipole.real), (&b.dipole.start, &b.dipole.j, b.dipole.real));
+                assert_eq!((&a.near.start, &a.near.j), (&b.near.start, &b.near.j));
+                assert_eq!((&a.contact, &a.walls, &a.blocks, &a.visit), (&b.contact, &b.walls, &b.blocks, &b.visit));
+                let within = |r: f64, i: usize, j: usize| {
+                    let d2: f64 = (0..3).map(|k| (p.x[k][i] - p.x[k][j]).powi(2)).sum();
+                    d2 < r * r
+                };
+                let expect = |reach: &dyn Fn(usize, usize) -> f64| {
+                    let mut v = Vec::new();
+                    for i in 0..n {
+                        for j in 0..n {
+                            if j != i && (full || j > i) && within(reach(i, j), i, j) {
+                                v.push((i, j));
+                            }
+                        }
+                    }
+                    v
+                };
+                assert_eq!(pairs(&a, &a.dipole, n), expect(&|_, _| cutoff + skin), "dipole rows, near {near:?}, full {full}");
+                if let Some(rn) = near {
+                    assert_eq!(pairs(&a, &a.near, n), expect(&|_, _| rn + skin), "near rows, full {full}");
+                }
+                let touch = |i: usize, j: usize| (p.radius[i] + p.radius[j]).max(near.unwrap_or(0.0)) + skin;
+                let contacts: Vec<(usize, usize)> = expect(&touch).into_iter().filter(|&(i, j)| j > i).collect();
+                let listed: Vec<(usize, usize)> = a.contact.iter().map(|&(i, j)| (i as usize, j as usize)).collect();
+                assert_eq!(listed, contacts, "contact candidates, near {near:?}, full {full}");
+                // Every row is padded to the vector width.
+                assert!((0..n).all(|r| a.dipole.row(r).len().is_multiple_of(PAD)));
+            }
+        }
     }
 }
