@@ -5,12 +5,15 @@
 //! HOLD=constant holds the far sum instead of extrapolating it; K=0 sums every pair every step.
 //! INTEGRATOR (verlet, overdamped, overdamped-implicit, overdamped-implicit-heun), FACTOR (× the
 //! paper's dt), SKIN (the lists' skin, diameters) and SEED (its start, scored against the plain
-//! run from the same start) choose the first run. The plain runs' metrics are kept
+//! run from the same start) choose the first run. SHIFT (m) moves sphere 0 of the first run's
+//! start along x: with K=0, a plain run from a start a round-off away, scored against the run
+//! from the unmoved start (the chaos of the scene, against which a model's error is measured).
+//! The plain runs' metrics are kept
 //! in `target/dem_8ms_plain_<seed>_<steps>.json` and read back on later runs.
 //! Each scored run (SEEDS > 1) is also recorded in `reports/dem/paper_8ms.json`, one entry per
 //! model and start, which the DEM page of `mrbench report` charts as wall time against score.
 //! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, INTEGRATOR, FACTOR, SKIN, SEED,
-//! SEEDS, STEPS.
+//! SEEDS, STEPS, SHIFT.
 use mrbench::dem::scene::{IntegratorKind, Scene};
 use mrbench::dem::study::{self, Material, ModelRun, ModelSpec, WholeTestRun};
 
@@ -55,12 +58,22 @@ fn main() {
             )
         }
     };
+    let shift: f64 = env("SHIFT", 0.0);
+    let first = if shift != 0.0 {
+        let model = first.label.trim_end_matches(&format!(", seed {seed}")).to_string();
+        ModelSpec { label: format!("{model}, sphere 0 moved {shift:e} m, seed {seed}"), start_shift_m: shift, ..first }
+    } else {
+        first
+    };
     let mut specs = vec![ModelSpec { skin_diameters: skin, ..first }];
     specs.extend((1..=seeds).map(|s| spec(format!("verlet, seed {s}"), s, None)));
     for sp in &specs {
         let cache = std::path::PathBuf::from(format!("target/dem_8ms_plain_{}_{steps}.json", sp.seed));
-        let plain =
-            sp.far.is_none() && sp.integrator == IntegratorKind::Verlet && sp.dt_factor == 1.0 && sp.skin_diameters.is_none();
+        let plain = sp.far.is_none()
+            && sp.integrator == IntegratorKind::Verlet
+            && sp.dt_factor == 1.0
+            && sp.skin_diameters.is_none()
+            && sp.start_shift_m == 0.0;
         let cached: Option<Vec<mrbench::dem::analysis::Metrics>> =
             if plain { std::fs::read_to_string(&cache).ok().and_then(|t| serde_json::from_str(&t).ok()) } else { None };
         let r = match cached {

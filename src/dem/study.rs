@@ -540,6 +540,10 @@ pub struct ModelSpec {
     /// The lists' skin in diameters (`None`: the scene's). Long implicit steps need more: a
     /// step may move a sphere by up to half of it.
     pub skin_diameters: Option<f64>,
+    /// A shift of sphere 0 along x at the start, m (0: none): a change of the start as small
+    /// as round-off, which shows how far a run departs from itself (the chaos of the scene
+    /// against the error of a model).
+    pub start_shift_m: f64,
 }
 
 impl ModelSpec {
@@ -557,6 +561,7 @@ impl ModelSpec {
             base_steps,
             far: None,
             skin_diameters: None,
+            start_shift_m: 0.0,
         }
     }
 }
@@ -635,6 +640,10 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
             });
         }
     };
+    if spec.start_shift_m != 0.0 {
+        sys.p.x[0][0] += spec.start_shift_m;
+        sys.rebuild_lists();
+    }
     let initial = sys.p.clone();
     let t0 = Instant::now();
     if let Err(e) = sys.compute_forces(integ.terms()) {
@@ -1120,6 +1129,23 @@ mod tests {
 
     fn paper() -> Scene {
         Scene::read(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reference/dem/paper.toml")).unwrap()
+    }
+
+    /// `start_shift_m` moves sphere 0 of the start along x by that much and nothing else, and
+    /// the run goes on from there.
+    #[test]
+    fn a_shifted_start_moves_sphere_zero_alone() {
+        let scene = paper();
+        let guard = study_guard(&scene, &Material::of(&scene), 10.0);
+        let plain = ModelSpec::verlet("plain".into(), &scene, 1, 20);
+        let shift = 1e-9;
+        let moved = ModelSpec { start_shift_m: shift, ..plain.clone() };
+        let (a, b) = (model_run(&scene, &guard, &plain, 10).unwrap(), model_run(&scene, &guard, &moved, 10).unwrap());
+        let (pa, pb) = (a.initial_state.unwrap(), b.initial_state.unwrap());
+        assert_eq!(pb.x[0][0], pa.x[0][0] + shift);
+        assert_eq!((&pb.x[1], &pb.x[2], &pb.x[0][1..]), (&pa.x[1], &pa.x[2], &pa.x[0][1..]));
+        assert_eq!((a.steps_done, b.steps_done), (20, 20));
+        assert!(b.stopped.is_none());
     }
 
     #[test]
