@@ -428,9 +428,13 @@ impl Wide {
     /// steps (relative error about 2⁻⁵²), then F = c·(1 − 5s²/r²)·r + c·s·2e with
     /// c = c0·mj/r⁵ and s = r·e. The lanes left out start from 1/r = 0 (a masked rsqrt14), so
     /// every product after it is 0 there.
+    ///
+    /// With `Z` the field lies along ±z (e = (0, 0, ±1), as in the paper's scene): s = dz·e_z
+    /// and the 2s·e term only enters F_z, which leaves out the products with e's zero
+    /// components (the same values: each of them adds an exact zero).
     #[target_feature(enable = "avx512f,avx2,fma")]
     #[inline]
-    fn forces(
+    fn forces<const Z: bool>(
         &self,
         lanes: std::arch::x86_64::__mmask8,
         d: [std::arch::x86_64::__m512d; 3],
@@ -451,11 +455,15 @@ impl Wide {
         }
         let inv_r2 = _mm512_mul_pd(y, y);
         let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), y);
-        let sdot = _mm512_fmadd_pd(dz, ez, _mm512_fmadd_pd(dy, ey, _mm512_mul_pd(dx, ex)));
+        let sdot =
+            if Z { _mm512_mul_pd(dz, ez) } else { _mm512_fmadd_pd(dz, ez, _mm512_fmadd_pd(dy, ey, _mm512_mul_pd(dx, ex))) };
         let c = _mm512_mul_pd(cm, inv_r5);
         let radial = _mm512_fnmadd_pd(_mm512_set1_pd(5.0), _mm512_mul_pd(_mm512_mul_pd(sdot, sdot), inv_r2), one);
         let cr = _mm512_mul_pd(c, radial);
         let cs = _mm512_mul_pd(c, sdot);
+        if Z {
+            return [_mm512_mul_pd(cr, dx), _mm512_mul_pd(cr, dy), _mm512_fmadd_pd(cs, e2z, _mm512_mul_pd(cr, dz))];
+        }
         [
             _mm512_fmadd_pd(cs, e2x, _mm512_mul_pd(cr, dx)),
             _mm512_fmadd_pd(cs, e2y, _mm512_mul_pd(cr, dy)),
@@ -474,7 +482,12 @@ impl Wide {
 /// With `FULL` the list holds each pair from both ends and nothing is written to j.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &super::neighbor::Csr, buf: &mut [Acc]) {
+fn parallel_list_avx512<const FULL: bool, const Z: bool>(
+    k: &Parallel,
+    part: &Part,
+    list: &super::neighbor::Csr,
+    buf: &mut [Acc],
+) {
     use std::arch::x86_64::*;
     /// Lane l of the transposed vectors holds chunk entry ORDER[l].
     const ORDER: [usize; LANES] = [0, 1, 4, 5, 2, 3, 6, 7];
@@ -517,7 +530,7 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
                 let yj = _mm512_shuffle_f64x2::<0b10_00_10_00>(u1, u3);
                 let mj = _mm512_shuffle_f64x2::<0b11_01_11_01>(u1, u3);
                 let d = [_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)];
-                let [fx, fy, fz] = w.forces(0xff, d, _mm512_mul_pd(c0, mj));
+                let [fx, fy, fz] = w.forces::<Z>(0xff, d, _mm512_mul_pd(c0, mj));
                 ax = _mm512_add_pd(ax, fx);
                 ay = _mm512_add_pd(ay, fy);
                 az = _mm512_add_pd(az, fz);
@@ -569,7 +582,7 @@ fn parallel_list_avx512<const FULL: bool>(k: &Parallel, part: &Part, list: &supe
 /// [`parallel_list_avx512`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-fn parallel_all_avx512<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {
+fn parallel_all_avx512<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {
     use std::arch::x86_64::*;
     assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n && (FULL || buf.len() >= n));
     let c3 = 3.0 * MU0_4PI;
@@ -601,7 +614,7 @@ fn parallel_all_avx512<const FULL: bool>(k: &Parallel, part: &Part, n: usize, bu
                 let zj = _mm512_maskz_loadu_pd(lanes, k.z.as_ptr().add(j));
                 let mj = _mm512_maskz_loadu_pd(lanes, k.m.as_ptr().add(j));
                 let d = [_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)];
-                let [fx, fy, fz] = w.forces(lanes, d, _mm512_mul_pd(c0, mj));
+                let [fx, fy, fz] = w.forces::<Z>(lanes, d, _mm512_mul_pd(c0, mj));
                 ax = _mm512_add_pd(ax, fx);
                 ay = _mm512_add_pd(ay, fy);
                 az = _mm512_add_pd(az, fz);
@@ -678,28 +691,24 @@ macro_rules! variants {
 /// The fixed parallel-moment pair loop over a part, adding into `buf`.
 pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
-    if let Rows::All(n) = part.rows
-        && k.period.iter().all(|&l| l == 0.0)
-        && std::is_x86_feature_detected!("avx512f")
-    {
-        // SAFETY: the CPU has AVX-512F.
-        return unsafe {
-            if part.full { parallel_all_avx512::<true>(k, part, n, buf) } else { parallel_all_avx512::<false>(k, part, n, buf) }
-        };
-    }
-    #[cfg(target_arch = "x86_64")]
-    if let Rows::List(list) = part.rows
-        && k.period.iter().all(|&l| l == 0.0)
-        && std::is_x86_feature_detected!("avx512f")
-    {
-        // SAFETY: the CPU has AVX-512F.
-        return unsafe {
-            if part.full {
-                parallel_list_avx512::<true>(k, part, list, buf)
-            } else {
-                parallel_list_avx512::<false>(k, part, list, buf)
-            }
-        };
+    if k.period.iter().all(|&l| l == 0.0) && std::is_x86_feature_detected!("avx512f") {
+        let z = k.e[0] == 0.0 && k.e[1] == 0.0 && k.e[2].abs() == 1.0;
+        macro_rules! wide {
+            ($f:ident, $($a:expr),*) => {
+                match (part.full, z) {
+                    (true, true) => $f::<true, true>($($a),*),
+                    (true, false) => $f::<true, false>($($a),*),
+                    (false, true) => $f::<false, true>($($a),*),
+                    (false, false) => $f::<false, false>($($a),*),
+                }
+            };
+        }
+        match part.rows {
+            // SAFETY: the CPU has AVX-512F.
+            Rows::All(n) => return unsafe { wide!(parallel_all_avx512, k, part, n, buf) },
+            // SAFETY: as above.
+            Rows::List(list) => return unsafe { wide!(parallel_list_avx512, k, part, list, buf) },
+        }
     }
     parallel_block_any(k, part, buf)
 }

@@ -727,7 +727,14 @@ mod tests {
     fn pair_loops_match_the_plain_sum() {
         let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
         let base = Scene::read(path).unwrap();
-        for (periodic, cut, mutual, full) in pair_loop_cases() {
+        // The paper's field along −z (the pair loops' path for a field along an axis) and, for
+        // fixed moments, the same field tilted off every axis (their general path).
+        let tilted = |c: &(bool, Option<f64>, bool, bool)| !c.2;
+        let cases = pair_loop_cases()
+            .into_iter()
+            .map(|c| (c, false))
+            .chain(pair_loop_cases().into_iter().filter(tilted).map(|c| (c, true)));
+        for ((periodic, cut, mutual, full), tilt) in cases {
             let mut sc = crate::dem::bench::with_cutoff(&base, cut);
             sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
             if periodic {
@@ -737,6 +744,10 @@ mod tests {
             // Full rows (each pair from both ends, in cell order) as large systems use.
             sys.list.full = full;
             sys.rebuild_lists();
+            if tilt {
+                sys.inter.h_ext = [0.6e5, -0.4e5, -1.8e5];
+                sys.set_fixed_moments();
+            }
             if mutual {
                 // Moments from the fixed model with a twist, so they are not parallel.
                 for i in 0..sys.p.len() {
@@ -777,7 +788,7 @@ mod tests {
             }
             assert!(
                 worst <= tol,
-                "periodic {periodic} cutoff {cut:?} mutual {mutual} full {full}: worst {worst:e} > {tol:e} (max |F| {fmax:e})"
+                "periodic {periodic} cutoff {cut:?} mutual {mutual} full {full} tilted {tilt}: worst {worst:e} > {tol:e} (max |F| {fmax:e})"
             );
             for k in 0..3 {
                 assert!(net[k].abs() <= tol, "net force {net:?}");
@@ -977,6 +988,33 @@ mod tests {
     }
 
     /// Every (periodic, cutoff in diameters, mutual, full rows) case of the pair-loop test.
+    /// A field along −z takes the pair loop's path for a field along an axis, which leaves
+    /// out the products with e's zero components; the general path, taken for the same field
+    /// with an x component of 1e-295 A/m (which changes no product's rounding), gives the same
+    /// bits, with half rows and full, a cutoff and all pairs.
+    #[test]
+    fn a_field_along_z_gives_the_general_paths_bits() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let base = Scene::read(path).unwrap();
+        for (cut, full) in [(Some(4.0), false), (Some(4.0), true), (None, false), (None, true)] {
+            let mut sc = crate::dem::bench::with_cutoff(&base, cut);
+            sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+            let mut sys = crate::dem::run::build(&sc, None).unwrap();
+            sys.list.full = full;
+            sys.rebuild_lists();
+            assert_eq!(sys.parallel_direction(), Some([0.0, 0.0, -1.0]));
+            sys.dipole_forces(true);
+            let along = sys.f.clone();
+            sys.inter.h_ext[0] = 1e-295;
+            sys.set_fixed_moments();
+            let e = sys.parallel_direction().unwrap();
+            assert!(e[0] > 0.0 && e[2] == -1.0);
+            sys.dipole_forces(true);
+            assert!(along.iter().any(|f| f[0] != 0.0));
+            assert_eq!(along, sys.f, "cutoff {cut:?} full {full}");
+        }
+    }
+
     fn pair_loop_cases() -> Vec<(bool, Option<f64>, bool, bool)> {
         let mut out = Vec::new();
         for periodic in [false, true] {
