@@ -921,7 +921,7 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
             out,
             "dem_whole_test.png",
             &c,
-            "One point per model and start: the run's wall time and its score against the plain run from the same start. Below the horizontal line the chains match as closely as the nearest other start; left of the vertical lines the issue's time goals are met.",
+            "One point per model and start: the run's wall time and its score against the plain run from the same start. Below the horizontal line the chains match as closely as the nearest other start; left of the vertical lines the issue's time goals are met. Scores below 0.01 (plain runs from a start moved by a hair, which show how little the scene itself scatters) are drawn at 0.01; the table gives them.",
         )?;
     }
     let rows: Vec<Vec<String>> = runs
@@ -932,7 +932,7 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
                 r.seed.to_string(),
                 r.steps.to_string(),
                 format!("{:.1}", r.wall_s),
-                r.score.map_or("—".into(), |s| format!("{s:.2}")),
+                r.score.map_or("—".into(), |s| if s < 0.01 { format!("{s:.1e}") } else { format!("{s:.2}") }),
                 format!("{:.2}", r.threshold),
                 if r.within_spread { "<span class=pass>yes</span>".into() } else { "<span class=fail>no</span>".into() },
                 esc(&r.worst),
@@ -1007,12 +1007,15 @@ mod tests {
         let file = out.path().join("dem/paper_8ms.json");
         record_whole_test_run(&file, run("verlet, far every 8", 1, 28.0, 0.64)).unwrap();
         record_whole_test_run(&file, run("heun 75×", 3, 4.2, 4.88)).unwrap();
+        record_whole_test_run(&file, run("verlet, sphere 0 moved 1e-12 m", 3, 73.6, 4.7e-8)).unwrap();
         let stamp = super::super::Stamp { date: "today".into(), revision: "r".into(), machine: "m".into() };
         let mut page = Page::new("Particles", &stamp, &[]);
         whole_test_section(&mut page, out.path(), &out.path().join("dem")).unwrap();
         let html = page.finish();
         assert!(html.contains("heun 75×") && html.contains("4.88") && html.contains("<span class=fail>no</span>"));
         assert!(html.contains("verlet, far every 8") && html.contains("0.64") && html.contains("<span class=pass>yes</span>"));
+        // A score below the chart's floor keeps its value in the table.
+        assert!(html.contains("<td>4.7e-8</td>") && html.contains("drawn at 0.01"), "{html}");
         assert_eq!(&std::fs::read(out.path().join("dem_whole_test.png")).unwrap()[1..4], b"PNG");
     }
 }
