@@ -6,16 +6,19 @@
 use mrbench::dem::integrate::{Integrator, OverdampedImplicit};
 use mrbench::dem::{implicit, run, scene::Scene};
 use std::time::Instant;
+#[path = "common/mod.rs"]
+mod common;
+use common::{env, env_opt};
 
 fn main() {
     let mut scene = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
-    if let Some(skin) = std::env::var("SKIN").ok().and_then(|s| s.parse::<f64>().ok()) {
+    if let Some(skin) = env_opt::<f64>("SKIN") {
         scene.inter.skin = skin * 2.0 * scene.radius;
     }
     let corrector = std::env::var("HEUN").is_ok_and(|s| s == "1");
-    let factor: f64 = std::env::var("FACTOR").ok().and_then(|s| s.parse().ok()).unwrap_or(10.0);
+    let factor: f64 = env("FACTOR", 10.0);
     let dt = factor * scene.dt;
-    let steps: u64 = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or((3.2e-4 / dt).round() as u64);
+    let steps: u64 = env("STEPS", (3.2e-4 / dt).round() as u64);
     let mut sys = run::build(&scene, None).expect("system");
     let integ = OverdampedImplicit { corrector, ..Default::default() };
     sys.compute_forces(integ.terms()).unwrap();

@@ -2,6 +2,9 @@
 //! `cargo run --release --example dem_kernel_timing [cutoff_diameters]`
 use mrbench::dem::{bench, run, scene::Scene, system::ForceTerms};
 use std::time::Instant;
+#[path = "common/mod.rs"]
+mod common;
+use common::env;
 
 fn main() {
     let cut: Option<f64> = std::env::args().nth(1).map(|s| s.parse().expect("a number"));
@@ -10,7 +13,7 @@ fn main() {
     let mut sys = run::build(&sc, None).expect("system");
     let terms = ForceTerms { drag: false, contact_damping: false };
     sys.compute_forces(terms).unwrap();
-    let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(400);
+    let reps: usize = env("REPS", 400);
     let pairs0 = sys.pair_evaluations;
     let t = Instant::now();
     for _ in 0..reps {

@@ -17,15 +17,15 @@
 use mrbench::dem::scene::{IntegratorKind, Scene};
 use mrbench::dem::study::{self, Material, ModelRun, ModelSpec, WholeTestRun};
 
-fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
-    std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d)
-}
+#[path = "common/mod.rs"]
+mod common;
+use common::{env, env_opt};
 
 fn main() {
     let scene = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
     // SKIN (diameters) sets the lists' skin of the first run only (steps of the implicit
     // model may move a sphere by up to half of it).
-    let skin: Option<f64> = std::env::var("SKIN").ok().and_then(|s| s.parse().ok());
+    let skin: Option<f64> = env_opt("SKIN");
     let (k, near, seeds, steps): (u32, f64, u64, u64) =
         (env("K", 32), env("NEAR", 1.5), env("SEEDS", 3), env("STEPS", scene.steps));
     let linear = env("HOLD", "linear".to_string()) != "constant";

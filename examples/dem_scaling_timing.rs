@@ -2,6 +2,9 @@
 //! at the same density (6-diameter cutoff): `cargo run --release --example dem_scaling_timing N`.
 use mrbench::dem::{bench, run, scene::Scene, system::ForceTerms};
 use std::time::Instant;
+#[path = "common/mod.rs"]
+mod common;
+use common::env;
 
 fn main() {
     let n: usize = std::env::args().nth(1).map_or(100_000, |s| s.parse().expect("a count"));
@@ -18,7 +21,7 @@ fn main() {
         sys.compute_forces(terms).unwrap();
     }
     let f = t.elapsed().as_secs_f64() / reps as f64;
-    let builds: usize = std::env::var("BUILDS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let builds: usize = env("BUILDS", 1);
     let t = Instant::now();
     for _ in 0..builds {
         sys.list.build(&sys.p, &sys.sbox);

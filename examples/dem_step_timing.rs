@@ -4,6 +4,9 @@
 //! to that many spheres at the same density (`mrbench bench dem`'s scaling runs). `cargo run --release --example
 //! dem_step_timing [cutoff]`.
 use mrbench::dem::{bench, run, scene::Scene, system::ForceTerms};
+#[path = "common/mod.rs"]
+mod common;
+use common::env;
 
 fn main() {
     let cut: Option<f64> = match std::env::args().nth(1).as_deref() {
@@ -11,17 +14,16 @@ fn main() {
         Some("all") => None,
         Some(s) => Some(s.parse().expect("a cutoff in diameters, or all")),
     };
-    let env = |k: &str, d: u64| std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d);
     let steps = env("STEPS", if cut.is_some() { 2000 } else { 200 });
     let s = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
-    let s = match env("SPHERES", 0) {
+    let s = match env::<usize>("SPHERES", 0) {
         0 => s,
-        n => bench::scaled(&s, n as usize),
+        n => bench::scaled(&s, n),
     };
     let sc = bench::with_cutoff(&s, cut);
     let mut per_step = Vec::new();
     let mut builds = 0;
-    for _ in 0..env("REPEAT", 3) {
+    for _ in 0..env::<usize>("REPEAT", 3) {
         let mut sys = run::build(&sc, None).expect("system");
         sys.compute_forces(ForceTerms { drag: true, contact_damping: true }).unwrap();
         let b0 = sys.list.builds;
@@ -30,7 +32,7 @@ fn main() {
     }
     per_step.sort_by(f64::total_cmp);
     let mut sys = run::build(&sc, None).expect("system");
-    let mut builds_us: Vec<f64> = (0..env("BUILDS", 20))
+    let mut builds_us: Vec<f64> = (0..env::<usize>("BUILDS", 20))
         .map(|_| {
             let t = std::time::Instant::now();
             sys.rebuild_lists();
