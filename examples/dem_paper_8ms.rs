@@ -6,7 +6,7 @@
 //! INTEGRATOR (verlet, overdamped, overdamped-implicit, overdamped-implicit-heun), FACTOR (× the
 //! paper's dt), SKIN (the lists' skin, diameters) and SEED (its start, scored against the plain
 //! run from the same start) choose the first run. SHIFT (m) moves sphere 0 of the first run's
-//! start along x: with K=0, a plain run from a start a round-off away, scored against the run
+//! start along x: with K=0, a plain run from a start moved by a hair, scored against the run
 //! from the unmoved start (the chaos of the scene, against which a model's error is measured).
 //! The plain runs' metrics are kept
 //! in `target/dem_8ms_plain_<seed>_<steps>.json` and read back on later runs.

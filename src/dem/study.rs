@@ -540,9 +540,9 @@ pub struct ModelSpec {
     /// The lists' skin in diameters (`None`: the scene's). Long implicit steps need more: a
     /// step may move a sphere by up to half of it.
     pub skin_diameters: Option<f64>,
-    /// A shift of sphere 0 along x at the start, m (0: none): a change of the start as small
-    /// as round-off, which shows how far a run departs from itself (the chaos of the scene
-    /// against the error of a model).
+    /// A shift of sphere 0 along x at the start, m (0: none): a small change of the start
+    /// (down to round-off), which shows how far a run departs from itself (the chaos of the
+    /// scene, against the error of a model).
     pub start_shift_m: f64,
 }
 

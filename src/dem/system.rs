@@ -987,7 +987,6 @@ mod tests {
         assert!((0..n).any(|i| far[2][i] != far[0][i]), "the far sums must differ, or the test shows nothing");
     }
 
-    /// Every (periodic, cutoff in diameters, mutual, full rows) case of the pair-loop test.
     /// A field along −z takes the pair loop's path for a field along an axis, which leaves
     /// out the products with e's zero components; the general path, taken for the same field
     /// with an x component of 1e-295 A/m (which changes no product's rounding), gives the same
@@ -1015,6 +1014,7 @@ mod tests {
         }
     }
 
+    /// Every (periodic, cutoff in diameters, mutual, full rows) case of the pair-loop test.
     fn pair_loop_cases() -> Vec<(bool, Option<f64>, bool, bool)> {
         let mut out = Vec::new();
         for periodic in [false, true] {
