@@ -41,31 +41,26 @@ fn main() {
     let every = steps / 20;
     let mut runs: Vec<ModelRun> = Vec::new();
     let hold = if linear { "extrapolated" } else { "held" };
+    let shift: f64 = env("SHIFT", 0.0);
+    let moved = if shift != 0.0 { format!(", sphere 0 moved {shift:e} m") } else { String::new() };
     let first = if k == 0 {
         ModelSpec {
             integrator: kind,
             dt_factor: factor,
-            ..spec(format!("{}, {factor}× dt, seed {seed}", kind.name()), seed, None)
+            ..spec(format!("{}, {factor}× dt{moved}, seed {seed}", kind.name()), seed, None)
         }
     } else {
         ModelSpec {
             integrator: kind,
             dt_factor: factor,
             ..spec(
-                format!("{}, {factor}× dt, far every {k} steps {hold} (near {near} d), seed {seed}", kind.name()),
+                format!("{}, {factor}× dt, far every {k} steps {hold} (near {near} d){moved}, seed {seed}", kind.name()),
                 seed,
                 Some((near, k, linear)),
             )
         }
     };
-    let shift: f64 = env("SHIFT", 0.0);
-    let first = if shift != 0.0 {
-        let model = first.label.trim_end_matches(&format!(", seed {seed}")).to_string();
-        ModelSpec { label: format!("{model}, sphere 0 moved {shift:e} m, seed {seed}"), start_shift_m: shift, ..first }
-    } else {
-        first
-    };
-    let mut specs = vec![ModelSpec { skin_diameters: skin, ..first }];
+    let mut specs = vec![ModelSpec { skin_diameters: skin, start_shift_m: shift, ..first }];
     specs.extend((1..=seeds).map(|s| spec(format!("verlet, seed {s}"), s, None)));
     for sp in &specs {
         let cache = std::path::PathBuf::from(format!("target/dem_8ms_plain_{}_{steps}.json", sp.seed));

@@ -1077,16 +1077,23 @@ pub struct WholeTestRun {
     pub machine: String,
 }
 
-/// Add `run` to the whole-test record at `path` (a JSON array), replacing an earlier run of the
-/// same model from the same start; written atomically. An unreadable record is an error, not
-/// silently replaced.
-pub fn record_whole_test_run(path: &std::path::Path, run: WholeTestRun) -> Result<Vec<WholeTestRun>> {
-    let mut runs: Vec<WholeTestRun> = match std::fs::read_to_string(path) {
+/// The whole-test record at `path` (a JSON array); `None` when there is no such file. A file
+/// that cannot be read or is not such a list is an error naming it.
+pub fn read_whole_test_runs(path: &std::path::Path) -> Result<Option<Vec<WholeTestRun>>> {
+    match std::fs::read_to_string(path) {
         Ok(text) => serde_json::from_str(&text)
-            .map_err(|e| Error::input(path, format!("not a list of whole-test runs ({e}); move it away to start a new one")))?,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
-        Err(e) => return Err(Error::io(path, e)),
-    };
+            .map(Some)
+            .map_err(|e| Error::input(path, format!("not a list of whole-test runs ({e}); move it away to start a new one"))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(Error::io(path, e)),
+    }
+}
+
+/// Add `run` to the whole-test record at `path` ([`read_whole_test_runs`]), replacing an earlier
+/// run of the same model from the same start; written atomically. An unreadable record is an
+/// error, not silently replaced.
+pub fn record_whole_test_run(path: &std::path::Path, run: WholeTestRun) -> Result<Vec<WholeTestRun>> {
+    let mut runs = read_whole_test_runs(path)?.unwrap_or_default();
     runs.retain(|r| !(r.model == run.model && r.seed == run.seed));
     runs.push(run);
     runs.sort_by(|a, b| a.model.cmp(&b.model).then(a.seed.cmp(&b.seed)));

@@ -702,6 +702,9 @@ fn scaling_chart(page: &mut Page, out: &Path) -> Result<()> {
 
 // ---------------------------------------------------------------- models
 
+/// Scores below this are drawn at it on the log-scale score charts (their tables give them).
+const SCORE_FLOOR: f64 = 1e-2;
+
 /// A log–log chart of a model's cost (x) against its score, with the legend beside it.
 fn score_chart(title: &str, cost: &str) -> Chart {
     let mut c = Chart::new(title, cost, "score max |M − M_ref|/σ (1)");
@@ -745,7 +748,7 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
             let stopped = if r["stopped"].is_string() { " (stopped: unstable)" } else { "" };
             c = c.series_in(
                 &format!("{}{stopped}", r["spec"]["label"].as_str().unwrap_or("")),
-                vec![(x, y.max(1e-2))],
+                vec![(x, y.max(SCORE_FLOOR))],
                 Style::Points,
                 k,
             );
@@ -865,12 +868,11 @@ fn legend_name(model: &str) -> String {
 /// `examples/dem_paper_8ms.rs` recorded it in `OUT/dem/paper_8ms.json`: wall time against the
 /// score, with the two time goals and the threshold of "within the spread".
 fn whole_test_section(page: &mut Page, out: &Path, dir: &Path) -> Result<()> {
-    use crate::dem::study::WholeTestRun;
     page.heading("The whole 8 ms test: wall time against accuracy");
     let file = dir.join("paper_8ms.json");
-    let runs: Vec<WholeTestRun> = match std::fs::read_to_string(&file) {
-        Ok(t) => serde_json::from_str(&t).map_err(|e| crate::error::Error::input(&file, e.to_string()))?,
-        Err(_) => {
+    let runs = match crate::dem::study::read_whole_test_runs(&file)? {
+        Some(runs) => runs,
+        None => {
             page.para("No whole-test runs recorded yet: <code>cargo run --release --example dem_paper_8ms</code> (with <code>SEEDS=6</code>, and <code>SEED</code> for the start) scores one model over the paper's 8 ms against the plain Verlet run from the same start and records it in <code>reports/dem/paper_8ms.json</code>.");
             return Ok(());
         }
@@ -891,7 +893,7 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
         let pts: Vec<(f64, f64)> = runs
             .iter()
             .filter(|r| r.model == *m)
-            .filter_map(|r| r.score.map(|s| (r.wall_s, s.max(1e-2))))
+            .filter_map(|r| r.score.map(|s| (r.wall_s, s.max(SCORE_FLOOR))))
             .filter(|(x, y)| x.is_finite() && *x > 0.0 && y.is_finite())
             .collect();
         for &(_, y) in &pts {
@@ -921,7 +923,9 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
             out,
             "dem_whole_test.png",
             &c,
-            "One point per model and start: the run's wall time and its score against the plain run from the same start. Below the horizontal line the chains match as closely as the nearest other start; left of the vertical lines the issue's time goals are met. Scores below 0.01 (plain runs from a start moved by a hair, which show how little the scene itself scatters) are drawn at 0.01; the table gives them.",
+            &format!(
+                "One point per model and start: the run's wall time and its score against the plain run from the same start. Below the horizontal line the chains match as closely as the nearest other start; left of the vertical lines the issue's time goals are met. Scores below {SCORE_FLOOR} (plain runs from a start moved by a hair, which show how little the scene itself scatters) are drawn at {SCORE_FLOOR}; the table gives them."
+            ),
         )?;
     }
     let rows: Vec<Vec<String>> = runs
@@ -932,7 +936,7 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
                 r.seed.to_string(),
                 r.steps.to_string(),
                 format!("{:.1}", r.wall_s),
-                r.score.map_or("—".into(), |s| if s < 0.01 { format!("{s:.1e}") } else { format!("{s:.2}") }),
+                r.score.map_or("—".into(), |s| if s < SCORE_FLOOR { format!("{s:.1e}") } else { format!("{s:.2}") }),
                 format!("{:.2}", r.threshold),
                 if r.within_spread { "<span class=pass>yes</span>".into() } else { "<span class=fail>no</span>".into() },
                 esc(&r.worst),
