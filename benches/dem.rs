@@ -6,7 +6,7 @@
 //! steps beside LAMMPS on the same scene.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use mrbench::dem::integrate::{Integrator, Overdamped, OverdampedImplicit, VelocityVerlet};
+use mrbench::dem::integrate::{Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
 use mrbench::dem::run;
 use mrbench::dem::scene::Scene;
 use mrbench::dem::system::ForceTerms;
@@ -42,7 +42,7 @@ fn forces(c: &mut Criterion) {
     g.bench_function("overdamped_step_cutoff_4d", |b| b.iter(|| Overdamped.step(&mut sys, sc.dt).unwrap()));
     let mut sc = scene(Some(6.0));
     sc.inter.skin = 0.4 * 2.0 * sc.radius;
-    let heun = OverdampedImplicit { corrector: true, ..Default::default() };
+    let heun = OverdampedImplicit { scheme: Scheme::Heun, ..Default::default() };
     let mut sys = run::build(&sc, None).expect("system");
     sys.compute_forces(heun.terms()).unwrap();
     g.bench_function("implicit_heun_step_75dt_cutoff_6d", |b| b.iter(|| heun.step(&mut sys, 75.0 * sc.dt).unwrap()));

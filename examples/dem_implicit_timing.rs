@@ -2,8 +2,8 @@
 //! 0.32 ms (or STEPS steps) and prints what the contact solves took: Newton steps, CG
 //! iterations and closed contacts per step, list builds, and the time in the solve against the
 //! whole step. `cargo run --release --example dem_implicit_timing`; env FACTOR (10), STEPS,
-//! SKIN (diameters), HEUN=1 (the corrector; the solve timed is the predictor's).
-use mrbench::dem::integrate::{Integrator, OverdampedImplicit};
+//! SKIN (diameters), SCHEME (euler, heun: the solve timed is the predictor's; bdf2).
+use mrbench::dem::integrate::{Integrator, OverdampedImplicit, Scheme};
 use mrbench::dem::{implicit, run, scene::Scene};
 use std::time::Instant;
 #[path = "common/mod.rs"]
@@ -15,12 +15,20 @@ fn main() {
     if let Some(skin) = env_opt::<f64>("SKIN") {
         scene.inter.skin = skin * 2.0 * scene.radius;
     }
-    let corrector = std::env::var("HEUN").is_ok_and(|s| s == "1");
+    let scheme = match env("SCHEME", "euler".to_string()).as_str() {
+        "euler" => Scheme::Euler,
+        "heun" => Scheme::Heun,
+        "bdf2" => Scheme::Bdf2,
+        other => {
+            eprintln!("SCHEME = {other:?}: expected euler, heun or bdf2");
+            std::process::exit(2)
+        }
+    };
     let factor: f64 = env("FACTOR", 10.0);
     let dt = factor * scene.dt;
     let steps: u64 = env("STEPS", (3.2e-4 / dt).round() as u64);
     let mut sys = run::build(&scene, None).expect("system");
-    let integ = OverdampedImplicit { corrector, ..Default::default() };
+    let integ = OverdampedImplicit { scheme, ..Default::default() };
     sys.compute_forces(integ.terms()).unwrap();
     let (mut newton, mut cg, mut active, mut solve_s) = (0u64, 0u64, 0u64, 0.0);
     let builds0 = sys.list.builds;

@@ -1,11 +1,12 @@
 //! The overdamped integrator with implicit contacts (issue #5, "what the overdamped integrator
 //! allows"): stable far above the explicit step's contact limit, at rest exactly on the force
-//! balance, first order (Euler) and second order (Heun's corrector) in the magnetic forces
-//! against an exact solution, and its two linear solvers agreeing within their tolerance.
+//! balance, first order (Euler) and second order (Heun's corrector, the backward difference
+//! SBDF2) in the magnetic forces against an exact solution, and its two linear solvers agreeing
+//! within their tolerance.
 
 use mrbench::dem::dipole::MU0_4PI;
 use mrbench::dem::implicit::{self, ContactSolveParams, Linear};
-use mrbench::dem::integrate::{GuardParams, Integrator, Overdamped, OverdampedImplicit};
+use mrbench::dem::integrate::{GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme};
 use mrbench::dem::particles::{Faces, Particles, SimBox};
 use mrbench::dem::run;
 use mrbench::dem::scene::{IntegratorKind, Scene};
@@ -47,7 +48,9 @@ fn the_implicit_step_is_stable_far_above_the_explicit_limit() {
         let make = || study::chain_system(&sc, n, walls, law, mat.v_ref, 3);
         let explicit = study::probe(make(), IntegratorKind::Overdamped, 1.5 * est.overdamped_stable_s, 2000, &guard);
         assert!(!explicit.stable, "explicit overdamped at 1.5× its limit ran clean ({n}, walls {walls})");
-        for kind in [IntegratorKind::OverdampedImplicit, IntegratorKind::OverdampedImplicitHeun] {
+        for kind in
+            [IntegratorKind::OverdampedImplicit, IntegratorKind::OverdampedImplicitHeun, IntegratorKind::OverdampedImplicitBdf2]
+        {
             // Above ~250× (8e-6 s) the magnetic forces' own explicit limit is near (measured: Heun
             // broke a free chain of 8 apart after 1071 steps at 1000×).
             for factor in [1.5, 30.0, 100.0] {
@@ -75,7 +78,8 @@ fn a_touching_pair_rests_on_the_force_balance() {
         g = 2.0 * k / (2.0 * r - g).powi(4) / kn;
     }
     let dt = 1e-4;
-    for integ in [OverdampedImplicit::default(), OverdampedImplicit { corrector: true, ..Default::default() }] {
+    for scheme in [Scheme::Euler, Scheme::Heun, Scheme::Bdf2] {
+        let integ = OverdampedImplicit { scheme, ..Default::default() };
         let mut sys = pair_on_axis(&sc, 2.0 * r);
         sys.compute_forces(integ.terms()).unwrap();
         for _ in 0..30 {
@@ -96,9 +100,10 @@ fn a_touching_pair_rests_on_the_force_balance() {
 
 /// Two spheres approaching along the field, before they touch: the separation obeys
 /// ḋ = −4K/(γd⁴), so d⁵ = d₀⁵ − 20Kt/γ exactly. The implicit step is Euler in the magnetic
-/// forces (error ∝ dt) and Heun's corrector second order (∝ dt²).
+/// forces (error ∝ dt), Heun's corrector and the backward difference second order (∝ dt²; the
+/// latter's first step is Euler's, an O(dt²) error once).
 #[test]
-fn euler_is_first_order_and_heun_second_in_the_magnetic_forces() {
+fn euler_is_first_order_and_heun_and_bdf2_second_in_the_magnetic_forces() {
     let sc = scene();
     let (r, gamma) = (sc.radius, 6.0 * std::f64::consts::PI * sc.inter.viscosity * sc.radius);
     let k = k_pair(&sc);
@@ -106,8 +111,8 @@ fn euler_is_first_order_and_heun_second_in_the_magnetic_forces() {
     let t_touch = gamma * (d0.powi(5) - (2.0 * r).powi(5)) / (20.0 * k);
     let t = 0.8 * t_touch;
     let exact = (d0.powi(5) - 20.0 * k * t / gamma).powf(0.2);
-    for (corrector, order) in [(false, 1.0), (true, 2.0)] {
-        let integ = OverdampedImplicit { corrector, ..Default::default() };
+    for (scheme, order) in [(Scheme::Euler, 1.0), (Scheme::Heun, 2.0), (Scheme::Bdf2, 2.0)] {
+        let integ = OverdampedImplicit { scheme, ..Default::default() };
         let errors: Vec<f64> = [40u32, 80, 160]
             .iter()
             .map(|&steps| {

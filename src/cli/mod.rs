@@ -290,7 +290,7 @@ pub struct DemRunArgs {
     /// Number of steps [default: the scene's]
     #[arg(long)]
     pub steps: Option<u64>,
-    /// Integrator: verlet, overdamped, overdamped-implicit or overdamped-implicit-heun [default: the scene's]
+    /// Integrator: verlet, overdamped, overdamped-implicit, overdamped-implicit-heun or overdamped-implicit-bdf2 [default: the scene's]
     #[arg(long)]
     pub integrator: Option<String>,
     /// Time step, s [default: the scene's]

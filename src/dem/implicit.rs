@@ -497,6 +497,33 @@ pub struct StepState {
     pub x0: [Vec<f64>; 3],
     pub magnetic: Vec<Vec3>,
     scratch: Vec<Vec3>,
+    /// The last step's, for `Scheme::Bdf2` (`None` before its first step).
+    pub history: Option<Bdf2History>,
+}
+
+/// What a second-order backward-difference step needs of the step before it.
+#[derive(Clone, Debug, Default)]
+pub struct Bdf2History {
+    /// Its length, s: a step of another length starts again with Euler.
+    pub dt: f64,
+    /// Its explicit forces Fᵉ(xⁿ⁻¹), N, and its displacement xⁿ − xⁿ⁻¹, m.
+    pub fe: Vec<Vec3>,
+    pub u: Vec<Vec3>,
+}
+
+/// Turn the Euler problem [`linearize`] left in `st` (γ/h, Fᵉ(xⁿ)) into the second-order
+/// backward difference's: γ/h → 3γ/(2h) and Fᵉ → 2Fᵉ(xⁿ) − Fᵉ(xⁿ⁻¹) + γ(xⁿ − xⁿ⁻¹)/(2h), with
+/// the last step's forces and displacement from `h` (its length must be this step's). The
+/// displacement u = xⁿ⁺¹ − xⁿ that minimises the new Φ then solves
+/// γ(3xⁿ⁺¹ − 4xⁿ + xⁿ⁻¹)/(2h) = 2Fᵉ(xⁿ) − Fᵉ(xⁿ⁻¹) + Fᶜ(xⁿ⁺¹).
+pub fn fold_bdf2(st: &mut StepState, h: &Bdf2History) {
+    for (((f, d), fp), up) in st.fe.iter_mut().zip(st.d.iter_mut()).zip(&h.fe).zip(&h.u) {
+        let half = 0.5 * *d;
+        for k in 0..3 {
+            f[k] = 2.0 * f[k] - fp[k] + half * up[k];
+        }
+        *d *= 1.5;
+    }
 }
 
 /// The gaps and normals of `sys`'s contact candidates at its present positions into `pairs`

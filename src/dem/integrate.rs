@@ -8,7 +8,9 @@
 //!   spheres) is short against the motion. A first-order system has no contact oscillation to
 //!   damp, so the dashpot is left out (it would only rescale the contact's relaxation rate).
 //! * [`OverdampedImplicit`]: the same dynamics with the contact forces at the end of the step
-//!   ([`super::implicit`]), so the contacts no longer bound the step.
+//!   ([`super::implicit`]), so the contacts no longer bound the step: implicit Euler
+//!   ([`Scheme::Euler`]), with Heun's corrector on the explicit forces ([`Scheme::Heun`]), or the
+//!   second-order backward difference with the explicit forces extrapolated ([`Scheme::Bdf2`]).
 //!
 //! The guard stops a run on a NaN, an overlap beyond a fraction of R, a speed beyond a bound (and
 //! always a step longer than half the lists' skin), or *chatter* — a contact whose force
@@ -43,11 +45,29 @@ pub struct Overdamped;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct OverdampedImplicit {
     pub params: ContactSolveParams,
-    /// Heun's predictor–corrector on the explicit forces: second order in them, two solves and
-    /// one pair sum per step (the corrector's magnetic forces, at the predicted positions, start
-    /// the next step, so `System::f`'s magnetic part, and mutual moments, are theirs: O(dt²) from
-    /// the new positions').
-    pub corrector: bool,
+    pub scheme: Scheme,
+}
+
+/// How [`OverdampedImplicit`] takes the explicit forces Fᵉ (dipoles, the field's gradient)
+/// into a step; the contacts are always at the step's end.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Scheme {
+    /// Implicit–explicit Euler, γ(xⁿ⁺¹ − xⁿ)/h = Fᵉ(xⁿ) + Fᶜ(xⁿ⁺¹): first order, one solve and
+    /// one pair sum per step.
+    #[default]
+    Euler,
+    /// Heun's predictor–corrector on Fᵉ: second order in it (the contacts stay implicit Euler,
+    /// so a step that closes or slides along a contact is first order), two solves and one pair
+    /// sum per step (the corrector's magnetic forces, at the predicted positions, start the next
+    /// step, so `System::f`'s magnetic part, and mutual moments, are theirs: O(dt²) from the new
+    /// positions').
+    Heun,
+    /// The second-order backward difference with Fᵉ extrapolated (SBDF2, Ascher, Ruuth &
+    /// Wetton 1995): γ(3xⁿ⁺¹ − 4xⁿ + xⁿ⁻¹)/(2h) = 2Fᵉ(xⁿ) − Fᵉ(xⁿ⁻¹) + Fᶜ(xⁿ⁺¹). Second order
+    /// in both parts, L-stable in the contacts, and like Euler one solve and one pair sum per
+    /// step: the same convex problem with γ/h → 3γ/(2h) and Fᵉ → 2Fᵉⁿ − Fᵉⁿ⁻¹ + γ(xⁿ − xⁿ⁻¹)/(2h).
+    /// Its first step, and any step whose h differs from the last one's, is an Euler step.
+    Bdf2,
 }
 
 impl Integrator for VelocityVerlet {
@@ -101,7 +121,11 @@ impl Integrator for Overdamped {
 
 impl Integrator for OverdampedImplicit {
     fn name(&self) -> &'static str {
-        if self.corrector { "overdamped-implicit-heun" } else { "overdamped-implicit" }
+        match self.scheme {
+            Scheme::Euler => "overdamped-implicit",
+            Scheme::Heun => "overdamped-implicit-heun",
+            Scheme::Bdf2 => "overdamped-implicit-bdf2",
+        }
     }
     /// As [`Overdamped`]: every force but drag, contacts without dashpot (the step takes the
     /// contact part out again and treats it implicitly).
@@ -115,7 +139,7 @@ impl Integrator for OverdampedImplicit {
         r?;
         wrap(sys);
         sys.update_list();
-        if self.corrector {
+        if self.scheme == Scheme::Heun {
             // The corrector's magnetic forces, at the predicted positions, stand for those at
             // the new ones (which differ by O(dt²)): one pair sum per step, still second order.
             let m = std::mem::take(&mut sys.implicit.magnetic);
@@ -131,9 +155,12 @@ impl Integrator for OverdampedImplicit {
 impl OverdampedImplicit {
     /// Move `sys` by one step (its forces are then stale).
     fn advance(&self, sys: &mut System, dt: f64, st: &mut implicit::StepState) -> Result<(), DemError> {
+        if self.scheme == Scheme::Bdf2 {
+            return self.advance_bdf2(sys, dt, st);
+        }
         implicit::linearize(sys, dt, st);
         self.solve_covered(sys, st, |sys, st| implicit::linearize(sys, dt, st), dt)?;
-        if self.corrector {
+        if self.scheme == Scheme::Heun {
             // Heun on Fᵉ: its value at the predicted positions, averaged with the start's, in a
             // second solve linearised at the start (warm: the predicted step).
             for k in 0..3 {
@@ -155,6 +182,32 @@ impl OverdampedImplicit {
             // Fᵉ stays averaged if the lists are rebuilt: only the gaps are taken again.
             self.solve_covered(sys, st, implicit::regap, dt)?;
         }
+        move_by(sys, &st.u, dt);
+        Ok(())
+    }
+
+    /// One [`Scheme::Bdf2`] step: an Euler step's problem with the last step's Fᵉ and
+    /// displacement folded in (`implicit::Bdf2History`), or a plain Euler step without them.
+    fn advance_bdf2(&self, sys: &mut System, dt: f64, st: &mut implicit::StepState) -> Result<(), DemError> {
+        let history = st.history.take().filter(|h| h.dt == dt && h.fe.len() == sys.p.len());
+        let linearize = |sys: &System, st: &mut implicit::StepState| {
+            implicit::linearize(sys, dt, st);
+            if let Some(h) = &history {
+                implicit::fold_bdf2(st, h);
+            }
+        };
+        implicit::linearize(sys, dt, st);
+        let fe_now = st.fe.clone();
+        if let Some(h) = &history {
+            implicit::fold_bdf2(st, h);
+        }
+        // A rebuild re-linearises at the same positions: the same Fᵉ(xⁿ), the same history.
+        self.solve_covered(sys, st, linearize, dt)?;
+        let mut h = history.unwrap_or_default();
+        h.dt = dt;
+        h.fe = fe_now;
+        h.u.clone_from(&st.u);
+        st.history = Some(h);
         move_by(sys, &st.u, dt);
         Ok(())
     }

@@ -9,7 +9,10 @@
 //!
 //! The elimination order is minimum degree on the sphere graph (chains are eliminated from
 //! their ends, with no fill); the symbolic part (order, fill, where each update lands) is made
-//! once per pattern, and each numeric factorisation reuses it.
+//! once per pattern, and each numeric factorisation reuses it. A block that is zero (an edge
+//! left out of this matrix, as the implicit step's open contacts are, and the fill it would
+//! cause) is skipped, not multiplied: the factor costs what the edges in use need, and its
+//! result is the same, since every update skipped is an exact zero.
 
 use std::collections::HashMap;
 
@@ -81,6 +84,9 @@ pub struct BlockLdl {
     /// index (then L's).
     pub diag: Vec<B3>,
     pub off: Vec<B3>,
+    /// Which off-diagonal blocks may be nonzero: set by [`Self::edge_block`] and by the updates
+    /// of [`Self::factor`], cleared by [`Self::clear`]; the others are exact zeros.
+    live: Vec<bool>,
 }
 
 impl BlockLdl {
@@ -159,6 +165,7 @@ impl BlockLdl {
             edge_slot,
             diag: vec![[[0.0; 3]; 3]; n],
             off: vec![[[0.0; 3]; 3]; slots],
+            live: vec![false; slots],
         }
     }
 
@@ -170,17 +177,25 @@ impl BlockLdl {
     /// Zero the blocks (before assembling).
     pub fn clear(&mut self) {
         self.diag.iter_mut().for_each(|b| *b = [[0.0; 3]; 3]);
-        self.off.iter_mut().for_each(|b| *b = [[0.0; 3]; 3]);
+        for (b, live) in self.off.iter_mut().zip(&mut self.live) {
+            if std::mem::take(live) {
+                *b = [[0.0; 3]; 3];
+            }
+        }
     }
 
-    /// The off-diagonal block A(lo, hi) of given edge `e` (lo < hi, its spheres).
+    /// The off-diagonal block A(lo, hi) of given edge `e` (lo < hi, its spheres); an edge whose
+    /// block is never asked for stays out of the matrix.
     pub fn edge_block(&mut self, e: usize) -> &mut B3 {
-        &mut self.off[self.edge_slot[e] as usize]
+        let s = self.edge_slot[e] as usize;
+        self.live[s] = true;
+        &mut self.off[s]
     }
 
     /// Factor the assembled blocks in place; `Err(sphere)` names a non-positive pivot.
     pub fn factor(&mut self) -> Result<(), usize> {
-        let (mut w, mut l): (Vec<B3>, Vec<B3>) = (Vec::new(), Vec::new());
+        // Per later neighbour in use: its place in the sphere's list, W_a and L_a.
+        let mut used: Vec<(usize, B3, B3)> = Vec::new();
         for (p, &v) in self.order.iter().enumerate() {
             let vu = v as usize;
             let inv = inverse_spd(&self.diag[vu]).ok_or(vu)?;
@@ -188,25 +203,28 @@ impl BlockLdl {
             let nb = &self.later[self.start[p] as usize..self.start[p + 1] as usize];
             // W_a = A(a, v) (slots hold A(lo, hi) by sphere index), L_a = W_a D⁻¹, and the
             // Schur update A(a, b) −= W_a D⁻¹ W_bᵀ = L_a W_bᵀ, kept in (lo, hi) orientation.
-            w.clear();
-            l.clear();
-            for &(a, s) in nb {
-                let b = self.off[s as usize];
-                let wa = if a < v { b } else { transpose(&b) };
-                l.push(mul(&wa, &inv));
-                w.push(wa);
+            // A neighbour whose block is zero has L_a = 0 and adds nothing.
+            used.clear();
+            for (x, &(a, s)) in nb.iter().enumerate() {
+                if self.live[s as usize] {
+                    let b = self.off[s as usize];
+                    let wa = if a < v { b } else { transpose(&b) };
+                    used.push((x, wa, mul(&wa, &inv)));
+                }
             }
-            let mut t = self.ustart[p] as usize;
-            for (x, &(a, _)) in nb.iter().enumerate() {
-                for (y, &(b, _)) in nb[..=x].iter().enumerate() {
-                    let target = self.update[t];
-                    t += 1;
+            // The updates of pair (x, y ≤ x) of the list start at ustart[p], row by row.
+            let base = self.ustart[p] as usize;
+            for (q, &(x, ref wx, ref lx)) in used.iter().enumerate() {
+                let a = nb[x].0;
+                for &(y, ref wy, ref ly) in &used[..=q] {
+                    let b = nb[y].0;
+                    let target = self.update[base + x * (x + 1) / 2 + y];
                     let (upd, dst) = if target < 0 {
-                        (mul_t(&l[x], &w[x]), &mut self.diag[a as usize])
-                    } else if a < b {
-                        (mul_t(&l[x], &w[y]), &mut self.off[target as usize])
+                        (mul_t(lx, wx), &mut self.diag[a as usize])
                     } else {
-                        (mul_t(&l[y], &w[x]), &mut self.off[target as usize])
+                        self.live[target as usize] = true;
+                        let upd = if a < b { mul_t(lx, wy) } else { mul_t(ly, wx) };
+                        (upd, &mut self.off[target as usize])
                     };
                     for r in 0..3 {
                         for c in 0..3 {
@@ -215,8 +233,8 @@ impl BlockLdl {
                     }
                 }
             }
-            for (x, &(_, s)) in nb.iter().enumerate() {
-                self.off[s as usize] = l[x];
+            for &(x, _, ref lx) in &used {
+                self.off[nb[x].1 as usize] = *lx;
             }
         }
         Ok(())
@@ -227,6 +245,9 @@ impl BlockLdl {
         for (p, &v) in self.order.iter().enumerate() {
             let xv = x[v as usize];
             for &(a, s) in &self.later[self.start[p] as usize..self.start[p + 1] as usize] {
+                if !self.live[s as usize] {
+                    continue;
+                }
                 let d = mv(&self.off[s as usize], &xv);
                 for k in 0..3 {
                     x[a as usize][k] -= d[k];
@@ -239,6 +260,9 @@ impl BlockLdl {
         for (p, &v) in self.order.iter().enumerate().rev() {
             let mut xv = x[v as usize];
             for &(a, s) in &self.later[self.start[p] as usize..self.start[p + 1] as usize] {
+                if !self.live[s as usize] {
+                    continue;
+                }
                 let d = mtv(&self.off[s as usize], &x[a as usize]);
                 for k in 0..3 {
                     xv[k] -= d[k];
@@ -305,6 +329,7 @@ mod tests {
                 y[j as usize][k] += c[k];
             }
         }
+        let y0 = y.clone();
         let mut f = BlockLdl::new(n, &edges);
         assert!(f.fits(n, edges.iter().copied()));
         f.clear();
@@ -317,6 +342,33 @@ mod tests {
         for i in 0..n {
             for k in 0..3 {
                 assert!((y[i][k] - x[i][k]).abs() < 1e-12, "{i}.{k}: {} against {}", y[i][k], x[i][k]);
+            }
+        }
+        // Edges of the graph left out of the matrix (open contacts) change nothing: the same
+        // graph with more edges, whose blocks are never set, solves the same system to the same
+        // bits as when those blocks are set to zero and multiplied through.
+        let mut more = edges.clone();
+        more.extend([(0, 5), (2, 9), (3, 11), (9, 10), (6, 11)]);
+        let mut g = BlockLdl::new(n, &more);
+        let mut solve_with = |zeros: bool| {
+            g.clear();
+            g.diag.clone_from(&diag);
+            for (e, b) in blocks.iter().enumerate() {
+                *g.edge_block(e) = *b;
+            }
+            if zeros {
+                (edges.len()..more.len()).for_each(|e| *g.edge_block(e) = [[0.0; 3]; 3]);
+            }
+            g.factor().unwrap();
+            let mut z = y0.clone();
+            g.solve(&mut z);
+            z
+        };
+        let (skipped, multiplied) = (solve_with(false), solve_with(true));
+        assert_eq!(skipped, multiplied);
+        for i in 0..n {
+            for k in 0..3 {
+                assert!((skipped[i][k] - x[i][k]).abs() < 1e-12, "{i}.{k}: {} against {}", skipped[i][k], x[i][k]);
             }
         }
         // A singular matrix (no diagonal) names its pivot.

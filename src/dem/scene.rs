@@ -37,7 +37,7 @@
 //! ```
 
 use super::contact::ContactLaw;
-use super::integrate::{GuardParams, Integrator, Overdamped, OverdampedImplicit, VelocityVerlet};
+use super::integrate::{GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
 use super::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
 use super::mutual::MutualParams;
 use super::particles::{Faces, Particles, SimBox, Vec3};
@@ -187,6 +187,8 @@ pub enum IntegratorKind {
     OverdampedImplicit,
     /// The same with Heun's corrector on the magnetic forces.
     OverdampedImplicitHeun,
+    /// The same as a second-order backward difference (SBDF2).
+    OverdampedImplicitBdf2,
 }
 
 impl IntegratorKind {
@@ -196,8 +198,9 @@ impl IntegratorKind {
             "overdamped" => Ok(IntegratorKind::Overdamped),
             "overdamped-implicit" => Ok(IntegratorKind::OverdampedImplicit),
             "overdamped-implicit-heun" => Ok(IntegratorKind::OverdampedImplicitHeun),
+            "overdamped-implicit-bdf2" => Ok(IntegratorKind::OverdampedImplicitBdf2),
             other => Err(format!(
-                "unknown integrator '{other}'; expected one of: verlet, overdamped, overdamped-implicit, overdamped-implicit-heun"
+                "unknown integrator '{other}'; expected one of: verlet, overdamped, overdamped-implicit, overdamped-implicit-heun, overdamped-implicit-bdf2"
             )),
         }
     }
@@ -207,6 +210,7 @@ impl IntegratorKind {
             IntegratorKind::Overdamped => "overdamped",
             IntegratorKind::OverdampedImplicit => "overdamped-implicit",
             IntegratorKind::OverdampedImplicitHeun => "overdamped-implicit-heun",
+            IntegratorKind::OverdampedImplicitBdf2 => "overdamped-implicit-bdf2",
         }
     }
     pub fn integrator(self) -> Box<dyn Integrator> {
@@ -214,7 +218,8 @@ impl IntegratorKind {
             IntegratorKind::Verlet => Box::new(VelocityVerlet),
             IntegratorKind::Overdamped => Box::new(Overdamped),
             IntegratorKind::OverdampedImplicit => Box::new(OverdampedImplicit::default()),
-            IntegratorKind::OverdampedImplicitHeun => Box::new(OverdampedImplicit { corrector: true, ..Default::default() }),
+            IntegratorKind::OverdampedImplicitHeun => Box::new(OverdampedImplicit { scheme: Scheme::Heun, ..Default::default() }),
+            IntegratorKind::OverdampedImplicitBdf2 => Box::new(OverdampedImplicit { scheme: Scheme::Bdf2, ..Default::default() }),
         }
     }
 }

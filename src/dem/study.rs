@@ -374,7 +374,10 @@ pub fn stability(scene: &Scene, prm: &StudyParams, progress: Progress) -> Vec<St
         let (guess, est_stable, est_chatter, old) = match kind {
             IntegratorKind::Verlet => (est.verlet_stable_s, est.verlet_stable_s, est.verlet_chatter_s, (mat.mass_kg / kn).sqrt()),
             // The implicit step is not bound by these: they are the explicit step's, for comparison.
-            IntegratorKind::Overdamped | IntegratorKind::OverdampedImplicit | IntegratorKind::OverdampedImplicitHeun => {
+            IntegratorKind::Overdamped
+            | IntegratorKind::OverdampedImplicit
+            | IntegratorKind::OverdampedImplicitHeun
+            | IntegratorKind::OverdampedImplicitBdf2 => {
                 (est.overdamped_stable_s, est.overdamped_stable_s, est.overdamped_alternate_s, 2.0 * mat.drag_kg_s / (4.0 * kn))
             }
         };

@@ -859,6 +859,7 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
 fn legend_name(model: &str) -> String {
     model
         .replace("overdamped-implicit-heun", "implicit Heun")
+        .replace("overdamped-implicit-bdf2", "implicit BDF2")
         .replace("overdamped-implicit", "implicit Euler")
         .replace(", 1× dt", "")
         .replace(" steps extrapolated", "")
