@@ -14,7 +14,7 @@
 //! Each scored run (SEEDS > 1) is also recorded in `reports/dem/paper_8ms.json`, one entry per
 //! model and start, which the DEM page of `mrbench report` charts as wall time against score.
 //! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, INTEGRATOR, FACTOR, SKIN, SEED,
-//! SEEDS, STEPS, SHIFT.
+//! SEEDS, STEPS, SHIFT, TOL (the adaptive integrator's error per substep, a fraction of R).
 use mrbench::dem::scene::{IntegratorKind, Scene};
 use mrbench::dem::study::{self, Material, ModelRun, ModelSpec, WholeTestRun};
 
@@ -44,6 +44,14 @@ fn main() {
     let hold = if linear { "extrapolated" } else { "held" };
     let shift: f64 = env("SHIFT", 0.0);
     let moved = if shift != 0.0 { format!(", sphere 0 moved {shift:e} m") } else { String::new() };
+    // TOL: the adaptive integrator's error per substep, a fraction of R.
+    let tol: Option<f64> = env_opt("TOL");
+    let moved = match (kind, tol) {
+        (IntegratorKind::OverdampedImplicitAdaptive, t) => {
+            format!(", tol {:e} R{moved}", t.unwrap_or(mrbench::dem::integrate::AdaptiveHeun::DEFAULT_TOL))
+        }
+        _ => moved,
+    };
     let first = if k == 0 {
         ModelSpec {
             integrator: kind,
@@ -61,7 +69,7 @@ fn main() {
             )
         }
     };
-    let mut specs = vec![ModelSpec { skin_diameters: skin, start_shift_m: shift, ..first }];
+    let mut specs = vec![ModelSpec { skin_diameters: skin, start_shift_m: shift, tolerance: tol, ..first }];
     specs.extend((1..=seeds).map(|s| spec(format!("verlet, seed {s}"), s, None)));
     for sp in &specs {
         let cache = std::path::PathBuf::from(format!("target/dem_8ms_plain_{}_{steps}.json", sp.seed));
@@ -92,7 +100,8 @@ fn main() {
             r.steps_done,
             r.wall_s,
             r.steps_done as f64 / r.wall_s,
-            r.stopped.as_ref().map_or(String::new(), |s| format!(" STOPPED {s}")),
+            r.substeps.map_or(String::new(), |[k, again]| format!(", {k} substeps ({again} taken again)"))
+                + &r.stopped.as_ref().map_or(String::new(), |s| format!(" STOPPED {s}")),
             last.contacts,
             last.clusters,
             last.largest_cluster,

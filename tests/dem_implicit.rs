@@ -6,7 +6,7 @@
 
 use mrbench::dem::dipole::MU0_4PI;
 use mrbench::dem::implicit::{self, ContactSolveParams, Linear};
-use mrbench::dem::integrate::{GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme};
+use mrbench::dem::integrate::{AdaptiveHeun, GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme};
 use mrbench::dem::particles::{Faces, Particles, SimBox};
 use mrbench::dem::run;
 use mrbench::dem::scene::{IntegratorKind, Scene};
@@ -48,9 +48,12 @@ fn the_implicit_step_is_stable_far_above_the_explicit_limit() {
         let make = || study::chain_system(&sc, n, walls, law, mat.v_ref, 3);
         let explicit = study::probe(make(), IntegratorKind::Overdamped, 1.5 * est.overdamped_stable_s, 2000, &guard);
         assert!(!explicit.stable, "explicit overdamped at 1.5× its limit ran clean ({n}, walls {walls})");
-        for kind in
-            [IntegratorKind::OverdampedImplicit, IntegratorKind::OverdampedImplicitHeun, IntegratorKind::OverdampedImplicitBdf2]
-        {
+        for kind in [
+            IntegratorKind::OverdampedImplicit,
+            IntegratorKind::OverdampedImplicitHeun,
+            IntegratorKind::OverdampedImplicitBdf2,
+            IntegratorKind::OverdampedImplicitAdaptive,
+        ] {
             // Above ~250× (8e-6 s) the magnetic forces' own explicit limit is near (measured: Heun
             // broke a free chain of 8 apart after 1071 steps at 1000×).
             for factor in [1.5, 30.0, 100.0] {
@@ -78,8 +81,12 @@ fn a_touching_pair_rests_on_the_force_balance() {
         g = 2.0 * k / (2.0 * r - g).powi(4) / kn;
     }
     let dt = 1e-4;
-    for scheme in [Scheme::Euler, Scheme::Heun, Scheme::Bdf2] {
-        let integ = OverdampedImplicit { scheme, ..Default::default() };
+    let schemes = [Scheme::Euler, Scheme::Heun, Scheme::Bdf2];
+    let integrators = schemes
+        .map(|scheme| Box::new(OverdampedImplicit { scheme, ..Default::default() }) as Box<dyn Integrator>)
+        .into_iter()
+        .chain([Box::new(AdaptiveHeun::default()) as Box<dyn Integrator>]);
+    for integ in integrators {
         let mut sys = pair_on_axis(&sc, 2.0 * r);
         sys.compute_forces(integ.terms()).unwrap();
         for _ in 0..30 {
@@ -172,4 +179,68 @@ fn a_step_longer_than_half_the_skin_is_refused() {
     let err = (0..5).find_map(|_| integ.step(&mut sys, dt).err()).expect("refused");
     let msg = err.to_string();
     assert!(msg.contains("beyond half their skin") && msg.contains("skin_diameters"), "{msg}");
+}
+
+/// The adaptive step on the same approach of two spheres: its error follows the tolerance
+/// (Heun's global error ∝ h² and the substeps h ∝ √tol, so ∝ tol), it takes fewer substeps the
+/// looser the tolerance, and it lands on every step's end.
+#[test]
+fn the_adaptive_step_keeps_its_error_in_proportion_to_its_tolerance() {
+    let sc = scene();
+    let (r, gamma) = (sc.radius, 6.0 * std::f64::consts::PI * sc.inter.viscosity * sc.radius);
+    let k = k_pair(&sc);
+    let d0 = 4.0 * r;
+    let t_touch = gamma * (d0.powi(5) - (2.0 * r).powi(5)) / (20.0 * k);
+    let t = 0.8 * t_touch;
+    let exact = (d0.powi(5) - 20.0 * k * t / gamma).powf(0.2);
+    let steps = 4;
+    let runs: Vec<(f64, u64)> = [1e-4, 1e-5, 1e-6]
+        .iter()
+        .map(|&tol| {
+            let integ = AdaptiveHeun { tol, ..Default::default() };
+            let mut sys = pair_on_axis(&sc, d0);
+            sys.compute_forces(integ.terms()).unwrap();
+            // Each step carries the spheres past half the lists' skin; its substeps do not,
+            // and the guard takes their length, not the step's.
+            let guard = GuardParams::default();
+            for s in 1..=steps {
+                integ.step(&mut sys, t / steps as f64).unwrap();
+                guard.check(&sys, s, t / steps as f64).unwrap();
+            }
+            assert!(sys.list.builds > 1, "the lists were never rebuilt");
+            (((sys.p.x[2][0] - sys.p.x[2][1]) - exact).abs() / r, sys.implicit.substeps)
+        })
+        .collect();
+    for w in runs.windows(2) {
+        let ((e0, n0), (e1, n1)) = (w[0], w[1]);
+        // A tenth of the tolerance: a tenth of the error (within a factor of 2 of it), ~√10 the substeps.
+        let ratio = e0 / e1;
+        assert!((5.0..20.0).contains(&ratio), "errors {runs:?}: ratio {ratio:.2} for a tenth of the tolerance");
+        assert!(n1 > n0 && (n1 as f64) < 5.0 * n0 as f64, "substeps {runs:?}");
+    }
+    // The error stays within a few tolerances' worth over the whole approach.
+    assert!(runs.iter().zip([1e-4, 1e-5, 1e-6]).all(|((e, _), tol)| *e < 100.0 * tol), "{runs:?}");
+}
+
+/// A lone sphere in a uniform field feels no force: one substep per step, none taken again.
+/// A tolerance no step can meet fails with the floor it fell below, not a silent wrong answer.
+#[test]
+fn the_adaptive_step_is_one_substep_when_quiet_and_fails_below_its_floor() {
+    let sc = scene();
+    let r = sc.radius;
+    let quiet = AdaptiveHeun::default();
+    let mut lone = pair_on_axis(&sc, 2.0 * r);
+    lone.p = Particles::new(&[[0.0, 0.0, 0.0]], &[r], sc.density);
+    lone.rebuild_lists();
+    lone.compute_forces(quiet.terms()).unwrap();
+    for _ in 0..5 {
+        quiet.step(&mut lone, 1e-5).unwrap();
+    }
+    assert_eq!((lone.implicit.substeps, lone.implicit.rejected), (5, 0));
+    assert_eq!([lone.p.x[0][0], lone.p.x[1][0], lone.p.x[2][0]], [0.0; 3]);
+    let strict = AdaptiveHeun { tol: 1e-300, ..Default::default() };
+    let mut sys = pair_on_axis(&sc, 3.0 * r);
+    sys.compute_forces(strict.terms()).unwrap();
+    let msg = strict.step(&mut sys, 1e-4).unwrap_err().to_string();
+    assert!(msg.contains("below its floor") && msg.contains("tolerance 1.000e-300 R"), "{msg}");
 }

@@ -496,6 +496,18 @@ pub struct StepState {
     /// ones (the next step's start forces).
     pub x0: [Vec<f64>; 3],
     pub magnetic: Vec<Vec3>,
+    /// Heun's predicted displacement (its difference from the corrected one is the error
+    /// estimate of the adaptive step).
+    pub u_pred: Vec<Vec3>,
+    /// The adaptive step's: the forces at a substep's start (restored when it is taken
+    /// again), the next substep's length, s, and the substeps taken and taken again.
+    pub f_start: Vec<Vec3>,
+    pub next_dt: Option<f64>,
+    /// The last substep's length, s: the velocities are its displacement over it, which the
+    /// guard's reach bound must use rather than the whole step.
+    pub last_substep: Option<f64>,
+    pub substeps: u64,
+    pub rejected: u64,
     scratch: Vec<Vec3>,
     /// The last step's, for `Scheme::Bdf2` (`None` before its first step).
     pub history: Option<Bdf2History>,

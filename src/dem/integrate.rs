@@ -137,6 +137,153 @@ impl Integrator for OverdampedImplicit {
         let r = self.advance(sys, dt, &mut st);
         sys.implicit = st;
         r?;
+        self.finish(sys, dt)
+    }
+}
+
+/// [`OverdampedImplicit`] with Heun's scheme, each step of `dt` taken in as many substeps as its
+/// error estimate asks for: the difference between the predictor (Euler) and the corrector
+/// (Heun) displacement, the local error of the Euler step, at most `tol` of a sphere's radius
+/// for every sphere. The corrector's step is kept (local extrapolation). After each substep
+/// the longest next one is 0.9 h (tol/err)^½ (Euler's local error grows as h²), within 0.2 to
+/// 2 times the last, and what is left of `dt` is split into equal substeps no longer than that;
+/// a substep whose error is above `tol`, or that would carry a sphere beyond half the lists'
+/// skin, is taken again shorter (0.2 to 0.9 times) from the same state. The substep
+/// is kept from one call to the next, so a run of steps of `dt` takes long substeps while the
+/// scene is quiet and short ones through the snaps of spheres into contact.
+#[derive(Clone, Copy, Debug)]
+pub struct AdaptiveHeun {
+    pub params: ContactSolveParams,
+    /// The error allowed per substep, as a fraction of each sphere's radius.
+    pub tol: f64,
+    /// The shortest substep allowed, as a fraction of `dt`: below it the step fails
+    /// ([`DemError::StepUnderflow`]).
+    pub min_fraction: f64,
+}
+
+impl AdaptiveHeun {
+    /// The tolerance of [`Default`], a fraction of R per substep.
+    pub const DEFAULT_TOL: f64 = 1e-3;
+}
+
+impl Default for AdaptiveHeun {
+    fn default() -> Self {
+        AdaptiveHeun { params: ContactSolveParams::default(), tol: Self::DEFAULT_TOL, min_fraction: 1e-4 }
+    }
+}
+
+impl Integrator for AdaptiveHeun {
+    fn name(&self) -> &'static str {
+        "overdamped-implicit-adaptive"
+    }
+    fn terms(&self) -> ForceTerms {
+        Overdamped.terms()
+    }
+    fn step(&self, sys: &mut System, dt: f64) -> Result<(), DemError> {
+        let heun = OverdampedImplicit { params: self.params, scheme: Scheme::Heun };
+        let min_h = self.min_fraction * dt;
+        let mut left = dt;
+        let mut h = sys.implicit.next_dt.filter(|&h| h > 0.0).unwrap_or(dt).min(dt);
+        loop {
+            // What is left of dt in equal substeps no longer than h (a remainder below a
+            // millionth of dt is taken with the last), so that no sliver of a substep follows a
+            // long one.
+            let parts = (left / h * (1.0 - 1e-6)).ceil().max(1.0);
+            let last = parts == 1.0;
+            let h_try = if last { left } else { left / parts };
+            let mut st = std::mem::take(&mut sys.implicit);
+            st.f_start.clone_from(&sys.f);
+            let r = heun.advance(sys, h_try, &mut st);
+            // The substep that would just meet tol (Euler's local error ∝ h², so the
+            // estimate scales as h_try² whatever h_try was cut to).
+            let (err, ideal) = match r {
+                Ok(e) => {
+                    let e = e.unwrap_or(0.0);
+                    (e, if e > 0.0 { 0.9 * h_try * (self.tol / e).sqrt() } else { f64::INFINITY })
+                }
+                Err(DemError::StepTooLong { .. }) => (f64::INFINITY, 0.5 * h_try),
+                Err(e) => {
+                    sys.implicit = st;
+                    return Err(e);
+                }
+            };
+            if err <= self.tol {
+                st.substeps += 1;
+                st.last_substep = Some(h_try);
+                sys.implicit = st;
+                heun.finish(sys, h_try)?;
+                left -= h_try;
+                h = ideal.clamp(0.2 * h, 2.0 * h).min(dt);
+                if last {
+                    sys.implicit.next_dt = Some(h);
+                    return Ok(());
+                }
+            } else {
+                // Back to the substep's start: the positions are (the predictor put them back),
+                // the forces are not.
+                st.rejected += 1;
+                sys.f.clone_from(&st.f_start);
+                sys.implicit = st;
+                h = ideal.clamp(0.2 * h_try, 0.9 * h_try);
+                if h < min_h {
+                    return Err(DemError::StepUnderflow { dt: h, min_dt: min_h, step: dt, done: dt - left, err, tol: self.tol });
+                }
+            }
+        }
+    }
+}
+
+impl OverdampedImplicit {
+    /// Solve one step into `sys.implicit.u` without moving `sys` (whose forces may then be the
+    /// predictor's: [`Self::finish`] or a restore follows). For Heun, returns the largest
+    /// difference between the predictor's and the corrector's displacement of a sphere as a
+    /// fraction of its radius: the local error of the Euler step, an estimate of the step's.
+    fn advance(&self, sys: &mut System, dt: f64, st: &mut implicit::StepState) -> Result<Option<f64>, DemError> {
+        if self.scheme == Scheme::Bdf2 {
+            self.advance_bdf2(sys, dt, st)?;
+            return Ok(None);
+        }
+        implicit::linearize(sys, dt, st);
+        self.solve_covered(sys, st, |sys, st| implicit::linearize(sys, dt, st), dt)?;
+        if self.scheme != Scheme::Heun {
+            return Ok(None);
+        }
+        // Heun on Fᵉ: its value at the predicted positions, averaged with the start's, in a
+        // second solve linearised at the start (warm: the predicted step).
+        for k in 0..3 {
+            st.x0[k].clone_from(&sys.p.x[k]);
+        }
+        st.u_pred.clone_from(&st.u);
+        move_by(sys, &st.u, dt);
+        wrap(sys);
+        sys.update_list();
+        let predicted = sys.magnetic_forces().map_err(DemError::Mutual);
+        for k in 0..3 {
+            sys.p.x[k].clone_from(&st.x0[k]);
+        }
+        predicted?;
+        st.magnetic.clone_from(&sys.f);
+        for (a, b) in st.fe.iter_mut().zip(&sys.f) {
+            for k in 0..3 {
+                a[k] = 0.5 * (a[k] + b[k]);
+            }
+        }
+        // Fᵉ stays averaged if the lists are rebuilt: only the gaps are taken again.
+        self.solve_covered(sys, st, implicit::regap, dt)?;
+        let err =
+            st.u.iter()
+                .zip(&st.u_pred)
+                .zip(&sys.p.radius)
+                .map(|((a, b), r)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt() / r)
+                .fold(0.0, f64::max);
+        Ok(Some(err))
+    }
+
+    /// Move `sys` by the step [`Self::advance`] solved, and take the forces at the new positions.
+    fn finish(&self, sys: &mut System, dt: f64) -> Result<(), DemError> {
+        let u = std::mem::take(&mut sys.implicit.u);
+        move_by(sys, &u, dt);
+        sys.implicit.u = u;
         wrap(sys);
         sys.update_list();
         if self.scheme == Scheme::Heun {
@@ -149,41 +296,6 @@ impl Integrator for OverdampedImplicit {
         } else {
             sys.compute_forces(self.terms()).map_err(DemError::Mutual)
         }
-    }
-}
-
-impl OverdampedImplicit {
-    /// Move `sys` by one step (its forces are then stale).
-    fn advance(&self, sys: &mut System, dt: f64, st: &mut implicit::StepState) -> Result<(), DemError> {
-        if self.scheme == Scheme::Bdf2 {
-            return self.advance_bdf2(sys, dt, st);
-        }
-        implicit::linearize(sys, dt, st);
-        self.solve_covered(sys, st, |sys, st| implicit::linearize(sys, dt, st), dt)?;
-        if self.scheme == Scheme::Heun {
-            // Heun on Fᵉ: its value at the predicted positions, averaged with the start's, in a
-            // second solve linearised at the start (warm: the predicted step).
-            for k in 0..3 {
-                st.x0[k].clone_from(&sys.p.x[k]);
-            }
-            move_by(sys, &st.u, dt);
-            wrap(sys);
-            sys.update_list();
-            sys.magnetic_forces().map_err(DemError::Mutual)?;
-            st.magnetic.clone_from(&sys.f);
-            for k in 0..3 {
-                sys.p.x[k].clone_from(&st.x0[k]);
-            }
-            for (a, b) in st.fe.iter_mut().zip(&sys.f) {
-                for k in 0..3 {
-                    a[k] = 0.5 * (a[k] + b[k]);
-                }
-            }
-            // Fᵉ stays averaged if the lists are rebuilt: only the gaps are taken again.
-            self.solve_covered(sys, st, implicit::regap, dt)?;
-        }
-        move_by(sys, &st.u, dt);
-        Ok(())
     }
 
     /// One [`Scheme::Bdf2`] step: an Euler step's problem with the last step's Fᵉ and
@@ -208,7 +320,6 @@ impl OverdampedImplicit {
         h.fe = fe_now;
         h.u.clone_from(&st.u);
         st.history = Some(h);
-        move_by(sys, &st.u, dt);
         Ok(())
     }
 
@@ -458,6 +569,10 @@ pub enum DemError {
     )]
     StepTooLong { particle: usize, moved: f64, step_m: f64, half_skin: f64, dt: f64 },
     #[error(
+        "the adaptive substep fell to {dt:.3e} s, below its floor of {min_dt:.3e} s, {done:.3e} s into a step of {step:.3e} s: the error estimate was {err:.3e} R against the tolerance {tol:.3e} R (infinite: a substep carried a sphere beyond half the lists' skin); raise the tolerance or the skin, or look for a force that is not smooth"
+    )]
+    StepUnderflow { dt: f64, min_dt: f64, step: f64, done: f64, err: f64, tol: f64 },
+    #[error(
         "unstable at step {step} (t = {time:.4e} s): {what} at particle {particle}; dt = {dt:.3e} s against the stable-step estimates {estimates}"
     )]
     Unstable { step: u64, time: f64, particle: usize, trip: Trip, what: String, dt: f64, estimates: String },
@@ -532,8 +647,10 @@ impl GuardParams {
         let v = &sys.p.v;
         let speed2 = |i: usize| v[0][i] * v[0][i] + v[1][i] * v[1][i] + v[2][i] * v[2][i];
         // A step longer than half the lists' skin may carry a sphere past a pair or a contact
-        // that the lists do not hold: a speed bound of skin/(2dt), whatever `max_speed`.
-        let reach = 0.5 * sys.list.skin / dt;
+        // that the lists do not hold: a speed bound of skin/(2dt), whatever `max_speed`. An
+        // adaptive step's velocities are its last substep's displacement over that substep.
+        let h = sys.implicit.last_substep.map_or(dt, |h| h.min(dt));
+        let reach = 0.5 * sys.list.skin / h;
         let bound = self.max_speed.min(reach);
         // v² ≥ 0, so its bits order as the values do: an integer maximum (vectorisable).
         if f64::from_bits((0..n).map(|i| speed2(i).to_bits()).max().unwrap_or(0)).sqrt() > bound {
@@ -545,7 +662,7 @@ impl GuardParams {
                         Trip::Reach,
                         format!(
                             "speed {v:.3e} m/s carries it {:.3e} m in one step, beyond half the lists' skin ({:.3e} m), so a pair or a contact could be missed",
-                            v * dt,
+                            v * h,
                             0.5 * sys.list.skin
                         ),
                     );

@@ -66,7 +66,7 @@ pub fn run(
         return Err(Error::Usage(format!("--dt: expected a positive time step in s, found {dt}")));
     }
     let kind = ov.integrator.unwrap_or(scene.integrator);
-    let integ = kind.integrator();
+    let integ = kind.integrator_with(scene.tolerance);
     let mut sys = build(scene, ov.seed)?;
     let initial_state = sys.p.clone();
     sys.compute_forces(integ.terms()).map_err(|e| Error::input(&scene.path, e.to_string()))?;

@@ -37,7 +37,7 @@
 //! ```
 
 use super::contact::ContactLaw;
-use super::integrate::{GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
+use super::integrate::{AdaptiveHeun, GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
 use super::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
 use super::mutual::MutualParams;
 use super::particles::{Faces, Particles, SimBox, Vec3};
@@ -147,6 +147,8 @@ struct RunFile {
     #[serde(default = "thousand")]
     metrics_every: u64,
     dump_every: Option<u64>,
+    /// The adaptive integrator's error per substep, a fraction of R.
+    tolerance_r: Option<f64>,
 }
 
 #[derive(Deserialize, Debug, Clone, Default)]
@@ -189,6 +191,8 @@ pub enum IntegratorKind {
     OverdampedImplicitHeun,
     /// The same as a second-order backward difference (SBDF2).
     OverdampedImplicitBdf2,
+    /// Heun's, each step in substeps of a length its error estimate chooses.
+    OverdampedImplicitAdaptive,
 }
 
 impl IntegratorKind {
@@ -199,8 +203,9 @@ impl IntegratorKind {
             "overdamped-implicit" => Ok(IntegratorKind::OverdampedImplicit),
             "overdamped-implicit-heun" => Ok(IntegratorKind::OverdampedImplicitHeun),
             "overdamped-implicit-bdf2" => Ok(IntegratorKind::OverdampedImplicitBdf2),
+            "overdamped-implicit-adaptive" => Ok(IntegratorKind::OverdampedImplicitAdaptive),
             other => Err(format!(
-                "unknown integrator '{other}'; expected one of: verlet, overdamped, overdamped-implicit, overdamped-implicit-heun, overdamped-implicit-bdf2"
+                "unknown integrator '{other}'; expected one of: verlet, overdamped, overdamped-implicit, overdamped-implicit-heun, overdamped-implicit-bdf2, overdamped-implicit-adaptive"
             )),
         }
     }
@@ -211,15 +216,23 @@ impl IntegratorKind {
             IntegratorKind::OverdampedImplicit => "overdamped-implicit",
             IntegratorKind::OverdampedImplicitHeun => "overdamped-implicit-heun",
             IntegratorKind::OverdampedImplicitBdf2 => "overdamped-implicit-bdf2",
+            IntegratorKind::OverdampedImplicitAdaptive => "overdamped-implicit-adaptive",
         }
     }
+    /// The integrator, an adaptive one at its default tolerance.
     pub fn integrator(self) -> Box<dyn Integrator> {
+        self.integrator_with(AdaptiveHeun::DEFAULT_TOL)
+    }
+    /// The integrator; `tol` is the adaptive step's error per substep, a fraction of R (the
+    /// others have none).
+    pub fn integrator_with(self, tol: f64) -> Box<dyn Integrator> {
         match self {
             IntegratorKind::Verlet => Box::new(VelocityVerlet),
             IntegratorKind::Overdamped => Box::new(Overdamped),
             IntegratorKind::OverdampedImplicit => Box::new(OverdampedImplicit::default()),
             IntegratorKind::OverdampedImplicitHeun => Box::new(OverdampedImplicit { scheme: Scheme::Heun, ..Default::default() }),
             IntegratorKind::OverdampedImplicitBdf2 => Box::new(OverdampedImplicit { scheme: Scheme::Bdf2, ..Default::default() }),
+            IntegratorKind::OverdampedImplicitAdaptive => Box::new(AdaptiveHeun { tol, ..Default::default() }),
         }
     }
 }
@@ -249,6 +262,8 @@ pub struct Scene {
     pub steps: u64,
     pub metrics_every: u64,
     pub dump_every: Option<u64>,
+    /// The adaptive integrator's error per substep, a fraction of R (`run.tolerance_r`).
+    pub tolerance: f64,
     pub guard: GuardParams,
     /// Gap below which two spheres count as touching in the analysis, m.
     pub contact_gap: f64,
@@ -416,6 +431,7 @@ impl Scene {
         };
         let integrator = IntegratorKind::parse(&f.run.integrator).map_err(|e| bad("run.integrator", e))?;
         let dt = positive("run.dt_s", f.run.dt_s)?;
+        let tolerance = f.run.tolerance_r.map_or(Ok(AdaptiveHeun::DEFAULT_TOL), |t| positive("run.tolerance_r", t))?;
         let mut guard = GuardParams::default();
         if let Some(o) = f.guard.max_overlap_r {
             guard.max_overlap = positive("guard.max_overlap_r", o)?;
@@ -450,6 +466,7 @@ impl Scene {
             steps: f.run.steps,
             metrics_every: f.run.metrics_every.max(1),
             dump_every: f.run.dump_every,
+            tolerance,
             guard,
             contact_gap,
             law: spec,

@@ -377,7 +377,8 @@ pub fn stability(scene: &Scene, prm: &StudyParams, progress: Progress) -> Vec<St
             IntegratorKind::Overdamped
             | IntegratorKind::OverdampedImplicit
             | IntegratorKind::OverdampedImplicitHeun
-            | IntegratorKind::OverdampedImplicitBdf2 => {
+            | IntegratorKind::OverdampedImplicitBdf2
+            | IntegratorKind::OverdampedImplicitAdaptive => {
                 (est.overdamped_stable_s, est.overdamped_stable_s, est.overdamped_alternate_s, 2.0 * mat.drag_kg_s / (4.0 * kn))
             }
         };
@@ -488,7 +489,9 @@ pub fn scene_case(
             }
             let fatal = match &e {
                 DemError::Unstable { trip, .. } => matches!(trip, Trip::NotFinite | Trip::Overlap | Trip::Reach),
-                DemError::Mutual(_) | DemError::Contacts(_) | DemError::StepTooLong { .. } => true,
+                DemError::Mutual(_) | DemError::Contacts(_) | DemError::StepTooLong { .. } | DemError::StepUnderflow { .. } => {
+                    true
+                }
             };
             if fatal {
                 case.ended_early = true;
@@ -547,6 +550,8 @@ pub struct ModelSpec {
     /// (down to round-off), which shows how far a run departs from itself (the chaos of the
     /// scene, against the error of a model).
     pub start_shift_m: f64,
+    /// The adaptive integrator's error per substep, a fraction of R (`None`: the scene's).
+    pub tolerance: Option<f64>,
 }
 
 impl ModelSpec {
@@ -565,6 +570,7 @@ impl ModelSpec {
             far: None,
             skin_diameters: None,
             start_shift_m: 0.0,
+            tolerance: None,
         }
     }
 }
@@ -589,6 +595,8 @@ pub struct ModelRun {
     pub score: Option<Score>,
     pub within_spread: Option<bool>,
     pub mutual_iterations_mean: Option<f64>,
+    /// The adaptive integrator's substeps: taken, and taken again shorter.
+    pub substeps: Option<[u64; 2]>,
     #[serde(skip)]
     pub final_state: Option<Particles>,
     #[serde(skip)]
@@ -620,7 +628,7 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
     let dt = scene.dt * spec.dt_factor;
     let t_end = spec.base_steps as f64 * scene.dt;
     let steps = (t_end / dt).round() as u64;
-    let integ = spec.integrator.integrator();
+    let integ = spec.integrator.integrator_with(spec.tolerance.unwrap_or(scene.tolerance));
     let mut stopped = None;
     let mut sys = match run::build(&sc, Some(spec.seed)) {
         Ok(s) => s,
@@ -638,6 +646,7 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
                 score: None,
                 within_spread: None,
                 mutual_iterations_mean: None,
+                substeps: None,
                 final_state: None,
                 initial_state: None,
             });
@@ -698,6 +707,8 @@ pub fn model_run(scene: &Scene, guard: &GuardParams, spec: &ModelSpec, every: u6
         score: None,
         within_spread: None,
         mutual_iterations_mean: if solves > 0 { Some(its as f64 / solves as f64) } else { None },
+        substeps: (spec.integrator == IntegratorKind::OverdampedImplicitAdaptive)
+            .then_some([sys.implicit.substeps, sys.implicit.rejected]),
         final_state: Some(sys.p.clone()),
         initial_state: Some(initial),
     })
