@@ -31,8 +31,9 @@
 //! kn_n_per_m = 200.0
 //! xi = 0.3
 //! [run]
-//! integrator = "verlet"     # or "overdamped"; "overdamped-implicit"(-heun): contacts implicit
+//! integrator = "verlet"     # or "overdamped"; "overdamped-implicit"(-heun, -bdf2, -adaptive): contacts implicit
 //! dt_s = 1.6e-8
+//! # tolerance_r = 1e-3      # overdamped-implicit-adaptive: error per substep, a fraction of R
 //! steps = 500000
 //! ```
 

@@ -110,6 +110,9 @@ impl StudyParams {
                 (IntegratorKind::OverdampedImplicitHeun, 100.0, 0.5),
                 // At the scene's skin (0.2 d) a step of 100× is refused: one sphere moves 0.55 µm.
                 (IntegratorKind::OverdampedImplicitHeun, 100.0, 0.2),
+                (IntegratorKind::OverdampedImplicitBdf2, 25.0, 0.5),
+                // Substeps of up to 200× at the scene's tolerance.
+                (IntegratorKind::OverdampedImplicitAdaptive, 200.0, 0.5),
             ],
         }
     }
@@ -906,7 +909,11 @@ pub fn model_runs(scene: &Scene, prm: &StudyParams, progress: Progress) -> Resul
             integrator: kind,
             dt_factor: f,
             skin_diameters: Some(skin),
-            ..base(format!("{}, {f}× dt, skin {skin} d", kind.name()))
+            ..base(if kind == IntegratorKind::OverdampedImplicitAdaptive {
+                format!("{}, {f}× dt, tol {:e} R, skin {skin} d", kind.name(), scene.tolerance)
+            } else {
+                format!("{}, {f}× dt, skin {skin} d", kind.name())
+            })
         });
     }
     let near = prm.far_near_diameters;

@@ -888,13 +888,20 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
     ));
     let mut models: Vec<&str> = runs.iter().map(|r| r.model.as_str()).collect();
     models.dedup();
-    let mut c = score_chart("the whole 8 ms test: wall time against score", "wall time (s)");
+    // Each start has its own threshold (the smallest score of a change from it), so the chart
+    // draws the score over its start's threshold: within the spread ⇔ at most 1.
+    let mut c =
+        Chart::new("the whole 8 ms test: wall time against score", "wall time (s)", "score over its start's threshold (1)");
+    c.log_x = true;
+    c.log_y = true;
+    c.legend = Legend::Right;
+    c.size = (1000, 560);
     let (mut ymin, mut ymax) = (f64::INFINITY, 0.0f64);
     for (k, m) in models.iter().enumerate() {
         let pts: Vec<(f64, f64)> = runs
             .iter()
             .filter(|r| r.model == *m)
-            .filter_map(|r| r.score.map(|s| (r.wall_s, s.max(SCORE_FLOOR))))
+            .filter_map(|r| r.score.map(|s| (r.wall_s, (s / r.threshold).max(SCORE_FLOOR))))
             .filter(|(x, y)| x.is_finite() && *x > 0.0 && y.is_finite())
             .collect();
         for &(_, y) in &pts {
@@ -905,18 +912,12 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
             c = c.series_in(&legend_name(m), pts, Style::Points, k);
         }
     }
-    let threshold = runs.iter().map(|r| r.threshold).fold(f64::INFINITY, f64::min);
     if ymax > 0.0 {
-        let (lo, hi) = (ymin.min(threshold) * 0.8, ymax.max(threshold) * 1.25);
+        let (lo, hi) = (ymin.min(1.0) * 0.8, ymax.max(1.0) * 1.25);
         let xs: Vec<f64> = runs.iter().map(|r| r.wall_s).filter(|x| x.is_finite() && *x > 0.0).collect();
         let (xlo, xhi) = (xs.iter().copied().fold(5.0, f64::min) * 0.8, xs.iter().copied().fold(40.0, f64::max) * 1.25);
         c = c
-            .series_in(
-                &format!("within the spread: score ≤ {threshold:.2}"),
-                vec![(xlo, threshold), (xhi, threshold)],
-                Style::Dashed,
-                7,
-            )
+            .series_in("within the spread: score ≤ its start's threshold", vec![(xlo, 1.0), (xhi, 1.0)], Style::Dashed, 7)
             .series_in("goals: 5 s (cheapest model), 40 s (Verlet, 6 d)", vec![(5.0, lo), (5.0, hi)], Style::Dashed, 8)
             .series_in("", vec![(40.0, lo), (40.0, hi)], Style::Dashed, 8);
         figure(
@@ -925,10 +926,35 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
             "dem_whole_test.png",
             &c,
             &format!(
-                "One point per model and start: the run's wall time and its score against the plain run from the same start. Below the horizontal line the chains match as closely as the nearest other start; left of the vertical lines the issue's time goals are met. Scores below {SCORE_FLOOR} (plain runs from a start moved by a hair, which show how little the scene itself scatters) are drawn at {SCORE_FLOOR}; the table gives them."
+                "One point per model and start: the run's wall time and its score against the plain run from the same start, over that start's threshold (the smallest score of a change of start: 2.26–2.71 over the six starts). Below the horizontal line the chains match as closely as the nearest other start; left of the vertical lines the issue's time goals are met. Ratios below {SCORE_FLOOR} (plain runs from a start moved by a hair, which show how little the scene itself scatters) are drawn at {SCORE_FLOOR}; the table gives them."
             ),
         )?;
     }
+    // Per model: on how many of the starts it ran from it stayed within the spread.
+    let summary: Vec<Vec<String>> = models
+        .iter()
+        .map(|m| {
+            let of: Vec<&crate::dem::study::WholeTestRun> = runs.iter().filter(|r| r.model == *m).collect();
+            let within: Vec<String> = of.iter().filter(|r| r.within_spread).map(|r| r.seed.to_string()).collect();
+            let outside: Vec<String> = of.iter().filter(|r| !r.within_spread).map(|r| r.seed.to_string()).collect();
+            let walls: Vec<f64> = of.iter().map(|r| r.wall_s).filter(|w| w.is_finite()).collect();
+            let (wlo, whi) = walls.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
+            vec![
+                esc(m),
+                format!("{} of {}", within.len(), of.len()),
+                if within.is_empty() { "—".into() } else { within.join(", ") },
+                if outside.is_empty() { "—".into() } else { outside.join(", ") },
+                if walls.is_empty() {
+                    "—".into()
+                } else if wlo == whi {
+                    format!("{wlo:.1}")
+                } else {
+                    format!("{wlo:.1}–{whi:.1}")
+                },
+            ]
+        })
+        .collect();
+    page.table(&["model", "within the spread", "starts within", "starts outside (or stopped)", "wall (s)"], &summary);
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
@@ -1021,6 +1047,12 @@ mod tests {
         assert!(html.contains("verlet, far every 8") && html.contains("0.64") && html.contains("<span class=pass>yes</span>"));
         // A score below the chart's floor keeps its value in the table.
         assert!(html.contains("<td>4.7e-8</td>") && html.contains("drawn at 0.01"), "{html}");
+        // The summary counts the starts each model matched.
+        record_whole_test_run(&file, run("heun 75×", 1, 3.9, 2.2)).unwrap();
+        let mut page = Page::new("Particles", &stamp, &[]);
+        whole_test_section(&mut page, out.path(), &out.path().join("dem")).unwrap();
+        let html = page.finish();
+        assert!(html.contains("<td>heun 75×</td><td>1 of 2</td><td>1</td><td>3</td><td>3.9–4.2</td>"), "{html}");
         assert_eq!(&std::fs::read(out.path().join("dem_whole_test.png")).unwrap()[1..4], b"PNG");
     }
 }
