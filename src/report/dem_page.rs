@@ -860,6 +860,7 @@ fn legend_name(model: &str) -> String {
     model
         .replace("overdamped-implicit-heun", "implicit Heun")
         .replace("overdamped-implicit-bdf2", "implicit BDF2")
+        .replace("overdamped-implicit-adaptive", "adaptive Heun")
         .replace("overdamped-implicit", "implicit Euler")
         .replace(", 1× dt", "")
         .replace(" steps extrapolated", "")
@@ -937,7 +938,8 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
             let of: Vec<&crate::dem::study::WholeTestRun> = runs.iter().filter(|r| r.model == *m).collect();
             let within: Vec<String> = of.iter().filter(|r| r.within_spread).map(|r| r.seed.to_string()).collect();
             let outside: Vec<String> = of.iter().filter(|r| !r.within_spread).map(|r| r.seed.to_string()).collect();
-            let walls: Vec<f64> = of.iter().map(|r| r.wall_s).filter(|w| w.is_finite()).collect();
+            // The wall times of the runs that went the whole way (a stopped run's is short).
+            let walls: Vec<f64> = of.iter().filter(|r| r.score.is_some()).map(|r| r.wall_s).filter(|w| w.is_finite()).collect();
             let (wlo, whi) = walls.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
             vec![
                 esc(m),
@@ -954,7 +956,7 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
             ]
         })
         .collect();
-    page.table(&["model", "within the spread", "starts within", "starts outside (or stopped)", "wall (s)"], &summary);
+    page.table(&["model", "within the spread", "starts within", "starts outside (or stopped)", "wall (s), whole runs"], &summary);
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
@@ -1048,11 +1050,14 @@ mod tests {
         // A score below the chart's floor keeps its value in the table.
         assert!(html.contains("<td>4.7e-8</td>") && html.contains("drawn at 0.01"), "{html}");
         // The summary counts the starts each model matched.
+        // A run that stopped counts as outside, and its short wall time is not in the range.
         record_whole_test_run(&file, run("heun 75×", 1, 3.9, 2.2)).unwrap();
+        let stopped = WholeTestRun { score: None, within_spread: false, ..run("heun 75×", 2, 0.5, 0.0) };
+        record_whole_test_run(&file, stopped).unwrap();
         let mut page = Page::new("Particles", &stamp, &[]);
         whole_test_section(&mut page, out.path(), &out.path().join("dem")).unwrap();
         let html = page.finish();
-        assert!(html.contains("<td>heun 75×</td><td>1 of 2</td><td>1</td><td>3</td><td>3.9–4.2</td>"), "{html}");
+        assert!(html.contains("<td>heun 75×</td><td>1 of 3</td><td>1</td><td>2, 3</td><td>3.9–4.2</td>"), "{html}");
         assert_eq!(&std::fs::read(out.path().join("dem_whole_test.png")).unwrap()[1..4], b"PNG");
     }
 }
