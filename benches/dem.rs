@@ -1,12 +1,14 @@
 //! Speed of the particle model (criterion): one force evaluation and one velocity-Verlet
 //! step on the paper's 1000-sphere start (reference/dem/paper.toml, seed 1) at dipole cutoffs
-//! of 4, 6 and 8 diameters and with all pairs; one overdamped step; and one step of the implicit
-//! overdamped model with Heun's corrector at 75× the paper's dt (its cheapest step that matched the
-//! chains on the whole 8 ms test from two of three starts). `mrbench bench dem` sets the Verlet
-//! steps beside LAMMPS on the same scene.
+//! of 4, 6 and 8 diameters and with all pairs; one overdamped step; one step of the implicit
+//! overdamped model with Heun's corrector at 75× the paper's dt; and one step of 200× the paper's
+//! dt by the adaptive implicit step at 1e-3 R (the cheapest model that matched the chains on the
+//! whole 8 ms test from the three starts; its substeps are long or short as the scene asks, so a
+//! step's time depends on how far the run has gone). `mrbench bench dem` sets the Verlet steps
+//! beside LAMMPS on the same scene.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use mrbench::dem::integrate::{Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
+use mrbench::dem::integrate::{AdaptiveHeun, Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
 use mrbench::dem::run;
 use mrbench::dem::scene::Scene;
 use mrbench::dem::system::ForceTerms;
@@ -46,6 +48,11 @@ fn forces(c: &mut Criterion) {
     let mut sys = run::build(&sc, None).expect("system");
     sys.compute_forces(heun.terms()).unwrap();
     g.bench_function("implicit_heun_step_75dt_cutoff_6d", |b| b.iter(|| heun.step(&mut sys, 75.0 * sc.dt).unwrap()));
+    sc.inter.skin = 0.5 * 2.0 * sc.radius;
+    let adaptive = AdaptiveHeun::default();
+    let mut sys = run::build(&sc, None).expect("system");
+    sys.compute_forces(adaptive.terms()).unwrap();
+    g.bench_function("adaptive_step_200dt_cutoff_6d", |b| b.iter(|| adaptive.step(&mut sys, 200.0 * sc.dt).unwrap()));
     g.finish();
 }
 
