@@ -44,8 +44,9 @@ fn main() {
     let m = per_step[per_step.len() / 2];
     let us: Vec<f64> = per_step.iter().map(|s| (s * 1e7).round() / 10.0).collect();
     println!(
-        "cutoff {cut:?}: {:.0} steps/s ({:.1} µs per step; runs {us:?} µs; {builds} list builds in {steps} steps)",
+        "cutoff {cut:?}: {:.0} steps/s ({:.1} µs per step; runs {us:?} µs; {builds} list builds in {steps} steps; {} helper shares run by the caller)",
         1.0 / m,
-        m * 1e6
+        m * 1e6,
+        mrbench::dem::team::taken_over()
     );
 }

@@ -14,6 +14,13 @@
 //! told to sleep; this module is a few dozen lines, parks by itself, and follows rayon's thread
 //! count.)
 //!
+//! A helper that is not running when a loop is published (the machine has more runnable threads
+//! than cores, and the OS has put it aside) must not hold the loop up for a time slice: each
+//! helper takes part in a loop only by entering it, and the caller, once its own tasks are
+//! done, closes the loop to every helper that has not entered and runs their tasks itself. (On a
+//! 2-core machine with another 2-thread job running, waiting for such a helper made an implicit
+//! step of the paper's scene 12× slower, 7.5 ms against 0.6 ms.)
+//!
 //! [`run`] executes `tasks` closures `f(0) … f(tasks − 1)`; each index runs exactly once, on the
 //! calling thread or on a helper. Callers make each task write only its own output, so the
 //! result does not depend on which thread ran which task, nor on how many there were. The team
@@ -42,13 +49,32 @@ struct Shared {
     /// Published by the caller for each loop: a generation count times 256 plus the number of
     /// helpers taking part (the first ones), read by a helper in one load.
     epoch: AtomicU64,
-    /// A `*const Job` boxed once per loop, valid while `pending` > 0 (written before `epoch`).
+    /// A `*const Job` boxed once per loop, valid while a helper that entered the loop has not
+    /// finished it (written before `epoch`).
     job: AtomicPtr<&'static Job>,
     tasks: AtomicUsize,
-    /// Helpers that have not yet finished this loop.
-    pending: AtomicUsize,
+    /// Per helper: the generation it may enter, times 4, plus [`OPEN`], [`ENTERED`] or
+    /// [`CLOSED`]. Whoever moves it off `OPEN` first — the helper entering, the caller closing —
+    /// decides who runs that helper's tasks.
+    slots: Vec<AtomicU64>,
+    /// Per helper: the last generation it finished (after entering it).
+    done: Vec<AtomicU64>,
     panicked: AtomicBool,
 }
+
+/// Loops' shares the caller ran because their helper had not entered (see [`taken_over`]).
+static TAKEN_OVER: AtomicU64 = AtomicU64::new(0);
+
+/// How many helpers' shares of a loop the callers have run themselves so far, because the
+/// helper had not entered the loop when the caller finished its own share: near zero on a
+/// machine with a core for each thread, many on a crowded one.
+pub fn taken_over() -> u64 {
+    TAKEN_OVER.load(Ordering::Relaxed)
+}
+
+const OPEN: u64 = 0;
+const ENTERED: u64 = 1;
+const CLOSED: u64 = 2;
 
 struct Helper {
     thread: Thread,
@@ -65,16 +91,18 @@ struct Team {
 fn team() -> &'static Team {
     static TEAM: OnceLock<Team> = OnceLock::new();
     TEAM.get_or_init(|| {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let most = cores.saturating_sub(1).min(255);
         let shared = Arc::new(Shared {
             epoch: AtomicU64::new(0),
             job: AtomicPtr::new(std::ptr::null_mut()),
             tasks: AtomicUsize::new(0),
-            pending: AtomicUsize::new(0),
+            slots: (0..most).map(|_| AtomicU64::new(CLOSED)).collect(),
+            done: (0..most).map(|_| AtomicU64::new(0)).collect(),
             panicked: AtomicBool::new(false),
         });
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let mut helpers = Vec::new();
-        for id in 0..cores.saturating_sub(1).min(255) {
+        for id in 0..most {
             let parked = Arc::new(AtomicBool::new(false));
             let (s, p) = (shared.clone(), parked.clone());
             let spawned = std::thread::Builder::new().name(format!("mrbench-team-{id}")).spawn(move || helper(id, &s, &p));
@@ -128,27 +156,62 @@ fn helper(id: usize, s: &Shared, parked: &AtomicBool) {
         if id >= (epoch % 256) as usize {
             continue;
         }
-        // SAFETY: this helper is counted in `pending` for this generation, so the caller keeps
-        // the job alive (and publishes no other) until it signals below, after its last use.
+        // Enter this loop, unless the caller has closed it to this helper already.
+        #[cfg(test)]
+        while tests::HOLD_HELPERS.load(Ordering::Acquire) {
+            std::thread::yield_now();
+        }
+        let generation = epoch / 256;
+        let open = generation * 4 + OPEN;
+        if s.slots[id].compare_exchange(open, generation * 4 + ENTERED, Ordering::AcqRel, Ordering::Acquire).is_err() {
+            continue;
+        }
+        // SAFETY: this helper has entered this generation, so the caller keeps the job alive
+        // (and publishes no other) until it signals below, after its last use.
         let job: &Job = unsafe { *s.job.load(Ordering::Acquire) };
         let members = (epoch % 256) as usize + 1;
         if catch_unwind(AssertUnwindSafe(|| work(s, id + 1, members, job))).is_err() {
             s.panicked.store(true, Ordering::Release);
         }
-        s.pending.fetch_sub(1, Ordering::AcqRel);
+        s.done[id].store(generation, Ordering::Release);
     }
 }
 
-/// Waits for the helpers of a published loop to finish, also when the caller's own tasks
-/// unwind (the job must outlive every use).
-struct Join<'a>(&'a Shared);
+/// Closes a published loop to the helpers that have not entered it and waits for those that
+/// have, also when the caller's own tasks unwind (the job must outlive every use).
+struct Join<'a> {
+    s: &'a Shared,
+    generation: u64,
+    helpers: usize,
+}
+
+impl Join<'_> {
+    /// Close helper `h`'s part of the loop if it has not entered: `true` if it is the caller's
+    /// to run now.
+    fn close(&self, h: usize) -> bool {
+        let g = self.generation * 4;
+        self.s.slots[h].compare_exchange(g + OPEN, g + CLOSED, Ordering::AcqRel, Ordering::Acquire).is_ok()
+    }
+}
 
 impl Drop for Join<'_> {
     fn drop(&mut self) {
-        while self.0.pending.load(Ordering::Acquire) > 0 {
-            std::hint::spin_loop();
+        for h in 0..self.helpers {
+            if !self.close(h) && self.s.slots[h].load(Ordering::Acquire) == self.generation * 4 + ENTERED {
+                // Entered: it is running its tasks. Spin, then give the core up between looks
+                // (it may share this core with the helper on a crowded machine).
+                let mut spins = 0u32;
+                while self.s.done[h].load(Ordering::Acquire) != self.generation {
+                    spins = spins.saturating_add(1);
+                    if spins < 1 << 14 {
+                        std::hint::spin_loop();
+                    } else {
+                        std::thread::yield_now();
+                    }
+                }
+            }
         }
-        self.0.job.store(std::ptr::null_mut(), Ordering::Release);
+        self.s.job.store(std::ptr::null_mut(), Ordering::Release);
     }
 }
 
@@ -179,10 +242,12 @@ pub fn run(tasks: usize, f: &(dyn Fn(usize) + Sync)) {
     let erased: &'static Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync + '_), &'static Job>(f) };
     let boxed = Box::new(erased);
     s.tasks.store(tasks, Ordering::Release);
-    s.pending.store(helpers, Ordering::Release);
     s.panicked.store(false, Ordering::Release);
     s.job.store(&*boxed as *const &'static Job as *mut &'static Job, Ordering::Release);
     let generation = s.epoch.load(Ordering::Relaxed) / 256 + 1;
+    for slot in &s.slots[..helpers] {
+        slot.store(generation * 4 + OPEN, Ordering::Release);
+    }
     s.epoch.store(generation * 256 + helpers as u64, Ordering::SeqCst);
     for h in &t.helpers[..helpers] {
         if h.parked.load(Ordering::SeqCst) {
@@ -190,8 +255,15 @@ pub fn run(tasks: usize, f: &(dyn Fn(usize) + Sync)) {
         }
     }
     {
-        let _join = Join(s);
+        let join = Join { s, generation, helpers };
         work(s, 0, helpers + 1, f);
+        // The tasks of helpers that have not entered by now are the caller's.
+        for h in 0..helpers {
+            if join.close(h) {
+                TAKEN_OVER.fetch_add(1, Ordering::Relaxed);
+                work(s, h + 1, helpers + 1, f);
+            }
+        }
     }
     drop(boxed);
     if s.panicked.load(Ordering::Acquire) {
@@ -251,6 +323,43 @@ mod tests {
                 sum.fetch_add(t, Ordering::Relaxed);
             });
             assert_eq!(sum.load(Ordering::Relaxed), 28);
+        });
+    }
+
+    /// Test hook: helpers that see a loop wait here before entering it (a helper the OS has not
+    /// scheduled).
+    pub(super) static HOLD_HELPERS: AtomicBool = AtomicBool::new(false);
+
+    /// A helper that does not come runs nothing: the caller closes the loop to it and runs its
+    /// tasks, every task once, and does not wait for it; the next loop has the helper again.
+    #[test]
+    fn a_helper_that_does_not_come_does_not_hold_the_loop() {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        pool.install(|| {
+            if team().helpers.is_empty() {
+                return;
+            }
+            let caller = std::thread::current().id();
+            let on_caller = |held: bool| {
+                HOLD_HELPERS.store(held, Ordering::Release);
+                let hits: Vec<AtomicUsize> = (0..8).map(|_| AtomicUsize::new(0)).collect();
+                let mine = AtomicUsize::new(0);
+                run(8, &|t| {
+                    if !held {
+                        // Long enough for a spinning helper to enter.
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
+                    hits[t].fetch_add(1, Ordering::Relaxed);
+                    mine.fetch_add((std::thread::current().id() == caller) as usize, Ordering::Relaxed);
+                });
+                HOLD_HELPERS.store(false, Ordering::Release);
+                assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1), "held {held}");
+                mine.load(Ordering::Relaxed)
+            };
+            assert_eq!(on_caller(true), 8, "a held helper ran a task");
+            // Released, the helper takes its share again (it may be parked: give it the time).
+            let shared = (0..20).any(|_| on_caller(false) < 8);
+            assert!(shared, "the helper never came back");
         });
     }
 
