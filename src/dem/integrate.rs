@@ -225,7 +225,8 @@ impl Integrator for AdaptiveHeun {
                 sys.f.clone_from(&st.f_start);
                 sys.implicit = st;
                 h = ideal.clamp(0.2 * h_try, 0.9 * h_try);
-                if h < min_h {
+                // (A NaN estimate makes h NaN: that stops here too, rather than retrying forever.)
+                if !(h >= min_h) {
                     return Err(DemError::StepUnderflow { dt: h, min_dt: min_h, step: dt, done: dt - left, err, tol: self.tol });
                 }
             }

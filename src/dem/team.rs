@@ -19,7 +19,7 @@
 //! helper takes part in a loop only by entering it, and the caller, once its own tasks are
 //! done, closes the loop to every helper that has not entered and runs their tasks itself. (On a
 //! 2-core machine with another 2-thread job running, waiting for such a helper made an implicit
-//! step of the paper's scene 12× slower, 7.5 ms against 0.6 ms.)
+//! step of the paper's scene take 2.8–7.5 ms; it takes 0.7–1.2 ms so, and 0.6–0.75 ms alone.)
 //!
 //! [`run`] executes `tasks` closures `f(0) … f(tasks − 1)`; each index runs exactly once, on the
 //! calling thread or on a helper. Callers make each task write only its own output, so the
