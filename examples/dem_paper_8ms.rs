@@ -4,7 +4,7 @@
 //! run's score against plain seed 1 beside the seed-to-seed threshold (as `dem study` scores).
 //! HOLD=constant holds the far sum instead of extrapolating it; K=0 sums every pair every step.
 //! INTEGRATOR (verlet, overdamped, overdamped-implicit, overdamped-implicit-heun,
-//! overdamped-implicit-bdf2), FACTOR (× the
+//! overdamped-implicit-bdf2, overdamped-implicit-adaptive), FACTOR (× the
 //! paper's dt), SKIN (the lists' skin, diameters) and SEED (its start, scored against the plain
 //! run from the same start) choose the first run. SHIFT (m) moves sphere 0 of the first run's
 //! start along x: with K=0, a plain run from a start moved by a hair, scored against the run

@@ -448,7 +448,7 @@ pub fn scene_case(
     sc.inter.contact.xi = xi;
     let dt = scene.dt * dt_factor;
     let steps = ((steps as f64) / dt_factor).round() as u64;
-    let integ = kind.integrator();
+    let integ = kind.integrator_with(scene.tolerance);
     let mut sys = run::build(&sc, None)?;
     sys.compute_forces(integ.terms()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
     let mut case = SceneCase {
