@@ -37,6 +37,17 @@ fn k_pair(sc: &Scene) -> f64 {
     3.0 * MU0_4PI * m2
 }
 
+/// Two of the paper's spheres on the field's axis, 4R apart and before they touch, approach as
+/// ḋ = −4K/(γd⁴), so d⁵ = d₀⁵ − 20Kt/γ exactly: (d₀, a time t at 0.8 of the touch, d(t)).
+fn approach(sc: &Scene) -> (f64, f64, f64) {
+    let (r, gamma) = (sc.radius, 6.0 * std::f64::consts::PI * sc.inter.viscosity * sc.radius);
+    let k = k_pair(sc);
+    let d0 = 4.0 * r;
+    let t_touch = gamma * (d0.powi(5) - (2.0 * r).powi(5)) / (20.0 * k);
+    let t = 0.8 * t_touch;
+    (d0, t, (d0.powi(5) - 20.0 * k * t / gamma).powf(0.2))
+}
+
 #[test]
 fn the_implicit_step_is_stable_far_above_the_explicit_limit() {
     let sc = scene();
@@ -112,12 +123,7 @@ fn a_touching_pair_rests_on_the_force_balance() {
 #[test]
 fn euler_is_first_order_and_heun_and_bdf2_second_in_the_magnetic_forces() {
     let sc = scene();
-    let (r, gamma) = (sc.radius, 6.0 * std::f64::consts::PI * sc.inter.viscosity * sc.radius);
-    let k = k_pair(&sc);
-    let d0 = 4.0 * r;
-    let t_touch = gamma * (d0.powi(5) - (2.0 * r).powi(5)) / (20.0 * k);
-    let t = 0.8 * t_touch;
-    let exact = (d0.powi(5) - 20.0 * k * t / gamma).powf(0.2);
+    let (d0, t, exact) = approach(&sc);
     for (scheme, order) in [(Scheme::Euler, 1.0), (Scheme::Heun, 2.0), (Scheme::Bdf2, 2.0)] {
         let integ = OverdampedImplicit { scheme, ..Default::default() };
         let errors: Vec<f64> = [40u32, 80, 160]
@@ -187,12 +193,8 @@ fn a_step_longer_than_half_the_skin_is_refused() {
 #[test]
 fn the_adaptive_step_keeps_its_error_in_proportion_to_its_tolerance() {
     let sc = scene();
-    let (r, gamma) = (sc.radius, 6.0 * std::f64::consts::PI * sc.inter.viscosity * sc.radius);
-    let k = k_pair(&sc);
-    let d0 = 4.0 * r;
-    let t_touch = gamma * (d0.powi(5) - (2.0 * r).powi(5)) / (20.0 * k);
-    let t = 0.8 * t_touch;
-    let exact = (d0.powi(5) - 20.0 * k * t / gamma).powf(0.2);
+    let r = sc.radius;
+    let (d0, t, exact) = approach(&sc);
     let steps = 4;
     let runs: Vec<(f64, u64)> = [1e-4, 1e-5, 1e-6]
         .iter()

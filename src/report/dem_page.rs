@@ -706,12 +706,13 @@ fn scaling_chart(page: &mut Page, out: &Path) -> Result<()> {
 const SCORE_FLOOR: f64 = 1e-2;
 
 /// A log–log chart of a model's cost (x) against its score, with the legend beside it.
-fn score_chart(title: &str, cost: &str) -> Chart {
-    let mut c = Chart::new(title, cost, "score max |M − M_ref|/σ (1)");
+/// A log–log chart of a cost (x) against a score (y), legend on the right.
+fn score_chart(title: &str, cost: &str, score: &str, height: u32) -> Chart {
+    let mut c = Chart::new(title, cost, score);
     c.log_x = true;
     c.log_y = true;
     c.legend = Legend::Right;
-    c.size = (1000, 520);
+    c.size = (1000, height);
     c
 }
 
@@ -738,7 +739,12 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
         esc(&super::machine())
     ));
     let get = |r: &Value, k: &str| num(&r[k]).unwrap_or(f64::NAN);
-    let mut c = score_chart("cost against accuracy of the model choices", "dipole pair evaluations per simulated ms (1)");
+    let mut c = score_chart(
+        "cost against accuracy of the model choices",
+        "dipole pair evaluations per simulated ms (1)",
+        "score max |M − M_ref|/σ (1)",
+        520,
+    );
     let (mut xmin, mut xmax) = (f64::INFINITY, 0.0f64);
     for (k, r) in runs.iter().enumerate() {
         let (x, y) = (get(r, "pair_evaluations_per_ms"), num(&r["score"]["max"]).unwrap_or(f64::NAN));
@@ -892,11 +898,7 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
     // Each start has its own threshold (the smallest score of a change from it), so the chart
     // draws the score over its start's threshold: within the spread ⇔ at most 1.
     let mut c =
-        Chart::new("the whole 8 ms test: wall time against score", "wall time (s)", "score over its start's threshold (1)");
-    c.log_x = true;
-    c.log_y = true;
-    c.legend = Legend::Right;
-    c.size = (1000, 560);
+        score_chart("the whole 8 ms test: wall time against score", "wall time (s)", "score over its start's threshold (1)", 560);
     let (mut ymin, mut ymax) = (f64::INFINITY, 0.0f64);
     for (k, m) in models.iter().enumerate() {
         let pts: Vec<(f64, f64)> = runs
