@@ -1,13 +1,15 @@
 //! The split loop's force error: runs the paper's scene by velocity Verlet with the far pairs
 //! summed every K steps (near radius NEAR diameters, extrapolated; defaults 8 and 1.5) from
-//! start SEED for STEPS steps, and every 10th step compares its forces with the plain sum at the
+//! start SEED for STEPS steps, and every 5th step (a number prime to K's usual powers of 2) compares its forces with the plain sum at the
 //! same positions (drag and dashpots left out of both: they see the half-step velocity). Prints
 //! the largest per-sphere error over the run as a fraction of the touching pair's force, its
-//! mean, and how the errors fall into decades. With K = 1 the error is round-off; above it, a pair
-//! that crosses the near radius between two far sums is summed twice or not at all until the
-//! next one (the near loop cuts by the present distance, the held far sum by the distance when it
-//! was taken), which shows as a second hump at 1e-2–1 of the touching force.
-//! `cargo run --release --example dem_split_error`; env K, NEAR, SEED, STEPS.
+//! mean, and how the errors fall into decades. With K = 1 the error is round-off. Above it, with
+//! a cutoff, a pair that crosses the cutoff between two far sums enters or leaves the sum at the
+//! next far sum instead of at once, which shows as errors of the force at the cutoff
+//! ((2R/r_c)⁴ of the touching force, 7.7e-4 at 6 d); CUTOFF=0 (all pairs) leaves the
+//! extrapolation's own error, second order in K.
+//! `cargo run --release --example dem_split_error`; env K, NEAR, SEED, STEPS, CUTOFF (diameters,
+//! 0: all pairs; default the scene's).
 use mrbench::dem::integrate::{Integrator, VelocityVerlet};
 use mrbench::dem::run;
 use mrbench::dem::scene::Scene;
@@ -18,7 +20,10 @@ use common::env;
 
 fn main() {
     let (seed, k, near, steps): (u64, u32, f64, u64) = (env("SEED", 1), env("K", 8), env("NEAR", 1.5), env("STEPS", 5000));
-    let plain_scene = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
+    let mut plain_scene = Scene::read(std::path::Path::new("reference/dem/paper.toml")).expect("scene");
+    if let Some(c) = common::env_opt::<f64>("CUTOFF") {
+        plain_scene = mrbench::dem::bench::with_cutoff(&plain_scene, (c > 0.0).then_some(c));
+    }
     let mut split_scene = plain_scene.clone();
     let r = plain_scene.radius;
     split_scene.inter.far = Some(FarField { near: near * 2.0 * r, every: k, linear: true });
@@ -33,15 +38,17 @@ fn main() {
     let (mut worst, mut sum, mut count) = (0.0f64, 0.0, 0u64);
     let mut decades = [0u64; 6];
     for step in 1..=steps {
+        // A copy from before the step, moved to where the step ends: its evaluation there is
+        // the step's own (the same age in the far-sum schedule), with the drag and dashpots
+        // left out.
+        let mut probe = (step % 5 == 0).then(|| sys.clone());
         integ.step(&mut sys, split_scene.dt).expect("step");
-        if step % 10 != 0 {
-            continue;
-        }
+        let Some(mut probe) = probe.take() else { continue };
         plain.p = sys.p.clone();
         plain.rebuild_lists();
         plain.compute_forces(springs).expect("forces");
-        // A copy, so that the run's own far-sum schedule is left alone.
-        let mut probe = sys.clone();
+        probe.p = sys.p.clone();
+        probe.update_list();
         probe.compute_forces(springs).expect("forces");
         let e = probe
             .f

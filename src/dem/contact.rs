@@ -117,16 +117,17 @@ pub struct Candidates<'a> {
     pub dipoles: Option<NearDipoles<'a>>,
 }
 
-/// Parallel fixed moments for [`Candidates::dipoles`]: each candidate with 0 < r² < `r2_max`
-/// adds the dipole force between its spheres (the fixed kernel's expression,
+/// Parallel fixed moments for [`Candidates::dipoles`]: each candidate whose bit in `near` is
+/// set, at r > 0, adds the dipole force between its spheres (the fixed kernel's expression,
 /// F = 3(μ0/4π) mᵢmⱼ/r⁵ · (2s e + (1 − 5s²/r²) r), s = r·e, here with the exact 1/r).
 #[derive(Clone, Copy)]
 pub struct NearDipoles<'a> {
     /// Signed moment magnitudes along `e`, A·m².
     pub m: &'a [f64],
     pub e: Vec3,
-    /// The split's near radius squared, m².
-    pub r2_max: f64,
+    /// One bit per candidate, eight a byte in list order: which candidates are near pairs
+    /// (the split loop decides by the distance at its last far sum, not the present one).
+    pub near: &'a [u8],
 }
 
 /// Evaluate every candidate with `law` into `out`. `delta(k, d)` puts a separation along axis
@@ -135,7 +136,7 @@ pub struct NearDipoles<'a> {
 pub fn evaluate(law: &ContactLaw, c: &Candidates, periodic: bool, delta: impl Fn(usize, f64) -> f64, out: &mut CandidateForces) {
     let n = c.radius.len();
     assert!(c.x.iter().chain(c.v).all(|a| a.len() == n) && c.cu.len() == c.pairs.len());
-    assert!(c.dipoles.is_none_or(|d| d.m.len() == n));
+    assert!(c.dipoles.is_none_or(|d| d.m.len() == n && d.near.len() == c.pairs.len().div_ceil(8)));
     assert!(c.pairs.iter().all(|&(i, j)| (i as usize) < n && (j as usize) < n), "a contact candidate past the last sphere");
     out.resize(c.pairs.len());
     #[cfg(target_arch = "x86_64")]
@@ -167,7 +168,7 @@ pub fn evaluate(law: &ContactLaw, c: &Candidates, periodic: bool, delta: impl Fn
         let (f, g) = if closed { (f, g) } else { (0.0, 0.0) };
         // Off the near pairs a dipole term of +0 is added, as the vector path does.
         let fd = c.dipoles.map(|dip| {
-            if r2 < dip.r2_max && r2 > 0.0 {
+            if (dip.near[q / 8] >> (q % 8)) & 1 == 1 && r2 > 0.0 {
                 let e = dip.e;
                 let inv_r2 = inv_r * inv_r;
                 let inv_r5 = inv_r2 * inv_r2 * inv_r;
@@ -252,9 +253,7 @@ unsafe fn evaluate_avx512(law: &ContactLaw, c: &Candidates, out: &mut CandidateF
             let mut fk: [__m512d; 3] = std::array::from_fn(|k| _mm512_mul_pd(f, nrm[k]));
             if let Some(dip) = c.dipoles {
                 // The scalar path's expression, operation for operation.
-                let near = lanes
-                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_set1_pd(dip.r2_max))
-                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+                let near = lanes & dip.near[b] & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
                 let e = dip.e.map(|v| _mm512_set1_pd(v));
                 let inv_r2 = _mm512_mul_pd(inv_r, inv_r);
                 let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), inv_r);
@@ -346,15 +345,14 @@ mod tests {
     fn both_paths_give_the_same_bits() {
         let (x, v, radius, pairs, cu) = pressed(64, 3);
         assert!(pairs.len() % 8 != 0, "the case should end on a partial chunk");
-        // Moments of either sign; a near radius inside the candidates' reach, so some
-        // candidates are near and some are not.
+        // Moments of either sign; some candidates near and some not (the bits decide, not the
+        // distance: two of every three).
         let m: Vec<f64> = (0..radius.len()).map(|i| 6e-11 * (1.0 - 0.3 * (i % 3) as f64)).collect();
-        let near = NearDipoles { m: &m, e: [0.36, -0.48, 0.8], r2_max: 2.1e-6f64.powi(2) };
-        let far = (0..pairs.len()).filter(|&q| {
-            let (i, j) = (pairs[q].0 as usize, pairs[q].1 as usize);
-            (0..3).map(|k| (x[k][i] - x[k][j]).powi(2)).sum::<f64>() >= near.r2_max
-        });
-        assert!(far.count() > 0, "every candidate is near: the case does not test the cut");
+        let mut bits = vec![0u8; pairs.len().div_ceil(8)];
+        for q in (0..pairs.len()).filter(|q| q % 3 != 0) {
+            bits[q / 8] |= 1 << (q % 8);
+        }
+        let near = NearDipoles { m: &m, e: [0.36, -0.48, 0.8], near: &bits };
         let laws = [ContactLaw { kn: 200.0, xi: 0.3, no_tension: true }, ContactLaw { kn: 200.0, xi: 0.9, no_tension: false }];
         for (law, dipoles) in laws.into_iter().flat_map(|l| [(l, None), (l, Some(near))]) {
             let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles };
@@ -382,9 +380,12 @@ mod tests {
             assert_eq!(wide.max_ratio.to_bits(), plain.max_ratio.to_bits());
             assert!(wide.max_ratio > 0.0 && wide.elastic_energy > 0.0);
             if dipoles.is_some() {
+                // Exactly the candidates with their bit set have a dipole term.
                 let mut bare = CandidateForces::default();
                 evaluate(&law, &Candidates { dipoles: None, ..c }, false, |_, d| d, &mut bare);
-                assert!((0..pairs.len()).any(|q| bare.f[2][q] != wide.f[2][q]), "the near dipoles added nothing");
+                for q in 0..pairs.len() {
+                    assert_eq!(bare.f[2][q] != wide.f[2][q], q % 3 != 0, "candidate {q}");
+                }
             }
         }
     }

@@ -118,11 +118,10 @@ impl Cells {
 }
 
 /// The reaches of [`NeighborList::build`]'s vector path (a walled box whose dipole reach
-/// covers the contact and near reaches), squared where named so.
+/// covers the contact reach), squared where named so.
 #[cfg(target_arch = "x86_64")]
 struct RowReach {
     dipole2: f64,
-    near2: Option<f64>,
     near_cut: f64,
     skin: f64,
     full: bool,
@@ -131,16 +130,15 @@ struct RowReach {
 #[cfg(target_arch = "x86_64")]
 impl RowReach {
     /// The rows of position q (particle i = order[q]) from the candidates `cand` (consecutive
-    /// positions), appended to `rows` = [dipole, contact, near] as the scalar loops of
+    /// positions), appended to `rows` = [dipole, contact] as the scalar loops of
     /// [`NeighborList::build`] would: dipole, positions u ≠ q within the dipole reach whose
     /// particle comes after i (any, with full rows); contact, particles j > i within
-    /// max(Rᵢ + Rⱼ, r_in) + skin; near, particles (positions with full rows) within the near
-    /// reach, j > i unless full. The same r² expression as the scalar path, so the same rows;
+    /// max(Rᵢ + Rⱼ, r_in) + skin. The same r² expression as the scalar path, so the same rows;
     /// sixteen candidates at a time, kept lanes compressed into place.
     #[target_feature(enable = "avx512f")]
     fn append_avx512(
         &self,
-        rows: [&mut Vec<u32>; 3],
+        rows: [&mut Vec<u32>; 2],
         q: usize,
         cand: std::ops::Range<usize>,
         sx: &[Vec<f64>; 3],
@@ -150,15 +148,14 @@ impl RowReach {
         use std::arch::x86_64::*;
         let n = order.len();
         assert!(cand.end <= n && sx.iter().all(|v| v.len() == n) && sr.len() == n && q < n && n <= i32::MAX as usize);
-        let [dip, con, near] = rows;
-        for r in [&mut *dip, &mut *con, &mut *near] {
+        let [dip, con] = rows;
+        for r in [&mut *dip, &mut *con] {
             r.reserve(cand.len());
         }
-        let base = [dip.len(), con.len(), near.len()];
-        let mut kept = [0usize; 3];
+        let base = [dip.len(), con.len()];
+        let mut kept = [0usize; 2];
         let at = [0, 1, 2].map(|k| _mm512_set1_pd(sx[k][q]));
         let dipole2 = _mm512_set1_pd(self.dipole2);
-        let near2 = _mm512_set1_pd(self.near2.unwrap_or(f64::NEG_INFINITY));
         let (ri, near_cut, skin) = (_mm512_set1_pd(sr[q]), _mm512_set1_pd(self.near_cut), _mm512_set1_pd(self.skin));
         let (qv, iv) = (_mm512_set1_epi32(q as i32), _mm512_set1_epi32(order[q] as i32));
         let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
@@ -170,7 +167,7 @@ impl RowReach {
             // masked loads touch no other element, and each row has room for cand.len() ≥
             // kept + valid more entries.
             unsafe {
-                // Masks of the eight lanes from `off`: within the dipole, contact, near reach.
+                // Masks of the eight lanes from `off`: within the dipole, contact reach.
                 let within = |off: usize, m: __mmask8| {
                     let d = [0, 1, 2].map(|k| _mm512_sub_pd(at[k], _mm512_maskz_loadu_pd(m, sx[k].as_ptr().add(u + off))));
                     let r2 = _mm512_add_pd(
@@ -182,19 +179,18 @@ impl RowReach {
                     [
                         _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, r2, dipole2),
                         _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, r2, _mm512_mul_pd(touch, touch)),
-                        _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, r2, near2),
                     ]
                 };
                 let (lo, hi) = (within(0, m16 as u8), within(8, (m16 >> 8) as u8));
-                let [kd, kc, kn] = [0, 1, 2].map(|r| lo[r] as u16 | (hi[r] as u16) << 8);
+                let [kd, kc] = [0, 1].map(|r| lo[r] as u16 | (hi[r] as u16) << 8);
                 let uv = _mm512_add_epi32(_mm512_set1_epi32(u as i32), lane);
                 let j = _mm512_maskz_loadu_epi32(m16, order.as_ptr().add(u) as *const i32);
                 let after = _mm512_cmpgt_epu32_mask(j, iv);
                 let other = _mm512_cmpneq_epi32_mask(uv, qv);
                 let later_or_full = if self.full { other } else { after };
-                let keep = [kd & later_or_full, kc & after, kn & later_or_full];
-                let value = [uv, j, if self.full { uv } else { j }];
-                for (r, row) in [&mut *dip, &mut *con, &mut *near].into_iter().enumerate() {
+                let keep = [kd & later_or_full, kc & after];
+                let value = [uv, j];
+                for (r, row) in [&mut *dip, &mut *con].into_iter().enumerate() {
                     _mm512_mask_compressstoreu_epi32(row.as_mut_ptr().add(base[r] + kept[r]) as *mut i32, keep[r], value[r]);
                     kept[r] += keep[r].count_ones() as usize;
                 }
@@ -202,7 +198,7 @@ impl RowReach {
             u += 16;
         }
         // SAFETY: the first kept[r] entries after base[r] of each row were written above.
-        for (r, row) in [dip, con, near].into_iter().enumerate() {
+        for (r, row) in [dip, con].into_iter().enumerate() {
             unsafe { row.set_len(base[r] + kept[r]) };
         }
     }
@@ -225,10 +221,8 @@ pub struct NeighborList {
     /// Full rows: the order the loops visit them in, by cell (neighbours near in memory).
     pub visit: Vec<u32>,
     /// A split of the dipole loop (multiple time stepping, [`super::system::FarField`]): the
-    /// near radius r_in, m, and the list of pairs within r_in + skin (rows as in `dipole`).
+    /// near radius r_in, m. Its near pairs are taken from the contact candidates.
     pub near_cut: Option<f64>,
-    pub near: Csr,
-    pub near_blocks: Vec<std::ops::Range<usize>>,
     /// Half list (i < j) of pairs within Rᵢ + Rⱼ + skin, or within r_in + skin where that is
     /// farther (a split loop's near radius): the contact candidates.
     pub contact: Vec<(u32, u32)>,
@@ -242,7 +236,8 @@ pub struct NeighborList {
 }
 
 impl NeighborList {
-    /// Build the lists for `p` in `sbox` (`near_cut`: also the near list of a split loop).
+    /// Build the lists for `p` in `sbox` (`near_cut`: a split loop's near radius, which the
+    /// contact candidates then cover).
     pub fn new(p: &Particles, sbox: &SimBox, cutoff: Option<f64>, skin: f64, near_cut: Option<f64>) -> Self {
         let mut list = NeighborList {
             cutoff,
@@ -252,8 +247,6 @@ impl NeighborList {
             blocks: Vec::new(),
             visit: Vec::new(),
             near_cut,
-            near: Csr::default(),
-            near_blocks: Vec::new(),
             contact: Vec::new(),
             walls: Vec::new(),
             built_at: [Vec::new(), Vec::new(), Vec::new()],
@@ -330,22 +323,6 @@ impl NeighborList {
         self.run_loop(self.rows(n), &self.blocks, self.dipole_pairs(n), bufs, out, work);
     }
 
-    /// The same over the near list (pairs within r_in + skin; empty without a split).
-    pub fn near_pair_loop(
-        &self,
-        bufs: &mut Vec<Vec<super::kernels::Acc>>,
-        out: &mut [[f64; 3]],
-        work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
-    ) {
-        let rows = super::kernels::Rows::List(&self.near);
-        self.run_loop(rows, &self.near_blocks, self.near_pairs(), bufs, out, work);
-    }
-
-    /// The pairs of the near list (each once).
-    pub fn near_pairs(&self) -> usize {
-        if self.full { self.near.pairs() / 2 } else { self.near.pairs() }
-    }
-
     fn run_loop(
         &self,
         rows: super::kernels::Rows,
@@ -406,16 +383,13 @@ impl NeighborList {
             }
             s
         };
-        let near_reach = self.near_cut.map(|r| r + self.skin);
         let periodic = sbox.faces.contains(&Faces::Periodic);
-        let both_ends = full && (dipole_reach.is_some() || near_reach.is_some());
         let from_rows = dipole_reach.is_some_and(|d| d >= contact_reach);
-        // All three rows from each cell in one pass, sixteen candidates at a time, where the
+        // Both rows from each cell in one pass, sixteen candidates at a time, where the
         // vector unit has AVX-512 and the box has walls.
         #[cfg(target_arch = "x86_64")]
         let wide = (vector && from_rows && !periodic && std::is_x86_feature_detected!("avx512f")).then(|| RowReach {
             dipole2: dipole_reach.map_or(0.0, |r| r * r),
-            near2: near_reach.map(|r| r * r),
             near_cut,
             skin: self.skin,
             full,
@@ -430,25 +404,24 @@ impl NeighborList {
         // Per position q (particle order[q]): its dipole row (particles, or positions for full
         // rows, which live in position space: neighbours near in memory as well as in space)
         // and its contact candidates j > i.
-        let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)> = (0..n)
+        let rows: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
             .into_par_iter()
             .map_init(
-                || (Vec::new(), Vec::new(), [Vec::new(), Vec::new(), Vec::new()]),
+                || (Vec::new(), Vec::new(), [Vec::new(), Vec::new()]),
                 |(around, r2s, scratch), q| {
                     let i = order[q] as usize;
                     cells.around(i, p, sbox, around);
                     // The rows grow in this thread's scratch rows (which keep their room from
                     // one row to the next) and leave as exact copies.
-                    let [dip, con, near] = scratch;
-                    for r in [&mut *dip, &mut *con, &mut *near] {
-                        r.clear();
-                    }
+                    let [dip, con] = scratch;
+                    dip.clear();
+                    con.clear();
                     for &c in around.iter() {
                         let cand = cells.first[c]..cells.first[c + 1];
                         #[cfg(target_arch = "x86_64")]
                         if let Some(w) = &wide {
                             // SAFETY: the CPU has AVX-512F (`wide` is only set then).
-                            unsafe { w.append_avx512([&mut *dip, &mut *con, &mut *near], q, cand, &sx, &sr, order) };
+                            unsafe { w.append_avx512([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
                             continue;
                         }
                         // Distances first (a straight loop over contiguous coordinates), then
@@ -472,7 +445,7 @@ impl NeighborList {
                             for (u, &r2) in cand.clone().zip(r2s.iter()) {
                                 let j = order[u] as usize;
                                 dip[len] = u as u32;
-                                len += ((r2 < reach2) & (j != i) & (both_ends | (j > i))) as usize;
+                                len += ((r2 < reach2) & (j != i) & (full | (j > i))) as usize;
                             }
                             dip.truncate(len);
                         }
@@ -481,31 +454,18 @@ impl NeighborList {
                         }
                         for (u, &r2) in cand.zip(r2s.iter()) {
                             let j = order[u] as usize;
-                            if let Some(reach) = near_reach
-                                && (j > i || full)
-                                && j != i
-                                && r2 < reach * reach
-                            {
-                                near.push(if full { u as u32 } else { j as u32 });
-                            }
                             let touch = (sr[q] + sr[u]).max(near_cut) + self.skin;
                             if j > i && r2 < touch * touch {
                                 con.push(j as u32);
                             }
                         }
                     }
-                    // Near and contact candidates lie inside the dipole reach: take them from the
-                    // row (about a tenth of the candidates at the paper's density and 6 diameters).
+                    // Contact candidates lie inside the dipole reach: take them from the row
+                    // (about a tenth of the candidates at the paper's density and 6 diameters).
                     if from_rows && !has_wide {
                         for &u in dip.iter() {
                             let (u, r2) = (u as usize, d2(q, u as usize));
                             let j = order[u] as usize;
-                            if let Some(reach) = near_reach
-                                && (j > i || full)
-                                && r2 < reach * reach
-                            {
-                                near.push(if full { u as u32 } else { j as u32 });
-                            }
                             let touch = (sr[q] + sr[u]).max(near_cut) + self.skin;
                             if j > i && r2 < touch * touch {
                                 con.push(j as u32);
@@ -520,8 +480,7 @@ impl NeighborList {
                         dip.iter_mut().for_each(|u| *u = order[*u as usize]);
                     }
                     con.sort_unstable();
-                    near.sort_unstable();
-                    (dip.to_vec(), con.to_vec(), near.to_vec())
+                    (dip.to_vec(), con.to_vec())
                 },
             )
             .collect();
@@ -530,15 +489,13 @@ impl NeighborList {
             pos_of[i as usize] = q as u32;
         }
         // Rows are by particle for half lists, by position for full ones.
-        // `near`: the near rows, else the dipole rows.
-        let csr = |near: bool| {
+        self.dipole = {
             let mut start = Vec::with_capacity(n + 1);
             start.push(0);
             let mut j = Vec::new();
             let mut real = 0;
             for r in 0..n {
-                let q = &rows[if full { r } else { pos_of[r] as usize }];
-                let row = if near { &q.2 } else { &q.0 };
+                let row = &rows[if full { r } else { pos_of[r] as usize }].0;
                 real += row.len();
                 j.extend_from_slice(row);
                 while (j.len() - start[r]) % PAD != 0 {
@@ -548,8 +505,6 @@ impl NeighborList {
             }
             Csr { start, j, real }
         };
-        self.dipole = csr(false);
-        self.near = if near_reach.is_some() { csr(true) } else { Csr::default() };
         self.contact.clear();
         for i in 0..n {
             let con = &rows[pos_of[i] as usize].1;
@@ -559,11 +514,6 @@ impl NeighborList {
             _ if full => Vec::new(),
             Some(_) => super::kernels::blocks_by_work(n, |i| self.dipole.start[i + 1] - self.dipole.start[i]),
             None => super::kernels::blocks_by_work(n, |i| n - i - 1),
-        };
-        self.near_blocks = if near_reach.is_some() && !full {
-            super::kernels::blocks_by_work(n, |i| self.near.start[i + 1] - self.near.start[i])
-        } else {
-            Vec::new()
         };
         self.visit = if full { cells.order.clone() } else { Vec::new() };
         self.walls.clear();
@@ -631,8 +581,8 @@ mod tests {
     }
 
     /// The vector path (AVX-512 where the CPU has it) and the scalar loops build the same
-    /// lists, entry for entry, half and full, with and without a split loop's near list; and
-    /// the dipole, near and contact lists hold exactly the pairs within their reach (checked
+    /// lists, entry for entry, half and full, with and without a split loop's near radius; and
+    /// the dipole and contact lists hold exactly the pairs within their reach (checked
     /// against every pair).
     #[test]
     fn the_lists_hold_every_pair_within_reach_on_both_paths() {
@@ -646,7 +596,6 @@ mod tests {
                 let a = lists(&p, &sbox, cutoff, near, full, true);
                 let b = lists(&p, &sbox, cutoff, near, full, false);
                 assert_eq!((&a.dipole.start, &a.dipole.j, a.dipole.real), (&b.dipole.start, &b.dipole.j, b.dipole.real));
-                assert_eq!((&a.near.start, &a.near.j), (&b.near.start, &b.near.j));
                 assert_eq!((&a.contact, &a.walls, &a.blocks, &a.visit), (&b.contact, &b.walls, &b.blocks, &b.visit));
                 let within = |r: f64, i: usize, j: usize| {
                     let d2: f64 = (0..3).map(|k| (p.x[k][i] - p.x[k][j]).powi(2)).sum();
@@ -664,9 +613,6 @@ mod tests {
                     v
                 };
                 assert_eq!(pairs(&a, &a.dipole, n), expect(&|_, _| cutoff + skin), "dipole rows, near {near:?}, full {full}");
-                if let Some(rn) = near {
-                    assert_eq!(pairs(&a, &a.near, n), expect(&|_, _| rn + skin), "near rows, full {full}");
-                }
                 let touch = |i: usize, j: usize| (p.radius[i] + p.radius[j]).max(near.unwrap_or(0.0)) + skin;
                 let contacts: Vec<(usize, usize)> = expect(&touch).into_iter().filter(|&(i, j)| j > i).collect();
                 let listed: Vec<(usize, usize)> = a.contact.iter().map(|&(i, j)| (i as usize, j as usize)).collect();

@@ -95,6 +95,70 @@ struct ContactState {
     run: u32,
 }
 
+/// What a split loop ([`FarField`]) carries from one far sum to the next.
+///
+/// A pair is near or far by its distance *at the last far sum*, not by its present one: the
+/// held far sum counted the pairs at r ≥ r_in then, so the near loop must take exactly the
+/// others until the next sum, or a pair that crosses r_in in between is counted twice or not
+/// at all. (The far loop and [`classify`] compute r² in different orders, fused or not; a pair
+/// within a rounding of r_in² may fall on both sides or neither for one interval. The chance
+/// is of the order of 1e-16 per pair and sum.)
+#[derive(Clone, Debug, Default)]
+struct FarState {
+    /// The held far-pair forces of the last sum.
+    f: Vec<Vec3>,
+    /// The sum before it, brought to the last sum's pair set (for the linear hold), once there
+    /// is one.
+    prev: Option<Vec<Vec3>>,
+    /// Force evaluations since the last sum.
+    age: u32,
+    /// Whether `f` holds a sum yet.
+    summed: bool,
+    /// The next evaluation sums whatever its age: the lists were rebuilt too far from the last
+    /// sum's positions to hold every pair that was near there.
+    due: bool,
+    /// Positions and moments at the last sum (by axis).
+    x: [Vec<f64>; 3],
+    m: [Vec<f64>; 3],
+    /// Per contact candidate, in list order, one bit (eight a byte): near at the last sum,
+    /// 0 < r < r_in at `x` ([`classify`]).
+    near: Vec<u8>,
+    /// The bits set.
+    near_pairs: usize,
+}
+
+/// One bit per candidate pair (eight a byte, list order): whether 0 < r² < `rin2` at the
+/// positions `x`. Returns how many are set.
+fn classify(pairs: &[(u32, u32)], x: &[Vec<f64>; 3], sbox: &SimBox, rin2: f64, bits: &mut Vec<u8>) -> usize {
+    bits.clear();
+    bits.resize(pairs.len().div_ceil(8), 0);
+    let mut count = 0;
+    for (c, &(i, j)) in pairs.iter().enumerate() {
+        let (i, j) = (i as usize, j as usize);
+        let mut r2 = 0.0;
+        for k in 0..3 {
+            let d = sbox.wrap_delta(k, x[k][i] - x[k][j]);
+            r2 += d * d;
+        }
+        let near = r2 < rin2 && r2 > 0.0;
+        bits[c / 8] |= (near as u8) << (c % 8);
+        count += near as usize;
+    }
+    count
+}
+
+/// The dipole force on i from j at positions `x` and moments `m` (by axis), N; `None` at r = 0.
+fn pair_at(x: &[Vec<f64>; 3], m: &[Vec<f64>; 3], sbox: &SimBox, i: usize, j: usize) -> Option<Vec3> {
+    let d: Vec3 = std::array::from_fn(|k| sbox.wrap_delta(k, x[k][i] - x[k][j]));
+    (d != [0.0; 3]).then(|| super::dipole::pair_force([m[0][i], m[1][i], m[2][i]], [m[0][j], m[1][j], m[2][j]], d))
+}
+
+/// Bit `c` of [`classify`]'s bits.
+#[inline]
+fn bit(bits: &[u8], c: usize) -> bool {
+    (bits[c / 8] >> (c % 8)) & 1 == 1
+}
+
 /// A system: particles, box, interactions, lists and the last forces.
 #[derive(Clone, Debug)]
 pub struct System {
@@ -125,13 +189,8 @@ pub struct System {
     xyzm: Vec<[f64; 4]>,
     /// Inputs of full-row loops in the list's visiting order (x, y, z and up to 3 moments).
     sorted: [Vec<f64>; 6],
-    /// The held far-pair forces of a split loop and the evaluations since they were summed.
-    far_f: Vec<Vec3>,
-    /// The far sum before `far_f` (for the linear hold), once there is one.
-    far_prev: Option<Vec<Vec3>>,
-    far_age: u32,
-    /// Whether `far_f` holds a sum yet.
-    far_summed: bool,
+    /// What a split loop carries from one far sum to the next.
+    far: FarState,
     /// The implicit overdamped step's buffers and its last solve ([`super::implicit`]).
     pub implicit: implicit::StepState,
 }
@@ -211,10 +270,7 @@ impl System {
             m_along: Vec::new(),
             xyzm: Vec::new(),
             sorted: Default::default(),
-            far_f: vec![[0.0; 3]; n],
-            far_prev: None,
-            far_age: 0,
-            far_summed: false,
+            far: FarState { f: vec![[0.0; 3]; n], ..Default::default() },
             implicit: Default::default(),
             inter,
         };
@@ -304,6 +360,7 @@ impl System {
         }
         self.states = states;
         self.contact_cu = self.dashpot_units();
+        self.classify_after_build();
         // Walls: a sphere that left the candidates is beyond R + skin until the next build,
         // where `contact_forces` would clear its state on every step.
         let mut keep = vec![[false; 6]; self.p.len()];
@@ -316,6 +373,32 @@ impl System {
                     w[face] = ContactState::default();
                 }
             }
+        }
+    }
+
+    /// A split loop's near bits for the new candidates, from the last far sum's positions.
+    /// The new lists hold every pair within r_in + skin now, so they hold every pair that was
+    /// near at those positions while no sphere has moved skin/2 since; past that, the next
+    /// evaluation sums the far pairs anew and the linear hold starts a new line (the pairs that
+    /// changed side since the sum before might not all be candidates, so the last line could
+    /// not be brought to the new pair set).
+    fn classify_after_build(&mut self) {
+        let Some(far) = self.inter.far else { return };
+        if !self.far.summed {
+            return;
+        }
+        let (x, then) = (&self.p.x, &self.far.x);
+        let mut d2max = 0.0f64;
+        for i in 0..self.p.len() {
+            let d2: f64 = (0..3).map(|k| self.sbox.wrap_delta(k, x[k][i] - then[k][i]).powi(2)).sum();
+            d2max = d2max.max(d2);
+        }
+        if 4.0 * d2max < self.inter.skin * self.inter.skin {
+            self.far.near_pairs = classify(&self.list.contact, &self.far.x, &self.sbox, far.near * far.near, &mut self.far.near);
+        } else {
+            self.far.due = true;
+            self.far.prev = None;
+            self.far.near_pairs = classify(&self.list.contact, &self.p.x, &self.sbox, far.near * far.near, &mut self.far.near);
         }
     }
 
@@ -411,39 +494,32 @@ impl System {
         let mut f = std::mem::take(&mut self.f);
         match self.inter.far {
             None => {
-                self.dipole_loop(false, rc2, 0.0, &mut f);
+                self.dipole_loop(rc2, 0.0, &mut f);
                 self.pair_evaluations += self.list.dipole_pairs(n) as u64;
             }
             Some(far) => {
-                let rin2 = far.near * far.near;
-                if self.far_age == 0 {
-                    let mut held = self.far_prev.take().unwrap_or_default();
-                    self.dipole_loop(false, rc2, rin2, &mut held);
-                    let before = std::mem::replace(&mut self.far_f, held);
-                    // A first sum has no line yet: it is held until the second.
-                    self.far_prev = (far.linear && self.far_summed).then_some(before);
-                    self.far_summed = true;
-                    self.pair_evaluations += self.list.dipole_pairs(n) as u64;
+                if !self.far.summed || self.far.due || self.far.age >= far.every.max(1) {
+                    self.far_sum(far, rc2);
                 }
-                let age = self.far_age;
-                self.far_age = (self.far_age + 1) % far.every.max(1);
+                let age = self.far.age;
+                self.far.age += 1;
                 if near_loop {
-                    self.dipole_loop(true, rin2, 0.0, &mut f);
+                    self.near_dipoles(&mut f);
                 } else {
                     f.iter_mut().for_each(|v| *v = [0.0; 3]);
                 }
-                self.pair_evaluations += self.list.near_pairs() as u64;
-                match &self.far_prev {
+                self.pair_evaluations += self.far.near_pairs as u64;
+                match &self.far.prev {
                     Some(prev) if age > 0 => {
                         let t = age as f64 / far.every as f64;
-                        for ((fi, hi), pi) in f.iter_mut().zip(&self.far_f).zip(prev) {
+                        for ((fi, hi), pi) in f.iter_mut().zip(&self.far.f).zip(prev) {
                             for k in 0..3 {
                                 fi[k] += hi[k] + t * (hi[k] - pi[k]);
                             }
                         }
                     }
                     _ => {
-                        for (fi, hi) in f.iter_mut().zip(&self.far_f) {
+                        for (fi, hi) in f.iter_mut().zip(&self.far.f) {
                             for k in 0..3 {
                                 fi[k] += hi[k];
                             }
@@ -455,16 +531,73 @@ impl System {
         self.f = f;
     }
 
-    /// One dipole pair loop into `out`: the pairs with rin2 ≤ r² < rc2 of the near list
-    /// (`near`) or of the whole list.
-    fn dipole_loop(&mut self, near: bool, rc2: f64, rin2: f64, out: &mut Vec<Vec3>) {
+    /// A split loop's far sum at the present positions: the pairs at r_in ≤ r < r_c, held
+    /// from now on, and the near bits anew. With the linear hold the sum before is kept for
+    /// the line, first brought to the new pair set: the candidates that changed side between
+    /// the two sums are added to it or taken out of it, at its own positions and moments.
+    fn far_sum(&mut self, far: FarField, rc2: f64) {
+        let n = self.p.len();
+        let rin2 = far.near * far.near;
+        let mut held = self.far.prev.take().unwrap_or_default();
+        self.dipole_loop(rc2, rin2, &mut held);
+        self.pair_evaluations += self.list.dipole_pairs(n) as u64;
+        let mut before = std::mem::replace(&mut self.far.f, held);
+        let mut bits = Vec::new();
+        let count = classify(&self.list.contact, &self.p.x, &self.sbox, rin2, &mut bits);
+        // A first sum, or one made due by a rebuild, has no line yet: it is held until the next.
+        let line = far.linear && self.far.summed && !self.far.due;
+        if line {
+            let (x, m) = (&self.far.x, &self.far.m);
+            for (c, &(i, j)) in self.list.contact.iter().enumerate() {
+                let now_near = bit(&bits, c);
+                if now_near == bit(&self.far.near, c) {
+                    continue;
+                }
+                let (i, j) = (i as usize, j as usize);
+                // At r = 0 it was left out of both sets then.
+                let Some(fij) = pair_at(x, m, &self.sbox, i, j) else { continue };
+                // Far then and near now: out of the far set; near then and far now: into it.
+                let sign = if now_near { -1.0 } else { 1.0 };
+                for k in 0..3 {
+                    before[i][k] += sign * fij[k];
+                    before[j][k] -= sign * fij[k];
+                }
+            }
+        }
+        self.far.prev = line.then_some(before);
+        self.far.x.clone_from(&self.p.x);
+        self.far.m.clone_from(&self.p.m);
+        (self.far.near, self.far.near_pairs) = (bits, count);
+        (self.far.summed, self.far.due, self.far.age) = (true, false, 0);
+    }
+
+    /// A split loop's near dipole pairs into `out` (cleared first): the candidates near at the
+    /// last far sum, at the present positions and moments, in list order.
+    fn near_dipoles(&self, out: &mut [Vec3]) {
+        out.iter_mut().for_each(|v| *v = [0.0; 3]);
+        let (x, m) = (&self.p.x, &self.p.m);
+        for (c, &(i, j)) in self.list.contact.iter().enumerate() {
+            if !bit(&self.far.near, c) {
+                continue;
+            }
+            let (i, j) = (i as usize, j as usize);
+            let Some(fij) = pair_at(x, m, &self.sbox, i, j) else { continue };
+            for k in 0..3 {
+                out[i][k] += fij[k];
+                out[j][k] -= fij[k];
+            }
+        }
+    }
+
+    /// One dipole pair loop into `out`: the pairs of the list with rin2 ≤ r² < rc2.
+    fn dipole_loop(&mut self, rc2: f64, rin2: f64, out: &mut Vec<Vec3>) {
         let n = self.p.len();
         out.resize(n, [0.0; 3]);
         let per = self.period();
         let list = &self.list;
         let run =
             |bufs: &mut Vec<Vec<kernels::Acc>>, out: &mut [Vec3], work: &(dyn Fn(&kernels::Part, &mut [kernels::Acc]) + Sync)| {
-                if near { list.near_pair_loop(bufs, out, work) } else { list.pair_loop(bufs, out, work) }
+                list.pair_loop(bufs, out, work)
             };
         let p = &self.p;
         match (&self.inter.dipoles, self.parallel_direction()) {
@@ -517,7 +650,7 @@ impl System {
         if let Some(e) = near {
             moments_along(p, e, m);
         }
-        let dipoles = near.zip(self.inter.far).map(|(e, far)| NearDipoles { m, e, r2_max: far.near * far.near });
+        let dipoles = near.map(|e| NearDipoles { m, e, near: &self.far.near });
         let candidates =
             Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &self.list.contact, cu: &self.contact_cu, dipoles };
         let periodic = sbox.faces.contains(&Faces::Periodic);
@@ -824,9 +957,36 @@ mod tests {
         }
     }
 
+    /// Over the candidate pairs of `sys` (a walled box), the dipole forces at positions `at`
+    /// of those near (0 < r < `rin`) at `a` and not at `b`, minus those near at `b` and not at
+    /// `a`; and how many pairs changed side.
+    fn changed_sides(sys: &System, a: &[Vec<f64>; 3], b: &[Vec<f64>; 3], at: &[Vec<f64>; 3], rin: f64) -> (Vec<Vec3>, usize) {
+        let mut out = vec![[0.0; 3]; sys.p.len()];
+        let mut changed = 0;
+        let r = |x: &[Vec<f64>; 3], i: usize, j: usize| (0..3).map(|k| (x[k][i] - x[k][j]).powi(2)).sum::<f64>().sqrt();
+        for &(i, j) in &sys.list.contact {
+            let (i, j) = (i as usize, j as usize);
+            let (near_a, near_b) = (r(a, i, j) < rin, r(b, i, j) < rin);
+            if near_a == near_b {
+                continue;
+            }
+            changed += 1;
+            let d = [0, 1, 2].map(|k| at[k][i] - at[k][j]);
+            let f = crate::dem::dipole::pair_force(sys.p.moment(i), sys.p.moment(j), d);
+            let sign = if near_a { 1.0 } else { -1.0 };
+            for k in 0..3 {
+                out[i][k] += sign * f[k];
+                out[j][k] -= sign * f[k];
+            }
+        }
+        (out, changed)
+    }
+
     /// The split loop (multiple time stepping): summed every step it is the plain sum to
     /// round-off; held, its far part is the far sum of the step it was made on, exactly, and
-    /// the near part is the present one. Half and full rows alike.
+    /// its near part is the present force of the pairs that were near *then*: a pair that
+    /// crossed the near radius in between is counted once, on the side it was on (the case
+    /// has one). Half and full rows alike.
     #[test]
     fn far_field_split_holds_the_far_sum() {
         let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
@@ -858,7 +1018,7 @@ mod tests {
             // Held for 3 evaluations: move every sphere, then compare with near(now) + far(then).
             let mut held = build(Some(FarField { near, every: 3, linear: false }));
             held.compute_forces(terms).unwrap();
-            let far_then = held.far_f.clone();
+            let far_then = held.far.f.clone();
             for i in 0..n {
                 held.p.x[0][i] += 1e-8 * ((i % 5) as f64 - 2.0);
             }
@@ -871,16 +1031,18 @@ mod tests {
             let mut near_now = fresh.f.clone();
             for i in 0..n {
                 for k in 0..3 {
-                    near_now[i][k] -= fresh.far_f[i][k];
+                    near_now[i][k] -= fresh.far.f[i][k];
                 }
             }
+            let (crossed, changed) = changed_sides(&held, &held.far.x, &held.p.x, &held.p.x, near);
+            assert!(changed > 0, "no pair crossed the near radius: the case does not test the classification");
             let mut moved = false;
             for i in 0..n {
-                assert_eq!(held.far_f[i], far_then[i], "full {full}: the held far sum changed");
+                assert_eq!(held.far.f[i], far_then[i], "full {full}: the held far sum changed");
                 for k in 0..3 {
-                    let want = near_now[i][k] + far_then[i][k];
+                    let want = near_now[i][k] + crossed[i][k] + far_then[i][k];
                     assert!((held.f[i][k] - want).abs() <= tol, "full {full}: sphere {i} {} vs {want}", held.f[i][k]);
-                    moved |= fresh.far_f[i][k] != far_then[i][k];
+                    moved |= fresh.far.f[i][k] != far_then[i][k];
                 }
             }
             assert!(moved, "the far sum must have changed with the positions, or the test shows nothing");
@@ -889,14 +1051,14 @@ mod tests {
             held.compute_forces(terms).unwrap();
             for i in 0..n {
                 for k in 0..3 {
-                    assert!((held.far_f[i][k] - fresh.far_f[i][k]).abs() <= tol, "full {full}: refreshed far sum");
+                    assert!((held.far.f[i][k] - fresh.far.f[i][k]).abs() <= tol, "full {full}: refreshed far sum");
                 }
             }
         }
     }
 
     /// A split loop's near dipole pairs summed with the contact candidates (`compute_forces`)
-    /// against the near pair loop and the contact loop apart (`magnetic_forces` then
+    /// against the near pairs and the contact loop apart (`magnetic_forces` then
     /// `forces_with_magnetic`), on pressed spheres with velocities (contacts and dashpots
     /// acting): the same forces to round-off and the same contact statistics.
     #[test]
@@ -936,7 +1098,9 @@ mod tests {
     }
 
     /// The linear hold: between sums the far force follows the line through its last two sums
-    /// (the first interval, with one sum only, holds it).
+    /// (the first interval, with one sum only, holds it), the older sum brought to the newer
+    /// one's pair set; and the near pairs are those of the last sum (the case has pairs that
+    /// cross the near radius).
     #[test]
     fn far_field_linear_hold_extrapolates() {
         let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
@@ -955,13 +1119,14 @@ mod tests {
             s.p = p.clone();
             s.rebuild_lists();
             s.compute_forces(terms).unwrap();
-            let near: Vec<Vec3> = s.f.iter().zip(&s.far_f).map(|(f, h)| std::array::from_fn(|k| f[k] - h[k])).collect();
-            (s.far_f.clone(), near)
+            let near: Vec<Vec3> = s.f.iter().zip(&s.far.f).map(|(f, h)| std::array::from_fn(|k| f[k] - h[k])).collect();
+            (s.far.f.clone(), near)
         };
         let mut sys = build(FarField { near, every: 2, linear: true });
         let n = sys.p.len();
         let tol = 16.0 * f64::EPSILON * n as f64 * crate::dem::bench::touching_force(&sys);
-        let mut far = Vec::new();
+        let (mut far, mut xs) = (Vec::new(), Vec::new());
+        let mut crossings = 0;
         for eval in 0..4 {
             if eval > 0 {
                 for i in 0..n {
@@ -972,19 +1137,25 @@ mod tests {
             sys.compute_forces(terms).unwrap();
             let (f_now, near_now) = sums(&sys.p);
             far.push(f_now);
+            xs.push(sys.p.x.clone());
+            // Sums on evaluations 0 and 2; the near pairs of the sum before.
+            let then = &xs[eval - eval % 2];
+            let (crossed, changed) = changed_sides(&sys, then, &sys.p.x, &sys.p.x, near);
+            crossings += changed;
+            let older = (eval == 3).then(|| changed_sides(&sys, &xs[0], &xs[2], &xs[0], near).0);
             for i in 0..n {
                 for k in 0..3 {
-                    let want_far = match eval {
-                        0 | 1 => far[0][i][k],
-                        2 => far[2][i][k],
-                        _ => far[2][i][k] + 0.5 * (far[2][i][k] - far[0][i][k]),
+                    let want_far = match &older {
+                        None => far[eval - eval % 2][i][k],
+                        Some(c) => far[2][i][k] + 0.5 * (far[2][i][k] - (far[0][i][k] + c[i][k])),
                     };
-                    let want = near_now[i][k] + want_far;
+                    let want = near_now[i][k] + crossed[i][k] + want_far;
                     assert!((sys.f[i][k] - want).abs() <= tol, "evaluation {eval}, sphere {i}: {} vs {want}", sys.f[i][k]);
                 }
             }
         }
         assert!((0..n).any(|i| far[2][i] != far[0][i]), "the far sums must differ, or the test shows nothing");
+        assert!(crossings > 0 && changed_sides(&sys, &xs[0], &xs[2], &xs[0], near).1 > 0, "no pair crossed the near radius");
     }
 
     /// A field along −z takes the pair loop's path for a field along an axis, which leaves
