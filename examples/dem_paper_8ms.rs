@@ -11,7 +11,8 @@
 //! from the unmoved start (the chaos of the scene, against which a model's error is measured).
 //! The plain runs' metrics are kept
 //! in `target/dem_8ms_plain_<seed>_<steps>.json` and read back on later runs.
-//! Each scored run (SEEDS > 1) is also recorded in `reports/dem/paper_8ms.json`, one entry per
+//! Each scored run of the whole test (SEEDS > 1, STEPS left at the scene's) is also recorded in
+//! `reports/dem/paper_8ms.json`, one entry per
 //! model and start, which the DEM page of `mrbench report` charts as wall time against score.
 //! `cargo run --release --example dem_paper_8ms`; env K, NEAR, HOLD, INTEGRATOR, FACTOR, SKIN, SEED,
 //! SEEDS, STEPS, SHIFT, TOL (the adaptive integrator's error per substep, a fraction of R).
@@ -140,8 +141,9 @@ fn main() {
         (None, _) => println!("first run against plain seed {seed}: stopped before its first sample, not scored"),
     }
     // The scored run goes into the record the DEM page charts (wall time against score), when
-    // there were other starts to make the threshold.
-    if threshold.is_finite() && !runs[0].wall_s.is_nan() {
+    // there were other starts to make the threshold and it ran the whole test (a shorter run
+    // would replace the whole test's entry for its model and start).
+    if threshold.is_finite() && !runs[0].wall_s.is_nan() && steps == scene.steps {
         let first = &runs[0];
         let model = first.spec.label.trim_end_matches(&format!(", seed {seed}")).to_string();
         let record = WholeTestRun {
