@@ -472,6 +472,25 @@ impl Wide {
     }
 }
 
+/// Row `pos` of a list loop's part: the row's particle (position), its output entry and its
+/// padded j.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn list_row<'a, const FULL: bool>(part: &Part, list: &'a super::neighbor::Csr, pos: usize) -> (usize, usize, &'a [u32]) {
+    let (i, dst) = target::<FULL>(part, pos);
+    let js = list.row(i);
+    debug_assert!(js.len().is_multiple_of(LANES));
+    (i, dst, js)
+}
+
+/// Row i's [x, y, z, 3(μ0/4π)·mᵢ] for the list loops (the pair's constant is that times mⱼ).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn row_of(k: &Parallel, i: usize) -> [f64; 4] {
+    let [x, y, z, m] = k.xyzm[i];
+    [x, y, z, 3.0 * MU0_4PI * m]
+}
+
 /// The parallel-moment loop over a padded half list with AVX-512 (walled boxes): the
 /// expression of [`parallel_block_impl`] with `rsqrt_avx512`, in explicit vectors and with
 /// fused multiply-adds (so it differs from the portable loops by round-off). Each chunk
@@ -493,19 +512,12 @@ fn parallel_list_avx512<const FULL: bool, const Z: bool>(
     const ORDER: [usize; LANES] = [0, 1, 4, 5, 2, 3, 6, 7];
     let n = k.xyzm.len();
     assert!(k.x.len() == n && (FULL || buf.len() >= n));
-    let c3 = 3.0 * MU0_4PI;
     let w = Wide::of(k);
     let zero = _mm512_setzero_pd();
-    let rows_ptr = k.xyzm.as_ptr() as *const f64;
-    let buf_ptr = buf.as_mut_ptr() as *mut f64;
+    let (rows_ptr, buf_ptr) = (k.xyzm.as_ptr() as *const f64, buf.as_mut_ptr() as *mut f64);
     for pos in part.range.clone() {
-        let (i, dst) = target::<FULL>(part, pos);
-        let js = list.row(i);
-        debug_assert!(js.len().is_multiple_of(LANES));
-        let xi = _mm512_set1_pd(k.xyzm[i][0]);
-        let yi = _mm512_set1_pd(k.xyzm[i][1]);
-        let zi = _mm512_set1_pd(k.xyzm[i][2]);
-        let c0 = _mm512_set1_pd(c3 * k.xyzm[i][3]);
+        let (i, dst, js) = list_row::<FULL>(part, list, pos);
+        let [xi, yi, zi, c0] = row_of(k, i).map(|v| _mm512_set1_pd(v));
         let mut ax = zero;
         let mut ay = zero;
         let mut az = zero;
@@ -570,6 +582,105 @@ fn parallel_list_avx512<const FULL: bool, const Z: bool>(
             }
         }
         add_row_sums(&mut buf[dst], [ax, ay, az]);
+    }
+}
+
+/// The parallel-moment loop over a padded half (or full) list with AVX2 and FMA (walled boxes,
+/// CPUs without AVX-512): [`parallel_list_avx512`]'s scheme four lanes wide. Each [x, y, z, m]
+/// row is one 256-bit load; four rows transpose into the x, y, z and m vectors of four j, and
+/// the four pair forces transpose back into [fx, fy, fz, 0] rows, subtracted from the j rows of
+/// `buf`. The force is the same expression with fused multiply-adds and an exact 1/√(r²) (AVX2
+/// has no double-precision reciprocal square root), so it differs from the portable loops by
+/// round-off. A row's chunks of eight go as two halves into two accumulators, reduced in
+/// [`reduce`]'s order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super::neighbor::Csr, buf: &mut [Acc]) {
+    use std::arch::x86_64::*;
+    let n = k.xyzm.len();
+    assert!(k.x.len() == n && (FULL || buf.len() >= n));
+    let [ex, ey, ez] = k.e.map(|v| _mm256_set1_pd(v));
+    let [e2x, e2y, e2z] = k.e.map(|v| _mm256_set1_pd(2.0 * v));
+    let rc2 = _mm256_set1_pd(k.rc2);
+    // One compare leaves out r = 0 (padding, and i itself in full rows) and the near pairs.
+    let rin2 = _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE));
+    let one = _mm256_set1_pd(1.0);
+    let five = _mm256_set1_pd(5.0);
+    let zero = _mm256_setzero_pd();
+    let (rows_ptr, buf_ptr) = (k.xyzm.as_ptr() as *const f64, buf.as_mut_ptr() as *mut f64);
+    for pos in part.range.clone() {
+        let (i, dst, js) = list_row::<FULL>(part, list, pos);
+        let [xi, yi, zi, c0] = row_of(k, i).map(|v| _mm256_set1_pd(v));
+        // Lanes 0–3 and 4–7 of each chunk of eight, kept apart to reduce as `reduce` does.
+        let mut acc = [[zero; 3]; 2];
+        for ch in js.chunks_exact(LANES) {
+            debug_assert!(ch.iter().all(|&j| (j as usize) < n));
+            for (h, quad) in ch.chunks_exact(4).enumerate() {
+                // SAFETY: every index in the list is < n = xyzm.len() ≤ buf.len() (the list was
+                // built for these particles), so each 32-byte row read or written is inside its
+                // array; unaligned loads and stores are allowed.
+                unsafe {
+                    let row = |l: usize| _mm256_loadu_pd(rows_ptr.add(4 * quad[l] as usize));
+                    let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+                    let t0 = _mm256_unpacklo_pd(r0, r1); // x0 x1 z0 z1
+                    let t1 = _mm256_unpackhi_pd(r0, r1); // y0 y1 m0 m1
+                    let t2 = _mm256_unpacklo_pd(r2, r3); // x2 x3 z2 z3
+                    let t3 = _mm256_unpackhi_pd(r2, r3); // y2 y3 m2 m3
+                    let xj = _mm256_permute2f128_pd::<0x20>(t0, t2);
+                    let zj = _mm256_permute2f128_pd::<0x31>(t0, t2);
+                    let yj = _mm256_permute2f128_pd::<0x20>(t1, t3);
+                    let mj = _mm256_permute2f128_pd::<0x31>(t1, t3);
+                    let (dx, dy, dz) = (_mm256_sub_pd(xi, xj), _mm256_sub_pd(yi, yj), _mm256_sub_pd(zi, zj));
+                    let rr = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
+                    let keep = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(rr, rc2), _mm256_cmp_pd::<_CMP_GE_OQ>(rr, rin2));
+                    // 1/r on the kept lanes, 0 elsewhere (r² = 1 there, so no division by 0).
+                    let safe = _mm256_blendv_pd(one, rr, keep);
+                    let y = _mm256_and_pd(_mm256_div_pd(one, _mm256_sqrt_pd(safe)), keep);
+                    let inv_r2 = _mm256_mul_pd(y, y);
+                    let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), y);
+                    let sdot = _mm256_fmadd_pd(dz, ez, _mm256_fmadd_pd(dy, ey, _mm256_mul_pd(dx, ex)));
+                    let c = _mm256_mul_pd(_mm256_mul_pd(c0, mj), inv_r5);
+                    let radial = _mm256_fnmadd_pd(five, _mm256_mul_pd(_mm256_mul_pd(sdot, sdot), inv_r2), one);
+                    let cr = _mm256_mul_pd(c, radial);
+                    let cs = _mm256_mul_pd(c, sdot);
+                    let fx = _mm256_fmadd_pd(cs, e2x, _mm256_mul_pd(cr, dx));
+                    let fy = _mm256_fmadd_pd(cs, e2y, _mm256_mul_pd(cr, dy));
+                    let fz = _mm256_fmadd_pd(cs, e2z, _mm256_mul_pd(cr, dz));
+                    let a = &mut acc[h];
+                    a[0] = _mm256_add_pd(a[0], fx);
+                    a[1] = _mm256_add_pd(a[1], fy);
+                    a[2] = _mm256_add_pd(a[2], fz);
+                    if FULL {
+                        continue;
+                    }
+                    // Back to rows [fx fy fz 0], one per j.
+                    let u0 = _mm256_unpacklo_pd(fx, fy); // fx0 fy0 fx2 fy2
+                    let u1 = _mm256_unpackhi_pd(fx, fy); // fx1 fy1 fx3 fy3
+                    let u2 = _mm256_unpacklo_pd(fz, zero); // fz0 0 fz2 0
+                    let u3 = _mm256_unpackhi_pd(fz, zero); // fz1 0 fz3 0
+                    let f = [
+                        _mm256_permute2f128_pd::<0x20>(u0, u2),
+                        _mm256_permute2f128_pd::<0x20>(u1, u3),
+                        _mm256_permute2f128_pd::<0x31>(u0, u2),
+                        _mm256_permute2f128_pd::<0x31>(u1, u3),
+                    ];
+                    for (l, fl) in f.into_iter().enumerate() {
+                        let ptr = buf_ptr.add(4 * quad[l] as usize);
+                        _mm256_storeu_pd(ptr, _mm256_sub_pd(_mm256_loadu_pd(ptr), fl));
+                    }
+                }
+            }
+        }
+        let b = &mut buf[dst];
+        for k in 0..3 {
+            let mut lanes = [0.0; LANES];
+            // SAFETY: `lanes` holds 8 f64: lanes 0–3 from the first half, 4–7 from the second.
+            unsafe {
+                _mm256_storeu_pd(lanes.as_mut_ptr(), acc[0][k]);
+                _mm256_storeu_pd(lanes.as_mut_ptr().add(4), acc[1][k]);
+            }
+            b[k] += reduce(&lanes);
+        }
     }
 }
 
@@ -709,6 +820,21 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
             // SAFETY: as above.
             Rows::List(list) => return unsafe { wide!(parallel_list_avx512, k, part, list, buf) },
         }
+    }
+    #[cfg(target_arch = "x86_64")]
+    if let Rows::List(list) = part.rows
+        && k.period.iter().all(|&l| l == 0.0)
+        && std::is_x86_feature_detected!("avx2")
+        && std::is_x86_feature_detected!("fma")
+    {
+        // SAFETY: the CPU has AVX2 and FMA.
+        return unsafe {
+            if part.full {
+                parallel_list_avx2::<true>(k, part, list, buf)
+            } else {
+                parallel_list_avx2::<false>(k, part, list, buf)
+            }
+        };
     }
     parallel_block_any(k, part, buf)
 }
