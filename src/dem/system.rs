@@ -20,8 +20,10 @@ pub enum DipoleModel {
 
 /// Multiple time stepping of the dipole forces: pairs closer than `near` are summed every
 /// step; the rest, out to the cutoff, every `every` force evaluations (one per step), their sum
-/// held in between. The far pairs' forces are small and change slowly (a far pair moves little
-/// against its distance in `every` steps), which is what the scene lets one leave out; the
+/// held in between. Near or far is decided at each far sum and kept until the next, so each
+/// pair is counted once, on the side it was on at the last far sum. The far pairs' forces are
+/// small and change slowly (a far pair moves little against its distance in `every` steps),
+/// which is what the scene lets one leave out; the
 /// model-choice study measures what it costs in chain metrics. LAMMPS' `run_style respa` is
 /// the impulse form of the same idea; this is the held-force form, which needs no velocity
 /// kicks in a fluid that damps them within a few steps.
