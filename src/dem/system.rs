@@ -398,9 +398,8 @@ impl System {
         if 4.0 * d2max < self.inter.skin * self.inter.skin {
             self.far.near_pairs = classify(&self.list.contact, &self.far.x, &self.sbox, far.near * far.near, &mut self.far.near);
         } else {
+            // The due sum makes the bits anew (nothing reads them before it) and draws no line.
             self.far.due = true;
-            self.far.prev = None;
-            self.far.near_pairs = classify(&self.list.contact, &self.p.x, &self.sbox, far.near * far.near, &mut self.far.near);
         }
     }
 
