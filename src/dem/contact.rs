@@ -66,8 +66,8 @@ pub struct ContactForce {
 /// it is closed and pushing, and the loop's statistics. Entries are padded to a multiple of 8.
 /// The sums into the spheres and the contact states are left to the caller, which walks the
 /// candidates in list order, so the forces are the same bit for bit whichever path filled
-/// this; the statistics are the same on both paths too (the energy is summed in 8 lanes by
-/// candidate index mod 8 on both).
+/// this; the statistics are the same on every path too (the energy is summed in 8 lanes by
+/// candidate index mod 8 within each block of [`BLOCK`], and the blocks in order).
 #[derive(Clone, Debug, Default)]
 pub struct CandidateForces {
     /// Force on the first sphere, N (0 for an open candidate).
@@ -84,6 +84,8 @@ pub struct CandidateForces {
     /// when no candidate is closed).
     pub max_ratio: f64,
     pub max_at: Option<usize>,
+    /// The AVX2 path's copy of the spheres, row by row.
+    rows: Vec<SphereRows>,
 }
 
 impl CandidateForces {
@@ -130,26 +132,154 @@ pub struct NearDipoles<'a> {
     pub near: &'a [u8],
 }
 
+/// Candidates in a block of the contact pass. Each block is evaluated whole, by one thread and
+/// on one path, and the blocks' statistics are combined in block order, so the result is the
+/// same whatever the thread count.
+pub const BLOCK: usize = 512;
+
+/// One block's statistics: as in [`CandidateForces`], with the energy's 8 lanes not yet
+/// reduced and `max_at` a candidate index.
+#[derive(Clone, Copy, Debug, Default)]
+struct BlockStats {
+    contacts: usize,
+    energy: [f64; 8],
+    max_ratio: f64,
+    max_at: Option<usize>,
+}
+
+/// One block's share of the output: the candidates from `start` (a multiple of [`BLOCK`]) and
+/// its parts of the force and flag arrays.
+struct Block<'a> {
+    start: usize,
+    f: [&'a mut [f64]; 3],
+    closed: &'a mut [u8],
+    pushing: &'a mut [u8],
+    stats: BlockStats,
+}
+
+/// A sphere's two rows for the AVX2 path, one cache line: [x, y, z, R] and [vx, vy, vz, m]
+/// (m the near dipoles' moment, 0 without them).
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+pub struct SphereRows([f64; 8]);
+
+/// Which code evaluates the candidates. All give the same bits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Path {
+    Scalar,
+    /// Four candidates at a time from [`SphereRows`] (walled boxes).
+    Avx2,
+    /// Eight candidates at a time by gathers (walled boxes).
+    Avx512,
+}
+
+impl Path {
+    /// The widest path this CPU has for the box.
+    fn best(periodic: bool) -> Path {
+        #[cfg(target_arch = "x86_64")]
+        if !periodic {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Path::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Path::Avx2;
+            }
+        }
+        let _ = periodic;
+        Path::Scalar
+    }
+}
+
 /// Evaluate every candidate with `law` into `out`. `delta(k, d)` puts a separation along axis
 /// k to its minimum image; `periodic` false says it is the identity (walled box), which lets
-/// the candidates go eight at a time through the vector unit where the CPU has AVX-512.
-pub fn evaluate(law: &ContactLaw, c: &Candidates, periodic: bool, delta: impl Fn(usize, f64) -> f64, out: &mut CandidateForces) {
+/// the candidates go four or eight at a time through the vector unit where the CPU has AVX2 or
+/// AVX-512. The candidates go in blocks of [`BLOCK`] over the pair loops' team of threads.
+pub fn evaluate(
+    law: &ContactLaw,
+    c: &Candidates,
+    periodic: bool,
+    delta: impl Fn(usize, f64) -> f64 + Sync,
+    out: &mut CandidateForces,
+) {
+    evaluate_on(Path::best(periodic), law, c, delta, out);
+}
+
+fn evaluate_on(
+    path: Path,
+    law: &ContactLaw,
+    c: &Candidates,
+    delta: impl Fn(usize, f64) -> f64 + Sync,
+    out: &mut CandidateForces,
+) {
     let n = c.radius.len();
     assert!(c.x.iter().chain(c.v).all(|a| a.len() == n) && c.cu.len() == c.pairs.len());
     assert!(c.dipoles.is_none_or(|d| d.m.len() == n && d.near.len() == c.pairs.len().div_ceil(8)));
     assert!(c.pairs.iter().all(|&(i, j)| (i as usize) < n && (j as usize) < n), "a contact candidate past the last sphere");
     out.resize(c.pairs.len());
-    #[cfg(target_arch = "x86_64")]
-    if !periodic && std::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU has AVX-512F; every index was checked against the arrays above.
-        return unsafe { evaluate_avx512(law, c, out) };
+    if path == Path::Avx2 {
+        out.rows.clear();
+        out.rows.extend((0..n).map(|i| {
+            let m = c.dipoles.map_or(0.0, |d| d.m[i]);
+            SphereRows([c.x[0][i], c.x[1][i], c.x[2][i], c.radius[i], c.v[0][i], c.v[1][i], c.v[2][i], m])
+        }));
     }
-    let _ = periodic;
-    out.closed.fill(0);
-    out.pushing.fill(0);
+    let CandidateForces { f: [fx, fy, fz], closed, pushing, rows, .. } = out;
+    let rows = &rows[..];
+    let mut blocks: Vec<Block> = fx
+        .chunks_mut(BLOCK)
+        .zip(fy.chunks_mut(BLOCK))
+        .zip(fz.chunks_mut(BLOCK))
+        .zip(closed.chunks_mut(BLOCK / 8).zip(pushing.chunks_mut(BLOCK / 8)))
+        .enumerate()
+        .map(|(b, (((x, y), z), (closed, pushing)))| Block {
+            start: b * BLOCK,
+            f: [x, y, z],
+            closed,
+            pushing,
+            stats: BlockStats::default(),
+        })
+        .collect();
+    super::team::for_each_mut(&mut blocks, |_, b| {
+        let pairs = &c.pairs[b.start..(b.start + BLOCK).min(c.pairs.len())];
+        b.stats = match path {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Path::best` (or a test) chose the path for a CPU that has AVX-512F; every
+            // index was checked against the arrays above.
+            Path::Avx512 => unsafe { block_avx512(law, c, pairs, b) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2; `rows` holds every sphere's rows.
+            Path::Avx2 => unsafe { block_avx2(law, c, rows, pairs, b) },
+            _ => block_scalar(law, c, &delta, pairs, b),
+        };
+    });
     let mut energy = [0.0; 8];
     let (mut contacts, mut max_ratio, mut max_at) = (0, 0.0, None);
-    for (q, &(i, j)) in c.pairs.iter().enumerate() {
+    for s in blocks.iter().map(|b| &b.stats) {
+        contacts += s.contacts;
+        for l in 0..8 {
+            energy[l] += s.energy[l];
+        }
+        // Strictly larger: the earliest candidate among equal ratios, as within a block.
+        if s.max_at.is_some() && s.max_ratio > max_ratio {
+            (max_ratio, max_at) = (s.max_ratio, s.max_at);
+        }
+    }
+    (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, reduce(&energy), max_ratio, max_at);
+}
+
+/// One block of [`evaluate`], one candidate at a time (any box).
+fn block_scalar(
+    law: &ContactLaw,
+    c: &Candidates,
+    delta: &impl Fn(usize, f64) -> f64,
+    pairs: &[(u32, u32)],
+    b: &mut Block,
+) -> BlockStats {
+    b.closed.fill(0);
+    b.pushing.fill(0);
+    let mut s = BlockStats::default();
+    for (l, &(i, j)) in pairs.iter().enumerate() {
+        let q = b.start + l;
         let (i, j) = (i as usize, j as usize);
         let mut d = [0.0; 3];
         let mut r2 = 0.0;
@@ -166,7 +296,7 @@ pub fn evaluate(law: &ContactLaw, c: &Candidates, periodic: bool, delta: impl Fn
         let vn = -((c.v[0][i] - c.v[0][j]) * nrm[0] + (c.v[1][i] - c.v[1][j]) * nrm[1] + (c.v[2][i] - c.v[2][j]) * nrm[2]);
         let (f, raw) = law.force_with(g, vn, law.xi * c.cu[q]);
         let (f, g) = if closed { (f, g) } else { (0.0, 0.0) };
-        // Off the near pairs a dipole term of +0 is added, as the vector path does.
+        // Off the near pairs a dipole term of +0 is added, as the vector paths do.
         let fd = c.dipoles.map(|dip| {
             if (dip.near[q / 8] >> (q % 8)) & 1 == 1 && r2 > 0.0 {
                 let e = dip.e;
@@ -182,28 +312,186 @@ pub fn evaluate(law: &ContactLaw, c: &Candidates, periodic: bool, delta: impl Fn
             }
         });
         for k in 0..3 {
-            out.f[k][q] = match fd {
+            b.f[k][l] = match fd {
                 Some(fd) => f * nrm[k] + fd[k],
                 None => f * nrm[k],
             };
         }
-        out.closed[q / 8] |= (closed as u8) << (q % 8);
-        out.pushing[q / 8] |= ((closed && raw > 0.0) as u8) << (q % 8);
-        contacts += closed as usize;
-        energy[q % 8] += 0.5 * law.kn * g * g;
+        b.closed[l / 8] |= (closed as u8) << (l % 8);
+        b.pushing[l / 8] |= ((closed && raw > 0.0) as u8) << (l % 8);
+        s.contacts += closed as usize;
+        s.energy[l % 8] += 0.5 * law.kn * g * g;
         let ratio = g / c.radius[i].min(c.radius[j]);
-        if ratio > max_ratio {
-            (max_ratio, max_at) = (ratio, Some(q));
+        if ratio > s.max_ratio {
+            (s.max_ratio, s.max_at) = (ratio, Some(q));
         }
     }
-    (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, reduce(&energy), max_ratio, max_at);
+    s
 }
 
-/// [`evaluate`] for a walled box, eight candidates at a time: the same operations in the same
-/// order (no fused multiply-adds, an exact square root and division), so the same bits.
+/// Four [x, y, z, w] rows into the four vectors x, y, z and w of their lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn transpose4(r: [std::arch::x86_64::__m256d; 4]) -> [std::arch::x86_64::__m256d; 4] {
+    use std::arch::x86_64::*;
+    let t0 = _mm256_unpacklo_pd(r[0], r[1]); // x0 x1 z0 z1
+    let t1 = _mm256_unpackhi_pd(r[0], r[1]); // y0 y1 w0 w1
+    let t2 = _mm256_unpacklo_pd(r[2], r[3]);
+    let t3 = _mm256_unpackhi_pd(r[2], r[3]);
+    [
+        _mm256_permute2f128_pd::<0x20>(t0, t2),
+        _mm256_permute2f128_pd::<0x20>(t1, t3),
+        _mm256_permute2f128_pd::<0x31>(t0, t2),
+        _mm256_permute2f128_pd::<0x31>(t1, t3),
+    ]
+}
+
+/// One block of [`evaluate`] for a walled box, four candidates at a time: the scalar path's
+/// operations in its order (no fused multiply-adds, an exact square root and division), so the
+/// same bits. Each candidate's two spheres come as two [`SphereRows`] loads each; per candidate
+/// [dx, dy, dz, Rᵢ + Rⱼ], [dvx, dvy, dvz, min(Rᵢ, Rⱼ)] and, with near dipoles,
+/// (3(μ0/4π)·mᵢ)·mⱼ are formed in the rows' lanes and transposed into vectors of four.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pairs: &[(u32, u32)], b: &mut Block) -> BlockStats {
+    use std::arch::x86_64::*;
+    debug_assert!(rows.len() == c.radius.len());
+    let kn = _mm256_set1_pd(law.kn);
+    let xi = _mm256_set1_pd(law.xi);
+    let half_kn = _mm256_set1_pd(0.5 * law.kn);
+    let zero = _mm256_setzero_pd();
+    let one = _mm256_set1_pd(1.0);
+    let c3 = _mm256_set1_pd(3.0 * MU0_4PI);
+    let lane = _mm256_setr_epi64x(0, 1, 2, 3);
+    let bit = _mm256_setr_epi64x(1, 2, 4, 8);
+    let e = c.dipoles.map(|d| d.e.map(|v| _mm256_set1_pd(v)));
+    // Lanes 0–3 and 4–7 of each chunk of eight (the scalar path's energy[q % 8]).
+    let mut energy = [zero; 2];
+    // Per lane: the largest ratio so far and its candidate (the first, as comparisons are strict).
+    let (mut best, mut best_at) = (zero, _mm256_set1_epi64x(-1));
+    let base = rows.as_ptr() as *const f64;
+    let mut contacts = 0;
+    for (qd, quad) in pairs.chunks(4).enumerate() {
+        let valid = quad.len();
+        // Padding lanes read sphere 0 and are masked out of everything that is kept.
+        let mut ij = [(0u32, 0u32); 4];
+        ij[..valid].copy_from_slice(quad);
+        let lanes = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_set1_epi64x(valid as i64), lane));
+        let q0 = b.start + 4 * qd;
+        // SAFETY: every index is below rows.len() (checked by `evaluate_on`), each row is 8
+        // aligned f64; the block's outputs hold whole chunks of 8; `cu` is read within its length.
+        unsafe {
+            let p = |i: u32| _mm256_load_pd(base.add(8 * i as usize));
+            let v = |i: u32| _mm256_load_pd(base.add(8 * i as usize + 4));
+            let mut dr = [zero; 4];
+            let mut wr = [zero; 4];
+            let mut mr = [zero; 4];
+            for l in 0..4 {
+                let (i, j) = ij[l];
+                let (pi, pj, vi, vj) = (p(i), p(j), v(i), v(j));
+                dr[l] = _mm256_blend_pd::<0b1000>(_mm256_sub_pd(pi, pj), _mm256_add_pd(pi, pj));
+                wr[l] = _mm256_blend_pd::<0b1000>(_mm256_sub_pd(vi, vj), _mm256_min_pd(pi, pj));
+                if e.is_some() {
+                    mr[l] = _mm256_mul_pd(_mm256_mul_pd(vi, c3), vj);
+                }
+            }
+            let [dx, dy, dz, touch] = transpose4(dr);
+            let [dvx, dvy, dvz, min_r] = transpose4(wr);
+            let d = [dx, dy, dz];
+            let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+            let closed = _mm256_and_pd(lanes, _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(touch, touch)));
+            let r = _mm256_sqrt_pd(r2);
+            let g = _mm256_sub_pd(touch, r);
+            let inv_r = _mm256_div_pd(one, r);
+            let nrm = d.map(|dk| _mm256_mul_pd(dk, inv_r));
+            let dot =
+                _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dvx, nrm[0]), _mm256_mul_pd(dvy, nrm[1])), _mm256_mul_pd(dvz, nrm[2]));
+            // −x exactly, the sign of a zero included.
+            let vn = _mm256_mul_pd(dot, _mm256_set1_pd(-1.0));
+            let cu = if valid == 4 {
+                _mm256_loadu_pd(c.cu.as_ptr().add(q0))
+            } else {
+                let mut t = [0.0; 4];
+                t[..valid].copy_from_slice(&c.cu[q0..q0 + valid]);
+                _mm256_loadu_pd(t.as_ptr())
+            };
+            let raw = _mm256_add_pd(_mm256_mul_pd(kn, g), _mm256_mul_pd(_mm256_mul_pd(xi, cu), vn));
+            let f = if law.no_tension { _mm256_max_pd(raw, zero) } else { raw };
+            let f = _mm256_and_pd(f, closed);
+            let mut fk = nrm.map(|nk| _mm256_mul_pd(f, nk));
+            if let (Some(dip), Some(e)) = (c.dipoles, e) {
+                // Lane 3 of each candidate's product row: (3(μ0/4π)·mᵢ)·mⱼ.
+                let mm = _mm256_permute2f128_pd::<0x31>(_mm256_unpackhi_pd(mr[0], mr[1]), _mm256_unpackhi_pd(mr[2], mr[3]));
+                let nibble = (dip.near[q0 / 8] >> (q0 % 8)) & 0xf;
+                let bits = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(nibble as i64), bit), bit));
+                let near = _mm256_and_pd(_mm256_and_pd(lanes, bits), _mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero));
+                let inv_r2 = _mm256_mul_pd(inv_r, inv_r);
+                let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), inv_r);
+                let s = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, e[0]), _mm256_mul_pd(dy, e[1])), _mm256_mul_pd(dz, e[2]));
+                let cd = _mm256_mul_pd(mm, inv_r5);
+                let five_ss = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(5.0), s), s);
+                let radial = _mm256_sub_pd(one, _mm256_mul_pd(five_ss, inv_r2));
+                let two_s = _mm256_mul_pd(_mm256_set1_pd(2.0), s);
+                for k in 0..3 {
+                    let fd = _mm256_mul_pd(cd, _mm256_add_pd(_mm256_mul_pd(two_s, e[k]), _mm256_mul_pd(radial, d[k])));
+                    // +0 off the near lanes, as the scalar path adds.
+                    fk[k] = _mm256_add_pd(fk[k], _mm256_and_pd(fd, near));
+                }
+            }
+            for k in 0..3 {
+                _mm256_storeu_pd(b.f[k].as_mut_ptr().add(4 * qd), fk[k]);
+            }
+            let shift = 4 * (qd % 2);
+            let closed_bits = _mm256_movemask_pd(closed) as u8;
+            let pushing_bits = _mm256_movemask_pd(_mm256_and_pd(closed, _mm256_cmp_pd::<_CMP_GT_OQ>(raw, zero))) as u8;
+            if shift == 0 {
+                (b.closed[qd / 2], b.pushing[qd / 2]) = (closed_bits, pushing_bits);
+            } else {
+                b.closed[qd / 2] |= closed_bits << 4;
+                b.pushing[qd / 2] |= pushing_bits << 4;
+            }
+            // ½ k g² as ((0.5 k) g) g, the scalar loop's order; open lanes add 0.
+            let g = _mm256_and_pd(g, closed);
+            energy[qd % 2] = _mm256_add_pd(energy[qd % 2], _mm256_mul_pd(_mm256_mul_pd(half_kn, g), g));
+            contacts += closed_bits.count_ones() as usize;
+            let ratio = _mm256_div_pd(g, min_r);
+            let up = _mm256_and_pd(lanes, _mm256_cmp_pd::<_CMP_GT_OQ>(ratio, best));
+            best = _mm256_blendv_pd(best, ratio, up);
+            let at = _mm256_castsi256_pd(_mm256_add_epi64(lane, _mm256_set1_epi64x(q0 as i64)));
+            best_at = _mm256_castpd_si256(_mm256_blendv_pd(_mm256_castsi256_pd(best_at), at, up));
+        }
+    }
+    let mut s = BlockStats { contacts, ..BlockStats::default() };
+    let mut r = [0.0; 4];
+    let mut at = [0i64; 4];
+    // SAFETY: `s.energy` holds 8 f64 (lanes 0–3, then 4–7); `r` and `at` hold 4 lanes.
+    unsafe {
+        _mm256_storeu_pd(s.energy.as_mut_ptr(), energy[0]);
+        _mm256_storeu_pd(s.energy.as_mut_ptr().add(4), energy[1]);
+        _mm256_storeu_pd(r.as_mut_ptr(), best);
+        _mm256_storeu_si256(at.as_mut_ptr() as *mut __m256i, best_at);
+    }
+    pick_largest(&r, &at, &mut s);
+    s
+}
+
+/// The largest of the lanes' ratios into `s`; among equal ones the earliest candidate, as the
+/// scalar loop keeps (a lane that never rose above 0 has candidate −1).
+fn pick_largest(r: &[f64], at: &[i64], s: &mut BlockStats) {
+    for (&r, &at) in r.iter().zip(at) {
+        if at >= 0 && (r > s.max_ratio || (r == s.max_ratio && s.max_at.is_some_and(|m| (at as usize) < m))) {
+            (s.max_ratio, s.max_at) = (r, Some(at as usize));
+        }
+    }
+}
+
+/// One block of [`evaluate`] for a walled box, eight candidates at a time by gathers: the scalar
+/// path's operations in its order (no fused multiply-adds, an exact square root and division),
+/// so the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2")]
-unsafe fn evaluate_avx512(law: &ContactLaw, c: &Candidates, out: &mut CandidateForces) {
+unsafe fn block_avx512(law: &ContactLaw, c: &Candidates, pairs: &[(u32, u32)], out: &mut Block) -> BlockStats {
     use std::arch::x86_64::*;
     let kn = _mm512_set1_pd(law.kn);
     let xi = _mm512_set1_pd(law.xi);
@@ -214,7 +502,9 @@ unsafe fn evaluate_avx512(law: &ContactLaw, c: &Candidates, out: &mut CandidateF
     // Per lane: the largest ratio so far and its candidate (the first, as comparisons are strict).
     let (mut best, mut best_at) = (zero, _mm512_set1_epi64(-1));
     let step = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
-    for (b, chunk) in c.pairs.chunks(8).enumerate() {
+    for (ch, chunk) in pairs.chunks(8).enumerate() {
+        // The chunk's number in the whole list.
+        let b = out.start / 8 + ch;
         let valid = chunk.len();
         let lanes: __mmask8 = if valid == 8 { 0xff } else { (1u16 << valid) as u8 - 1 };
         // Padding lanes point at sphere 0 and are masked out of every store that matters.
@@ -271,10 +561,10 @@ unsafe fn evaluate_avx512(law: &ContactLaw, c: &Candidates, out: &mut CandidateF
                 }
             }
             for k in 0..3 {
-                _mm512_storeu_pd(out.f[k].as_mut_ptr().add(8 * b), fk[k]);
+                _mm512_storeu_pd(out.f[k].as_mut_ptr().add(8 * ch), fk[k]);
             }
-            out.closed[b] = closed;
-            out.pushing[b] = closed & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(raw, zero);
+            out.closed[ch] = closed;
+            out.pushing[ch] = closed & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(raw, zero);
             contacts += closed.count_ones() as usize;
             // ½ k g² as ((0.5 k) g) g, the scalar loop's order; open lanes add 0.
             let g = _mm512_maskz_mov_pd(closed, g);
@@ -285,23 +575,17 @@ unsafe fn evaluate_avx512(law: &ContactLaw, c: &Candidates, out: &mut CandidateF
             best_at = _mm512_mask_mov_epi64(best_at, up, _mm512_add_epi64(step, _mm512_set1_epi64(8 * b as i64)));
         }
     }
-    let mut e = [0.0; 8];
+    let mut s = BlockStats { contacts, ..BlockStats::default() };
     let mut r = [0.0; 8];
     let mut at = [0i64; 8];
     // SAFETY: each array holds 8 lanes.
     unsafe {
-        _mm512_storeu_pd(e.as_mut_ptr(), energy);
+        _mm512_storeu_pd(s.energy.as_mut_ptr(), energy);
         _mm512_storeu_pd(r.as_mut_ptr(), best);
         _mm512_storeu_epi64(at.as_mut_ptr(), best_at);
     }
-    // The largest ratio; among equal ones the earliest candidate, as the scalar loop keeps.
-    let (mut max_ratio, mut max_at) = (0.0, None);
-    for l in 0..8 {
-        if at[l] >= 0 && (r[l] > max_ratio || (r[l] == max_ratio && max_at.is_some_and(|m| (at[l] as usize) < m))) {
-            (max_ratio, max_at) = (r[l], Some(at[l] as usize));
-        }
-    }
-    (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, reduce(&e), max_ratio, max_at);
+    pick_largest(&r, &at, &mut s);
+    s
 }
 
 #[cfg(test)]
@@ -341,52 +625,89 @@ mod tests {
         (x, v, radius, pairs, cu)
     }
 
+    /// The paths this CPU can run, besides the scalar one.
+    fn vector_paths() -> Vec<Path> {
+        let mut paths = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                paths.push(Path::Avx2);
+            }
+            if std::is_x86_feature_detected!("avx512f") {
+                paths.push(Path::Avx512);
+            }
+        }
+        paths
+    }
+
+    fn assert_same_bits(a: &CandidateForces, b: &CandidateForces, pairs: usize, what: &str) {
+        for q in 0..pairs {
+            for k in 0..3 {
+                assert_eq!(a.f[k][q].to_bits(), b.f[k][q].to_bits(), "candidate {q}, axis {k}, {what}");
+            }
+            assert_eq!((a.closed(q), a.pushing(q)), (b.closed(q), b.pushing(q)), "candidate {q}, {what}");
+        }
+        assert_eq!((a.contacts, a.max_at), (b.contacts, b.max_at), "{what}");
+        assert_eq!(a.elastic_energy.to_bits(), b.elastic_energy.to_bits(), "{what}");
+        assert_eq!(a.max_ratio.to_bits(), b.max_ratio.to_bits(), "{what}");
+    }
+
     #[test]
-    fn both_paths_give_the_same_bits() {
-        let (x, v, radius, pairs, cu) = pressed(64, 3);
-        assert!(pairs.len() % 8 != 0, "the case should end on a partial chunk");
-        // Moments of either sign; some candidates near and some not (the bits decide, not the
-        // distance: two of every three).
-        let m: Vec<f64> = (0..radius.len()).map(|i| 6e-11 * (1.0 - 0.3 * (i % 3) as f64)).collect();
-        let mut bits = vec![0u8; pairs.len().div_ceil(8)];
-        for q in (0..pairs.len()).filter(|q| q % 3 != 0) {
-            bits[q / 8] |= 1 << (q % 8);
-        }
-        let near = NearDipoles { m: &m, e: [0.36, -0.48, 0.8], near: &bits };
-        let laws = [ContactLaw { kn: 200.0, xi: 0.3, no_tension: true }, ContactLaw { kn: 200.0, xi: 0.9, no_tension: false }];
-        for (law, dipoles) in laws.into_iter().flat_map(|l| [(l, None), (l, Some(near))]) {
-            let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles };
-            let (mut wide, mut plain) = (CandidateForces::default(), CandidateForces::default());
-            evaluate(&law, &c, false, |_, d| d, &mut wide);
-            evaluate(&law, &c, true, |_, d| d, &mut plain);
-            let closed = (0..pairs.len()).filter(|&q| plain.closed(q)).count();
-            let pulling = (0..pairs.len()).filter(|&q| plain.closed(q) && !plain.pushing(q)).count();
-            assert!(closed > pairs.len() / 4 && closed < pairs.len(), "{closed} of {} closed", pairs.len());
-            assert!(law.xi < 0.5 || pulling > 0, "no closed candidate pulls: the case does not test the flags");
-            for q in 0..pairs.len() {
-                for k in 0..3 {
-                    assert_eq!(
-                        wide.f[k][q].to_bits(),
-                        plain.f[k][q].to_bits(),
-                        "candidate {q}, axis {k}, near dipoles {}",
-                        dipoles.is_some()
-                    );
-                }
-                assert_eq!((wide.closed(q), wide.pushing(q)), (plain.closed(q), plain.pushing(q)), "candidate {q}");
+    fn every_path_gives_the_same_bits() {
+        // One block ending on a partial chunk, and several blocks.
+        for (n, seed) in [(64, 3), (600, 5)] {
+            let (x, v, radius, pairs, cu) = pressed(n, seed);
+            assert!(pairs.len() % 8 != 0, "the case should end on a partial chunk");
+            assert!(n < 100 || pairs.len() > 2 * BLOCK, "{} candidates: the case should span blocks", pairs.len());
+            // Moments of either sign; some candidates near and some not (the bits decide, not
+            // the distance: two of every three).
+            let m: Vec<f64> = (0..radius.len()).map(|i| 6e-11 * (1.0 - 0.3 * (i % 3) as f64)).collect();
+            let mut bits = vec![0u8; pairs.len().div_ceil(8)];
+            for q in (0..pairs.len()).filter(|q| q % 3 != 0) {
+                bits[q / 8] |= 1 << (q % 8);
             }
-            assert_eq!(wide.contacts, closed);
-            assert_eq!((wide.contacts, wide.max_at), (plain.contacts, plain.max_at));
-            assert_eq!(wide.elastic_energy.to_bits(), plain.elastic_energy.to_bits());
-            assert_eq!(wide.max_ratio.to_bits(), plain.max_ratio.to_bits());
-            assert!(wide.max_ratio > 0.0 && wide.elastic_energy > 0.0);
-            if dipoles.is_some() {
-                // Exactly the candidates with their bit set have a dipole term.
-                let mut bare = CandidateForces::default();
-                evaluate(&law, &Candidates { dipoles: None, ..c }, false, |_, d| d, &mut bare);
-                for q in 0..pairs.len() {
-                    assert_eq!(bare.f[2][q] != wide.f[2][q], q % 3 != 0, "candidate {q}");
+            let near = NearDipoles { m: &m, e: [0.36, -0.48, 0.8], near: &bits };
+            let laws =
+                [ContactLaw { kn: 200.0, xi: 0.3, no_tension: true }, ContactLaw { kn: 200.0, xi: 0.9, no_tension: false }];
+            for (law, dipoles) in laws.into_iter().flat_map(|l| [(l, None), (l, Some(near))]) {
+                let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles };
+                let mut plain = CandidateForces::default();
+                evaluate_on(Path::Scalar, &law, &c, |_, d| d, &mut plain);
+                let closed = (0..pairs.len()).filter(|&q| plain.closed(q)).count();
+                let pulling = (0..pairs.len()).filter(|&q| plain.closed(q) && !plain.pushing(q)).count();
+                assert!(closed > pairs.len() / 4 && closed < pairs.len(), "{closed} of {} closed", pairs.len());
+                assert!(law.xi < 0.5 || pulling > 0, "no closed candidate pulls: the case does not test the flags");
+                assert_eq!(plain.contacts, closed);
+                assert!(plain.max_ratio > 0.0 && plain.elastic_energy > 0.0);
+                for path in vector_paths() {
+                    let mut wide = CandidateForces::default();
+                    evaluate_on(path, &law, &c, |_, d| d, &mut wide);
+                    assert_same_bits(&wide, &plain, pairs.len(), &format!("{path:?}, near dipoles {}", dipoles.is_some()));
+                }
+                if dipoles.is_some() {
+                    // Exactly the candidates with their bit set have a dipole term.
+                    let mut bare = CandidateForces::default();
+                    evaluate_on(Path::Scalar, &law, &Candidates { dipoles: None, ..c }, |_, d| d, &mut bare);
+                    for q in 0..pairs.len() {
+                        assert_eq!(bare.f[2][q] != plain.f[2][q], q % 3 != 0, "candidate {q}");
+                    }
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_blocks_give_the_same_bits_on_one_thread_and_two() {
+        let (x, v, radius, pairs, cu) = pressed(600, 7);
+        assert!(pairs.len() > 2 * BLOCK);
+        let law = ContactLaw { kn: 200.0, xi: 0.3, no_tension: true };
+        let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles: None };
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut out = CandidateForces::default();
+            pool.install(|| evaluate(&law, &c, false, |_, d| d, &mut out));
+            out
+        };
+        assert_same_bits(&on(1), &on(2), pairs.len(), "1 thread against 2");
     }
 }
