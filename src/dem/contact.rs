@@ -61,13 +61,53 @@ pub struct ContactForce {
     pub overlap: f64,
 }
 
+/// The state a contact carries from one step to the next.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactState {
+    /// Sign of the last unclipped force (0: not in contact).
+    pub(crate) sign: i8,
+    /// Consecutive steps on which the sign flipped.
+    pub(crate) run: u32,
+}
+
+/// A candidate's state after this step (`system::track` for a closed contact, `pushing`: its
+/// unclipped force is > 0; `system::track_open` for an open one), without a branch on which.
+/// An open candidate's state is kept: see `system::track_open`. Counts a flip into `flips`,
+/// and a run longer than `worst`'s into it.
+#[inline]
+fn track_either(
+    state: &mut ContactState,
+    closed: bool,
+    pushing: bool,
+    flips: &mut usize,
+    worst: &mut (usize, usize, u32),
+    ij: (u32, u32),
+) {
+    let sign: i8 = if pushing { 1 } else { -1 };
+    // A candidate never closed stays unsigned while open.
+    let tracked = closed | (state.sign != 0);
+    let flip = tracked & (state.sign != 0) & (sign != state.sign);
+    state.run = if flip {
+        state.run + 1
+    } else if tracked {
+        0
+    } else {
+        state.run
+    };
+    *flips += flip as usize;
+    state.sign = if tracked { sign } else { state.sign };
+    if state.run > worst.2 {
+        *worst = (ij.0 as usize, ij.1 as usize, state.run);
+    }
+}
+
 /// The per-candidate part of the sphere–sphere contact loop, for all candidates at once: the
 /// force each closed candidate puts on its first sphere (on the second: minus that), whether
-/// it is closed and pushing, and the loop's statistics. Entries are padded to a multiple of 8.
-/// The sums into the spheres and the contact states are left to the caller, which walks the
-/// candidates in list order, so the forces are the same bit for bit whichever path filled
-/// this; the statistics are the same on every path too (the energy is summed in 8 lanes by
-/// candidate index mod 8 within each block of [`BLOCK`], and the blocks in order).
+/// it is closed and pushing, and the loop's statistics, the contact states' flips among them.
+/// Entries are padded to a multiple of 8. The sums into the spheres are left to the caller,
+/// which walks the candidates in list order, so the forces are the same bit for bit whichever
+/// path filled this; the statistics are the same on every path too (the energy is summed in 8
+/// lanes by candidate index mod 8 within each block of [`BLOCK`], and the blocks in order).
 #[derive(Clone, Debug, Default)]
 pub struct CandidateForces {
     /// Force on the first sphere, N (0 for an open candidate).
@@ -84,6 +124,11 @@ pub struct CandidateForces {
     /// when no candidate is closed).
     pub max_ratio: f64,
     pub max_at: Option<usize>,
+    /// Candidates whose unclipped force changed sign against the last step.
+    pub flips: usize,
+    /// The candidate with the longest run of consecutive flips, the first of equal ones:
+    /// (i, j, run); (0, 0, 0) when none flipped.
+    pub worst_run: (usize, usize, u32),
     /// The AVX2 path's copy of the spheres, row by row.
     rows: Vec<SphereRows>,
 }
@@ -145,6 +190,8 @@ struct BlockStats {
     energy: [f64; 8],
     max_ratio: f64,
     max_at: Option<usize>,
+    flips: usize,
+    worst_run: (usize, usize, u32),
 }
 
 /// One block's share of the output: the candidates from `start` (a multiple of [`BLOCK`]) and
@@ -152,6 +199,7 @@ struct BlockStats {
 struct Block<'a> {
     start: usize,
     f: [&'a mut [f64]; 3],
+    states: &'a mut [ContactState],
     closed: &'a mut [u8],
     pushing: &'a mut [u8],
     stats: BlockStats,
@@ -193,15 +241,18 @@ impl Path {
 /// Evaluate every candidate with `law` into `out`. `delta(k, d)` puts a separation along axis
 /// k to its minimum image; `periodic` false says it is the identity (walled box), which lets
 /// the candidates go four or eight at a time through the vector unit where the CPU has AVX2 or
-/// AVX-512. The candidates go in blocks of [`BLOCK`] over the pair loops' team of threads.
+/// AVX-512. Each candidate's state in `states` (one per candidate) is taken to this step, and
+/// the flips counted. The candidates go in blocks of [`BLOCK`] over the pair loops' team of
+/// threads.
 pub fn evaluate(
     law: &ContactLaw,
     c: &Candidates,
     periodic: bool,
     delta: impl Fn(usize, f64) -> f64 + Sync,
+    states: &mut [ContactState],
     out: &mut CandidateForces,
 ) {
-    evaluate_on(Path::best(periodic), law, c, delta, out);
+    evaluate_on(Path::best(periodic), law, c, delta, states, out);
 }
 
 fn evaluate_on(
@@ -209,19 +260,27 @@ fn evaluate_on(
     law: &ContactLaw,
     c: &Candidates,
     delta: impl Fn(usize, f64) -> f64 + Sync,
+    states: &mut [ContactState],
     out: &mut CandidateForces,
 ) {
+    assert_eq!(states.len(), c.pairs.len(), "one contact state per candidate");
     let n = c.radius.len();
     assert!(c.x.iter().chain(c.v).all(|a| a.len() == n) && c.cu.len() == c.pairs.len());
     assert!(c.dipoles.is_none_or(|d| d.m.len() == n && d.near.len() == c.pairs.len().div_ceil(8)));
     assert!(c.pairs.iter().all(|&(i, j)| (i as usize) < n && (j as usize) < n), "a contact candidate past the last sphere");
     out.resize(c.pairs.len());
+    (out.flips, out.worst_run) = (0, (0, 0, 0));
     if path == Path::Avx2 {
-        out.rows.clear();
-        out.rows.extend((0..n).map(|i| {
-            let m = c.dipoles.map_or(0.0, |d| d.m[i]);
-            SphereRows([c.x[0][i], c.x[1][i], c.x[2][i], c.radius[i], c.v[0][i], c.v[1][i], c.v[2][i], m])
-        }));
+        out.rows.resize(n, SphereRows::default());
+        let ([x, y, z], [vx, vy, vz]) = (c.x, c.v);
+        for (i, row) in out.rows.iter_mut().enumerate() {
+            row.0 = [x[i], y[i], z[i], c.radius[i], vx[i], vy[i], vz[i], 0.0];
+        }
+        if let Some(d) = c.dipoles {
+            for (row, &m) in out.rows.iter_mut().zip(d.m) {
+                row.0[7] = m;
+            }
+        }
     }
     let CandidateForces { f: [fx, fy, fz], closed, pushing, rows, .. } = out;
     let rows = &rows[..];
@@ -230,16 +289,18 @@ fn evaluate_on(
         .zip(fy.chunks_mut(BLOCK))
         .zip(fz.chunks_mut(BLOCK))
         .zip(closed.chunks_mut(BLOCK / 8).zip(pushing.chunks_mut(BLOCK / 8)))
+        .zip(states.chunks_mut(BLOCK))
         .enumerate()
-        .map(|(b, (((x, y), z), (closed, pushing)))| Block {
+        .map(|(b, ((((x, y), z), (closed, pushing)), states))| Block {
             start: b * BLOCK,
             f: [x, y, z],
+            states,
             closed,
             pushing,
             stats: BlockStats::default(),
         })
         .collect();
-    super::team::for_each_mut(&mut blocks, |_, b| {
+    let body = |_: usize, b: &mut Block| {
         let pairs = &c.pairs[b.start..(b.start + BLOCK).min(c.pairs.len())];
         b.stats = match path {
             #[cfg(target_arch = "x86_64")]
@@ -251,7 +312,9 @@ fn evaluate_on(
             Path::Avx2 => unsafe { block_avx2(law, c, rows, pairs, b) },
             _ => block_scalar(law, c, &delta, pairs, b),
         };
-    });
+        track_block(pairs, b);
+    };
+    super::team::for_each_mut(&mut blocks, body);
     let mut energy = [0.0; 8];
     let (mut contacts, mut max_ratio, mut max_at) = (0, 0.0, None);
     for s in blocks.iter().map(|b| &b.stats) {
@@ -263,8 +326,23 @@ fn evaluate_on(
         if s.max_at.is_some() && s.max_ratio > max_ratio {
             (max_ratio, max_at) = (s.max_ratio, s.max_at);
         }
+        out.flips += s.flips;
+        if s.worst_run.2 > out.worst_run.2 {
+            out.worst_run = s.worst_run;
+        }
     }
     (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, reduce(&energy), max_ratio, max_at);
+}
+
+/// A block's contact states taken to this step, from its closed and pushing bits, in list
+/// order (the earliest longest run of the block).
+fn track_block(pairs: &[(u32, u32)], b: &mut Block) {
+    let (mut flips, mut worst) = (0, (0, 0, 0));
+    for (l, (state, &ij)) in b.states.iter_mut().zip(pairs).enumerate() {
+        let bit = |v: &[u8]| v[l / 8] >> (l % 8) & 1 == 1;
+        track_either(state, bit(b.closed), bit(b.pushing), &mut flips, &mut worst, ij);
+    }
+    (b.stats.flips, b.stats.worst_run) = (flips, worst);
 }
 
 /// One block of [`evaluate`], one candidate at a time (any box).
@@ -365,7 +443,7 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
     let c3 = _mm256_set1_pd(3.0 * MU0_4PI);
     let lane = _mm256_setr_epi64x(0, 1, 2, 3);
     let bit = _mm256_setr_epi64x(1, 2, 4, 8);
-    let e = c.dipoles.map(|d| d.e.map(|v| _mm256_set1_pd(v)));
+    let e = c.dipoles.map(|d| [_mm256_set1_pd(d.e[0]), _mm256_set1_pd(d.e[1]), _mm256_set1_pd(d.e[2])]);
     // Lanes 0–3 and 4–7 of each chunk of eight (the scalar path's energy[q % 8]).
     let mut energy = [zero; 2];
     // Per lane: the largest ratio so far and its candidate (the first, as comparisons are strict).
@@ -375,8 +453,15 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
     for (qd, quad) in pairs.chunks(4).enumerate() {
         let valid = quad.len();
         // Padding lanes read sphere 0 and are masked out of everything that is kept.
-        let mut ij = [(0u32, 0u32); 4];
-        ij[..valid].copy_from_slice(quad);
+        // (No array::from_fn or array::map in here: their closures are not inlined into this
+        // AVX2 function, and every vector would go through memory.)
+        let ij = if valid == 4 {
+            [quad[0], quad[1], quad[2], quad[3]]
+        } else {
+            let mut t = [(0, 0); 4];
+            t[..valid].copy_from_slice(quad);
+            t
+        };
         let lanes = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_set1_epi64x(valid as i64), lane));
         let q0 = b.start + 4 * qd;
         // SAFETY: every index is below rows.len() (checked by `evaluate_on`), each row is 8
@@ -404,7 +489,7 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
             let r = _mm256_sqrt_pd(r2);
             let g = _mm256_sub_pd(touch, r);
             let inv_r = _mm256_div_pd(one, r);
-            let nrm = d.map(|dk| _mm256_mul_pd(dk, inv_r));
+            let nrm = [_mm256_mul_pd(dx, inv_r), _mm256_mul_pd(dy, inv_r), _mm256_mul_pd(dz, inv_r)];
             let dot =
                 _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dvx, nrm[0]), _mm256_mul_pd(dvy, nrm[1])), _mm256_mul_pd(dvz, nrm[2]));
             // −x exactly, the sign of a zero included.
@@ -419,7 +504,7 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
             let raw = _mm256_add_pd(_mm256_mul_pd(kn, g), _mm256_mul_pd(_mm256_mul_pd(xi, cu), vn));
             let f = if law.no_tension { _mm256_max_pd(raw, zero) } else { raw };
             let f = _mm256_and_pd(f, closed);
-            let mut fk = nrm.map(|nk| _mm256_mul_pd(f, nk));
+            let mut fk = [_mm256_mul_pd(f, nrm[0]), _mm256_mul_pd(f, nrm[1]), _mm256_mul_pd(f, nrm[2])];
             if let (Some(dip), Some(e)) = (c.dipoles, e) {
                 // Lane 3 of each candidate's product row: (3(μ0/4π)·mᵢ)·mⱼ.
                 let mm = _mm256_permute2f128_pd::<0x31>(_mm256_unpackhi_pd(mr[0], mr[1]), _mm256_unpackhi_pd(mr[2], mr[3]));
@@ -640,6 +725,17 @@ mod tests {
         paths
     }
 
+    /// Contact states of every kind: unsigned, pushing and pulling before, with runs of 0–4.
+    fn states_for(candidates: usize) -> Vec<ContactState> {
+        (0..candidates).map(|q| ContactState { sign: [0, 1, -1][q % 3], run: (q % 5) as u32 }).collect()
+    }
+
+    fn assert_same_states(a: &[ContactState], b: &[ContactState], what: &str) {
+        for (q, (a, b)) in a.iter().zip(b).enumerate() {
+            assert_eq!((a.sign, a.run), (b.sign, b.run), "state of candidate {q}, {what}");
+        }
+    }
+
     fn assert_same_bits(a: &CandidateForces, b: &CandidateForces, pairs: usize, what: &str) {
         for q in 0..pairs {
             for k in 0..3 {
@@ -650,6 +746,7 @@ mod tests {
         assert_eq!((a.contacts, a.max_at), (b.contacts, b.max_at), "{what}");
         assert_eq!(a.elastic_energy.to_bits(), b.elastic_energy.to_bits(), "{what}");
         assert_eq!(a.max_ratio.to_bits(), b.max_ratio.to_bits(), "{what}");
+        assert_eq!((a.flips, a.worst_run), (b.flips, b.worst_run), "{what}");
     }
 
     #[test]
@@ -672,7 +769,9 @@ mod tests {
             for (law, dipoles) in laws.into_iter().flat_map(|l| [(l, None), (l, Some(near))]) {
                 let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles };
                 let mut plain = CandidateForces::default();
-                evaluate_on(Path::Scalar, &law, &c, |_, d| d, &mut plain);
+                let mut plain_states = states_for(pairs.len());
+                evaluate_on(Path::Scalar, &law, &c, |_, d| d, &mut plain_states, &mut plain);
+                assert!(plain.flips > 0 && plain.worst_run.2 > 0, "no candidate flips: the case does not test the states");
                 let closed = (0..pairs.len()).filter(|&q| plain.closed(q)).count();
                 let pulling = (0..pairs.len()).filter(|&q| plain.closed(q) && !plain.pushing(q)).count();
                 assert!(closed > pairs.len() / 4 && closed < pairs.len(), "{closed} of {} closed", pairs.len());
@@ -681,13 +780,17 @@ mod tests {
                 assert!(plain.max_ratio > 0.0 && plain.elastic_energy > 0.0);
                 for path in vector_paths() {
                     let mut wide = CandidateForces::default();
-                    evaluate_on(path, &law, &c, |_, d| d, &mut wide);
-                    assert_same_bits(&wide, &plain, pairs.len(), &format!("{path:?}, near dipoles {}", dipoles.is_some()));
+                    let mut states = states_for(pairs.len());
+                    evaluate_on(path, &law, &c, |_, d| d, &mut states, &mut wide);
+                    let what = format!("{path:?}, near dipoles {}", dipoles.is_some());
+                    assert_same_bits(&wide, &plain, pairs.len(), &what);
+                    assert_same_states(&states, &plain_states, &what);
                 }
                 if dipoles.is_some() {
                     // Exactly the candidates with their bit set have a dipole term.
                     let mut bare = CandidateForces::default();
-                    evaluate_on(Path::Scalar, &law, &Candidates { dipoles: None, ..c }, |_, d| d, &mut bare);
+                    let mut states = states_for(pairs.len());
+                    evaluate_on(Path::Scalar, &law, &Candidates { dipoles: None, ..c }, |_, d| d, &mut states, &mut bare);
                     for q in 0..pairs.len() {
                         assert_eq!(bare.f[2][q] != plain.f[2][q], q % 3 != 0, "candidate {q}");
                     }
@@ -699,15 +802,34 @@ mod tests {
     #[test]
     fn the_blocks_give_the_same_bits_on_one_thread_and_two() {
         let (x, v, radius, pairs, cu) = pressed(600, 7);
-        assert!(pairs.len() > 2 * BLOCK);
+        assert!(pairs.len() > 3 * BLOCK);
         let law = ContactLaw { kn: 200.0, xi: 0.3, no_tension: true };
         let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles: None };
+        // The longest run in the third block and later, on two open candidates (whose state an
+        // evaluation keeps): the first of them is the worst.
+        let mut probe = CandidateForces::default();
+        evaluate(&law, &c, false, |_, d| d, &mut states_for(pairs.len()), &mut probe);
+        let open: Vec<usize> = (2 * BLOCK..pairs.len()).filter(|&q| !probe.closed(q)).take(2).collect();
+        assert_eq!(open.len(), 2, "the case should have open candidates in its third block");
+        let mut before = states_for(pairs.len());
+        for &q in &open {
+            before[q] = ContactState { sign: 0, run: 40 };
+        }
         let on = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let mut out = CandidateForces::default();
-            pool.install(|| evaluate(&law, &c, false, |_, d| d, &mut out));
-            out
+            let (mut out, mut states) = (CandidateForces::default(), before.clone());
+            pool.install(|| evaluate(&law, &c, false, |_, d| d, &mut states, &mut out));
+            (out, states)
         };
-        assert_same_bits(&on(1), &on(2), pairs.len(), "1 thread against 2");
+        let ((one, one_states), (two, two_states)) = (on(1), on(2));
+        assert_same_bits(&one, &two, pairs.len(), "1 thread against 2");
+        assert_same_states(&one_states, &two_states, "1 thread against 2");
+        // Across the blocks: the flips are the candidates signed before whose sign changed, and
+        // the worst run is the first candidate with the longest run.
+        let flipped = before.iter().zip(&one_states).filter(|(b, a)| b.sign != 0 && a.sign != b.sign).count();
+        assert!(flipped > 0);
+        assert_eq!(one.flips, flipped);
+        let q = open[0];
+        assert_eq!(one.worst_run, (pairs[q].0 as usize, pairs[q].1 as usize, 40));
     }
 }

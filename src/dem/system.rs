@@ -1,6 +1,6 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
-use super::contact::{self, CandidateForces, Candidates, ContactLaw, NearDipoles};
+use super::contact::{self, CandidateForces, Candidates, ContactLaw, ContactState, NearDipoles};
 use super::implicit;
 use super::kernels::{self, General, Parallel};
 use super::magnetization::Sphere;
@@ -86,15 +86,6 @@ pub struct ContactStats {
     pub worst_run: (usize, usize, u32),
     /// Elastic energy ½ k g², J.
     pub elastic_energy: f64,
-}
-
-/// The state a contact carries from one step to the next.
-#[derive(Clone, Copy, Debug, Default)]
-struct ContactState {
-    /// Sign of the last unclipped force (0: not in contact).
-    sign: i8,
-    /// Consecutive steps on which the sign flipped.
-    run: u32,
 }
 
 /// What a split loop ([`FarField`]) carries from one far sum to the next.
@@ -655,22 +646,20 @@ impl System {
         let candidates =
             Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &self.list.contact, cu: &self.contact_cu, dipoles };
         let periodic = sbox.faces.contains(&Faces::Periodic);
-        contact::evaluate(&law, &candidates, periodic, |k, d| sbox.wrap_delta(k, d), &mut self.candidate_forces);
-        // The sums into the spheres, the states and the statistics in list order: the same
-        // bits whichever path evaluated the candidates.
+        let states = &mut self.states;
+        contact::evaluate(&law, &candidates, periodic, |k, d| sbox.wrap_delta(k, d), states, &mut self.candidate_forces);
+        // The sums into the spheres in list order: the same bits whichever path evaluated the
+        // candidates.
         let cf = &self.candidate_forces;
         let [fx, fy, fz] = &cf.f;
-        for (c, ((&(i, j), state), ((fx, fy), fz))) in
-            self.list.contact.iter().zip(self.states.iter_mut()).zip(fx.iter().zip(fy).zip(fz)).enumerate()
-        {
+        for (&(i, j), ((fx, fy), fz)) in self.list.contact.iter().zip(fx.iter().zip(fy).zip(fz)) {
             let (i, j) = (i as usize, j as usize);
             for (k, fk) in [*fx, *fy, *fz].into_iter().enumerate() {
                 self.f[i][k] += fk;
                 self.f[j][k] -= fk;
             }
-            // Open, but still a candidate: its state is kept (see `track`).
-            track_either(state, cf.closed(c), cf.pushing(c), &mut st, i, j);
         }
+        (st.flips, st.worst_run) = (cf.flips, cf.worst_run);
         st.contacts = cf.contacts;
         st.elastic_energy = cf.elastic_energy;
         if let Some(c) = cf.max_at {
@@ -811,28 +800,6 @@ fn track_open(state: &mut ContactState, st: &mut ContactStats, i: usize, j: usiz
 fn moments_along(p: &Particles, e: Vec3, out: &mut Vec<f64>) {
     out.clear();
     out.extend((0..p.len()).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]));
-}
-
-/// [`track`] for a closed contact (`pushing`: its unclipped force is > 0), [`track_open`] for
-/// an open one, without a branch on which.
-#[inline]
-fn track_either(state: &mut ContactState, closed: bool, pushing: bool, st: &mut ContactStats, i: usize, j: usize) {
-    let sign: i8 = if pushing { 1 } else { -1 };
-    // A candidate never closed stays unsigned while open.
-    let tracked = closed | (state.sign != 0);
-    let flip = tracked & (state.sign != 0) & (sign != state.sign);
-    state.run = if flip {
-        state.run + 1
-    } else if tracked {
-        0
-    } else {
-        state.run
-    };
-    st.flips += flip as usize;
-    state.sign = if tracked { sign } else { state.sign };
-    if state.run > st.worst_run.2 {
-        st.worst_run = (i, j, state.run);
-    }
 }
 
 /// See [`track_open`].
