@@ -605,7 +605,13 @@ unsafe fn block_avx512(law: &ContactLaw, c: &Candidates, pairs: &[(u32, u32)], o
             let vi = _mm256_loadu_si256(ii.as_ptr() as *const __m256i);
             let vj = _mm256_loadu_si256(jj.as_ptr() as *const __m256i);
             let at = |a: &[f64], idx: __m256i| _mm512_i32gather_pd::<8>(idx, a.as_ptr());
-            let d: [__m512d; 3] = std::array::from_fn(|k| _mm512_sub_pd(at(&c.x[k], vi), at(&c.x[k], vj)));
+            // (Arrays written out: array::from_fn's closures are not inlined into this AVX-512
+            // function, and every vector would go through memory.)
+            let d = [
+                _mm512_sub_pd(at(&c.x[0], vi), at(&c.x[0], vj)),
+                _mm512_sub_pd(at(&c.x[1], vi), at(&c.x[1], vj)),
+                _mm512_sub_pd(at(&c.x[2], vi), at(&c.x[2], vj)),
+            ];
             let r2 =
                 _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])), _mm512_mul_pd(d[2], d[2]));
             let touch = _mm512_add_pd(at(c.radius, vi), at(c.radius, vj));
@@ -613,8 +619,12 @@ unsafe fn block_avx512(law: &ContactLaw, c: &Candidates, pairs: &[(u32, u32)], o
             let r = _mm512_sqrt_pd(r2);
             let g = _mm512_sub_pd(touch, r);
             let inv_r = _mm512_div_pd(_mm512_set1_pd(1.0), r);
-            let nrm: [__m512d; 3] = std::array::from_fn(|k| _mm512_mul_pd(d[k], inv_r));
-            let dv: [__m512d; 3] = std::array::from_fn(|k| _mm512_sub_pd(at(&c.v[k], vi), at(&c.v[k], vj)));
+            let nrm = [_mm512_mul_pd(d[0], inv_r), _mm512_mul_pd(d[1], inv_r), _mm512_mul_pd(d[2], inv_r)];
+            let dv = [
+                _mm512_sub_pd(at(&c.v[0], vi), at(&c.v[0], vj)),
+                _mm512_sub_pd(at(&c.v[1], vi), at(&c.v[1], vj)),
+                _mm512_sub_pd(at(&c.v[2], vi), at(&c.v[2], vj)),
+            ];
             let dot = _mm512_add_pd(
                 _mm512_add_pd(_mm512_mul_pd(dv[0], nrm[0]), _mm512_mul_pd(dv[1], nrm[1])),
                 _mm512_mul_pd(dv[2], nrm[2]),
@@ -625,11 +635,11 @@ unsafe fn block_avx512(law: &ContactLaw, c: &Candidates, pairs: &[(u32, u32)], o
             let raw = _mm512_add_pd(_mm512_mul_pd(kn, g), _mm512_mul_pd(_mm512_mul_pd(xi, cu), vn));
             let f = if law.no_tension { _mm512_max_pd(raw, zero) } else { raw };
             let f = _mm512_maskz_mov_pd(closed, f);
-            let mut fk: [__m512d; 3] = std::array::from_fn(|k| _mm512_mul_pd(f, nrm[k]));
+            let mut fk = [_mm512_mul_pd(f, nrm[0]), _mm512_mul_pd(f, nrm[1]), _mm512_mul_pd(f, nrm[2])];
             if let Some(dip) = c.dipoles {
                 // The scalar path's expression, operation for operation.
                 let near = lanes & dip.near[b] & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
-                let e = dip.e.map(|v| _mm512_set1_pd(v));
+                let e = [_mm512_set1_pd(dip.e[0]), _mm512_set1_pd(dip.e[1]), _mm512_set1_pd(dip.e[2])];
                 let inv_r2 = _mm512_mul_pd(inv_r, inv_r);
                 let inv_r5 = _mm512_mul_pd(_mm512_mul_pd(inv_r2, inv_r2), inv_r);
                 let s =

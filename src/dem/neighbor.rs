@@ -169,7 +169,12 @@ impl RowReach {
             unsafe {
                 // Masks of the eight lanes from `off`: within the dipole, contact reach.
                 let within = |off: usize, m: __mmask8| {
-                    let d = [0, 1, 2].map(|k| _mm512_sub_pd(at[k], _mm512_maskz_loadu_pd(m, sx[k].as_ptr().add(u + off))));
+                    // (Written out: array::map's closure is not inlined into this AVX-512 function.)
+                    let d = [
+                        _mm512_sub_pd(at[0], _mm512_maskz_loadu_pd(m, sx[0].as_ptr().add(u + off))),
+                        _mm512_sub_pd(at[1], _mm512_maskz_loadu_pd(m, sx[1].as_ptr().add(u + off))),
+                        _mm512_sub_pd(at[2], _mm512_maskz_loadu_pd(m, sx[2].as_ptr().add(u + off))),
+                    ];
                     let r2 = _mm512_add_pd(
                         _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
                         _mm512_mul_pd(d[2], d[2]),
