@@ -125,6 +125,29 @@ struct RowReach {
     near_cut: f64,
     skin: f64,
     full: bool,
+    /// The CPU has AVX-512F: sixteen candidates at a time, else four (AVX2).
+    avx512: bool,
+}
+
+/// The vector row builders' checks of their arguments (the candidates and q inside the
+/// arrays, indices that fit an i32), and room in both rows for every candidate and `extra`
+/// more; returns the rows' lengths before.
+#[cfg(target_arch = "x86_64")]
+fn room(
+    rows: [&mut Vec<u32>; 2],
+    q: usize,
+    cand: &std::ops::Range<usize>,
+    sx: &[Vec<f64>; 3],
+    sr: &[f64],
+    order: &[u32],
+    extra: usize,
+) -> [usize; 2] {
+    let n = order.len();
+    assert!(cand.end <= n && sx.iter().all(|v| v.len() == n) && sr.len() == n && q < n && n <= i32::MAX as usize);
+    rows.map(|r| {
+        r.reserve(cand.len() + extra);
+        r.len()
+    })
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -146,13 +169,8 @@ impl RowReach {
         order: &[u32],
     ) {
         use std::arch::x86_64::*;
-        let n = order.len();
-        assert!(cand.end <= n && sx.iter().all(|v| v.len() == n) && sr.len() == n && q < n && n <= i32::MAX as usize);
         let [dip, con] = rows;
-        for r in [&mut *dip, &mut *con] {
-            r.reserve(cand.len());
-        }
-        let base = [dip.len(), con.len()];
+        let base = room([&mut *dip, &mut *con], q, &cand, sx, sr, order, 0);
         let mut kept = [0usize; 2];
         let at = [0, 1, 2].map(|k| _mm512_set1_pd(sx[k][q]));
         let dipole2 = _mm512_set1_pd(self.dipole2);
@@ -201,6 +219,109 @@ impl RowReach {
                 }
             }
             u += 16;
+        }
+        // SAFETY: the first kept[r] entries after base[r] of each row were written above.
+        for (r, row) in [dip, con].into_iter().enumerate() {
+            unsafe { row.set_len(base[r] + kept[r]) };
+        }
+    }
+}
+
+/// For each 4-bit mask, the byte shuffle that moves the 32-bit lanes it keeps to the front, in
+/// order (the compress of [`RowReach::append_avx2`]; AVX2 has no compress-store).
+#[cfg(target_arch = "x86_64")]
+const COMPRESS4: [[u8; 16]; 16] = {
+    let mut t = [[0x80u8; 16]; 16];
+    let mut m = 0;
+    while m < 16 {
+        let mut out = 0;
+        let mut lane = 0;
+        while lane < 4 {
+            if m >> lane & 1 == 1 {
+                let mut b = 0;
+                while b < 4 {
+                    t[m][4 * out + b] = (4 * lane + b) as u8;
+                    b += 1;
+                }
+                out += 1;
+            }
+            lane += 1;
+        }
+        m += 1;
+    }
+    t
+};
+
+#[cfg(target_arch = "x86_64")]
+impl RowReach {
+    /// [`Self::append_avx512`] with AVX2, four candidates at a time: the same masks from the same
+    /// r² expression, the kept lanes moved to the front by a byte shuffle from [`COMPRESS4`] and
+    /// stored four at a time (the lanes past the kept ones are overwritten by the next store
+    /// or cut off by the final length).
+    #[target_feature(enable = "avx2")]
+    fn append_avx2(
+        &self,
+        rows: [&mut Vec<u32>; 2],
+        q: usize,
+        cand: std::ops::Range<usize>,
+        sx: &[Vec<f64>; 3],
+        sr: &[f64],
+        order: &[u32],
+    ) {
+        use std::arch::x86_64::*;
+        let [dip, con] = rows;
+        // Room for every candidate and one store of four past the last.
+        let base = room([&mut *dip, &mut *con], q, &cand, sx, sr, order, 4);
+        let mut kept = [0usize; 2];
+        let (ax, ay, az) = (_mm256_set1_pd(sx[0][q]), _mm256_set1_pd(sx[1][q]), _mm256_set1_pd(sx[2][q]));
+        let dipole2 = _mm256_set1_pd(self.dipole2);
+        let (ri, near_cut, skin) = (_mm256_set1_pd(sr[q]), _mm256_set1_pd(self.near_cut), _mm256_set1_pd(self.skin));
+        let (qv, iv) = (_mm_set1_epi32(q as i32), _mm_set1_epi32(order[q] as i32));
+        let lane = _mm_setr_epi32(0, 1, 2, 3);
+        let mut u = cand.start;
+        while u < cand.end {
+            let valid = (cand.end - u).min(4);
+            // SAFETY: lanes u..u + valid are inside `order`, `sx` and `sr` (cand.end ≤ n); a
+            // tail goes through a zeroed copy; each row has room for kept + 4 more entries.
+            unsafe {
+                let load = |v: &[f64]| {
+                    if valid == 4 {
+                        _mm256_loadu_pd(v.as_ptr().add(u))
+                    } else {
+                        let mut t = [0.0; 4];
+                        t[..valid].copy_from_slice(&v[u..u + valid]);
+                        _mm256_loadu_pd(t.as_ptr())
+                    }
+                };
+                let (dx, dy, dz) =
+                    (_mm256_sub_pd(ax, load(&sx[0])), _mm256_sub_pd(ay, load(&sx[1])), _mm256_sub_pd(az, load(&sx[2])));
+                let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+                let touch = _mm256_add_pd(_mm256_max_pd(_mm256_add_pd(ri, load(sr)), near_cut), skin);
+                let lanes = (1u32 << valid) - 1;
+                let kd = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, dipole2)) as u32 & lanes;
+                let kc = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(touch, touch))) as u32 & lanes;
+                let j = if valid == 4 {
+                    _mm_loadu_si128(order.as_ptr().add(u) as *const __m128i)
+                } else {
+                    let mut t = [0u32; 4];
+                    t[..valid].copy_from_slice(&order[u..u + valid]);
+                    _mm_loadu_si128(t.as_ptr() as *const __m128i)
+                };
+                let uv = _mm_add_epi32(_mm_set1_epi32(u as i32), lane);
+                // Particle indices are below 2³¹, so a signed compare orders them.
+                let after = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(j, iv))) as u32;
+                let other = !(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(uv, qv))) as u32) & 0xf;
+                let later_or_full = if self.full { other } else { after };
+                let keep = [kd & later_or_full, kc & after];
+                let value = [uv, j];
+                for (r, row) in [&mut *dip, &mut *con].into_iter().enumerate() {
+                    let shuffle = _mm_loadu_si128(COMPRESS4[keep[r] as usize].as_ptr() as *const __m128i);
+                    let packed = _mm_shuffle_epi8(value[r], shuffle);
+                    _mm_storeu_si128(row.as_mut_ptr().add(base[r] + kept[r]) as *mut __m128i, packed);
+                    kept[r] += keep[r].count_ones() as usize;
+                }
+            }
+            u += 4;
         }
         // SAFETY: the first kept[r] entries after base[r] of each row were written above.
         for (r, row) in [dip, con].into_iter().enumerate() {
@@ -390,14 +511,15 @@ impl NeighborList {
         };
         let periodic = sbox.faces.contains(&Faces::Periodic);
         let from_rows = dipole_reach.is_some_and(|d| d >= contact_reach);
-        // Both rows from each cell in one pass, sixteen candidates at a time, where the
-        // vector unit has AVX-512 and the box has walls.
+        // Both rows from each cell in one pass, sixteen candidates at a time where the vector
+        // unit has AVX-512 (four with AVX2) and the box has walls.
         #[cfg(target_arch = "x86_64")]
-        let wide = (vector && from_rows && !periodic && std::is_x86_feature_detected!("avx512f")).then(|| RowReach {
+        let wide = (vector && from_rows && !periodic && std::is_x86_feature_detected!("avx2")).then(|| RowReach {
             dipole2: dipole_reach.map_or(0.0, |r| r * r),
             near_cut,
             skin: self.skin,
             full,
+            avx512: std::is_x86_feature_detected!("avx512f"),
         });
         #[cfg(target_arch = "x86_64")]
         let has_wide = wide.is_some();
@@ -425,8 +547,13 @@ impl NeighborList {
                         let cand = cells.first[c]..cells.first[c + 1];
                         #[cfg(target_arch = "x86_64")]
                         if let Some(w) = &wide {
-                            // SAFETY: the CPU has AVX-512F (`wide` is only set then).
-                            unsafe { w.append_avx512([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
+                            if w.avx512 {
+                                // SAFETY: the CPU has AVX-512F (`avx512` is only set then).
+                                unsafe { w.append_avx512([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
+                            } else {
+                                // SAFETY: the CPU has AVX2 (`wide` is only set then).
+                                unsafe { w.append_avx2([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
+                            }
                             continue;
                         }
                         // Distances first (a straight loop over contiguous coordinates), then
