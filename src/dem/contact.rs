@@ -70,34 +70,52 @@ pub struct ContactState {
     pub(crate) run: u32,
 }
 
-/// A candidate's state after this step (`system::track` for a closed contact, `pushing`: its
-/// unclipped force is > 0; `system::track_open` for an open one), without a branch on which.
-/// An open candidate's state is kept: see `system::track_open`. Counts a flip into `flips`,
-/// and a run longer than `worst`'s into it.
-#[inline]
-fn track_either(
-    state: &mut ContactState,
-    closed: bool,
-    pushing: bool,
-    flips: &mut usize,
-    worst: &mut (usize, usize, u32),
-    ij: (u32, u32),
-) {
-    let sign: i8 = if pushing { 1 } else { -1 };
-    // A candidate never closed stays unsigned while open.
-    let tracked = closed | (state.sign != 0);
-    let flip = tracked & (state.sign != 0) & (sign != state.sign);
-    state.run = if flip {
-        state.run + 1
-    } else if tracked {
-        0
-    } else {
-        state.run
-    };
-    *flips += flip as usize;
-    state.sign = if tracked { sign } else { state.sign };
-    if state.run > worst.2 {
-        *worst = (ij.0 as usize, ij.1 as usize, state.run);
+/// The contact states of the candidates (one per candidate, as [`ContactState`]), in bit
+/// planes of eight candidates a byte, as [`CandidateForces`]' closed and pushing bits: signed
+/// (sign ≠ 0), positive (sign +1) and running (run > 0), with the runs beside them. A step
+/// takes eight candidates at a time through the planes, and one at a time only those that
+/// flip or have a run.
+#[derive(Clone, Debug, Default)]
+pub struct ContactStates {
+    signed: Vec<u8>,
+    positive: Vec<u8>,
+    running: Vec<u8>,
+    run: Vec<u32>,
+}
+
+impl ContactStates {
+    /// `len` unsigned states with no run (no candidate ever closed).
+    pub fn new(len: usize) -> Self {
+        let bytes = len.div_ceil(8);
+        ContactStates { signed: vec![0; bytes], positive: vec![0; bytes], running: vec![0; bytes], run: vec![0; len] }
+    }
+
+    pub fn len(&self) -> usize {
+        self.run.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.run.is_empty()
+    }
+
+    /// The state of candidate `c`.
+    pub fn get(&self, c: usize) -> ContactState {
+        let bit = |v: &[u8]| v[c / 8] >> (c % 8) & 1 == 1;
+        let sign = match (bit(&self.signed), bit(&self.positive)) {
+            (false, _) => 0,
+            (true, true) => 1,
+            (true, false) => -1,
+        };
+        ContactState { sign, run: self.run[c] }
+    }
+
+    /// Set the state of candidate `c`.
+    pub fn set(&mut self, c: usize, s: ContactState) {
+        let (byte, bit) = (c / 8, 1u8 << (c % 8));
+        for (plane, on) in [(&mut self.signed, s.sign != 0), (&mut self.positive, s.sign > 0), (&mut self.running, s.run > 0)] {
+            plane[byte] = if on { plane[byte] | bit } else { plane[byte] & !bit };
+        }
+        self.run[c] = s.run;
     }
 }
 
@@ -199,7 +217,9 @@ struct BlockStats {
 struct Block<'a> {
     start: usize,
     f: [&'a mut [f64]; 3],
-    states: &'a mut [ContactState],
+    /// The block's parts of the states' planes (signed, positive, running) and runs.
+    planes: [&'a mut [u8]; 3],
+    run: &'a mut [u32],
     closed: &'a mut [u8],
     pushing: &'a mut [u8],
     stats: BlockStats,
@@ -249,7 +269,7 @@ pub fn evaluate(
     c: &Candidates,
     periodic: bool,
     delta: impl Fn(usize, f64) -> f64 + Sync,
-    states: &mut [ContactState],
+    states: &mut ContactStates,
     out: &mut CandidateForces,
 ) {
     evaluate_on(Path::best(periodic), law, c, delta, states, out);
@@ -260,7 +280,7 @@ fn evaluate_on(
     law: &ContactLaw,
     c: &Candidates,
     delta: impl Fn(usize, f64) -> f64 + Sync,
-    states: &mut [ContactState],
+    states: &mut ContactStates,
     out: &mut CandidateForces,
 ) {
     assert_eq!(states.len(), c.pairs.len(), "one contact state per candidate");
@@ -273,13 +293,11 @@ fn evaluate_on(
     if path == Path::Avx2 {
         out.rows.resize(n, SphereRows::default());
         let ([x, y, z], [vx, vy, vz]) = (c.x, c.v);
-        for (i, row) in out.rows.iter_mut().enumerate() {
-            row.0 = [x[i], y[i], z[i], c.radius[i], vx[i], vy[i], vz[i], 0.0];
-        }
-        if let Some(d) = c.dipoles {
-            for (row, &m) in out.rows.iter_mut().zip(d.m) {
-                row.0[7] = m;
-            }
+        // Every array cut to n (checked above): the index loop then needs no bounds checks.
+        let (x, y, z, r, vx, vy, vz) = (&x[..n], &y[..n], &z[..n], &c.radius[..n], &vx[..n], &vy[..n], &vz[..n]);
+        let m = c.dipoles.map(|d| &d.m[..n]);
+        for (i, row) in out.rows[..n].iter_mut().enumerate() {
+            row.0 = [x[i], y[i], z[i], r[i], vx[i], vy[i], vz[i], m.map_or(0.0, |m| m[i])];
         }
     }
     let CandidateForces { f: [fx, fy, fz], closed, pushing, rows, .. } = out;
@@ -289,12 +307,14 @@ fn evaluate_on(
         .zip(fy.chunks_mut(BLOCK))
         .zip(fz.chunks_mut(BLOCK))
         .zip(closed.chunks_mut(BLOCK / 8).zip(pushing.chunks_mut(BLOCK / 8)))
-        .zip(states.chunks_mut(BLOCK))
+        .zip(states.signed.chunks_mut(BLOCK / 8).zip(states.positive.chunks_mut(BLOCK / 8)))
+        .zip(states.running.chunks_mut(BLOCK / 8).zip(states.run.chunks_mut(BLOCK)))
         .enumerate()
-        .map(|(b, ((((x, y), z), (closed, pushing)), states))| Block {
+        .map(|(b, (((((x, y), z), (closed, pushing)), (signed, positive)), (running, run)))| Block {
             start: b * BLOCK,
             f: [x, y, z],
-            states,
+            planes: [signed, positive, running],
+            run,
             closed,
             pushing,
             stats: BlockStats::default(),
@@ -335,12 +355,38 @@ fn evaluate_on(
 }
 
 /// A block's contact states taken to this step, from its closed and pushing bits, in list
-/// order (the earliest longest run of the block).
+/// order (the earliest longest run of the block), eight candidates at a time: with `sign` +1
+/// for a pushing candidate and −1 otherwise, a candidate is tracked if it is closed or was
+/// signed; a tracked candidate takes that sign, and its run grows by one if it was signed with
+/// the other sign (a flip) and is 0 otherwise; an untracked one keeps its state. Only the
+/// candidates that flip or have a run are visited one at a time.
 fn track_block(pairs: &[(u32, u32)], b: &mut Block) {
     let (mut flips, mut worst) = (0, (0, 0, 0));
-    for (l, (state, &ij)) in b.states.iter_mut().zip(pairs).enumerate() {
-        let bit = |v: &[u8]| v[l / 8] >> (l % 8) & 1 == 1;
-        track_either(state, bit(b.closed), bit(b.pushing), &mut flips, &mut worst, ij);
+    let [signed, positive, running] = &mut b.planes;
+    let bytes = b.closed.iter().zip(b.pushing.iter()).zip(signed.iter_mut().zip(positive.iter_mut())).zip(running.iter_mut());
+    for (byte, (((&closed, &pushing), (signed, positive)), running)) in bytes.enumerate() {
+        let tracked = closed | *signed;
+        let flip = *signed & (pushing ^ *positive);
+        let mut visit = flip | *running;
+        while visit != 0 {
+            let l = visit.trailing_zeros() as usize;
+            let bit = 1u8 << l;
+            visit &= !bit;
+            let q = 8 * byte + l;
+            let run = &mut b.run[q];
+            if flip & bit != 0 {
+                *run += 1;
+            } else if tracked & bit != 0 {
+                *run = 0;
+            }
+            *running = if *run > 0 { *running | bit } else { *running & !bit };
+            if *run > worst.2 {
+                worst = (pairs[q].0 as usize, pairs[q].1 as usize, *run);
+            }
+        }
+        flips += flip.count_ones() as usize;
+        *positive = (pushing & tracked) | (*positive & !tracked);
+        *signed = tracked;
     }
     (b.stats.flips, b.stats.worst_run) = (flips, worst);
 }
@@ -736,13 +782,44 @@ mod tests {
     }
 
     /// Contact states of every kind: unsigned, pushing and pulling before, with runs of 0–4.
-    fn states_for(candidates: usize) -> Vec<ContactState> {
-        (0..candidates).map(|q| ContactState { sign: [0, 1, -1][q % 3], run: (q % 5) as u32 }).collect()
+    fn states_for(candidates: usize) -> ContactStates {
+        let mut s = ContactStates::new(candidates);
+        for q in 0..candidates {
+            s.set(q, ContactState { sign: [0, 1, -1][q % 3], run: (q % 5) as u32 });
+        }
+        s
     }
 
-    fn assert_same_states(a: &[ContactState], b: &[ContactState], what: &str) {
-        for (q, (a, b)) in a.iter().zip(b).enumerate() {
+    fn assert_same_states(a: &ContactStates, b: &ContactStates, what: &str) {
+        assert_eq!(a.len(), b.len());
+        for q in 0..a.len() {
+            let (a, b) = (a.get(q), b.get(q));
             assert_eq!((a.sign, a.run), (b.sign, b.run), "state of candidate {q}, {what}");
+        }
+    }
+
+    /// One candidate at a time, as `system::track` and `system::track_open` take a wall's
+    /// state: the planes' eight at a time must give the same states.
+    fn track_one(
+        state: &mut ContactState,
+        closed: bool,
+        pushing: bool,
+        flips: &mut usize,
+        worst: &mut (usize, usize, u32),
+        ij: (u32, u32),
+    ) {
+        let sign: i8 = if pushing { 1 } else { -1 };
+        if closed || state.sign != 0 {
+            if state.sign != 0 && sign != state.sign {
+                state.run += 1;
+                *flips += 1;
+            } else {
+                state.run = 0;
+            }
+            state.sign = sign;
+        }
+        if state.run > worst.2 {
+            *worst = (ij.0 as usize, ij.1 as usize, state.run);
         }
     }
 
@@ -781,6 +858,16 @@ mod tests {
                 let mut plain = CandidateForces::default();
                 let mut plain_states = states_for(pairs.len());
                 evaluate_on(Path::Scalar, &law, &c, |_, d| d, &mut plain_states, &mut plain);
+                // The planes against one candidate at a time.
+                let before = states_for(pairs.len());
+                let (mut flips, mut worst) = (0, (0, 0, 0));
+                for (q, &ij) in pairs.iter().enumerate() {
+                    let mut one = before.get(q);
+                    track_one(&mut one, plain.closed(q), plain.pushing(q), &mut flips, &mut worst, ij);
+                    let got = plain_states.get(q);
+                    assert_eq!((got.sign, got.run), (one.sign, one.run), "state of candidate {q}");
+                }
+                assert_eq!((plain.flips, plain.worst_run), (flips, worst));
                 assert!(plain.flips > 0 && plain.worst_run.2 > 0, "no candidate flips: the case does not test the states");
                 let closed = (0..pairs.len()).filter(|&q| plain.closed(q)).count();
                 let pulling = (0..pairs.len()).filter(|&q| plain.closed(q) && !plain.pushing(q)).count();
@@ -823,7 +910,7 @@ mod tests {
         assert_eq!(open.len(), 2, "the case should have open candidates in its third block");
         let mut before = states_for(pairs.len());
         for &q in &open {
-            before[q] = ContactState { sign: 0, run: 40 };
+            before.set(q, ContactState { sign: 0, run: 40 });
         }
         let on = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -836,7 +923,12 @@ mod tests {
         assert_same_states(&one_states, &two_states, "1 thread against 2");
         // Across the blocks: the flips are the candidates signed before whose sign changed, and
         // the worst run is the first candidate with the longest run.
-        let flipped = before.iter().zip(&one_states).filter(|(b, a)| b.sign != 0 && a.sign != b.sign).count();
+        let flipped = (0..pairs.len())
+            .filter(|&q| {
+                let (b, a) = (before.get(q), one_states.get(q));
+                b.sign != 0 && a.sign != b.sign
+            })
+            .count();
         assert!(flipped > 0);
         assert_eq!(one.flips, flipped);
         let q = open[0];

@@ -1,6 +1,6 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
-use super::contact::{self, CandidateForces, Candidates, ContactLaw, ContactState, NearDipoles};
+use super::contact::{self, CandidateForces, Candidates, ContactLaw, ContactState, ContactStates, NearDipoles};
 use super::implicit;
 use super::kernels::{self, General, Parallel};
 use super::magnetization::Sphere;
@@ -163,7 +163,7 @@ pub struct System {
     pub f: Vec<Vec3>,
     pub stats: ContactStats,
     pub mutual: Option<MutualInfo>,
-    states: Vec<ContactState>,
+    states: ContactStates,
     /// Per contact candidate, 2√(m_eff k_n): its dashpot is ξ times this (kept from the build).
     contact_cu: Vec<f64>,
     /// The candidates' forces of the last contact loop (a buffer kept between steps).
@@ -252,7 +252,7 @@ impl System {
             f: vec![[0.0; 3]; n],
             stats: ContactStats::default(),
             mutual: None,
-            states: Vec::new(),
+            states: ContactStates::default(),
             contact_cu: Vec::new(),
             candidate_forces: CandidateForces::default(),
             wall_cu: Vec::new(),
@@ -267,7 +267,7 @@ impl System {
             implicit: Default::default(),
             inter,
         };
-        s.states = vec![ContactState::default(); s.list.contact.len()];
+        s.states = ContactStates::new(s.list.contact.len());
         s.contact_cu = s.dashpot_units();
         s.wall_cu = s.p.mass.iter().map(|&m| s.inter.contact.damping_unit(m)).collect();
         s.set_fixed_moments();
@@ -340,7 +340,7 @@ impl System {
         let old_pairs = std::mem::take(&mut self.list.contact);
         let old_states = std::mem::take(&mut self.states);
         self.list.build(&self.p, &self.sbox);
-        let mut states = vec![ContactState::default(); self.list.contact.len()];
+        let mut states = ContactStates::new(self.list.contact.len());
         // Both lists are sorted by (i, j): merge.
         let mut a = 0;
         for (b, pair) in self.list.contact.iter().enumerate() {
@@ -348,7 +348,7 @@ impl System {
                 a += 1;
             }
             if a < old_pairs.len() && old_pairs[a] == *pair {
-                states[b] = old_states[a];
+                states.set(b, old_states.get(a));
             }
         }
         self.states = states;
@@ -449,10 +449,13 @@ impl System {
     fn add_contact_and_drag(&mut self, terms: ForceTerms, near: Option<Vec3>) {
         self.contact_forces(terms.contact_damping, near);
         if terms.drag {
-            for i in 0..self.p.len() {
-                let g = 6.0 * std::f64::consts::PI * self.inter.viscosity * self.p.radius[i];
-                for k in 0..3 {
-                    self.f[i][k] -= g * self.p.v[k][i];
+            let (mu, [vx, vy, vz]) = (self.inter.viscosity, &self.p.v);
+            let n = self.f.len();
+            let (radius, vx, vy, vz) = (&self.p.radius[..n], &vx[..n], &vy[..n], &vz[..n]);
+            for (i, fi) in self.f.iter_mut().enumerate() {
+                let g = 6.0 * std::f64::consts::PI * mu * radius[i];
+                for (k, v) in [vx[i], vy[i], vz[i]].into_iter().enumerate() {
+                    fi[k] -= g * v;
                 }
             }
         }
@@ -651,14 +654,7 @@ impl System {
         // The sums into the spheres in list order: the same bits whichever path evaluated the
         // candidates.
         let cf = &self.candidate_forces;
-        let [fx, fy, fz] = &cf.f;
-        for (&(i, j), ((fx, fy), fz)) in self.list.contact.iter().zip(fx.iter().zip(fy).zip(fz)) {
-            let (i, j) = (i as usize, j as usize);
-            for (k, fk) in [*fx, *fy, *fz].into_iter().enumerate() {
-                self.f[i][k] += fk;
-                self.f[j][k] -= fk;
-            }
-        }
+        sum_in_list_order(&self.list.contact, &cf.f, &mut self.f);
         (st.flips, st.worst_run) = (cf.flips, cf.worst_run);
         st.contacts = cf.contacts;
         st.elastic_energy = cf.elastic_energy;
@@ -758,7 +754,7 @@ impl System {
     pub fn chattering(&self, run: u32) -> Vec<usize> {
         let mut out: Vec<usize> = Vec::new();
         for (c, &(i, j)) in self.list.contact.iter().enumerate() {
-            if self.states[c].run >= run {
+            if self.states.get(c).run >= run {
                 out.push(i as usize);
                 out.push(j as usize);
             }
@@ -794,6 +790,32 @@ fn track_open(state: &mut ContactState, st: &mut ContactStats, i: usize, j: usiz
         return;
     }
     track(state, -1.0, st, i, j);
+}
+
+/// Each candidate's force `cf` (on its first sphere; minus it on the second) added into `f` in
+/// list order. The list is sorted by (i, j) with j > i, so a row's own sphere i is touched by
+/// no other entry of its row: its sum is held in a local from the row's first entry to its
+/// last and stored once, the same additions in the same order as adding into `f[i]` each time.
+fn sum_in_list_order(pairs: &[(u32, u32)], cf: &[Vec<f64>; 3], f: &mut [Vec3]) {
+    let [fx, fy, fz] = cf;
+    let (fx, fy, fz) = (&fx[..pairs.len()], &fy[..pairs.len()], &fz[..pairs.len()]);
+    let mut c = 0;
+    while c < pairs.len() {
+        let i = pairs[c].0 as usize;
+        let mut fi = f[i];
+        while c < pairs.len() && pairs[c].0 as usize == i {
+            let j = pairs[c].1 as usize;
+            debug_assert!(j > i, "contact candidates are (i, j) with j > i");
+            let fc = [fx[c], fy[c], fz[c]];
+            let fj = &mut f[j];
+            for k in 0..3 {
+                fi[k] += fc[k];
+                fj[k] -= fc[k];
+            }
+            c += 1;
+        }
+        f[i] = fi;
+    }
 }
 
 /// The signed moment magnitudes of `p` along the unit vector `e` into `out`, A·m².
