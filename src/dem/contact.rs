@@ -287,7 +287,9 @@ fn evaluate_on(
     let n = c.radius.len();
     assert!(c.x.iter().chain(c.v).all(|a| a.len() == n) && c.cu.len() == c.pairs.len());
     assert!(c.dipoles.is_none_or(|d| d.m.len() == n && d.near.len() == c.pairs.len().div_ceil(8)));
-    assert!(c.pairs.iter().all(|&(i, j)| (i as usize) < n && (j as usize) < n), "a contact candidate past the last sphere");
+    // The largest index as one reduction (which vectorises), not a test per pair.
+    let last = c.pairs.iter().fold(0, |a, &(i, j)| a.max(i).max(j));
+    assert!(c.pairs.is_empty() || (last as usize) < n, "a contact candidate past the last sphere");
     out.resize(c.pairs.len());
     (out.flips, out.worst_run) = (0, (0, 0, 0));
     if path == Path::Avx2 {

@@ -413,11 +413,15 @@ impl NeighborList {
                 d2 > half2
             });
         }
-        // Walls only: a straight loop the compiler vectorises (d² ≥ 0, so its bits order as
-        // its values do and the maximum is an integer one).
-        let (x, b) = (&p.x, &self.built_at);
-        let d2 = |i: usize| (0..3).map(|k| (x[k][i] - b[k][i]) * (x[k][i] - b[k][i])).sum::<f64>();
-        f64::from_bits((0..p.len()).map(|i| d2(i).to_bits()).max().unwrap_or(0)) > half2
+        // Walls only: a straight loop over the arrays that the compiler vectorises (an OR of
+        // the comparisons: no early exit, and no maximum, which has no vector form in AVX2).
+        let n = p.len();
+        let ([x, y, z], [bx, by, bz]) = (&p.x, &self.built_at);
+        let (x, y, z, bx, by, bz) = (&x[..n], &y[..n], &z[..n], &bx[..n], &by[..n], &bz[..n]);
+        (0..n).fold(false, |far, i| {
+            let (dx, dy, dz) = (x[i] - bx[i], y[i] - by[i], z[i] - bz[i]);
+            far | (dx * dx + dy * dy + dz * dz > half2)
+        })
     }
 
     /// The rows the dipole pair loops visit for `n` particles: the list, or all pairs.

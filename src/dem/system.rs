@@ -125,17 +125,22 @@ struct FarState {
 fn classify(pairs: &[(u32, u32)], x: &[Vec<f64>; 3], sbox: &SimBox, rin2: f64, bits: &mut Vec<u8>) -> usize {
     bits.clear();
     bits.resize(pairs.len().div_ceil(8), 0);
+    let periodic = sbox.faces.contains(&Faces::Periodic);
+    let [x0, x1, x2] = x;
     let mut count = 0;
-    for (c, &(i, j)) in pairs.iter().enumerate() {
-        let (i, j) = (i as usize, j as usize);
-        let mut r2 = 0.0;
-        for k in 0..3 {
-            let d = sbox.wrap_delta(k, x[k][i] - x[k][j]);
-            r2 += d * d;
+    // A byte of eight candidates at a time; a walled box skips the minimum image (there the
+    // identity), the same r² either way.
+    for (byte, eight) in bits.iter_mut().zip(pairs.chunks(8)) {
+        let mut b = 0u8;
+        for (l, &(i, j)) in eight.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let d = [x0[i] - x0[j], x1[i] - x1[j], x2[i] - x2[j]];
+            let d = if periodic { std::array::from_fn(|k| sbox.wrap_delta(k, d[k])) } else { d };
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            b |= ((r2 < rin2 && r2 > 0.0) as u8) << l;
         }
-        let near = r2 < rin2 && r2 > 0.0;
-        bits[c / 8] |= (near as u8) << (c % 8);
-        count += near as usize;
+        *byte = b;
+        count += b.count_ones() as usize;
     }
     count
 }
@@ -821,7 +826,8 @@ fn sum_in_list_order(pairs: &[(u32, u32)], cf: &[Vec<f64>; 3], f: &mut [Vec3]) {
 /// The signed moment magnitudes of `p` along the unit vector `e` into `out`, A·m².
 fn moments_along(p: &Particles, e: Vec3, out: &mut Vec<f64>) {
     out.clear();
-    out.extend((0..p.len()).map(|i| p.m[0][i] * e[0] + p.m[1][i] * e[1] + p.m[2][i] * e[2]));
+    let [mx, my, mz] = &p.m;
+    out.extend(mx.iter().zip(my).zip(mz).map(|((x, y), z)| x * e[0] + y * e[1] + z * e[2]));
 }
 
 /// See [`track_open`].
