@@ -149,6 +149,10 @@ pub struct CandidateForces {
     pub worst_run: (usize, usize, u32),
     /// The AVX2 path's copy of the spheres, row by row.
     rows: Vec<SphereRows>,
+    /// Each block's eight energy lanes before they are summed (the tests compare them: a
+    /// swap of a block's two halves leaves the total of one block unchanged).
+    #[cfg(test)]
+    block_energy: Vec<[f64; 8]>,
 }
 
 impl CandidateForces {
@@ -331,7 +335,10 @@ fn evaluate_on(
             Path::Avx512 => unsafe { block_avx512(law, c, pairs, b) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2; `rows` holds every sphere's rows.
-            Path::Avx2 => unsafe { block_avx2(law, c, rows, pairs, b) },
+            Path::Avx2 if c.dipoles.is_some() => unsafe { block_avx2::<true>(law, c, rows, pairs, b) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            Path::Avx2 => unsafe { block_avx2::<false>(law, c, rows, pairs, b) },
             _ => block_scalar(law, c, &delta, pairs, b),
         };
         track_block(pairs, b);
@@ -354,6 +361,10 @@ fn evaluate_on(
         }
     }
     (out.contacts, out.elastic_energy, out.max_ratio, out.max_at) = (contacts, reduce(&energy), max_ratio, max_at);
+    #[cfg(test)]
+    {
+        out.block_energy = blocks.iter().map(|b| b.stats.energy).collect();
+    }
 }
 
 /// A block's contact states taken to this step, from its closed and pushing bits, in list
@@ -480,7 +491,13 @@ fn transpose4(r: [std::arch::x86_64::__m256d; 4]) -> [std::arch::x86_64::__m256d
 /// (3(μ0/4π)·mᵢ)·mⱼ are formed in the rows' lanes and transposed into vectors of four.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pairs: &[(u32, u32)], b: &mut Block) -> BlockStats {
+unsafe fn block_avx2<const DIP: bool>(
+    law: &ContactLaw,
+    c: &Candidates,
+    rows: &[SphereRows],
+    pairs: &[(u32, u32)],
+    b: &mut Block,
+) -> BlockStats {
     use std::arch::x86_64::*;
     debug_assert!(rows.len() == c.radius.len());
     let kn = _mm256_set1_pd(law.kn);
@@ -491,9 +508,13 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
     let c3 = _mm256_set1_pd(3.0 * MU0_4PI);
     let lane = _mm256_setr_epi64x(0, 1, 2, 3);
     let bit = _mm256_setr_epi64x(1, 2, 4, 8);
-    let e = c.dipoles.map(|d| [_mm256_set1_pd(d.e[0]), _mm256_set1_pd(d.e[1]), _mm256_set1_pd(d.e[2])]);
-    // Lanes 0–3 and 4–7 of each chunk of eight (the scalar path's energy[q % 8]).
-    let mut energy = [zero; 2];
+    // DIP: the caller's `c.dipoles.is_some()`, as a constant (no test per candidate).
+    debug_assert_eq!(DIP, c.dipoles.is_some());
+    let e = c.dipoles.filter(|_| DIP).map(|d| [_mm256_set1_pd(d.e[0]), _mm256_set1_pd(d.e[1]), _mm256_set1_pd(d.e[2])]);
+    // Lanes 0–3 and 4–7 of each chunk of eight (the scalar path's energy[q % 8]): `energy.0`
+    // is this quad's, the two swapped after each quad (registers; an array indexed by the
+    // quad's parity would live in memory).
+    let mut energy = (zero, zero);
     // Per lane: the largest ratio so far and its candidate (the first, as comparisons are strict).
     let (mut best, mut best_at) = (zero, _mm256_set1_epi64x(-1));
     let base = rows.as_ptr() as *const f64;
@@ -525,7 +546,7 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
                 let (pi, pj, vi, vj) = (p(i), p(j), v(i), v(j));
                 dr[l] = _mm256_blend_pd::<0b1000>(_mm256_sub_pd(pi, pj), _mm256_add_pd(pi, pj));
                 wr[l] = _mm256_blend_pd::<0b1000>(_mm256_sub_pd(vi, vj), _mm256_min_pd(pi, pj));
-                if e.is_some() {
+                if DIP {
                     mr[l] = _mm256_mul_pd(_mm256_mul_pd(vi, c3), vj);
                 }
             }
@@ -553,7 +574,7 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
             let f = if law.no_tension { _mm256_max_pd(raw, zero) } else { raw };
             let f = _mm256_and_pd(f, closed);
             let mut fk = [_mm256_mul_pd(f, nrm[0]), _mm256_mul_pd(f, nrm[1]), _mm256_mul_pd(f, nrm[2])];
-            if let (Some(dip), Some(e)) = (c.dipoles, e) {
+            if let (true, Some(dip), Some(e)) = (DIP, c.dipoles, e) {
                 // Lane 3 of each candidate's product row: (3(μ0/4π)·mᵢ)·mⱼ.
                 let mm = _mm256_permute2f128_pd::<0x31>(_mm256_unpackhi_pd(mr[0], mr[1]), _mm256_unpackhi_pd(mr[2], mr[3]));
                 let nibble = (dip.near[q0 / 8] >> (q0 % 8)) & 0xf;
@@ -586,7 +607,7 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
             }
             // ½ k g² as ((0.5 k) g) g, the scalar loop's order; open lanes add 0.
             let g = _mm256_and_pd(g, closed);
-            energy[qd % 2] = _mm256_add_pd(energy[qd % 2], _mm256_mul_pd(_mm256_mul_pd(half_kn, g), g));
+            energy = (energy.1, _mm256_add_pd(energy.0, _mm256_mul_pd(_mm256_mul_pd(half_kn, g), g)));
             contacts += closed_bits.count_ones() as usize;
             let ratio = _mm256_div_pd(g, min_r);
             let up = _mm256_and_pd(lanes, _mm256_cmp_pd::<_CMP_GT_OQ>(ratio, best));
@@ -600,8 +621,10 @@ unsafe fn block_avx2(law: &ContactLaw, c: &Candidates, rows: &[SphereRows], pair
     let mut at = [0i64; 4];
     // SAFETY: `s.energy` holds 8 f64 (lanes 0–3, then 4–7); `r` and `at` hold 4 lanes.
     unsafe {
-        _mm256_storeu_pd(s.energy.as_mut_ptr(), energy[0]);
-        _mm256_storeu_pd(s.energy.as_mut_ptr().add(4), energy[1]);
+        // After an odd number of quads the two are swapped once more than they were paired.
+        let (first, second) = if pairs.len().div_ceil(4) % 2 == 1 { (energy.1, energy.0) } else { energy };
+        _mm256_storeu_pd(s.energy.as_mut_ptr(), first);
+        _mm256_storeu_pd(s.energy.as_mut_ptr().add(4), second);
         _mm256_storeu_pd(r.as_mut_ptr(), best);
         _mm256_storeu_si256(at.as_mut_ptr() as *mut __m256i, best_at);
     }
@@ -834,16 +857,24 @@ mod tests {
         }
         assert_eq!((a.contacts, a.max_at), (b.contacts, b.max_at), "{what}");
         assert_eq!(a.elastic_energy.to_bits(), b.elastic_energy.to_bits(), "{what}");
+        let lanes = |c: &CandidateForces| c.block_energy.iter().flatten().map(|e| e.to_bits()).collect::<Vec<u64>>();
+        assert_eq!(lanes(a), lanes(b), "energy lanes of each block, {what}");
         assert_eq!(a.max_ratio.to_bits(), b.max_ratio.to_bits(), "{what}");
         assert_eq!((a.flips, a.worst_run), (b.flips, b.worst_run), "{what}");
     }
 
     #[test]
     fn every_path_gives_the_same_bits() {
-        // One block ending on a partial chunk, and several blocks.
+        // One block ending on a partial chunk, of an odd number of quads (the AVX2 path's
+        // energy accumulators then end swapped), and several blocks.
         for (n, seed) in [(64, 3), (600, 5)] {
             let (x, v, radius, pairs, cu) = pressed(n, seed);
             assert!(pairs.len() % 8 != 0, "the case should end on a partial chunk");
+            assert!(
+                n > 100 || pairs.len().div_ceil(4) % 2 == 1,
+                "{} candidates: the block should hold an odd number of quads",
+                pairs.len()
+            );
             assert!(n < 100 || pairs.len() > 2 * BLOCK, "{} candidates: the case should span blocks", pairs.len());
             // Moments of either sign; some candidates near and some not (the bits decide, not
             // the distance: two of every three).
