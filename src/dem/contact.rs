@@ -823,8 +823,10 @@ mod tests {
         }
     }
 
-    /// One candidate at a time, as `system::track` and `system::track_open` take a wall's
-    /// state: the planes' eight at a time must give the same states.
+    /// One candidate at a time: a closed or signed candidate as `system::track` takes a wall's
+    /// state (sign −1 when open or pulling), an unsigned open one kept, and every candidate's
+    /// run, a kept one too, weighed for the worst (where `system::track_open` skips an unsigned
+    /// wall). The planes' eight at a time must give the same states, flips and worst run.
     fn track_one(
         state: &mut ContactState,
         closed: bool,
