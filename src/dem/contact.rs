@@ -484,11 +484,72 @@ fn transpose4(r: [std::arch::x86_64::__m256d; 4]) -> [std::arch::x86_64::__m256d
     ]
 }
 
+/// Quads of candidates per sub-block of [`block_avx2`]: its geometry pass fills this many
+/// [`QuadGeometry`] (5 KiB on the stack) before its force pass reads them back.
+#[cfg(target_arch = "x86_64")]
+const SUB_QUADS: usize = 16;
+
+/// One quad's inputs to the force pass of [`block_avx2`], a vector of four candidates each:
+/// dx, dy, dz, Rᵢ + Rⱼ, dvx, dvy, dvz, min(Rᵢ, Rⱼ), (3(μ0/4π)·mᵢ)·mⱼ (0 without near dipoles)
+/// and c_u.
+#[cfg(target_arch = "x86_64")]
+type QuadGeometry = [std::arch::x86_64::__m256d; 10];
+
+/// The geometry pass of [`block_avx2`]: for each quad of (i, j), the two spheres' rows loaded,
+/// [dx, dy, dz, Rᵢ + Rⱼ], [dvx, dvy, dvz, min(Rᵢ, Rⱼ)] and, with near dipoles,
+/// (3(μ0/4π)·mᵢ)·mⱼ formed in the rows' lanes and transposed into vectors of four, with the
+/// quad's c_u. A pass of its own, so the sixteen rows of a quad are not held in registers
+/// across the force arithmetic (AVX2 has 16; in one loop they were spilled to the stack).
+///
+/// # Safety
+/// The CPU has AVX2; every index is below `rows.len()`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn quad_geometry<const DIP: bool>(
+    rows: &[SphereRows],
+    quads: &[[(u32, u32); 4]],
+    cu: &[[f64; 4]],
+    out: &mut [QuadGeometry],
+) {
+    use std::arch::x86_64::*;
+    let c3 = _mm256_set1_pd(3.0 * MU0_4PI);
+    let base = rows.as_ptr() as *const f64;
+    for ((ij, cu), g) in quads.iter().zip(cu).zip(out) {
+        // SAFETY: every index is below rows.len() (the caller's promise); each row is 8
+        // aligned f64.
+        unsafe {
+            let p = |i: u32| _mm256_load_pd(base.add(8 * i as usize));
+            let v = |i: u32| _mm256_load_pd(base.add(8 * i as usize + 4));
+            let mut dr = [_mm256_setzero_pd(); 4];
+            let mut wr = [_mm256_setzero_pd(); 4];
+            let mut mr = [_mm256_setzero_pd(); 4];
+            for l in 0..4 {
+                let (i, j) = ij[l];
+                let (pi, pj, vi, vj) = (p(i), p(j), v(i), v(j));
+                dr[l] = _mm256_blend_pd::<0b1000>(_mm256_sub_pd(pi, pj), _mm256_add_pd(pi, pj));
+                wr[l] = _mm256_blend_pd::<0b1000>(_mm256_sub_pd(vi, vj), _mm256_min_pd(pi, pj));
+                if DIP {
+                    mr[l] = _mm256_mul_pd(_mm256_mul_pd(vi, c3), vj);
+                }
+            }
+            let [dx, dy, dz, touch] = transpose4(dr);
+            let [dvx, dvy, dvz, min_r] = transpose4(wr);
+            // Lane 3 of each candidate's product row.
+            let mm = if DIP {
+                _mm256_permute2f128_pd::<0x31>(_mm256_unpackhi_pd(mr[0], mr[1]), _mm256_unpackhi_pd(mr[2], mr[3]))
+            } else {
+                _mm256_setzero_pd()
+            };
+            *g = [dx, dy, dz, touch, dvx, dvy, dvz, min_r, mm, _mm256_loadu_pd(cu.as_ptr())];
+        }
+    }
+}
+
 /// One block of [`evaluate`] for a walled box, four candidates at a time: the scalar path's
 /// operations in its order (no fused multiply-adds, an exact square root and division), so the
-/// same bits. Each candidate's two spheres come as two [`SphereRows`] loads each; per candidate
-/// [dx, dy, dz, Rᵢ + Rⱼ], [dvx, dvy, dvz, min(Rᵢ, Rⱼ)] and, with near dipoles,
-/// (3(μ0/4π)·mᵢ)·mⱼ are formed in the rows' lanes and transposed into vectors of four.
+/// same bits. In sub-blocks of [`SUB_QUADS`] quads: [`quad_geometry`] first, then the forces.
+/// A last partial quad comes from padded copies (padding lanes read sphere 0 and are masked
+/// out of everything that is kept).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn block_avx2<const DIP: bool>(
@@ -505,53 +566,41 @@ unsafe fn block_avx2<const DIP: bool>(
     let half_kn = _mm256_set1_pd(0.5 * law.kn);
     let zero = _mm256_setzero_pd();
     let one = _mm256_set1_pd(1.0);
-    let c3 = _mm256_set1_pd(3.0 * MU0_4PI);
     let lane = _mm256_setr_epi64x(0, 1, 2, 3);
     let bit = _mm256_setr_epi64x(1, 2, 4, 8);
     // DIP: the caller's `c.dipoles.is_some()`, as a constant (no test per candidate).
     debug_assert_eq!(DIP, c.dipoles.is_some());
     let e = c.dipoles.filter(|_| DIP).map(|d| [_mm256_set1_pd(d.e[0]), _mm256_set1_pd(d.e[1]), _mm256_set1_pd(d.e[2])]);
+    let (whole, rest) = pairs.as_chunks::<4>();
+    let cu = &c.cu[b.start..b.start + pairs.len()];
+    let (cu_whole, cu_rest) = cu.as_chunks::<4>();
+    let mut tail = ([[(0u32, 0u32); 4]], [[0.0; 4]]);
+    tail.0[0][..rest.len()].copy_from_slice(rest);
+    tail.1[0][..rest.len()].copy_from_slice(cu_rest);
+    let quads = pairs.len().div_ceil(4);
     // Lanes 0–3 and 4–7 of each chunk of eight (the scalar path's energy[q % 8]): `energy.0`
     // is this quad's, the two swapped after each quad (registers; an array indexed by the
     // quad's parity would live in memory).
     let mut energy = (zero, zero);
     // Per lane: the largest ratio so far and its candidate (the first, as comparisons are strict).
     let (mut best, mut best_at) = (zero, _mm256_set1_epi64x(-1));
-    let base = rows.as_ptr() as *const f64;
     let mut contacts = 0;
-    for (qd, quad) in pairs.chunks(4).enumerate() {
-        let valid = quad.len();
-        // Padding lanes read sphere 0 and are masked out of everything that is kept.
-        // (No array::from_fn or array::map in here: their closures are not inlined into this
-        // AVX2 function, and every vector would go through memory.)
-        let ij = if valid == 4 {
-            [quad[0], quad[1], quad[2], quad[3]]
-        } else {
-            let mut t = [(0, 0); 4];
-            t[..valid].copy_from_slice(quad);
-            t
-        };
-        let lanes = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_set1_epi64x(valid as i64), lane));
-        let q0 = b.start + 4 * qd;
-        // SAFETY: every index is below rows.len() (checked by `evaluate_on`), each row is 8
-        // aligned f64; the block's outputs hold whole chunks of 8; `cu` is read within its length.
+    let mut geo = [[zero; 10]; SUB_QUADS];
+    for sub in (0..quads).step_by(SUB_QUADS) {
+        let end = (sub + SUB_QUADS).min(quads);
+        let from_whole = end.min(whole.len()).saturating_sub(sub);
+        // SAFETY: the caller checked every index against the arrays; the tail's padding is 0.
         unsafe {
-            let p = |i: u32| _mm256_load_pd(base.add(8 * i as usize));
-            let v = |i: u32| _mm256_load_pd(base.add(8 * i as usize + 4));
-            let mut dr = [zero; 4];
-            let mut wr = [zero; 4];
-            let mut mr = [zero; 4];
-            for l in 0..4 {
-                let (i, j) = ij[l];
-                let (pi, pj, vi, vj) = (p(i), p(j), v(i), v(j));
-                dr[l] = _mm256_blend_pd::<0b1000>(_mm256_sub_pd(pi, pj), _mm256_add_pd(pi, pj));
-                wr[l] = _mm256_blend_pd::<0b1000>(_mm256_sub_pd(vi, vj), _mm256_min_pd(pi, pj));
-                if DIP {
-                    mr[l] = _mm256_mul_pd(_mm256_mul_pd(vi, c3), vj);
-                }
+            quad_geometry::<DIP>(rows, &whole[sub..sub + from_whole], &cu_whole[sub..sub + from_whole], &mut geo);
+            if from_whole < end - sub {
+                quad_geometry::<DIP>(rows, &tail.0, &tail.1, &mut geo[from_whole..]);
             }
-            let [dx, dy, dz, touch] = transpose4(dr);
-            let [dvx, dvy, dvz, min_r] = transpose4(wr);
+        }
+        for (qd, g) in (sub..end).zip(&geo) {
+            let valid = if qd < whole.len() { 4 } else { rest.len() };
+            let lanes = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_set1_epi64x(valid as i64), lane));
+            let q0 = b.start + 4 * qd;
+            let [dx, dy, dz, touch, dvx, dvy, dvz, min_r, mm, cu] = *g;
             let d = [dx, dy, dz];
             let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
             let closed = _mm256_and_pd(lanes, _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(touch, touch)));
@@ -563,20 +612,11 @@ unsafe fn block_avx2<const DIP: bool>(
                 _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dvx, nrm[0]), _mm256_mul_pd(dvy, nrm[1])), _mm256_mul_pd(dvz, nrm[2]));
             // −x exactly, the sign of a zero included.
             let vn = _mm256_mul_pd(dot, _mm256_set1_pd(-1.0));
-            let cu = if valid == 4 {
-                _mm256_loadu_pd(c.cu.as_ptr().add(q0))
-            } else {
-                let mut t = [0.0; 4];
-                t[..valid].copy_from_slice(&c.cu[q0..q0 + valid]);
-                _mm256_loadu_pd(t.as_ptr())
-            };
             let raw = _mm256_add_pd(_mm256_mul_pd(kn, g), _mm256_mul_pd(_mm256_mul_pd(xi, cu), vn));
             let f = if law.no_tension { _mm256_max_pd(raw, zero) } else { raw };
             let f = _mm256_and_pd(f, closed);
             let mut fk = [_mm256_mul_pd(f, nrm[0]), _mm256_mul_pd(f, nrm[1]), _mm256_mul_pd(f, nrm[2])];
             if let (true, Some(dip), Some(e)) = (DIP, c.dipoles, e) {
-                // Lane 3 of each candidate's product row: (3(μ0/4π)·mᵢ)·mⱼ.
-                let mm = _mm256_permute2f128_pd::<0x31>(_mm256_unpackhi_pd(mr[0], mr[1]), _mm256_unpackhi_pd(mr[2], mr[3]));
                 let nibble = (dip.near[q0 / 8] >> (q0 % 8)) & 0xf;
                 let bits = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(nibble as i64), bit), bit));
                 let near = _mm256_and_pd(_mm256_and_pd(lanes, bits), _mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero));
@@ -594,7 +634,8 @@ unsafe fn block_avx2<const DIP: bool>(
                 }
             }
             for k in 0..3 {
-                _mm256_storeu_pd(b.f[k].as_mut_ptr().add(4 * qd), fk[k]);
+                // SAFETY: the block's force rows hold whole chunks of 8, so quad qd's 4 lanes.
+                unsafe { _mm256_storeu_pd(b.f[k].as_mut_ptr().add(4 * qd), fk[k]) };
             }
             let shift = 4 * (qd % 2);
             let closed_bits = _mm256_movemask_pd(closed) as u8;
@@ -622,7 +663,7 @@ unsafe fn block_avx2<const DIP: bool>(
     // SAFETY: `s.energy` holds 8 f64 (lanes 0–3, then 4–7); `r` and `at` hold 4 lanes.
     unsafe {
         // After an odd number of quads the two are swapped once more than they were paired.
-        let (first, second) = if pairs.len().div_ceil(4) % 2 == 1 { (energy.1, energy.0) } else { energy };
+        let (first, second) = if quads % 2 == 1 { (energy.1, energy.0) } else { energy };
         _mm256_storeu_pd(s.energy.as_mut_ptr(), first);
         _mm256_storeu_pd(s.energy.as_mut_ptr().add(4), second);
         _mm256_storeu_pd(r.as_mut_ptr(), best);
@@ -878,6 +919,9 @@ mod tests {
                 pairs.len()
             );
             assert!(n < 100 || pairs.len() > 2 * BLOCK, "{} candidates: the case should span blocks", pairs.len());
+            // The AVX2 path's sub-blocks of 16 quads: the small case spans several, its
+            // partial quad in the last.
+            assert!(n > 100 || pairs.len() > 2 * 4 * 16, "{} candidates: the case should span sub-blocks", pairs.len());
             // Moments of either sign; some candidates near and some not (the bits decide, not
             // the distance: two of every three).
             let m: Vec<f64> = (0..radius.len()).map(|i| 6e-11 * (1.0 - 0.3 * (i % 3) as f64)).collect();

@@ -585,14 +585,73 @@ fn parallel_list_avx512<const FULL: bool, const Z: bool>(
     }
 }
 
+/// Quads of j per piece of a row in [`parallel_list_avx2`]: its gather pass fills this many
+/// [`JQuad`] (5 KiB on the stack) before its force pass reads them back. At 6 d a half row
+/// holds about 28 quads. Against one pass, a Verlet step at 6 d took 9 % less time with pieces
+/// of 32, 7 % with 16, 6 % with 8, 3 % with 4 (alternating runs in one process, 2026-12-21).
+#[cfg(target_arch = "x86_64")]
+const ROW_QUADS: usize = 32;
+// Every piece starts on an even quad, so a quad's place in its piece has its place's parity.
+#[cfg(target_arch = "x86_64")]
+const _: () = assert!(ROW_QUADS.is_multiple_of(2));
+
+/// One quad of j for the force pass of [`parallel_list_avx2`], vectors of four lanes: dx, dy,
+/// dz, r² (1 off the kept lanes, so no division by 0) and (3(μ0/4π)·mᵢ)·mⱼ (0 off the kept
+/// lanes, so their force is 0).
+#[cfg(target_arch = "x86_64")]
+type JQuad = [std::arch::x86_64::__m256d; 5];
+
+/// The gather pass of [`parallel_list_avx2`] for row i (`ri`: its [x, y, z, 3(μ0/4π)·mᵢ]
+/// broadcast): each quad's four [x, y, z, m] rows loaded and transposed, the differences, r²
+/// and the cutoff test. A pass of its own, so the force pass's chain (division, root, products)
+/// is not behind the loads in the same loop.
+///
+/// # Safety
+/// The CPU has AVX2 and FMA; every index is below the rows' count behind `rows_ptr`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn gather_quads(
+    rows_ptr: *const f64,
+    quads: &[[u32; 4]],
+    ri: [std::arch::x86_64::__m256d; 4],
+    [rc2, rin2]: [std::arch::x86_64::__m256d; 2],
+    out: &mut [JQuad],
+) {
+    use std::arch::x86_64::*;
+    let [xi, yi, zi, c0] = ri;
+    let one = _mm256_set1_pd(1.0);
+    for (quad, g) in quads.iter().zip(out) {
+        // SAFETY: every index is below the rows' count (the caller's promise), so each 32-byte
+        // row read is inside the array; unaligned loads are allowed.
+        unsafe {
+            let row = |l: usize| _mm256_loadu_pd(rows_ptr.add(4 * quad[l] as usize));
+            let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+            let t0 = _mm256_unpacklo_pd(r0, r1); // x0 x1 z0 z1
+            let t1 = _mm256_unpackhi_pd(r0, r1); // y0 y1 m0 m1
+            let t2 = _mm256_unpacklo_pd(r2, r3); // x2 x3 z2 z3
+            let t3 = _mm256_unpackhi_pd(r2, r3); // y2 y3 m2 m3
+            let xj = _mm256_permute2f128_pd::<0x20>(t0, t2);
+            let zj = _mm256_permute2f128_pd::<0x31>(t0, t2);
+            let yj = _mm256_permute2f128_pd::<0x20>(t1, t3);
+            let mj = _mm256_permute2f128_pd::<0x31>(t1, t3);
+            let (dx, dy, dz) = (_mm256_sub_pd(xi, xj), _mm256_sub_pd(yi, yj), _mm256_sub_pd(zi, zj));
+            let rr = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
+            // One compare leaves out r = 0 (padding, and i itself in full rows) and the near pairs.
+            let keep = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(rr, rc2), _mm256_cmp_pd::<_CMP_GE_OQ>(rr, rin2));
+            *g = [dx, dy, dz, _mm256_blendv_pd(one, rr, keep), _mm256_and_pd(_mm256_mul_pd(c0, mj), keep)];
+        }
+    }
+}
+
 /// The parallel-moment loop over a padded half (or full) list with AVX2 and FMA (walled boxes,
 /// CPUs without AVX-512): [`parallel_list_avx512`]'s scheme four lanes wide. Each [x, y, z, m]
 /// row is one 256-bit load; four rows transpose into the x, y, z and m vectors of four j, and
 /// the four pair forces transpose back into [fx, fy, fz, 0] rows, subtracted from the j rows of
-/// `buf`. The force is the same expression with fused multiply-adds and an exact 1/√(r²) (AVX2
-/// has no double-precision reciprocal square root), so it differs from the portable loops by
-/// round-off. A row's chunks of eight go as two halves into two accumulators, reduced in
-/// [`reduce`]'s order.
+/// `buf`. The force is the same expression with fused multiply-adds and 1/r as (1/r²)·√(r²),
+/// each of the two correctly rounded (AVX2 has no double-precision reciprocal square root), so
+/// it differs from the portable loops by round-off. A row's chunks of eight go as two halves
+/// into two accumulators, reduced in [`reduce`]'s order. Rows go in pieces of [`ROW_QUADS`]
+/// quads: [`gather_quads`] first, then the forces.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super::neighbor::Csr, buf: &mut [Acc]) {
@@ -601,70 +660,62 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
     assert!(k.x.len() == n && (FULL || buf.len() >= n));
     let [ex, ey, ez] = k.e.map(|v| _mm256_set1_pd(v));
     let [e2x, e2y, e2z] = k.e.map(|v| _mm256_set1_pd(2.0 * v));
-    let rc2 = _mm256_set1_pd(k.rc2);
-    // One compare leaves out r = 0 (padding, and i itself in full rows) and the near pairs.
-    let rin2 = _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE));
+    let cut = [_mm256_set1_pd(k.rc2), _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE))];
     let one = _mm256_set1_pd(1.0);
     let five = _mm256_set1_pd(5.0);
     let zero = _mm256_setzero_pd();
     let (rows_ptr, buf_ptr) = (k.xyzm.as_ptr() as *const f64, buf.as_mut_ptr() as *mut f64);
+    let mut geo: [JQuad; ROW_QUADS] = [[zero; 5]; ROW_QUADS];
     for pos in part.range.clone() {
         let (i, dst, js) = list_row::<FULL>(part, list, pos);
-        let [xi, yi, zi, c0] = row_of(k, i).map(|v| _mm256_set1_pd(v));
-        // Lanes 0–3 and 4–7 of each chunk of eight, kept apart to reduce as `reduce` does.
+        debug_assert!(js.iter().all(|&j| (j as usize) < n));
+        let ri = row_of(k, i).map(|v| _mm256_set1_pd(v));
+        // Lanes 0–3 and 4–7 of each chunk of eight (quads of even and odd place in the row),
+        // kept apart to reduce as `reduce` does.
         let mut acc = [[zero; 3]; 2];
-        for ch in js.chunks_exact(LANES) {
-            debug_assert!(ch.iter().all(|&j| (j as usize) < n));
-            for (h, quad) in ch.chunks_exact(4).enumerate() {
-                // SAFETY: every index in the list is < n = xyzm.len() ≤ buf.len() (the list was
-                // built for these particles), so each 32-byte row read or written is inside its
-                // array; unaligned loads and stores are allowed.
-                unsafe {
-                    let row = |l: usize| _mm256_loadu_pd(rows_ptr.add(4 * quad[l] as usize));
-                    let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
-                    let t0 = _mm256_unpacklo_pd(r0, r1); // x0 x1 z0 z1
-                    let t1 = _mm256_unpackhi_pd(r0, r1); // y0 y1 m0 m1
-                    let t2 = _mm256_unpacklo_pd(r2, r3); // x2 x3 z2 z3
-                    let t3 = _mm256_unpackhi_pd(r2, r3); // y2 y3 m2 m3
-                    let xj = _mm256_permute2f128_pd::<0x20>(t0, t2);
-                    let zj = _mm256_permute2f128_pd::<0x31>(t0, t2);
-                    let yj = _mm256_permute2f128_pd::<0x20>(t1, t3);
-                    let mj = _mm256_permute2f128_pd::<0x31>(t1, t3);
-                    let (dx, dy, dz) = (_mm256_sub_pd(xi, xj), _mm256_sub_pd(yi, yj), _mm256_sub_pd(zi, zj));
-                    let rr = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
-                    let keep = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(rr, rc2), _mm256_cmp_pd::<_CMP_GE_OQ>(rr, rin2));
-                    // 1/r on the kept lanes, 0 elsewhere (r² = 1 there, so no division by 0).
-                    let safe = _mm256_blendv_pd(one, rr, keep);
-                    let y = _mm256_and_pd(_mm256_div_pd(one, _mm256_sqrt_pd(safe)), keep);
-                    let inv_r2 = _mm256_mul_pd(y, y);
-                    let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), y);
-                    let sdot = _mm256_fmadd_pd(dz, ez, _mm256_fmadd_pd(dy, ey, _mm256_mul_pd(dx, ex)));
-                    let c = _mm256_mul_pd(_mm256_mul_pd(c0, mj), inv_r5);
-                    let radial = _mm256_fnmadd_pd(five, _mm256_mul_pd(_mm256_mul_pd(sdot, sdot), inv_r2), one);
-                    let cr = _mm256_mul_pd(c, radial);
-                    let cs = _mm256_mul_pd(c, sdot);
-                    let fx = _mm256_fmadd_pd(cs, e2x, _mm256_mul_pd(cr, dx));
-                    let fy = _mm256_fmadd_pd(cs, e2y, _mm256_mul_pd(cr, dy));
-                    let fz = _mm256_fmadd_pd(cs, e2z, _mm256_mul_pd(cr, dz));
-                    let a = &mut acc[h];
-                    a[0] = _mm256_add_pd(a[0], fx);
-                    a[1] = _mm256_add_pd(a[1], fy);
-                    a[2] = _mm256_add_pd(a[2], fz);
-                    if FULL {
-                        continue;
-                    }
-                    // Back to rows [fx fy fz 0], one per j.
-                    let u0 = _mm256_unpacklo_pd(fx, fy); // fx0 fy0 fx2 fy2
-                    let u1 = _mm256_unpackhi_pd(fx, fy); // fx1 fy1 fx3 fy3
-                    let u2 = _mm256_unpacklo_pd(fz, zero); // fz0 0 fz2 0
-                    let u3 = _mm256_unpackhi_pd(fz, zero); // fz1 0 fz3 0
-                    let f = [
-                        _mm256_permute2f128_pd::<0x20>(u0, u2),
-                        _mm256_permute2f128_pd::<0x20>(u1, u3),
-                        _mm256_permute2f128_pd::<0x31>(u0, u2),
-                        _mm256_permute2f128_pd::<0x31>(u1, u3),
-                    ];
-                    for (l, fl) in f.into_iter().enumerate() {
+        let (quads, _) = js.as_chunks::<4>();
+        for piece in quads.chunks(ROW_QUADS) {
+            // SAFETY: every index in the list is < n = xyzm.len() (the list was built for
+            // these particles); the CPU has AVX2 and FMA (this function's features).
+            unsafe { gather_quads(rows_ptr, piece, ri, cut, &mut geo) };
+            for (t, (quad, g)) in piece.iter().zip(&geo).enumerate() {
+                let [dx, dy, dz, safe, cmj] = *g;
+                // 1/r² and √r² side by side, then 1/r = (1/r²)·r: a division and a root in
+                // parallel instead of one after the other (the loop waits on this chain: 9 %
+                // less time a Verlet step at 6 d, alternating runs).
+                let inv_r2 = _mm256_div_pd(one, safe);
+                let y = _mm256_mul_pd(inv_r2, _mm256_sqrt_pd(safe));
+                let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), y);
+                let sdot = _mm256_fmadd_pd(dz, ez, _mm256_fmadd_pd(dy, ey, _mm256_mul_pd(dx, ex)));
+                let c = _mm256_mul_pd(cmj, inv_r5);
+                let radial = _mm256_fnmadd_pd(five, _mm256_mul_pd(_mm256_mul_pd(sdot, sdot), inv_r2), one);
+                let cr = _mm256_mul_pd(c, radial);
+                let cs = _mm256_mul_pd(c, sdot);
+                let fx = _mm256_fmadd_pd(cs, e2x, _mm256_mul_pd(cr, dx));
+                let fy = _mm256_fmadd_pd(cs, e2y, _mm256_mul_pd(cr, dy));
+                let fz = _mm256_fmadd_pd(cs, e2z, _mm256_mul_pd(cr, dz));
+                let a = &mut acc[t % 2];
+                a[0] = _mm256_add_pd(a[0], fx);
+                a[1] = _mm256_add_pd(a[1], fy);
+                a[2] = _mm256_add_pd(a[2], fz);
+                if FULL {
+                    continue;
+                }
+                // Back to rows [fx fy fz 0], one per j.
+                let u0 = _mm256_unpacklo_pd(fx, fy); // fx0 fy0 fx2 fy2
+                let u1 = _mm256_unpackhi_pd(fx, fy); // fx1 fy1 fx3 fy3
+                let u2 = _mm256_unpacklo_pd(fz, zero); // fz0 0 fz2 0
+                let u3 = _mm256_unpackhi_pd(fz, zero); // fz1 0 fz3 0
+                let f = [
+                    _mm256_permute2f128_pd::<0x20>(u0, u2),
+                    _mm256_permute2f128_pd::<0x20>(u1, u3),
+                    _mm256_permute2f128_pd::<0x31>(u0, u2),
+                    _mm256_permute2f128_pd::<0x31>(u1, u3),
+                ];
+                for (l, fl) in f.into_iter().enumerate() {
+                    // SAFETY: every index in the list is < n ≤ buf.len(), so each 32-byte row
+                    // written is inside `buf`; unaligned loads and stores are allowed.
+                    unsafe {
                         let ptr = buf_ptr.add(4 * quad[l] as usize);
                         _mm256_storeu_pd(ptr, _mm256_sub_pd(_mm256_loadu_pd(ptr), fl));
                     }
