@@ -475,7 +475,8 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
 
 /// The paper's DEM scene: steps per second at cutoffs of 4, 6 and 8 diameters and all pairs,
 /// mrbench against LAMMPS serial and under `mpirun -np 2` on the same start; then the cost per
-/// step at 1000, 10 000 and 100 000 spheres at the same density (6-diameter cutoff).
+/// step at 1000 to 100 000 spheres at the same density (6-diameter cutoff), each the median of
+/// --repeat pieces (at most 3).
 fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
     use crate::dem::bench::{self as db, CutoffTiming, DemBench, ScalingPoint};
     use crate::dem::run as drun;
@@ -542,7 +543,10 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
             .map_err(|e| Error::External(e.to_string()))?;
         let steps = (200_000 / n as u64).clamp(20, 200);
-        let s_step = db::time_steps(&mut sys, sc.dt, steps)?;
+        // The median of --repeat pieces (at most 3), as for the cutoffs: one piece a size let
+        // a noisy minute bend the fitted exponent.
+        let pieces = (0..a.repeat.clamp(1, 3)).map(|_| db::time_steps(&mut sys, sc.dt, steps)).collect::<Result<Vec<_>>>()?;
+        let s_step = median(pieces);
         scaling.push(ScalingPoint {
             particles: n,
             box_side_m: sc.sbox.length(0),

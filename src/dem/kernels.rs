@@ -927,8 +927,12 @@ pub const PARALLEL_PAIRS: usize = 20_000;
 /// per-block buffers ([`blocked_sum`]). Those buffers cost O(N) memory traffic per block and
 /// the half rows in particle order reach all over memory: on the paper's density at a
 /// 6-diameter cutoff, 2 cores, the half loop took 2.2 ms at 10 000 spheres and 62 ms at
-/// 100 000. Chosen from N alone, so results stay independent of the thread count.
-pub const FULL_FROM: usize = 16_384;
+/// 100 000 (2026-12-15, a machine with AVX-512, where this was 16 384). On an AMD EPYC with
+/// AVX2 and 512 KiB of L2 a core (2026-12-21, a Verlet step, half rows against full): 0.80
+/// against 1.03 ms at 1000 spheres, 1.30 / 1.77 at 2000, 2.62 / 2.87 at 3000, 5.80 / 4.42 at
+/// 5000, 16.5 / 10.0 at 10 000 (the half loop's buffers and rows no longer in L2). Chosen
+/// from N alone, so results stay independent of the thread count.
+pub const FULL_FROM: usize = 4096;
 
 /// Whether a system of `n` particles uses full rows ([`FULL_FROM`]).
 pub fn full_for(n: usize) -> bool {
