@@ -588,7 +588,7 @@ fn parallel_list_avx512<const FULL: bool, const Z: bool>(
 /// Quads of j per piece of a row in [`parallel_list_avx2`]: its gather pass fills this many
 /// [`JQuad`] (5 KiB on the stack) before its force pass reads them back. At 6 d a half row
 /// holds about 28 quads. Against one pass, a Verlet step at 6 d took 9 % less time with pieces
-/// of 32, 7 % with 16, 6 % with 8, 3 % with 4 (alternating runs in one process, 2026-12-21).
+/// of 32, 7–8 % with 16, 6 % with 8, 3 % with 4 (alternating runs in one process, 2026-12-21).
 #[cfg(target_arch = "x86_64")]
 const ROW_QUADS: usize = 32;
 // Every piece starts on an even quad, so a quad's place in its piece has its place's parity.
