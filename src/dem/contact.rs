@@ -9,6 +9,8 @@
 
 use super::dipole::MU0_4PI;
 use super::kernels::reduce;
+#[cfg(target_arch = "x86_64")]
+use super::kernels::transpose4;
 use super::particles::Vec3;
 
 /// The normal contact law.
@@ -70,6 +72,12 @@ pub struct ContactState {
     pub(crate) run: u32,
 }
 
+/// Bit `c` of a plane of eight candidates a byte (the closed, pushing, near and state bits).
+#[inline]
+pub(crate) fn bit(bits: &[u8], c: usize) -> bool {
+    (bits[c / 8] >> (c % 8)) & 1 == 1
+}
+
 /// The contact states of the candidates (one per candidate, as [`ContactState`]), in bit
 /// planes of eight candidates a byte, as [`CandidateForces`]' closed and pushing bits: signed
 /// (sign ≠ 0), positive (sign +1) and running (run > 0), with the runs beside them. A step
@@ -100,8 +108,7 @@ impl ContactStates {
 
     /// The state of candidate `c`.
     pub fn get(&self, c: usize) -> ContactState {
-        let bit = |v: &[u8]| v[c / 8] >> (c % 8) & 1 == 1;
-        let sign = match (bit(&self.signed), bit(&self.positive)) {
+        let sign = match (bit(&self.signed, c), bit(&self.positive, c)) {
             (false, _) => 0,
             (true, true) => 1,
             (true, false) => -1,
@@ -158,11 +165,11 @@ pub struct CandidateForces {
 impl CandidateForces {
     #[inline]
     pub fn closed(&self, c: usize) -> bool {
-        self.closed[c / 8] >> (c % 8) & 1 == 1
+        bit(&self.closed, c)
     }
     #[inline]
     pub fn pushing(&self, c: usize) -> bool {
-        self.pushing[c / 8] >> (c % 8) & 1 == 1
+        bit(&self.pushing, c)
     }
     fn resize(&mut self, candidates: usize) {
         let padded = candidates.div_ceil(8) * 8;
@@ -464,24 +471,6 @@ fn block_scalar(
         }
     }
     s
-}
-
-/// Four [x, y, z, w] rows into the four vectors x, y, z and w of their lanes.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-fn transpose4(r: [std::arch::x86_64::__m256d; 4]) -> [std::arch::x86_64::__m256d; 4] {
-    use std::arch::x86_64::*;
-    let t0 = _mm256_unpacklo_pd(r[0], r[1]); // x0 x1 z0 z1
-    let t1 = _mm256_unpackhi_pd(r[0], r[1]); // y0 y1 w0 w1
-    let t2 = _mm256_unpacklo_pd(r[2], r[3]);
-    let t3 = _mm256_unpackhi_pd(r[2], r[3]);
-    [
-        _mm256_permute2f128_pd::<0x20>(t0, t2),
-        _mm256_permute2f128_pd::<0x20>(t1, t3),
-        _mm256_permute2f128_pd::<0x31>(t0, t2),
-        _mm256_permute2f128_pd::<0x31>(t1, t3),
-    ]
 }
 
 /// Quads of candidates per sub-block of [`block_avx2`]: its geometry pass fills this many
@@ -919,9 +908,10 @@ mod tests {
                 pairs.len()
             );
             assert!(n < 100 || pairs.len() > 2 * BLOCK, "{} candidates: the case should span blocks", pairs.len());
-            // The AVX2 path's sub-blocks of 16 quads: the small case spans several, its
+            // The AVX2 path's sub-blocks of quads: the small case spans several, its
             // partial quad in the last.
-            assert!(n > 100 || pairs.len() > 2 * 4 * 16, "{} candidates: the case should span sub-blocks", pairs.len());
+            #[cfg(target_arch = "x86_64")]
+            assert!(n > 100 || pairs.len() > 2 * 4 * SUB_QUADS, "{} candidates: the case should span sub-blocks", pairs.len());
             // Moments of either sign; some candidates near and some not (the bits decide, not
             // the distance: two of every three).
             let m: Vec<f64> = (0..radius.len()).map(|i| 6e-11 * (1.0 - 0.3 * (i % 3) as f64)).collect();

@@ -585,6 +585,24 @@ fn parallel_list_avx512<const FULL: bool, const Z: bool>(
     }
 }
 
+/// Four [x, y, z, w] rows into the four vectors x, y, z and w of their lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn transpose4(r: [std::arch::x86_64::__m256d; 4]) -> [std::arch::x86_64::__m256d; 4] {
+    use std::arch::x86_64::*;
+    let t0 = _mm256_unpacklo_pd(r[0], r[1]); // x0 x1 z0 z1
+    let t1 = _mm256_unpackhi_pd(r[0], r[1]); // y0 y1 w0 w1
+    let t2 = _mm256_unpacklo_pd(r[2], r[3]);
+    let t3 = _mm256_unpackhi_pd(r[2], r[3]);
+    [
+        _mm256_permute2f128_pd::<0x20>(t0, t2),
+        _mm256_permute2f128_pd::<0x20>(t1, t3),
+        _mm256_permute2f128_pd::<0x31>(t0, t2),
+        _mm256_permute2f128_pd::<0x31>(t1, t3),
+    ]
+}
+
 /// Quads of j per piece of a row in [`parallel_list_avx2`]: its gather pass fills this many
 /// [`JQuad`] (5 KiB on the stack) before its force pass reads them back. At 6 d a half row
 /// holds about 28 quads. Against one pass, a Verlet step at 6 d took 9 % less time with pieces
@@ -625,15 +643,7 @@ unsafe fn gather_quads(
         // row read is inside the array; unaligned loads are allowed.
         unsafe {
             let row = |l: usize| _mm256_loadu_pd(rows_ptr.add(4 * quad[l] as usize));
-            let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
-            let t0 = _mm256_unpacklo_pd(r0, r1); // x0 x1 z0 z1
-            let t1 = _mm256_unpackhi_pd(r0, r1); // y0 y1 m0 m1
-            let t2 = _mm256_unpacklo_pd(r2, r3); // x2 x3 z2 z3
-            let t3 = _mm256_unpackhi_pd(r2, r3); // y2 y3 m2 m3
-            let xj = _mm256_permute2f128_pd::<0x20>(t0, t2);
-            let zj = _mm256_permute2f128_pd::<0x31>(t0, t2);
-            let yj = _mm256_permute2f128_pd::<0x20>(t1, t3);
-            let mj = _mm256_permute2f128_pd::<0x31>(t1, t3);
+            let [xj, yj, zj, mj] = transpose4([row(0), row(1), row(2), row(3)]);
             let (dx, dy, dz) = (_mm256_sub_pd(xi, xj), _mm256_sub_pd(yi, yj), _mm256_sub_pd(zi, zj));
             let rr = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
             // One compare leaves out r = 0 (padding, and i itself in full rows) and the near pairs.

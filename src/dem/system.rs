@@ -1,6 +1,6 @@
 //! A particle system and its forces: dipole pairs, contacts, walls and Stokes drag.
 
-use super::contact::{self, CandidateForces, Candidates, ContactLaw, ContactState, ContactStates, NearDipoles};
+use super::contact::{self, CandidateForces, Candidates, ContactLaw, ContactState, ContactStates, NearDipoles, bit};
 use super::implicit;
 use super::kernels::{self, General, Parallel};
 use super::magnetization::Sphere;
@@ -149,12 +149,6 @@ fn classify(pairs: &[(u32, u32)], x: &[Vec<f64>; 3], sbox: &SimBox, rin2: f64, b
 fn pair_at(x: &[Vec<f64>; 3], m: &[Vec<f64>; 3], sbox: &SimBox, i: usize, j: usize) -> Option<Vec3> {
     let d: Vec3 = std::array::from_fn(|k| sbox.wrap_delta(k, x[k][i] - x[k][j]));
     (d != [0.0; 3]).then(|| super::dipole::pair_force([m[0][i], m[1][i], m[2][i]], [m[0][j], m[1][j], m[2][j]], d))
-}
-
-/// Bit `c` of [`classify`]'s bits.
-#[inline]
-fn bit(bits: &[u8], c: usize) -> bool {
-    (bits[c / 8] >> (c % 8)) & 1 == 1
 }
 
 /// A system: particles, box, interactions, lists and the last forces.
