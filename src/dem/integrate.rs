@@ -78,23 +78,44 @@ impl Integrator for VelocityVerlet {
         ForceTerms { drag: true, contact_damping: true }
     }
     fn step(&self, sys: &mut System, dt: f64) -> Result<(), DemError> {
-        // One component at a time over all spheres: straight loops the compiler vectorises.
-        let half: Vec<f64> = sys.p.mass.iter().map(|&m| 0.5 * dt / m).collect();
-        for k in 0..3 {
-            for (((v, x), f), &h) in sys.p.v[k].iter_mut().zip(sys.p.x[k].iter_mut()).zip(&sys.f).zip(&half) {
-                *v += h * f[k];
-                *x += dt * *v;
-            }
-        }
+        kick_drift(sys, dt);
         wrap(sys);
         sys.update_list();
         sys.compute_forces(self.terms()).map_err(DemError::Mutual)?;
-        for k in 0..3 {
-            for ((v, f), &h) in sys.p.v[k].iter_mut().zip(&sys.f).zip(&half) {
-                *v += h * f[k];
-            }
-        }
+        kick(sys, dt);
         Ok(())
+    }
+}
+
+/// Velocity Verlet's first half: v += (dt/2m)·f, then x += dt·v, one sphere at a time (the
+/// factor formed per sphere, no buffer).
+fn kick_drift(sys: &mut System, dt: f64) {
+    let n = sys.p.len();
+    let (m, f) = (&sys.p.mass[..n], &sys.f[..n]);
+    let ([x, y, z], [vx, vy, vz]) = (&mut sys.p.x, &mut sys.p.v);
+    let (x, y, z, vx, vy, vz) = (&mut x[..n], &mut y[..n], &mut z[..n], &mut vx[..n], &mut vy[..n], &mut vz[..n]);
+    for i in 0..n {
+        let h = 0.5 * dt / m[i];
+        vx[i] += h * f[i][0];
+        x[i] += dt * vx[i];
+        vy[i] += h * f[i][1];
+        y[i] += dt * vy[i];
+        vz[i] += h * f[i][2];
+        z[i] += dt * vz[i];
+    }
+}
+
+/// Velocity Verlet's second half: v += (dt/2m)·f.
+fn kick(sys: &mut System, dt: f64) {
+    let n = sys.p.len();
+    let (m, f) = (&sys.p.mass[..n], &sys.f[..n]);
+    let [vx, vy, vz] = &mut sys.p.v;
+    let (vx, vy, vz) = (&mut vx[..n], &mut vy[..n], &mut vz[..n]);
+    for i in 0..n {
+        let h = 0.5 * dt / m[i];
+        vx[i] += h * f[i][0];
+        vy[i] += h * f[i][1];
+        vz[i] += h * f[i][2];
     }
 }
 

@@ -453,9 +453,7 @@ impl System {
             let (radius, vx, vy, vz) = (&self.p.radius[..n], &vx[..n], &vy[..n], &vz[..n]);
             for (i, fi) in self.f.iter_mut().enumerate() {
                 let g = 6.0 * std::f64::consts::PI * mu * radius[i];
-                for (k, v) in [vx[i], vy[i], vz[i]].into_iter().enumerate() {
-                    fi[k] -= g * v;
-                }
+                *fi = [fi[0] - g * vx[i], fi[1] - g * vy[i], fi[2] - g * vz[i]];
             }
         }
     }
@@ -499,24 +497,21 @@ impl System {
                 self.far.age += 1;
                 if near_loop {
                     self.near_dipoles(&mut f);
-                } else {
-                    f.iter_mut().for_each(|v| *v = [0.0; 3]);
                 }
+                // Without the near loop each sum starts from +0 (0 + x rather than x: the bits of
+                // adding into a zeroed array, the sign of a zero included), in the same pass.
+                let from = |fi: &Vec3, k: usize| if near_loop { fi[k] } else { 0.0 };
                 self.pair_evaluations += self.far.near_pairs as u64;
                 match &self.far.prev {
                     Some(prev) if age > 0 => {
                         let t = age as f64 / far.every as f64;
                         for ((fi, hi), pi) in f.iter_mut().zip(&self.far.f).zip(prev) {
-                            for k in 0..3 {
-                                fi[k] += hi[k] + t * (hi[k] - pi[k]);
-                            }
+                            *fi = std::array::from_fn(|k| from(fi, k) + (hi[k] + t * (hi[k] - pi[k])));
                         }
                     }
                     _ => {
                         for (fi, hi) in f.iter_mut().zip(&self.far.f) {
-                            for k in 0..3 {
-                                fi[k] += hi[k];
-                            }
+                            *fi = std::array::from_fn(|k| from(fi, k) + hi[k]);
                         }
                     }
                 }
@@ -799,21 +794,19 @@ fn sum_in_list_order(pairs: &[(u32, u32)], cf: &[Vec<f64>; 3], f: &mut [Vec3]) {
     let [fx, fy, fz] = cf;
     let (fx, fy, fz) = (&fx[..pairs.len()], &fy[..pairs.len()], &fz[..pairs.len()]);
     let mut c = 0;
-    while c < pairs.len() {
-        let i = pairs[c].0 as usize;
+    for row in pairs.chunk_by(|a, b| a.0 == b.0) {
+        let i = row[0].0 as usize;
         let mut fi = f[i];
-        while c < pairs.len() && pairs[c].0 as usize == i {
-            let j = pairs[c].1 as usize;
-            debug_assert!(j > i, "contact candidates are (i, j) with j > i");
-            let fc = [fx[c], fy[c], fz[c]];
-            let fj = &mut f[j];
-            for k in 0..3 {
-                fi[k] += fc[k];
-                fj[k] -= fc[k];
-            }
-            c += 1;
+        let end = c + row.len();
+        for (&(_, j), ((x, y), z)) in row.iter().zip(fx[c..end].iter().zip(&fy[c..end]).zip(&fz[c..end])) {
+            debug_assert!(j as usize > i, "contact candidates are (i, j) with j > i");
+            let fj = &mut f[j as usize];
+            (fi[0], fj[0]) = (fi[0] + x, fj[0] - x);
+            (fi[1], fj[1]) = (fi[1] + y, fj[1] - y);
+            (fi[2], fj[2]) = (fi[2] + z, fj[2] - z);
         }
         f[i] = fi;
+        c = end;
     }
 }
 
