@@ -156,6 +156,8 @@ pub struct CandidateForces {
     pub worst_run: (usize, usize, u32),
     /// The AVX2 path's copy of the spheres, row by row.
     rows: Vec<SphereRows>,
+    /// Whether the blocks run over the pair loops' team or on the caller (timed).
+    placement: super::team::Placement,
     /// Each block's eight energy lanes before they are summed (the tests compare them: a
     /// swap of a block's two halves leaves the total of one block unchanged).
     #[cfg(test)]
@@ -273,8 +275,9 @@ impl Path {
 /// k to its minimum image; `periodic` false says it is the identity (walled box), which lets
 /// the candidates go four or eight at a time through the vector unit where the CPU has AVX2 or
 /// AVX-512. Each candidate's state in `states` (one per candidate) is taken to this step, and
-/// the flips counted. The candidates go in blocks of [`BLOCK`] over the pair loops' team of
-/// threads.
+/// the flips counted. The candidates go in blocks of [`BLOCK`], over the pair loops' team of
+/// threads or on the calling thread alone, whichever made the steps shorter when last timed
+/// ([`super::team::Placement`]; the same result either way).
 pub fn evaluate(
     law: &ContactLaw,
     c: &Candidates,
@@ -313,7 +316,7 @@ fn evaluate_on(
             row.0 = [x[i], y[i], z[i], r[i], vx[i], vy[i], vz[i], m.map_or(0.0, |m| m[i])];
         }
     }
-    let CandidateForces { f: [fx, fy, fz], closed, pushing, rows, .. } = out;
+    let CandidateForces { f: [fx, fy, fz], closed, pushing, rows, placement, .. } = out;
     let rows = &rows[..];
     let mut blocks: Vec<Block> = fx
         .chunks_mut(BLOCK)
@@ -350,7 +353,11 @@ fn evaluate_on(
         };
         track_block(pairs, b);
     };
-    super::team::for_each_mut(&mut blocks, body);
+    if placement.on_team() {
+        super::team::for_each_mut(&mut blocks, body);
+    } else {
+        blocks.iter_mut().enumerate().for_each(|(t, b)| body(t, b));
+    }
     let mut energy = [0.0; 8];
     let (mut contacts, mut max_ratio, mut max_at) = (0, 0.0, None);
     for s in blocks.iter().map(|b| &b.stats) {

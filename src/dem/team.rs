@@ -282,6 +282,84 @@ pub fn for_each_mut<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) 
     });
 }
 
+/// Where a loop that runs once a step goes: over the team, or on the calling thread alone,
+/// whichever made the steps shorter when both were last timed. Which one is faster depends on
+/// the machine as much as on the loop. On this project's machine (two vCPUs that share one
+/// core's vector units) the contact loop of the paper's scene, every 16 steps a far sum,
+/// took 5.6–6.3 µs a step *less* on the caller alone with two threads than on one thread, and
+/// 18–19 µs less than over the team of two (pieces alternating in one process from the late
+/// state, 2026-12-21, evening; 3000 and 10 000 spheres the same way round): the helper's share gains
+/// less than its spinning after the loop costs the caller's thread beside it. Where each
+/// thread has a core of its own the team wins once a loop is a few tens of µs.
+///
+/// The choice is timed, not guessed: every [`Placement::PERIOD`] calls a trial alternates runs
+/// of [`Placement::RUN`] calls on the caller and on the team ([`Placement::TRIAL`] calls in
+/// all) and measures each call's interval to the next (the whole step, so what the helpers'
+/// spinning costs the steps' other work counts too), leaving out the first call of each run;
+/// the place with the smaller median interval is kept until the next trial. The result does
+/// not depend on the place: the loop's tasks each write their own output.
+#[derive(Clone, Debug, Default)]
+pub struct Placement {
+    calls: u64,
+    /// When the last call started, and whether it ran on the team.
+    last: Option<(Instant, bool)>,
+    /// The trial's intervals, ns: [on the caller, on the team].
+    samples: [Vec<u64>; 2],
+    team: bool,
+}
+
+impl Placement {
+    /// Calls from one trial to the next.
+    pub const PERIOD: u64 = 4096;
+    /// Calls in one place before the trial switches.
+    pub const RUN: u64 = 8;
+    /// Calls in a trial: four runs in each place.
+    pub const TRIAL: u64 = 8 * Self::RUN;
+
+    /// Whether this call of the loop runs on the team; call it once per loop, as it starts.
+    /// With one thread (the team would run it on the caller anyway) it is always `false`.
+    pub fn on_team(&mut self) -> bool {
+        if rayon::current_num_threads() < 2 {
+            // No interval spans a call that was not placed.
+            self.last = None;
+            return false;
+        }
+        self.next(Instant::now())
+    }
+
+    fn next(&mut self, now: Instant) -> bool {
+        let phase = self.calls % Self::PERIOD;
+        if let Some((then, team)) = self.last {
+            // The interval of the last call, a trial call that did not open its run.
+            let before = phase.wrapping_sub(1) % Self::PERIOD;
+            if before < Self::TRIAL && !before.is_multiple_of(Self::RUN) {
+                self.samples[team as usize].push(now.saturating_duration_since(then).as_nanos() as u64);
+            }
+        }
+        if phase == Self::TRIAL {
+            let [caller, team] = &mut self.samples;
+            self.team = median(team) < median(caller);
+            caller.clear();
+            team.clear();
+        }
+        let team = if phase < Self::TRIAL { (phase / Self::RUN) % 2 == 1 } else { self.team };
+        self.calls += 1;
+        self.last = Some((now, team));
+        team
+    }
+
+    /// The place chosen by the last trial (the caller before the first).
+    pub fn chosen_team(&self) -> bool {
+        self.team
+    }
+}
+
+/// The median of `v` (sorted in place); `u64::MAX` when empty.
+fn median(v: &mut [u64]) -> u64 {
+    v.sort_unstable();
+    v.get(v.len() / 2).copied().unwrap_or(u64::MAX)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -377,5 +455,38 @@ mod tests {
             });
             assert_eq!(sum.load(Ordering::Relaxed), 56);
         });
+    }
+
+    /// The trial's schedule (runs of `RUN` calls alternating caller and team); the place with
+    /// the shorter median interval wins, and stays until the next trial, which alternates again.
+    #[test]
+    fn placement_keeps_the_place_whose_steps_were_shorter() {
+        for team_faster in [false, true] {
+            let mut p = Placement::default();
+            let mut now = Instant::now();
+            let mut places = Vec::new();
+            for call in 0..Placement::PERIOD + Placement::TRIAL + 10 {
+                let team = p.next(now);
+                places.push(team);
+                // Steps of 10 µs in one place and 12 µs in the other, and one long step of
+                // either now and then (a metrics row): the median ignores it.
+                let ns = if call % 13 == 5 {
+                    900_000
+                } else if team == team_faster {
+                    10_000
+                } else {
+                    12_000
+                };
+                now += Duration::from_nanos(ns);
+            }
+            let trial = Placement::TRIAL as usize;
+            for (c, &team) in places[..trial].iter().enumerate() {
+                assert_eq!(team, (c as u64 / Placement::RUN) % 2 == 1, "call {c} of the trial");
+            }
+            assert!(places[trial..Placement::PERIOD as usize].iter().all(|&t| t == team_faster), "team faster: {team_faster}");
+            assert_eq!(p.chosen_team(), team_faster);
+            // The next trial alternates again.
+            assert_ne!(places[Placement::PERIOD as usize + Placement::RUN as usize], places[Placement::PERIOD as usize]);
+        }
     }
 }
