@@ -619,6 +619,52 @@ const _: () = assert!(ROW_QUADS.is_multiple_of(2));
 #[cfg(target_arch = "x86_64")]
 type JQuad = [std::arch::x86_64::__m256d; 5];
 
+/// The force pass's pair forces of one quad (x, y, z vectors, N) for the field direction `e`:
+/// 1/r² and √r² side by side, then 1/r = (1/r²)·√r² (a division and a root in parallel instead
+/// of one after the other: the loop waits on this chain; 9 % less time a Verlet step at 6 d,
+/// alternating runs), and the parallel-moment force with fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn quad_forces(g: &JQuad, e: Vec3) -> [std::arch::x86_64::__m256d; 3] {
+    use std::arch::x86_64::*;
+    let [dx, dy, dz, safe, cmj] = *g;
+    let (one, five) = (_mm256_set1_pd(1.0), _mm256_set1_pd(5.0));
+    let [ex, ey, ez] = e.map(|v| _mm256_set1_pd(v));
+    let [e2x, e2y, e2z] = e.map(|v| _mm256_set1_pd(2.0 * v));
+    let inv_r2 = _mm256_div_pd(one, safe);
+    let y = _mm256_mul_pd(inv_r2, _mm256_sqrt_pd(safe));
+    let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), y);
+    let sdot = _mm256_fmadd_pd(dz, ez, _mm256_fmadd_pd(dy, ey, _mm256_mul_pd(dx, ex)));
+    let c = _mm256_mul_pd(cmj, inv_r5);
+    let radial = _mm256_fnmadd_pd(five, _mm256_mul_pd(_mm256_mul_pd(sdot, sdot), inv_r2), one);
+    let cr = _mm256_mul_pd(c, radial);
+    let cs = _mm256_mul_pd(c, sdot);
+    [
+        _mm256_fmadd_pd(cs, e2x, _mm256_mul_pd(cr, dx)),
+        _mm256_fmadd_pd(cs, e2y, _mm256_mul_pd(cr, dy)),
+        _mm256_fmadd_pd(cs, e2z, _mm256_mul_pd(cr, dz)),
+    ]
+}
+
+/// A row's sums from its two accumulators (lanes 0–3 and 4–7 of each chunk of eight) added
+/// to `b` in [`reduce`]'s order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn add_halves(b: &mut Acc, acc: [[std::arch::x86_64::__m256d; 3]; 2]) {
+    use std::arch::x86_64::*;
+    for k in 0..3 {
+        let mut lanes = [0.0; LANES];
+        // SAFETY: `lanes` holds 8 f64: lanes 0–3 from the first half, 4–7 from the second.
+        unsafe {
+            _mm256_storeu_pd(lanes.as_mut_ptr(), acc[0][k]);
+            _mm256_storeu_pd(lanes.as_mut_ptr().add(4), acc[1][k]);
+        }
+        b[k] += reduce(&lanes);
+    }
+}
+
 /// The gather pass of [`parallel_list_avx2`] for row i (`ri`: its [x, y, z, 3(μ0/4π)·mᵢ]
 /// broadcast): each quad's four [x, y, z, m] rows loaded and transposed, the differences, r²
 /// and the cutoff test. A pass of its own, so the force pass's chain (division, root, products)
@@ -668,11 +714,8 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
     use std::arch::x86_64::*;
     let n = k.xyzm.len();
     assert!(k.x.len() == n && (FULL || buf.len() >= n));
-    let [ex, ey, ez] = k.e.map(|v| _mm256_set1_pd(v));
-    let [e2x, e2y, e2z] = k.e.map(|v| _mm256_set1_pd(2.0 * v));
+    let e = k.e;
     let cut = [_mm256_set1_pd(k.rc2), _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE))];
-    let one = _mm256_set1_pd(1.0);
-    let five = _mm256_set1_pd(5.0);
     let zero = _mm256_setzero_pd();
     let (rows_ptr, buf_ptr) = (k.xyzm.as_ptr() as *const f64, buf.as_mut_ptr() as *mut f64);
     let mut geo: [JQuad; ROW_QUADS] = [[zero; 5]; ROW_QUADS];
@@ -689,21 +732,7 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
             // these particles); the CPU has AVX2 and FMA (this function's features).
             unsafe { gather_quads(rows_ptr, piece, ri, cut, &mut geo) };
             for (t, (quad, g)) in piece.iter().zip(&geo).enumerate() {
-                let [dx, dy, dz, safe, cmj] = *g;
-                // 1/r² and √r² side by side, then 1/r = (1/r²)·r: a division and a root in
-                // parallel instead of one after the other (the loop waits on this chain: 9 %
-                // less time a Verlet step at 6 d, alternating runs).
-                let inv_r2 = _mm256_div_pd(one, safe);
-                let y = _mm256_mul_pd(inv_r2, _mm256_sqrt_pd(safe));
-                let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), y);
-                let sdot = _mm256_fmadd_pd(dz, ez, _mm256_fmadd_pd(dy, ey, _mm256_mul_pd(dx, ex)));
-                let c = _mm256_mul_pd(cmj, inv_r5);
-                let radial = _mm256_fnmadd_pd(five, _mm256_mul_pd(_mm256_mul_pd(sdot, sdot), inv_r2), one);
-                let cr = _mm256_mul_pd(c, radial);
-                let cs = _mm256_mul_pd(c, sdot);
-                let fx = _mm256_fmadd_pd(cs, e2x, _mm256_mul_pd(cr, dx));
-                let fy = _mm256_fmadd_pd(cs, e2y, _mm256_mul_pd(cr, dy));
-                let fz = _mm256_fmadd_pd(cs, e2z, _mm256_mul_pd(cr, dz));
+                let [fx, fy, fz] = quad_forces(g, e);
                 let a = &mut acc[t % 2];
                 a[0] = _mm256_add_pd(a[0], fx);
                 a[1] = _mm256_add_pd(a[1], fy);
@@ -732,15 +761,82 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
                 }
             }
         }
-        let b = &mut buf[dst];
-        for k in 0..3 {
-            let mut lanes = [0.0; LANES];
-            // SAFETY: `lanes` holds 8 f64: lanes 0–3 from the first half, 4–7 from the second.
-            unsafe {
-                _mm256_storeu_pd(lanes.as_mut_ptr(), acc[0][k]);
-                _mm256_storeu_pd(lanes.as_mut_ptr().add(4), acc[1][k]);
+        add_halves(&mut buf[dst], acc);
+    }
+}
+
+/// The parallel-moment loop over *all* pairs with AVX2 and FMA (walled boxes, CPUs without
+/// AVX-512): row i meets every later j (half) or every j (full), four consecutive j at a time,
+/// so the gather pass loads the x, y, z and m of four j straight from their arrays (the last
+/// quad of a row by masked loads, its lanes past the last particle left out of everything
+/// kept), and the force pass is [`parallel_list_avx2`]'s expression and order. In half rows the
+/// four j forces go into this part's own x, y and z arrays at j (contiguous, no transposes),
+/// which are subtracted from the j rows of `buf` after the part's last row, j in order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn parallel_all_avx2<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {
+    use std::arch::x86_64::*;
+    assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n && (FULL || buf.len() >= n));
+    let e = k.e;
+    let (rc2, rin2) = (_mm256_set1_pd(k.rc2), _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE)));
+    let one = _mm256_set1_pd(1.0);
+    let zero = _mm256_setzero_pd();
+    let lane = _mm256_setr_epi64x(0, 1, 2, 3);
+    let (xs, ys, zs, ms) = (k.x.as_ptr(), k.y.as_ptr(), k.z.as_ptr(), k.m.as_ptr());
+    // The j forces of half rows, padded by a quad so the last quad's four lanes fit.
+    let mut fj: [Vec<f64>; 3] = std::array::from_fn(|_| if FULL { Vec::new() } else { vec![0.0; n + 4] });
+    let mut geo: [JQuad; ROW_QUADS] = [[zero; 5]; ROW_QUADS];
+    for pos in part.range.clone() {
+        let (i, dst) = target::<FULL>(part, pos);
+        let (xi, yi, zi) = (_mm256_set1_pd(k.x[i]), _mm256_set1_pd(k.y[i]), _mm256_set1_pd(k.z[i]));
+        let c0 = _mm256_set1_pd(3.0 * MU0_4PI * k.m[i]);
+        let first = if FULL { 0 } else { i + 1 };
+        let mut acc = [[zero; 3]; 2];
+        let quads = (n - first).div_ceil(4);
+        for piece in (0..quads).step_by(ROW_QUADS) {
+            let count = (quads - piece).min(ROW_QUADS);
+            for (q, g) in (piece..piece + count).zip(geo.iter_mut()) {
+                let j = first + 4 * q;
+                let valid = _mm256_cmpgt_epi64(_mm256_set1_epi64x((n - j) as i64), lane);
+                // SAFETY: lanes j..j + 4 below n are inside the four arrays (length n) and the
+                // masked loads read no other element.
+                let [xj, yj, zj, mj] = unsafe { [xs, ys, zs, ms].map(|a| _mm256_maskload_pd(a.add(j), valid)) };
+                let (dx, dy, dz) = (_mm256_sub_pd(xi, xj), _mm256_sub_pd(yi, yj), _mm256_sub_pd(zi, zj));
+                let rr = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
+                // As the list loop's test (r = 0: i itself in full rows), and the lanes past n.
+                let keep = _mm256_and_pd(
+                    _mm256_castsi256_pd(valid),
+                    _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(rr, rc2), _mm256_cmp_pd::<_CMP_GE_OQ>(rr, rin2)),
+                );
+                *g = [dx, dy, dz, _mm256_blendv_pd(one, rr, keep), _mm256_and_pd(_mm256_mul_pd(c0, mj), keep)];
             }
-            b[k] += reduce(&lanes);
+            for (t, (q, g)) in (piece..piece + count).zip(&geo).enumerate() {
+                let f = quad_forces(g, e);
+                let a = &mut acc[t % 2];
+                for c in 0..3 {
+                    a[c] = _mm256_add_pd(a[c], f[c]);
+                }
+                if FULL {
+                    continue;
+                }
+                let j = first + 4 * q;
+                for (c, fc) in f.into_iter().enumerate() {
+                    // j + 4 ≤ n + 4 = fj[c].len(): the padded arrays hold the whole quad.
+                    let out = &mut fj[c][j..j + 4];
+                    // SAFETY: `out` is 4 f64; unaligned loads and stores are allowed.
+                    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), _mm256_sub_pd(_mm256_loadu_pd(out.as_ptr()), fc)) };
+                }
+            }
+        }
+        add_halves(&mut buf[dst], acc);
+    }
+    if !FULL {
+        // Half rows of this part reach j > its first row only.
+        let from = part.range.start.min(n);
+        for (j, b) in buf[..n].iter_mut().enumerate().skip(from) {
+            for c in 0..3 {
+                b[c] += fj[c][j];
+            }
         }
     }
 }
@@ -881,6 +977,17 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
             // SAFETY: as above.
             Rows::List(list) => return unsafe { wide!(parallel_list_avx512, k, part, list, buf) },
         }
+    }
+    #[cfg(target_arch = "x86_64")]
+    if let Rows::All(n) = part.rows
+        && k.period.iter().all(|&l| l == 0.0)
+        && std::is_x86_feature_detected!("avx2")
+        && std::is_x86_feature_detected!("fma")
+    {
+        // SAFETY: the CPU has AVX2 and FMA.
+        return unsafe {
+            if part.full { parallel_all_avx2::<true>(k, part, n, buf) } else { parallel_all_avx2::<false>(k, part, n, buf) }
+        };
     }
     #[cfg(target_arch = "x86_64")]
     if let Rows::List(list) = part.rows
