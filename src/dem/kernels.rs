@@ -770,8 +770,8 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
 /// so the gather pass loads the x, y, z and m of four j straight from their arrays (the last
 /// quad of a row by masked loads, its lanes past the last particle left out of everything
 /// kept), and the force pass is [`parallel_list_avx2`]'s expression and order. In half rows the
-/// four j forces go into this part's own x, y and z arrays at j (contiguous, no transposes),
-/// which are subtracted from the j rows of `buf` after the part's last row, j in order.
+/// four j forces are subtracted in this part's own x, y and z arrays at j (contiguous, no
+/// transposes), which are added into the j rows of `buf` after the part's last row, j in order.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn parallel_all_avx2<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {

@@ -285,10 +285,10 @@ pub fn for_each_mut<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) 
 /// Where a loop that runs once a step goes: over the team, or on the calling thread alone,
 /// whichever made the steps shorter when both were last timed. Which one is faster depends on
 /// the machine as much as on the loop. On this project's machine (two vCPUs that share one
-/// core's vector units) the contact loop of the paper's scene, every 16 steps a far sum,
-/// took 5.6–6.3 µs a step *less* on the caller alone with two threads than on one thread, and
-/// 18–19 µs less than over the team of two (pieces alternating in one process from the late
-/// state, 2026-12-21, evening; 3000 and 10 000 spheres the same way round): the helper's share gains
+/// core's vector units), the paper's scene with a far sum every 16 steps from its late state,
+/// two threads took 5.6–6.3 µs a step *less* than one with the contact loop on the caller, and
+/// 18–19 µs *more* than one with it over the team (pieces alternating in one process,
+/// 2026-12-21, evening; 3000 and 10 000 spheres the same way round): the helper's share gains
 /// less than its spinning after the loop costs the caller's thread beside it. Where each
 /// thread has a core of its own the team wins once a loop is a few tens of µs.
 ///
