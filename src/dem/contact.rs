@@ -353,11 +353,7 @@ fn evaluate_on(
         };
         track_block(pairs, b);
     };
-    if placement.on_team() {
-        super::team::for_each_mut(&mut blocks, body);
-    } else {
-        blocks.iter_mut().enumerate().for_each(|(t, b)| body(t, b));
-    }
+    super::team::for_each_mut_if(placement.on_team(), &mut blocks, body);
     let mut energy = [0.0; 8];
     let (mut contacts, mut max_ratio, mut max_at) = (0, 0.0, None);
     for s in blocks.iter().map(|b| &b.stats) {

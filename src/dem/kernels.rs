@@ -619,19 +619,38 @@ const _: () = assert!(ROW_QUADS.is_multiple_of(2));
 #[cfg(target_arch = "x86_64")]
 type JQuad = [std::arch::x86_64::__m256d; 5];
 
-/// The force pass's pair forces of one quad (x, y, z vectors, N) for the field direction `e`:
-/// 1/r² and √r² side by side, then 1/r = (1/r²)·√r² (a division and a root in parallel instead
-/// of one after the other: the loop waits on this chain; 9 % less time a Verlet step at 6 d,
-/// alternating runs), and the parallel-moment force with fused multiply-adds.
+/// The field direction e and 2e broadcast to four lanes each, once per loop: built inside
+/// [`quad_forces`] they were broadcast again for every quad (the loop reads `e` through a
+/// reference, so the compiler did not hoist them).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct FieldLanes {
+    e: [std::arch::x86_64::__m256d; 3],
+    e2: [std::arch::x86_64::__m256d; 3],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl FieldLanes {
+    #[target_feature(enable = "avx")]
+    fn of(e: Vec3) -> Self {
+        use std::arch::x86_64::*;
+        FieldLanes { e: e.map(|v| _mm256_set1_pd(v)), e2: e.map(|v| _mm256_set1_pd(2.0 * v)) }
+    }
+}
+
+/// The force pass's pair forces of one quad (x, y, z vectors, N) for the field direction in
+/// `lanes`: 1/r² and √r² side by side, then 1/r = (1/r²)·√r² (a division and a root in
+/// parallel instead of one after the other: the loop waits on this chain; 9 % less time a
+/// Verlet step at 6 d, alternating runs), and the parallel-moment force with fused
+/// multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-fn quad_forces(g: &JQuad, e: Vec3) -> [std::arch::x86_64::__m256d; 3] {
+fn quad_forces(g: &JQuad, lanes: &FieldLanes) -> [std::arch::x86_64::__m256d; 3] {
     use std::arch::x86_64::*;
     let [dx, dy, dz, safe, cmj] = *g;
     let (one, five) = (_mm256_set1_pd(1.0), _mm256_set1_pd(5.0));
-    let [ex, ey, ez] = e.map(|v| _mm256_set1_pd(v));
-    let [e2x, e2y, e2z] = e.map(|v| _mm256_set1_pd(2.0 * v));
+    let FieldLanes { e: [ex, ey, ez], e2: [e2x, e2y, e2z] } = *lanes;
     let inv_r2 = _mm256_div_pd(one, safe);
     let y = _mm256_mul_pd(inv_r2, _mm256_sqrt_pd(safe));
     let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), y);
@@ -714,7 +733,7 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
     use std::arch::x86_64::*;
     let n = k.xyzm.len();
     assert!(k.x.len() == n && (FULL || buf.len() >= n));
-    let e = k.e;
+    let e = FieldLanes::of(k.e);
     let cut = [_mm256_set1_pd(k.rc2), _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE))];
     let zero = _mm256_setzero_pd();
     let (rows_ptr, buf_ptr) = (k.xyzm.as_ptr() as *const f64, buf.as_mut_ptr() as *mut f64);
@@ -732,7 +751,7 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
             // these particles); the CPU has AVX2 and FMA (this function's features).
             unsafe { gather_quads(rows_ptr, piece, ri, cut, &mut geo) };
             for (t, (quad, g)) in piece.iter().zip(&geo).enumerate() {
-                let [fx, fy, fz] = quad_forces(g, e);
+                let [fx, fy, fz] = quad_forces(g, &e);
                 let a = &mut acc[t % 2];
                 a[0] = _mm256_add_pd(a[0], fx);
                 a[1] = _mm256_add_pd(a[1], fy);
@@ -777,7 +796,7 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
 fn parallel_all_avx2<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {
     use std::arch::x86_64::*;
     assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n && (FULL || buf.len() >= n));
-    let e = k.e;
+    let e = FieldLanes::of(k.e);
     let (rc2, rin2) = (_mm256_set1_pd(k.rc2), _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE)));
     let one = _mm256_set1_pd(1.0);
     let zero = _mm256_setzero_pd();
@@ -811,7 +830,7 @@ fn parallel_all_avx2<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf:
                 *g = [dx, dy, dz, _mm256_blendv_pd(one, rr, keep), _mm256_and_pd(_mm256_mul_pd(c0, mj), keep)];
             }
             for (t, (q, g)) in (piece..piece + count).zip(&geo).enumerate() {
-                let f = quad_forces(g, e);
+                let f = quad_forces(g, &e);
                 let a = &mut acc[t % 2];
                 for c in 0..3 {
                     a[c] = _mm256_add_pd(a[c], f[c]);
@@ -1081,11 +1100,7 @@ pub fn gathered(
         work(start..start + piece.len(), piece);
     };
     let mut pieces: Vec<&mut [Acc]> = buf.chunks_mut(FULL_GRAIN).collect();
-    if pairs >= PARALLEL_PAIRS {
-        super::team::for_each_mut(&mut pieces, one);
-    } else {
-        pieces.iter_mut().enumerate().for_each(|(c, p)| one(c, p));
-    }
+    super::team::for_each_mut_if(pairs >= PARALLEL_PAIRS, &mut pieces, one);
     for (b, &i) in buf.iter().zip(order) {
         out[i as usize] = [b[0], b[1], b[2]];
     }
@@ -1113,11 +1128,7 @@ pub fn blocked_sum(
         buf[range.start..].iter_mut().for_each(|b| *b = [0.0; 4]);
         work(range.clone(), buf);
     };
-    if pairs >= PARALLEL_PAIRS {
-        super::team::for_each_mut(bufs, one);
-    } else {
-        bufs.iter_mut().enumerate().for_each(|(b, buf)| one(b, buf));
-    }
+    super::team::for_each_mut_if(pairs >= PARALLEL_PAIRS, bufs, one);
     let bufs = &*bufs;
     let sum = |(i, o): (usize, &mut Vec3)| {
         let mut s = [0.0; 3];

@@ -282,6 +282,16 @@ pub fn for_each_mut<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) 
     });
 }
 
+/// [`for_each_mut`] over the team when `on_team`, else on the caller in order: the same
+/// calls, so the same result either way.
+pub fn for_each_mut_if<T: Send>(on_team: bool, items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
+    if on_team {
+        for_each_mut(items, f);
+    } else {
+        items.iter_mut().enumerate().for_each(|(t, item)| f(t, item));
+    }
+}
+
 /// Where a loop that runs once a step goes: over the team, or on the calling thread alone,
 /// whichever made the steps shorter when both were last timed. Which one is faster depends on
 /// the machine as much as on the loop. On this project's machine (two vCPUs that share one
