@@ -521,6 +521,7 @@ fn parallel_list_avx512<const FULL: bool, const Z: bool>(
         let mut ax = zero;
         let mut ay = zero;
         let mut az = zero;
+        debug_assert!(js.len().is_multiple_of(LANES), "rows padded to neighbor::pad()");
         for ch in js.chunks_exact(LANES) {
             debug_assert!(ch.iter().all(|&j| (j as usize) < n));
             // SAFETY: every index in the list is < n = xyzm.len() ≤ buf.len() (the list was
@@ -642,11 +643,12 @@ impl FieldLanes {
 /// `lanes`: 1/r² and √r² side by side, then 1/r = (1/r²)·√r² (a division and a root in
 /// parallel instead of one after the other: the loop waits on this chain; 9 % less time a
 /// Verlet step at 6 d, alternating runs), and the parallel-moment force with fused
-/// multiply-adds.
+/// multiply-adds. With `Z` the field lies along ±z, as in [`Wide::forces`]: the products with
+/// e's zero components are left out (each added an exact zero, so the same values).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-fn quad_forces(g: &JQuad, lanes: &FieldLanes) -> [std::arch::x86_64::__m256d; 3] {
+fn quad_forces<const Z: bool>(g: &JQuad, lanes: &FieldLanes) -> [std::arch::x86_64::__m256d; 3] {
     use std::arch::x86_64::*;
     let [dx, dy, dz, safe, cmj] = *g;
     let (one, five) = (_mm256_set1_pd(1.0), _mm256_set1_pd(5.0));
@@ -654,11 +656,14 @@ fn quad_forces(g: &JQuad, lanes: &FieldLanes) -> [std::arch::x86_64::__m256d; 3]
     let inv_r2 = _mm256_div_pd(one, safe);
     let y = _mm256_mul_pd(inv_r2, _mm256_sqrt_pd(safe));
     let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), y);
-    let sdot = _mm256_fmadd_pd(dz, ez, _mm256_fmadd_pd(dy, ey, _mm256_mul_pd(dx, ex)));
+    let sdot = if Z { _mm256_mul_pd(dz, ez) } else { _mm256_fmadd_pd(dz, ez, _mm256_fmadd_pd(dy, ey, _mm256_mul_pd(dx, ex))) };
     let c = _mm256_mul_pd(cmj, inv_r5);
     let radial = _mm256_fnmadd_pd(five, _mm256_mul_pd(_mm256_mul_pd(sdot, sdot), inv_r2), one);
     let cr = _mm256_mul_pd(c, radial);
     let cs = _mm256_mul_pd(c, sdot);
+    if Z {
+        return [_mm256_mul_pd(cr, dx), _mm256_mul_pd(cr, dy), _mm256_fmadd_pd(cs, e2z, _mm256_mul_pd(cr, dz))];
+    }
     [
         _mm256_fmadd_pd(cs, e2x, _mm256_mul_pd(cr, dx)),
         _mm256_fmadd_pd(cs, e2y, _mm256_mul_pd(cr, dy)),
@@ -729,7 +734,7 @@ unsafe fn gather_quads(
 /// quads: [`gather_quads`] first, then the forces.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super::neighbor::Csr, buf: &mut [Acc]) {
+fn parallel_list_avx2<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part, list: &super::neighbor::Csr, buf: &mut [Acc]) {
     use std::arch::x86_64::*;
     let n = k.xyzm.len();
     assert!(k.x.len() == n && (FULL || buf.len() >= n));
@@ -745,13 +750,14 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
         // Lanes 0–3 and 4–7 of each chunk of eight (quads of even and odd place in the row),
         // kept apart to reduce as `reduce` does.
         let mut acc = [[zero; 3]; 2];
-        let (quads, _) = js.as_chunks::<4>();
+        let (quads, rest) = js.as_chunks::<4>();
+        debug_assert!(rest.is_empty(), "rows padded to neighbor::pad()");
         for piece in quads.chunks(ROW_QUADS) {
             // SAFETY: every index in the list is < n = xyzm.len() (the list was built for
             // these particles); the CPU has AVX2 and FMA (this function's features).
             unsafe { gather_quads(rows_ptr, piece, ri, cut, &mut geo) };
             for (t, (quad, g)) in piece.iter().zip(&geo).enumerate() {
-                let [fx, fy, fz] = quad_forces(g, &e);
+                let [fx, fy, fz] = quad_forces::<Z>(g, &e);
                 let a = &mut acc[t % 2];
                 a[0] = _mm256_add_pd(a[0], fx);
                 a[1] = _mm256_add_pd(a[1], fy);
@@ -793,7 +799,7 @@ fn parallel_list_avx2<const FULL: bool>(k: &Parallel, part: &Part, list: &super:
 /// transposes), which are added into the j rows of `buf` after the part's last row, j in order.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn parallel_all_avx2<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {
+fn parallel_all_avx2<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part, n: usize, buf: &mut [Acc]) {
     use std::arch::x86_64::*;
     assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n && (FULL || buf.len() >= n));
     let e = FieldLanes::of(k.e);
@@ -830,7 +836,7 @@ fn parallel_all_avx2<const FULL: bool>(k: &Parallel, part: &Part, n: usize, buf:
                 *g = [dx, dy, dz, _mm256_blendv_pd(one, rr, keep), _mm256_and_pd(_mm256_mul_pd(c0, mj), keep)];
             }
             for (t, (q, g)) in (piece..piece + count).zip(&geo).enumerate() {
-                let f = quad_forces(g, &e);
+                let f = quad_forces::<Z>(g, &e);
                 let a = &mut acc[t % 2];
                 for c in 0..3 {
                     a[c] = _mm256_add_pd(a[c], f[c]);
@@ -975,12 +981,19 @@ macro_rules! variants {
     };
 }
 
+/// Whether the field direction is ±z exactly (the vector loops' `Z` variants).
+#[cfg(target_arch = "x86_64")]
+fn along_z(e: Vec3) -> bool {
+    e[0] == 0.0 && e[1] == 0.0 && e[2].abs() == 1.0
+}
+
 /// The fixed parallel-moment pair loop over a part, adding into `buf`.
 pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
-    if k.period.iter().all(|&l| l == 0.0) && std::is_x86_feature_detected!("avx512f") {
-        let z = k.e[0] == 0.0 && k.e[1] == 0.0 && k.e[2].abs() == 1.0;
-        macro_rules! wide {
+    if k.period.iter().all(|&l| l == 0.0) {
+        let z = along_z(k.e);
+        // The vector loop `$f` of these rows, its (full, along z) instance.
+        macro_rules! pick_fz {
             ($f:ident, $($a:expr),*) => {
                 match (part.full, z) {
                     (true, true) => $f::<true, true>($($a),*),
@@ -990,38 +1003,22 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
                 }
             };
         }
-        match part.rows {
-            // SAFETY: the CPU has AVX-512F.
-            Rows::All(n) => return unsafe { wide!(parallel_all_avx512, k, part, n, buf) },
-            // SAFETY: as above.
-            Rows::List(list) => return unsafe { wide!(parallel_list_avx512, k, part, list, buf) },
-        }
-    }
-    #[cfg(target_arch = "x86_64")]
-    if let Rows::All(n) = part.rows
-        && k.period.iter().all(|&l| l == 0.0)
-        && std::is_x86_feature_detected!("avx2")
-        && std::is_x86_feature_detected!("fma")
-    {
-        // SAFETY: the CPU has AVX2 and FMA.
-        return unsafe {
-            if part.full { parallel_all_avx2::<true>(k, part, n, buf) } else { parallel_all_avx2::<false>(k, part, n, buf) }
-        };
-    }
-    #[cfg(target_arch = "x86_64")]
-    if let Rows::List(list) = part.rows
-        && k.period.iter().all(|&l| l == 0.0)
-        && std::is_x86_feature_detected!("avx2")
-        && std::is_x86_feature_detected!("fma")
-    {
-        // SAFETY: the CPU has AVX2 and FMA.
-        return unsafe {
-            if part.full {
-                parallel_list_avx2::<true>(k, part, list, buf)
-            } else {
-                parallel_list_avx2::<false>(k, part, list, buf)
+        if std::is_x86_feature_detected!("avx512f") {
+            match part.rows {
+                // SAFETY: the CPU has AVX-512F.
+                Rows::All(n) => return unsafe { pick_fz!(parallel_all_avx512, k, part, n, buf) },
+                // SAFETY: as above.
+                Rows::List(list) => return unsafe { pick_fz!(parallel_list_avx512, k, part, list, buf) },
             }
-        };
+        }
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            match part.rows {
+                // SAFETY: the CPU has AVX2 and FMA.
+                Rows::All(n) => return unsafe { pick_fz!(parallel_all_avx2, k, part, n, buf) },
+                // SAFETY: as above.
+                Rows::List(list) => return unsafe { pick_fz!(parallel_list_avx2, k, part, list, buf) },
+            }
+        }
     }
     parallel_block_any(k, part, buf)
 }

@@ -11,7 +11,7 @@ use super::particles::{Faces, Particles, SimBox};
 use rayon::prelude::*;
 
 /// A list in compressed rows: the neighbours of i are `j[start[i]..start[i + 1]]`, each row
-/// padded with i itself to a multiple of [`PAD`] entries (the pair loops skip r = 0).
+/// padded with i itself to a multiple of [`pad`]`()` entries (the pair loops skip r = 0).
 #[derive(Clone, Debug, Default)]
 pub struct Csr {
     pub start: Vec<usize>,
@@ -20,8 +20,17 @@ pub struct Csr {
     pub real: usize,
 }
 
-/// Row length multiple of the dipole list (the vector width of the pair loops).
-pub const PAD: usize = 8;
+/// Row length multiple of the dipole list: the vector width of the list loop this CPU runs,
+/// 8 with AVX-512, 4 otherwise (the AVX2 loop takes quads; the portable loop any length).
+/// Padding to 8 on AVX2 left 11 % of the list's entries empty at a 4-diameter cutoff on the
+/// paper's start, against 5 % with 4.
+pub fn pad() -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        return 8;
+    }
+    4
+}
 
 impl Csr {
     pub fn row(&self, i: usize) -> &[u32] {
@@ -630,11 +639,12 @@ impl NeighborList {
             start.push(0);
             let mut j = Vec::new();
             let mut real = 0;
+            let pad = pad();
             for r in 0..n {
                 let row = &rows[if full { r } else { pos_of[r] as usize }].0;
                 real += row.len();
                 j.extend_from_slice(row);
-                while (j.len() - start[r]) % PAD != 0 {
+                while (j.len() - start[r]) % pad != 0 {
                     j.push(r as u32);
                 }
                 start.push(j.len());
@@ -754,7 +764,7 @@ mod tests {
                 let listed: Vec<(usize, usize)> = a.contact.iter().map(|&(i, j)| (i as usize, j as usize)).collect();
                 assert_eq!(listed, contacts, "contact candidates, near {near:?}, full {full}");
                 // Every row is padded to the vector width.
-                assert!((0..n).all(|r| a.dipole.row(r).len().is_multiple_of(PAD)));
+                assert!((0..n).all(|r| a.dipole.row(r).len().is_multiple_of(pad())));
             }
         }
     }
