@@ -87,9 +87,9 @@ pub struct Part<'a> {
     /// The rows of this piece. Half loops: each row adds to its own entry and its j's.
     /// Full loops: each row writes entry `row − range.start` of the piece's buffer alone.
     pub range: std::ops::Range<usize>,
-    /// Full rows (each pair seen from both ends, nothing written to j). Full loops run in
-    /// *position* space: row, j and the kernel's input arrays are in the list's visiting order
-    /// ([`super::neighbor::NeighborList::visit`]), not particle order.
+    /// Full rows (each pair seen from both ends, nothing written to j). List loops, half or
+    /// full, run in *position* space: row, j and the kernel's input arrays are in the list's
+    /// visiting order ([`super::neighbor::NeighborList::visit`]), not particle order.
     pub full: bool,
 }
 
@@ -1056,9 +1056,10 @@ pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::
 pub const PARALLEL_PAIRS: usize = 20_000;
 
 /// From this many particles on, the pair loops use *full* rows (each pair seen from both
-/// ends, nothing written to j) visited in cell order ([`gathered`]) instead of half rows and
-/// per-block buffers ([`blocked_sum`]). Those buffers cost O(N) memory traffic per block and
-/// the half rows in particle order reach all over memory: on the paper's density at a
+/// ends, nothing written to j, [`gathered`]) instead of half rows and per-block buffers
+/// ([`blocked_sum`]). Those buffers cost O(N) memory traffic per block, and the half rows were
+/// then in particle order, reaching all over memory (both now visit positions in cell order;
+/// the crossover was measured before): on the paper's density at a
 /// 6-diameter cutoff, 2 cores, the half loop took 2.2 ms at 10 000 spheres and 62 ms at
 /// 100 000 (2026-12-15, a machine with AVX-512, where this was 16 384). On an AMD EPYC with
 /// AVX2 and 512 KiB of L2 a core (2026-12-21, a Verlet step, half rows against full): 0.80
@@ -1107,17 +1108,21 @@ pub fn gathered(
 const SUM_GRAIN: usize = 512;
 
 /// Run `work` on every block, each into its own buffer, then sum the buffers in block order
-/// into `out` (length n). A block of rows a..b only touches entries ≥ a (half lists have
-/// j > i), so only those are cleared and summed. `pairs` (the loop's size) decides whether the
+/// (into the first, by position) and copy the sums to `out` (length n, by particle: position q
+/// holds particle `visit[q]`). A block of rows a..b only touches entries ≥ a (half lists have
+/// u > q), so only those are cleared and summed. `pairs` (the loop's size) decides whether the
 /// blocks run in parallel ([`PARALLEL_PAIRS`]); the result is the same bit for bit.
 pub fn blocked_sum(
     blocks: &[std::ops::Range<usize>],
+    visit: &[u32],
     bufs: &mut Vec<Vec<Acc>>,
     out: &mut [Vec3],
     pairs: usize,
     work: impl Fn(std::ops::Range<usize>, &mut [Acc]) + Sync,
 ) {
     let n = out.len();
+    assert_eq!(visit.len(), n, "a particle for every position");
+    assert!(blocks.first().is_some_and(|b| b.start == 0), "the first block starts at row 0");
     bufs.resize_with(blocks.len(), Vec::new);
     let one = |b: usize, buf: &mut Vec<Acc>| {
         let range = &blocks[b];
@@ -1126,25 +1131,32 @@ pub fn blocked_sum(
         work(range.clone(), buf);
     };
     super::team::for_each_mut_if(pairs >= PARALLEL_PAIRS, bufs, one);
-    let bufs = &*bufs;
-    let sum = |(i, o): (usize, &mut Vec3)| {
-        let mut s = [0.0; 3];
-        for (b, range) in bufs.iter().zip(blocks) {
-            if range.start > i {
-                break;
-            }
+    // Entries q0.. of the first buffer become the sums over the blocks, in block order.
+    let (first, rest) = bufs.split_first_mut().expect("one block at least");
+    let sum = |q0: usize, piece: &mut [Acc]| {
+        for (q, acc) in (q0..).zip(piece.iter_mut()) {
+            let mut s = [0.0; 3];
             for k in 0..3 {
-                s[k] += b[i][k];
+                s[k] += acc[k];
             }
+            for (b, range) in rest.iter().zip(&blocks[1..]) {
+                if range.start > q {
+                    break;
+                }
+                for k in 0..3 {
+                    s[k] += b[q][k];
+                }
+            }
+            acc[..3].copy_from_slice(&s);
         }
-        *o = s;
     };
     if pairs >= PARALLEL_PAIRS {
-        let mut pieces: Vec<&mut [Vec3]> = out.chunks_mut(SUM_GRAIN).collect();
-        super::team::for_each_mut(&mut pieces, |c, piece| {
-            piece.iter_mut().enumerate().for_each(|(k, o)| sum((c * SUM_GRAIN + k, o)))
-        });
+        let mut pieces: Vec<&mut [Acc]> = first[..n].chunks_mut(SUM_GRAIN).collect();
+        super::team::for_each_mut(&mut pieces, |c, piece| sum(c * SUM_GRAIN, piece));
     } else {
-        out.iter_mut().enumerate().for_each(sum);
+        sum(0, &mut first[..n]);
+    }
+    for (acc, &i) in first.iter().zip(visit) {
+        out[i as usize] = [acc[0], acc[1], acc[2]];
     }
 }

@@ -67,24 +67,16 @@ pub fn solve(
     let mut history = Vec::new();
     // Dipole fields at the centres; every entry is rewritten by each sweep.
     let mut hd = vec![[0.0; 3]; n];
-    // Full rows run in the list's visiting order: positions once, moments every sweep.
+    // The pair loops run in the list's visiting order: positions once, moments every sweep.
     let mut sorted: [Vec<f64>; 6] = Default::default();
-    if list.full {
-        for k in 0..3 {
-            list.to_positions(&p.x[k], &mut sorted[k]);
-        }
+    for k in 0..3 {
+        list.to_positions(&p.x[k], &mut sorted[k]);
     }
     for it in 1..=params.max_iter {
-        if list.full {
-            for k in 0..3 {
-                list.to_positions(&p.m[k], &mut sorted[3 + k]);
-            }
+        for k in 0..3 {
+            list.to_positions(&p.m[k], &mut sorted[3 + k]);
         }
-        let a: [&[f64]; 6] = if list.full {
-            std::array::from_fn(|k| sorted[k].as_slice())
-        } else {
-            [&p.x[0], &p.x[1], &p.x[2], &p.m[0], &p.m[1], &p.m[2]]
-        };
+        let a: [&[f64]; 6] = std::array::from_fn(|k| sorted[k].as_slice());
         let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, rin2: 0.0, period };
         list.pair_loop(bufs, &mut hd, |part, buf| kernels::general_block(&k, part, true, buf));
         let next: Vec<Vec3> = hd

@@ -2,10 +2,14 @@
 //! some particle has moved more than skin/2 since the last build (then no pair inside r_c can
 //! be missing from the list).
 //!
-//! Both lists are *half* (each pair once, j > i): the pair loops add a pair's force to i and
-//! subtract it from j ([`super::kernels`]). The dipole list's rows are split into blocks of
-//! about equal work for the blocked, thread-count-independent sums. The contact list, much
-//! shorter, carries each contact's state between steps.
+//! Both lists are *half* (each pair once): the pair loops add a pair's force to one sphere and
+//! subtract it from the other ([`super::kernels`]). The dipole list lives in *position* space:
+//! its rows and entries are positions in the cell order of the last build
+//! ([`NeighborList::visit`]), each row holding later positions only (or, with full rows from
+//! [`super::kernels::FULL_FROM`] spheres on, every other), so a row's neighbours are near it in
+//! memory as well as in space. Its rows are split into blocks of about equal work for the
+//! blocked, thread-count-independent sums. The contact list (particles, j > i), much shorter,
+//! carries each contact's state between steps.
 
 use super::particles::{Faces, Particles, SimBox};
 use rayon::prelude::*;
@@ -42,10 +46,19 @@ impl Csr {
     }
 }
 
-/// Cells of side ≥ `reach` over the box; particle indices sorted by cell.
+/// Cells per reach on each axis: cells of side ≥ reach / SUB, a particle's candidates in the
+/// cells within SUB of its own whose nearest points are within reach. With 2 the candidates
+/// fill about 5³ cells of side reach / 2 instead of 3³ of side reach (42 % less volume), and the
+/// finer cells order the particles (the pair loops' positions) more closely in space. At the
+/// paper's 4-diameter cutoff the cells of the whole reach were 3 a side, so every cell was
+/// around every other: a row's neighbours reached all over memory.
+const SUB: usize = 2;
+
+/// Cells of side ≥ `reach` / [`SUB`] over the box; particle indices sorted by cell.
 struct Cells {
     n: [usize; 3],
     side: [f64; 3],
+    reach: f64,
     /// Particles of cell c are `order[first[c]..first[c + 1]]`.
     first: Vec<usize>,
     order: Vec<u32>,
@@ -57,7 +70,7 @@ impl Cells {
         let mut side = [0.0; 3];
         for k in 0..3 {
             let l = sbox.length(k);
-            n[k] = ((l / reach).floor() as usize).clamp(1, 1 << 10);
+            n[k] = ((SUB as f64 * l / reach).floor() as usize).clamp(1, 1 << 10);
             side[k] = l / n[k] as f64;
         }
         let cell_of = |i: usize| -> usize {
@@ -84,41 +97,65 @@ impl Cells {
             order[fill[c]] = i as u32;
             fill[c] += 1;
         }
-        Cells { n, side, first, order }
+        Cells { n, side, reach, first, order }
     }
 
-    /// The cells within one cell of `c` on every axis (wrapping on periodic axes), each once.
-    fn around(&self, i: usize, p: &Particles, sbox: &SimBox, out: &mut Vec<usize>) {
+    /// The positions of particle i's candidates: the cells within [`SUB`] cells of i's on every
+    /// axis (wrapping on periodic axes) whose nearest point to i's cell is within the reach,
+    /// each once, as ascending ranges of positions (neighbouring cells along x, consecutive
+    /// in the order, make one range: a few long runs for the vector loops rather than many
+    /// cells of two or three spheres). `cells` is scratch.
+    fn around(&self, i: usize, p: &Particles, sbox: &SimBox, cells: &mut Vec<usize>, out: &mut Vec<std::ops::Range<usize>>) {
+        self.around_cells(i, p, sbox, cells);
+        out.clear();
+        for &c in cells.iter() {
+            let (a, b) = (self.first[c], self.first[c + 1]);
+            match out.last_mut() {
+                Some(r) if r.end == a => r.end = b,
+                _ => out.push(a..b),
+            }
+        }
+    }
+
+    /// The cells of [`Self::around`], ascending.
+    fn around_cells(&self, i: usize, p: &Particles, sbox: &SimBox, out: &mut Vec<usize>) {
         out.clear();
         let mut c = [0isize; 3];
         for k in 0..3 {
             let t = ((p.x[k][i] - sbox.lo[k]) / self.side[k]).floor();
             c[k] = (t.max(0.0) as isize).min(self.n[k] as isize - 1);
         }
-        let mut range = [[0isize; 3]; 3];
+        const W: usize = 2 * SUB + 1;
+        // Per axis: the cells at offsets −SUB..=SUB (each once) and the gap to each, m.
+        let mut range = [[(0usize, 0.0f64); W]; 3];
         let mut len = [0usize; 3];
         for k in 0..3 {
             let nk = self.n[k] as isize;
-            let mut v = Vec::with_capacity(3);
-            for d in -1..=1 {
+            let mut v: Vec<(usize, f64)> = Vec::with_capacity(W);
+            for d in -(SUB as isize)..=SUB as isize {
                 let mut q = c[k] + d;
                 if sbox.faces[k] == Faces::Periodic {
                     q = q.rem_euclid(nk);
                 } else if q < 0 || q >= nk {
                     continue;
                 }
-                if !v.contains(&q) {
-                    v.push(q);
+                let gap = (d.unsigned_abs().saturating_sub(1)) as f64 * self.side[k];
+                match v.iter_mut().find(|(c, _)| *c == q as usize) {
+                    // A periodic axis of few cells meets a cell from both sides: the nearer gap.
+                    Some(e) => e.1 = e.1.min(gap),
+                    None => v.push((q as usize, gap)),
                 }
             }
             len[k] = v.len();
             range[k][..v.len()].copy_from_slice(&v);
         }
-        for a in 0..len[2] {
-            for b in 0..len[1] {
-                for d in 0..len[0] {
-                    let cell = (range[2][a] as usize * self.n[1] + range[1][b] as usize) * self.n[0] + range[0][d] as usize;
-                    out.push(cell);
+        let reach2 = self.reach * self.reach;
+        for &(cz, gz) in &range[2][..len[2]] {
+            for &(cy, gy) in &range[1][..len[1]] {
+                for &(cx, gx) in &range[0][..len[0]] {
+                    if gx * gx + gy * gy + gz * gz < reach2 {
+                        out.push((cz * self.n[1] + cy) * self.n[0] + cx);
+                    }
                 }
             }
         }
@@ -163,8 +200,8 @@ fn room(
 impl RowReach {
     /// The rows of position q (particle i = order[q]) from the candidates `cand` (consecutive
     /// positions), appended to `rows` = [dipole, contact] as the scalar loops of
-    /// [`NeighborList::build`] would: dipole, positions u ≠ q within the dipole reach whose
-    /// particle comes after i (any, with full rows); contact, particles j > i within
+    /// [`NeighborList::build`] would: dipole, positions u > q within the dipole reach (any
+    /// u ≠ q, with full rows); contact, particles j > i within
     /// max(Rᵢ + Rⱼ, r_in) + skin. The same r² expression as the scalar path, so the same rows;
     /// sixteen candidates at a time, kept lanes compressed into place.
     #[target_feature(enable = "avx512f")]
@@ -218,8 +255,7 @@ impl RowReach {
                 let uv = _mm512_add_epi32(_mm512_set1_epi32(u as i32), lane);
                 let j = _mm512_maskz_loadu_epi32(m16, order.as_ptr().add(u) as *const i32);
                 let after = _mm512_cmpgt_epu32_mask(j, iv);
-                let other = _mm512_cmpneq_epi32_mask(uv, qv);
-                let later_or_full = if self.full { other } else { after };
+                let later_or_full = if self.full { _mm512_cmpneq_epi32_mask(uv, qv) } else { _mm512_cmpgt_epu32_mask(uv, qv) };
                 let keep = [kd & later_or_full, kc & after];
                 let value = [uv, j];
                 for (r, row) in [&mut *dip, &mut *con].into_iter().enumerate() {
@@ -317,10 +353,13 @@ impl RowReach {
                     _mm_loadu_si128(t.as_ptr() as *const __m128i)
                 };
                 let uv = _mm_add_epi32(_mm_set1_epi32(u as i32), lane);
-                // Particle indices are below 2³¹, so a signed compare orders them.
+                // Indices are below 2³¹, so a signed compare orders them.
                 let after = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(j, iv))) as u32;
-                let other = !(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(uv, qv))) as u32) & 0xf;
-                let later_or_full = if self.full { other } else { after };
+                let later_or_full = if self.full {
+                    !(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(uv, qv))) as u32) & 0xf
+                } else {
+                    _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(uv, qv))) as u32
+                };
                 let keep = [kd & later_or_full, kc & after];
                 let value = [uv, j];
                 for (r, row) in [&mut *dip, &mut *con].into_iter().enumerate() {
@@ -345,15 +384,17 @@ pub struct NeighborList {
     /// Dipole cutoff r_c, m (`None`: all pairs, no list).
     pub cutoff: Option<f64>,
     pub skin: f64,
-    /// Whether the dipole rows are full (every j ≠ i within reach) rather than half (j > i);
-    /// set from N by [`super::kernels::full_for`].
+    /// Whether the dipole rows are full (every other position within reach) rather than half
+    /// (later positions only); set from N by [`super::kernels::full_for`].
     pub full: bool,
-    /// List of pairs within r_c + skin: half (j > i) or full.
+    /// List of pairs within r_c + skin, rows and entries in position space ([`Self::visit`]):
+    /// half (position u > q) or full.
     pub dipole: Csr,
     /// Half rows: the rows split into blocks of about equal pair counts (for the blocked pair
     /// loops). Empty with full rows.
     pub blocks: Vec<std::ops::Range<usize>>,
-    /// Full rows: the order the loops visit them in, by cell (neighbours near in memory).
+    /// The particle at each position of the dipole rows: by cell at the last build, so a row's
+    /// neighbours are near it in memory as well as in space (particle order for all pairs).
     pub visit: Vec<u32>,
     /// A split of the dipole loop (multiple time stepping, [`super::system::FarField`]): the
     /// near radius r_in, m. Its near pairs are taken from the contact candidates.
@@ -448,8 +489,8 @@ impl NeighborList {
     }
 
     /// Run a dipole pair loop over these rows into `out` (one entry per particle): `work`
-    /// computes one part into its buffer ([`super::kernels::Part`]); with full rows its inputs
-    /// must be in visiting order ([`NeighborList::to_positions`]). Half rows go through
+    /// computes one part into its buffer ([`super::kernels::Part`]), in position space: its
+    /// inputs in visiting order ([`NeighborList::to_positions`]). Half rows go through
     /// [`super::kernels::blocked_sum`], full rows through [`super::kernels::gathered`]; both give
     /// the same result whatever the number of threads.
     pub fn pair_loop(
@@ -458,34 +499,24 @@ impl NeighborList {
         out: &mut [[f64; 3]],
         work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
     ) {
-        let n = out.len();
-        self.run_loop(self.rows(n), &self.blocks, self.dipole_pairs(n), bufs, out, work);
-    }
-
-    fn run_loop(
-        &self,
-        rows: super::kernels::Rows,
-        blocks: &[std::ops::Range<usize>],
-        pairs: usize,
-        bufs: &mut Vec<Vec<super::kernels::Acc>>,
-        out: &mut [[f64; 3]],
-        work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
-    ) {
         use super::kernels::{self, Part};
+        let n = out.len();
+        let (rows, pairs) = (self.rows(n), self.dipole_pairs(n));
         if self.full {
             kernels::gathered(&self.visit, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: true }, buf));
         } else {
-            kernels::blocked_sum(blocks, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: false }, buf));
+            let (blocks, visit) = (&self.blocks, &self.visit);
+            kernels::blocked_sum(blocks, visit, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: false }, buf));
         }
     }
 
     /// The particle of row (or position) `r` of the dipole list.
     pub fn particle(&self, r: usize) -> usize {
-        if self.full { self.visit[r] as usize } else { r }
+        self.visit[r] as usize
     }
 
-    /// `src` (one value per particle) in the visiting order of full rows, into `dst`: the
-    /// input arrays of a full loop.
+    /// `src` (one value per particle) in the visiting order of the dipole rows, into `dst`: the
+    /// input arrays of a pair loop.
     pub fn to_positions(&self, src: &[f64], dst: &mut Vec<f64>) {
         dst.clear();
         dst.extend(self.visit.iter().map(|&i| src[i as usize]));
@@ -524,6 +555,9 @@ impl NeighborList {
         };
         let periodic = sbox.faces.contains(&Faces::Periodic);
         let from_rows = dipole_reach.is_some_and(|d| d >= contact_reach);
+        // The scalar loops take the contacts (particles j > i) from full dipole rows only: half
+        // rows hold the later *positions*.
+        let scalar_from_rows = from_rows && full;
         // Both rows from each cell in one pass, sixteen candidates at a time where the vector
         // unit has AVX-512 (four with AVX2) and the box has walls.
         #[cfg(target_arch = "x86_64")]
@@ -547,17 +581,16 @@ impl NeighborList {
         let rows: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
             .into_par_iter()
             .map_init(
-                || (Vec::new(), Vec::new(), [Vec::new(), Vec::new()]),
-                |(around, r2s, scratch), q| {
+                || (Vec::new(), Vec::new(), Vec::new(), [Vec::new(), Vec::new()]),
+                |(around, near_cells, r2s, scratch), q| {
                     let i = order[q] as usize;
-                    cells.around(i, p, sbox, around);
+                    cells.around(i, p, sbox, near_cells, around);
                     // The rows grow in this thread's scratch rows (which keep their room from
                     // one row to the next) and leave as exact copies.
                     let [dip, con] = scratch;
                     dip.clear();
                     con.clear();
-                    for &c in around.iter() {
-                        let cand = cells.first[c]..cells.first[c + 1];
+                    for cand in around.iter().cloned() {
                         #[cfg(target_arch = "x86_64")]
                         if let Some(w) = &wide {
                             if w.avx512 {
@@ -582,19 +615,18 @@ impl NeighborList {
                                 dx * dx + dy * dy + dz * dz
                             }));
                         }
-                        // Dipole rows as positions for now (u), particles only at the end.
+                        // Dipole rows hold positions u (half rows: u > q).
                         if let Some(reach) = dipole_reach {
                             let reach2 = reach * reach;
                             let mut len = dip.len();
                             dip.resize(len + cand.len(), 0);
                             for (u, &r2) in cand.clone().zip(r2s.iter()) {
-                                let j = order[u] as usize;
                                 dip[len] = u as u32;
-                                len += ((r2 < reach2) & (j != i) & (full | (j > i))) as usize;
+                                len += ((r2 < reach2) & (u != q) & (full | (u > q))) as usize;
                             }
                             dip.truncate(len);
                         }
-                        if from_rows {
+                        if scalar_from_rows {
                             continue;
                         }
                         for (u, &r2) in cand.zip(r2s.iter()) {
@@ -605,9 +637,9 @@ impl NeighborList {
                             }
                         }
                     }
-                    // Contact candidates lie inside the dipole reach: take them from the row
+                    // Contact candidates lie inside the dipole reach: take them from a full row
                     // (about a tenth of the candidates at the paper's density and 6 diameters).
-                    if from_rows && !has_wide {
+                    if scalar_from_rows && !has_wide {
                         for &u in dip.iter() {
                             let (u, r2) = (u as usize, d2(q, u as usize));
                             let j = order[u] as usize;
@@ -618,12 +650,7 @@ impl NeighborList {
                         }
                     }
                     // A row lists its neighbours in cell order (the cells of `around` ascending,
-                    // each by position): already sorted by position, and left in that order as
-                    // particles (sorting them took a quarter of the build; the pair loop is as
-                    // fast either way).
-                    if !full {
-                        dip.iter_mut().for_each(|u| *u = order[*u as usize]);
-                    }
+                    // each by position): already sorted by position.
                     con.sort_unstable();
                     (dip.to_vec(), con.to_vec())
                 },
@@ -633,7 +660,7 @@ impl NeighborList {
         for (q, &i) in order.iter().enumerate() {
             pos_of[i as usize] = q as u32;
         }
-        // Rows are by particle for half lists, by position for full ones.
+        // Rows and entries by position, half or full.
         self.dipole = {
             let mut start = Vec::with_capacity(n + 1);
             start.push(0);
@@ -641,7 +668,7 @@ impl NeighborList {
             let mut real = 0;
             let pad = pad();
             for r in 0..n {
-                let row = &rows[if full { r } else { pos_of[r] as usize }].0;
+                let row = &rows[r].0;
                 real += row.len();
                 j.extend_from_slice(row);
                 while (j.len() - start[r]) % pad != 0 {
@@ -661,7 +688,7 @@ impl NeighborList {
             Some(_) => super::kernels::blocks_by_work(n, |i| self.dipole.start[i + 1] - self.dipole.start[i]),
             None => super::kernels::blocks_by_work(n, |i| n - i - 1),
         };
-        self.visit = if full { cells.order.clone() } else { Vec::new() };
+        self.visit = cells.order.clone();
         self.walls.clear();
         let near = 1.5 * self.skin;
         for i in 0..n {
@@ -709,8 +736,8 @@ mod tests {
         l
     }
 
-    /// The rows as sorted particle pairs (i, j) (rows by particle for half lists, by position
-    /// for full ones, which list positions).
+    /// The rows (by position, listing positions) as sorted particle pairs (i, j), i < j for
+    /// half lists (which hold each pair once, either way round).
     fn pairs(l: &NeighborList, c: &Csr, n: usize) -> Vec<(usize, usize)> {
         let mut out = Vec::new();
         for r in 0..n {
@@ -718,9 +745,11 @@ mod tests {
             for &e in c.row(r) {
                 let j = l.particle(e as usize);
                 if j != i {
-                    out.push((i, j));
+                    out.push(if l.full { (i, j) } else { (i.min(j), i.max(j)) });
                 }
             }
+            // Half rows reach later positions only, which the blocked sums rely on.
+            assert!(l.full || c.row(r).iter().all(|&e| e as usize >= r), "row {r}");
         }
         out.sort_unstable();
         out
@@ -732,19 +761,30 @@ mod tests {
     /// against every pair).
     #[test]
     fn the_lists_hold_every_pair_within_reach_on_both_paths() {
-        let (p, sbox) = spheres(700, 7);
+        let (p, walled) = spheres(700, 7);
         let n = p.len();
         let skin = 0.5e-6;
-        // 9 µm: four cells a side, contacts taken from the dipole rows; 4 µm: the contact
+        // Periodic on x and z: the scalar loops, minimum images; at 18 µm four cells a side, so
+        // the cells two away on either side are one cell.
+        let mut periodic = walled;
+        periodic.faces = [Faces::Periodic, Faces::Walls, Faces::Periodic];
+        // 9 µm: eight cells a side, contacts taken from the dipole rows; 4 µm: the contact
         // reach beyond the dipole reach (the scalar loops alone).
-        for (cutoff, near) in [(9e-6, None), (9e-6, Some(7e-6)), (4e-6, None)] {
+        let cases = [
+            (&walled, 9e-6, None),
+            (&walled, 9e-6, Some(7e-6)),
+            (&walled, 4e-6, None),
+            (&periodic, 9e-6, None),
+            (&periodic, 18e-6, None),
+        ];
+        for (sbox, cutoff, near) in cases {
             for full in [false, true] {
-                let a = lists(&p, &sbox, cutoff, near, full, true);
-                let b = lists(&p, &sbox, cutoff, near, full, false);
+                let a = lists(&p, sbox, cutoff, near, full, true);
+                let b = lists(&p, sbox, cutoff, near, full, false);
                 assert_eq!((&a.dipole.start, &a.dipole.j, a.dipole.real), (&b.dipole.start, &b.dipole.j, b.dipole.real));
                 assert_eq!((&a.contact, &a.walls, &a.blocks, &a.visit), (&b.contact, &b.walls, &b.blocks, &b.visit));
                 let within = |r: f64, i: usize, j: usize| {
-                    let d2: f64 = (0..3).map(|k| (p.x[k][i] - p.x[k][j]).powi(2)).sum();
+                    let d2: f64 = (0..3).map(|k| sbox.wrap_delta(k, p.x[k][i] - p.x[k][j]).powi(2)).sum();
                     d2 < r * r
                 };
                 let expect = |reach: &dyn Fn(usize, usize) -> f64| {

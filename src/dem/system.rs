@@ -595,15 +595,11 @@ impl System {
                 let (m, xyzm) = (&mut self.m_along, &mut self.xyzm);
                 moments_along(p, e, m);
                 let s = &mut self.sorted;
-                let (x, y, z, m): (&[f64], &[f64], &[f64], &[f64]) = if list.full {
-                    // Full rows run in the list's visiting order (`Part::full`).
-                    for (k, src) in [&p.x[0], &p.x[1], &p.x[2], &*m].into_iter().enumerate() {
-                        list.to_positions(src, &mut s[k]);
-                    }
-                    (&s[0], &s[1], &s[2], &s[3])
-                } else {
-                    (&p.x[0], &p.x[1], &p.x[2], m)
-                };
+                // The rows run in the list's visiting order.
+                for (k, src) in [&p.x[0], &p.x[1], &p.x[2], &*m].into_iter().enumerate() {
+                    list.to_positions(src, &mut s[k]);
+                }
+                let (x, y, z, m): (&[f64], &[f64], &[f64], &[f64]) = (&s[0], &s[1], &s[2], &s[3]);
                 xyzm.clear();
                 xyzm.extend((0..n).map(|i| [x[i], y[i], z[i], m[i]]));
                 let k = Parallel { x, y, z, m, e, rc2, rin2, period: per, xyzm };
@@ -614,14 +610,10 @@ impl System {
             (DipoleModel::Fixed | DipoleModel::Mutual(_), None) => {
                 let s = &mut self.sorted;
                 let src = [&p.x[0], &p.x[1], &p.x[2], &p.m[0], &p.m[1], &p.m[2]];
-                let a: [&[f64]; 6] = if list.full {
-                    for (k, v) in src.into_iter().enumerate() {
-                        list.to_positions(v, &mut s[k]);
-                    }
-                    std::array::from_fn(|k| s[k].as_slice())
-                } else {
-                    src.map(|v| v.as_slice())
-                };
+                for (k, v) in src.into_iter().enumerate() {
+                    list.to_positions(v, &mut s[k]);
+                }
+                let a: [&[f64]; 6] = std::array::from_fn(|k| s[k].as_slice());
                 let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, rin2, period: per };
                 run(&mut self.bufs, out, &|part, buf| kernels::general_block(&k, part, false, buf));
             }
@@ -695,6 +687,9 @@ impl System {
             .into_par_iter()
             .map(|i| {
                 let mut e = 0.0;
+                // Half rows hold each pair once (and i itself as padding); full rows and all
+                // pairs each pair twice.
+                let half = self.inter.cutoff.is_some() && !self.list.full;
                 let (i, js): (usize, Vec<usize>) = if self.inter.cutoff.is_some() {
                     let l = &self.list;
                     (l.particle(i), l.dipole.row(i).iter().map(|&q| l.particle(q as usize)).collect())
@@ -702,7 +697,7 @@ impl System {
                     (i, (0..n).collect())
                 };
                 for j in js {
-                    if j <= i {
+                    if j == i || (!half && j < i) {
                         continue;
                     }
                     let mut d = [0.0; 3];
@@ -876,6 +871,7 @@ mod tests {
             let rc2 = sys.inter.cutoff.map_or(f64::INFINITY, |r| r * r);
             let mut fmax: f64 = 0.0;
             let mut want = vec![[0.0; 3]; n];
+            let (mut want_e, mut abs_e, mut pairs) = (0.0, 0.0, 0.0);
             for i in 0..n {
                 for j in 0..n {
                     if i == j {
@@ -887,10 +883,22 @@ mod tests {
                         for k in 0..3 {
                             want[i][k] += f[k];
                         }
+                        if j > i {
+                            let e = crate::dem::dipole::pair_energy(sys.p.moment(i), sys.p.moment(j), d);
+                            (want_e, abs_e, pairs) = (want_e + e, abs_e + e.abs(), pairs + 1.0);
+                        }
                     }
                 }
                 fmax = fmax.max(want[i].iter().map(|v| v.abs()).fold(0.0, f64::max));
             }
+            // The energy over the same pairs, each once (half rows hold a pair either way round,
+            // full rows twice): round-off at most one ulp of the running sum per pair.
+            let e = sys.magnetic_energy();
+            let tol_e = pairs * f64::EPSILON * abs_e;
+            assert!(
+                (e - want_e).abs() <= tol_e,
+                "energy, periodic {periodic} cutoff {cut:?} mutual {mutual} full {full}: {e:e} against {want_e:e} (tolerance {tol_e:e})"
+            );
             // Round-off: each force sums up to n terms of size up to the touching force.
             let touch = crate::dem::bench::touching_force(&sys);
             let tol = 16.0 * f64::EPSILON * n as f64 * touch;
