@@ -1057,16 +1057,18 @@ pub const PARALLEL_PAIRS: usize = 20_000;
 
 /// From this many particles on, the pair loops use *full* rows (each pair seen from both
 /// ends, nothing written to j, [`gathered`]) instead of half rows and per-block buffers
-/// ([`blocked_sum`]). Those buffers cost O(N) memory traffic per block, and the half rows were
-/// then in particle order, reaching all over memory (both now visit positions in cell order;
-/// the crossover was measured before): on the paper's density at a
-/// 6-diameter cutoff, 2 cores, the half loop took 2.2 ms at 10 000 spheres and 62 ms at
-/// 100 000 (2026-12-15, a machine with AVX-512, where this was 16 384). On an AMD EPYC with
-/// AVX2 and 512 KiB of L2 a core (2026-12-21, a Verlet step, half rows against full): 0.80
-/// against 1.03 ms at 1000 spheres, 1.30 / 1.77 at 2000, 2.62 / 2.87 at 3000, 5.80 / 4.42 at
-/// 5000, 16.5 / 10.0 at 10 000 (the half loop's buffers and rows no longer in L2). Chosen
-/// from N alone, so results stay independent of the thread count.
-pub const FULL_FROM: usize = 4096;
+/// ([`blocked_sum`]), whose buffers cost O(N) memory traffic per block. On the paper's density
+/// at a 6-diameter cutoff, 2 cores, with half rows in particle order: the half loop took
+/// 2.2 ms at 10 000 spheres and 62 ms at 100 000 (2026-12-15, a machine with AVX-512, where
+/// this was 16 384); on an AMD EPYC with AVX2 and 512 KiB of L2 a core (2026-12-21, a Verlet
+/// step, half rows against full) 0.80 against 1.03 ms at 1000 spheres, 2.62 / 2.87 at 3000,
+/// 5.80 / 4.42 at 5000, 16.5 / 10.0 at 10 000, when this was 4096. With half rows in position
+/// space and cells of half the reach (late 12-21, the same machine, one process alternating
+/// half and full, medians of pieces of 40 steps, two runs): 0.98 / 1.29 and 1.20 / 1.56 ms at
+/// 5000, 1.53 / 1.86 at 6000, 2.46 / 2.64 and 2.24 / 2.59 at 7000, 3.05 / 2.83 and 2.20 / 2.53
+/// at 8000, 3.19 / 2.85 and 3.11 / 3.19 at 10 000. Chosen from N alone, so results stay
+/// independent of the thread count.
+pub const FULL_FROM: usize = 8192;
 
 /// Whether a system of `n` particles uses full rows ([`FULL_FROM`]).
 pub fn full_for(n: usize) -> bool {
