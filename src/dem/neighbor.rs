@@ -131,7 +131,6 @@ impl Cells {
         let mut len = [0usize; 3];
         for k in 0..3 {
             let nk = self.n[k] as isize;
-            let mut v: Vec<(usize, f64)> = Vec::with_capacity(W);
             for d in -(SUB as isize)..=SUB as isize {
                 let mut q = c[k] + d;
                 if sbox.faces[k] == Faces::Periodic {
@@ -140,14 +139,15 @@ impl Cells {
                     continue;
                 }
                 let gap = (d.unsigned_abs().saturating_sub(1)) as f64 * self.side[k];
-                match v.iter_mut().find(|(c, _)| *c == q as usize) {
+                match range[k][..len[k]].iter_mut().find(|(c, _)| *c == q as usize) {
                     // A periodic axis of few cells meets a cell from both sides: the nearer gap.
                     Some(e) => e.1 = e.1.min(gap),
-                    None => v.push((q as usize, gap)),
+                    None => {
+                        range[k][len[k]] = (q as usize, gap);
+                        len[k] += 1;
+                    }
                 }
             }
-            len[k] = v.len();
-            range[k][..v.len()].copy_from_slice(&v);
         }
         let reach2 = self.reach * self.reach;
         for &(cz, gz) in &range[2][..len[2]] {
