@@ -21,14 +21,21 @@
 //! sphere beyond half the lists' skin, or a contact could be missed
 //! (`integrate::DemError::StepTooLong`).
 //!
-//! [`solve`] minimises Φ by Newton's method on the active set (contacts with g_c(u) > 0). Each
+//! Φ is a sum over the connected parts of the contact candidates' graph, so [`solve`] minimises
+//! each part on its own, the parts spread over the helper team ([`super::team`]; each part's
+//! solve is serial and its own, so the result does not depend on the threads). Over the paper's
+//! 8 ms run by the adaptive step at 200× its dt, a solve's 1000 spheres fell in 29 parts on
+//! average, the largest of 176 spheres and the next of 104.
+//!
+//! A part is minimised by Newton's method on the active set (contacts with g_c(u) > 0). Each
 //! Newton system (D + k_n Σ_active a aᵀ) δ = R is solved exactly by a block LDLᵀ of the sphere
 //! graph ([`super::ldl`], [`Linear::Cholesky`]; the factor is kept while the matrix is the same)
 //! or by conjugate gradients with a 3×3 block Jacobi preconditioner ([`Linear::Cg`]). An exact
 //! line search on Φ (by its slope) makes it converge from any start; on the right active set one
 //! exact Newton step is the answer. It is warm-started from the last step's displacement. The
-//! residual R = Fᵉ + Fᶜ(u) − γu/h is the force balance that is left, N; the solve stops when
-//! ‖R‖ ≤ `rel_tol`·(‖Fᵉ‖ + ‖Fᶜ(u)‖) and fails with [`ContactSolveError`] otherwise.
+//! residual R = Fᵉ + Fᶜ(u) − γu/h is the force balance that is left, N; a part's solve stops
+//! when its ‖R‖ ≤ `rel_tol`·(‖Fᵉ‖ + ‖Fᶜ(u)‖) on its own spheres (then the whole problem meets
+//! the same bound: see [`solve`]) and fails with [`ContactSolveError`] otherwise.
 
 use super::ldl::{B3, BlockLdl, inverse_spd, mv};
 use super::particles::Vec3;
@@ -120,9 +127,15 @@ pub struct Problem<'a> {
     pub matrix_id: u64,
 }
 
-/// Buffers kept between steps.
+/// Buffers kept between steps: the candidate graph's connected parts, each with its own.
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
+    parts: Partition,
+}
+
+/// The buffers of one connected problem's solve ([`solve_connected`]).
+#[derive(Clone, Debug, Default)]
+struct PartWork {
     r: Vec<Vec3>,
     delta: Vec<Vec3>,
     gaps: Vec<[f64; 2]>,
@@ -378,6 +391,18 @@ fn precondition(pre: &[B3], r: &[Vec3], z: &mut [Vec3]) {
 }
 
 /// Minimise Φ over `u` (warm start: its value on entry).
+///
+/// Φ is a sum over the connected parts of the graph whose edges are the pair candidates (a
+/// sphere with a wall candidate is a part of its own if it has no pair), plus one quadratic
+/// per sphere with no candidate at all, so each part is minimised on its own (its own Newton
+/// steps, line searches, active set and factor, to the tolerance of the module docs on its own
+/// forces), over the helper team, and a free sphere's u is Fᵉ/(γ/h) (its residual round-off).
+/// Each part's solve is serial and depends on its part alone, so the result is the same
+/// whatever the number of threads. Parts that meet their tolerances on their own forces meet
+/// the whole problem's: by Minkowski's inequality Σ_p t²(‖Fᵉ_p‖ + ‖Fᶜ_p‖)² ≤
+/// t²(‖Fᵉ‖ + ‖Fᶜ‖)². The info is the whole's (the most Newton steps of a part, their CG
+/// iterations added); an error is the first failing part's, in the order of
+/// [`Partition::new`].
 pub fn solve(
     pb: &Problem,
     u: &mut [Vec3],
@@ -386,9 +411,202 @@ pub fn solve(
 ) -> Result<ContactSolveInfo, ContactSolveError> {
     let n = u.len();
     assert!(pb.d.len() == n && pb.fe.len() == n);
+    let parts = &mut ws.parts;
+    if !parts.fits(pb) {
+        *parts = Partition::new(pb);
+    }
+    let Partition { local, groups, free, .. } = parts;
+    {
+        let cells: Vec<std::sync::Mutex<&mut Part>> = groups.iter_mut().map(std::sync::Mutex::new).collect();
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let warm: &[Vec3] = u;
+        let local: &[u32] = local;
+        // Parts are pulled largest first, so that the last ones to finish are small.
+        super::team::run(rayon::current_num_threads().min(cells.len()).max(1), &|_| {
+            loop {
+                let g = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(cell) = cells.get(g) else { break };
+                let mut part = cell.lock().unwrap_or_else(|e| e.into_inner());
+                part.solve(pb, local, warm, params);
+            }
+        });
+    }
+    let (mut newton, mut cg, mut active, mut r2, mut fc2) = (0u32, 0u32, 0usize, 0.0, 0.0);
+    let mut failed = None;
+    for part in groups.iter() {
+        let Some(out) = &part.out else { unreachable!("every part is solved") };
+        match out {
+            Ok((info, f2)) => {
+                newton = newton.max(info.newton);
+                cg += info.cg;
+                active += info.active;
+                r2 += info.residual_n * info.residual_n;
+                fc2 += f2;
+                for (&s, x) in part.spheres.iter().zip(&part.u) {
+                    u[s as usize] = *x;
+                }
+            }
+            Err(e) if failed.is_none() => failed = Some((e.clone(), part.spheres.len(), part.spheres[0])),
+            Err(_) => {}
+        }
+    }
+    if let Some((mut e, count, first)) = failed {
+        e.why = format!("{} (in a part of {count} spheres linked by contact candidates, the first sphere {first})", e.why);
+        return Err(e);
+    }
+    for &s in free.iter() {
+        let s = s as usize;
+        let d = pb.d[s];
+        let f = pb.fe[s];
+        u[s] = [f[0] / d, f[1] / d, f[2] / d];
+        r2 += (0..3).map(|k| (f[k] - d * u[s][k]).powi(2)).sum::<f64>();
+    }
+    Ok(ContactSolveInfo { newton, cg, residual_n: r2.sqrt(), tol_n: params.rel_tol * (norm(pb.fe) + fc2.sqrt()), active })
+}
+
+/// The connected parts of a problem's candidate graph: see [`solve`].
+#[derive(Clone, Debug, Default)]
+pub struct Partition {
+    n: usize,
+    /// The pair candidates' spheres and the wall candidates' spheres it was made for.
+    edges: Vec<(u32, u32)>,
+    wall_spheres: Vec<u32>,
+    /// Per sphere, its place in its part.
+    local: Vec<u32>,
+    groups: Vec<Part>,
+    /// The spheres with no candidate.
+    free: Vec<u32>,
+}
+
+/// One connected part: its spheres (ascending), the indices of its candidates in the whole
+/// problem, its problem in its own numbering, and its solver state.
+#[derive(Clone, Debug, Default)]
+struct Part {
+    spheres: Vec<u32>,
+    pairs: Vec<u32>,
+    walls: Vec<u32>,
+    d: Vec<f64>,
+    fe: Vec<Vec3>,
+    u: Vec<Vec3>,
+    local_pairs: Vec<PairGap>,
+    local_walls: Vec<WallGap>,
+    work: PartWork,
+    /// The last solve's outcome, and the part's ‖Fᶜ‖₂² there.
+    out: Option<Result<(ContactSolveInfo, f64), ContactSolveError>>,
+}
+
+impl Partition {
+    /// The parts of `pb`'s graph by union-find, largest first (ties: by their first sphere).
+    pub fn new(pb: &Problem) -> Self {
+        let n = pb.d.len();
+        let mut uf = super::analysis::UnionFind::new(n);
+        for p in pb.pairs {
+            uf.union(p.i as usize, p.j as usize);
+        }
+        let mut has = vec![false; n];
+        for p in pb.pairs {
+            has[p.i as usize] = true;
+            has[p.j as usize] = true;
+        }
+        for w in pb.walls {
+            has[w.i as usize] = true;
+        }
+        let mut group_of = vec![u32::MAX; n];
+        let mut groups: Vec<Part> = Vec::new();
+        let mut free = Vec::new();
+        let mut local = vec![0u32; n];
+        for s in 0..n {
+            if !has[s] {
+                free.push(s as u32);
+                continue;
+            }
+            let root = uf.find(s);
+            if group_of[root] == u32::MAX {
+                group_of[root] = groups.len() as u32;
+                groups.push(Part::default());
+            }
+            let g = &mut groups[group_of[root] as usize];
+            local[s] = g.spheres.len() as u32;
+            g.spheres.push(s as u32);
+        }
+        for (c, p) in pb.pairs.iter().enumerate() {
+            groups[group_of[uf.find(p.i as usize)] as usize].pairs.push(c as u32);
+        }
+        for (c, w) in pb.walls.iter().enumerate() {
+            groups[group_of[uf.find(w.i as usize)] as usize].walls.push(c as u32);
+        }
+        // Stable: parts of one size stay in the order of their first sphere.
+        groups.sort_by_key(|g| std::cmp::Reverse(g.spheres.len()));
+        Partition {
+            n,
+            edges: pb.pairs.iter().map(|p| (p.i, p.j)).collect(),
+            wall_spheres: pb.walls.iter().map(|w| w.i).collect(),
+            local,
+            groups,
+            free,
+        }
+    }
+
+    /// Whether this was made for `pb`'s candidates.
+    fn fits(&self, pb: &Problem) -> bool {
+        self.n == pb.d.len()
+            && self.edges.len() == pb.pairs.len()
+            && self.wall_spheres.len() == pb.walls.len()
+            && self.edges.iter().zip(pb.pairs).all(|(&(i, j), p)| p.i == i && p.j == j)
+            && self.wall_spheres.iter().zip(pb.walls).all(|(&i, w)| w.i == i)
+    }
+
+    /// How many parts there are, and how many spheres have no candidate.
+    pub fn counts(&self) -> (usize, usize) {
+        (self.groups.len(), self.free.len())
+    }
+}
+
+impl Part {
+    /// Take this part's problem out of `pb` (u from `warm`) and solve it into `self.u`.
+    fn solve(&mut self, pb: &Problem, local: &[u32], warm: &[Vec3], params: &ContactSolveParams) {
+        let at = |s: &u32| *s as usize;
+        self.d.clear();
+        self.d.extend(self.spheres.iter().map(|s| pb.d[at(s)]));
+        self.fe.clear();
+        self.fe.extend(self.spheres.iter().map(|s| pb.fe[at(s)]));
+        self.u.clear();
+        self.u.extend(self.spheres.iter().map(|s| warm[at(s)]));
+        self.local_pairs.clear();
+        self.local_pairs.extend(self.pairs.iter().map(|&c| {
+            let p = pb.pairs[c as usize];
+            PairGap { i: local[p.i as usize], j: local[p.j as usize], ..p }
+        }));
+        self.local_walls.clear();
+        self.local_walls.extend(self.walls.iter().map(|&c| {
+            let w = pb.walls[c as usize];
+            WallGap { i: local[w.i as usize], ..w }
+        }));
+        let sub = Problem {
+            d: &self.d,
+            fe: &self.fe,
+            pairs: &self.local_pairs,
+            walls: &self.local_walls,
+            kn: pb.kn,
+            matrix_id: pb.matrix_id,
+        };
+        self.out = Some(solve_connected(&sub, &mut self.u, params, &mut self.work));
+    }
+}
+
+/// Minimise Φ of one connected problem over `u` (warm start: its value on entry); with the
+/// info, ‖Fᶜ(u)‖₂² at the answer.
+fn solve_connected(
+    pb: &Problem,
+    u: &mut [Vec3],
+    params: &ContactSolveParams,
+    ws: &mut PartWork,
+) -> Result<(ContactSolveInfo, f64), ContactSolveError> {
+    let n = u.len();
+    assert!(pb.d.len() == n && pb.fe.len() == n);
     let fe_norm = norm(pb.fe);
     let (mut newton, mut cg_total) = (0u32, 0u32);
-    let Workspace { r, delta, gaps, cg_r, cg_z, cg_p, cg_q, pre, active_pairs, active_walls, direct } = ws;
+    let PartWork { r, delta, gaps, cg_r, cg_z, cg_p, cg_q, pre, active_pairs, active_walls, direct } = ws;
     for v in [&mut *delta, &mut *cg_r, &mut *cg_z, &mut *cg_p, &mut *cg_q] {
         v.clear();
         v.resize(n, [0.0; 3]);
@@ -405,7 +623,7 @@ pub fn solve(
             active: active_pairs.len() + active_walls.len(),
         };
         if rn <= tol || rn == 0.0 {
-            return Ok(info(newton, cg_total));
+            return Ok((info(newton, cg_total), fc2));
         }
         let done = newton;
         let fail = |why: String| ContactSolveError { newton: done, cg: cg_total, residual_n: rn, tol_n: tol, why };
@@ -650,6 +868,57 @@ mod tests {
             let asym = (u[0][0] + u[1][0]).abs();
             assert!(u[0][1] == 0.0 && u[0][2] == 0.0 && asym <= 4.0 * cond * f64::EPSILON * u[0][0].abs(), "{u:?}");
         }
+    }
+
+    /// Spheres 0–1–2 pressed into a chain, 3 pressed onto a wall, 4 free, 5–6 pressed into a
+    /// pair: three parts and a free sphere. Solved together, over any number of threads, each
+    /// part's displacement is bit for bit its own problem's solved alone; the whole residual
+    /// (taken here from scratch) meets the tolerance the solve reports.
+    #[test]
+    fn the_parts_are_solved_as_their_own_problems() {
+        let (gamma, kn, h) = (1.2e-5, 200.0, 1e-6);
+        let d = [gamma / h; 7];
+        let fe: Vec<Vec3> = (0..7).map(|i| [1e-7 * i as f64, -2e-7, 3e-7 * (i % 3) as f64]).collect();
+        let pair = |i, j, g0| PairGap { i, j, n: [1.0, 0.0, 0.0], g0 };
+        let pairs = [pair(1, 0, 1e-7), pair(2, 1, 2e-7), pair(6, 5, 5e-8)];
+        let walls = [WallGap { i: 3, k: 2, s: 1.0, g0: 1e-7 }];
+        let pb = Problem { d: &d, fe: &fe, pairs: &pairs, walls: &walls, kn, matrix_id: 0 };
+        let params = ContactSolveParams::default();
+        let solve_on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut u = vec![[0.0; 3]; 7];
+            let info = pool.install(|| solve(&pb, &mut u, &params, &mut Workspace::default())).unwrap();
+            (u, info)
+        };
+        let (u, info) = solve_on(1);
+        for threads in [2, 4] {
+            assert_eq!(solve_on(threads).0, u, "{threads} threads");
+        }
+        assert_eq!(Partition::new(&pb).counts(), (3, 1));
+        // Each part alone, in its own numbering.
+        let alone = |spheres: &[usize], pairs: &[PairGap], walls: &[WallGap]| {
+            let (d, fe): (Vec<f64>, Vec<Vec3>) = spheres.iter().map(|&s| (pb.d[s], pb.fe[s])).unzip();
+            let sub = Problem { d: &d, fe: &fe, pairs, walls, kn, matrix_id: 0 };
+            let mut v = vec![[0.0; 3]; spheres.len()];
+            solve_connected(&sub, &mut v, &params, &mut PartWork::default()).unwrap();
+            for (&s, x) in spheres.iter().zip(&v) {
+                assert_eq!(u[s], *x, "sphere {s}");
+            }
+        };
+        alone(&[0, 1, 2], &[pair(1, 0, 1e-7), pair(2, 1, 2e-7)], &[]);
+        alone(&[3], &[], &[WallGap { i: 0, ..walls[0] }]);
+        alone(&[5, 6], &[pair(1, 0, 5e-8)], &[]);
+        assert_eq!(u[4], [fe[4][0] / d[4], fe[4][1] / d[4], fe[4][2] / d[4]]);
+        // The whole residual from scratch, and the bound of the whole problem.
+        let (mut r, mut ap, mut aw) = (Vec::new(), Vec::new(), Vec::new());
+        let fc2 = pb.residual(&u, &mut r, &mut ap, &mut aw);
+        let whole = norm(&r);
+        assert!((whole - info.residual_n).abs() <= 1e-12 * whole.max(info.residual_n), "{whole:e} against {info:?}");
+        assert!(whole <= params.rel_tol * (norm(pb.fe) + fc2.sqrt()) && info.active == ap.len() + aw.len(), "{info:?}");
+        // A part that fails is named.
+        let none = ContactSolveParams { max_newton: 0, ..params };
+        let err = solve(&pb, &mut [[0.0; 3]; 7], &none, &mut Workspace::default()).unwrap_err();
+        assert!(err.why.contains("in a part of 3 spheres linked by contact candidates, the first sphere 0"), "{err}");
     }
 
     /// A sphere pulled into a wall by a constant force comes to rest at the overlap F/k_n in
