@@ -2,10 +2,9 @@
 //!
 //! Each pair is evaluated once (half list, j > i): its force is added to i and subtracted
 //! from j, so Newton's third law holds exactly. The pairs are split into a fixed number of
-//! blocks ([`blocks_for`], chosen from the number of particles, never from the thread count);
-//! each block adds
-//! into its own buffer in list order, and the buffers are summed in block order. The result is
-//! therefore the same bit for bit whatever the number of threads.
+//! blocks ([`blocks_for`], never chosen from the thread count); each block adds into its own
+//! buffer in list order, and the buffers are summed in block order. The result is therefore
+//! the same bit for bit whatever the number of threads.
 //!
 //! Inside a row, `LANES` pairs are computed side by side on whole arrays, which the compiler
 //! turns into AVX-512 (or AVX2) arithmetic. On CPUs with AVX-512 the reciprocal square root
@@ -20,14 +19,21 @@ const LANES: usize = 8;
 /// A per-particle accumulator: x, y, z and a pad that keeps each 32 bytes wide.
 pub type Acc = [f64; 4];
 
-/// Number of blocks the pair loop of n particles is split into: one per 128 particles, rounded
-/// up to a multiple of 4, at most 64 (from n alone: results never depend on the thread count).
-/// Each block clears and sums a buffer of n entries, so fewer blocks cost less memory traffic;
-/// a multiple of 4 shares out evenly over 2 or 4 threads (the paper's 1000 spheres had 3
-/// blocks, which left one of 2 cores idle a third of the loop: 4 blocks ran the 6-diameter step
-/// in 199 µs instead of 265; now 8).
-pub fn blocks_for(n: usize) -> usize {
-    (n / 128).clamp(1, 64).next_multiple_of(4).min(64)
+/// Number of blocks the half-row pair loop of n particles is split into (full rows,
+/// [`FULL_FROM`] on, have none): 4 whatever n, never from the thread count, so results never
+/// depend on it. Each block clears and sums a buffer of the positions from its first row on,
+/// so a block costs O(n) memory traffic; 4 share out evenly over 2 or 4 threads. Measured on
+/// the AMD EPYC with AVX2, 2 threads (2026-12-21, night; one process alternating two counts,
+/// pieces from the paper's start, paired medians): against the 8 blocks of the rule before
+/// (one per 128 particles, rounded up to a multiple of 4), a Verlet step 3.9 µs shorter at
+/// 4 d (of 78 µs), 7.4 at 6 d, the same at 8 d, 7.9 shorter with all pairs; 2 blocks were the
+/// same as 4 within 1–4 µs at 4 and 6 d. At the scaling run's sizes (6 d) the old rule's many
+/// blocks cost more: at 3000 spheres 6 blocks were 102 µs a step shorter than its 24, and 4
+/// another 5 µs shorter than 6; at 5000, 10 against 40 124 µs and 4 against 10 32 µs; at
+/// 7000, 8 against 56 173 µs, and 4 the same as 8. (The paper's 1000 spheres once had 3
+/// blocks, which left one of 2 cores idle a third of the loop.)
+pub fn blocks_for(_n: usize) -> usize {
+    4
 }
 
 /// Positions, signed moments along the common direction, and cutoff for the parallel kernel.
@@ -1066,9 +1072,15 @@ pub const PARALLEL_PAIRS: usize = 20_000;
 /// space and cells of half the reach (late 12-21, the same machine, one process alternating
 /// half and full, medians of pieces of 40 steps, two runs): 0.98 / 1.29 and 1.20 / 1.56 ms at
 /// 5000, 1.53 / 1.86 at 6000, 2.46 / 2.64 and 2.24 / 2.59 at 7000, 3.05 / 2.83 and 2.20 / 2.53
-/// at 8000, 3.19 / 2.85 and 3.11 / 3.19 at 10 000. Chosen from N alone, so results stay
-/// independent of the thread count.
-pub const FULL_FROM: usize = 8192;
+/// at 8000, 3.19 / 2.85 and 3.11 / 3.19 at 10 000 (this was then 8192). All of those half
+/// loops had one block per 128 spheres (up to 64, [`blocks_for`]): with 4 blocks (12-21,
+/// night, the same machine, one process alternating half and full, paired medians of pieces
+/// from the start) half rows won at every size the bench runs: 1.38 against 2.01 ms a step at
+/// 8000, 1.84 / 2.65 at 10 000, 2.84 / 4.11 at 16 000, 6.05 / 8.69 at 30 000 and 21.2 / 30.3
+/// at 100 000. Full rows stay for the larger systems: the half loop's 4 blocks take at most 4
+/// threads, full rows split over any number (unmeasured there: this machine has 2 cores).
+/// Chosen from N alone, so results stay independent of the thread count.
+pub const FULL_FROM: usize = 131_072;
 
 /// Whether a system of `n` particles uses full rows ([`FULL_FROM`]).
 pub fn full_for(n: usize) -> bool {
