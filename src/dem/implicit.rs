@@ -913,7 +913,9 @@ mod tests {
         let (mut r, mut ap, mut aw) = (Vec::new(), Vec::new(), Vec::new());
         let fc2 = pb.residual(&u, &mut r, &mut ap, &mut aw);
         let whole = norm(&r);
-        assert!((whole - info.residual_n).abs() <= 1e-12 * whole.max(info.residual_n), "{whole:e} against {info:?}");
+        // The same residual per sphere (the same operations in the same order); its 21 squares
+        // summed in another order, and each part's root squared again: a few ulp.
+        assert!((whole - info.residual_n).abs() <= 32.0 * f64::EPSILON * whole, "{whole:e} against {info:?}");
         assert!(whole <= params.rel_tol * (norm(pb.fe) + fc2.sqrt()) && info.active == ap.len() + aw.len(), "{info:?}");
         // A part that fails is named.
         let none = ContactSolveParams { max_newton: 0, ..params };
