@@ -754,45 +754,57 @@ fn parallel_list_avx2<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part
         debug_assert!(js.iter().all(|&j| (j as usize) < n));
         let ri = row_of(k, i).map(|v| _mm256_set1_pd(v));
         // Lanes 0–3 and 4–7 of each chunk of eight (quads of even and odd place in the row),
-        // kept apart to reduce as `reduce` does.
-        let mut acc = [[zero; 3]; 2];
+        // kept apart to reduce as `reduce` does, in two variables: indexed by the quad's place
+        // they lived on the stack, a load and a store per quad and component.
+        let (mut even, mut odd) = ([zero; 3], [zero; 3]);
         let (quads, rest) = js.as_chunks::<4>();
         debug_assert!(rest.is_empty(), "rows padded to neighbor::pad()");
+        // One quad's forces into `a`, and (half rows) out of its four j rows of `buf`.
+        macro_rules! quad {
+            ($a:ident, $quad:expr, $g:expr) => {{
+                let quad: &[u32; 4] = $quad;
+                let [fx, fy, fz] = quad_forces::<Z>($g, &e);
+                $a[0] = _mm256_add_pd($a[0], fx);
+                $a[1] = _mm256_add_pd($a[1], fy);
+                $a[2] = _mm256_add_pd($a[2], fz);
+                if !FULL {
+                    // Back to rows [fx fy fz 0], one per j.
+                    let u0 = _mm256_unpacklo_pd(fx, fy); // fx0 fy0 fx2 fy2
+                    let u1 = _mm256_unpackhi_pd(fx, fy); // fx1 fy1 fx3 fy3
+                    let u2 = _mm256_unpacklo_pd(fz, zero); // fz0 0 fz2 0
+                    let u3 = _mm256_unpackhi_pd(fz, zero); // fz1 0 fz3 0
+                    let f = [
+                        _mm256_permute2f128_pd::<0x20>(u0, u2),
+                        _mm256_permute2f128_pd::<0x20>(u1, u3),
+                        _mm256_permute2f128_pd::<0x31>(u0, u2),
+                        _mm256_permute2f128_pd::<0x31>(u1, u3),
+                    ];
+                    for (l, fl) in f.into_iter().enumerate() {
+                        // SAFETY: every index in the list is < n ≤ buf.len(), so each 32-byte
+                        // row written is inside `buf`; unaligned loads and stores are allowed.
+                        unsafe {
+                            let ptr = buf_ptr.add(4 * quad[l] as usize);
+                            _mm256_storeu_pd(ptr, _mm256_sub_pd(_mm256_loadu_pd(ptr), fl));
+                        }
+                    }
+                }
+            }};
+        }
         for piece in quads.chunks(ROW_QUADS) {
             // SAFETY: every index in the list is < n = xyzm.len() (the list was built for
             // these particles); the CPU has AVX2 and FMA (this function's features).
             unsafe { gather_quads(rows_ptr, piece, ri, cut, &mut geo) };
-            for (t, (quad, g)) in piece.iter().zip(&geo).enumerate() {
-                let [fx, fy, fz] = quad_forces::<Z>(g, &e);
-                let a = &mut acc[t % 2];
-                a[0] = _mm256_add_pd(a[0], fx);
-                a[1] = _mm256_add_pd(a[1], fy);
-                a[2] = _mm256_add_pd(a[2], fz);
-                if FULL {
-                    continue;
-                }
-                // Back to rows [fx fy fz 0], one per j.
-                let u0 = _mm256_unpacklo_pd(fx, fy); // fx0 fy0 fx2 fy2
-                let u1 = _mm256_unpackhi_pd(fx, fy); // fx1 fy1 fx3 fy3
-                let u2 = _mm256_unpacklo_pd(fz, zero); // fz0 0 fz2 0
-                let u3 = _mm256_unpackhi_pd(fz, zero); // fz1 0 fz3 0
-                let f = [
-                    _mm256_permute2f128_pd::<0x20>(u0, u2),
-                    _mm256_permute2f128_pd::<0x20>(u1, u3),
-                    _mm256_permute2f128_pd::<0x31>(u0, u2),
-                    _mm256_permute2f128_pd::<0x31>(u1, u3),
-                ];
-                for (l, fl) in f.into_iter().enumerate() {
-                    // SAFETY: every index in the list is < n ≤ buf.len(), so each 32-byte row
-                    // written is inside `buf`; unaligned loads and stores are allowed.
-                    unsafe {
-                        let ptr = buf_ptr.add(4 * quad[l] as usize);
-                        _mm256_storeu_pd(ptr, _mm256_sub_pd(_mm256_loadu_pd(ptr), fl));
-                    }
-                }
+            // Pieces start on an even quad (ROW_QUADS is even): even places to `even`.
+            let (twos, last) = piece.as_chunks::<2>();
+            for (two, g) in twos.iter().zip(geo.as_chunks::<2>().0) {
+                quad!(even, &two[0], &g[0]);
+                quad!(odd, &two[1], &g[1]);
+            }
+            if let [q] = last {
+                quad!(even, q, &geo[2 * twos.len()]);
             }
         }
-        add_halves(&mut buf[dst], acc);
+        add_halves(&mut buf[dst], [even, odd]);
     }
 }
 
