@@ -106,7 +106,27 @@ impl Cells {
     /// in the order, make one range: a few long runs for the vector loops rather than many
     /// cells of two or three spheres). `cells` is scratch.
     fn around(&self, i: usize, p: &Particles, sbox: &SimBox, cells: &mut Vec<usize>, out: &mut Vec<std::ops::Range<usize>>) {
-        self.around_cells(i, p, sbox, cells);
+        self.around_cells(i, p, sbox, SUB, self.reach, cells);
+        self.runs(cells, out);
+    }
+
+    /// The positions of the cells within one of particle i's on every axis (wrapping on
+    /// periodic axes), as [`Self::around`] gives them: every particle within `reach` of i when
+    /// the cells are at least that wide ([`Self::neighbours_cover`]).
+    fn next_to(&self, i: usize, p: &Particles, sbox: &SimBox, cells: &mut Vec<usize>, out: &mut Vec<std::ops::Range<usize>>) {
+        self.around_cells(i, p, sbox, 1, f64::INFINITY, cells);
+        self.runs(cells, out);
+    }
+
+    /// Whether the cells next to a particle's ([`Self::next_to`]) hold every particle within
+    /// `reach` of it: each cell is wider than `reach` on every axis (with a margin far above
+    /// the round-off of placing a particle in its cell).
+    fn neighbours_cover(&self, reach: f64) -> bool {
+        self.side.iter().all(|&s| s >= reach * (1.0 + 1e-9))
+    }
+
+    /// Ascending cells as ascending ranges of positions, neighbours in the order merged.
+    fn runs(&self, cells: &[usize], out: &mut Vec<std::ops::Range<usize>>) {
         out.clear();
         for &c in cells.iter() {
             let (a, b) = (self.first[c], self.first[c + 1]);
@@ -117,8 +137,11 @@ impl Cells {
         }
     }
 
-    /// The cells of [`Self::around`], ascending.
-    fn around_cells(&self, i: usize, p: &Particles, sbox: &SimBox, out: &mut Vec<usize>) {
+    /// The cells within `sub` (at most [`SUB`]) of particle i's on every axis whose nearest
+    /// point to i's cell is within `reach`, ascending: those of [`Self::around`] with [`SUB`]
+    /// and the lists' reach.
+    fn around_cells(&self, i: usize, p: &Particles, sbox: &SimBox, sub: usize, reach: f64, out: &mut Vec<usize>) {
+        debug_assert!(sub <= SUB);
         out.clear();
         let mut c = [0isize; 3];
         for k in 0..3 {
@@ -131,7 +154,7 @@ impl Cells {
         let mut len = [0usize; 3];
         for k in 0..3 {
             let nk = self.n[k] as isize;
-            for d in -(SUB as isize)..=SUB as isize {
+            for d in -(sub as isize)..=sub as isize {
                 let mut q = c[k] + d;
                 if sbox.faces[k] == Faces::Periodic {
                     q = q.rem_euclid(nk);
@@ -149,7 +172,7 @@ impl Cells {
                 }
             }
         }
-        let reach2 = self.reach * self.reach;
+        let reach2 = reach * reach;
         for &(cz, gz) in &range[2][..len[2]] {
             for &(cy, gy) in &range[1][..len[1]] {
                 for &(cx, gx) in &range[0][..len[0]] {
@@ -302,9 +325,9 @@ impl RowReach {
     /// [`Self::append_avx512`] with AVX2, four candidates at a time: the same masks from the same
     /// r² expression, the kept lanes moved to the front by a byte shuffle from [`COMPRESS4`] and
     /// stored four at a time (the lanes past the kept ones are overwritten by the next store
-    /// or cut off by the final length).
+    /// or cut off by the final length). `DIP` and `CON` say which of the two rows to append.
     #[target_feature(enable = "avx2")]
-    fn append_avx2(
+    fn append_avx2<const DIP: bool, const CON: bool>(
         &self,
         rows: [&mut Vec<u32>; 2],
         q: usize,
@@ -341,28 +364,37 @@ impl RowReach {
                 let (dx, dy, dz) =
                     (_mm256_sub_pd(ax, load(&sx[0])), _mm256_sub_pd(ay, load(&sx[1])), _mm256_sub_pd(az, load(&sx[2])));
                 let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
-                let touch = _mm256_add_pd(_mm256_max_pd(_mm256_add_pd(ri, load(sr)), near_cut), skin);
                 let lanes = (1u32 << valid) - 1;
-                let kd = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, dipole2)) as u32 & lanes;
-                let kc = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(touch, touch))) as u32 & lanes;
-                let j = if valid == 4 {
-                    _mm_loadu_si128(order.as_ptr().add(u) as *const __m128i)
-                } else {
-                    let mut t = [0u32; 4];
-                    t[..valid].copy_from_slice(&order[u..u + valid]);
-                    _mm_loadu_si128(t.as_ptr() as *const __m128i)
-                };
                 let uv = _mm_add_epi32(_mm_set1_epi32(u as i32), lane);
-                // Indices are below 2³¹, so a signed compare orders them.
-                let after = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(j, iv))) as u32;
-                let later_or_full = if self.full {
-                    !(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(uv, qv))) as u32) & 0xf
-                } else {
-                    _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(uv, qv))) as u32
-                };
-                let keep = [kd & later_or_full, kc & after];
-                let value = [uv, j];
+                let (mut keep, mut value) = ([0u32; 2], [uv; 2]);
+                if DIP {
+                    let kd = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, dipole2)) as u32 & lanes;
+                    let later_or_full = if self.full {
+                        !(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(uv, qv))) as u32) & 0xf
+                    } else {
+                        _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(uv, qv))) as u32
+                    };
+                    keep[0] = kd & later_or_full;
+                }
+                if CON {
+                    let touch = _mm256_add_pd(_mm256_max_pd(_mm256_add_pd(ri, load(sr)), near_cut), skin);
+                    let kc = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(touch, touch))) as u32 & lanes;
+                    let j = if valid == 4 {
+                        _mm_loadu_si128(order.as_ptr().add(u) as *const __m128i)
+                    } else {
+                        let mut t = [0u32; 4];
+                        t[..valid].copy_from_slice(&order[u..u + valid]);
+                        _mm_loadu_si128(t.as_ptr() as *const __m128i)
+                    };
+                    // Indices are below 2³¹, so a signed compare orders them.
+                    let after = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(j, iv))) as u32;
+                    keep[1] = kc & after;
+                    value[1] = j;
+                }
                 for (r, row) in [&mut *dip, &mut *con].into_iter().enumerate() {
+                    if (r == 0 && !DIP) || (r == 1 && !CON) {
+                        continue;
+                    }
                     let shuffle = _mm_loadu_si128(COMPRESS4[keep[r] as usize].as_ptr() as *const __m128i);
                     let packed = _mm_shuffle_epi8(value[r], shuffle);
                     _mm_storeu_si128(row.as_mut_ptr().add(base[r] + kept[r]) as *mut __m128i, packed);
@@ -570,6 +602,10 @@ impl NeighborList {
         });
         #[cfg(target_arch = "x86_64")]
         let has_wide = wide.is_some();
+        // Half rows whose contact candidates all lie in the cells next to their sphere's: the
+        // vector path then takes the two rows in two passes over fewer candidates.
+        #[cfg(target_arch = "x86_64")]
+        let split_rows = !full && cells.neighbours_cover(contact_reach);
         #[cfg(not(target_arch = "x86_64"))]
         let has_wide = {
             let _ = vector;
@@ -590,6 +626,27 @@ impl NeighborList {
                     let [dip, con] = scratch;
                     dip.clear();
                     con.clear();
+                    #[cfg(target_arch = "x86_64")]
+                    if let Some(w) = wide.as_ref().filter(|w| split_rows && !w.avx512) {
+                        // Half rows: the dipole row from the positions after q alone, the
+                        // contacts from the cells next to i's (which hold every candidate
+                        // within the contact reach); each in ascending positions as below, so
+                        // the same rows.
+                        for cand in around.iter() {
+                            let later = cand.start.max(q + 1)..cand.end;
+                            if !later.is_empty() {
+                                // SAFETY: the CPU has AVX2 (`wide` is only set then).
+                                unsafe { w.append_avx2::<true, false>([&mut *dip, &mut *con], q, later, &sx, &sr, order) };
+                            }
+                        }
+                        cells.next_to(i, p, sbox, near_cells, around);
+                        for cand in around.iter().cloned() {
+                            // SAFETY: as above.
+                            unsafe { w.append_avx2::<false, true>([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
+                        }
+                        con.sort_unstable();
+                        return (dip.to_vec(), con.to_vec());
+                    }
                     for cand in around.iter().cloned() {
                         #[cfg(target_arch = "x86_64")]
                         if let Some(w) = &wide {
@@ -598,7 +655,7 @@ impl NeighborList {
                                 unsafe { w.append_avx512([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
                             } else {
                                 // SAFETY: the CPU has AVX2 (`wide` is only set then).
-                                unsafe { w.append_avx2([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
+                                unsafe { w.append_avx2::<true, true>([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
                             }
                             continue;
                         }
@@ -770,9 +827,13 @@ mod tests {
         periodic.faces = [Faces::Periodic, Faces::Walls, Faces::Periodic];
         // 9 µm: eight cells a side, contacts taken from the dipole rows; 4 µm: the contact
         // reach beyond the dipole reach (the scalar loops alone).
+        // 14 and 16 µm: cells wider than the contact reach, so the vector path takes the two
+        // half rows in their own passes.
         let cases = [
             (&walled, 9e-6, None),
             (&walled, 9e-6, Some(7e-6)),
+            (&walled, 14e-6, None),
+            (&walled, 16e-6, Some(7e-6)),
             (&walled, 4e-6, None),
             (&periodic, 9e-6, None),
             (&periodic, 18e-6, None),
