@@ -113,6 +113,7 @@ impl Cells {
     /// The positions of the cells within one of particle i's on every axis (wrapping on
     /// periodic axes), as [`Self::around`] gives them: every particle within `reach` of i when
     /// the cells are at least that wide ([`Self::neighbours_cover`]).
+    #[cfg(target_arch = "x86_64")]
     fn next_to(&self, i: usize, p: &Particles, sbox: &SimBox, cells: &mut Vec<usize>, out: &mut Vec<std::ops::Range<usize>>) {
         self.around_cells(i, p, sbox, 1, f64::INFINITY, cells);
         self.runs(cells, out);
@@ -121,6 +122,7 @@ impl Cells {
     /// Whether the cells next to a particle's ([`Self::next_to`]) hold every particle within
     /// `reach` of it: each cell is wider than `reach` on every axis (with a margin far above
     /// the round-off of placing a particle in its cell).
+    #[cfg(target_arch = "x86_64")]
     fn neighbours_cover(&self, reach: f64) -> bool {
         self.side.iter().all(|&s| s >= reach * (1.0 + 1e-9))
     }
