@@ -2,7 +2,7 @@
 //!
 //! Each pair is evaluated once (half list, j > i): its force is added to i and subtracted
 //! from j, so Newton's third law holds exactly. The pairs are split into a fixed number of
-//! blocks ([`blocks_for`], never chosen from the thread count); each block adds into its own
+//! blocks ([`HALF_BLOCKS`], never chosen from the thread count); each block adds into its own
 //! buffer in list order, and the buffers are summed in block order. The result is therefore
 //! the same bit for bit whatever the number of threads.
 //!
@@ -19,7 +19,7 @@ const LANES: usize = 8;
 /// A per-particle accumulator: x, y, z and a pad that keeps each 32 bytes wide.
 pub type Acc = [f64; 4];
 
-/// Number of blocks the half-row pair loop of n particles is split into (full rows,
+/// Number of blocks the half-row pair loop is split into (full rows,
 /// [`FULL_FROM`] on, have none): 4 whatever n, never from the thread count, so results never
 /// depend on it. Each block clears and sums a buffer of the positions from its first row on,
 /// so a block costs O(n) memory traffic; 4 share out evenly over 2 or 4 threads. Measured on
@@ -32,9 +32,7 @@ pub type Acc = [f64; 4];
 /// another 5 µs shorter than 6; at 5000, 10 against 40 124 µs and 4 against 10 32 µs; at
 /// 7000, 8 against 56 173 µs, and 4 the same as 8. (The paper's 1000 spheres once had 3
 /// blocks, which left one of 2 cores idle a third of the loop.)
-pub fn blocks_for(_n: usize) -> usize {
-    4
-}
+pub const HALF_BLOCKS: usize = 4;
 
 /// Positions, signed moments along the common direction, and cutoff for the parallel kernel.
 pub struct Parallel<'a> {
@@ -1044,11 +1042,11 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
 variants!(parallel_block_any, parallel_block_impl, (k: &Parallel, part: &Part, buf: &mut [Acc]));
 variants!(general_block, general_block_impl, (k: &General, part: &Part, field: bool, buf: &mut [Acc]));
 
-/// Split rows 0..n into at most [`blocks_for`]`(n)` consecutive ranges of about equal work
+/// Split rows 0..n into at most [`HALF_BLOCKS`] consecutive ranges of about equal work
 /// (`work(i)` pairs in row i).
 pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::Range<usize>> {
     let total: usize = (0..n).map(&work).sum();
-    let nb = blocks_for(n);
+    let nb = HALF_BLOCKS;
     let per = total.div_ceil(nb).max(1);
     let mut out = Vec::with_capacity(nb);
     let (mut start, mut acc) = (0, 0);
@@ -1085,7 +1083,7 @@ pub const PARALLEL_PAIRS: usize = 20_000;
 /// half and full, medians of pieces of 40 steps, two runs): 0.98 / 1.29 and 1.20 / 1.56 ms at
 /// 5000, 1.53 / 1.86 at 6000, 2.46 / 2.64 and 2.24 / 2.59 at 7000, 3.05 / 2.83 and 2.20 / 2.53
 /// at 8000, 3.19 / 2.85 and 3.11 / 3.19 at 10 000 (this was then 8192). All of those half
-/// loops had one block per 128 spheres (up to 64, [`blocks_for`]): with 4 blocks (12-21,
+/// loops had one block per 128 spheres (up to 64; now [`HALF_BLOCKS`]): with 4 blocks (12-21,
 /// night, the same machine, one process alternating half and full, paired medians of pieces
 /// from the start) half rows won at every size the bench runs: 1.38 against 2.01 ms a step at
 /// 8000, 1.84 / 2.65 at 10 000, 2.84 / 4.11 at 16 000, 6.05 / 8.69 at 30 000 and 21.2 / 30.3
