@@ -36,6 +36,8 @@ pub const HALF_BLOCKS: usize = 4;
 
 /// Positions, signed moments along the common direction, and cutoff for the parallel kernel.
 pub struct Parallel<'a> {
+    /// The positions and moments as arrays, for the loops other than the vector list loops
+    /// (those read [`Self::xyzm`] alone; see [`parallel_list_reads_rows_only`]).
     pub x: &'a [f64],
     pub y: &'a [f64],
     pub z: &'a [f64],
@@ -49,7 +51,7 @@ pub struct Parallel<'a> {
     /// Periodic box lengths on each axis (0: not periodic).
     pub period: Vec3,
     /// The same positions and moments interleaved, [x, y, z, m] per particle (for the
-    /// AVX-512 list loop).
+    /// AVX-512 and AVX2 list loops); always given, its length is the particle count.
     pub xyzm: &'a [[f64; 4]],
 }
 
@@ -515,7 +517,7 @@ fn parallel_list_avx512<const FULL: bool, const Z: bool>(
     /// Lane l of the transposed vectors holds chunk entry ORDER[l].
     const ORDER: [usize; LANES] = [0, 1, 4, 5, 2, 3, 6, 7];
     let n = k.xyzm.len();
-    assert!(k.x.len() == n && (FULL || buf.len() >= n));
+    assert!(FULL || buf.len() >= n);
     let w = Wide::of(k);
     let zero = _mm512_setzero_pd();
     let (rows_ptr, buf_ptr) = (k.xyzm.as_ptr() as *const f64, buf.as_mut_ptr() as *mut f64);
@@ -741,7 +743,7 @@ unsafe fn gather_quads(
 fn parallel_list_avx2<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part, list: &super::neighbor::Csr, buf: &mut [Acc]) {
     use std::arch::x86_64::*;
     let n = k.xyzm.len();
-    assert!(k.x.len() == n && (FULL || buf.len() >= n));
+    assert!(FULL || buf.len() >= n);
     let e = FieldLanes::of(k.e);
     let cut = [_mm256_set1_pd(k.rc2), _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE))];
     let zero = _mm256_setzero_pd();
@@ -1003,6 +1005,19 @@ fn along_z(e: Vec3) -> bool {
     e[0] == 0.0 && e[1] == 0.0 && e[2].abs() == 1.0
 }
 
+/// Whether [`parallel_block`] over list rows in a box with the `period` given reads the
+/// interleaved rows [`Parallel::xyzm`] alone (a vector list loop runs), so that the arrays x,
+/// y, z and m may be left empty.
+pub fn parallel_list_reads_rows_only(period: Vec3) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if period.iter().all(|&l| l == 0.0) {
+        return std::is_x86_feature_detected!("avx512f")
+            || (std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"));
+    }
+    let _ = period;
+    false
+}
+
 /// The fixed parallel-moment pair loop over a part, adding into `buf`.
 pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
@@ -1036,6 +1051,8 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
             }
         }
     }
+    let n = k.xyzm.len();
+    assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n, "the portable loops read x, y, z and m");
     parallel_block_any(k, part, buf)
 }
 

@@ -594,14 +594,26 @@ impl System {
                 // The signed moments along e and the interleaved rows, in buffers kept across steps.
                 let (m, xyzm) = (&mut self.m_along, &mut self.xyzm);
                 moments_along(p, e, m);
+                // The rows run in the list's visiting order: the interleaved rows in one pass
+                // from the particle arrays.
+                let [px, py, pz] = &p.x;
+                let (px, py, pz, pm) = (&px[..n], &py[..n], &pz[..n], &m[..n]);
+                xyzm.clear();
+                xyzm.extend(list.visit.iter().map(|&i| {
+                    let i = i as usize;
+                    [px[i], py[i], pz[i], pm[i]]
+                }));
+                // The vector list loops read those rows alone; the other loops read the four
+                // arrays too (gathered only for them: 1–2 µs a step at 1000 spheres).
                 let s = &mut self.sorted;
-                // The rows run in the list's visiting order.
-                for (k, src) in [&p.x[0], &p.x[1], &p.x[2], &*m].into_iter().enumerate() {
-                    list.to_positions(src, &mut s[k]);
+                if matches!(list.rows(n), kernels::Rows::List(_)) && kernels::parallel_list_reads_rows_only(per) {
+                    s[..4].iter_mut().for_each(Vec::clear);
+                } else {
+                    for (k, src) in [px, py, pz, pm].into_iter().enumerate() {
+                        list.to_positions(src, &mut s[k]);
+                    }
                 }
                 let (x, y, z, m): (&[f64], &[f64], &[f64], &[f64]) = (&s[0], &s[1], &s[2], &s[3]);
-                xyzm.clear();
-                xyzm.extend((0..n).map(|i| [x[i], y[i], z[i], m[i]]));
                 let k = Parallel { x, y, z, m, e, rc2, rin2, period: per, xyzm };
                 run(&mut self.bufs, out, &|part, buf| kernels::parallel_block(&k, part, buf));
             }
