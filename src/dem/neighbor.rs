@@ -619,10 +619,19 @@ impl NeighborList {
         let rows: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
             .into_par_iter()
             .map_init(
-                || (Vec::new(), Vec::new(), Vec::new(), [Vec::new(), Vec::new()]),
-                |(around, near_cells, r2s, scratch), q| {
+                || (Vec::new(), Vec::new(), Vec::new(), [Vec::new(), Vec::new()], Vec::new(), [usize::MAX; 2]),
+                |(around, near_cells, r2s, scratch, next, made_for), q| {
                     let i = order[q] as usize;
-                    cells.around(i, p, sbox, near_cells, around);
+                    // The candidate cells depend on i's cell alone, and the positions run
+                    // through a cell's spheres in turn: made once per cell (`made_for`, the
+                    // cell whose runs `around` and `next` hold; each thread its own).
+                    let cell = cells.first.partition_point(|&f| f <= q) - 1;
+                    if made_for[0] != cell {
+                        cells.around(i, p, sbox, near_cells, around);
+                        made_for[0] = cell;
+                    }
+                    #[cfg(not(target_arch = "x86_64"))]
+                    let _ = (&next, made_for[1]);
                     // The rows grow in this thread's scratch rows (which keep their room from
                     // one row to the next) and leave as exact copies.
                     let [dip, con] = scratch;
@@ -641,8 +650,11 @@ impl NeighborList {
                                 unsafe { w.append_avx2::<true, false>([&mut *dip, &mut *con], q, later, &sx, &sr, order) };
                             }
                         }
-                        cells.next_to(i, p, sbox, near_cells, around);
-                        for cand in around.iter().cloned() {
+                        if made_for[1] != cell {
+                            cells.next_to(i, p, sbox, near_cells, next);
+                            made_for[1] = cell;
+                        }
+                        for cand in next.iter().cloned() {
                             // SAFETY: as above.
                             unsafe { w.append_avx2::<false, true>([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
                         }
