@@ -24,6 +24,17 @@ pub struct Csr {
     pub real: usize,
 }
 
+/// Positions per chunk of a list build's rows ([`RowChunk`]): the grain of the parallel split.
+const BUILD_CHUNK: usize = 64;
+
+/// The rows of a chunk of positions in a list build: [dipole, contact] rows one after the
+/// other, and each row's length.
+#[derive(Default)]
+struct RowChunk {
+    rows: [Vec<u32>; 2],
+    lens: [Vec<u32>; 2],
+}
+
 /// Row length multiple of the dipole list: the vector width of the list loop this CPU runs,
 /// 8 with AVX-512, 4 otherwise (the AVX2 loop takes quads; the portable loop any length).
 /// Padding to 8 on AVX2 left 11 % of the list's entries empty at a 4-diameter cutoff on the
@@ -615,117 +626,134 @@ impl NeighborList {
         };
         // Per position q (particle order[q]): its dipole row (particles, or positions for full
         // rows, which live in position space: neighbours near in memory as well as in space)
-        // and its contact candidates j > i.
-        let rows: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
+        // and its contact candidates j > i, left in `scratch`.
+        let row = |q: usize,
+                   around: &mut Vec<std::ops::Range<usize>>,
+                   near_cells: &mut Vec<usize>,
+                   r2s: &mut Vec<f64>,
+                   scratch: &mut [Vec<u32>; 2],
+                   next: &mut Vec<std::ops::Range<usize>>,
+                   made_for: &mut [usize; 2]| {
+            let i = order[q] as usize;
+            // The candidate cells depend on i's cell alone, and the positions run
+            // through a cell's spheres in turn: made once per cell (`made_for`, the
+            // cell whose runs `around` and `next` hold; each chunk its own).
+            let cell = cells.first.partition_point(|&f| f <= q) - 1;
+            if made_for[0] != cell {
+                cells.around(i, p, sbox, near_cells, around);
+                made_for[0] = cell;
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            let _ = (&next, made_for[1]);
+            // The rows grow in the chunk's scratch rows (which keep their room from one
+            // row to the next), then go to the end of the chunk's arrays.
+            let [dip, con] = scratch;
+            dip.clear();
+            con.clear();
+            #[cfg(target_arch = "x86_64")]
+            if let Some(w) = wide.as_ref().filter(|w| split_rows && !w.avx512) {
+                // Half rows: the dipole row from the positions after q alone, the
+                // contacts from the cells next to i's (which hold every candidate
+                // within the contact reach); each in ascending positions as below, so
+                // the same rows.
+                for cand in around.iter() {
+                    let later = cand.start.max(q + 1)..cand.end;
+                    if !later.is_empty() {
+                        // SAFETY: the CPU has AVX2 (`wide` is only set then).
+                        unsafe { w.append_avx2::<true, false>([&mut *dip, &mut *con], q, later, &sx, &sr, order) };
+                    }
+                }
+                if made_for[1] != cell {
+                    cells.next_to(i, p, sbox, near_cells, next);
+                    made_for[1] = cell;
+                }
+                for cand in next.iter().cloned() {
+                    // SAFETY: as above.
+                    unsafe { w.append_avx2::<false, true>([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
+                }
+                con.sort_unstable();
+                return;
+            }
+            for cand in around.iter().cloned() {
+                #[cfg(target_arch = "x86_64")]
+                if let Some(w) = &wide {
+                    if w.avx512 {
+                        // SAFETY: the CPU has AVX-512F (`avx512` is only set then).
+                        unsafe { w.append_avx512([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
+                    } else {
+                        // SAFETY: the CPU has AVX2 (`wide` is only set then).
+                        unsafe { w.append_avx2::<true, true>([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
+                    }
+                    continue;
+                }
+                // Distances first (a straight loop over contiguous coordinates), then
+                // the rows appended without branches: `keep` advances the length.
+                r2s.clear();
+                if periodic {
+                    r2s.extend(cand.clone().map(|u| d2(q, u)));
+                } else {
+                    let (a, b, c) = (sx[0][q], sx[1][q], sx[2][q]);
+                    let (xs, ys, zs) = (&sx[0][cand.clone()], &sx[1][cand.clone()], &sx[2][cand.clone()]);
+                    r2s.extend(xs.iter().zip(ys).zip(zs).map(|((x, y), z)| {
+                        let (dx, dy, dz) = (a - x, b - y, c - z);
+                        dx * dx + dy * dy + dz * dz
+                    }));
+                }
+                // Dipole rows hold positions u (half rows: u > q).
+                if let Some(reach) = dipole_reach {
+                    let reach2 = reach * reach;
+                    let mut len = dip.len();
+                    dip.resize(len + cand.len(), 0);
+                    for (u, &r2) in cand.clone().zip(r2s.iter()) {
+                        dip[len] = u as u32;
+                        len += ((r2 < reach2) & (u != q) & (full | (u > q))) as usize;
+                    }
+                    dip.truncate(len);
+                }
+                if scalar_from_rows {
+                    continue;
+                }
+                for (u, &r2) in cand.zip(r2s.iter()) {
+                    let j = order[u] as usize;
+                    let touch = (sr[q] + sr[u]).max(near_cut) + self.skin;
+                    if j > i && r2 < touch * touch {
+                        con.push(j as u32);
+                    }
+                }
+            }
+            // Contact candidates lie inside the dipole reach: take them from a full row
+            // (about a tenth of the candidates at the paper's density and 6 diameters).
+            if scalar_from_rows && !has_wide {
+                for &u in dip.iter() {
+                    let (u, r2) = (u as usize, d2(q, u as usize));
+                    let j = order[u] as usize;
+                    let touch = (sr[q] + sr[u]).max(near_cut) + self.skin;
+                    if j > i && r2 < touch * touch {
+                        con.push(j as u32);
+                    }
+                }
+            }
+            // A row lists its neighbours in cell order (the cells of `around` ascending,
+            // each by position): already sorted by position.
+            con.sort_unstable();
+        };
+        // The rows go in chunks of BUILD_CHUNK positions, each chunk's rows one after the other
+        // in two flat arrays with their lengths (a few allocations a chunk, not two a row).
+        let chunks: Vec<RowChunk> = (0..n.div_ceil(BUILD_CHUNK))
             .into_par_iter()
-            .map_init(
-                || (Vec::new(), Vec::new(), Vec::new(), [Vec::new(), Vec::new()], Vec::new(), [usize::MAX; 2]),
-                |(around, near_cells, r2s, scratch, next, made_for), q| {
-                    let i = order[q] as usize;
-                    // The candidate cells depend on i's cell alone, and the positions run
-                    // through a cell's spheres in turn: made once per cell (`made_for`, the
-                    // cell whose runs `around` and `next` hold; each thread its own).
-                    let cell = cells.first.partition_point(|&f| f <= q) - 1;
-                    if made_for[0] != cell {
-                        cells.around(i, p, sbox, near_cells, around);
-                        made_for[0] = cell;
+            .map(|c| {
+                let (mut around, mut near_cells, mut r2s, mut next) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                let (mut scratch, mut made_for) = ([Vec::new(), Vec::new()], [usize::MAX; 2]);
+                let mut out = RowChunk::default();
+                for q in c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n) {
+                    row(q, &mut around, &mut near_cells, &mut r2s, &mut scratch, &mut next, &mut made_for);
+                    for (k, r) in scratch.iter().enumerate() {
+                        out.rows[k].extend_from_slice(r);
+                        out.lens[k].push(r.len() as u32);
                     }
-                    #[cfg(not(target_arch = "x86_64"))]
-                    let _ = (&next, made_for[1]);
-                    // The rows grow in this thread's scratch rows (which keep their room from
-                    // one row to the next) and leave as exact copies.
-                    let [dip, con] = scratch;
-                    dip.clear();
-                    con.clear();
-                    #[cfg(target_arch = "x86_64")]
-                    if let Some(w) = wide.as_ref().filter(|w| split_rows && !w.avx512) {
-                        // Half rows: the dipole row from the positions after q alone, the
-                        // contacts from the cells next to i's (which hold every candidate
-                        // within the contact reach); each in ascending positions as below, so
-                        // the same rows.
-                        for cand in around.iter() {
-                            let later = cand.start.max(q + 1)..cand.end;
-                            if !later.is_empty() {
-                                // SAFETY: the CPU has AVX2 (`wide` is only set then).
-                                unsafe { w.append_avx2::<true, false>([&mut *dip, &mut *con], q, later, &sx, &sr, order) };
-                            }
-                        }
-                        if made_for[1] != cell {
-                            cells.next_to(i, p, sbox, near_cells, next);
-                            made_for[1] = cell;
-                        }
-                        for cand in next.iter().cloned() {
-                            // SAFETY: as above.
-                            unsafe { w.append_avx2::<false, true>([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
-                        }
-                        con.sort_unstable();
-                        return (dip.to_vec(), con.to_vec());
-                    }
-                    for cand in around.iter().cloned() {
-                        #[cfg(target_arch = "x86_64")]
-                        if let Some(w) = &wide {
-                            if w.avx512 {
-                                // SAFETY: the CPU has AVX-512F (`avx512` is only set then).
-                                unsafe { w.append_avx512([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
-                            } else {
-                                // SAFETY: the CPU has AVX2 (`wide` is only set then).
-                                unsafe { w.append_avx2::<true, true>([&mut *dip, &mut *con], q, cand, &sx, &sr, order) };
-                            }
-                            continue;
-                        }
-                        // Distances first (a straight loop over contiguous coordinates), then
-                        // the rows appended without branches: `keep` advances the length.
-                        r2s.clear();
-                        if periodic {
-                            r2s.extend(cand.clone().map(|u| d2(q, u)));
-                        } else {
-                            let (a, b, c) = (sx[0][q], sx[1][q], sx[2][q]);
-                            let (xs, ys, zs) = (&sx[0][cand.clone()], &sx[1][cand.clone()], &sx[2][cand.clone()]);
-                            r2s.extend(xs.iter().zip(ys).zip(zs).map(|((x, y), z)| {
-                                let (dx, dy, dz) = (a - x, b - y, c - z);
-                                dx * dx + dy * dy + dz * dz
-                            }));
-                        }
-                        // Dipole rows hold positions u (half rows: u > q).
-                        if let Some(reach) = dipole_reach {
-                            let reach2 = reach * reach;
-                            let mut len = dip.len();
-                            dip.resize(len + cand.len(), 0);
-                            for (u, &r2) in cand.clone().zip(r2s.iter()) {
-                                dip[len] = u as u32;
-                                len += ((r2 < reach2) & (u != q) & (full | (u > q))) as usize;
-                            }
-                            dip.truncate(len);
-                        }
-                        if scalar_from_rows {
-                            continue;
-                        }
-                        for (u, &r2) in cand.zip(r2s.iter()) {
-                            let j = order[u] as usize;
-                            let touch = (sr[q] + sr[u]).max(near_cut) + self.skin;
-                            if j > i && r2 < touch * touch {
-                                con.push(j as u32);
-                            }
-                        }
-                    }
-                    // Contact candidates lie inside the dipole reach: take them from a full row
-                    // (about a tenth of the candidates at the paper's density and 6 diameters).
-                    if scalar_from_rows && !has_wide {
-                        for &u in dip.iter() {
-                            let (u, r2) = (u as usize, d2(q, u as usize));
-                            let j = order[u] as usize;
-                            let touch = (sr[q] + sr[u]).max(near_cut) + self.skin;
-                            if j > i && r2 < touch * touch {
-                                con.push(j as u32);
-                            }
-                        }
-                    }
-                    // A row lists its neighbours in cell order (the cells of `around` ascending,
-                    // each by position): already sorted by position.
-                    con.sort_unstable();
-                    (dip.to_vec(), con.to_vec())
-                },
-            )
+                }
+                out
+            })
             .collect();
         let mut pos_of = vec![0u32; n];
         for (q, &i) in order.iter().enumerate() {
@@ -738,20 +766,36 @@ impl NeighborList {
             let mut j = Vec::new();
             let mut real = 0;
             let pad = pad();
-            for r in 0..n {
-                let row = &rows[r].0;
-                real += row.len();
-                j.extend_from_slice(row);
-                while (j.len() - start[r]) % pad != 0 {
-                    j.push(r as u32);
+            let mut r = 0;
+            for chunk in &chunks {
+                let mut at = 0;
+                for &len in &chunk.lens[0] {
+                    let row = &chunk.rows[0][at..at + len as usize];
+                    at += len as usize;
+                    real += row.len();
+                    j.extend_from_slice(row);
+                    while (j.len() - start[r]) % pad != 0 {
+                        j.push(r as u32);
+                    }
+                    start.push(j.len());
+                    r += 1;
                 }
-                start.push(j.len());
             }
             Csr { start, j, real }
         };
+        // The contact rows by position: where each starts in its chunk's array.
+        let mut con_at: Vec<(u32, u32, u32)> = Vec::with_capacity(n);
+        for (c, chunk) in chunks.iter().enumerate() {
+            let mut at = 0;
+            for &len in &chunk.lens[1] {
+                con_at.push((c as u32, at, len));
+                at += len;
+            }
+        }
         self.contact.clear();
         for i in 0..n {
-            let con = &rows[pos_of[i] as usize].1;
+            let (c, at, len) = con_at[pos_of[i] as usize];
+            let con = &chunks[c as usize].rows[1][at as usize..(at + len) as usize];
             self.contact.extend(con.iter().map(|&c| (i as u32, c)));
         }
         self.blocks = match self.cutoff {
