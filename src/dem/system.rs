@@ -604,7 +604,7 @@ impl System {
                     [px[i], py[i], pz[i], pm[i]]
                 }));
                 // The vector list loops read those rows alone; the other loops read the four
-                // arrays too (gathered only for them: 1–2 µs a step at 1000 spheres).
+                // arrays too (gathered only for them: 3.2 µs a step less at 1000 spheres, 4 d).
                 let s = &mut self.sorted;
                 if matches!(list.rows(n), kernels::Rows::List(_)) && kernels::parallel_list_reads_rows_only(per) {
                     s[..4].iter_mut().for_each(Vec::clear);
