@@ -1005,23 +1005,45 @@ fn along_z(e: Vec3) -> bool {
     e[0] == 0.0 && e[1] == 0.0 && e[2].abs() == 1.0
 }
 
+/// The vector unit [`parallel_block`] runs on in a box with the `period` given (`None`: the
+/// portable loops): walled boxes only, AVX-512F first, then AVX2 with FMA.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+enum Vector {
+    Avx512,
+    Avx2,
+}
+
+#[cfg(target_arch = "x86_64")]
+fn vector_for(period: Vec3) -> Option<Vector> {
+    if !period.iter().all(|&l| l == 0.0) {
+        None
+    } else if std::is_x86_feature_detected!("avx512f") {
+        Some(Vector::Avx512)
+    } else if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        Some(Vector::Avx2)
+    } else {
+        None
+    }
+}
+
 /// Whether [`parallel_block`] over list rows in a box with the `period` given reads the
 /// interleaved rows [`Parallel::xyzm`] alone (a vector list loop runs), so that the arrays x,
 /// y, z and m may be left empty.
 pub fn parallel_list_reads_rows_only(period: Vec3) -> bool {
     #[cfg(target_arch = "x86_64")]
-    if period.iter().all(|&l| l == 0.0) {
-        return std::is_x86_feature_detected!("avx512f")
-            || (std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"));
+    return vector_for(period).is_some();
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = period;
+        false
     }
-    let _ = period;
-    false
 }
 
 /// The fixed parallel-moment pair loop over a part, adding into `buf`.
 pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
-    if k.period.iter().all(|&l| l == 0.0) {
+    if let Some(vector) = vector_for(k.period) {
         let z = along_z(k.e);
         // The vector loop `$f` of these rows, its (full, along z) instance.
         macro_rules! pick_fz {
@@ -1034,22 +1056,16 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
                 }
             };
         }
-        if std::is_x86_feature_detected!("avx512f") {
-            match part.rows {
-                // SAFETY: the CPU has AVX-512F.
-                Rows::All(n) => return unsafe { pick_fz!(parallel_all_avx512, k, part, n, buf) },
-                // SAFETY: as above.
-                Rows::List(list) => return unsafe { pick_fz!(parallel_list_avx512, k, part, list, buf) },
-            }
-        }
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            match part.rows {
-                // SAFETY: the CPU has AVX2 and FMA.
-                Rows::All(n) => return unsafe { pick_fz!(parallel_all_avx2, k, part, n, buf) },
-                // SAFETY: as above.
-                Rows::List(list) => return unsafe { pick_fz!(parallel_list_avx2, k, part, list, buf) },
-            }
-        }
+        return match (vector, part.rows) {
+            // SAFETY: the CPU has AVX-512F (`vector_for`).
+            (Vector::Avx512, Rows::All(n)) => unsafe { pick_fz!(parallel_all_avx512, k, part, n, buf) },
+            // SAFETY: as above.
+            (Vector::Avx512, Rows::List(list)) => unsafe { pick_fz!(parallel_list_avx512, k, part, list, buf) },
+            // SAFETY: the CPU has AVX2 and FMA (`vector_for`).
+            (Vector::Avx2, Rows::All(n)) => unsafe { pick_fz!(parallel_all_avx2, k, part, n, buf) },
+            // SAFETY: as above.
+            (Vector::Avx2, Rows::List(list)) => unsafe { pick_fz!(parallel_list_avx2, k, part, list, buf) },
+        };
     }
     let n = k.xyzm.len();
     assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n, "the portable loops read x, y, z and m");
