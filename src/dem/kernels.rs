@@ -97,6 +97,21 @@ pub struct Part<'a> {
     /// full, run in *position* space: row, j and the kernel's input arrays are in the list's
     /// visiting order ([`super::neighbor::NeighborList::visit`]), not particle order.
     pub full: bool,
+    /// The pruned rows of this part's block (half list rows only).
+    pub prune: Prune<'a>,
+}
+
+/// What a part does with its block's pruned rows ([`super::neighbor::PrunedRows`]): only the
+/// AVX2 list loop reads or writes them ([`parallel_list_prunes`]); the other loops read the
+/// listed rows whatever this says.
+#[derive(Clone, Copy)]
+pub enum Prune<'a> {
+    Off,
+    /// Read the pruned rows instead of the listed ones.
+    Read(&'a super::neighbor::PrunedBlock),
+    /// Read the listed rows, and write their pairs with r² below the bound (m²) to the pruned
+    /// rows with this stamp.
+    Write(&'a super::neighbor::PrunedBlock, f64, u64),
 }
 
 /// Which j > i a row visits: a half neighbour list, or every later particle.
@@ -698,25 +713,32 @@ fn add_halves(b: &mut Acc, acc: [[std::arch::x86_64::__m256d; 3]; 2]) {
 /// The gather pass of [`parallel_list_avx2`] for row i (`ri`: its [x, y, z, 3(μ0/4π)·mᵢ]
 /// broadcast): each quad's four [x, y, z, m] rows loaded and transposed, the differences, r²
 /// and the cutoff test. A pass of its own, so the force pass's chain (division, root, products)
-/// is not behind the loads in the same loop.
+/// is not behind the loads in the same loop. With `PRUNE`, the quad's j with r² < `reach2`
+/// are also appended to `kept` at `*len` (moved to the front by a byte shuffle from
+/// [`super::neighbor::COMPRESS4`] and stored four at a time: the lanes past the kept ones are
+/// overwritten by the next store or cut off by the final length).
 ///
 /// # Safety
-/// The CPU has AVX2 and FMA; every index is below the rows' count behind `rows_ptr`.
+/// The CPU has AVX2 and FMA; every index is below the rows' count behind `rows_ptr`; with
+/// `PRUNE`, `kept` has room for `*len` + 4 × quads entries.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn gather_quads(
+unsafe fn gather_quads<const PRUNE: bool>(
     rows_ptr: *const f64,
     quads: &[[u32; 4]],
     ri: [std::arch::x86_64::__m256d; 4],
-    [rc2, rin2]: [std::arch::x86_64::__m256d; 2],
+    [rc2, rin2, reach2]: [std::arch::x86_64::__m256d; 3],
     out: &mut [JQuad],
+    kept: *mut u32,
+    len: &mut usize,
 ) {
     use std::arch::x86_64::*;
     let [xi, yi, zi, c0] = ri;
     let one = _mm256_set1_pd(1.0);
     for (quad, g) in quads.iter().zip(out) {
         // SAFETY: every index is below the rows' count (the caller's promise), so each 32-byte
-        // row read is inside the array; unaligned loads are allowed.
+        // row read is inside the array; unaligned loads are allowed; `kept` has room for four
+        // more entries past `*len`.
         unsafe {
             let row = |l: usize| _mm256_loadu_pd(rows_ptr.add(4 * quad[l] as usize));
             let [xj, yj, zj, mj] = transpose4([row(0), row(1), row(2), row(3)]);
@@ -725,6 +747,14 @@ unsafe fn gather_quads(
             // One compare leaves out r = 0 (padding, and i itself in full rows) and the near pairs.
             let keep = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(rr, rc2), _mm256_cmp_pd::<_CMP_GE_OQ>(rr, rin2));
             *g = [dx, dy, dz, _mm256_blendv_pd(one, rr, keep), _mm256_and_pd(_mm256_mul_pd(c0, mj), keep)];
+            if PRUNE {
+                // The padding (j = i, r = 0) is kept too, and taken off the row's end after it.
+                let m = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(rr, reach2)) as usize;
+                let shuffle = _mm_loadu_si128(super::neighbor::COMPRESS4[m].as_ptr() as *const __m128i);
+                let js = _mm_loadu_si128(quad.as_ptr() as *const __m128i);
+                _mm_storeu_si128(kept.add(*len) as *mut __m128i, _mm_shuffle_epi8(js, shuffle));
+                *len += m.count_ones() as usize;
+            }
         }
     }
 }
@@ -737,20 +767,68 @@ unsafe fn gather_quads(
 /// each of the two correctly rounded (AVX2 has no double-precision reciprocal square root), so
 /// it differs from the portable loops by round-off. A row's chunks of eight go as two halves
 /// into two accumulators, reduced in [`reduce`]'s order. Rows go in pieces of [`ROW_QUADS`]
-/// quads: [`gather_quads`] first, then the forces.
+/// quads: [`gather_quads`] first, then the forces. The rows are the list's, or its block's
+/// pruned rows ([`Prune::Read`]); with [`Prune::Write`] the list's, whose pairs within the
+/// prune reach the gather pass writes to the pruned rows.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn parallel_list_avx2<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part, list: &super::neighbor::Csr, buf: &mut [Acc]) {
+    match part.prune {
+        Prune::Off => list_rows_avx2::<FULL, Z, false>(k, part, |pos| list_row::<FULL>(part, list, pos), None, buf),
+        Prune::Read(block) => {
+            let rows = block.lock();
+            // Their entries index these rows (the gather's safety, as the list's own).
+            assert!(!FULL && rows.n == k.xyzm.len() && rows.start.len() == part.range.len() + 1, "pruned rows of this block");
+            let first = part.range.start;
+            let row = |pos: usize| {
+                let r = pos - first;
+                (pos, pos, &rows.j[rows.start[r] as usize..rows.start[r + 1] as usize])
+            };
+            list_rows_avx2::<FULL, Z, false>(k, part, row, None, buf);
+        }
+        Prune::Write(block, reach2, stamp) => {
+            assert!(!FULL, "pruned rows are half rows");
+            let mut rows = block.lock();
+            let rows = &mut *rows;
+            rows.start.clear();
+            rows.j.clear();
+            // Room for every listed entry of the block and one store of four past the last.
+            rows.j.reserve(list.start[part.range.end] - list.start[part.range.start] + 4);
+            list_rows_avx2::<FULL, Z, true>(k, part, |pos| list_row::<FULL>(part, list, pos), Some((rows, reach2)), buf);
+            (rows.n, rows.stamp) = (k.xyzm.len(), stamp);
+        }
+    }
+}
+
+/// The loop of [`parallel_list_avx2`] over the rows `row(pos)` gives ((i, output entry, j)).
+/// With `PRUNE`, each row's j ≠ i with r² < the bound also go to the pruned rows given, padded
+/// with i to a multiple of [`super::neighbor::pad`]`()`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn list_rows_avx2<'r, const FULL: bool, const Z: bool, const PRUNE: bool>(
+    k: &Parallel,
+    part: &Part,
+    row: impl Fn(usize) -> (usize, usize, &'r [u32]),
+    mut pruned: Option<(&mut super::neighbor::PrunedRows, f64)>,
+    buf: &mut [Acc],
+) {
     use std::arch::x86_64::*;
     let n = k.xyzm.len();
     assert!(FULL || buf.len() >= n);
+    assert!(!PRUNE || pruned.is_some(), "a pruning loop writes pruned rows");
     let e = FieldLanes::of(k.e);
-    let cut = [_mm256_set1_pd(k.rc2), _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE))];
+    let reach2 = pruned.as_ref().map_or(0.0, |p| p.1);
+    let cut = [_mm256_set1_pd(k.rc2), _mm256_set1_pd(k.rin2.max(f64::MIN_POSITIVE)), _mm256_set1_pd(reach2)];
     let zero = _mm256_setzero_pd();
     let (rows_ptr, buf_ptr) = (k.xyzm.as_ptr() as *const f64, buf.as_mut_ptr() as *mut f64);
     let mut geo: [JQuad; ROW_QUADS] = [[zero; 5]; ROW_QUADS];
+    let pad = super::neighbor::pad();
+    let mut real = 0;
+    if let Some((p, _)) = pruned.as_mut() {
+        p.start.push(0);
+    }
     for pos in part.range.clone() {
-        let (i, dst, js) = list_row::<FULL>(part, list, pos);
+        let (i, dst, js) = row(pos);
         debug_assert!(js.iter().all(|&j| (j as usize) < n));
         let ri = row_of(k, i).map(|v| _mm256_set1_pd(v));
         // Lanes 0–3 and 4–7 of each chunk of eight (quads of even and odd place in the row),
@@ -759,6 +837,13 @@ fn parallel_list_avx2<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part
         let (mut even, mut odd) = ([zero; 3], [zero; 3]);
         let (quads, rest) = js.as_chunks::<4>();
         debug_assert!(rest.is_empty(), "rows padded to neighbor::pad()");
+        // The pruned row grows at the end of the pruned entries (room reserved by the caller
+        // for every listed entry and four more).
+        let (kept, mut len) = match pruned.as_mut() {
+            Some((p, _)) => (p.j.as_mut_ptr(), p.j.len()),
+            None => (std::ptr::null_mut(), 0),
+        };
+        let row_start = len;
         // One quad's forces into `a`, and (half rows) out of its four j rows of `buf`.
         macro_rules! quad {
             ($a:ident, $quad:expr, $g:expr) => {{
@@ -792,8 +877,9 @@ fn parallel_list_avx2<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part
         }
         for piece in quads.chunks(ROW_QUADS) {
             // SAFETY: every index in the list is < n = xyzm.len() (the list was built for
-            // these particles); the CPU has AVX2 and FMA (this function's features).
-            unsafe { gather_quads(rows_ptr, piece, ri, cut, &mut geo) };
+            // these particles); the CPU has AVX2 and FMA (this function's features); a pruning
+            // loop's `kept` has room for this row's entries and four more past them.
+            unsafe { gather_quads::<PRUNE>(rows_ptr, piece, ri, cut, &mut geo, kept, &mut len) };
             // Pieces start on an even quad (ROW_QUADS is even): even places to `even`.
             let (twos, last) = piece.as_chunks::<2>();
             for (two, g) in twos.iter().zip(geo.as_chunks::<2>().0) {
@@ -805,6 +891,24 @@ fn parallel_list_avx2<const FULL: bool, const Z: bool>(k: &Parallel, part: &Part
             }
         }
         add_halves(&mut buf[dst], [even, odd]);
+        if let Some((p, _)) = pruned.as_mut() {
+            // SAFETY: the first `len` entries were written (before this row, or just now by
+            // the gather pass); the room reserved holds them and the padding (a row's kept
+            // entries padded to `pad` are at most its listed ones, themselves a multiple).
+            unsafe { p.j.set_len(len) };
+            // The listed padding, last in the row and kept (r = 0): no real pair has j = i.
+            while p.j.len() > row_start && p.j[p.j.len() - 1] == i as u32 {
+                p.j.pop();
+            }
+            real += p.j.len() - row_start;
+            while (p.j.len() - row_start) % pad != 0 {
+                p.j.push(i as u32);
+            }
+            p.start.push(p.j.len() as u32);
+        }
+    }
+    if let Some((p, _)) = pruned {
+        p.real = real;
     }
 }
 
@@ -1040,6 +1144,18 @@ pub fn parallel_list_reads_rows_only(period: Vec3) -> bool {
     }
 }
 
+/// Whether [`parallel_block`] over half list rows in a box with the `period` given reads and
+/// writes the pruned rows its parts carry ([`Prune`]): the AVX2 list loop does.
+pub fn parallel_list_prunes(period: Vec3) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return matches!(vector_for(period), Some(Vector::Avx2));
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = period;
+        false
+    }
+}
+
 /// The fixed parallel-moment pair loop over a part, adding into `buf`.
 pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
@@ -1164,9 +1280,9 @@ pub fn gathered(
 /// Entries per piece of the parallel sum of [`blocked_sum`]'s buffers.
 const SUM_GRAIN: usize = 512;
 
-/// Run `work` on every block, each into its own buffer, then sum the buffers in block order
-/// (into the first, by position) and copy the sums to `out` (length n, by particle: position q
-/// holds particle `visit[q]`). A block of rows a..b only touches entries ≥ a (half lists have
+/// Run `work` on every block (its index, its rows), each into its own buffer, then sum the
+/// buffers in block order (into the first, by position) and copy the sums to `out` (length n,
+/// by particle: position q holds particle `visit[q]`). A block of rows a..b only touches entries ≥ a (half lists have
 /// u > q), so only those are cleared and summed. `pairs` (the loop's size) decides whether the
 /// blocks run in parallel ([`PARALLEL_PAIRS`]); the result is the same bit for bit.
 pub fn blocked_sum(
@@ -1175,7 +1291,7 @@ pub fn blocked_sum(
     bufs: &mut Vec<Vec<Acc>>,
     out: &mut [Vec3],
     pairs: usize,
-    work: impl Fn(std::ops::Range<usize>, &mut [Acc]) + Sync,
+    work: impl Fn(usize, std::ops::Range<usize>, &mut [Acc]) + Sync,
 ) {
     let n = out.len();
     assert_eq!(visit.len(), n, "a particle for every position");
@@ -1185,7 +1301,7 @@ pub fn blocked_sum(
         let range = &blocks[b];
         buf.resize(n, [0.0; 4]);
         buf[range.start..].iter_mut().for_each(|b| *b = [0.0; 4]);
-        work(range.clone(), buf);
+        work(b, range.clone(), buf);
     };
     super::team::for_each_mut_if(pairs >= PARALLEL_PAIRS, bufs, one);
     // Entries q0.. of the first buffer become the sums over the blocks, in block order.

@@ -10,9 +10,17 @@
 //! memory as well as in space. Its rows are split into blocks of about equal work for the
 //! blocked, thread-count-independent sums. The contact list (particles, j > i), much shorter,
 //! carries each contact's state between steps.
+//!
+//! Between builds the dipole rows are also *pruned* (the inner list of GROMACS' dynamic
+//! pruning): the AVX2 list loop writes each block's pairs within r_c + skin/4 as it computes the
+//! forces ([`PrunedRows`]), and reads those rows instead of the listed ones while no sphere has
+//! moved skin/8 since, so the steps between evaluate about 3 % of pairs outside the cutoff
+//! instead of 12 % (at 4 diameters on the paper's start). A prune costs the loop of its step
+//! about 15 % more; at the paper's start it comes every ~24 steps, a build every ~125.
 
 use super::particles::{Faces, Particles, SimBox};
 use rayon::prelude::*;
+use std::sync::{Mutex, MutexGuard};
 
 /// A list in compressed rows: the neighbours of i are `j[start[i]..start[i + 1]]`, each row
 /// padded with i itself to a multiple of [`pad`]`()` entries (the pair loops skip r = 0).
@@ -56,6 +64,58 @@ impl Csr {
         self.real
     }
 }
+
+/// One block's dipole rows pruned to r_c + [`NeighborList::prune_skin`] (dynamic pruning, the
+/// inner list beside the outer one of GROMACS' scheme): the AVX2 list loop writes them on a
+/// step that prunes, from the r² it computes for the forces anyway, and reads them instead of
+/// the listed rows on the steps after, while no sphere has moved half the prune skin since
+/// ([`NeighborList::prune_mode`]). Row r of the block (position `block.start + r`) is
+/// `j[start[r]..start[r + 1]]`, padded with its own position to a multiple of [`pad`]`()` as
+/// the list's rows are.
+#[derive(Clone, Debug, Default)]
+pub struct PrunedRows {
+    pub start: Vec<u32>,
+    pub j: Vec<u32>,
+    /// Real pairs (without the padding).
+    pub real: usize,
+    /// The particle count of the loop that wrote them (every entry is below it).
+    pub n: usize,
+    /// The prune that wrote these rows (the stamp of [`PruneMode::Write`]); 0: none yet.
+    pub stamp: u64,
+}
+
+/// A block's [`PrunedRows`] behind a lock, taken once a loop by the one task that runs the
+/// block (the list is shared by the loop's threads).
+#[derive(Debug, Default)]
+#[repr(align(128))]
+pub struct PrunedBlock(Mutex<PrunedRows>);
+
+impl Clone for PrunedBlock {
+    fn clone(&self) -> Self {
+        PrunedBlock(Mutex::new(self.lock().clone()))
+    }
+}
+
+impl PrunedBlock {
+    pub fn lock(&self) -> MutexGuard<'_, PrunedRows> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// What a parallel list loop does with the pruned rows ([`NeighborList::prune_mode`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PruneMode {
+    /// The listed rows only (no pruning: all pairs, full rows, periodic boxes, loops without
+    /// the pruning write).
+    Off,
+    /// The pruned rows instead of the listed ones: they hold every pair inside r_c now.
+    Read,
+    /// The listed rows, and their pairs with r² < `reach2` written to the pruned rows, stamped.
+    Write { reach2: f64, stamp: u64 },
+}
+
+/// The prune skin as a fraction of the list's skin ([`NeighborList::prune_skin`]).
+pub const PRUNE_SKIN: f64 = 0.25;
 
 /// Cells per reach on each axis: cells of side ≥ reach / SUB, a particle's candidates in the
 /// cells within SUB of its own whose nearest points are within reach. With 2 the candidates
@@ -311,7 +371,7 @@ impl RowReach {
 /// For each 4-bit mask, the byte shuffle that moves the 32-bit lanes it keeps to the front, in
 /// order (the compress of [`RowReach::append_avx2`]; AVX2 has no compress-store).
 #[cfg(target_arch = "x86_64")]
-const COMPRESS4: [[u8; 16]; 16] = {
+pub(crate) const COMPRESS4: [[u8; 16]; 16] = {
     let mut t = [[0x80u8; 16]; 16];
     let mut m = 0;
     while m < 16 {
@@ -454,6 +514,30 @@ pub struct NeighborList {
     /// Positions at the last build.
     built_at: [Vec<f64>; 3],
     pub builds: usize,
+    /// The skin of the pruned rows ([`PrunedRows`]), m: [`PRUNE_SKIN`] of `skin`. Their pairs
+    /// are those of the list within r_c + prune_skin when they were written, so they hold every
+    /// pair inside r_c while no sphere has moved prune_skin/2 since.
+    pub prune_skin: f64,
+    /// One per block of the dipole rows.
+    pruned: Vec<PrunedBlock>,
+    /// Positions when the pruned rows were written.
+    pruned_at: [Vec<f64>; 3],
+    /// The stamp of the last prune, and whether its rows are whole and of this build.
+    prunes: u64,
+    pruned_valid: bool,
+}
+
+/// Whether some sphere of `p` is more than √half2 from `at` (walled boxes: no images).
+fn moved_beyond(p: &Particles, at: &[Vec<f64>; 3], half2: f64) -> bool {
+    // A straight loop over the arrays that the compiler vectorises (an OR of the comparisons:
+    // no early exit, and no maximum, which has no vector form in AVX2).
+    let n = p.len();
+    let ([x, y, z], [bx, by, bz]) = (&p.x, at);
+    let (x, y, z, bx, by, bz) = (&x[..n], &y[..n], &z[..n], &bx[..n], &by[..n], &bz[..n]);
+    (0..n).fold(false, |far, i| {
+        let (dx, dy, dz) = (x[i] - bx[i], y[i] - by[i], z[i] - bz[i]);
+        far | (dx * dx + dy * dy + dz * dz > half2)
+    })
 }
 
 impl NeighborList {
@@ -472,6 +556,11 @@ impl NeighborList {
             walls: Vec::new(),
             built_at: [Vec::new(), Vec::new(), Vec::new()],
             builds: 0,
+            prune_skin: PRUNE_SKIN * skin,
+            pruned: Vec::new(),
+            pruned_at: [Vec::new(), Vec::new(), Vec::new()],
+            prunes: 0,
+            pruned_valid: false,
         };
         list.build(p, sbox);
         list
@@ -508,15 +597,50 @@ impl NeighborList {
                 d2 > half2
             });
         }
-        // Walls only: a straight loop over the arrays that the compiler vectorises (an OR of
-        // the comparisons: no early exit, and no maximum, which has no vector form in AVX2).
-        let n = p.len();
-        let ([x, y, z], [bx, by, bz]) = (&p.x, &self.built_at);
-        let (x, y, z, bx, by, bz) = (&x[..n], &y[..n], &z[..n], &bx[..n], &by[..n], &bz[..n]);
-        (0..n).fold(false, |far, i| {
-            let (dx, dy, dz) = (x[i] - bx[i], y[i] - by[i], z[i] - bz[i]);
-            far | (dx * dx + dy * dy + dz * dz > half2)
-        })
+        moved_beyond(p, &self.built_at, half2)
+    }
+
+    /// What the next parallel list loop at positions `p` does with the pruned rows: reads them
+    /// while they are of this build and no sphere has moved more than prune_skin/2 since they
+    /// were written, else writes them anew. Off without a cutoff, with full rows or a periodic
+    /// box. The caller runs a loop that writes them ([`super::kernels::parallel_list_prunes`])
+    /// and then calls [`Self::after_loop`].
+    pub fn prune_mode(&self, p: &Particles, sbox: &SimBox) -> PruneMode {
+        let Some(rc) = self.cutoff else { return PruneMode::Off };
+        if self.full || self.prune_skin <= 0.0 || sbox.faces.contains(&Faces::Periodic) {
+            return PruneMode::Off;
+        }
+        let half2 = 0.25 * self.prune_skin * self.prune_skin;
+        if self.pruned_valid && !moved_beyond(p, &self.pruned_at, half2) {
+            return PruneMode::Read;
+        }
+        let reach = rc + self.prune_skin;
+        PruneMode::Write { reach2: reach * reach, stamp: self.prunes + 1 }
+    }
+
+    /// After a loop run with `mode` at positions `p`: a write that reached every block makes
+    /// the rows read from now on.
+    pub fn after_loop(&mut self, p: &Particles, mode: PruneMode) {
+        if let PruneMode::Write { stamp, .. } = mode {
+            self.prunes = stamp;
+            self.pruned_valid = self.pruned.iter().all(|b| b.lock().stamp == stamp);
+            if self.pruned_valid {
+                self.pruned_at.clone_from(&p.x);
+            }
+        }
+    }
+
+    /// Prunes made so far (each wrote the pruned rows anew).
+    pub fn prunes(&self) -> u64 {
+        self.prunes
+    }
+
+    /// The real pairs a loop with `mode` visits (each once): the pruned rows' with `Read`.
+    pub fn pairs_visited(&self, n: usize, mode: PruneMode) -> usize {
+        match mode {
+            PruneMode::Read => self.pruned.iter().map(|b| b.lock().real).sum(),
+            _ => self.dipole_pairs(n),
+        }
     }
 
     /// The rows the dipole pair loops visit for `n` particles: the list, or all pairs.
@@ -544,14 +668,34 @@ impl NeighborList {
         out: &mut [[f64; 3]],
         work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
     ) {
-        use super::kernels::{self, Part};
+        self.pair_loop_pruned(bufs, out, PruneMode::Off, work);
+    }
+
+    /// [`Self::pair_loop`] whose parts carry `mode` for the pruned rows of their blocks
+    /// ([`Self::prune_mode`]).
+    pub fn pair_loop_pruned(
+        &self,
+        bufs: &mut Vec<Vec<super::kernels::Acc>>,
+        out: &mut [[f64; 3]],
+        mode: PruneMode,
+        work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
+    ) {
+        use super::kernels::{self, Part, Prune};
         let n = out.len();
         let (rows, pairs) = (self.rows(n), self.dipole_pairs(n));
         if self.full {
-            kernels::gathered(&self.visit, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: true }, buf));
+            let prune = Prune::Off;
+            kernels::gathered(&self.visit, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: true, prune }, buf));
         } else {
             let (blocks, visit) = (&self.blocks, &self.visit);
-            kernels::blocked_sum(blocks, visit, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: false }, buf));
+            let prune = |b: usize| match mode {
+                PruneMode::Off => Prune::Off,
+                PruneMode::Read => Prune::Read(&self.pruned[b]),
+                PruneMode::Write { reach2, stamp } => Prune::Write(&self.pruned[b], reach2, stamp),
+            };
+            kernels::blocked_sum(blocks, visit, bufs, out, pairs, |b, range, buf| {
+                work(&Part { rows, range, full: false, prune: prune(b) }, buf)
+            });
         }
     }
 
@@ -821,6 +965,8 @@ impl NeighborList {
         }
         self.built_at = p.x.clone();
         self.builds += 1;
+        self.pruned.resize_with(self.blocks.len(), PrunedBlock::default);
+        self.pruned_valid = false;
     }
 }
 
@@ -926,5 +1072,101 @@ mod tests {
                 assert!((0..n).all(|r| a.dipole.row(r).len().is_multiple_of(pad())));
             }
         }
+    }
+    /// The paper's start at 4 diameters, 400 spheres (its density): the pruned rows, written by
+    /// a loop that prunes, hold exactly the listed pairs within r_c + prune skin at the
+    /// positions of that loop (the kernel's r² expression, so the same bits decide), in list
+    /// order and padded as the list; on the steps after, the loops read them while no sphere
+    /// has moved half the prune skin, and their forces are the listed rows' to round-off.
+    #[test]
+    fn pruned_rows_hold_the_pairs_within_the_prune_reach() {
+        use crate::dem::integrate::{Integrator, VelocityVerlet};
+        use crate::dem::system::ForceTerms;
+        if !crate::dem::kernels::parallel_list_prunes([0.0; 3]) {
+            // No loop here writes pruned rows: nothing to hold (the mode stays off).
+            return;
+        }
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let sc = crate::dem::bench::with_cutoff(&crate::dem::scene::Scene::read(path).unwrap(), Some(4.0));
+        let sc = crate::dem::bench::scaled(&sc, 400);
+        let mut sys = crate::dem::run::build(&sc, None).unwrap();
+        let terms = ForceTerms { drag: true, contact_damping: true };
+        let n = sys.p.len();
+        let rc = sys.list.cutoff.unwrap();
+        assert!(matches!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Write { .. }), "a new list prunes first");
+        sys.compute_forces(terms).unwrap();
+        assert_eq!((sys.list.prunes(), sys.list.pruned_valid), (1, true));
+        assert_eq!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Read);
+        let reach2 = (rc + sys.list.prune_skin).powi(2);
+        let l = &sys.list;
+        let at = |q: usize, k: usize| sys.p.x[k][l.visit[q] as usize];
+        let mut real = 0;
+        for (block, rows) in l.blocks.iter().zip(&l.pruned) {
+            let rows = rows.lock();
+            assert_eq!(rows.start.len(), block.len() + 1);
+            let mut block_real = 0;
+            for (r, q) in block.clone().enumerate() {
+                let d2 = |u: usize| {
+                    let (dx, dy, dz) = (at(q, 0) - at(u, 0), at(q, 1) - at(u, 1), at(q, 2) - at(u, 2));
+                    dz.mul_add(dz, dy.mul_add(dy, dx * dx))
+                };
+                let expect: Vec<u32> =
+                    l.dipole.row(q).iter().copied().filter(|&u| u as usize != q && d2(u as usize) < reach2).collect();
+                let got = &rows.j[rows.start[r] as usize..rows.start[r + 1] as usize];
+                assert!(got.len().is_multiple_of(pad()), "row {q} padded");
+                assert_eq!(&got[..expect.len()], &expect[..], "row {q}");
+                assert!(got[expect.len()..].iter().all(|&u| u as usize == q), "row {q} padded with itself");
+                block_real += expect.len();
+            }
+            assert_eq!(rows.real, block_real);
+            real += block_real;
+        }
+        assert_eq!(l.pairs_visited(n, PruneMode::Read), real);
+        assert!(real < l.dipole_pairs(n), "the prune skin leaves out some listed pairs");
+        // Steps while the pruned rows hold: forces against the listed rows at the same state.
+        let f_touch = crate::dem::bench::touching_force(&sys);
+        let row_max = (0..n).map(|q| sys.list.dipole.row(q).len()).max().unwrap();
+        let mut reads = 0;
+        for _ in 0..200 {
+            VelocityVerlet.step(&mut sys, sc.dt).unwrap();
+            let before = (sys.list.builds, sys.list.prunes());
+            if sys.list.prune_mode(&sys.p, &sys.sbox) != PruneMode::Read {
+                continue;
+            }
+            let mut listed = sys.clone();
+            listed.list.prune_skin = 0.0;
+            let mut pruned = sys.clone();
+            pruned.compute_forces(terms).unwrap();
+            listed.compute_forces(terms).unwrap();
+            assert_eq!((pruned.list.builds, pruned.list.prunes()), before, "read, not written");
+            // The two sums hold the same pairs, in another order and lanes: each of a
+            // sphere's at most 2·row_max terms (|F| ≤ the touching force) rounded in both.
+            let tol = 4.0 * f64::EPSILON * (2 * row_max) as f64 * f_touch;
+            for (a, b) in pruned.f.iter().zip(&listed.f) {
+                for k in 0..3 {
+                    assert!((a[k] - b[k]).abs() <= tol, "{a:?} against {b:?} (tolerance {tol:e} N)");
+                }
+            }
+            reads += 1;
+        }
+        assert!(reads > 100 && sys.list.prunes() > 2, "{reads} steps read pruned rows, {} prunes", sys.list.prunes());
+        // A move of more than half the prune skin (less than half the skin) prunes again; a
+        // rebuild too.
+        sys.p.x[0][0] += 0.6 * sys.list.prune_skin;
+        assert!(matches!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Write { .. }));
+        sys.compute_forces(terms).unwrap();
+        assert_eq!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Read);
+        sys.rebuild_lists();
+        assert!(matches!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Write { .. }));
+        // No pruning with full rows, all pairs or a periodic box.
+        let mut full = sys.clone();
+        full.list.full = true;
+        full.rebuild_lists();
+        assert_eq!(full.list.prune_mode(&full.p, &full.sbox), PruneMode::Off);
+        let mut periodic = sys.sbox;
+        periodic.faces[0] = Faces::Periodic;
+        assert_eq!(sys.list.prune_mode(&sys.p, &periodic), PruneMode::Off);
+        let all = crate::dem::run::build(&crate::dem::bench::with_cutoff(&sc, None), None).unwrap();
+        assert_eq!(all.list.prune_mode(&all.p, &all.sbox), PruneMode::Off);
     }
 }

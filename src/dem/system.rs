@@ -5,7 +5,7 @@ use super::implicit;
 use super::kernels::{self, General, Parallel};
 use super::magnetization::Sphere;
 use super::mutual::{self, MutualError, MutualInfo, MutualParams};
-use super::neighbor::NeighborList;
+use super::neighbor::{NeighborList, PruneMode};
 use super::particles::{Faces, Particles, SimBox, Vec3};
 use rayon::prelude::*;
 
@@ -481,13 +481,11 @@ impl System {
     /// The dipole pair forces into `self.f`; of a split loop, the near pairs only with
     /// `near_loop` (else the caller sums them with the contacts).
     fn dipole_forces(&mut self, near_loop: bool) {
-        let n = self.p.len();
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
         let mut f = std::mem::take(&mut self.f);
         match self.inter.far {
             None => {
-                self.dipole_loop(rc2, 0.0, &mut f);
-                self.pair_evaluations += self.list.dipole_pairs(n) as u64;
+                self.pair_evaluations += self.dipole_loop(rc2, 0.0, &mut f) as u64;
             }
             Some(far) => {
                 if !self.far.summed || self.far.due || self.far.age >= far.every.max(1) {
@@ -525,11 +523,9 @@ impl System {
     /// the line, first brought to the new pair set: the candidates that changed side between
     /// the two sums are added to it or taken out of it, at its own positions and moments.
     fn far_sum(&mut self, far: FarField, rc2: f64) {
-        let n = self.p.len();
         let rin2 = far.near * far.near;
         let mut held = self.far.prev.take().unwrap_or_default();
-        self.dipole_loop(rc2, rin2, &mut held);
-        self.pair_evaluations += self.list.dipole_pairs(n) as u64;
+        self.pair_evaluations += self.dipole_loop(rc2, rin2, &mut held) as u64;
         let mut before = std::mem::replace(&mut self.far.f, held);
         let mut bits = Vec::new();
         let count = classify(&self.list.contact, &self.p.x, &self.sbox, rin2, &mut bits);
@@ -578,8 +574,9 @@ impl System {
         }
     }
 
-    /// One dipole pair loop into `out`: the pairs of the list with rin2 ≤ r² < rc2.
-    fn dipole_loop(&mut self, rc2: f64, rin2: f64, out: &mut Vec<Vec3>) {
+    /// One dipole pair loop into `out`: the pairs of the list with rin2 ≤ r² < rc2. Returns
+    /// the pairs it visited (each once).
+    fn dipole_loop(&mut self, rc2: f64, rin2: f64, out: &mut Vec<Vec3>) -> usize {
         let n = self.p.len();
         out.resize(n, [0.0; 3]);
         let per = self.period();
@@ -615,7 +612,12 @@ impl System {
                 }
                 let (x, y, z, m): (&[f64], &[f64], &[f64], &[f64]) = (&s[0], &s[1], &s[2], &s[3]);
                 let k = Parallel { x, y, z, m, e, rc2, rin2, period: per, xyzm };
-                run(&mut self.bufs, out, &|part, buf| kernels::parallel_block(&k, part, buf));
+                // The loop that writes pruned rows reads them on the steps after.
+                let mode = if kernels::parallel_list_prunes(per) { list.prune_mode(p, &self.sbox) } else { PruneMode::Off };
+                list.pair_loop_pruned(&mut self.bufs, out, mode, |part, buf| kernels::parallel_block(&k, part, buf));
+                let visited = list.pairs_visited(n, mode);
+                self.list.after_loop(&self.p, mode);
+                return visited;
             }
             // fixed moments in no field
             (DipoleModel::Fixed, None) if self.gradient.is_none() => out.iter_mut().for_each(|f| *f = [0.0; 3]),
@@ -630,6 +632,7 @@ impl System {
                 run(&mut self.bufs, out, &|part, buf| kernels::general_block(&k, part, false, buf));
             }
         }
+        self.list.dipole_pairs(n)
     }
 
     /// The contact forces into `self.f` (and with `near`, the field's direction, a split loop's
@@ -1182,6 +1185,8 @@ mod tests {
             sys.set_fixed_moments();
             let e = sys.parallel_direction().unwrap();
             assert!(e[0] > 0.0 && e[2] == -1.0);
+            // The listed rows again (the first loop pruned them for the loops after).
+            sys.rebuild_lists();
             sys.dipole_forces(true);
             assert!(along.iter().any(|f| f[0] != 0.0));
             assert_eq!(along, sys.f, "cutoff {cut:?} full {full}");
@@ -1254,7 +1259,12 @@ mod tests {
                     sys.list.full = full;
                     sys.rebuild_lists();
                     sys.compute_forces(ForceTerms { drag: true, contact_damping: true }).unwrap();
-                    sys.f
+                    let first = sys.f.clone();
+                    // Steps on: the pruned rows written and read by the loops of a run.
+                    for _ in 0..60 {
+                        crate::dem::integrate::Integrator::step(&crate::dem::integrate::VelocityVerlet, &mut sys, sc.dt).unwrap();
+                    }
+                    (first, sys.f, sys.p.x, sys.list.prunes())
                 })
             };
             assert_eq!(forces(1), forces(3), "cutoff {cut:?} full rows {full}");
