@@ -117,6 +117,16 @@ pub enum PruneMode {
 /// The prune skin as a fraction of the list's skin ([`NeighborList::prune_skin`]).
 pub const PRUNE_SKIN: f64 = 0.25;
 
+/// Reads of a prune's rows that pay for the prune: a pruning loop costs ~15 % more than one
+/// over the listed rows, a loop over the pruned rows ~12 % less (4 d, the paper's start).
+/// When a prune's rows went stale after fewer reads (long steps: the implicit and adaptive
+/// integrators move spheres by a good part of the prune skin each step), the loops read the
+/// listed rows for the next [`PRUNE_REST`] calls, then prune again to see.
+pub const PRUNE_MIN_READS: u32 = 2;
+
+/// Loops over the listed rows after a prune that was read fewer than [`PRUNE_MIN_READS`] times.
+pub const PRUNE_REST: u32 = 64;
+
 /// Cells per reach on each axis: cells of side ≥ reach / SUB, a particle's candidates in the
 /// cells within SUB of its own whose nearest points are within reach. With 2 the candidates
 /// fill about 5³ cells of side reach / 2 instead of 3³ of side reach (42 % less volume), and the
@@ -525,6 +535,9 @@ pub struct NeighborList {
     /// The stamp of the last prune, and whether its rows are whole and of this build.
     prunes: u64,
     pruned_valid: bool,
+    /// Loops that read the last prune's rows, and loops left to run without pruning.
+    pruned_reads: u32,
+    prune_rest: u32,
 }
 
 /// Whether some sphere of `p` is more than √half2 from `at` (walled boxes: no images).
@@ -561,6 +574,8 @@ impl NeighborList {
             pruned_at: [Vec::new(), Vec::new(), Vec::new()],
             prunes: 0,
             pruned_valid: false,
+            pruned_reads: 0,
+            prune_rest: 0,
         };
         list.build(p, sbox);
         list
@@ -602,31 +617,49 @@ impl NeighborList {
 
     /// What the next parallel list loop at positions `p` does with the pruned rows: reads them
     /// while they are of this build and no sphere has moved more than prune_skin/2 since they
-    /// were written, else writes them anew. Off without a cutoff, with full rows or a periodic
-    /// box. The caller runs a loop that writes them ([`super::kernels::parallel_list_prunes`])
-    /// and then calls [`Self::after_loop`].
+    /// were written, else writes them anew, unless the last prune was read fewer than
+    /// [`PRUNE_MIN_READS`] times (then no pruning for [`PRUNE_REST`] loops). Off without a
+    /// cutoff, with full rows or a periodic box. The caller runs a loop that writes them
+    /// ([`super::kernels::parallel_list_prunes`]) and then calls [`Self::after_loop`]. The
+    /// choice depends on the positions alone, never on timings, so runs repeat bit for bit.
     pub fn prune_mode(&self, p: &Particles, sbox: &SimBox) -> PruneMode {
         let Some(rc) = self.cutoff else { return PruneMode::Off };
-        if self.full || self.prune_skin <= 0.0 || sbox.faces.contains(&Faces::Periodic) {
+        if self.full || self.prune_skin <= 0.0 || sbox.faces.contains(&Faces::Periodic) || self.prune_rest > 0 {
             return PruneMode::Off;
         }
         let half2 = 0.25 * self.prune_skin * self.prune_skin;
-        if self.pruned_valid && !moved_beyond(p, &self.pruned_at, half2) {
-            return PruneMode::Read;
+        if self.pruned_valid {
+            if !moved_beyond(p, &self.pruned_at, half2) {
+                return PruneMode::Read;
+            }
+            if self.pruned_reads < PRUNE_MIN_READS {
+                // `after_loop` starts the rest.
+                return PruneMode::Off;
+            }
         }
         let reach = rc + self.prune_skin;
         PruneMode::Write { reach2: reach * reach, stamp: self.prunes + 1 }
     }
 
     /// After a loop run with `mode` at positions `p`: a write that reached every block makes
-    /// the rows read from now on.
+    /// the rows read from now on; reads are counted; a loop left off because the last prune
+    /// did not pay starts the rest.
     pub fn after_loop(&mut self, p: &Particles, mode: PruneMode) {
-        if let PruneMode::Write { stamp, .. } = mode {
-            self.prunes = stamp;
-            self.pruned_valid = self.pruned.iter().all(|b| b.lock().stamp == stamp);
-            if self.pruned_valid {
-                self.pruned_at.clone_from(&p.x);
+        match mode {
+            PruneMode::Write { stamp, .. } => {
+                self.prunes = stamp;
+                self.pruned_valid = self.pruned.iter().all(|b| b.lock().stamp == stamp);
+                self.pruned_reads = 0;
+                if self.pruned_valid {
+                    self.pruned_at.clone_from(&p.x);
+                }
             }
+            PruneMode::Read => self.pruned_reads += 1,
+            PruneMode::Off if self.prune_rest > 0 => self.prune_rest -= 1,
+            PruneMode::Off if self.pruned_valid => {
+                (self.prune_rest, self.pruned_valid) = (PRUNE_REST, false);
+            }
+            PruneMode::Off => {}
         }
     }
 
@@ -1150,8 +1183,12 @@ mod tests {
             reads += 1;
         }
         assert!(reads > 100 && sys.list.prunes() > 2, "{reads} steps read pruned rows, {} prunes", sys.list.prunes());
-        // A move of more than half the prune skin (less than half the skin) prunes again; a
-        // rebuild too.
+        // A move of more than half the prune skin (less than half the skin) prunes again, after
+        // a prune read PRUNE_MIN_READS times; a rebuild too.
+        sys.rebuild_lists();
+        for _ in 0..=PRUNE_MIN_READS {
+            sys.compute_forces(terms).unwrap();
+        }
         sys.p.x[0][0] += 0.6 * sys.list.prune_skin;
         assert!(matches!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Write { .. }));
         sys.compute_forces(terms).unwrap();
@@ -1168,5 +1205,17 @@ mod tests {
         assert_eq!(sys.list.prune_mode(&sys.p, &periodic), PruneMode::Off);
         let all = crate::dem::run::build(&crate::dem::bench::with_cutoff(&sc, None), None).unwrap();
         assert_eq!(all.list.prune_mode(&all.p, &all.sbox), PruneMode::Off);
+        // Moves of 0.6 prune skins between loops (long steps): a prune goes stale unread, so the
+        // loops rest from pruning for PRUNE_REST calls, then prune again.
+        let mut modes = Vec::new();
+        for c in 0..2 * PRUNE_REST as usize + 6 {
+            sys.p.x[0][0] += if c % 2 == 0 { 0.6 } else { -0.6 } * sys.list.prune_skin;
+            modes.push(sys.list.prune_mode(&sys.p, &sys.sbox));
+            sys.compute_forces(terms).unwrap();
+        }
+        let writes: Vec<usize> = (0..modes.len()).filter(|&c| matches!(modes[c], PruneMode::Write { .. })).collect();
+        let rest = PRUNE_REST as usize;
+        assert_eq!(writes, [0, rest + 2, 2 * rest + 4], "prunes at {writes:?}");
+        assert!(modes.iter().all(|m| *m != PruneMode::Read), "nothing left to read");
     }
 }
