@@ -661,11 +661,15 @@ impl FieldLanes {
 }
 
 /// The force pass's pair forces of one quad (x, y, z vectors, N) for the field direction in
-/// `lanes`: 1/r² and √r² side by side, then 1/r = (1/r²)·√r² (a division and a root in
-/// parallel instead of one after the other: the loop waits on this chain; 9 % less time a
-/// Verlet step at 6 d, alternating runs), and the parallel-moment force with fused
-/// multiply-adds. With `Z` the field lies along ±z, as in [`Wide::forces`]: the products with
-/// e's zero components are left out (each added an exact zero, so the same values).
+/// `lanes`: F = 3(μ0/4π) mᵢmⱼ/r⁵ · ((1 − 5s²/r²) r + 2s e), s = r·e, as
+/// (Q·(1 − 5s²/r²)·r + Q·s·2e)·√r² with Q = (3(μ0/4π)mᵢmⱼ·(1/r²))·(1/r²)², so that the root
+/// (the longest latency in the chain) meets the rest of the expression only in the last product,
+/// and the division and its products run beside it: 1/r⁵ = (1/r²)³·√r². The loop is bound by
+/// the length of each quad's chain, not by its operations (independent extra operations cost
+/// almost nothing): against (1/r²)²·((1/r²)·√r²) before the products, 5 % less time in a C copy
+/// of the loop on the paper's 4 d list (one core, 2026-12-22). With `Z` the field lies along ±z,
+/// as in [`Wide::forces`]: the products with e's zero components are left out (each added an
+/// exact zero, so the same values).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
@@ -675,20 +679,23 @@ fn quad_forces<const Z: bool>(g: &JQuad, lanes: &FieldLanes) -> [std::arch::x86_
     let (one, five) = (_mm256_set1_pd(1.0), _mm256_set1_pd(5.0));
     let FieldLanes { e: [ex, ey, ez], e2: [e2x, e2y, e2z] } = *lanes;
     let inv_r2 = _mm256_div_pd(one, safe);
-    let y = _mm256_mul_pd(inv_r2, _mm256_sqrt_pd(safe));
-    let inv_r5 = _mm256_mul_pd(_mm256_mul_pd(inv_r2, inv_r2), y);
+    let root = _mm256_sqrt_pd(safe);
     let sdot = if Z { _mm256_mul_pd(dz, ez) } else { _mm256_fmadd_pd(dz, ez, _mm256_fmadd_pd(dy, ey, _mm256_mul_pd(dx, ex))) };
-    let c = _mm256_mul_pd(cmj, inv_r5);
+    let q = _mm256_mul_pd(_mm256_mul_pd(cmj, inv_r2), _mm256_mul_pd(inv_r2, inv_r2));
     let radial = _mm256_fnmadd_pd(five, _mm256_mul_pd(_mm256_mul_pd(sdot, sdot), inv_r2), one);
-    let cr = _mm256_mul_pd(c, radial);
-    let cs = _mm256_mul_pd(c, sdot);
+    let (a, b) = (_mm256_mul_pd(q, radial), _mm256_mul_pd(q, sdot));
+    let times_root = |v| _mm256_mul_pd(v, root);
     if Z {
-        return [_mm256_mul_pd(cr, dx), _mm256_mul_pd(cr, dy), _mm256_fmadd_pd(cs, e2z, _mm256_mul_pd(cr, dz))];
+        return [
+            times_root(_mm256_mul_pd(a, dx)),
+            times_root(_mm256_mul_pd(a, dy)),
+            times_root(_mm256_fmadd_pd(b, e2z, _mm256_mul_pd(a, dz))),
+        ];
     }
     [
-        _mm256_fmadd_pd(cs, e2x, _mm256_mul_pd(cr, dx)),
-        _mm256_fmadd_pd(cs, e2y, _mm256_mul_pd(cr, dy)),
-        _mm256_fmadd_pd(cs, e2z, _mm256_mul_pd(cr, dz)),
+        times_root(_mm256_fmadd_pd(b, e2x, _mm256_mul_pd(a, dx))),
+        times_root(_mm256_fmadd_pd(b, e2y, _mm256_mul_pd(a, dy))),
+        times_root(_mm256_fmadd_pd(b, e2z, _mm256_mul_pd(a, dz))),
     ]
 }
 
@@ -763,9 +770,9 @@ unsafe fn gather_quads<const PRUNE: bool>(
 /// CPUs without AVX-512): [`parallel_list_avx512`]'s scheme four lanes wide. Each [x, y, z, m]
 /// row is one 256-bit load; four rows transpose into the x, y, z and m vectors of four j, and
 /// the four pair forces transpose back into [fx, fy, fz, 0] rows, subtracted from the j rows of
-/// `buf`. The force is the same expression with fused multiply-adds and 1/r as (1/r²)·√(r²),
-/// each of the two correctly rounded (AVX2 has no double-precision reciprocal square root), so
-/// it differs from the portable loops by round-off. A row's chunks of eight go as two halves
+/// `buf`. The force is the same expression with fused multiply-adds and 1/r⁵ as (1/r²)³·√(r²)
+/// ([`quad_forces`]), the division and the root each correctly rounded (AVX2 has no
+/// double-precision reciprocal square root), so it differs from the portable loops by round-off. A row's chunks of eight go as two halves
 /// into two accumulators, reduced in [`reduce`]'s order. Rows go in pieces of [`ROW_QUADS`]
 /// quads: [`gather_quads`] first, then the forces. The rows are the list's, or its block's
 /// pruned rows ([`Prune::Read`]); with [`Prune::Write`] the list's, whose pairs within the
