@@ -110,8 +110,9 @@ pub enum PruneMode {
     Off,
     /// The pruned rows instead of the listed ones: they hold every pair inside r_c now.
     Read,
-    /// The listed rows, and their pairs with r² < `reach2` written to the pruned rows, stamped.
-    Write { reach2: f64, stamp: u64 },
+    /// The listed rows, and their pairs with r² < `reach2` = (r_c + `skin`)² written to the
+    /// pruned rows, stamped.
+    Write { reach2: f64, skin: f64, stamp: u64 },
 }
 
 /// The prune skin as a fraction of the list's skin ([`NeighborList::prune_skin`]).
@@ -530,8 +531,10 @@ pub struct NeighborList {
     pub prune_skin: f64,
     /// One per block of the dipole rows.
     pruned: Vec<PrunedBlock>,
-    /// Positions when the pruned rows were written.
+    /// Positions when the pruned rows were written, and the prune skin they were written with
+    /// (the one their reads are held to, should `prune_skin` change since).
     pruned_at: [Vec<f64>; 3],
+    pruned_skin: f64,
     /// The stamp of the last prune, and whether its rows are whole and of this build.
     prunes: u64,
     pruned_valid: bool,
@@ -572,6 +575,7 @@ impl NeighborList {
             prune_skin: PRUNE_SKIN * skin,
             pruned: Vec::new(),
             pruned_at: [Vec::new(), Vec::new(), Vec::new()],
+            pruned_skin: 0.0,
             prunes: 0,
             pruned_valid: false,
             pruned_reads: 0,
@@ -627,8 +631,8 @@ impl NeighborList {
         if self.full || self.prune_skin <= 0.0 || sbox.faces.contains(&Faces::Periodic) || self.prune_rest > 0 {
             return PruneMode::Off;
         }
-        let half2 = 0.25 * self.prune_skin * self.prune_skin;
         if self.pruned_valid {
+            let half2 = 0.25 * self.pruned_skin * self.pruned_skin;
             if !moved_beyond(p, &self.pruned_at, half2) {
                 return PruneMode::Read;
             }
@@ -638,7 +642,7 @@ impl NeighborList {
             }
         }
         let reach = rc + self.prune_skin;
-        PruneMode::Write { reach2: reach * reach, stamp: self.prunes + 1 }
+        PruneMode::Write { reach2: reach * reach, skin: self.prune_skin, stamp: self.prunes + 1 }
     }
 
     /// After a loop run with `mode` at positions `p`: a write that reached every block makes
@@ -646,12 +650,13 @@ impl NeighborList {
     /// did not pay starts the rest.
     pub fn after_loop(&mut self, p: &Particles, mode: PruneMode) {
         match mode {
-            PruneMode::Write { stamp, .. } => {
+            PruneMode::Write { skin, stamp, .. } => {
                 self.prunes = stamp;
                 self.pruned_valid = self.pruned.iter().all(|b| b.lock().stamp == stamp);
                 self.pruned_reads = 0;
                 if self.pruned_valid {
                     self.pruned_at.clone_from(&p.x);
+                    self.pruned_skin = skin;
                 }
             }
             PruneMode::Read => self.pruned_reads += 1,
@@ -724,7 +729,7 @@ impl NeighborList {
             let prune = |b: usize| match mode {
                 PruneMode::Off => Prune::Off,
                 PruneMode::Read => Prune::Read(&self.pruned[b]),
-                PruneMode::Write { reach2, stamp } => Prune::Write(&self.pruned[b], reach2, stamp),
+                PruneMode::Write { reach2, stamp, .. } => Prune::Write(&self.pruned[b], reach2, stamp),
             };
             kernels::blocked_sum(blocks, visit, bufs, out, pairs, |b, range, buf| {
                 work(&Part { rows, range, full: false, prune: prune(b) }, buf)
@@ -1193,6 +1198,12 @@ mod tests {
         assert!(matches!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Write { .. }));
         sys.compute_forces(terms).unwrap();
         assert_eq!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Read);
+        // Reads are held to the skin the rows were written with, not to a wider one set since.
+        let skin = sys.list.prune_skin;
+        sys.list.prune_skin = 2.0 * skin;
+        sys.p.x[1][0] += 0.6 * skin;
+        assert_ne!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Read);
+        sys.list.prune_skin = skin;
         sys.rebuild_lists();
         assert!(matches!(sys.list.prune_mode(&sys.p, &sys.sbox), PruneMode::Write { .. }));
         // No pruning with full rows, all pairs or a periodic box.
