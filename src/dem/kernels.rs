@@ -772,8 +772,9 @@ unsafe fn gather_quads<const PRUNE: bool>(
 /// the four pair forces transpose back into [fx, fy, fz, 0] rows, subtracted from the j rows of
 /// `buf`. The force is the same expression with fused multiply-adds and 1/r⁵ as (1/r²)³·√(r²)
 /// ([`quad_forces`]), the division and the root each correctly rounded (AVX2 has no
-/// double-precision reciprocal square root), so it differs from the portable loops by round-off. A row's chunks of eight go as two halves
-/// into two accumulators, reduced in [`reduce`]'s order. Rows go in pieces of [`ROW_QUADS`]
+/// double-precision reciprocal square root), so it differs from the portable loops by
+/// round-off. A row's chunks of eight go as two halves into two accumulators, reduced in
+/// [`reduce`]'s order. Rows go in pieces of [`ROW_QUADS`]
 /// quads: [`gather_quads`] first, then the forces. The rows are the list's, or its block's
 /// pruned rows ([`Prune::Read`]); with [`Prune::Write`] the list's, whose pairs within the
 /// prune reach the gather pass writes to the pruned rows.
@@ -908,9 +909,7 @@ fn list_rows_avx2<'r, const FULL: bool, const Z: bool, const PRUNE: bool>(
                 p.j.pop();
             }
             real += p.j.len() - row_start;
-            while (p.j.len() - row_start) % pad != 0 {
-                p.j.push(i as u32);
-            }
+            super::neighbor::pad_row(&mut p.j, row_start, i as u32, pad);
             p.start.push(p.j.len() as u32);
         }
     }
@@ -1289,8 +1288,8 @@ const SUM_GRAIN: usize = 512;
 
 /// Run `work` on every block (its index, its rows), each into its own buffer, then sum the
 /// buffers in block order (into the first, by position) and copy the sums to `out` (length n,
-/// by particle: position q holds particle `visit[q]`). A block of rows a..b only touches entries ≥ a (half lists have
-/// u > q), so only those are cleared and summed. `pairs` (the loop's size) decides whether the
+/// by particle: position q holds particle `visit[q]`). A block of rows a..b only touches
+/// entries ≥ a (half lists have u > q), so only those are cleared and summed. `pairs` (the loop's size) decides whether the
 /// blocks run in parallel ([`PARALLEL_PAIRS`]); the result is the same bit for bit.
 pub fn blocked_sum(
     blocks: &[std::ops::Range<usize>],

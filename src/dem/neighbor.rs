@@ -55,6 +55,14 @@ pub fn pad() -> usize {
     4
 }
 
+/// Pad the row that starts at `from` in `j` with `r` (its own position) to a multiple of
+/// [`pad`]`()` entries (`pad` given), as every dipole row is, listed or pruned.
+pub(crate) fn pad_row(j: &mut Vec<u32>, from: usize, r: u32, pad: usize) {
+    while !(j.len() - from).is_multiple_of(pad) {
+        j.push(r);
+    }
+}
+
 impl Csr {
     pub fn row(&self, i: usize) -> &[u32] {
         &self.j[self.start[i]..self.start[i + 1]]
@@ -538,6 +546,8 @@ pub struct NeighborList {
     /// The stamp of the last prune, and whether its rows are whole and of this build.
     prunes: u64,
     pruned_valid: bool,
+    /// The real pairs of the pruned rows (their blocks' sum, taken at the write).
+    pruned_pairs: usize,
     /// Loops that read the last prune's rows, and loops left to run without pruning.
     pruned_reads: u32,
     prune_rest: u32,
@@ -578,6 +588,7 @@ impl NeighborList {
             pruned_skin: 0.0,
             prunes: 0,
             pruned_valid: false,
+            pruned_pairs: 0,
             pruned_reads: 0,
             prune_rest: 0,
         };
@@ -652,7 +663,12 @@ impl NeighborList {
         match mode {
             PruneMode::Write { skin, stamp, .. } => {
                 self.prunes = stamp;
-                self.pruned_valid = self.pruned.iter().all(|b| b.lock().stamp == stamp);
+                (self.pruned_valid, self.pruned_pairs) = (true, 0);
+                for b in &self.pruned {
+                    let rows = b.lock();
+                    self.pruned_valid &= rows.stamp == stamp;
+                    self.pruned_pairs += rows.real;
+                }
                 self.pruned_reads = 0;
                 if self.pruned_valid {
                     self.pruned_at.clone_from(&p.x);
@@ -676,7 +692,7 @@ impl NeighborList {
     /// The real pairs a loop with `mode` visits (each once): the pruned rows' with `Read`.
     pub fn pairs_visited(&self, n: usize, mode: PruneMode) -> usize {
         match mode {
-            PruneMode::Read => self.pruned.iter().map(|b| b.lock().real).sum(),
+            PruneMode::Read => self.pruned_pairs,
             _ => self.dipole_pairs(n),
         }
     }
@@ -956,9 +972,7 @@ impl NeighborList {
                     at += len as usize;
                     real += row.len();
                     j.extend_from_slice(row);
-                    while (j.len() - start[r]) % pad != 0 {
-                        j.push(r as u32);
-                    }
+                    pad_row(&mut j, start[r], r as u32, pad);
                     start.push(j.len());
                     r += 1;
                 }
@@ -1111,6 +1125,7 @@ mod tests {
             }
         }
     }
+
     /// The paper's start at 4 diameters, 400 spheres (its density): the pruned rows, written by
     /// a loop that prunes, hold exactly the listed pairs within r_c + prune skin at the
     /// positions of that loop (the kernel's r² expression, so the same bits decide), in list
