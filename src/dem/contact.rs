@@ -275,9 +275,10 @@ impl Path {
 /// k to its minimum image; `periodic` false says it is the identity (walled box), which lets
 /// the candidates go four or eight at a time through the vector unit where the CPU has AVX2 or
 /// AVX-512. Each candidate's state in `states` (one per candidate) is taken to this step, and
-/// the flips counted. The candidates go in blocks of [`BLOCK`], over the pair loops' team of
-/// threads or on the calling thread alone, whichever made the steps shorter when last timed
-/// ([`super::team::Placement`]; the same result either way).
+/// the flips counted. The candidates go in blocks of [`BLOCK`]; with `placed`, over the pair
+/// loops' team of threads or on the calling thread alone, whichever made the steps shorter when
+/// last timed ([`super::team::Placement`]), else on the calling thread (a caller that runs
+/// this as a task of its own beside other work). The same result either way.
 pub fn evaluate(
     law: &ContactLaw,
     c: &Candidates,
@@ -285,10 +286,13 @@ pub fn evaluate(
     delta: impl Fn(usize, f64) -> f64 + Sync,
     states: &mut ContactStates,
     out: &mut CandidateForces,
+    placed: bool,
 ) {
-    evaluate_on(Path::best(periodic), law, c, delta, states, out);
+    evaluate_on(Path::best(periodic), law, c, delta, states, out, placed);
 }
 
+/// [`evaluate`] on `path`; its blocks go where the placement says with `placed`, else on the
+/// calling thread.
 fn evaluate_on(
     path: Path,
     law: &ContactLaw,
@@ -296,6 +300,7 @@ fn evaluate_on(
     delta: impl Fn(usize, f64) -> f64 + Sync,
     states: &mut ContactStates,
     out: &mut CandidateForces,
+    placed: bool,
 ) {
     assert_eq!(states.len(), c.pairs.len(), "one contact state per candidate");
     let n = c.radius.len();
@@ -353,7 +358,7 @@ fn evaluate_on(
         };
         track_block(pairs, b);
     };
-    super::team::for_each_mut_if(placement.on_team(), &mut blocks, body);
+    super::team::for_each_mut_if(placed && placement.on_team(), &mut blocks, body);
     let mut energy = [0.0; 8];
     let (mut contacts, mut max_ratio, mut max_at) = (0, 0.0, None);
     for s in blocks.iter().map(|b| &b.stats) {
@@ -929,7 +934,7 @@ mod tests {
                 let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles };
                 let mut plain = CandidateForces::default();
                 let mut plain_states = states_for(pairs.len());
-                evaluate_on(Path::Scalar, &law, &c, |_, d| d, &mut plain_states, &mut plain);
+                evaluate_on(Path::Scalar, &law, &c, |_, d| d, &mut plain_states, &mut plain, true);
                 // The planes against one candidate at a time.
                 let before = states_for(pairs.len());
                 let (mut flips, mut worst) = (0, (0, 0, 0));
@@ -950,7 +955,7 @@ mod tests {
                 for path in vector_paths() {
                     let mut wide = CandidateForces::default();
                     let mut states = states_for(pairs.len());
-                    evaluate_on(path, &law, &c, |_, d| d, &mut states, &mut wide);
+                    evaluate_on(path, &law, &c, |_, d| d, &mut states, &mut wide, true);
                     let what = format!("{path:?}, near dipoles {}", dipoles.is_some());
                     assert_same_bits(&wide, &plain, pairs.len(), &what);
                     assert_same_states(&states, &plain_states, &what);
@@ -959,7 +964,7 @@ mod tests {
                     // Exactly the candidates with their bit set have a dipole term.
                     let mut bare = CandidateForces::default();
                     let mut states = states_for(pairs.len());
-                    evaluate_on(Path::Scalar, &law, &Candidates { dipoles: None, ..c }, |_, d| d, &mut states, &mut bare);
+                    evaluate_on(Path::Scalar, &law, &Candidates { dipoles: None, ..c }, |_, d| d, &mut states, &mut bare, true);
                     for q in 0..pairs.len() {
                         assert_eq!(bare.f[2][q] != plain.f[2][q], q % 3 != 0, "candidate {q}");
                     }
@@ -977,7 +982,7 @@ mod tests {
         // The longest run in the third block and later, on two open candidates (whose state an
         // evaluation keeps): the first of them is the worst.
         let mut probe = CandidateForces::default();
-        evaluate(&law, &c, false, |_, d| d, &mut states_for(pairs.len()), &mut probe);
+        evaluate(&law, &c, false, |_, d| d, &mut states_for(pairs.len()), &mut probe, true);
         let open: Vec<usize> = (2 * BLOCK..pairs.len()).filter(|&q| !probe.closed(q)).take(2).collect();
         assert_eq!(open.len(), 2, "the case should have open candidates in its third block");
         let mut before = states_for(pairs.len());
@@ -987,7 +992,7 @@ mod tests {
         let on = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let (mut out, mut states) = (CandidateForces::default(), before.clone());
-            pool.install(|| evaluate(&law, &c, false, |_, d| d, &mut states, &mut out));
+            pool.install(|| evaluate(&law, &c, false, |_, d| d, &mut states, &mut out, true));
             (out, states)
         };
         let ((one, one_states), (two, two_states)) = (on(1), on(2));

@@ -1200,14 +1200,26 @@ variants!(general_block, general_block_impl, (k: &General, part: &Part, field: b
 /// Split rows 0..n into at most [`HALF_BLOCKS`] consecutive ranges of about equal work
 /// (`work(i)` pairs in row i).
 pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::Range<usize>> {
+    blocks_with_lead(n, work, 0)
+}
+
+/// [`blocks_by_work`] with the even blocks (0, 2, …) `lead` pairs lighter, all together, than
+/// the odd ones: room on the calling thread, which runs the even blocks of two ([`super::team`]
+/// deals the tasks out in turn), for a task that [`blocked_sum`] runs beside them. The blocks
+/// depend on the counts alone, not on the threads.
+pub fn blocks_with_lead(n: usize, work: impl Fn(usize) -> usize, lead: usize) -> Vec<std::ops::Range<usize>> {
     let total: usize = (0..n).map(&work).sum();
     let nb = HALF_BLOCKS;
-    let per = total.div_ceil(nb).max(1);
+    let lead = lead.min(total);
+    let per = |b: usize| {
+        let work = if b.is_multiple_of(2) { total - lead } else { total + lead };
+        work.div_ceil(nb).max(1)
+    };
     let mut out = Vec::with_capacity(nb);
     let (mut start, mut acc) = (0, 0);
     for i in 0..n {
         acc += work(i);
-        if acc >= per && out.len() + 1 < nb {
+        if acc >= per(out.len()) && out.len() + 1 < nb {
             out.push(start..i + 1);
             start = i + 1;
             acc = 0;
@@ -1261,14 +1273,18 @@ const FULL_GRAIN: usize = 256;
 /// `pairs` decides whether the pieces run in parallel ([`PARALLEL_PAIRS`]).
 pub fn gathered(
     order: &[u32],
-    bufs: &mut Vec<Vec<Acc>>,
+    bufs: &mut BlockBufs,
     out: &mut [Vec3],
     pairs: usize,
     work: impl Fn(std::ops::Range<usize>, &mut [Acc]) + Sync,
 ) {
     let n = out.len();
     assert_eq!(order.len(), n, "a full loop visits every row once");
+    let BlockBufs { bufs, zero_from } = bufs;
     bufs.resize_with(1, Vec::new);
+    zero_from.resize(1, usize::MAX);
+    // This loop leaves its sums in the buffer.
+    zero_from[0] = usize::MAX;
     let buf = &mut bufs[0];
     buf.resize(n, [0.0; 4]);
     let one = |c: usize, piece: &mut &mut [Acc]| {
@@ -1286,56 +1302,214 @@ pub fn gathered(
 /// Entries per piece of the parallel sum of [`blocked_sum`]'s buffers.
 const SUM_GRAIN: usize = 512;
 
+/// The accumulation buffers of the pair loops ([`blocked_sum`], [`gathered`]), kept from one
+/// loop to the next, and per buffer the entry from which on it is known to hold zeros: a
+/// blocked sum zeroes the entries it reads, so the next loop over the same blocks clears
+/// nothing.
+#[derive(Clone, Debug, Default)]
+pub struct BlockBufs {
+    bufs: Vec<Vec<Acc>>,
+    /// Per buffer: zeros from this entry on (`usize::MAX`: nothing known).
+    zero_from: Vec<usize>,
+}
+
 /// Run `work` on every block (its index, its rows), each into its own buffer, then sum the
 /// buffers in block order (into the first, by position) and copy the sums to `out` (length n,
 /// by particle: position q holds particle `visit[q]`). A block of rows a..b only touches
-/// entries ≥ a (half lists have u > q), so only those are cleared and summed. `pairs` (the loop's size) decides whether the
-/// blocks run in parallel ([`PARALLEL_PAIRS`]); the result is the same bit for bit.
+/// entries ≥ a (half lists have u > q), so only those are cleared and summed. The sum and the
+/// copy leave every entry they read at zero, so a buffer is cleared only where it was not
+/// zeroed by the sum before (a block that starts earlier than that buffer's block did then):
+/// at the paper's 1000 spheres the clearing cost one pass over four buffers a loop. `pairs`
+/// (the loop's size) decides whether the blocks run in parallel ([`PARALLEL_PAIRS`]); the
+/// result is the same bit for bit. `extra`, if given, runs once as one more task beside the
+/// blocks (after the last block's index: with two threads, on the caller's share, which
+/// [`blocks_with_lead`] can leave room for).
 pub fn blocked_sum(
     blocks: &[std::ops::Range<usize>],
     visit: &[u32],
-    bufs: &mut Vec<Vec<Acc>>,
+    bufs: &mut BlockBufs,
     out: &mut [Vec3],
     pairs: usize,
     work: impl Fn(usize, std::ops::Range<usize>, &mut [Acc]) + Sync,
+    extra: Option<&(dyn Fn() + Sync)>,
 ) {
     let n = out.len();
     assert_eq!(visit.len(), n, "a particle for every position");
     assert!(blocks.first().is_some_and(|b| b.start == 0), "the first block starts at row 0");
+    let BlockBufs { bufs, zero_from } = bufs;
     bufs.resize_with(blocks.len(), Vec::new);
+    zero_from.resize(bufs.len(), usize::MAX);
+    // Nothing is known of a buffer until its sum has zeroed it again (a task may unwind).
+    let known: Vec<usize> = zero_from
+        .iter_mut()
+        .zip(bufs.iter())
+        .map(|(z, b)| {
+            let was = std::mem::replace(z, usize::MAX);
+            // A buffer made anew (below) is all zeros.
+            if b.len() == n { was } else { 0 }
+        })
+        .collect();
     let one = |b: usize, buf: &mut Vec<Acc>| {
         let range = &blocks[b];
-        buf.resize(n, [0.0; 4]);
-        buf[range.start..].iter_mut().for_each(|b| *b = [0.0; 4]);
+        let zeros = known[b];
+        if buf.len() != n {
+            buf.clear();
+            buf.resize(n, [0.0; 4]);
+        }
+        if zeros > range.start {
+            buf[range.start..zeros.min(n)].fill([0.0; 4]);
+        }
         work(b, range.clone(), buf);
     };
-    super::team::for_each_mut_if(pairs >= PARALLEL_PAIRS, bufs, one);
-    // Entries q0.. of the first buffer become the sums over the blocks, in block order.
+    {
+        // Each buffer behind its own lock, taken once by the one task that owns it.
+        let cells: Vec<std::sync::Mutex<&mut Vec<Acc>>> = bufs.iter_mut().map(std::sync::Mutex::new).collect();
+        let task = |t: usize| match cells.get(t) {
+            Some(cell) => one(t, &mut cell.lock().unwrap_or_else(|e| e.into_inner())),
+            None => extra.into_iter().for_each(|x| x()),
+        };
+        let tasks = cells.len() + usize::from(extra.is_some());
+        if pairs >= PARALLEL_PAIRS {
+            super::team::run(tasks, &task);
+        } else {
+            (0..tasks).for_each(task);
+        }
+    }
+    // Entries q0.. of the first buffer become the sums over the blocks, in block order; the
+    // other buffers' entries are zeroed as they are read.
     let (first, rest) = bufs.split_first_mut().expect("one block at least");
-    let sum = |q0: usize, piece: &mut [Acc]| {
-        for (q, acc) in (q0..).zip(piece.iter_mut()) {
+    let sum = |q0: usize, piece: &mut [Acc], others: &mut [&mut [Acc]]| {
+        for (l, acc) in piece.iter_mut().enumerate() {
+            let q = q0 + l;
             let mut s = [0.0; 3];
             for k in 0..3 {
                 s[k] += acc[k];
             }
-            for (b, range) in rest.iter().zip(&blocks[1..]) {
+            for (b, range) in others.iter_mut().zip(&blocks[1..]) {
                 if range.start > q {
                     break;
                 }
                 for k in 0..3 {
-                    s[k] += b[q][k];
+                    s[k] += b[l][k];
                 }
+                b[l] = [0.0; 4];
             }
             acc[..3].copy_from_slice(&s);
         }
     };
-    if pairs >= PARALLEL_PAIRS {
-        let mut pieces: Vec<&mut [Acc]> = first[..n].chunks_mut(SUM_GRAIN).collect();
-        super::team::for_each_mut(&mut pieces, |c, piece| sum(c * SUM_GRAIN, piece));
-    } else {
-        sum(0, &mut first[..n]);
-    }
-    for (acc, &i) in first.iter().zip(visit) {
+    let mut rest_pieces: Vec<_> = rest.iter_mut().map(|b| b[..n].chunks_mut(SUM_GRAIN)).collect();
+    let mut pieces: Vec<(&mut [Acc], Vec<&mut [Acc]>)> = first[..n]
+        .chunks_mut(SUM_GRAIN)
+        .map(|p| (p, rest_pieces.iter_mut().map(|c| c.next().expect("buffers of n entries")).collect()))
+        .collect();
+    super::team::for_each_mut_if(pairs >= PARALLEL_PAIRS, &mut pieces, |c, (piece, others)| sum(c * SUM_GRAIN, piece, others));
+    for (acc, &i) in first.iter_mut().zip(visit) {
         out[i as usize] = [acc[0], acc[1], acc[2]];
+        *acc = [0.0; 4];
+    }
+    // Entries below a block's first row were not touched, so zeros known there stay known.
+    for ((z, range), was) in zero_from.iter_mut().zip(blocks).zip(&known) {
+        *z = range.start.min(*was);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A made-up half-row loop for [`blocked_sum`]: row q adds to its own entry and takes from
+    /// some later ones, as the pair loops do (entries below the block's first row untouched).
+    fn work(_: usize, range: std::ops::Range<usize>, buf: &mut [Acc]) {
+        let n = buf.len();
+        for q in range {
+            for u in (q + 1..n).step_by(1 + q % 5) {
+                let v = ((q * 31 + u * 17) % 97) as f64 * 0.1 - 4.0;
+                buf[q][0] += v;
+                buf[u][0] -= v;
+                buf[q][1] += 0.5 * v;
+                buf[u][2] -= v * v;
+            }
+        }
+    }
+
+    #[test]
+    fn blocked_sums_over_kept_buffers_match_fresh_ones() {
+        // The kept buffers are cleared only where the sum before did not zero them: block
+        // layouts whose blocks start earlier, later, and more or fewer of them, in turn.
+        let n = 60;
+        let visit: Vec<u32> = (0..n as u32).rev().collect();
+        let layouts: [&[std::ops::Range<usize>]; 5] = [
+            &[0..10, 10..30, 30..60],
+            &[0..25, 25..60],
+            &[0..5, 5..20, 20..35, 35..60],
+            &[0..40, 40..50, 50..60],
+            &[0..10, 10..30, 30..60],
+        ];
+        let mut kept = BlockBufs::default();
+        for (k, blocks) in layouts.iter().enumerate() {
+            for pairs in [0, PARALLEL_PAIRS] {
+                let (mut a, mut b) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+                blocked_sum(blocks, &visit, &mut kept, &mut a, pairs, work, None);
+                blocked_sum(blocks, &visit, &mut BlockBufs::default(), &mut b, pairs, work, None);
+                assert_eq!(a, b, "layout {k}, pairs {pairs}");
+                assert!(a.iter().any(|f| f[0] != 0.0));
+            }
+            // A full-row loop leaves its sums in the first buffer; a loop that unwinds leaves
+            // its buffers as they were then. The next blocked sum clears them.
+            if k == 1 {
+                let mut out = vec![[0.0; 3]; n];
+                gathered(&visit, &mut kept, &mut out, 0, |range, buf| work(0, range, buf));
+            }
+            if k == 3 {
+                let unwound = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    let mut out = vec![[0.0; 3]; n];
+                    blocked_sum(
+                        blocks,
+                        &visit,
+                        &mut kept,
+                        &mut out,
+                        0,
+                        |b, r, buf| {
+                            work(b, r, buf);
+                            assert!(b == 0, "a task that unwinds");
+                        },
+                        None,
+                    );
+                }));
+                assert!(unwound.is_err());
+            }
+        }
+        // The extra task runs once, whether the blocks run on the team or not.
+        for pairs in [0, PARALLEL_PAIRS] {
+            let runs = std::sync::atomic::AtomicUsize::new(0);
+            let extra = || {
+                runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            };
+            let mut out = vec![[0.0; 3]; n];
+            blocked_sum(layouts[0], &visit, &mut kept, &mut out, pairs, work, Some(&extra));
+            assert_eq!(runs.into_inner(), 1);
+        }
+    }
+
+    #[test]
+    fn blocks_with_lead_leave_the_lead_to_the_odd_blocks() {
+        let n = 1000;
+        let w = |i: usize| (i * 7) % 13 + 1;
+        let total: usize = (0..n).map(w).sum();
+        for lead in [0, 3000, 2 * total] {
+            let blocks = blocks_with_lead(n, w, lead);
+            assert_eq!(blocks.len(), HALF_BLOCKS);
+            assert!(blocks[0].start == 0 && blocks.last().unwrap().end == n);
+            assert!(blocks.windows(2).all(|p| p[0].end == p[1].start && !p[1].is_empty()));
+            let work = |b: &std::ops::Range<usize>| b.clone().map(w).sum::<usize>();
+            let even: usize = blocks.iter().step_by(2).map(work).sum();
+            // Each cut passes its target by less than one row's work (at most 13).
+            let lead = lead.min(total) as f64;
+            let target = (total as f64 - lead) / 2.0;
+            if lead < total as f64 {
+                assert!((even as f64 - target).abs() <= 2.0 * 13.0 + 2.0, "lead {lead}: even blocks {even} for {target}");
+            }
+        }
+        assert_eq!(blocks_with_lead(n, w, 0), blocks_by_work(n, w));
     }
 }

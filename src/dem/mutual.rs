@@ -59,7 +59,7 @@ pub fn solve(
     list: &NeighborList,
     period: Vec3,
     params: &MutualParams,
-    bufs: &mut Vec<Vec<kernels::Acc>>,
+    bufs: &mut kernels::BlockBufs,
 ) -> Result<MutualInfo, MutualError> {
     let n = p.len();
     let vol: Vec<f64> = p.radius.iter().map(|&r| sphere_volume(r)).collect();

@@ -32,6 +32,15 @@ pub struct Csr {
     pub real: usize,
 }
 
+/// The contact pass's work per candidate in dipole pairs, for the blocks' lead
+/// ([`NeighborList::set_contact_lead`]): on the paper's start at 4 d, 506 candidates took
+/// about 6.5 µs on one thread (their rows, forces, states and statistics), the pair loop
+/// about 3.2 ns a pair. Measured in one process, pieces of 60 Verlet steps from the paper's
+/// start at 4 d alternating four ways (6 × 40 pieces each, medians; AMD EPYC, 2 threads,
+/// 2026-12-22): 82.2 µs a step with the contact pass after the loop, 79.5 beside it without a
+/// lead, 77.7 with 4 pairs a candidate, 80.5 with 8.
+const CONTACT_LEAD_PAIRS: usize = 4;
+
 /// Positions per chunk of a list build's rows ([`RowChunk`]): the grain of the parallel split.
 const BUILD_CHUNK: usize = 64;
 
@@ -515,8 +524,13 @@ pub struct NeighborList {
     /// half (position u > q) or full.
     pub dipole: Csr,
     /// Half rows: the rows split into blocks of about equal pair counts (for the blocked pair
-    /// loops). Empty with full rows.
+    /// loops), the even ones lighter by the contact pass's work once it runs beside them
+    /// ([`Self::set_contact_lead`]).
+    /// Empty with full rows.
     pub blocks: Vec<std::ops::Range<usize>>,
+    /// Whether the dipole loop runs the contact pass beside its blocks (set with
+    /// [`Self::set_contact_lead`]).
+    contact_lead: bool,
     /// The particle at each position of the dipole rows: by cell at the last build, so a row's
     /// neighbours are near it in memory as well as in space (particle order for all pairs).
     pub visit: Vec<u32>,
@@ -576,6 +590,7 @@ impl NeighborList {
             full: super::kernels::full_for(p.len()),
             dipole: Csr::default(),
             blocks: Vec::new(),
+            contact_lead: false,
             visit: Vec::new(),
             near_cut,
             contact: Vec::new(),
@@ -718,21 +733,23 @@ impl NeighborList {
     /// the same result whatever the number of threads.
     pub fn pair_loop(
         &self,
-        bufs: &mut Vec<Vec<super::kernels::Acc>>,
+        bufs: &mut super::kernels::BlockBufs,
         out: &mut [[f64; 3]],
         work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
     ) {
-        self.pair_loop_pruned(bufs, out, PruneMode::Off, work);
+        self.pair_loop_pruned(bufs, out, PruneMode::Off, work, None);
     }
 
     /// [`Self::pair_loop`] whose parts carry `mode` for the pruned rows of their blocks
-    /// ([`Self::prune_mode`]).
+    /// ([`Self::prune_mode`]), and with `extra` run once beside the blocks (after them with
+    /// full rows), as [`super::kernels::blocked_sum`] runs it.
     pub fn pair_loop_pruned(
         &self,
-        bufs: &mut Vec<Vec<super::kernels::Acc>>,
+        bufs: &mut super::kernels::BlockBufs,
         out: &mut [[f64; 3]],
         mode: PruneMode,
         work: impl Fn(&super::kernels::Part, &mut [super::kernels::Acc]) + Sync,
+        extra: Option<&(dyn Fn() + Sync)>,
     ) {
         use super::kernels::{self, Part, Prune};
         let n = out.len();
@@ -740,6 +757,7 @@ impl NeighborList {
         if self.full {
             let prune = Prune::Off;
             kernels::gathered(&self.visit, bufs, out, pairs, |range, buf| work(&Part { rows, range, full: true, prune }, buf));
+            extra.into_iter().for_each(|x| x());
         } else {
             let (blocks, visit) = (&self.blocks, &self.visit);
             let prune = |b: usize| match mode {
@@ -747,9 +765,9 @@ impl NeighborList {
                 PruneMode::Read => Prune::Read(&self.pruned[b]),
                 PruneMode::Write { reach2, stamp, .. } => Prune::Write(&self.pruned[b], reach2, stamp),
             };
-            kernels::blocked_sum(blocks, visit, bufs, out, pairs, |b, range, buf| {
-                work(&Part { rows, range, full: false, prune: prune(b) }, buf)
-            });
+            let work =
+                |b: usize, range, buf: &mut [super::kernels::Acc]| work(&Part { rows, range, full: false, prune: prune(b) }, buf);
+            kernels::blocked_sum(blocks, visit, bufs, out, pairs, work, extra);
         }
     }
 
@@ -763,6 +781,28 @@ impl NeighborList {
     pub fn to_positions(&self, src: &[f64], dst: &mut Vec<f64>) {
         dst.clear();
         dst.extend(self.visit.iter().map(|&i| src[i as usize]));
+    }
+
+    /// The blocks of the half rows for `n` particles ([`Self::blocks`]).
+    fn make_blocks(&self, n: usize) -> Vec<std::ops::Range<usize>> {
+        let lead = if self.contact_lead { CONTACT_LEAD_PAIRS * self.contact.len() } else { 0 };
+        match self.cutoff {
+            _ if self.full => Vec::new(),
+            Some(_) => super::kernels::blocks_with_lead(n, |i| self.dipole.start[i + 1] - self.dipole.start[i], lead),
+            None => super::kernels::blocks_with_lead(n, |i| n - i - 1, lead),
+        }
+    }
+
+    /// Whether the dipole pair loop runs the contact pass beside its blocks, so the blocks of
+    /// the calling thread leave room for it: the blocks are made anew (and the pruned rows,
+    /// which are the blocks', are written anew at the next loop).
+    pub fn set_contact_lead(&mut self, on: bool) {
+        if on != self.contact_lead {
+            self.contact_lead = on;
+            self.blocks = self.make_blocks(self.visit.len());
+            self.pruned.resize_with(self.blocks.len(), PrunedBlock::default);
+            self.pruned_valid = false;
+        }
     }
 
     /// Build the lists again at the present positions.
@@ -994,11 +1034,7 @@ impl NeighborList {
             let con = &chunks[c as usize].rows[1][at as usize..(at + len) as usize];
             self.contact.extend(con.iter().map(|&c| (i as u32, c)));
         }
-        self.blocks = match self.cutoff {
-            _ if full => Vec::new(),
-            Some(_) => super::kernels::blocks_by_work(n, |i| self.dipole.start[i + 1] - self.dipole.start[i]),
-            None => super::kernels::blocks_by_work(n, |i| n - i - 1),
-        };
+        self.blocks = self.make_blocks(n);
         self.visit = cells.order.clone();
         self.walls.clear();
         let near = 1.5 * self.skin;

@@ -8,6 +8,7 @@ use super::mutual::{self, MutualError, MutualInfo, MutualParams};
 use super::neighbor::{NeighborList, PruneMode};
 use super::particles::{Faces, Particles, SimBox, Vec3};
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// How the moments are found.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -173,7 +174,7 @@ pub struct System {
     /// Pair evaluations (each pair once) in the dipole loops so far.
     pub pair_evaluations: u64,
     /// Per-block buffers of the pair loops.
-    bufs: Vec<Vec<kernels::Acc>>,
+    bufs: kernels::BlockBufs,
     /// A uniform gradient of the external field, if it is not uniform ([`FieldGradient`]).
     pub gradient: Option<FieldGradient>,
     /// Per-step inputs of the fixed-moment loop (moments along the field, [x, y, z, m] rows).
@@ -185,6 +186,8 @@ pub struct System {
     far: FarState,
     /// The implicit overdamped step's buffers and its last solve ([`super::implicit`]).
     pub implicit: implicit::StepState,
+    /// Velocity Verlet's dt/2m per sphere ([`super::integrate::KickFactors`]).
+    pub kicks: super::integrate::KickFactors,
 }
 
 /// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
@@ -257,18 +260,20 @@ impl System {
             wall_cu: Vec::new(),
             wall_states: vec![[ContactState::default(); 6]; n],
             pair_evaluations: 0,
-            bufs: Vec::new(),
+            bufs: kernels::BlockBufs::default(),
             gradient: None,
             m_along: Vec::new(),
             xyzm: Vec::new(),
             sorted: Default::default(),
             far: FarState { f: vec![[0.0; 3]; n], ..Default::default() },
             implicit: Default::default(),
+            kicks: Default::default(),
             inter,
         };
         s.states = ContactStates::new(s.list.contact.len());
         s.contact_cu = s.dashpot_units();
         s.wall_cu = s.p.mass.iter().map(|&m| s.inter.contact.damping_unit(m)).collect();
+        s.list.set_contact_lead(s.contacts_beside_dipoles());
         s.set_fixed_moments();
         if matches!(s.inter.dipoles, DipoleModel::Mutual(_)) {
             s.solve_moments()?;
@@ -289,6 +294,7 @@ impl System {
     /// Set a non-uniform external field (its moments follow at once).
     pub fn set_gradient(&mut self, g: Option<FieldGradient>) -> Result<(), MutualError> {
         self.gradient = g;
+        self.list.set_contact_lead(self.contacts_beside_dipoles());
         self.set_fixed_moments();
         if matches!(self.inter.dipoles, DipoleModel::Mutual(_)) {
             self.solve_moments()?;
@@ -412,13 +418,28 @@ impl System {
         // A split loop's near dipole pairs ride with the contact candidates (which cover them):
         // one pass over those pairs instead of two.
         let near = self.near_along_field();
-        if near.is_some() {
-            self.dipole_forces(false);
+        // Otherwise the fixed parallel-moment loop evaluates the contact candidates beside its
+        // blocks (they do not depend on the dipole forces).
+        let evaluated = if near.is_some() {
+            self.dipole_forces(false, None);
+            false
         } else {
-            self.magnetic_forces()?;
-        }
-        self.add_contact_and_drag(terms, near);
+            self.magnetic_forces_with(Some(self.contact_law(terms.contact_damping)))?
+        };
+        self.add_contact_and_drag(terms, near, evaluated);
         Ok(())
+    }
+
+    /// The contact law of this step: the scene's, without damping if the integrator says so.
+    fn contact_law(&self, damping: bool) -> ContactLaw {
+        if damping { self.inter.contact } else { ContactLaw { xi: 0.0, ..self.inter.contact } }
+    }
+
+    /// Whether the dipole loop can run the contact pass beside its blocks: fixed parallel
+    /// moments (one loop a step) over a cutoff list, with no split loop (whose near pairs ride
+    /// with the contacts).
+    fn contacts_beside_dipoles(&self) -> bool {
+        self.inter.far.is_none() && self.inter.cutoff.is_some() && self.parallel_direction().is_some()
     }
 
     /// With a split loop of parallel fixed moments, the field's direction: the near dipole
@@ -440,13 +461,14 @@ impl System {
     /// state (for an integrator that has the magnetic part already).
     pub fn forces_with_magnetic(&mut self, magnetic: &[Vec3], terms: ForceTerms) {
         self.f.copy_from_slice(magnetic);
-        self.add_contact_and_drag(terms, None);
+        self.add_contact_and_drag(terms, None, false);
     }
 
     /// Contacts and drag into `self.f`; with `near` (the field's direction), the near dipole
-    /// pairs of a split loop too.
-    fn add_contact_and_drag(&mut self, terms: ForceTerms, near: Option<Vec3>) {
-        self.contact_forces(terms.contact_damping, near);
+    /// pairs of a split loop too; with `evaluated`, the candidates' forces of this state are
+    /// in `candidate_forces` already.
+    fn add_contact_and_drag(&mut self, terms: ForceTerms, near: Option<Vec3>, evaluated: bool) {
+        self.contact_forces(terms.contact_damping, near, evaluated);
         if terms.drag {
             let (mu, [vx, vy, vz]) = (self.inter.viscosity, &self.p.v);
             let n = self.f.len();
@@ -461,12 +483,19 @@ impl System {
     /// The magnetic forces alone into `self.f` (moments solved as the model asks, dipole pairs,
     /// the field's gradient): no contacts, no drag, and no contact state touched.
     pub fn magnetic_forces(&mut self) -> Result<(), MutualError> {
+        self.magnetic_forces_with(None).map(|_| ())
+    }
+
+    /// [`Self::magnetic_forces`], and with `contacts` the contact candidates' forces by that
+    /// law into `candidate_forces` where the dipole loop can run them beside its blocks:
+    /// whether it did.
+    fn magnetic_forces_with(&mut self, contacts: Option<ContactLaw>) -> Result<bool, MutualError> {
         match self.inter.dipoles {
             DipoleModel::Mutual(_) => self.solve_moments()?,
             DipoleModel::Fixed if self.gradient.is_some() => self.set_fixed_moments(),
             DipoleModel::Fixed => {}
         }
-        self.dipole_forces(true);
+        let evaluated = self.dipole_forces(true, contacts);
         if let Some(g) = self.gradient {
             for i in 0..self.p.len() {
                 let f = g.force(self.p.moment(i));
@@ -475,17 +504,21 @@ impl System {
                 }
             }
         }
-        Ok(())
+        Ok(evaluated)
     }
 
     /// The dipole pair forces into `self.f`; of a split loop, the near pairs only with
-    /// `near_loop` (else the caller sums them with the contacts).
-    fn dipole_forces(&mut self, near_loop: bool) {
+    /// `near_loop` (else the caller sums them with the contacts). With `contacts`, the contact
+    /// candidates' forces too where the loop runs them beside its blocks: whether it did.
+    fn dipole_forces(&mut self, near_loop: bool, contacts: Option<ContactLaw>) -> bool {
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
         let mut f = std::mem::take(&mut self.f);
+        let mut evaluated = false;
         match self.inter.far {
             None => {
-                self.pair_evaluations += self.dipole_loop(rc2, 0.0, &mut f) as u64;
+                let (visited, beside) = self.dipole_loop(rc2, 0.0, &mut f, contacts);
+                self.pair_evaluations += visited as u64;
+                evaluated = beside;
             }
             Some(far) => {
                 if !self.far.summed || self.far.due || self.far.age >= far.every.max(1) {
@@ -516,6 +549,7 @@ impl System {
             }
         }
         self.f = f;
+        evaluated
     }
 
     /// A split loop's far sum at the present positions: the pairs at r_in ≤ r < r_c, held
@@ -525,7 +559,7 @@ impl System {
     fn far_sum(&mut self, far: FarField, rc2: f64) {
         let rin2 = far.near * far.near;
         let mut held = self.far.prev.take().unwrap_or_default();
-        self.pair_evaluations += self.dipole_loop(rc2, rin2, &mut held) as u64;
+        self.pair_evaluations += self.dipole_loop(rc2, rin2, &mut held, None).0 as u64;
         let mut before = std::mem::replace(&mut self.far.f, held);
         let mut bits = Vec::new();
         let count = classify(&self.list.contact, &self.p.x, &self.sbox, rin2, &mut bits);
@@ -575,14 +609,16 @@ impl System {
     }
 
     /// One dipole pair loop into `out`: the pairs of the list with rin2 ≤ r² < rc2. Returns
-    /// the pairs it visited (each once).
-    fn dipole_loop(&mut self, rc2: f64, rin2: f64, out: &mut Vec<Vec3>) -> usize {
+    /// the pairs it visited (each once), and whether it evaluated the contact candidates by
+    /// `contacts` into `candidate_forces` beside its blocks (the fixed parallel-moment loop
+    /// does, on the calling thread's share: [`NeighborList::set_contact_lead`]).
+    fn dipole_loop(&mut self, rc2: f64, rin2: f64, out: &mut Vec<Vec3>, contacts: Option<ContactLaw>) -> (usize, bool) {
         let n = self.p.len();
         out.resize(n, [0.0; 3]);
         let per = self.period();
         let list = &self.list;
         let run =
-            |bufs: &mut Vec<Vec<kernels::Acc>>, out: &mut [Vec3], work: &(dyn Fn(&kernels::Part, &mut [kernels::Acc]) + Sync)| {
+            |bufs: &mut kernels::BlockBufs, out: &mut [Vec3], work: &(dyn Fn(&kernels::Part, &mut [kernels::Acc]) + Sync)| {
                 list.pair_loop(bufs, out, work)
             };
         let p = &self.p;
@@ -614,10 +650,24 @@ impl System {
                 let k = Parallel { x, y, z, m, e, rc2, rin2, period: per, xyzm };
                 // The loop that writes pruned rows reads them on the steps after.
                 let mode = if kernels::parallel_list_prunes(per) { list.prune_mode(p, &self.sbox) } else { PruneMode::Off };
-                list.pair_loop_pruned(&mut self.bufs, out, mode, |part, buf| kernels::parallel_block(&k, part, buf));
+                // The contact pass beside the blocks: it reads positions, velocities and the
+                // candidates, and writes only its states and forces.
+                let contact_pass = contacts.map(|law| (law, Mutex::new((&mut self.states, &mut self.candidate_forces))));
+                let (sbox, cu) = (&self.sbox, &self.contact_cu);
+                let periodic = sbox.faces.contains(&Faces::Periodic);
+                let beside = contact_pass.as_ref().map(|(law, cell)| {
+                    move || {
+                        let mut held = cell.lock().unwrap_or_else(|e| e.into_inner());
+                        let (states, forces) = &mut *held;
+                        let c = Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &list.contact, cu, dipoles: None };
+                        contact::evaluate(law, &c, periodic, |k, d| sbox.wrap_delta(k, d), states, forces, false);
+                    }
+                });
+                let extra = beside.as_ref().map(|f| f as &(dyn Fn() + Sync));
+                list.pair_loop_pruned(&mut self.bufs, out, mode, |part, buf| kernels::parallel_block(&k, part, buf), extra);
                 let visited = list.pairs_visited(n, mode);
                 self.list.after_loop(&self.p, mode);
-                return visited;
+                return (visited, contacts.is_some());
             }
             // fixed moments in no field
             (DipoleModel::Fixed, None) if self.gradient.is_none() => out.iter_mut().for_each(|f| *f = [0.0; 3]),
@@ -632,13 +682,13 @@ impl System {
                 run(&mut self.bufs, out, &|part, buf| kernels::general_block(&k, part, false, buf));
             }
         }
-        self.list.dipole_pairs(n)
+        (self.list.dipole_pairs(n), false)
     }
 
     /// The contact forces into `self.f` (and with `near`, the field's direction, a split loop's
     /// near dipole pairs, which the candidates cover).
-    fn contact_forces(&mut self, damping: bool, near: Option<Vec3>) {
-        let law = if damping { self.inter.contact } else { ContactLaw { xi: 0.0, ..self.inter.contact } };
+    fn contact_forces(&mut self, damping: bool, near: Option<Vec3>, evaluated: bool) {
+        let law = self.contact_law(damping);
         let mut st = ContactStats::default();
         let p = &self.p;
         let sbox = &self.sbox;
@@ -651,7 +701,17 @@ impl System {
             Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &self.list.contact, cu: &self.contact_cu, dipoles };
         let periodic = sbox.faces.contains(&Faces::Periodic);
         let states = &mut self.states;
-        contact::evaluate(&law, &candidates, periodic, |k, d| sbox.wrap_delta(k, d), states, &mut self.candidate_forces);
+        if !evaluated {
+            contact::evaluate(
+                &law,
+                &candidates,
+                periodic,
+                |k, d| sbox.wrap_delta(k, d),
+                states,
+                &mut self.candidate_forces,
+                true,
+            );
+        }
         // The sums into the spheres in list order: the same bits whichever path evaluated the
         // candidates.
         let cf = &self.candidate_forces;
@@ -881,7 +941,7 @@ mod tests {
                 }
                 sys.inter.dipoles = DipoleModel::Mutual(MutualParams::default());
             }
-            sys.dipole_forces(true);
+            sys.dipole_forces(true, None);
             let n = sys.p.len();
             let rc2 = sys.inter.cutoff.map_or(f64::INFINITY, |r| r * r);
             let mut fmax: f64 = 0.0;
@@ -1179,7 +1239,7 @@ mod tests {
             sys.list.full = full;
             sys.rebuild_lists();
             assert_eq!(sys.parallel_direction(), Some([0.0, 0.0, -1.0]));
-            sys.dipole_forces(true);
+            sys.dipole_forces(true, None);
             let along = sys.f.clone();
             sys.inter.h_ext[0] = 1e-295;
             sys.set_fixed_moments();
@@ -1187,7 +1247,7 @@ mod tests {
             assert!(e[0] > 0.0 && e[2] == -1.0);
             // The listed rows again (the first loop pruned them for the loops after).
             sys.rebuild_lists();
-            sys.dipole_forces(true);
+            sys.dipole_forces(true, None);
             assert!(along.iter().any(|f| f[0] != 0.0));
             assert_eq!(along, sys.f, "cutoff {cut:?} full {full}");
         }
@@ -1245,6 +1305,31 @@ mod tests {
     /// The forces are the same bit for bit on 1 and 3 threads, on the parallel path (8- and
     /// 4-diameter cutoffs, above `PARALLEL_PAIRS`, over `team`), the sequential one (2 diameters)
     /// and all pairs, with half rows and with full ones.
+    #[test]
+    fn contacts_beside_the_dipole_loop_give_the_same_forces() {
+        // The paper's scene at 4 d: compute_forces runs the contact pass beside the dipole
+        // loop's blocks; the magnetic forces alone and then the contacts on their own must give
+        // the same bits, contact statistics included, at states with contacts.
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let sc = crate::dem::bench::with_cutoff(&Scene::read(path).unwrap(), Some(4.0));
+        let mut sys = crate::dem::run::build(&sc, None).unwrap();
+        assert!(sys.contacts_beside_dipoles());
+        for terms in [ForceTerms { drag: true, contact_damping: true }, ForceTerms { drag: false, contact_damping: false }] {
+            for _ in 0..3 {
+                for _ in 0..40 {
+                    crate::dem::integrate::Integrator::step(&crate::dem::integrate::VelocityVerlet, &mut sys, sc.dt).unwrap();
+                }
+                let mut apart = sys.clone();
+                sys.compute_forces(terms).unwrap();
+                apart.magnetic_forces().unwrap();
+                let magnetic = apart.f.clone();
+                apart.forces_with_magnetic(&magnetic, terms);
+                assert!(sys.stats.contacts > 0, "a state with contacts");
+                assert_eq!((&sys.f, sys.stats), (&apart.f, apart.stats));
+            }
+        }
+    }
+
     #[test]
     fn forces_do_not_depend_on_the_thread_count() {
         let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
