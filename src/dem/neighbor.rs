@@ -19,7 +19,6 @@
 //! about 15 % more; at the paper's start it comes every ~24 steps, a build every ~125.
 
 use super::particles::{Faces, Particles, SimBox};
-use rayon::prelude::*;
 use std::sync::{Mutex, MutexGuard};
 
 /// A list in compressed rows: the neighbours of i are `j[start[i]..start[i + 1]]`, each row
@@ -976,23 +975,24 @@ impl NeighborList {
             con.sort_unstable();
         };
         // The rows go in chunks of BUILD_CHUNK positions, each chunk's rows one after the other
-        // in two flat arrays with their lengths (a few allocations a chunk, not two a row).
-        let chunks: Vec<RowChunk> = (0..n.div_ceil(BUILD_CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let (mut around, mut near_cells, mut r2s, mut next) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-                let (mut scratch, mut made_for) = ([Vec::new(), Vec::new()], [usize::MAX; 2]);
-                let mut out = RowChunk::default();
-                for q in c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n) {
-                    row(q, &mut around, &mut near_cells, &mut r2s, &mut scratch, &mut next, &mut made_for);
-                    for (k, r) in scratch.iter().enumerate() {
-                        out.rows[k].extend_from_slice(r);
-                        out.lens[k].push(r.len() as u32);
-                    }
+        // in two flat arrays with their lengths (a few allocations a chunk, not two a row),
+        // over the pair loops' team (awake from the last loop; rayon's threads sleep between
+        // builds): in a run of the paper's scene at 4 d the rows of a build took 952 µs so
+        // against 1171 µs with rayon (137 and 139 builds, pieces alternating in one process,
+        // 2026-12-22), 1.2 µs a step.
+        let mut chunks: Vec<RowChunk> = (0..n.div_ceil(BUILD_CHUNK)).map(|_| RowChunk::default()).collect();
+        let body = |c: usize, out: &mut RowChunk| {
+            let (mut around, mut near_cells, mut r2s, mut next) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            let (mut scratch, mut made_for) = ([Vec::new(), Vec::new()], [usize::MAX; 2]);
+            for q in c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n) {
+                row(q, &mut around, &mut near_cells, &mut r2s, &mut scratch, &mut next, &mut made_for);
+                for (k, r) in scratch.iter().enumerate() {
+                    out.rows[k].extend_from_slice(r);
+                    out.lens[k].push(r.len() as u32);
                 }
-                out
-            })
-            .collect();
+            }
+        };
+        super::team::for_each_mut(&mut chunks, body);
         let mut pos_of = vec![0u32; n];
         for (q, &i) in order.iter().enumerate() {
             pos_of[i as usize] = q as u32;
