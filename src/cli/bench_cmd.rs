@@ -474,9 +474,9 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
 }
 
 /// The paper's DEM scene: steps per second at cutoffs of 4, 6 and 8 diameters and all pairs,
-/// mrbench against LAMMPS serial and under `mpirun -np 2` on the same start; then the cost per
-/// step at 1000 to 100 000 spheres at the same density (6-diameter cutoff), each the median of
-/// --repeat pieces (at most 3).
+/// mrbench against LAMMPS serial and under `mpirun -np 2` on the same start, each the median
+/// of --repeat runs (at most 3) made in turn; then the cost per step at 1000 to 100 000
+/// spheres at the same density (6-diameter cutoff), each the median of --repeat pieces.
 fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
     use crate::dem::bench::{self as db, CutoffTiming, DemBench, ScalingPoint};
     use crate::dem::run as drun;
@@ -494,22 +494,26 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
     for cut in cutoffs {
         let sc = db::with_cutoff(&scene, cut);
         let steps: u64 = if cut.is_some() { 2000 } else { 200 };
-        let mut per_step = Vec::new();
+        let (mut per_step, mut serial, mut np2) = (Vec::new(), Vec::new(), Vec::new());
         let mut pairs = 0;
-        for _ in 0..a.repeat.min(3) {
+        // mrbench and LAMMPS in turn, so that a busy spell of the machine falls on both alike.
+        for _ in 0..a.repeat.clamp(1, 3) {
             let mut sys = drun::build(&sc, None)?;
             sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
                 .map_err(|e| Error::External(e.to_string()))?;
             pairs = sys.list.dipole_pairs(sys.p.len());
             per_step.push(db::time_steps(&mut sys, sc.dt, steps)?);
+            if lmp {
+                serial.extend(lammps_steps_per_s(c, &sc, steps, 1)?);
+                np2.extend(lammps_steps_per_s(c, &sc, steps, 2)?);
+            }
         }
         let s_step = median(per_step);
         let err = match cut {
             Some(d) => db::cutoff_error(&scene, d)?,
             None => 0.0,
         };
-        let serial = if lmp { lammps_steps_per_s(c, &sc, steps, 1)? } else { None };
-        let np2 = if lmp { lammps_steps_per_s(c, &sc, steps, 2)? } else { None };
+        let (serial, np2) = ((!serial.is_empty()).then(|| median(serial)), (!np2.is_empty()).then(|| median(np2)));
         let name = cut.map_or("all pairs".to_string(), |d| format!("cutoff {d} diameters"));
         for (who, v) in [("lammps serial", serial), ("lammps mpirun -np 2", np2)] {
             rows.push(Timing {
