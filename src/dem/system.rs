@@ -435,9 +435,10 @@ impl System {
         if damping { self.inter.contact } else { ContactLaw { xi: 0.0, ..self.inter.contact } }
     }
 
-    /// Whether the dipole loop can run the contact pass beside its blocks: fixed parallel
-    /// moments (one loop a step) over a cutoff list, with no split loop (whose near pairs ride
-    /// with the contacts).
+    /// Whether the dipole loop's blocks leave room for the contact pass that it runs beside
+    /// them: fixed parallel moments (one loop a step) over a cutoff list, with no split loop
+    /// (whose near pairs ride with the contacts). With all pairs the loop runs the pass beside
+    /// its blocks too, without a lead: there the pass is well under 1 % of the loop.
     fn contacts_beside_dipoles(&self) -> bool {
         self.inter.far.is_none() && self.inter.cutoff.is_some() && self.parallel_direction().is_some()
     }
