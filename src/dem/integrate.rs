@@ -88,18 +88,19 @@ impl Integrator for VelocityVerlet {
 }
 
 /// Velocity Verlet's first half: v += (dt/2m)·f, then x += dt·v, one sphere at a time (the
-/// factors dt/2m kept from step to step: [`KickFactors`]).
+/// factor formed per sphere, no buffer).
 fn kick_drift(sys: &mut System, dt: f64) {
     let n = sys.p.len();
-    let (h, f) = (sys.kicks.for_step(dt, &sys.p.mass), &sys.f[..n]);
+    let (m, f) = (&sys.p.mass[..n], &sys.f[..n]);
     let ([x, y, z], [vx, vy, vz]) = (&mut sys.p.x, &mut sys.p.v);
-    let (h, x, y, z, vx, vy, vz) = (&h[..n], &mut x[..n], &mut y[..n], &mut z[..n], &mut vx[..n], &mut vy[..n], &mut vz[..n]);
+    let (x, y, z, vx, vy, vz) = (&mut x[..n], &mut y[..n], &mut z[..n], &mut vx[..n], &mut vy[..n], &mut vz[..n]);
     for i in 0..n {
-        vx[i] += h[i] * f[i][0];
+        let h = 0.5 * dt / m[i];
+        vx[i] += h * f[i][0];
         x[i] += dt * vx[i];
-        vy[i] += h[i] * f[i][1];
+        vy[i] += h * f[i][1];
         y[i] += dt * vy[i];
-        vz[i] += h[i] * f[i][2];
+        vz[i] += h * f[i][2];
         z[i] += dt * vz[i];
     }
 }
@@ -107,35 +108,14 @@ fn kick_drift(sys: &mut System, dt: f64) {
 /// Velocity Verlet's second half: v += (dt/2m)·f.
 fn kick(sys: &mut System, dt: f64) {
     let n = sys.p.len();
-    let (h, f) = (sys.kicks.for_step(dt, &sys.p.mass), &sys.f[..n]);
+    let (m, f) = (&sys.p.mass[..n], &sys.f[..n]);
     let [vx, vy, vz] = &mut sys.p.v;
-    let (h, vx, vy, vz) = (&h[..n], &mut vx[..n], &mut vy[..n], &mut vz[..n]);
+    let (vx, vy, vz) = (&mut vx[..n], &mut vy[..n], &mut vz[..n]);
     for i in 0..n {
-        vx[i] += h[i] * f[i][0];
-        vy[i] += h[i] * f[i][1];
-        vz[i] += h[i] * f[i][2];
-    }
-}
-
-/// Velocity Verlet's kick factors dt/2mᵢ, made for a step size once and kept (the masses do
-/// not change in a run): the division per sphere in both halves of every step took about
-/// 1.5 µs of a 4 d step on the paper's 1000 spheres (AMD EPYC, 2026-12-22). The same
-/// expression, so the same bits as forming them in each half.
-#[derive(Clone, Debug, Default)]
-pub struct KickFactors {
-    dt: f64,
-    h: Vec<f64>,
-}
-
-impl KickFactors {
-    /// dt/2mᵢ for each mass, made anew if `dt` or the number of masses changed.
-    pub fn for_step(&mut self, dt: f64, mass: &[f64]) -> &[f64] {
-        if self.dt.to_bits() != dt.to_bits() || self.h.len() != mass.len() {
-            self.h.clear();
-            self.h.extend(mass.iter().map(|&m| 0.5 * dt / m));
-            self.dt = dt;
-        }
-        &self.h
+        let h = 0.5 * dt / m[i];
+        vx[i] += h * f[i][0];
+        vy[i] += h * f[i][1];
+        vz[i] += h * f[i][2];
     }
 }
 

@@ -186,8 +186,6 @@ pub struct System {
     far: FarState,
     /// The implicit overdamped step's buffers and its last solve ([`super::implicit`]).
     pub implicit: implicit::StepState,
-    /// Velocity Verlet's dt/2m per sphere ([`super::integrate::KickFactors`]).
-    pub kicks: super::integrate::KickFactors,
 }
 
 /// An external field that varies linearly in space: H(x) = H_ext + G (x − x₀), with
@@ -267,7 +265,6 @@ impl System {
             sorted: Default::default(),
             far: FarState { f: vec![[0.0; 3]; n], ..Default::default() },
             implicit: Default::default(),
-            kicks: Default::default(),
             inter,
         };
         s.states = ContactStates::new(s.list.contact.len());
