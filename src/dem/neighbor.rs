@@ -37,7 +37,10 @@ pub struct Csr {
 /// about 3.2 ns a pair. Measured in one process, pieces of 60 Verlet steps from the paper's
 /// start at 4 d alternating four ways (6 × 40 pieces each, medians; AMD EPYC, 2 threads,
 /// 2026-12-22): 82.2 µs a step with the contact pass after the loop, 79.5 beside it without a
-/// lead, 77.7 with 4 pairs a candidate, 80.5 with 8.
+/// lead, 77.7 with 4 pairs a candidate, 80.5 with 8. Since the pass also sums the candidates'
+/// forces into the spheres with the drag (`System::contact_forces`, about 2.6 µs more), 2, 3,
+/// 4, 5 and 6 pairs a candidate measured alike within this host's noise (pieces of 200 steps,
+/// 30 each alternating, medians 66.3-67.3 µs a step; 2026-12-23); 4 is kept.
 const CONTACT_LEAD_PAIRS: usize = 4;
 
 /// Positions per chunk of a list build's rows ([`RowChunk`]): the grain of the parallel split.
@@ -446,20 +449,18 @@ impl RowReach {
         let (ri, near_cut, skin) = (_mm256_set1_pd(sr[q]), _mm256_set1_pd(self.near_cut), _mm256_set1_pd(self.skin));
         let (qv, iv) = (_mm_set1_epi32(q as i32), _mm_set1_epi32(order[q] as i32));
         let lane = _mm_setr_epi32(0, 1, 2, 3);
+        let lane64 = _mm256_setr_epi64x(0, 1, 2, 3);
         let mut u = cand.start;
         while u < cand.end {
             let valid = (cand.end - u).min(4);
             // SAFETY: lanes u..u + valid are inside `order`, `sx` and `sr` (cand.end ≤ n); a
-            // tail goes through a zeroed copy; each row has room for kept + 4 more entries.
+            // tail's loads are masked to those lanes (a masked-out lane is not read, so it
+            // cannot fault) and give zeros past them; each row has room for kept + 4 more
+            // entries.
             unsafe {
+                let tail = _mm256_cmpgt_epi64(_mm256_set1_epi64x(valid as i64), lane64);
                 let load = |v: &[f64]| {
-                    if valid == 4 {
-                        _mm256_loadu_pd(v.as_ptr().add(u))
-                    } else {
-                        let mut t = [0.0; 4];
-                        t[..valid].copy_from_slice(&v[u..u + valid]);
-                        _mm256_loadu_pd(t.as_ptr())
-                    }
+                    if valid == 4 { _mm256_loadu_pd(v.as_ptr().add(u)) } else { _mm256_maskload_pd(v.as_ptr().add(u), tail) }
                 };
                 let (dx, dy, dz) =
                     (_mm256_sub_pd(ax, load(&sx[0])), _mm256_sub_pd(ay, load(&sx[1])), _mm256_sub_pd(az, load(&sx[2])));
@@ -482,9 +483,10 @@ impl RowReach {
                     let j = if valid == 4 {
                         _mm_loadu_si128(order.as_ptr().add(u) as *const __m128i)
                     } else {
-                        let mut t = [0u32; 4];
-                        t[..valid].copy_from_slice(&order[u..u + valid]);
-                        _mm_loadu_si128(t.as_ptr() as *const __m128i)
+                        _mm_maskload_epi32(
+                            order.as_ptr().add(u) as *const i32,
+                            _mm_cmpgt_epi32(_mm_set1_epi32(valid as i32), lane),
+                        )
                     };
                     // Indices are below 2³¹, so a signed compare orders them.
                     let after = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(j, iv))) as u32;

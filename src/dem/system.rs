@@ -168,6 +168,9 @@ pub struct System {
     contact_cu: Vec<f64>,
     /// The candidates' forces of the last contact loop (a buffer kept between steps).
     candidate_forces: CandidateForces,
+    /// Per sphere, those forces summed in list order, less the Stokes drag where the step has
+    /// it: what the contact pass adds to the dipole forces ([`contact_sums`]).
+    contact_sums: Vec<Vec3>,
     /// Per sphere, 2√(m k_n), the same for its wall contacts (a wall has infinite mass).
     wall_cu: Vec<f64>,
     wall_states: Vec<[ContactState; 6]>,
@@ -255,6 +258,7 @@ impl System {
             states: ContactStates::default(),
             contact_cu: Vec::new(),
             candidate_forces: CandidateForces::default(),
+            contact_sums: Vec::new(),
             wall_cu: Vec::new(),
             wall_states: vec![[ContactState::default(); 6]; n],
             pair_evaluations: 0,
@@ -421,9 +425,9 @@ impl System {
             self.dipole_forces(false, None);
             false
         } else {
-            self.magnetic_forces_with(Some(self.contact_law(terms.contact_damping)))?
+            self.magnetic_forces_with(Some(terms))?
         };
-        self.add_contact_and_drag(terms, near, evaluated);
+        self.contact_forces(terms, near, evaluated);
         Ok(())
     }
 
@@ -459,23 +463,12 @@ impl System {
     /// state (for an integrator that has the magnetic part already).
     pub fn forces_with_magnetic(&mut self, magnetic: &[Vec3], terms: ForceTerms) {
         self.f.copy_from_slice(magnetic);
-        self.add_contact_and_drag(terms, None, false);
+        self.contact_forces(terms, None, false);
     }
 
-    /// Contacts and drag into `self.f`; with `near` (the field's direction), the near dipole
-    /// pairs of a split loop too; with `evaluated`, the candidates' forces of this state are
-    /// in `candidate_forces` already.
-    fn add_contact_and_drag(&mut self, terms: ForceTerms, near: Option<Vec3>, evaluated: bool) {
-        self.contact_forces(terms.contact_damping, near, evaluated);
-        if terms.drag {
-            let (mu, [vx, vy, vz]) = (self.inter.viscosity, &self.p.v);
-            let n = self.f.len();
-            let (radius, vx, vy, vz) = (&self.p.radius[..n], &vx[..n], &vy[..n], &vz[..n]);
-            for (i, fi) in self.f.iter_mut().enumerate() {
-                let g = 6.0 * std::f64::consts::PI * mu * radius[i];
-                *fi = [fi[0] - g * vx[i], fi[1] - g * vy[i], fi[2] - g * vz[i]];
-            }
-        }
+    /// The viscosity of this step's Stokes drag, Pa·s (`None`: no drag).
+    fn drag_viscosity(&self, terms: ForceTerms) -> Option<f64> {
+        terms.drag.then_some(self.inter.viscosity)
     }
 
     /// The magnetic forces alone into `self.f` (moments solved as the model asks, dipole pairs,
@@ -484,10 +477,10 @@ impl System {
         self.magnetic_forces_with(None).map(|_| ())
     }
 
-    /// [`Self::magnetic_forces`], and with `contacts` the contact candidates' forces by that
-    /// law into `candidate_forces` where the dipole loop can run them beside its blocks:
-    /// whether it did.
-    fn magnetic_forces_with(&mut self, contacts: Option<ContactLaw>) -> Result<bool, MutualError> {
+    /// [`Self::magnetic_forces`], and with `contacts` (the step's force terms) the contact
+    /// candidates' forces into `candidate_forces` and their sums with the drag into
+    /// `contact_sums` where the dipole loop can run them beside its blocks: whether it did.
+    fn magnetic_forces_with(&mut self, contacts: Option<ForceTerms>) -> Result<bool, MutualError> {
         match self.inter.dipoles {
             DipoleModel::Mutual(_) => self.solve_moments()?,
             DipoleModel::Fixed if self.gradient.is_some() => self.set_fixed_moments(),
@@ -507,8 +500,8 @@ impl System {
 
     /// The dipole pair forces into `self.f`; of a split loop, the near pairs only with
     /// `near_loop` (else the caller sums them with the contacts). With `contacts`, the contact
-    /// candidates' forces too where the loop runs them beside its blocks: whether it did.
-    fn dipole_forces(&mut self, near_loop: bool, contacts: Option<ContactLaw>) -> bool {
+    /// pass too where the loop runs it beside its blocks: whether it did.
+    fn dipole_forces(&mut self, near_loop: bool, contacts: Option<ForceTerms>) -> bool {
         let rc2 = self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc);
         let mut f = std::mem::take(&mut self.f);
         let mut evaluated = false;
@@ -607,13 +600,16 @@ impl System {
     }
 
     /// One dipole pair loop into `out`: the pairs of the list with rin2 ≤ r² < rc2. Returns
-    /// the pairs it visited (each once), and whether it evaluated the contact candidates by
-    /// `contacts` into `candidate_forces` beside its blocks (the fixed parallel-moment loop
-    /// does, on the calling thread's share: [`NeighborList::set_contact_lead`]).
-    fn dipole_loop(&mut self, rc2: f64, rin2: f64, out: &mut Vec<Vec3>, contacts: Option<ContactLaw>) -> (usize, bool) {
+    /// the pairs it visited (each once), and whether it ran the contact pass of a step with
+    /// the force terms `contacts` beside its blocks (the candidates' forces into
+    /// `candidate_forces`, their sums with the drag into `contact_sums`): the fixed
+    /// parallel-moment loop does, on the calling thread's share
+    /// ([`NeighborList::set_contact_lead`]).
+    fn dipole_loop(&mut self, rc2: f64, rin2: f64, out: &mut Vec<Vec3>, contacts: Option<ForceTerms>) -> (usize, bool) {
         let n = self.p.len();
         out.resize(n, [0.0; 3]);
         let per = self.period();
+        let laws = contacts.map(|terms| (self.contact_law(terms.contact_damping), self.drag_viscosity(terms)));
         let list = &self.list;
         let run =
             |bufs: &mut kernels::BlockBufs, out: &mut [Vec3], work: &(dyn Fn(&kernels::Part, &mut [kernels::Acc]) + Sync)| {
@@ -649,16 +645,19 @@ impl System {
                 // The loop that writes pruned rows reads them on the steps after.
                 let mode = if kernels::parallel_list_prunes(per) { list.prune_mode(p, &self.sbox) } else { PruneMode::Off };
                 // The contact pass beside the blocks: it reads positions, velocities and the
-                // candidates, and writes only its states and forces.
-                let contact_pass = contacts.map(|law| (law, Mutex::new((&mut self.states, &mut self.candidate_forces))));
+                // candidates, and writes only its states, forces and sums.
+                let contact_pass = laws.map(|(law, drag)| {
+                    (law, drag, Mutex::new((&mut self.states, &mut self.candidate_forces, &mut self.contact_sums)))
+                });
                 let (sbox, cu) = (&self.sbox, &self.contact_cu);
                 let periodic = sbox.faces.contains(&Faces::Periodic);
-                let beside = contact_pass.as_ref().map(|(law, cell)| {
+                let beside = contact_pass.as_ref().map(|(law, drag, cell)| {
                     move || {
                         let mut held = cell.lock().unwrap_or_else(|e| e.into_inner());
-                        let (states, forces) = &mut *held;
+                        let (states, forces, sums) = &mut *held;
                         let c = Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &list.contact, cu, dipoles: None };
                         contact::evaluate(law, &c, periodic, |k, d| sbox.wrap_delta(k, d), states, forces, false);
+                        contact_sums(&list.contact, &forces.f, *drag, p, sums);
                     }
                 });
                 let extra = beside.as_ref().map(|f| f as &(dyn Fn() + Sync));
@@ -683,10 +682,14 @@ impl System {
         (self.list.dipole_pairs(n), false)
     }
 
-    /// The contact forces into `self.f` (and with `near`, the field's direction, a split loop's
-    /// near dipole pairs, which the candidates cover).
-    fn contact_forces(&mut self, damping: bool, near: Option<Vec3>, evaluated: bool) {
-        let law = self.contact_law(damping);
+    /// The contact forces and the drag (as `terms` ask) added into `self.f` (and with `near`,
+    /// the field's direction, a split loop's near dipole pairs, which the candidates cover);
+    /// with `evaluated`, the candidates' forces of this state and their sums with the drag are
+    /// in `candidate_forces` and `contact_sums` already (the dipole loop ran the pass beside
+    /// its blocks).
+    fn contact_forces(&mut self, terms: ForceTerms, near: Option<Vec3>, evaluated: bool) {
+        let law = self.contact_law(terms.contact_damping);
+        let drag = self.drag_viscosity(terms);
         let mut st = ContactStats::default();
         let p = &self.p;
         let sbox = &self.sbox;
@@ -709,11 +712,13 @@ impl System {
                 &mut self.candidate_forces,
                 true,
             );
+            contact_sums(&self.list.contact, &self.candidate_forces.f, drag, p, &mut self.contact_sums);
         }
-        // The sums into the spheres in list order: the same bits whichever path evaluated the
-        // candidates.
+        // The same sums, in the same order, whichever path evaluated the candidates.
+        for (fi, s) in self.f.iter_mut().zip(&self.contact_sums) {
+            *fi = [fi[0] + s[0], fi[1] + s[1], fi[2] + s[2]];
+        }
         let cf = &self.candidate_forces;
-        sum_in_list_order(&self.list.contact, &cf.f, &mut self.f);
         (st.flips, st.worst_run) = (cf.flips, cf.worst_run);
         st.contacts = cf.contacts;
         st.elastic_energy = cf.elastic_energy;
@@ -852,6 +857,25 @@ fn track_open(state: &mut ContactState, st: &mut ContactStats, i: usize, j: usiz
         return;
     }
     track(state, -1.0, st, i, j);
+}
+
+/// Per sphere into `out`: the Stokes drag −6πμR v with `drag` (μ, else zero), then each
+/// candidate's force `cf` (on its first sphere; minus it on the second) added in list order.
+fn contact_sums(pairs: &[(u32, u32)], cf: &[Vec<f64>; 3], drag: Option<f64>, p: &Particles, out: &mut Vec<Vec3>) {
+    let n = p.len();
+    out.clear();
+    match drag {
+        Some(mu) => {
+            let [vx, vy, vz] = &p.v;
+            let (radius, vx, vy, vz) = (&p.radius[..n], &vx[..n], &vy[..n], &vz[..n]);
+            out.extend((0..n).map(|i| {
+                let g = 6.0 * std::f64::consts::PI * mu * radius[i];
+                [-(g * vx[i]), -(g * vy[i]), -(g * vz[i])]
+            }));
+        }
+        None => out.resize(n, [0.0; 3]),
+    }
+    sum_in_list_order(pairs, cf, out);
 }
 
 /// Each candidate's force `cf` (on its first sphere; minus it on the second) added into `f` in
