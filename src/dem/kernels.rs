@@ -1363,20 +1363,7 @@ pub fn blocked_sum(
         }
         work(b, range.clone(), buf);
     };
-    {
-        // Each buffer behind its own lock, taken once by the one task that owns it.
-        let cells: Vec<std::sync::Mutex<&mut Vec<Acc>>> = bufs.iter_mut().map(std::sync::Mutex::new).collect();
-        let task = |t: usize| match cells.get(t) {
-            Some(cell) => one(t, &mut cell.lock().unwrap_or_else(|e| e.into_inner())),
-            None => extra.into_iter().for_each(|x| x()),
-        };
-        let tasks = cells.len() + usize::from(extra.is_some());
-        if pairs >= PARALLEL_PAIRS {
-            super::team::run(tasks, &task);
-        } else {
-            (0..tasks).for_each(task);
-        }
-    }
+    super::team::for_each_mut_then(pairs >= PARALLEL_PAIRS, bufs, one, extra);
     // Entries q0.. of the first buffer become the sums over the blocks, in block order; the
     // other buffers' entries are zeroed as they are read.
     let (first, rest) = bufs.split_first_mut().expect("one block at least");

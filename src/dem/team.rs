@@ -273,23 +273,35 @@ pub fn run(tasks: usize, f: &(dyn Fn(usize) + Sync)) {
 
 /// [`run`] over the items of a slice, each task given its index and its item alone.
 pub fn for_each_mut<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
-    // Each item behind its own lock, taken once by the one task that owns it: safe code
-    // for disjoint mutable access, at one uncontended lock per task.
-    let cells: Vec<Mutex<&mut T>> = items.iter_mut().map(Mutex::new).collect();
-    run(cells.len(), &|t| {
-        let mut item = cells[t].lock().unwrap_or_else(|e| e.into_inner());
-        f(t, &mut item)
-    });
+    for_each_mut_then(true, items, f, None);
 }
 
 /// [`for_each_mut`] over the team when `on_team`, else on the caller in order: the same
 /// calls, so the same result either way.
 pub fn for_each_mut_if<T: Send>(on_team: bool, items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
-    if on_team {
-        for_each_mut(items, f);
-    } else {
+    for_each_mut_then(on_team, items, f, None);
+}
+
+/// [`for_each_mut_if`] with one more task, `extra`, after the items' (task index
+/// `items.len()`: with two threads, on the caller's share when that index is even).
+pub fn for_each_mut_then<T: Send>(
+    on_team: bool,
+    items: &mut [T],
+    f: impl Fn(usize, &mut T) + Sync,
+    extra: Option<&(dyn Fn() + Sync)>,
+) {
+    if !on_team {
         items.iter_mut().enumerate().for_each(|(t, item)| f(t, item));
+        extra.into_iter().for_each(|x| x());
+        return;
     }
+    // Each item behind its own lock, taken once by the one task that owns it: safe code
+    // for disjoint mutable access, at one uncontended lock per task.
+    let cells: Vec<Mutex<&mut T>> = items.iter_mut().map(Mutex::new).collect();
+    run(cells.len() + usize::from(extra.is_some()), &|t| match cells.get(t) {
+        Some(cell) => f(t, &mut cell.lock().unwrap_or_else(|e| e.into_inner())),
+        None => extra.into_iter().for_each(|x| x()),
+    });
 }
 
 /// Where a loop that runs once a step goes: over the team, or on the calling thread alone,
