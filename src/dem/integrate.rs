@@ -400,10 +400,37 @@ fn wrap(sys: &mut System) {
     }
 }
 
-/// Whether no value of `s` is a NaN or an infinity (exponent bits all ones), without a branch
-/// per value.
+/// Whether no value of `s` is a NaN or an infinity, without a branch per value: x·0 is ±0
+/// for a finite x and NaN otherwise, and the comparisons with 0 are ANDed in eight lanes (the
+/// compiler vectorises them with the baseline's SSE2, which has no 64-bit integer compare for
+/// the exponent bits).
 pub fn all_finite(s: &[f64]) -> bool {
-    s.iter().fold(0u64, |acc, v| acc | ((v.to_bits() >> 52) & 0x7ff == 0x7ff) as u64) == 0
+    let (chunks, rest) = s.as_chunks::<8>();
+    let mut ok = [true; 8];
+    for c in chunks {
+        for k in 0..8 {
+            ok[k] &= c[k] * 0.0 == 0.0;
+        }
+    }
+    ok.iter().all(|&o| o) && rest.iter().all(|x| x * 0.0 == 0.0)
+}
+
+/// The largest of `vx[i]² + vy[i]² + vz[i]²` (0 for no spheres), in four lanes as
+/// [`all_finite`] (with both, the guard's check at 1000 spheres: 2.5 µs against 3.2 before);
+/// a NaN is passed over (the finite check comes first).
+fn max_speed2(vx: &[f64], vy: &[f64], vz: &[f64]) -> f64 {
+    let n = vx.len().min(vy.len()).min(vz.len());
+    let (vx, vy, vz) = (&vx[..n], &vy[..n], &vz[..n]);
+    let speed2 = |i: usize| vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+    let mut top = [0.0f64; 4];
+    let quads = n / 4;
+    for q in 0..quads {
+        for k in 0..4 {
+            let s = speed2(4 * q + k);
+            top[k] = if s > top[k] { s } else { top[k] };
+        }
+    }
+    (4 * quads..n).map(speed2).chain(top).fold(0.0, |m, s| if s > m { s } else { m })
 }
 
 /// The step limits of one linearised contact mode, s.
@@ -636,7 +663,7 @@ impl GuardParams {
         };
         // A vectorisable pass over the bits first, the sphere only when something is wrong.
         let n = sys.p.len();
-        let mut finite = sys.f.iter().all(|f| all_finite(f));
+        let mut finite = all_finite(sys.f.as_flattened());
         for k in 0..3 {
             finite &= all_finite(&sys.p.x[k]) & all_finite(&sys.p.v[k]);
         }
@@ -666,16 +693,16 @@ impl GuardParams {
                 ),
             );
         }
-        let v = &sys.p.v;
-        let speed2 = |i: usize| v[0][i] * v[0][i] + v[1][i] * v[1][i] + v[2][i] * v[2][i];
+        let [vx, vy, vz] = &sys.p.v;
+        let (vx, vy, vz) = (&vx[..n], &vy[..n], &vz[..n]);
+        let speed2 = |i: usize| vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
         // A step longer than half the lists' skin may carry a sphere past a pair or a contact
         // that the lists do not hold: a speed bound of skin/(2dt), whatever `max_speed`. An
         // adaptive step's velocities are its last substep's displacement over that substep.
         let h = sys.implicit.last_substep.map_or(dt, |h| h.min(dt));
         let reach = 0.5 * sys.list.skin / h;
         let bound = self.max_speed.min(reach);
-        // v² ≥ 0, so its bits order as the values do: an integer maximum (vectorisable).
-        if f64::from_bits((0..n).map(|i| speed2(i).to_bits()).max().unwrap_or(0)).sqrt() > bound {
+        if max_speed2(vx, vy, vz).sqrt() > bound {
             for i in 0..n {
                 let v = speed2(i).sqrt();
                 if v > reach {
@@ -703,13 +730,30 @@ mod tests {
     #[test]
     fn all_finite_sees_every_nan_and_infinity() {
         let ok = [0.0, -0.0, 1.0, -3.5e300, f64::MIN_POSITIVE / 8.0, f64::MAX, f64::MIN];
-        assert!(super::all_finite(&ok));
-        for bad in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            for at in 0..ok.len() {
-                let mut v = ok.to_vec();
-                v[at] = bad;
-                assert!(!super::all_finite(&v), "{bad} at {at}");
+        // Lengths below, at and past the vector chunks of eight, a bad value at every place.
+        for len in 0..=21 {
+            let v: Vec<f64> = ok.iter().copied().cycle().take(len).collect();
+            assert!(super::all_finite(&v), "length {len}");
+            for bad in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for at in 0..len {
+                    let mut w = v.clone();
+                    w[at] = bad;
+                    assert!(!super::all_finite(&w), "{bad} at {at} of {len}");
+                }
             }
         }
+    }
+
+    #[test]
+    fn max_speed2_is_the_largest_at_every_place() {
+        for n in 0..=11 {
+            for at in 0..n {
+                let v: Vec<f64> = (0..n).map(|i| if i == at { -7.0 } else { 0.5 + 0.1 * i as f64 }).collect();
+                let (vy, vz): (Vec<f64>, Vec<f64>) = ((0..n).map(|i| 0.01 * i as f64).collect(), vec![0.2; n]);
+                let want = (0..n).map(|i| v[i] * v[i] + vy[i] * vy[i] + vz[i] * vz[i]).fold(0.0, f64::max);
+                assert_eq!(super::max_speed2(&v, &vy, &vz), want, "n {n}, fastest at {at}");
+            }
+        }
+        assert_eq!(super::max_speed2(&[], &[], &[]), 0.0);
     }
 }
