@@ -415,8 +415,8 @@ pub fn all_finite(s: &[f64]) -> bool {
     ok.iter().all(|&o| o) && rest.iter().all(|x| x * 0.0 == 0.0)
 }
 
-/// The largest of `vx[i]² + vy[i]² + vz[i]²` (0 for no spheres), in four lanes as
-/// [`all_finite`] (with both, the guard's check at 1000 spheres: 2.5 µs against 3.2 before);
+/// The largest of `vx[i]² + vy[i]² + vz[i]²` (0 for no spheres), in four lanes (vectorised
+/// like [`all_finite`]; with both, the guard's check at 1000 spheres: 2.5 µs against 3.2 before);
 /// a NaN is passed over (the finite check comes first).
 fn max_speed2(vx: &[f64], vy: &[f64], vz: &[f64]) -> f64 {
     let n = vx.len().min(vy.len()).min(vz.len());

@@ -38,7 +38,7 @@ pub struct Csr {
 /// start at 4 d alternating four ways (6 × 40 pieces each, medians; AMD EPYC, 2 threads,
 /// 2026-12-22): 82.2 µs a step with the contact pass after the loop, 79.5 beside it without a
 /// lead, 77.7 with 4 pairs a candidate, 80.5 with 8. Since the pass also sums the candidates'
-/// forces into the spheres with the drag (`System::contact_forces`, about 2.6 µs more), 2, 3,
+/// forces into the spheres with the drag (`system::contact_sums`, about 2.6 µs more), 2, 3,
 /// 4, 5 and 6 pairs a candidate measured alike within this host's noise (pieces of 200 steps,
 /// 30 each alternating, medians 66.3-67.3 µs a step; 2026-12-23); 4 is kept.
 const CONTACT_LEAD_PAIRS: usize = 4;
