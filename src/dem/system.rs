@@ -182,7 +182,7 @@ pub struct System {
     pub gradient: Option<FieldGradient>,
     /// Per-step inputs of the fixed-moment loop (moments along the field, [x, y, z, m] rows).
     m_along: Vec<f64>,
-    xyzm: Vec<[f64; 4]>,
+    xyzm: kernels::Rows4,
     /// Inputs of full-row loops in the list's visiting order (x, y, z and up to 3 moments).
     sorted: [Vec<f64>; 6],
     /// What a split loop carries from one far sum to the next.
@@ -265,7 +265,7 @@ impl System {
             bufs: kernels::BlockBufs::default(),
             gradient: None,
             m_along: Vec::new(),
-            xyzm: Vec::new(),
+            xyzm: kernels::Rows4::default(),
             sorted: Default::default(),
             far: FarState { f: vec![[0.0; 3]; n], ..Default::default() },
             implicit: Default::default(),
@@ -625,8 +625,7 @@ impl System {
                 // from the particle arrays.
                 let [px, py, pz] = &p.x;
                 let (px, py, pz, pm) = (&px[..n], &py[..n], &pz[..n], &m[..n]);
-                xyzm.clear();
-                xyzm.extend(list.visit.iter().map(|&i| {
+                xyzm.fill_from(list.visit.iter().map(|&i| {
                     let i = i as usize;
                     [px[i], py[i], pz[i], pm[i]]
                 }));
