@@ -2,9 +2,9 @@
 //!
 //! Each pair is evaluated once (half list, j > i): its force is added to i and subtracted
 //! from j, so Newton's third law holds exactly. The pairs are split into a fixed number of
-//! blocks ([`HALF_BLOCKS`], never chosen from the thread count); each block adds into its own
-//! buffer in list order, and the buffers are summed in block order. The result is therefore
-//! the same bit for bit whatever the number of threads.
+//! blocks ([`half_blocks`]: from the machine's cores, never from the thread count); each block
+//! adds into its own buffer in list order, and the buffers are summed in block order. The
+//! result is therefore the same bit for bit whatever the number of threads.
 //!
 //! Inside a row, `LANES` pairs are computed side by side on whole arrays, which the compiler
 //! turns into AVX-512 (or AVX2) arithmetic. On CPUs with AVX-512 the reciprocal square root
@@ -66,20 +66,39 @@ impl std::ops::DerefMut for Rows4 {
     }
 }
 
-/// Number of blocks the half-row pair loop is split into (full rows,
-/// [`FULL_FROM`] on, have none): 4 whatever n, never from the thread count, so results never
-/// depend on it. Each block clears and sums a buffer of the positions from its first row on,
-/// so a block costs O(n) memory traffic; 4 share out evenly over 2 or 4 threads. Measured on
-/// the AMD EPYC with AVX2, 2 threads (2026-12-21, night; one process alternating two counts,
-/// pieces from the paper's start, paired medians): against the 8 blocks of the rule before
-/// (one per 128 particles, rounded up to a multiple of 4), a Verlet step 3.9 µs shorter at
-/// 4 d (of 78 µs), 7.4 at 6 d, the same at 8 d, 7.9 shorter with all pairs; 2 blocks were the
-/// same as 4 within 1–4 µs at 4 and 6 d. At the scaling run's sizes (6 d) the old rule's many
-/// blocks cost more: at 3000 spheres 6 blocks were 102 µs a step shorter than its 24, and 4
-/// another 5 µs shorter than 6; at 5000, 10 against 40 124 µs and 4 against 10 32 µs; at
-/// 7000, 8 against 56 173 µs, and 4 the same as 8. (The paper's 1000 spheres once had 3
-/// blocks, which left one of 2 cores idle a third of the loop.)
-pub const HALF_BLOCKS: usize = 4;
+/// Number of blocks the half-row pair loop is split into (full rows, [`FULL_FROM`] on, have
+/// none): 2 on a machine whose process may use at most 2 cores, 4 on larger ones
+/// (`std::thread::available_parallelism` when first asked, then kept), whatever n and never
+/// from the thread count, so on one machine the results are the same bit for bit whatever the
+/// number of threads; across machines the count, like the vector width, changes them by
+/// round-off only. Each block clears and sums a buffer of the positions from its first row
+/// on, so a block costs O(n) memory traffic; 4 share out evenly over 4 threads, 2 over 2.
+///
+/// Measured on the AMD EPYC with AVX2, 2 threads. 2026-12-21, night (one process alternating
+/// two counts, pieces from the paper's start, paired medians): against the 8 blocks of the
+/// rule before (one per 128 particles, rounded up to a multiple of 4), 4 blocks made a Verlet
+/// step 3.9 µs shorter at 4 d (of 78 µs), 7.4 at 6 d, the same at 8 d, 7.9 shorter with all
+/// pairs; 2 blocks were then the same as 4 within 1–4 µs at 4 and 6 d. At the scaling run's
+/// sizes (6 d) the old rule's many blocks cost more: at 3000 spheres 6 blocks were 102 µs a
+/// step shorter than its 24, and 4 another 5 µs shorter than 6; at 5000, 10 against 40
+/// 124 µs and 4 against 10 32 µs; at 7000, 8 against 56 173 µs, and 4 the same as 8. (The
+/// paper's 1000 spheres once had 3 blocks, which left one of 2 cores idle a third of the
+/// loop.) 2026-12-23, with the contact pass beside the blocks and the rows aligned ([`Rows4`])
+/// (200-step pieces alternating in one process, fast build, busy host): 2 blocks against 4,
+/// medians of 40 pieces 65.1 / 67.6 / 65.9 µs a step against 68.7 / 70.5 / 68.9 at 4 d (three
+/// runs), 129.0 / 128.6 against 128.7 / 130.5 at 6 d and 231.1 / 229.7 against 235.5 / 230.4
+/// at 8 d (20 pieces), 400.1 / 398.5 against 400.4 / 399.2 at 3000 spheres (6 d); at 10 000
+/// and 30 000 the same within the noise. So a 2-core machine runs 2: a block fewer a thread
+/// means one buffer less to clear, fill and sum.
+pub fn half_blocks() -> usize {
+    static BLOCKS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *BLOCKS.get_or_init(|| blocks_for_cores(std::thread::available_parallelism().map_or(1, |c| c.get())))
+}
+
+/// [`half_blocks`] for a machine with `cores` cores.
+fn blocks_for_cores(cores: usize) -> usize {
+    if cores <= 2 { 2 } else { 4 }
+}
 
 /// Positions, signed moments along the common direction, and cutoff for the parallel kernel.
 pub struct Parallel<'a> {
@@ -1245,7 +1264,7 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
 variants!(parallel_block_any, parallel_block_impl, (k: &Parallel, part: &Part, buf: &mut [Acc]));
 variants!(general_block, general_block_impl, (k: &General, part: &Part, field: bool, buf: &mut [Acc]));
 
-/// Split rows 0..n into at most [`HALF_BLOCKS`] consecutive ranges of about equal work
+/// Split rows 0..n into at most [`half_blocks`] consecutive ranges of about equal work
 /// (`work(i)` pairs in row i).
 pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::Range<usize>> {
     blocks_with_lead(n, work, 0)
@@ -1256,8 +1275,12 @@ pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::
 /// deals the tasks out in turn), for a task that [`blocked_sum`] runs beside them. The blocks
 /// depend on the counts alone, not on the threads.
 pub fn blocks_with_lead(n: usize, work: impl Fn(usize) -> usize, lead: usize) -> Vec<std::ops::Range<usize>> {
+    blocks_of(half_blocks(), n, work, lead)
+}
+
+/// [`blocks_with_lead`] into `nb` blocks.
+fn blocks_of(nb: usize, n: usize, work: impl Fn(usize) -> usize, lead: usize) -> Vec<std::ops::Range<usize>> {
     let total: usize = (0..n).map(&work).sum();
-    let nb = HALF_BLOCKS;
     let lead = lead.min(total);
     let per = |b: usize| {
         let work = if b.is_multiple_of(2) { total - lead } else { total + lead };
@@ -1298,12 +1321,13 @@ pub const PARALLEL_PAIRS: usize = 20_000;
 /// half and full, medians of pieces of 40 steps, two runs): 0.98 / 1.29 and 1.20 / 1.56 ms at
 /// 5000, 1.53 / 1.86 at 6000, 2.46 / 2.64 and 2.24 / 2.59 at 7000, 3.05 / 2.83 and 2.20 / 2.53
 /// at 8000, 3.19 / 2.85 and 3.11 / 3.19 at 10 000 (this was then 8192). All of those half
-/// loops had one block per 128 spheres (up to 64; now [`HALF_BLOCKS`]): with 4 blocks (12-21,
+/// loops had one block per 128 spheres (up to 64; now [`half_blocks`]): with 4 blocks (12-21,
 /// night, the same machine, one process alternating half and full, paired medians of pieces
 /// from the start) half rows won at every size the bench runs: 1.38 against 2.01 ms a step at
 /// 8000, 1.84 / 2.65 at 10 000, 2.84 / 4.11 at 16 000, 6.05 / 8.69 at 30 000 and 21.2 / 30.3
-/// at 100 000. Full rows stay for the larger systems: the half loop's 4 blocks take at most 4
-/// threads, full rows split over any number (unmeasured there: this machine has 2 cores).
+/// at 100 000. Full rows stay for the larger systems: the half loop's blocks (at most 4) take
+/// at most 4 threads, full rows split over any number (unmeasured there: this machine has 2
+/// cores).
 /// Chosen from N alone, so results stay independent of the thread count.
 pub const FULL_FROM: usize = 131_072;
 
@@ -1554,9 +1578,9 @@ mod tests {
         let n = 1000;
         let w = |i: usize| (i * 7) % 13 + 1;
         let total: usize = (0..n).map(w).sum();
-        for lead in [0, 3000, 2 * total] {
-            let blocks = blocks_with_lead(n, w, lead);
-            assert_eq!(blocks.len(), HALF_BLOCKS);
+        for (nb, lead) in [2, 4].into_iter().flat_map(|nb| [0, 3000, 2 * total].map(|lead| (nb, lead))) {
+            let blocks = blocks_of(nb, n, w, lead);
+            assert_eq!(blocks.len(), nb);
             assert!(blocks[0].start == 0 && blocks.last().unwrap().end == n);
             assert!(blocks.windows(2).all(|p| p[0].end == p[1].start && !p[1].is_empty()));
             let work = |b: &std::ops::Range<usize>| b.clone().map(w).sum::<usize>();
@@ -1565,9 +1589,14 @@ mod tests {
             let lead = lead.min(total) as f64;
             let target = (total as f64 - lead) / 2.0;
             if lead < total as f64 {
-                assert!((even as f64 - target).abs() <= 2.0 * 13.0 + 2.0, "lead {lead}: even blocks {even} for {target}");
+                assert!(
+                    (even as f64 - target).abs() <= 2.0 * 13.0 + 2.0,
+                    "{nb} blocks, lead {lead}: even blocks {even} for {target}"
+                );
             }
         }
         assert_eq!(blocks_with_lead(n, w, 0), blocks_by_work(n, w));
+        assert_eq!(blocks_by_work(n, w).len(), half_blocks());
+        assert_eq!([1, 2, 3, 4, 64].map(blocks_for_cores), [2, 2, 4, 4, 4]);
     }
 }
