@@ -1374,6 +1374,38 @@ pub fn gathered(
 /// Entries per piece of the parallel sum of [`blocked_sum`]'s buffers.
 const SUM_GRAIN: usize = 512;
 
+/// Below this many entries [`blocked_sum`] sums its buffers on the calling thread, in one pass
+/// that writes each sum straight to its particle, instead of in pieces over the team and a
+/// copy after. At the paper's 1000 spheres (4 d, 2 blocks, 200-step pieces alternating in one
+/// process, 30 each, twice; fast build, busy host) a step took 69.9 / 70.2 µs (medians)
+/// against 74.5 / 74.7 over the team: two pieces of 500 entries cost a fork–join (3.0 µs,
+/// caller's piece 1.65 µs and 1.4 µs waiting for the helper's) and a second pass over the
+/// first buffer. At 3000 spheres (6 d) the same within the noise (medians 700 / 686 µs
+/// against 716 / 703); at 10 000 and 30 000 the host's noise was larger than any difference,
+/// so from 4096 entries on the sum stays on the team, where its buffers are O(n) a block.
+pub const SERIAL_SUM_BELOW: usize = 4096;
+
+/// Entry q's sum over the blocks in block order: the first buffer's entry `first`, then each
+/// later block's entry (with that block's first row) while the block reaches q, which is
+/// zeroed as it is read. The same additions in the same order whichever pass calls it.
+#[inline(always)]
+fn sum_at<'a>(q: usize, first: &Acc, later: impl Iterator<Item = (&'a mut Acc, usize)>) -> Vec3 {
+    let mut s = [0.0; 3];
+    for k in 0..3 {
+        s[k] += first[k];
+    }
+    for (b, start) in later {
+        if start > q {
+            break;
+        }
+        for k in 0..3 {
+            s[k] += b[k];
+        }
+        *b = [0.0; 4];
+    }
+    s
+}
+
 /// The accumulation buffers of the pair loops ([`blocked_sum`], [`gathered`]), kept from one
 /// loop to the next, and per buffer the entry from which on it is known to hold zeros: a
 /// blocked sum zeroes the entries it reads, so the next loop over the same blocks clears
@@ -1386,8 +1418,9 @@ pub struct BlockBufs {
 }
 
 /// Run `work` on every block (its index, its rows), each into its own buffer, then sum the
-/// buffers in block order (into the first, by position) and copy the sums to `out` (length n,
-/// by particle: position q holds particle `visit[q]`). A block of rows a..b only touches
+/// buffers in block order and write the sums to `out` (length n, by particle: position q
+/// holds particle `visit[q]`): below [`SERIAL_SUM_BELOW`] entries in one pass on the caller,
+/// else into the first buffer in pieces over the team and copied after. A block of rows a..b only touches
 /// entries ≥ a (half lists have u > q), so only those are cleared and summed. The sum and the
 /// copy leave every entry they read at zero, so a buffer is cleared only where it was not
 /// zeroed by the sum before (a block that starts earlier than that buffer's block did then),
@@ -1436,37 +1469,32 @@ pub fn blocked_sum(
         work(b, range.clone(), buf);
     };
     super::team::for_each_mut_then(pairs >= PARALLEL_PAIRS, bufs, one, extra);
-    // Entries q0.. of the first buffer become the sums over the blocks, in block order; the
-    // other buffers' entries are zeroed as they are read.
     let (first, rest) = bufs.split_first_mut().expect("one block at least");
-    let sum = |q0: usize, piece: &mut [Acc], others: &mut [&mut [Acc]]| {
-        for (l, acc) in piece.iter_mut().enumerate() {
-            let q = q0 + l;
-            let mut s = [0.0; 3];
-            for k in 0..3 {
-                s[k] += acc[k];
-            }
-            for (b, range) in others.iter_mut().zip(&blocks[1..]) {
-                if range.start > q {
-                    break;
-                }
-                for k in 0..3 {
-                    s[k] += b[l][k];
-                }
-                b[l] = [0.0; 4];
-            }
-            acc[..3].copy_from_slice(&s);
+    if n < SERIAL_SUM_BELOW || pairs < PARALLEL_PAIRS {
+        // One pass: each entry's sum goes straight to `out`, and every entry read is zeroed.
+        for (q, (acc, &i)) in first[..n].iter_mut().zip(visit).enumerate() {
+            out[i as usize] = sum_at(q, acc, rest.iter_mut().zip(&blocks[1..]).map(|(b, r)| (&mut b[q], r.start)));
+            *acc = [0.0; 4];
         }
-    };
-    let mut rest_pieces: Vec<_> = rest.iter_mut().map(|b| b[..n].chunks_mut(SUM_GRAIN)).collect();
-    let mut pieces: Vec<(&mut [Acc], Vec<&mut [Acc]>)> = first[..n]
-        .chunks_mut(SUM_GRAIN)
-        .map(|p| (p, rest_pieces.iter_mut().map(|c| c.next().expect("buffers of n entries")).collect()))
-        .collect();
-    super::team::for_each_mut_if(pairs >= PARALLEL_PAIRS, &mut pieces, |c, (piece, others)| sum(c * SUM_GRAIN, piece, others));
-    for (acc, &i) in first.iter_mut().zip(visit) {
-        out[i as usize] = [acc[0], acc[1], acc[2]];
-        *acc = [0.0; 4];
+    } else {
+        // Entries q0.. of the first buffer become the sums, in pieces over the team, then go
+        // to `out`.
+        let sum = |q0: usize, piece: &mut [Acc], others: &mut [&mut [Acc]]| {
+            for (l, acc) in piece.iter_mut().enumerate() {
+                let s = sum_at(q0 + l, acc, others.iter_mut().zip(&blocks[1..]).map(|(b, r)| (&mut b[l], r.start)));
+                acc[..3].copy_from_slice(&s);
+            }
+        };
+        let mut rest_pieces: Vec<_> = rest.iter_mut().map(|b| b[..n].chunks_mut(SUM_GRAIN)).collect();
+        let mut pieces: Vec<(&mut [Acc], Vec<&mut [Acc]>)> = first[..n]
+            .chunks_mut(SUM_GRAIN)
+            .map(|p| (p, rest_pieces.iter_mut().map(|c| c.next().expect("buffers of n entries")).collect()))
+            .collect();
+        super::team::for_each_mut(&mut pieces, |c, (piece, others)| sum(c * SUM_GRAIN, piece, others));
+        for (acc, &i) in first.iter_mut().zip(visit) {
+            out[i as usize] = [acc[0], acc[1], acc[2]];
+            *acc = [0.0; 4];
+        }
     }
     // Entries below a block's first row were not touched, so zeros known there stay known.
     for ((z, range), was) in zero_from.iter_mut().zip(blocks).zip(&known) {
@@ -1512,6 +1540,43 @@ mod tests {
         }
         r.clear();
         assert!(r.is_empty());
+    }
+
+    #[test]
+    fn blocked_sums_on_one_thread_and_over_the_team_give_the_sums_in_block_order() {
+        // Large enough for the team's pieces (with pairs at PARALLEL_PAIRS), and the same
+        // sizes on the caller's one pass (pairs 0): each against the buffers summed by hand.
+        let n = SERIAL_SUM_BELOW + 37;
+        let visit: Vec<u32> = (0..n as u32).map(|q| (q * 7 + 3) % n as u32).collect();
+        assert!(!n.is_multiple_of(7), "visit is a permutation");
+        let blocks = [0..900, 900..2100, 2100..n];
+        let mut by_hand = vec![[0.0; 3]; n];
+        let bufs: Vec<Vec<Acc>> = blocks
+            .iter()
+            .enumerate()
+            .map(|(b, r)| {
+                let mut buf = vec![[0.0; 4]; n];
+                work(b, r.clone(), &mut buf);
+                buf
+            })
+            .collect();
+        for q in 0..n {
+            let mut s = [0.0; 3];
+            for (buf, r) in bufs.iter().zip(&blocks) {
+                if r.start <= q {
+                    for k in 0..3 {
+                        s[k] += buf[q][k];
+                    }
+                }
+            }
+            by_hand[visit[q] as usize] = s;
+        }
+        let mut kept = BlockBufs::default();
+        for pairs in [0, PARALLEL_PAIRS, 0, PARALLEL_PAIRS] {
+            let mut out = vec![[0.0; 3]; n];
+            blocked_sum(&blocks, &visit, &mut kept, &mut out, pairs, work, None);
+            assert!(out == by_hand, "pairs {pairs}");
+        }
     }
 
     #[test]
