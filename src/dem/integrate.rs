@@ -87,9 +87,51 @@ impl Integrator for VelocityVerlet {
     }
 }
 
-/// Velocity Verlet's first half: v += (dt/2m)·f, then x += dt·v, one sphere at a time (the
-/// factor formed per sphere, no buffer).
-fn kick_drift(sys: &mut System, dt: f64) {
+/// `$name(sys, dt)` runs `$body(sys, dt)` compiled with AVX (`$avx`) where the CPU has it,
+/// else as it is: the integrator's loops over the spheres then run four lanes where the
+/// baseline build has two. The same operations (a division, products and sums, no fused
+/// multiply-adds: Rust fuses none unasked and AVX has none), so the same bits. In one process
+/// (4 d, 200-step pieces alternating, 30 each, twice; fast build, busy host) both Verlet
+/// halves so: first quartiles 62.6 / 61.1 µs a step against 64.8 / 62.8, medians 65.1 / 63.6
+/// against 67.1 / 67.8 (each half's division, one per sphere, is most of its time). (A
+/// closure handed to one AVX function was not inlined into it, so kept two lanes.)
+macro_rules! with_avx {
+    ($(#[$doc:meta])* $name:ident, $avx:ident, $body:ident) => {
+        $(#[$doc])*
+        fn $name(sys: &mut System, dt: f64) {
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx") {
+                // SAFETY: the CPU has AVX.
+                return unsafe { $avx(sys, dt) };
+            }
+            $body(sys, dt)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx")]
+        fn $avx(sys: &mut System, dt: f64) {
+            $body(sys, dt)
+        }
+    };
+}
+
+with_avx!(
+    /// Velocity Verlet's first half: v += (dt/2m)·f, then x += dt·v, one sphere at a time (the
+    /// factor formed per sphere, no buffer); with AVX where the CPU has it.
+    kick_drift,
+    kick_drift_avx,
+    kick_drift_loop
+);
+
+with_avx!(
+    /// Velocity Verlet's second half: v += (dt/2m)·f; with AVX where the CPU has it.
+    kick,
+    kick_avx,
+    kick_loop
+);
+
+#[inline(always)]
+fn kick_drift_loop(sys: &mut System, dt: f64) {
     let n = sys.p.len();
     let (m, f) = (&sys.p.mass[..n], &sys.f[..n]);
     let ([x, y, z], [vx, vy, vz]) = (&mut sys.p.x, &mut sys.p.v);
@@ -105,8 +147,8 @@ fn kick_drift(sys: &mut System, dt: f64) {
     }
 }
 
-/// Velocity Verlet's second half: v += (dt/2m)·f.
-fn kick(sys: &mut System, dt: f64) {
+#[inline(always)]
+fn kick_loop(sys: &mut System, dt: f64) {
     let n = sys.p.len();
     let (m, f) = (&sys.p.mass[..n], &sys.f[..n]);
     let [vx, vy, vz] = &mut sys.p.v;
@@ -727,6 +769,35 @@ impl GuardParams {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn verlet_halves_give_the_same_bits_with_avx() {
+        if !std::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+        let sc = crate::dem::scene::Scene::read(path).unwrap();
+        let mut a = crate::dem::run::build(&sc, None).unwrap();
+        a.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true }).unwrap();
+        // Spheres of different masses, moving: every lane its own factor.
+        for i in 0..a.p.len() {
+            a.p.mass[i] *= 1.0 + 0.37 * ((i * 7) % 11) as f64;
+            for k in 0..3 {
+                a.p.v[k][i] = 1e-3 * (((i + k) * 13) % 17) as f64 - 8e-3;
+            }
+        }
+        let mut b = a.clone();
+        for _ in 0..3 {
+            super::kick_drift_loop(&mut a, sc.dt);
+            super::kick_drift(&mut b, sc.dt);
+            assert!(a.p.x == b.p.x && a.p.v == b.p.v, "kick and drift");
+            super::kick_loop(&mut a, sc.dt);
+            super::kick(&mut b, sc.dt);
+            assert!(a.p.v == b.p.v, "kick");
+        }
+        assert!(a.p.v[0].iter().any(|&v| v != 0.0) && a.f.iter().any(|f| f[0] != 0.0));
+    }
+
     #[test]
     fn all_finite_sees_every_nan_and_infinity() {
         let ok = [0.0, -0.0, 1.0, -3.5e300, f64::MIN_POSITIVE / 8.0, f64::MAX, f64::MIN];
