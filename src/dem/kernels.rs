@@ -1419,18 +1419,18 @@ pub struct BlockBufs {
 
 /// Run `work` on every block (its index, its rows), each into its own buffer, then sum the
 /// buffers in block order and write the sums to `out` (length n, by particle: position q
-/// holds particle `visit[q]`): below [`SERIAL_SUM_BELOW`] entries in one pass on the caller,
-/// else into the first buffer in pieces over the team and copied after. A block of rows a..b only touches
-/// entries ≥ a (half lists have u > q), so only those are cleared and summed. The sum and the
-/// copy leave every entry they read at zero, so a buffer is cleared only where it was not
-/// zeroed by the sum before (a block that starts earlier than that buffer's block did then),
-/// instead of a pass over every buffer before each loop (at the paper's 1000 spheres no change
-/// in a step's time could be measured either way: the sum's writes cost what that pass did).
-/// `pairs`
-/// (the loop's size) decides whether the blocks run in parallel ([`PARALLEL_PAIRS`]); the
-/// result is the same bit for bit. `extra`, if given, runs once as one more task beside the
-/// blocks (after the last block's index: with two threads, on the caller's share, which
-/// [`blocks_with_lead`] can leave room for).
+/// holds particle `visit[q]`): below [`SERIAL_SUM_BELOW`] entries, or when the blocks ran on
+/// the caller, in one pass on the caller; else into the first buffer in pieces over the team,
+/// copied after. A block of rows a..b only touches entries ≥ a (half lists have u > q), so
+/// only those are cleared and summed. The sum and the copy leave every entry they read at
+/// zero, so a buffer is cleared only where it was not zeroed by the sum before (a block that
+/// starts earlier than that buffer's block did then), instead of a pass over every buffer
+/// before each loop (at the paper's 1000 spheres no change in a step's time could be measured
+/// either way: the sum's writes cost what that pass did). `pairs` (the loop's size) decides
+/// whether the blocks run in parallel ([`PARALLEL_PAIRS`]); the result is the same bit for
+/// bit. `extra`, if given, runs once as one more task beside the blocks (after the last
+/// block's index: with two threads, on the caller's share, which [`blocks_with_lead`] can
+/// leave room for).
 pub fn blocked_sum(
     blocks: &[std::ops::Range<usize>],
     visit: &[u32],
