@@ -1378,9 +1378,9 @@ const SUM_GRAIN: usize = 512;
 /// that writes each sum straight to its particle, instead of in pieces over the team and a
 /// copy after. At the paper's 1000 spheres (4 d, 2 blocks, 200-step pieces alternating in one
 /// process, 30 each, twice; fast build, busy host) a step took 69.9 / 70.2 µs (medians)
-/// against 74.5 / 74.7 over the team: two pieces of 500 entries cost a fork–join (3.0 µs,
-/// caller's piece 1.65 µs and 1.4 µs waiting for the helper's) and a second pass over the
-/// first buffer. At 3000 spheres (6 d) the same within the noise (medians 700 / 686 µs
+/// against 74.5 / 74.7 over the team: two pieces (512 and 488 entries) cost a fork–join
+/// (3.0 µs, the caller's piece 1.65 µs and 1.4 µs waiting for the helper's) and a second pass
+/// over the first buffer. At 3000 spheres (6 d) the same within the noise (medians 700 / 686 µs
 /// against 716 / 703); at 10 000 and 30 000 the host's noise was larger than any difference,
 /// so from 4096 entries on the sum stays on the team, where its buffers are O(n) a block.
 pub const SERIAL_SUM_BELOW: usize = 4096;
