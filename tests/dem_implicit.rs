@@ -4,10 +4,10 @@
 //! SBDF2) in the magnetic forces against an exact solution, and its two linear solvers agreeing
 //! within their tolerance.
 
-use mrbench::dem::dipole::MU0_4PI;
 use mrbench::dem::implicit::{self, ContactSolveParams, Linear};
 use mrbench::dem::integrate::{AdaptiveHeun, GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme};
-use mrbench::dem::particles::{Faces, Particles, SimBox};
+use mrbench::dem::model::dipole::MU0_4PI;
+use mrbench::dem::model::particles::{Faces, Particles, SimBox};
 use mrbench::dem::run;
 use mrbench::dem::scene::{IntegratorKind, Scene};
 use mrbench::dem::study::{self, Material};
@@ -160,7 +160,7 @@ fn the_two_linear_solvers_agree() {
     }
     assert!(sys.stats.contacts > 100, "{} contacts", sys.stats.contacts);
     let mut st = implicit::StepState::default();
-    implicit::linearize(&sys, dt, &mut st);
+    mrbench::dem::integrate::linearize(&sys, dt, &mut st);
     let mut st_cg = st.clone();
     let kn = sys.inter.contact.kn;
     let a = implicit::solve_linearized(&mut st, kn, &ContactSolveParams::default()).unwrap();

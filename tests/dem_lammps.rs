@@ -2,7 +2,8 @@
 //! files), the exported deck (snapshot, refusals), dumps, and the LAMMPS records.
 
 use mrbench::dem::lammps::{self, DeckOptions};
-use mrbench::dem::particles::{Faces, Particles, SimBox};
+use mrbench::dem::lammps_files;
+use mrbench::dem::model::particles::{Faces, Particles, SimBox};
 use mrbench::dem::run;
 use mrbench::dem::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -45,8 +46,8 @@ fn data_file_round_trip_is_exact() {
     }
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("start.data");
-    lammps::write_data(&path, &sys.p, &scene.sbox, scene.density, "round trip").unwrap();
-    let d = lammps::read_data_file(&path).unwrap();
+    lammps_files::write_data(&path, &sys.p, &scene.sbox, scene.density, "round trip").unwrap();
+    let d = lammps_files::read_data_file(&path).unwrap();
     assert_eq!(d.particles.x, sys.p.x, "positions round-trip bit for bit");
     assert_eq!(d.particles.v, sys.p.v);
     assert_eq!(d.particles.radius, sys.p.radius);
@@ -58,8 +59,8 @@ fn data_file_round_trip_is_exact() {
         assert!((d.particles.m[2][i] - sys.p.m[2][i]).abs() <= 2.0 * f64::EPSILON * sys.p.m[2][i].abs());
     }
     // the scene reads the same file as its start
-    assert_eq!(lammps::read_data(&path, scene.density).unwrap().x, sys.p.x);
-    let e = lammps::read_data(&path, 7000.0).unwrap_err().to_string();
+    assert_eq!(lammps_files::read_data(&path, scene.density).unwrap().x, sys.p.x);
+    let e = lammps_files::read_data(&path, 7000.0).unwrap_err().to_string();
     assert!(e.contains("start.data") && e.contains("line 12") && e.contains("density 7800"), "{e}");
 }
 
@@ -73,7 +74,7 @@ fn lammps_reads_the_data_file_as_written() {
     let sys = run::build(&scene, None).unwrap();
     let (tmp, r) = lammps::run_scene(&scene, &sys.p, &DeckOptions { steps: 0, dump_every: 1, thermo_every: 1 }, None, 1).unwrap();
     assert_eq!((r.steps, r.procs), (0, 1));
-    let frames = lammps::read_dump(&tmp.path().join("dump.lammpstrj")).unwrap();
+    let frames = lammps_files::read_dump(&tmp.path().join("dump.lammpstrj")).unwrap();
     let f = &frames[0];
     assert_eq!(f.len(), sys.p.len());
     for (k, c) in ["x", "y", "z"].iter().enumerate() {
@@ -88,7 +89,7 @@ fn bad_data_files_name_file_line_and_what_was_expected() {
     let sys = run::build(&scene, None).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.data");
-    lammps::write_data(&good, &sys.p, &scene.sbox, scene.density, "good").unwrap();
+    lammps_files::write_data(&good, &sys.p, &scene.sbox, scene.density, "good").unwrap();
     let text = std::fs::read_to_string(&good).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[9], "Atoms # hybrid");
@@ -115,7 +116,7 @@ fn bad_data_files_name_file_line_and_what_was_expected() {
     for (name, body, expected) in cases {
         let p = dir.path().join(format!("{name}.data"));
         std::fs::write(&p, body).unwrap();
-        let e = lammps::read_data_file(&p).expect_err(name).to_string();
+        let e = lammps_files::read_data_file(&p).expect_err(name).to_string();
         assert!(e.starts_with(&p.display().to_string()), "{name}: {e}");
         assert!(e.contains(expected), "{name}: {e}\n  expected: {expected}");
     }
@@ -217,11 +218,11 @@ fn our_dumps_read_back_exactly() {
     sys.compute_forces(scene.integrator.integrator().terms()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("d.lammpstrj");
-    let mut w = lammps::DumpWriter::new(&path).unwrap();
+    let mut w = lammps_files::DumpWriter::new(&path).unwrap();
     w.frame(0, &sys).unwrap();
     w.frame(5, &sys).unwrap();
     w.finish().unwrap();
-    let frames = lammps::read_dump(&path).unwrap();
+    let frames = lammps_files::read_dump(&path).unwrap();
     assert_eq!(frames.iter().map(|f| f.step).collect::<Vec<_>>(), vec![0, 5]);
     let f = frames[1].vectors(["fx", "fy", "fz"], &path).unwrap();
     assert_eq!(f, sys.f);
@@ -229,7 +230,7 @@ fn our_dumps_read_back_exactly() {
     assert_eq!(p.x, sys.p.x);
     let cut = std::fs::read_to_string(&path).unwrap().lines().take(12).collect::<Vec<_>>().join("\n");
     std::fs::write(&path, cut).unwrap();
-    let e = lammps::read_dump(&path).unwrap_err().to_string();
+    let e = lammps_files::read_dump(&path).unwrap_err().to_string();
     assert!(e.contains("d.lammpstrj") && e.contains("expected an atom line"), "{e}");
 }
 
@@ -271,7 +272,7 @@ fn the_exported_deck_runs_as_written() {
         assert_eq!((r.steps, r.procs), (300, np));
         assert!(r.steps_per_s > 0.0 && r.wall_s >= r.loop_s);
         let dump = out.join("dump.lammpstrj");
-        let last = lammps::read_dump(&dump).unwrap().pop().unwrap();
+        let last = lammps_files::read_dump(&dump).unwrap().pop().unwrap();
         assert_eq!(last.step, 300);
         let x = last.vectors(["x", "y", "z"], &dump).unwrap();
         let d = (0..x.len())

@@ -2,14 +2,14 @@
 //! two-body forces, the mutual model's two-sphere closed forms, Newton's third law, a lone
 //! dipole at rest, the rebound of a sphere on a wall, and the stability guard. All cheap.
 
-use mrbench::dem::contact::ContactLaw;
-use mrbench::dem::dipole::MU0_4PI;
 use mrbench::dem::integrate::{DemError, GuardParams, Integrator, Trip, VelocityVerlet};
-use mrbench::dem::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
-use mrbench::dem::mutual::MutualParams;
-use mrbench::dem::particles::{Faces, Particles, SimBox};
+use mrbench::dem::model::contact_law::ContactLaw;
+use mrbench::dem::model::dipole::MU0_4PI;
+use mrbench::dem::model::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
+use mrbench::dem::model::particles::{Faces, Particles, SimBox};
 use mrbench::dem::scene::{IntegratorKind, Scene};
 use mrbench::dem::study::{self, Material};
+use mrbench::dem::system::mutual::MutualParams;
 use mrbench::dem::system::{DipoleModel, ForceTerms, Interactions, System};
 use mrbench::units::MU0;
 use std::sync::Arc;

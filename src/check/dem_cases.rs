@@ -11,9 +11,10 @@
 
 use super::{Case, Ctx, Family, Rows, Source, fresh_record};
 use crate::dem::analysis::Metrics;
-use crate::dem::dipole::MU0_4PI;
-use crate::dem::lammps::{self, DumpFrame};
-use crate::dem::particles::Vec3;
+use crate::dem::lammps_files;
+use crate::dem::lammps_files::DumpFrame;
+use crate::dem::model::dipole::MU0_4PI;
+use crate::dem::model::particles::Vec3;
 use crate::dem::run::{self, Overrides};
 use crate::dem::scene::Scene;
 use crate::error::{Error, Result};
@@ -64,7 +65,7 @@ fn dist(a: Vec3, b: Vec3) -> f64 {
 
 /// The one frame of a record's dump file.
 fn single_frame(path: &Path, n: usize) -> Result<DumpFrame> {
-    let frame = lammps::read_dump(path)?.pop().ok_or_else(|| Error::input(path, "no frame"))?;
+    let frame = lammps_files::read_dump(path)?.pop().ok_or_else(|| Error::input(path, "no frame"))?;
     if frame.len() != n {
         return Err(Error::input(path, format!("{} atoms, the scene has {n}", frame.len())));
     }
@@ -102,7 +103,7 @@ fn paper_forces(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let mut sys = run::build(&scene, Some(seed))?;
     let n = sys.p.len();
     // the start LAMMPS ran from is ours, digit for digit
-    let data = lammps::read_data_file(&dir.join("start.data"))?;
+    let data = lammps_files::read_data_file(&dir.join("start.data"))?;
     if data.particles.len() != n {
         return Err(Error::input(dir.join("start.data"), format!("{} atoms, the scene has {n}", data.particles.len())));
     }

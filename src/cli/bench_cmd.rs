@@ -1,8 +1,8 @@
 //! `mrbench bench`: wall times of mrbench beside the external code (or the comparator
 //! method) on the same input, as ratios. One family at a time or all that are built.
 
-use super::commands::{note, out_dir, progress};
 use super::output::{Table, emit};
+use super::output::{note, out_dir, progress};
 use super::{BenchArgs, Common, FamilyArg};
 use crate::error::{Error, Result};
 use crate::fem::Order;
@@ -20,8 +20,8 @@ use std::time::Instant;
 /// One timed task.
 #[derive(Clone, Serialize, serde::Deserialize)]
 struct Timing {
-    /// The `bench` family that made the row (mesh, flow, field, valve, dem); empty in rows
-    /// written before rows carried it.
+    /// The `bench` family that made the row (mesh, flow, field, valve, dem); empty in a row
+    /// read without one (`serde(default)`).
     #[serde(default)]
     family: String,
     task: String,
@@ -547,8 +547,8 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
             .map_err(|e| Error::External(e.to_string()))?;
         let steps = (200_000 / n as u64).clamp(20, 200);
-        // The median of --repeat pieces (at most 3), as for the cutoffs: one piece a size let
-        // a noisy minute bend the fitted exponent.
+        // The median of --repeat pieces (at most 3), as for the cutoffs: with one piece a size
+        // a noisy minute bends the fitted exponent.
         let pieces = (0..a.repeat.clamp(1, 3)).map(|_| db::time_steps(&mut sys, sc.dt, steps)).collect::<Result<Vec<_>>>()?;
         let s_step = median(pieces);
         scaling.push(ScalingPoint {

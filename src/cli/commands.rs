@@ -1,6 +1,6 @@
 //! What each subcommand does, on top of the library.
 
-use super::output::{Format, Table, emit};
+use super::output::{Format, Table, emit, note, out_dir, progress};
 use super::{CheckArgs, Cli, Command, Common, EXIT_CHECK_FAILED, FamilyArg, MeshCommand, ReferenceCommand};
 use crate::check::{self, CheckReport, Family};
 use crate::error::{Error, Result};
@@ -8,8 +8,7 @@ use crate::io::write_atomic;
 use crate::mesh::{BoundingBox, GroupSummary, Mesh, PointLocator, ReadOptions, read_msh, write_msh22, write_vtu};
 use crate::reference::{self, HashStatus, LoadedRecord};
 use serde::Serialize;
-use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
@@ -25,29 +24,6 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Bench(a) => super::bench_cmd::run(c, a),
         Command::Reference(r) => reference_cmd(c, r),
     }
-}
-
-pub(super) fn out_dir(c: &Common, command: &str) -> PathBuf {
-    c.out.clone().unwrap_or_else(|| c.root.join("reports").join(command))
-}
-
-pub(super) fn note(c: &Common, msg: &str) {
-    if !c.quiet {
-        eprintln!("{msg}");
-    }
-}
-
-/// A progress bar on a terminal, nothing otherwise (CI, pipes, `--quiet`).
-pub(super) fn progress(c: &Common, len: u64, what: &str) -> indicatif::ProgressBar {
-    if c.quiet || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let pb = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} {elapsed}") {
-        pb.set_style(style.progress_chars("=> "));
-    }
-    pb.set_message(what.to_string());
-    pb
 }
 
 // ---------------------------------------------------------------- mesh

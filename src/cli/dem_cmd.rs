@@ -1,16 +1,17 @@
 //! `mrbench dem pair | run | export-lammps | study`.
 
-use super::commands::{note, out_dir, progress};
 use super::output::{Table, emit};
+use super::output::{note, out_dir, progress};
 use super::{Common, DemCommand, DemExportArgs, DemPairArgs, DemRunArgs, DemStudyArgs, EXIT_CHECK_FAILED};
 use crate::dem::analysis::Metrics;
-use crate::dem::contact::ContactLaw;
 use crate::dem::lammps;
-use crate::dem::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
-use crate::dem::mutual::MutualParams;
-use crate::dem::particles::{Faces, Particles, SimBox};
+use crate::dem::lammps_files;
+use crate::dem::model::contact_law::ContactLaw;
+use crate::dem::model::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
+use crate::dem::model::particles::{Faces, Particles, SimBox};
 use crate::dem::run::{self, Overrides};
 use crate::dem::scene::{IntegratorKind, Scene};
+use crate::dem::system::mutual::MutualParams;
 use crate::dem::system::{DipoleModel, Interactions, System};
 use crate::error::{Error, Result};
 use crate::units::MU0;
@@ -187,7 +188,7 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     let steps = ov.steps.unwrap_or(scene.steps);
     let pb = progress(c, steps, "dem run");
-    let mut dumps = lammps::DumpWriter::new(&out.join("dump.lammpstrj"))?;
+    let mut dumps = lammps_files::DumpWriter::new(&out.join("dump.lammpstrj"))?;
     let mut bar = |done: u64, _total: u64| pb.set_position(done);
     let res = run::run(&scene, &ov, &mut bar, &mut |step, sys| dumps.frame(step, sys))?;
     pb.finish_and_clear();

@@ -22,7 +22,7 @@ fn export(c: &Common, a: FieldExportArgs) -> Result<ExitCode> {
     let scene = Scene::read_with_mesh(&a.scene, a.mesh.as_deref())?;
     let (scale, _) = scale_for(&scene, a.current)?;
     let pro = crate::field::getdp::pro(&scene, scale, a.tolerance)?;
-    let dir = super::commands::out_dir(c, "field");
+    let dir = super::output::out_dir(c, "field");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     crate::io::write_atomic(&dir.join("field.pro"), pro.as_bytes())?;
     write_msh22(&dir.join("field.msh"), &scene.mesh, &[])?;
@@ -204,7 +204,7 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
         flux_linkage_wb: lambda,
         inductance_h: (current != 0.0).then(|| lambda / current),
     };
-    let dir = super::commands::out_dir(c, "field");
+    let dir = super::output::out_dir(c, "field");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     write_fields(&scene, &p, &s.a, &dir)?;
     let mut t = Table::new(&["probe", "s (m)", "x (m)", "y (m)", "B_x (T)", "B_y (T)", "|B| (T)", "|H| (A/m)"]);

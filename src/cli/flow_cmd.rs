@@ -251,7 +251,7 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
         mesh_size_m: size,
         alg2_solves: solves,
     };
-    write_duct_fields(&d, &mesh, &sol.u, &sol.unyielded, &super::commands::out_dir(c, "flow"))?;
+    write_duct_fields(&d, &mesh, &sol.u, &sol.unyielded, &super::output::out_dir(c, "flow"))?;
     let mut t = Table::new(&["model", "flow_rate_m3_s", "pressure_drop_pa", "plug_fraction", "iterations", "residual", "dofs"]);
     t.row(vec![
         out.model.into(),

@@ -1,7 +1,10 @@
 //! Results on stdout as an aligned table, CSV or JSON (`--format`).
 
+use super::Common;
 use crate::error::{Error, Result};
 use serde::Serialize;
+use std::io::IsTerminal;
+use std::path::PathBuf;
 
 /// Output format of results on stdout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -70,4 +73,29 @@ pub fn emit<T: Serialize>(format: Format, value: &T, table: &Table) -> Result<()
         Format::Table => print!("{}", table.aligned()),
     }
     Ok(())
+}
+
+/// The folder a command writes to: `--out`, else `reports/COMMAND` under the root.
+pub(super) fn out_dir(c: &Common, command: &str) -> PathBuf {
+    c.out.clone().unwrap_or_else(|| c.root.join("reports").join(command))
+}
+
+/// A message on stderr, unless `--quiet`.
+pub(super) fn note(c: &Common, msg: &str) {
+    if !c.quiet {
+        eprintln!("{msg}");
+    }
+}
+
+/// A progress bar on a terminal, nothing otherwise (CI, pipes, `--quiet`).
+pub(super) fn progress(c: &Common, len: u64, what: &str) -> indicatif::ProgressBar {
+    if c.quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let pb = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} {elapsed}") {
+        pb.set_style(style.progress_chars("=> "));
+    }
+    pb.set_message(what.to_string());
+    pb
 }

@@ -77,7 +77,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     if a.duct_cells == 0 || a.duct_cells > 200 {
         return Err(Error::Usage(format!("--duct-cells must be 1 to 200, got {}", a.duct_cells)));
     }
-    let pb = super::commands::progress(c, 1, "valve");
+    let pb = super::output::progress(c, 1, "valve");
     let progress = |what: &str, done: usize, all: usize| {
         pb.set_length(all as u64);
         pb.set_position(done as u64);
@@ -90,7 +90,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     let damper =
         damper.map(|d| crate::valve::damper::report(&d, Some(crate::valve::damper::DamperModel::Buckingham))).transpose()?;
 
-    let out = super::commands::out_dir(c, "valve");
+    let out = super::output::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     write_outputs(&out, &run, law.as_ref())?;
     let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref(), damper.as_ref())?;
@@ -103,7 +103,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     crate::report::valve_page::write_annular(&c.root, &out, &annular_run, damper.as_ref())?;
     let annular_s = t_annular.elapsed().as_secs_f64();
     print(c, &run, &errors, calibration.as_ref(), damper.as_ref(), &report.display().to_string())?;
-    super::commands::note(
+    super::output::note(
         c,
         &format!(
             "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.1} s, current search {:.1} s, slit models {:.3} s, duct models {:.1} s), then the annular valve and damper set in {:.1} s; report {}",
@@ -226,7 +226,7 @@ fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<E
     }
     let field = run(&scene, law.as_ref(), &cfg)?;
     let d = set.map(|s| report(&s, Some(DamperModel::Buckingham))).transpose()?;
-    let out = super::commands::out_dir(c, "valve");
+    let out = super::output::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     let page = crate::report::valve_page::write_annular(&c.root, &out, &field, d.as_ref())?;
     let mut table =
@@ -250,7 +250,7 @@ fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<E
         damper: Option<&'a crate::valve::damper::DamperReport>,
     }
     emit(c.format, &Out { field: &field, damper: d.as_ref() }, &table)?;
-    super::commands::note(c, &format!("annular valve in {:.1} s; report {}", t.elapsed().as_secs_f64(), page.display()));
+    super::output::note(c, &format!("annular valve in {:.1} s; report {}", t.elapsed().as_secs_f64(), page.display()));
     Ok(ExitCode::SUCCESS)
 }
 
@@ -263,6 +263,6 @@ fn damper_set(c: &Common, a: &ValveArgs, path: &std::path::Path) -> Result<Optio
     if a.damper_data.is_some() {
         return Err(Error::io(path, std::io::Error::from(std::io::ErrorKind::NotFound)));
     }
-    super::commands::note(c, &format!("{} is absent: the annular damper comparison is left out", path.display()));
+    super::output::note(c, &format!("{} is absent: the annular damper comparison is left out", path.display()));
     Ok(None)
 }

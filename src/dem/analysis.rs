@@ -8,8 +8,8 @@
 //!   the field: 1 for bonds all along the field, 0 for isotropic, −½ for all across.
 //! * A wall-to-wall chain is a cluster that touches both walls normal to the field's main axis.
 
-use super::neighbor::NeighborList;
-use super::particles::{Faces, Particles, SimBox, Vec3};
+use crate::dem::model::particles::{Faces, Particles, SimBox, Vec3};
+use crate::dem::neighbor::NeighborList;
 
 /// The chain metrics of one configuration.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]

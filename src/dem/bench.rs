@@ -3,10 +3,10 @@
 //! scene, and the cost per step as the number of spheres grows at fixed density.
 //! `mrbench bench dem` runs it and writes `dem_bench.json`; the DEM page shows it.
 
-use super::integrate::{Integrator, VelocityVerlet};
-use super::run;
-use super::scene::{Scene, Start};
-use super::system::{ForceTerms, System};
+use crate::dem::integrate::{Integrator, VelocityVerlet};
+use crate::dem::run;
+use crate::dem::scene::{Scene, Start};
+use crate::dem::system::{ForceTerms, System};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -91,7 +91,7 @@ pub fn cutoff_error(scene: &Scene, cutoff_diameters: f64) -> Result<f64> {
 pub fn touching_force(sys: &System) -> f64 {
     let m = (0..3).map(|k| sys.p.m[k][0].powi(2)).sum::<f64>().sqrt();
     let d = 2.0 * sys.p.radius[0];
-    6.0 * super::dipole::MU0_4PI * m * m / d.powi(4)
+    6.0 * crate::dem::model::dipole::MU0_4PI * m * m / d.powi(4)
 }
 
 /// The paper scene scaled to about `n` spheres at the same number density (box side

@@ -1,10 +1,11 @@
 //! Running a scene: the step loop with the guard, metrics every few steps, dumps, progress.
 
-use super::analysis::{self, Metrics};
-use super::integrate::{DemError, StepEstimates};
-use super::particles::Particles;
-use super::scene::{IntegratorKind, Scene};
-use super::system::System;
+use crate::dem::analysis::{self, Metrics};
+use crate::dem::integrate::{DemError, StepEstimates};
+use crate::dem::lammps_files::DumpFrame;
+use crate::dem::model::particles::Particles;
+use crate::dem::scene::{IntegratorKind, Scene};
+use crate::dem::system::System;
 use crate::error::{Error, Result};
 use std::path::Path;
 use std::time::Instant;
@@ -42,8 +43,8 @@ pub type Progress<'a> = &'a mut dyn FnMut(u64, u64);
 /// Build the system of a scene with its start configuration.
 pub fn build(scene: &Scene, seed: Option<u64>) -> Result<System> {
     let mut sc = scene.clone();
-    if let (Some(s), super::scene::Start::Random { count, .. }) = (seed, &scene.start) {
-        sc.start = super::scene::Start::Random { count: *count, seed: s };
+    if let (Some(s), crate::dem::scene::Start::Random { count, .. }) = (seed, &scene.start) {
+        sc.start = crate::dem::scene::Start::Random { count: *count, seed: s };
     }
     let p = sc.particles()?;
     let mut sys = System::new(p, sc.sbox, sc.inter.clone()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
@@ -133,7 +134,7 @@ pub fn run(
 
 /// The metrics of `sys` at `step` (chain analysis plus energies; the elastic energy is that of
 /// the last force evaluation). LAMMPS dumps are measured by the same function
-/// ([`super::lammps::dump_metrics`]), so both codes' chains are counted alike.
+/// ([`crate::dem::run::dump_metrics`]), so both codes' chains are counted alike.
 pub fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
     let mut m = analysis::metrics(&sys.p, &sys.sbox, sys.inter.h_ext, scene.contact_gap);
     m.step = step;
@@ -152,4 +153,20 @@ pub fn write_metrics_csv(path: &Path, metrics: &[Metrics]) -> Result<()> {
     }
     let bytes = w.into_inner().map_err(|e| Error::io(path, e))?;
     crate::io::write_atomic(path, &bytes)
+}
+
+/// The chain metrics of every frame of a LAMMPS dump, measured by mrbench's own analysis
+/// ([`crate::dem::run::sample`]) on a system built from the frame with the scene's interactions
+/// (the elastic and magnetic energies are those of the dumped positions).
+pub fn dump_metrics(scene: &Scene, frames: &[DumpFrame], path: &Path) -> Result<Vec<Metrics>> {
+    let integ = scene.integrator.integrator();
+    frames
+        .iter()
+        .map(|f| {
+            let p = f.particles(scene.radius, scene.density, path)?;
+            let mut sys = System::new(p, scene.sbox, scene.inter.clone()).map_err(|e| Error::input(path, e.to_string()))?;
+            sys.compute_forces(integ.terms()).map_err(|e| Error::input(path, e.to_string()))?;
+            Ok(crate::dem::run::sample(&sys, scene, f.step, scene.dt))
+        })
+        .collect()
 }

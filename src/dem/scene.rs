@@ -37,12 +37,12 @@
 //! steps = 500000
 //! ```
 
-use super::contact::ContactLaw;
-use super::integrate::{AdaptiveHeun, GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
-use super::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
-use super::mutual::MutualParams;
-use super::particles::{Faces, Particles, SimBox, Vec3};
-use super::system::{DipoleModel, Interactions};
+use crate::dem::integrate::{AdaptiveHeun, GuardParams, Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
+use crate::dem::model::contact_law::ContactLaw;
+use crate::dem::model::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
+use crate::dem::model::particles::{Faces, Particles, SimBox, Vec3};
+use crate::dem::system::mutual::MutualParams;
+use crate::dem::system::{DipoleModel, Interactions};
 use crate::error::{Error, Result};
 use crate::units::MU0;
 use rand::{RngExt, SeedableRng};
@@ -271,7 +271,7 @@ pub struct Scene {
     /// The magnetisation law's parameters, for exports and reports.
     pub law: LawSpec,
     /// A uniform gradient of the external field, if the field is not uniform.
-    pub gradient: Option<super::system::FieldGradient>,
+    pub gradient: Option<crate::dem::system::FieldGradient>,
 }
 
 /// The magnetisation law as written, so that exports can restate it.
@@ -324,7 +324,7 @@ impl Scene {
             (Some(d), None, None) => Start::DataFile(base.join(d)),
             (None, Some(c), None) if c > 0 => Start::Random { count: c, seed: f.particles.seed },
             (None, None, Some(phi)) if phi > 0.0 && phi < 1.0 => {
-                let c = ((1.0 - phi) * sbox.volume() / super::particles::sphere_volume(radius)).round() as usize;
+                let c = ((1.0 - phi) * sbox.volume() / crate::dem::model::particles::sphere_volume(radius)).round() as usize;
                 Start::Random { count: c.max(1), seed: f.particles.seed }
             }
             _ => {
@@ -411,7 +411,7 @@ impl Scene {
                     "constant" => false,
                     o => return Err(bad("dipoles.far_hold", format!("expected \"linear\" or \"constant\", found '{o}'"))),
                 };
-                Some(super::system::FarField { near: near * 2.0 * radius, every, linear })
+                Some(crate::dem::system::FarField { near: near * 2.0 * radius, every, linear })
             }
             _ => return Err(bad("dipoles", "give both near_diameters and far_every (multiple time stepping) or neither".into())),
         };
@@ -450,7 +450,7 @@ impl Scene {
             None => None,
             Some(g) => {
                 let origin = f.field.gradient_origin_m.unwrap_or(std::array::from_fn(|k| 0.5 * (lo[k] + hi[k])));
-                Some(super::system::FieldGradient::new(g, origin).map_err(|e| bad("field.gradient_a_per_m2", e))?)
+                Some(crate::dem::system::FieldGradient::new(g, origin).map_err(|e| bad("field.gradient_a_per_m2", e))?)
             }
         };
         let contact_gap = f.output.contact_gap_r.map_or(Ok(0.02), |g| positive("output.contact_gap_r", g))? * radius;
@@ -482,7 +482,7 @@ impl Scene {
                 let pos = random_insertion(&self.sbox, self.radius, *count, *seed).map_err(|e| Error::input(&self.path, e))?;
                 Ok(Particles::new(&pos, &vec![self.radius; pos.len()], self.density))
             }
-            Start::DataFile(d) => super::lammps::read_data(d, self.density),
+            Start::DataFile(d) => crate::dem::lammps_files::read_data(d, self.density),
         }
     }
 

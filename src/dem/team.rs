@@ -4,11 +4,11 @@
 //! A time step of the paper's scene is 60–130 µs, of which the dipole pair loop is most; the
 //! rest (contacts, the integrator) runs on one thread in between. rayon's idle workers sleep
 //! after a few dozen `sched_yield` rounds, and waking them again costs more than half the loop
-//! would save: on this project's 2-core machine, the 31 000-pair loop of the 4-diameter cutoff
-//! ran slower on two rayon threads than on one. Here a helper that has just finished a loop
-//! spins on an atomic for up to [`SPIN`] before it parks (yielding its core between looks after
-//! [`SPIN_HOT`]), so in a run of steps it is always awake for the next loop and starts within a
-//! fraction of a microsecond.
+//! would save: on 2 cores, the 31 000-pair loop of the 4-diameter cutoff runs slower on two
+//! rayon threads than on one. Here a helper that has just finished a loop spins on an atomic
+//! for up to [`SPIN`] before it parks (yielding its core between looks after [`SPIN_HOT`]), so
+//! in a run of steps it is always awake for the next loop and starts within a fraction of a
+//! microsecond.
 //!
 //! (fork_union on crates.io does the same but builds a C++ library and its workers spin until
 //! told to sleep; this module is a few dozen lines, parks by itself, and follows rayon's thread
@@ -18,8 +18,8 @@
 //! than cores, and the OS has put it aside) must not hold the loop up for a time slice: each
 //! helper takes part in a loop only by entering it, and the caller, once its own tasks are
 //! done, closes the loop to every helper that has not entered and runs their tasks itself. (On a
-//! 2-core machine with another 2-thread job running, waiting for such a helper made an implicit
-//! step of the paper's scene take 2.8–7.5 ms; it takes 0.7–1.2 ms so, and 0.6–0.75 ms alone.)
+//! 2-core machine with another 2-thread job running, an implicit step of the paper's scene takes
+//! 0.7–1.2 ms so, against 2.8–7.5 ms waiting for such a helper, and 0.6–0.75 ms alone.)
 //!
 //! [`run`] executes `tasks` closures `f(0) … f(tasks − 1)`; each index runs exactly once, on the
 //! calling thread or on a helper. Callers make each task write only its own output, so the
@@ -118,8 +118,8 @@ fn team() -> &'static Team {
 
 /// Run the tasks of member `member` of `members`: `member`, `member + members`, … Each task
 /// stays on the same thread from one loop to the next, so the buffers it writes stay in that
-/// core's cache (claiming tasks as they come moved them between the cores and cost a quarter
-/// of the loop).
+/// core's cache (claiming tasks as they come would move them between the cores, at a cost of a
+/// quarter of the loop).
 fn work(s: &Shared, member: usize, members: usize, job: &(dyn Fn(usize) + Sync + '_)) {
     let tasks = s.tasks.load(Ordering::Acquire);
     (member..tasks).step_by(members).for_each(job);
@@ -306,12 +306,11 @@ pub fn for_each_mut_then<T: Send>(
 
 /// Where a loop that runs once a step goes: over the team, or on the calling thread alone,
 /// whichever made the steps shorter when both were last timed. Which one is faster depends on
-/// the machine as much as on the loop. On this project's machine (two vCPUs that share one
-/// core's vector units), the paper's scene with a far sum every 16 steps from its late state,
-/// two threads took 5.6–6.3 µs a step *less* than one with the contact loop on the caller, and
-/// 18–19 µs *more* than one with it over the team (pieces alternating in one process,
-/// 2026-12-21, evening; 3000 and 10 000 spheres the same way round): the helper's share gains
-/// less than its spinning after the loop costs the caller's thread beside it. Where each
+/// the machine as much as on the loop. On two vCPUs that share one core's vector units, the
+/// paper's scene with a far sum every 16 steps from its late state takes 5.6–6.3 µs a step
+/// *less* on two threads than on one with the contact loop on the caller, and 18–19 µs *more*
+/// with it over the team (3000 and 10 000 spheres the same way round): the helper's share
+/// gains less than its spinning after the loop costs the caller's thread beside it. Where each
 /// thread has a core of its own the team wins once a loop is a few tens of µs.
 ///
 /// The choice is timed, not guessed: every [`Placement::PERIOD`] calls a trial alternates runs

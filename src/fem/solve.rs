@@ -41,8 +41,8 @@ pub struct CholeskySolver {
 
 /// The numeric factorisation and the triangular solves run on one thread: faer parallelises
 /// inside each supernode's dense kernels only, and the supernodes of these 2D factors are
-/// small (a few hundred columns at the top separators); measured on the 46k-DOF valve with 2
-/// threads, a Newton solve took 1.40 s parallel against 0.81 s sequential. Assembly stays
+/// small (a few hundred columns at the top separators); on the 46k-DOF valve with 2 threads,
+/// a Newton solve takes 1.40 s parallel against 0.81 s sequential. Assembly stays
 /// parallel (rayon).
 const PAR: Par = Par::Seq;
 

@@ -8,7 +8,7 @@
 //! version = "4.8.4"                 # as the code reports it
 //! package = "gmsh"                  # Debian package that provides it
 //! command = "gmsh -2 -format msh22 gmsh/square.geo -o gmsh/square.msh"
-//! date = "2026-12-13T02:00:00Z"     # UTC, when the command ran
+//! date = "…"                        # UTC (RFC 3339, ending in Z), when the command ran
 //! description = "…"
 //!
 //! [[inputs]]                        # every input, sha256 of its bytes

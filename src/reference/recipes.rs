@@ -3,6 +3,7 @@
 //! moves the outputs into place and rewrites `record.toml`. Nothing else writes records.
 
 use super::{FileHash, Record, SCHEMA, Tolerance};
+use crate::dem::lammps_files;
 use crate::error::{Error, Result};
 use crate::io::{sha256_file, write_atomic};
 use std::collections::BTreeMap;
@@ -432,19 +433,19 @@ fn lammps_seed(
     scene: &crate::dem::scene::Scene,
     seed: u64,
     opts: &crate::dem::lammps::DeckOptions,
-) -> Result<(PathBuf, Vec<crate::dem::lammps::DumpFrame>)> {
+) -> Result<(PathBuf, Vec<crate::dem::lammps_files::DumpFrame>)> {
     use crate::dem::lammps;
     let dir = tmp.join(format!("seed{seed}"));
     let sys = crate::dem::run::build(scene, Some(seed))?;
     lammps::export(scene, &sys.p, &dir, opts, Some(seed))?;
     lammps::run_in(&dir, 1)?;
     let dump = dir.join("dump.lammpstrj");
-    let frames = lammps::read_dump(&dump)?;
+    let frames = lammps_files::read_dump(&dump)?;
     Ok((dir, frames))
 }
 
 fn lammps_paper(root: &Path, tmp: &Path, case: LammpsCase) -> Result<Made> {
-    use crate::dem::lammps::{self, DeckOptions};
+    use crate::dem::lammps::DeckOptions;
     let scene = crate::dem::scene::Scene::read(&root.join(LAMMPS_SCENE))?;
     let exact = |why: &str| Tolerance { abs: Some(0.0), rel: None, why: why.into() };
     let mut values = BTreeMap::new();
@@ -515,7 +516,7 @@ fn lammps_paper(root: &Path, tmp: &Path, case: LammpsCase) -> Result<Made> {
             let opts = DeckOptions { steps, dump_every: every, thermo_every: every };
             for seed in CHAIN_SEEDS {
                 let (dir, frames) = lammps_seed(tmp, &scene, seed, &opts)?;
-                let metrics = lammps::dump_metrics(&scene, &frames, &dir.join("dump.lammpstrj"))?;
+                let metrics = crate::dem::run::dump_metrics(&scene, &frames, &dir.join("dump.lammpstrj"))?;
                 let csv = tmp.join(format!("metrics_seed{seed}.csv"));
                 crate::dem::run::write_metrics_csv(&csv, &metrics)?;
                 outputs.push((csv, dest("paper_chains", &format!("metrics_seed{seed}.csv"))));

@@ -5,20 +5,21 @@
 //! wall time against its score per model and start.
 //!
 //! Only the two-body forces and the initial configuration are computed here (milliseconds);
-//! everything else is read from what `mrbench dem study`, `mrbench bench dem` and
-//! `examples/dem_paper_8ms.rs` wrote beside the report, in `OUT/dem/` and `OUT/bench/` (their
-//! default folders when OUT is `reports/`).
+//! everything else is read from what `mrbench dem study` and `mrbench bench dem` wrote beside
+//! the report, in `OUT/dem/` and `OUT/bench/` (their default folders when OUT is `reports/`),
+//! and from the whole-test record `OUT/dem/paper_8ms.json` (a list of
+//! [`crate::dem::study::WholeTestRun`], one per model and start).
 //! A missing file is said on the page.
 
 use super::html::{Page, esc};
 use super::plot::{Chart, Disc, Legend, Series, SphereMap, Style};
 use super::when;
 use crate::dem::analysis::{self, Metrics};
-use crate::dem::contact::ContactLaw;
-use crate::dem::magnetization::{Demagnetisation, Linear, Sphere, Tanh};
-use crate::dem::mutual::MutualParams;
-use crate::dem::particles::{Faces, Particles, SimBox};
+use crate::dem::model::contact_law::ContactLaw;
+use crate::dem::model::magnetization::{Demagnetisation, Linear, Sphere, Tanh};
+use crate::dem::model::particles::{Faces, Particles, SimBox};
 use crate::dem::scene::Scene;
+use crate::dem::system::mutual::MutualParams;
 use crate::dem::system::{DipoleModel, ForceTerms, Interactions, System};
 use crate::error::Result;
 use crate::units::MU0;
@@ -694,7 +695,7 @@ fn scaling_chart(page: &mut Page, out: &Path) -> Result<()> {
             "Wall time per step on {} threads, the box grown at the paper's number density; fitted exponent {:.3} (1 is linear). From {} spheres on the pair loops use full rows in cell order ({}). List rebuilds, every few hundred steps, are not in these short timings.",
             b.threads,
             b.scaling_exponent,
-            crate::dem::kernels::FULL_FROM,
+            crate::dem::neighbor::blocks::FULL_FROM,
             esc(&file.display().to_string())
         ),
     )
@@ -872,9 +873,10 @@ fn legend_name(model: &str) -> String {
         .replace(" steps extrapolated", "")
 }
 
-/// The paper's whole test (500 000 steps, 8 ms) by each model from each start, as
-/// `examples/dem_paper_8ms.rs` recorded it in `OUT/dem/paper_8ms.json`: wall time against the
-/// score, with the issue's two time goals and the threshold of "within the spread".
+/// The paper's whole test (500 000 steps, 8 ms) by each model from each start, as recorded in
+/// `OUT/dem/paper_8ms.json` (one [`crate::dem::study::WholeTestRun`] per model and start): wall
+/// time against the score, with the issue's two time goals and the threshold of "within the
+/// spread".
 fn whole_test_section(page: &mut Page, out: &Path, dir: &Path) -> Result<()> {
     page.heading("The whole 8 ms test: wall time against accuracy");
     let file = dir.join("paper_8ms.json");

@@ -1,10 +1,10 @@
 //! Sparse block LDLᵀ for symmetric positive definite matrices on a graph of spheres: one 3×3
 //! block per sphere and one per edge (a contact candidate), as the implicit contact step's
-//! Newton matrix D + k_n Σ n̂n̂ᵀ (`super::implicit`) is.
+//! Newton matrix D + k_n Σ n̂n̂ᵀ (`crate::dem::implicit`) is.
 //!
 //! Why not faer's sparse Cholesky: on these matrices (3000 unknowns, chains of 3×3 blocks,
-//! a few thousand nonzero blocks) its simplicial path spent more time permuting the input and
-//! checking indices than factoring (measured: 0.4 ms per factor and solve against ~0.05 ms of
+//! a few thousand nonzero blocks) its simplicial path spends more time permuting the input and
+//! checking indices than factoring (0.4 ms per factor and solve against ~0.05 ms of
 //! arithmetic), and it works in scalars where every operation here is a 3×3 block.
 //!
 //! The elimination order is minimum degree on the sphere graph (chains are eliminated from

@@ -10,10 +10,10 @@
 //! above 1 at contact, so a long chain has no bounded linear solution; the tanh law's saturation
 //! bounds it. Divergence or a stall returns [`MutualError`] with the residual history.
 
-use super::kernels::{self, General};
-use super::magnetization::Sphere;
-use super::neighbor::NeighborList;
-use super::particles::{Particles, Vec3, sphere_volume};
+use crate::dem::kernels::{self, General};
+use crate::dem::model::magnetization::Sphere;
+use crate::dem::model::particles::{Particles, Vec3, sphere_volume};
+use crate::dem::neighbor::NeighborList;
 use rayon::prelude::*;
 
 /// Parameters of the mutual-dipole solve.
@@ -77,8 +77,8 @@ pub fn solve(
             list.to_positions(&p.m[k], &mut sorted[3 + k]);
         }
         let a: [&[f64]; 6] = std::array::from_fn(|k| sorted[k].as_slice());
-        let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, rin2: 0.0, period };
-        list.pair_loop(bufs, &mut hd, |part, buf| kernels::general_block(&k, part, true, buf));
+        let k = General { x: a[0], y: a[1], z: a[2], mx: a[3], my: a[4], mz: a[5], rc2, rin2: 0.0, period, isa: list.isa() };
+        kernels::pair_loop(list, bufs, &mut hd, |part, buf| kernels::general_block(&k, part, true, buf));
         let next: Vec<Vec3> = hd
             .par_iter()
             .enumerate()
