@@ -86,7 +86,8 @@ struct BoxFile {
     size_m: [f64; 3],
     #[serde(default)]
     origin_m: [f64; 3],
-    faces: Option<[String; 3]>,
+    #[serde(default = "walled")]
+    faces: [Faces; 3],
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -108,23 +109,57 @@ struct FieldFile {
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 struct MagnetizationFile {
-    law: String,
+    law: LawName,
     chi: f64,
     ms_t: Option<f64>,
-    #[serde(default = "none_str")]
-    demagnetisation: String,
+    #[serde(default)]
+    demagnetisation: Demagnetisation,
+}
+
+/// The magnetisation laws a scene names.
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(rename_all = "lowercase")]
+enum LawName {
+    Linear,
+    Tanh,
+}
+
+/// The dipole models a scene names.
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(rename_all = "lowercase")]
+enum ModelName {
+    Fixed,
+    Mutual,
+}
+
+/// `cutoff = "all"`: every pair.
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(rename_all = "lowercase")]
+enum AllPairs {
+    All,
+}
+
+/// How a split dipole loop carries its far forces between far sums.
+#[derive(Deserialize, Debug, Clone, Copy, Default)]
+#[serde(rename_all = "lowercase")]
+enum FarHold {
+    /// Extrapolated along the line through the last two sums.
+    #[default]
+    Linear,
+    /// The last sum held.
+    Constant,
 }
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 struct DipolesFile {
-    model: String,
+    model: ModelName,
     cutoff_diameters: Option<f64>,
-    cutoff: Option<String>,
+    cutoff: Option<AllPairs>,
     skin_diameters: Option<f64>,
     near_diameters: Option<f64>,
     far_every: Option<u32>,
-    far_hold: Option<String>,
+    far_hold: Option<FarHold>,
     mutual_tolerance: Option<f64>,
     mutual_relaxation: Option<f64>,
     mutual_max_iterations: Option<usize>,
@@ -142,7 +177,7 @@ struct ContactFile {
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 struct RunFile {
-    integrator: String,
+    integrator: IntegratorKind,
     dt_s: f64,
     steps: u64,
     #[serde(default = "thousand")]
@@ -171,8 +206,8 @@ struct OutputFile {
 fn one_u64() -> u64 {
     1
 }
-fn none_str() -> String {
-    "none".into()
+fn walled() -> [Faces; 3] {
+    [Faces::Walls; 3]
 }
 fn yes() -> bool {
     true
@@ -182,33 +217,33 @@ fn thousand() -> u64 {
 }
 
 /// Which integrator a scene or flag names.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, Deserialize)]
 pub enum IntegratorKind {
+    #[serde(rename(deserialize = "verlet"))]
     Verlet,
+    #[serde(rename(deserialize = "overdamped"))]
     Overdamped,
     /// Overdamped with implicit contacts.
+    #[serde(rename(deserialize = "overdamped-implicit"))]
     OverdampedImplicit,
     /// The same with Heun's corrector on the magnetic forces.
+    #[serde(rename(deserialize = "overdamped-implicit-heun"))]
     OverdampedImplicitHeun,
     /// The same as a second-order backward difference (SBDF2).
+    #[serde(rename(deserialize = "overdamped-implicit-bdf2"))]
     OverdampedImplicitBdf2,
     /// Heun's, each step in substeps of a length its error estimate chooses.
+    #[serde(rename(deserialize = "overdamped-implicit-adaptive"))]
     OverdampedImplicitAdaptive,
 }
 
 impl IntegratorKind {
+    /// The integrator a name (as in a scene's `run.integrator`) gives; serde's message, which
+    /// lists the names, otherwise.
     pub fn parse(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "verlet" => Ok(IntegratorKind::Verlet),
-            "overdamped" => Ok(IntegratorKind::Overdamped),
-            "overdamped-implicit" => Ok(IntegratorKind::OverdampedImplicit),
-            "overdamped-implicit-heun" => Ok(IntegratorKind::OverdampedImplicitHeun),
-            "overdamped-implicit-bdf2" => Ok(IntegratorKind::OverdampedImplicitBdf2),
-            "overdamped-implicit-adaptive" => Ok(IntegratorKind::OverdampedImplicitAdaptive),
-            other => Err(format!(
-                "unknown integrator '{other}'; expected one of: verlet, overdamped, overdamped-implicit, overdamped-implicit-heun, overdamped-implicit-bdf2, overdamped-implicit-adaptive"
-            )),
-        }
+        use serde::de::IntoDeserializer;
+        let de: serde::de::value::StrDeserializer<'_, serde::de::value::Error> = s.into_deserializer();
+        IntegratorKind::deserialize(de).map_err(|e| e.to_string())
     }
     pub fn name(self) -> &'static str {
         match self {
@@ -307,15 +342,7 @@ impl Scene {
         for k in 0..3 {
             positive("box.size_m", f.sbox.size_m[k])?;
         }
-        let faces_names = f.sbox.faces.clone().unwrap_or_else(|| ["walls".into(), "walls".into(), "walls".into()]);
-        let mut faces = [Faces::Walls; 3];
-        for k in 0..3 {
-            faces[k] = match faces_names[k].as_str() {
-                "walls" => Faces::Walls,
-                "periodic" => Faces::Periodic,
-                o => return Err(bad("box.faces", format!("unknown face kind '{o}'; expected walls or periodic"))),
-            };
-        }
+        let faces = f.sbox.faces;
         let lo = f.sbox.origin_m;
         let hi = [lo[0] + f.sbox.size_m[0], lo[1] + f.sbox.size_m[1], lo[2] + f.sbox.size_m[2]];
         let sbox = SimBox { lo, hi, faces };
@@ -334,22 +361,17 @@ impl Scene {
         let viscosity = positive("fluid.viscosity_pa_s", f.fluid.viscosity_pa_s)?;
         let m = &f.magnetization;
         positive("magnetization.chi", m.chi)?;
-        let (law, spec): (Arc<dyn Magnetization>, LawSpec) = match m.law.as_str() {
-            "linear" => {
+        let (law, spec): (Arc<dyn Magnetization>, LawSpec) = match m.law {
+            LawName::Linear => {
                 (Arc::new(Linear { chi: m.chi }), LawSpec { tanh: false, chi: m.chi, ms: f64::NAN, demagnetisation: false })
             }
-            "tanh" => {
+            LawName::Tanh => {
                 let ms_t = m.ms_t.ok_or_else(|| bad("magnetization.ms_t", "the tanh law needs ms_t = μ0·Ms in T".into()))?;
                 let ms = positive("magnetization.ms_t", ms_t)? / MU0;
                 (Arc::new(Tanh { chi: m.chi, ms }), LawSpec { tanh: true, chi: m.chi, ms, demagnetisation: false })
             }
-            o => return Err(bad("magnetization.law", format!("unknown law '{o}'; expected linear or tanh"))),
         };
-        let demag = match m.demagnetisation.as_str() {
-            "none" => Demagnetisation::None,
-            "sphere" => Demagnetisation::Sphere,
-            o => return Err(bad("magnetization.demagnetisation", format!("unknown '{o}'; expected none or sphere"))),
-        };
+        let demag = m.demagnetisation;
         let spec = LawSpec { demagnetisation: demag == Demagnetisation::Sphere, ..spec };
         let d = &f.dipoles;
         let mut mp = MutualParams::default();
@@ -365,15 +387,13 @@ impl Scene {
         if let Some(n) = d.mutual_max_iterations {
             mp.max_iter = n.max(1);
         }
-        let dipoles = match d.model.as_str() {
-            "fixed" => DipoleModel::Fixed,
-            "mutual" => DipoleModel::Mutual(mp),
-            o => return Err(bad("dipoles.model", format!("unknown model '{o}'; expected fixed or mutual"))),
+        let dipoles = match d.model {
+            ModelName::Fixed => DipoleModel::Fixed,
+            ModelName::Mutual => DipoleModel::Mutual(mp),
         };
-        let cutoff_diameters = match (d.cutoff_diameters, d.cutoff.as_deref()) {
+        let cutoff_diameters = match (d.cutoff_diameters, d.cutoff) {
             (Some(c), None) => Some(positive("dipoles.cutoff_diameters", c)?),
-            (None, Some("all")) => None,
-            (None, Some(o)) => return Err(bad("dipoles.cutoff", format!("expected \"all\", found '{o}'"))),
+            (None, Some(AllPairs::All)) => None,
             _ => return Err(bad("dipoles", "give exactly one of cutoff_diameters or cutoff = \"all\"".into())),
         };
         let cutoff = cutoff_diameters.map(|c| c * 2.0 * radius);
@@ -406,11 +426,7 @@ impl Scene {
                         format!("the near radius {near} must be below the cutoff, {c} diameters"),
                     ));
                 }
-                let linear = match d.far_hold.as_deref().unwrap_or("linear") {
-                    "linear" => true,
-                    "constant" => false,
-                    o => return Err(bad("dipoles.far_hold", format!("expected \"linear\" or \"constant\", found '{o}'"))),
-                };
+                let linear = matches!(d.far_hold.unwrap_or_default(), FarHold::Linear);
                 Some(crate::dem::system::FarField { near: near * 2.0 * radius, every, linear })
             }
             _ => return Err(bad("dipoles", "give both near_diameters and far_every (multiple time stepping) or neither".into())),
@@ -430,7 +446,7 @@ impl Scene {
             viscosity,
             far,
         };
-        let integrator = IntegratorKind::parse(&f.run.integrator).map_err(|e| bad("run.integrator", e))?;
+        let integrator = f.run.integrator;
         let dt = positive("run.dt_s", f.run.dt_s)?;
         let tolerance = f.run.tolerance_r.map_or(Ok(AdaptiveHeun::DEFAULT_TOL), |t| positive("run.tolerance_r", t))?;
         let mut guard = GuardParams::default();

@@ -58,10 +58,12 @@ impl Magnetization for Tanh {
     }
 }
 
-/// Which field the material law sees.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Which field the material law sees (`"none"` or `"sphere"` in a scene).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Demagnetisation {
     /// Hᵢ = H: the applied (external plus neighbours') field itself, the paper's model.
+    #[default]
     None,
     /// Hᵢ = H − M/3: the internal field of a uniformly magnetised sphere.
     Sphere,

@@ -65,8 +65,10 @@ pub fn sphere_volume(r: f64) -> f64 {
     4.0 / 3.0 * std::f64::consts::PI * r * r * r
 }
 
-/// What happens at the two faces of the box normal to one axis.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What happens at the two faces of the box normal to one axis (`"walls"` or `"periodic"` in
+/// a scene).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Faces {
     /// Two walls: spheres touch them with the same spring–dashpot law as each other.
     Walls,

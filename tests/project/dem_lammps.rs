@@ -205,8 +205,12 @@ fn far_field_keys_are_checked() {
     assert!(e.contains("dipoles.far_every") && e.contains("≥ 1"), "{e}");
     assert!(far.linear, "the default hold is linear");
     assert!(!with("near_diameters = 2.0\nfar_every = 8\nfar_hold = \"constant\"").unwrap().inter.far.unwrap().linear);
-    let e = with("near_diameters = 2.0\nfar_every = 8\nfar_hold = \"cubic\"").unwrap_err().to_string();
-    assert!(e.contains("dipoles.far_hold") && e.contains("cubic"), "{e}");
+    // A name that is none of the holds: the line of `far_hold`, the name and the valid ones.
+    let bad = with("near_diameters = 2.0\nfar_every = 8\nfar_hold = \"cubic\"");
+    let e = bad.unwrap_err().to_string();
+    let line = text.lines().position(|l| l.starts_with("skin_diameters")).unwrap() + 4;
+    assert!(e.contains(&format!("line {line}, column 12")) && e.contains("cubic"), "{e}");
+    assert!(e.contains("`linear`") && e.contains("`constant`"), "{e}");
     let e = with("far_hold = \"linear\"").unwrap_err().to_string();
     assert!(e.contains("dipoles.far_hold") && e.contains("needs"), "{e}");
 }
