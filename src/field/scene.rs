@@ -56,10 +56,10 @@ struct SceneFile {
     mesh: PathBuf,
     #[serde(default = "one")]
     length_unit: f64,
-    formulation: String,
+    formulation: FormulationName,
     depth: Option<f64>,
-    #[serde(default = "one_u8")]
-    order: u8,
+    #[serde(default = "order_one")]
+    order: OrderFile,
     materials: BTreeMap<String, MaterialFile>,
     regions: Vec<RegionFile>,
     #[serde(default)]
@@ -73,8 +73,33 @@ struct SceneFile {
 fn one() -> f64 {
     1.0
 }
-fn one_u8() -> u8 {
-    1
+fn order_one() -> OrderFile {
+    OrderFile(Order::P1)
+}
+
+/// `formulation`: serde's error for any other value lists these, with the line.
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+enum FormulationName {
+    Planar,
+    Axisymmetric,
+}
+
+/// `order = 1 | 2`: read as an integer, refused (with the line) unless it is one of them.
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(try_from = "i64")]
+struct OrderFile(Order);
+
+impl TryFrom<i64> for OrderFile {
+    type Error = String;
+
+    fn try_from(o: i64) -> std::result::Result<Self, String> {
+        match o {
+            1 => Ok(OrderFile(Order::P1)),
+            2 => Ok(OrderFile(Order::P2)),
+            o => Err(format!("order = {o}: expected 1 or 2")),
+        }
+    }
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -290,27 +315,22 @@ impl Scene {
         if !(f.length_unit.is_finite() && f.length_unit > 0.0) {
             return Err(bad(format!("length_unit must be > 0 (metres per mesh unit), got {}", f.length_unit)));
         }
-        let formulation = match f.formulation.as_str() {
-            "planar" => {
+        let formulation = match f.formulation {
+            FormulationName::Planar => {
                 let depth = f.depth.ok_or_else(|| bad("formulation = \"planar\" needs depth (m)".into()))?;
                 if !(depth.is_finite() && depth > 0.0) {
                     return Err(bad(format!("depth must be > 0 m, got {depth}")));
                 }
                 Formulation::Planar { depth }
             }
-            "axisymmetric" => {
+            FormulationName::Axisymmetric => {
                 if f.depth.is_some() {
                     return Err(bad("depth applies to formulation = \"planar\" only".into()));
                 }
                 Formulation::Axisymmetric
             }
-            other => return Err(bad(format!("formulation = \"{other}\": expected \"planar\" or \"axisymmetric\""))),
         };
-        let order = match f.order {
-            1 => Order::P1,
-            2 => Order::P2,
-            o => return Err(bad(format!("order = {o}: expected 1 or 2"))),
-        };
+        let OrderFile(order) = f.order;
         let mesh_path = mesh_override.map(Path::to_path_buf).unwrap_or_else(|| dir.join(&f.mesh));
         let mesh = read_msh(&mesh_path, ReadOptions { length_unit: f.length_unit })?;
         let mut materials = Vec::new();
@@ -595,4 +615,33 @@ fn line_nodes(mesh: &Mesh, tag: i32) -> impl Iterator<Item = usize> + '_ {
         .filter_map(|k| mesh.block(k))
         .flat_map(move |b| (0..b.len()).filter(move |&e| b.physical[e] == tag).flat_map(move |e| b.element(e).to_vec()))
         .map(|n| n as usize)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(formulation: &str, order: &str) -> Result<SceneFile> {
+        let text = format!(
+            "mesh = \"m.msh\"\nformulation = \"{formulation}\"\ndepth = 0.02\norder = {order}\n[materials.air]\nmu_r = 1.0\n\
+             [[regions]]\ngroup = \"air\"\nmaterial = \"air\"\n"
+        );
+        crate::toml_file::parse_toml(&text, Path::new("s.toml"))
+    }
+
+    #[test]
+    fn formulation_and_order_are_read_into_their_types() {
+        let f = parse("axisymmetric", "2").unwrap();
+        assert_eq!((f.formulation, f.order), (FormulationName::Axisymmetric, OrderFile(Order::P2)));
+        assert_eq!(parse("planar", "1").unwrap().formulation, FormulationName::Planar);
+    }
+
+    #[test]
+    fn an_unknown_formulation_or_order_names_the_file_the_line_and_the_valid_values() {
+        let e = parse("planer", "1").unwrap_err().to_string();
+        assert!(e.starts_with("s.toml: line 2, column 15:"), "{e}");
+        assert!(e.contains("planer") && e.contains("`planar`") && e.contains("`axisymmetric`"), "{e}");
+        let e = parse("planar", "3").unwrap_err().to_string();
+        assert!(e.starts_with("s.toml: line 4, column 9:") && e.contains("order = 3: expected 1 or 2"), "{e}");
+    }
 }
