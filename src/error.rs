@@ -72,27 +72,73 @@ pub enum MeshErrorKind {
 pub enum Error {
     #[error(transparent)]
     Mesh(#[from] MeshError),
-    /// A file that could not be read or written.
-    #[error("{path}: {message}")]
-    Io { path: PathBuf, message: String },
+    /// A file that could not be read or written: the path and the I/O error.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     /// A well-formed file whose content is wrong (unknown key, bad value, hash mismatch).
     #[error("{path}: {message}")]
     Input { path: PathBuf, message: String },
     /// A bad command-line value; names the flag.
     #[error("{0}")]
     Usage(String),
-    /// An external code could not be run.
+    /// Output that could not be encoded (JSON, TOML, CSV) or drawn (a plot); `what` names it.
+    #[error("{what}: {source}")]
+    Encode {
+        what: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// An external program (gmsh, GetDP, LAMMPS) that could not be run or failed.
     #[error("{0}")]
     External(String),
 }
 
+/// The source that [`Error::io`] keeps: an `std::io::Error` as it is. A CSV error keeps its
+/// own I/O error where it has one, and is wrapped in one where not, so that the DEM's CSV
+/// writers, which pass theirs to [`Error::io`], keep it as the source.
+pub trait IntoIoError {
+    fn into_io_error(self) -> std::io::Error;
+}
+
+impl IntoIoError for std::io::Error {
+    fn into_io_error(self) -> std::io::Error {
+        self
+    }
+}
+
+impl IntoIoError for csv::Error {
+    fn into_io_error(self) -> std::io::Error {
+        if !self.is_io_error() {
+            return std::io::Error::other(self);
+        }
+        match self.into_kind() {
+            csv::ErrorKind::Io(e) => e,
+            other => std::io::Error::other(format!("{other:?}")),
+        }
+    }
+}
+
+impl<W> IntoIoError for csv::IntoInnerError<W> {
+    fn into_io_error(self) -> std::io::Error {
+        self.into_error()
+    }
+}
+
 impl Error {
-    pub fn io(path: impl Into<PathBuf>, e: impl fmt::Display) -> Self {
-        Error::Io { path: path.into(), message: e.to_string() }
+    pub fn io(path: impl Into<PathBuf>, e: impl IntoIoError) -> Self {
+        Error::Io { path: path.into(), source: e.into_io_error() }
     }
 
     pub fn input(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
         Error::Input { path: path.into(), message: message.into() }
+    }
+
+    pub fn encode(what: impl Into<String>, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Error::Encode { what: what.into(), source: e.into() }
     }
 }
 

@@ -105,7 +105,7 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
         kept.extend(old.into_iter().filter(|r| rows.iter().all(|n| n.family != crate::report::row_family(&r.family, &r.task))));
     }
     kept.extend(rows.iter().cloned());
-    let json = serde_json::to_string_pretty(&kept).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&kept).map_err(|e| Error::encode("bench JSON", e))?;
     write_atomic(&out.join("bench.json"), json.as_bytes())?;
     emit(c.format, &rows, &t)?;
     note(
@@ -582,7 +582,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         scaling_exponent: db::log_slope(&xs, &ys),
         scaling,
     };
-    let json = serde_json::to_string_pretty(&bench).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&bench).map_err(|e| Error::encode("bench JSON", e))?;
     write_atomic(&out.join("dem_bench.json"), json.as_bytes())?;
     note(
         c,

@@ -216,7 +216,7 @@ fn check_cmd(c: &Common, a: CheckArgs) -> Result<ExitCode> {
     let family = a.family.map(family_of);
     let report = run_checks(c, family, a.live, a.quick);
     let out = out_dir(c, "check");
-    let json = serde_json::to_string_pretty(&report).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&report).map_err(|e| Error::encode("check.json", e))?;
     write_atomic(&out.join("check.json"), json.as_bytes())?;
     emit(c.format, &report, &check_table(&report))?;
     for e in &report.errors {
@@ -301,7 +301,7 @@ fn reference_cmd(c: &Common, r: ReferenceCommand) -> Result<ExitCode> {
             let text = std::fs::read_to_string(&rec.path).map_err(|e| Error::io(&rec.path, e))?;
             match c.format {
                 Format::Json => {
-                    println!("{}", serde_json::to_string_pretty(&rec.record).map_err(|e| Error::External(e.to_string()))?)
+                    println!("{}", serde_json::to_string_pretty(&rec.record).map_err(|e| Error::encode("JSON", e))?)
                 }
                 _ => print!("{text}"),
             }

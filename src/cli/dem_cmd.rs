@@ -213,7 +213,7 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
         stopped: res.stopped.as_ref().map(|e| e.to_string()),
         final_metrics: last,
     };
-    let json = serde_json::to_vec_pretty(&o).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_vec_pretty(&o).map_err(|e| Error::encode("run.json", e))?;
     crate::io::write_atomic(&out.join("run.json"), &json)?;
     let mut t = Table::new(&["step", "time_s", "contacts", "clusters", "largest", "P2", "wall-to-wall", "isolated"]);
     for m in &res.metrics {
@@ -267,7 +267,7 @@ fn export_lammps(c: &Common, a: DemExportArgs) -> Result<ExitCode> {
 fn csv_of<T: Serialize>(path: &std::path::Path, rows: impl IntoIterator<Item = T>) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in rows {
-        w.serialize(r).map_err(|e| Error::io(path, e))?;
+        w.serialize(r).map_err(|e| Error::encode(path.display().to_string(), e))?;
     }
     let bytes = w.into_inner().map_err(|e| Error::io(path, e))?;
     crate::io::write_atomic(path, &bytes)
@@ -302,7 +302,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
     };
     let s = study::run_study(&scene, &prm, &mut bar)?;
     pb.finish_and_clear();
-    let json = serde_json::to_vec_pretty(&s).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_vec_pretty(&s).map_err(|e| Error::encode("study.json", e))?;
     crate::io::write_atomic(&out.join("study.json"), &json)?;
     csv_of(&out.join("stability.csv"), s.stability.iter())?;
     #[derive(Serialize)]
@@ -398,7 +398,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         for r in &s.models.runs {
             let mut w = csv::Writer::from_writer(Vec::new());
             for m in &r.series {
-                w.serialize(m).map_err(|e| Error::io(&p, e))?;
+                w.serialize(m).map_err(|e| Error::encode(p.display().to_string(), e))?;
             }
             let bytes = w.into_inner().map_err(|e| Error::io(&p, e))?;
             for (k, line) in String::from_utf8_lossy(&bytes).lines().enumerate() {

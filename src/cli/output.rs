@@ -53,11 +53,11 @@ impl Table {
 
     pub fn csv(&self) -> Result<String> {
         let mut wtr = csv::Writer::from_writer(Vec::new());
-        wtr.write_record(&self.header).map_err(|e| Error::External(e.to_string()))?;
+        wtr.write_record(&self.header).map_err(|e| Error::encode("CSV", e))?;
         for r in &self.rows {
-            wtr.write_record(r).map_err(|e| Error::External(e.to_string()))?;
+            wtr.write_record(r).map_err(|e| Error::encode("CSV", e))?;
         }
-        let bytes = wtr.into_inner().map_err(|e| Error::External(e.to_string()))?;
+        let bytes = wtr.into_inner().map_err(|e| Error::encode("CSV", e.into_error()))?;
         Ok(String::from_utf8_lossy(&bytes).into_owned())
     }
 }
@@ -65,7 +65,7 @@ impl Table {
 /// Prints `value` as JSON, or `table` as a table or CSV.
 pub fn emit<T: Serialize>(format: Format, value: &T, table: &Table) -> Result<()> {
     match format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(value).map_err(|e| Error::External(e.to_string()))?),
+        Format::Json => println!("{}", serde_json::to_string_pretty(value).map_err(|e| Error::encode("JSON", e))?),
         Format::Csv => print!("{}", table.csv()?),
         Format::Table => print!("{}", table.aligned()),
     }

@@ -125,7 +125,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
 /// valve.json (the whole run), one CSV of Δp per model, current and flow rate, and one of |B|
 /// and τ0 across the gap per current.
 fn write_outputs(out: &std::path::Path, run: &ValveRun, law: &dyn crate::flow::fluid::YieldLaw) -> Result<()> {
-    let json = serde_json::to_string_pretty(run).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_string_pretty(run).map_err(|e| Error::encode("valve.json", e))?;
     write_atomic(&out.join("valve.json"), json.as_bytes())?;
     let mut csv = String::from("current_a,b_centre_t,flow_rate_m3_s,model,pressure_drop_pa,relative_error,cost_s\n");
     for r in &run.currents {

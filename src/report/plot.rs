@@ -54,8 +54,9 @@ fn render_png<D: Draw>(d: &D, path: &Path) -> Result<()> {
     let tmp = tmp_png(path);
     {
         let root = BitMapBackend::new(&tmp, d.size()).into_drawing_area();
-        d.draw(&root).map_err(|e| Error::io(path, e))?;
-        root.present().map_err(|e| Error::io(path, e))?;
+        let what = || path.display().to_string();
+        d.draw(&root).map_err(|e| Error::encode(what(), e))?;
+        root.present().map_err(|e| Error::encode(what(), e))?;
     }
     finish_png(&tmp, path)
 }
@@ -66,8 +67,8 @@ fn render_svg<D: Draw>(d: &D) -> Result<String> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, d.size()).into_drawing_area();
-        d.draw(&root).map_err(|e| Error::External(format!("svg: {e}")))?;
-        root.present().map_err(|e| Error::External(format!("svg: {e}")))?;
+        d.draw(&root).map_err(|e| Error::encode("svg", e))?;
+        root.present().map_err(|e| Error::encode("svg", e))?;
     }
     Ok(s)
 }
