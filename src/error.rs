@@ -85,6 +85,14 @@ pub enum Error {
     /// A bad command-line value; names the flag.
     #[error("{0}")]
     Usage(String),
+    /// A solver of the library that failed (a factorisation, a Newton or ALG2 iteration, a
+    /// DEM step): `stage` says what was being solved, `source` keeps the solver's own error.
+    #[error("{stage}: {source}")]
+    Solver {
+        stage: String,
+        #[source]
+        source: SolverError,
+    },
     /// Output that could not be encoded (JSON, TOML, CSV) or drawn (a plot); `what` names it.
     #[error("{what}: {source}")]
     Encode {
@@ -92,9 +100,34 @@ pub enum Error {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// A check case that could not run, re-raised by a caller of the gate.
+    #[error(transparent)]
+    Case(#[from] crate::check::CaseError),
     /// An external program (gmsh, GetDP, LAMMPS) that could not be run or failed.
     #[error("{0}")]
     External(String),
+}
+
+/// The typed error of a failed solver, kept by [`Error::Solver`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolverError {
+    #[error(transparent)]
+    Field(#[from] crate::field::FieldError),
+    #[error(transparent)]
+    Duct(#[from] crate::flow::duct::DuctError),
+    /// A sparse Cholesky factorisation outside the field and duct solvers.
+    #[error(transparent)]
+    Factor(#[from] crate::fem::solve::SolveError),
+    #[error(transparent)]
+    Dem(#[from] crate::dem::integrate::DemError),
+    #[error(transparent)]
+    Mutual(#[from] crate::dem::mutual::MutualError),
+    #[error(transparent)]
+    Contact(#[from] crate::dem::implicit::ContactSolveError),
+    /// A search of the library's own that has no error type (a bracketed root, a secant
+    /// iteration, a least-squares fit) and found no answer: what it looked for and why not.
+    #[error("{0}")]
+    Search(String),
 }
 
 /// The source that [`Error::io`] keeps: an `std::io::Error` as it is. A CSV error keeps its
@@ -135,6 +168,10 @@ impl Error {
 
     pub fn input(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
         Error::Input { path: path.into(), message: message.into() }
+    }
+
+    pub fn solver(stage: impl Into<String>, e: impl Into<SolverError>) -> Self {
+        Error::Solver { stage: stage.into(), source: e.into() }
     }
 
     pub fn encode(what: impl Into<String>, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {

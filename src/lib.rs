@@ -37,4 +37,4 @@ pub mod toml_file;
 pub mod units;
 pub mod valve;
 
-pub use error::{Error, Result};
+pub use error::{Error, Result, SolverError};

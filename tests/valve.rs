@@ -318,3 +318,20 @@ fn the_annular_valve_ladder_is_newtonian_at_zero_current_and_rises_with_current(
     }
     assert!(r.currents[2].b_max_t > 0.3);
 }
+
+#[test]
+fn a_field_solve_that_fails_reaches_the_caller_with_its_type() {
+    use mrbench::field::FieldError;
+    use mrbench::{Error, SolverError};
+    let scene = Scene::read(&root().join("reference/scenes/valve.toml")).unwrap();
+    let mut cfg = ValveConfig { currents: Some(vec![2.0]), flow_rates: vec![1e-5], duct_cells: 4, ..Default::default() };
+    // one Newton step cannot solve the saturating iron at 2 A
+    cfg.field.max_iterations = 1;
+    match mrbench::valve::run(&scene, &CarlsonJolly::MRF_132DG, &cfg, &|_, _, _| {}) {
+        Err(Error::Solver { stage, source: SolverError::Field(FieldError::NotConverged { info, .. }) }) => {
+            assert_eq!(stage, "valve field at 2 A");
+            assert_eq!(info.iterations, 1, "{info:?}");
+        }
+        other => panic!("expected the field solver's own NotConverged, got {other:?}"),
+    }
+}

@@ -145,7 +145,7 @@ fn paper_2000_steps(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let ov = Overrides { steps: Some(steps as u64), seed: Some(seed), ..Overrides::default() };
     let res = run::run(&scene, &ov, &mut |_, _| {}, &mut |_, _| Ok(()))?;
     if let Some(e) = &res.stopped {
-        return Err(Error::External(format!("mrbench's run stopped: {e}")));
+        return Err(Error::solver("mrbench's run stopped", e.clone()));
     }
     let p = &res.final_state;
     let n = p.len();
@@ -216,7 +216,7 @@ fn paper_chains(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let ov = Overrides { steps: Some(run_steps), seed: Some(CHAIN_SEEDS[0]), ..Overrides::default() };
     let res = run::run(&scene, &ov, &mut |_, _| {}, &mut |_, _| Ok(()))?;
     if let Some(e) = &res.stopped {
-        return Err(Error::External(format!("mrbench's run stopped: {e}")));
+        return Err(Error::solver("mrbench's run stopped", e.clone()));
     }
     let live = if ctx.quick && ctx.live {
         rows.notes.push("quick: the live LAMMPS runs (3 × 20 000 steps) are left out".into());

@@ -155,7 +155,7 @@ fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> {
     let scene = Scene::read_with_mesh(&ctx.root.join(&scene_rel), Some(&ctx.root.join(&mesh_rel)))?;
     let p = scene.problem()?;
     let scale = if scene.max_current() > 0.0 { current / scene.max_current() } else { 1.0 };
-    let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::External(format!("{id}: {e}")))?;
+    let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::solver(id, e))?;
     let dir = ctx.root.join("reference").join(id);
     let a_ref = read_node_table(&dir.join("a.txt"))?;
     if a_ref.len() != scene.mesh.nodes.len() {
@@ -289,7 +289,7 @@ fn valve_physics(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     for m in ["valve_coarse", "valve", "valve_fine"] {
         let scene = Scene::read_with_mesh(&lin, Some(&ctx.root.join(format!("gmsh/{m}.msh"))))?;
         let p = scene.problem()?;
-        let s = p.solve(1.0, &params, None).map_err(|e| Error::External(e.to_string()))?;
+        let s = p.solve(1.0, &params, None).map_err(|e| Error::solver("valve_physics", e))?;
         let ni: f64 = scene.coils.iter().filter(|c| c.group == "coil_plus").map(|c| c.turns * c.current).sum();
         let h = circulation(&scene, &p, &s.a, rect, 4000)?;
         errs.push((m, (h - ni).abs() / ni));
@@ -338,7 +338,7 @@ fn valve_physics(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     // to the Newton residual (‖R‖ ≤ 1e-10‖F‖ summed over the region's DOFs)
     let scene = Scene::read(&lin)?;
     let p = scene.problem()?;
-    let s = p.solve(1.0, &params, None).map_err(|e| Error::External(e.to_string()))?;
+    let s = p.solve(1.0, &params, None).map_err(|e| Error::solver("valve_physics", e))?;
     let inside = |x: [f64; 2]| x[0] > rect[0] && x[0] < rect[1] && x[1] > rect[2] && x[1] < rect[3];
     let (circ, enclosed) = p.weak_circulation(&s.a, 1.0, inside);
     let depth = match scene.formulation {
@@ -371,7 +371,7 @@ fn valve_physics(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let mut worst_drop: f64 = 0.0;
     let mut start: Option<Vec<f64>> = None;
     for i in [1.0, 2.0, 4.0, 6.0, 8.0, 10.0] {
-        let s = p.solve(i / nl.max_current(), &params, start.as_deref()).map_err(|e| Error::External(e.to_string()))?;
+        let s = p.solve(i / nl.max_current(), &params, start.as_deref()).map_err(|e| Error::solver("valve_physics", e))?;
         let (w, _) = p.energies(&s.a);
         worst_drop = worst_drop.max(last_w - w);
         first_w.get_or_insert(w);
@@ -428,7 +428,7 @@ fn disc_problem(
         j,
         fixed,
     )
-    .map_err(|e| Error::External(e.to_string()))?;
+    .map_err(|e| Error::solver("disc_problem", e))?;
     Ok((p, mesh))
 }
 
@@ -453,7 +453,7 @@ fn cylinder_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let (mut h, mut errs) = (Vec::new(), Vec::new());
     for (suffix, scale) in SIZES {
         let (p, _) = disc_problem(ctx, suffix, mu_r, 0.0, |x| b0 * x[1])?;
-        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(e.to_string()))?;
+        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::solver("cylinder_exact", e))?;
         let mut worst: f64 = 0.0;
         for (e, b) in p.element_b(&s.a).iter().enumerate() {
             if p.element_material[e] == 1 {
@@ -469,7 +469,7 @@ fn cylinder_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
         why: "P1 on a polygonal disc (h = a/10): B piecewise constant, O(h) error".into(),
     };
     let (p, _) = disc_problem(ctx, "", mu_r, 0.0, |x| b0 * x[1])?;
-    let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(e.to_string()))?;
+    let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::solver("cylinder_exact", e))?;
     let (mut bx, mut w) = (0.0, 0.0);
     for (e, b) in p.element_b(&s.a).iter().enumerate() {
         if p.element_material[e] == 1 {
@@ -517,7 +517,7 @@ fn magnet_disc_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     for (suffix, scale) in SIZES {
         let sc = Scene::read_with_mesh(&scene_path, Some(&ctx.root.join(format!("gmsh/cylinder{suffix}.msh"))))?;
         let p = sc.problem()?;
-        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(e.to_string()))?;
+        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::solver("magnet_disc_exact", e))?;
         // The L2 error over the magnet (P1: O(h)); the largest element error is not a norm
         // with a rate here, the polygonal disc's corners making B weakly singular next to them.
         let (mut e2, mut sum, mut w) = (0.0, [0.0; 2], 0.0);
@@ -578,7 +578,7 @@ fn coax_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let (mut h, mut errs) = (Vec::new(), Vec::new());
     for (suffix, scale) in SIZES {
         let (p, _) = disc_problem(ctx, suffix, 1.0, current, |_| 0.0)?;
-        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(e.to_string()))?;
+        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::solver("coax_exact", e))?;
         let mut worst: f64 = 0.0;
         // how much the exact field varies across each element: h_e·|dB/dr| (|dB/dr| = B/r
         // on either side of r = a); the P1 field is constant per element, so its error is
@@ -631,7 +631,7 @@ fn c_core(ctx: &Ctx, mesh: &str, mu_r: f64) -> Result<(Scene, crate::field::Fiel
     let mut p = scene.problem()?;
     let iron = scene.materials.iter().position(|m| m.name == "iron").ok_or_else(|| Error::Usage("c_core: no iron".into()))?;
     p.materials[iron] = crate::field::Material::Linear { mu_r };
-    let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(format!("c_core {mesh}: {e}")))?;
+    let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::solver(format!("c_core {mesh}"), e))?;
     Ok((scene, p, s.a))
 }
 
@@ -852,7 +852,7 @@ fn sphere_axi_exact(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     for (suffix, scale) in SIZES {
         let scene = Scene::read_with_mesh(&scene_path, Some(&ctx.root.join(format!("gmsh/sphere_axi{suffix}.msh"))))?;
         let p = scene.problem()?;
-        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::External(format!("sphere_axi: {e}")))?;
+        let s = p.solve(1.0, &FieldParams::default(), None).map_err(|e| Error::solver("sphere_axi", e))?;
         let (la, lb) = p.l2_errors(&s.a, &exact);
         h.push(scale);
         ea.push(la);

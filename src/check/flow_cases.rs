@@ -101,8 +101,8 @@ fn duct_newtonian(_: &Ctx, rows: &mut Rows) -> Result<()> {
     let (w, h, mu, g) = (3e-3, 1e-3, 0.1, 1e7);
     let mesh = Mesh::structured_rectangle(w, h, 24, 8);
     let d = Duct::new(&mesh, Order::P2, Viscous::Bingham { viscosity: mu }, |_, _| 0.0)
-        .map_err(|e| crate::Error::External(e.to_string()))?;
-    let q = d.flow_rate_of(&d.newtonian(g, mu).map_err(|e| crate::Error::External(e.to_string()))?);
+        .map_err(|e| crate::Error::solver("duct_newtonian", e))?;
+    let q = d.flow_rate_of(&d.newtonian(g, mu).map_err(|e| crate::Error::solver("duct_newtonian", e))?);
     rows.compare(
         "Q, P2, h = H/8",
         "m³/s",
@@ -123,8 +123,8 @@ fn duct_arrest(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let params = Alg2Params { tolerance: 1e-7, ..Default::default() };
     for f in [0.95, 1.05] {
         let d = Duct::new(&mesh, Order::P1, Viscous::Bingham { viscosity: mu }, move |_, _| f)
-            .map_err(|e| crate::Error::External(e.to_string()))?;
-        let s = d.solve_alg2(gc, &params, None).map_err(|e| crate::Error::External(e.to_string()))?;
+            .map_err(|e| crate::Error::solver("duct_arrest", e))?;
+        let s = d.solve_alg2(gc, &params, None).map_err(|e| crate::Error::solver("duct_arrest", e))?;
         let ratio = s.flow_rate / qn;
         if f > 1.0 {
             rows.compare(

@@ -83,7 +83,8 @@ pub struct Row {
 }
 
 /// A case that could not run (missing file, stale record): it fails the gate.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, thiserror::Error)]
+#[error("{case}: {message}")]
 pub struct CaseError {
     pub case: String,
     pub family: Family,

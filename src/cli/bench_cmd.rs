@@ -187,7 +187,7 @@ const MU: f64 = 0.112;
 const TAU: f64 = 19.1e3;
 
 fn duct_err(e: DuctError) -> Error {
-    Error::External(format!("flow bench: {e}"))
+    Error::solver("flow bench", e)
 }
 
 /// Flow: the 200-point slit Δp(Q) curve per profile kind (accuracy: the worst round trip
@@ -338,7 +338,7 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
             let scene = Scene::read_with_mesh(&scene_path, Some(m))?;
             let p = scene.problem()?;
             let scale = 5.0 / scene.max_current();
-            let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::External(format!("bench field: {e}")))?;
+            let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::solver("bench field", e))?;
             run = Some((scene, p, scale, s));
             Ok(())
         })?;
@@ -500,7 +500,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         for _ in 0..a.repeat.clamp(1, 3) {
             let mut sys = drun::build(&sc, None)?;
             sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
-                .map_err(|e| Error::External(e.to_string()))?;
+                .map_err(|e| Error::solver("bench dem", e))?;
             pairs = sys.list.dipole_pairs(sys.p.len());
             per_step.push(db::time_steps(&mut sys, sc.dt, steps)?);
             if lmp {
@@ -545,7 +545,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         let sc = db::scaled(&scene, n);
         let mut sys = drun::build(&sc, None)?;
         sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
-            .map_err(|e| Error::External(e.to_string()))?;
+            .map_err(|e| Error::solver("bench dem", e))?;
         let steps = (200_000 / n as u64).clamp(20, 200);
         // The median of --repeat pieces (at most 3), as for the cutoffs: one piece a size let
         // a noisy minute bend the fitted exponent.

@@ -7,7 +7,7 @@ use crate::dem::analysis::Metrics;
 use crate::dem::contact::ContactLaw;
 use crate::dem::lammps;
 use crate::dem::magnetization::{Demagnetisation, Linear, Magnetization, Sphere, Tanh};
-use crate::dem::mutual::MutualParams;
+use crate::dem::mutual::{MutualError, MutualParams};
 use crate::dem::particles::{Faces, Particles, SimBox};
 use crate::dem::run::{self, Overrides};
 use crate::dem::scene::{IntegratorKind, Scene};
@@ -69,7 +69,7 @@ pub fn pair_force(
     angle_deg: f64,
     field: f64,
     mutual: bool,
-) -> std::result::Result<System, String> {
+) -> std::result::Result<System, MutualError> {
     let t = angle_deg.to_radians();
     let pos = [[0.0; 3], [separation * t.sin(), 0.0, -separation * t.cos()]];
     let p = Particles::new(&pos, &[radius, radius], 7800.0);
@@ -89,8 +89,8 @@ pub fn pair_force(
         viscosity: 0.0,
         far: None,
     };
-    let mut sys = System::new(p, sbox, inter).map_err(|e| e.to_string())?;
-    sys.compute_forces(crate::dem::system::ForceTerms { drag: false, contact_damping: false }).map_err(|e| e.to_string())?;
+    let mut sys = System::new(p, sbox, inter)?;
+    sys.compute_forces(crate::dem::system::ForceTerms { drag: false, contact_damping: false })?;
     Ok(sys)
 }
 
@@ -123,8 +123,12 @@ fn pair(c: &Common, a: DemPairArgs) -> Result<ExitCode> {
             ),
         );
     }
-    let fixed = pair_force(&sphere, r, d, a.angle_deg, h, false).map_err(Error::External)?;
-    let sys = if mutual { pair_force(&sphere, r, d, a.angle_deg, h, true).map_err(Error::External)? } else { fixed.clone() };
+    let fixed = pair_force(&sphere, r, d, a.angle_deg, h, false).map_err(|e| Error::solver("dem pair, fixed dipoles", e))?;
+    let sys = if mutual {
+        pair_force(&sphere, r, d, a.angle_deg, h, true).map_err(|e| Error::solver("dem pair, mutual dipoles", e))?
+    } else {
+        fixed.clone()
+    };
     let f = sys.f[1];
     let f0 = fixed.f[1];
     let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();

@@ -153,7 +153,7 @@ fn params(method: &str, tolerance: f64) -> Result<FieldParams> {
 }
 
 fn solved(p: &FieldProblem, scale: f64, params: &FieldParams, start: Option<&[f64]>) -> Result<FieldSolution> {
-    p.solve(scale, params, start).map_err(|e| Error::External(format!("mrbench field: {e}")))
+    p.solve(scale, params, start).map_err(|e| Error::solver("mrbench field", e))
 }
 
 fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
@@ -275,14 +275,14 @@ fn sweep(c: &Common, a: FieldSweepArgs) -> Result<ExitCode> {
     let scene = Scene::read_with_mesh(&a.scene, a.mesh.as_deref())?;
     let p = scene.problem()?;
     let params = FieldParams::default();
-    let mut chol = p.solver().map_err(|e| Error::External(e.to_string()))?;
+    let mut chol = p.solver().map_err(|e| Error::solver("mrbench field sweep", e))?;
     let mut rows = Vec::new();
     let mut last: Option<Vec<f64>> = None;
     for &i in &a.currents {
         let (scale, current) = scale_for(&scene, Some(i))?;
         let s = p
             .solve_with(&mut chol, scale, &params, last.as_deref())
-            .map_err(|e| Error::External(format!("mrbench field sweep at {i} A: {e}")))?;
+            .map_err(|e| Error::solver(format!("mrbench field sweep at {i} A"), e))?;
         let probes = probe(&scene, &p, &s.a)?;
         let (w, _) = p.energies(&s.a);
         let lambda = scene.flux_linkage(&p, &s.a);

@@ -109,7 +109,7 @@ fn field_profile(scene_path: &Path, probe: &str, current: Option<f64>, gap: f64,
         None => 1.0,
     };
     let p = scene.problem()?;
-    let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::External(format!("--field-scene: {e}")))?;
+    let s = p.solve(scale, &FieldParams::default(), None).map_err(|e| Error::solver("--field-scene", e))?;
     let tri = scene.mesh.triangles().map_err(Error::Usage)?;
     let loc = crate::mesh::PointLocator::new(&scene.mesh, tri);
     let mid = [0.5 * (from[0] + to[0]), 0.5 * (from[1] + to[1])];
@@ -217,10 +217,9 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
         }
     };
     let order = if a.order == 1 { Order::P1 } else { Order::P2 };
-    let d =
-        Duct::new(&mesh, order, Viscous::Bingham { viscosity: mu }, move |_, _| tau).map_err(|e| Error::Usage(e.to_string()))?;
+    let fail = |e: DuctError| Error::solver("mrbench flow duct", e);
+    let d = Duct::new(&mesh, order, Viscous::Bingham { viscosity: mu }, move |_, _| tau).map_err(fail)?;
     let params = Alg2Params { tolerance: tol, max_iterations: a.max_iterations, ..Default::default() };
-    let fail = |e: DuctError| Error::External(format!("mrbench flow duct: {e}"));
     let (sol, solves, iterations, dp) = match given(&a.flow)? {
         Given::Dp(dp) => {
             let s = d.solve_alg2(dp / len, &params, None).map_err(fail)?;

@@ -575,7 +575,7 @@ impl Scene {
         let p = FieldProblem::with_open(space, self.formulation, materials, element_material, element_j, fixed, &open).map_err(
             |e| match e {
                 FieldError::Input(m) => Error::input(&self.path, m),
-                other => Error::External(other.to_string()),
+                other => Error::solver(self.path.display().to_string(), other),
             },
         )?;
         // (with_magnets keeps no table when every H_c is zero)

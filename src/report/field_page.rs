@@ -22,7 +22,7 @@ fn figure(page: &mut Page, out: &Path, name: &str, chart: &Chart, caption: &str)
 }
 
 fn solve_err(e: FieldError) -> Error {
-    Error::External(format!("field page: {e}"))
+    Error::solver("field page", e)
 }
 
 /// |B| along the scene's pole-to-pole probe.
@@ -192,7 +192,7 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
     let report =
         crate::check::run_with(&crate::check::Ctx { root: root.to_path_buf(), live: false, quick: true }, &cases, |_| {});
     if let Some(e) = report.errors.first() {
-        return Err(Error::External(format!("{}: {}", e.case, e.message)));
+        return Err(e.clone().into());
     }
     let rows: Vec<Vec<String>> = report
         .rows

@@ -22,7 +22,7 @@ const LENGTH: f64 = 20e-3;
 const MU: f64 = 0.112;
 
 fn duct_err(e: crate::flow::duct::DuctError) -> Error {
-    Error::External(e.to_string())
+    Error::solver("flow page", e)
 }
 
 fn figure(page: &mut Page, out: &Path, name: &str, chart: &Chart, caption: &str) -> Result<()> {

@@ -147,7 +147,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &AnnularConfig) -> Result<Ann
     let problem = scene.problem()?;
     let tri = scene.mesh.triangles().map_err(|e| Error::input(&scene.mesh_path, e))?;
     let loc = PointLocator::new(&scene.mesh, tri);
-    let mut chol = problem.solver().map_err(|e| Error::External(format!("annular field: {e}")))?;
+    let mut chol = problem.solver().map_err(|e| Error::solver("annular field", e))?;
     let imax = scene.max_current();
     if imax == 0.0 {
         return Err(Error::input(&scene.path, "the annular scene has no coil current to scale"));
@@ -167,7 +167,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &AnnularConfig) -> Result<Ann
         } else {
             let s = problem
                 .solve_with(&mut chol, i / imax, &FieldParams::default(), last.as_deref())
-                .map_err(|e| Error::External(format!("annular field at {i} A: {e}")))?;
+                .map_err(|e| Error::solver(format!("annular field at {i} A"), e))?;
             let b = z_in
                 .iter()
                 .map(|&zz| {

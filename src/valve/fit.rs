@@ -17,7 +17,7 @@
 use super::ValveRun;
 use super::data::DataSet;
 use super::ladder::{Model, SlitInput};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, SolverError};
 use serde::Serialize;
 
 /// A calibrated parameter.
@@ -294,7 +294,7 @@ pub fn least_squares(residuals: impl Fn(&[f64]) -> Result<Vec<f64>>, p0: Vec<f64
         iterations = it + 1;
         let (jtj, jtr) = normal_equations(&jacobian(&p, &r)?, &r);
         let Some(step) = solve_small(&jtj, &jtr.iter().map(|v| -v).collect::<Vec<f64>>()) else {
-            return Err(Error::External("--fit: the parameters are not identifiable from these points (JᵀJ singular)".into()));
+            return Err(fit_failed("the parameters are not identifiable from these points (JᵀJ singular)".into()));
         };
         let (mut t, f0, mut accepted) = (1.0, norm(&r), false);
         for _ in 0..30 {
@@ -310,8 +310,8 @@ pub fn least_squares(residuals: impl Fn(&[f64]) -> Result<Vec<f64>>, p0: Vec<f64
         // the parameters are logarithms of scales: a change by more than a factor 1e6 means
         // the data drive one to 0 or ∞, not to a value
         if let Some(j) = (0..np).find(|&j| (p[j] - start[j]).abs() > 1e6f64.ln()) {
-            return Err(Error::External(format!(
-                "--fit: parameter {} ran away (scale e^{:.1} after {iterations} iterations): the data do not determine it",
+            return Err(fit_failed(format!(
+                "parameter {} ran away (scale e^{:.1} after {iterations} iterations): the data do not determine it",
                 j + 1,
                 p[j] - start[j]
             )));
@@ -329,8 +329,13 @@ pub fn least_squares(residuals: impl Fn(&[f64]) -> Result<Vec<f64>>, p0: Vec<f64
             solve_small(&jtj, &e).map(|col| (col[j] * s2).sqrt())
         })
         .collect::<Option<_>>()
-        .ok_or_else(|| Error::External("--fit: singular covariance".into()))?;
+        .ok_or_else(|| fit_failed("singular covariance".into()))?;
     Ok(LeastSquares { params: p, standard_errors, iterations })
+}
+
+/// A least-squares fit that found no answer, as a solver failure of stage "fit".
+fn fit_failed(why: String) -> Error {
+    Error::solver("fit", SolverError::Search(why))
 }
 
 /// JᵀJ and Jᵀr for a Jacobian stored by columns.

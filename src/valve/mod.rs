@@ -22,7 +22,7 @@ pub mod data;
 pub mod fit;
 pub mod ladder;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, SolverError};
 use crate::fem::Order;
 use crate::field::scene::Scene;
 use crate::field::{FieldParams, FieldProblem, FieldSolution, Formulation};
@@ -288,7 +288,7 @@ impl FieldStage<'_> {
         let s = self
             .problem
             .solve_with(&mut self.chol, scale, &self.params, self.last.as_deref())
-            .map_err(|e| Error::External(format!("valve field at {current} A: {e}")))?;
+            .map_err(|e| Error::solver(format!("valve field at {current} A"), e))?;
         self.last = Some(s.a.clone());
         Ok((s, t.elapsed().as_secs_f64()))
     }
@@ -386,14 +386,14 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
     let problem = scene.problem()?;
     let tri = scene.mesh.triangles().map_err(|e| Error::input(&scene.mesh_path, e))?;
     let locator = PointLocator::new(&scene.mesh, tri);
-    let chol = problem.solver().map_err(|e| Error::External(format!("valve field: {e}")))?;
+    let chol = problem.solver().map_err(|e| Error::solver("valve field", e))?;
     let mut field = FieldStage { scene, problem, locator, chol, last: None, imax, params: cfg.field };
     let centre = channel.centre();
 
     // the duct, built once (its τ0 is set per model and current)
     let dmesh = duct_mesh(&channel, cfg.duct_cells.max(1));
     let mut duct = Duct::new(&dmesh, cfg.duct_order, Viscous::Bingham { viscosity: cfg.viscosity }, |_, _| 0.0)
-        .map_err(|e| Error::External(format!("valve duct: {e}")))?;
+        .map_err(|e| Error::solver("valve duct", e))?;
     let qpts = duct.quadrature_points().to_vec();
     let dtri = dmesh.triangles().map_err(Error::Usage)?;
     let ne = dtri.len();
@@ -518,7 +518,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
             let solve = |q: f64| -> Result<f64> {
                 let (s, _, _) = duct
                     .solve_for_flow_rate(q, &alg2, 10.0 * cfg.duct_tolerance)
-                    .map_err(|e| Error::External(format!("valve {} at {current} A, Q = {q:e} m³/s: {e}", m.id())))?;
+                    .map_err(|e| Error::solver(format!("valve {} at {current} A, Q = {q:e} m³/s", m.id()), e))?;
                 Ok(s.gradient * length)
             };
             let dp = cfg.flow_rates.iter().map(|&q| solve(q)).collect::<Result<Vec<f64>>>()?;
@@ -534,7 +534,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
             let tc = Instant::now();
             let fine_mesh = duct_mesh(&channel, 2 * cfg.duct_cells.max(1));
             let mut fine = Duct::new(&fine_mesh, cfg.duct_order, Viscous::Bingham { viscosity: cfg.viscosity }, |_, _| 0.0)
-                .map_err(|e| Error::External(format!("valve duct: {e}")))?;
+                .map_err(|e| Error::solver("valve duct", e))?;
             fine.tau0 =
                 fine.quadrature_points().iter().map(|&p| field.b_at(a, p).map(|b| law.yield_stress(b))).collect::<Result<_>>()?;
             let ends = [0, nq - 1];
@@ -543,7 +543,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
                 let q = cfg.flow_rates[k];
                 let (s, _, _) = fine
                     .solve_for_flow_rate(q, &alg2, 10.0 * cfg.duct_tolerance)
-                    .map_err(|e| Error::External(format!("valve reference check at {current} A, Q = {q:e} m³/s: {e}")))?;
+                    .map_err(|e| Error::solver(format!("valve reference check at {current} A, Q = {q:e} m³/s"), e))?;
                 fine_dp.push(s.gradient * length);
             }
             let coarse: Vec<f64> = ends.iter().map(|&k| reference[k]).collect();
@@ -674,7 +674,10 @@ fn current_for(f: &mut FieldStage, p: [f64; 2], target: f64) -> Result<f64> {
         i1 = next;
         b1 = b_of(f, i1)?;
     }
-    Err(Error::External(format!(
-        "valve: no current found that gives {target} T at the channel centre (last {i1} A gave {b1} T): the circuit saturates below it"
-    )))
+    Err(Error::solver(
+        "valve",
+        SolverError::Search(format!(
+            "no current found that gives {target} T at the channel centre (last {i1} A gave {b1} T): the circuit saturates below it"
+        )),
+    ))
 }
