@@ -1,5 +1,7 @@
-//! Errors. Every error names where the bad input is (file and line, byte offset, CLI flag or
-//! TOML key) and what was expected there; the CLI maps them to exit code 2.
+//! Errors. Every error names where the bad input is (file and line, byte offset, TOML key or
+//! the parameter of a library call, which the CLI reports as its flag) and what was expected
+//! there; a failed solver or program keeps its own error as the source. The CLI maps them all
+//! to exit code 2.
 
 use std::fmt;
 use std::path::PathBuf;
@@ -82,9 +84,14 @@ pub enum Error {
     /// A well-formed file whose content is wrong (unknown key, bad value, hash mismatch).
     #[error("{path}: {message}")]
     Input { path: PathBuf, message: String },
-    /// A bad command-line value; names the flag.
+    /// A bad command-line value; names the flag. Built by the CLI only: the library names
+    /// its parameters by [`Error::Invalid`].
     #[error("{0}")]
     Usage(String),
+    /// A parameter of a library call outside its range; `field` names it as the library
+    /// knows it (`"valve.flow_rates"`), and the CLI says the flag it came from instead.
+    #[error("{field}: {message}")]
+    Invalid { field: &'static str, message: String },
     /// A solver of the library that failed (a factorisation, a Newton or ALG2 iteration, a
     /// DEM step): `stage` says what was being solved, `source` keeps the solver's own error.
     #[error("{stage}: {source}")]
@@ -168,6 +175,10 @@ impl Error {
 
     pub fn input(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
         Error::Input { path: path.into(), message: message.into() }
+    }
+
+    pub fn invalid(field: &'static str, message: impl Into<String>) -> Self {
+        Error::Invalid { field, message: message.into() }
     }
 
     pub fn solver(stage: impl Into<String>, e: impl Into<SolverError>) -> Self {

@@ -335,3 +335,22 @@ fn a_field_solve_that_fails_reaches_the_caller_with_its_type() {
         other => panic!("expected the field solver's own NotConverged, got {other:?}"),
     }
 }
+
+#[test]
+fn a_bad_valve_parameter_is_named_by_the_library_and_by_its_flag_in_the_cli() {
+    use mrbench::Error;
+    let scene = Scene::read(&root().join("reference/scenes/valve.toml")).unwrap();
+    let cfg = ValveConfig { flow_rates: vec![1e-5, -1e-5], ..Default::default() };
+    match mrbench::valve::run(&scene, &CarlsonJolly::MRF_132DG, &cfg, &|_, _, _| {}) {
+        Err(Error::Invalid { field: "valve.flow_rates", message }) => assert!(message.contains("-0.00001"), "{message}"),
+        other => panic!("expected Error::Invalid naming valve.flow_rates, got {other:?}"),
+    }
+    let o = mrbench(&["valve", "--flow-rates=1e-5,-1e-5", "--currents", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = text(&o.stderr);
+    assert!(e.contains("--flow-rates: every flow rate must be a finite number > 0"), "{e}");
+    let o = mrbench(&["valve", "--fit", "viscosity,magic"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = text(&o.stderr);
+    assert!(e.contains("--fit: magic: expected viscosity, yield-scale or both"), "{e}");
+}

@@ -126,7 +126,7 @@ fn slit_closed_forms(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     for m in &r.models {
         let Some(reading) = m.kind.reading() else { continue };
         let input = &r.slit_inputs.iter().find(|(rd, _)| *rd == reading).expect("both readings").1;
-        let profile = input.profile(m.kind).map_err(Error::External)?;
+        let profile = input.profile(m.kind)?;
         for (k, &q) in run.flow_rates_m3_s.iter().enumerate() {
             let dp = m.pressure_drop_pa[k];
             match m.kind {
@@ -176,7 +176,10 @@ fn slit_closed_forms(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
 fn reference_resolution(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let cfg = ValveConfig::default();
     let run = small_run(ctx, vec![3.0], vec![2.5e-6, 2.5e-5], cfg.duct_cells)?;
-    let rc = run.reference_check.as_ref().ok_or_else(|| Error::External("the valve run made no reference check".into()))?;
+    let rc = run
+        .reference_check
+        .as_ref()
+        .ok_or_else(|| Error::invalid("valve.currents", "the valve run made no reference check: no current is > 0"))?;
     for (q, d) in rc.flow_rates_m3_s.iter().zip(&rc.relative_difference) {
         rows.compare(
             &format!("|Δp_f(h) − Δp_f(h/2)| / Δp at 3 A, Q = {q:e} m³/s"),

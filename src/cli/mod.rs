@@ -10,6 +10,7 @@ mod flow_cmd;
 pub mod output;
 mod valve_cmd;
 
+use crate::error::Error;
 use clap::{Args, Parser, Subcommand};
 use output::Format;
 use std::path::PathBuf;
@@ -591,6 +592,35 @@ fn parse_point(s: &str) -> Result<[f64; 2], String> {
     Ok([v(parts[0])?, v(parts[1])?])
 }
 
+/// The flag that sets each library parameter an [`Error::Invalid`] can name: the library
+/// names its parameter, and the CLI's message names what the user typed instead.
+const FLAGS: &[(&str, &str)] = &[
+    ("valve.viscosity", "--viscosity"),
+    ("valve.length", "--length"),
+    ("valve.tolerance", "--tolerance"),
+    ("valve.flow_rates", "--flow-rates"),
+    ("valve.currents", "--currents"),
+    ("valve.target_b", "--target-b"),
+    ("fit.params", "--fit"),
+    ("fit.model", "--fit-model"),
+    ("slit.gap", "--gap"),
+    ("slit.width", "--width"),
+    ("slit.length", "--length"),
+    ("slit.viscosity", "--viscosity"),
+    ("slit.flow_rate", "--flow-rate"),
+];
+
+/// `e` as the CLI reports it: a library parameter by the flag that sets it (a parameter no
+/// flag sets keeps the library's name).
+pub fn message(e: &Error) -> String {
+    if let Error::Invalid { field, message } = e
+        && let Some((_, flag)) = FLAGS.iter().find(|(f, _)| f == field)
+    {
+        return format!("{flag}: {message}");
+    }
+    e.to_string()
+}
+
 /// Parses arguments and runs; returns the process exit code.
 pub fn main_with_args<I, T>(args: I) -> ExitCode
 where
@@ -607,8 +637,37 @@ where
     match commands::run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("mrbench: error: {e}");
+            eprintln!("mrbench: error: {}", message(&e));
             ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_library_parameter_is_reported_by_its_flag() {
+        let e = Error::invalid("valve.flow_rates", "every flow rate must be a finite number > 0 m³/s, got -1");
+        assert_eq!(e.to_string(), "valve.flow_rates: every flow rate must be a finite number > 0 m³/s, got -1");
+        assert_eq!(message(&e), "--flow-rates: every flow rate must be a finite number > 0 m³/s, got -1");
+        // a parameter no flag sets keeps the library's name
+        let e = Error::invalid("annulus.inner", "must be a positive finite number (SI), got 0");
+        assert_eq!(message(&e), e.to_string());
+    }
+
+    #[test]
+    fn every_flag_of_the_table_is_a_flag_of_the_cli() {
+        use clap::CommandFactory;
+        fn longs(c: &clap::Command, out: &mut Vec<String>) {
+            out.extend(c.get_arguments().filter_map(|a| a.get_long()).map(|l| format!("--{l}")));
+            c.get_subcommands().for_each(|s| longs(s, out));
+        }
+        let mut all = Vec::new();
+        longs(&Cli::command(), &mut all);
+        for (field, flag) in FLAGS {
+            assert!(all.iter().any(|l| l == flag), "{field}: {flag} is no flag of mrbench");
         }
     }
 }

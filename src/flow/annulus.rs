@@ -68,13 +68,17 @@ impl Annulus {
     }
 
     pub fn validate(&self) -> Result<()> {
-        for (name, v) in [("inner radius", self.inner), ("length", self.length), ("viscosity", self.viscosity)] {
+        for (field, v) in [("annulus.inner", self.inner), ("annulus.length", self.length), ("annulus.viscosity", self.viscosity)]
+        {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::Usage(format!("annulus: the {name} must be a positive finite number (SI), got {v}")));
+                return Err(Error::invalid(field, format!("must be a positive finite number (SI), got {v}")));
             }
         }
         if !(self.outer > self.inner) {
-            return Err(Error::Usage(format!("annulus: the outer radius {} must exceed the inner {}", self.outer, self.inner)));
+            return Err(Error::invalid(
+                "annulus.outer",
+                format!("the outer radius {} must exceed the inner {}", self.outer, self.inner),
+            ));
         }
         Ok(())
     }
@@ -136,10 +140,10 @@ impl Annulus {
     /// Δp (Pa) at flow rate Q (m³/s): the root of the increasing Q(Δp), to round-off.
     pub fn pressure_drop(&self, q: f64, tau0: f64) -> Result<f64> {
         if !(q.is_finite() && q >= 0.0) {
-            return Err(Error::Usage(format!("annulus: the flow rate must be a finite number ≥ 0 m³/s, got {q}")));
+            return Err(Error::invalid("annulus.flow_rate", format!("must be a finite number ≥ 0 m³/s, got {q}")));
         }
         if !(tau0.is_finite() && tau0 >= 0.0) {
-            return Err(Error::Usage(format!("annulus: the yield stress must be a finite number ≥ 0 Pa, got {tau0}")));
+            return Err(Error::invalid("annulus.yield_stress", format!("must be a finite number ≥ 0 Pa, got {tau0}")));
         }
         let onset = self.onset_pressure_drop(tau0);
         if q == 0.0 {

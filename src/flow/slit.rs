@@ -243,9 +243,11 @@ pub struct ProfilePoint {
 impl Slit {
     /// Checks the geometry; names the bad field.
     pub fn validate(&self) -> Result<()> {
-        for (name, v) in [("gap", self.gap), ("width", self.width), ("length", self.length), ("viscosity", self.viscosity)] {
+        for (field, v) in
+            [("slit.gap", self.gap), ("slit.width", self.width), ("slit.length", self.length), ("slit.viscosity", self.viscosity)]
+        {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::Usage(format!("--{name} must be a positive finite number (SI units), got {v}")));
+                return Err(Error::invalid(field, format!("must be a positive finite number (SI units), got {v}")));
             }
         }
         Ok(())
@@ -310,7 +312,7 @@ impl Slit {
     /// to round-off. Q = 0 gives the onset pressure drop.
     pub fn pressure_drop(&self, profile: &YieldProfile, q: f64) -> Result<f64> {
         if !(q.is_finite() && q >= 0.0) {
-            return Err(Error::Usage(format!("--flow-rate must be a finite number ≥ 0 m³/s, got {q}")));
+            return Err(Error::invalid("slit.flow_rate", format!("must be a finite number ≥ 0 m³/s, got {q}")));
         }
         let onset = self.onset_pressure_drop(profile);
         if q == 0.0 {

@@ -33,7 +33,9 @@ impl FitParam {
         match s {
             "viscosity" => Ok(FitParam::Viscosity),
             "yield-scale" => Ok(FitParam::YieldScale),
-            other => Err(Error::Usage(format!("--fit {other}: expected viscosity, yield-scale or both (comma separated)"))),
+            other => {
+                Err(Error::invalid("fit.params", format!("{other}: expected viscosity, yield-scale or both (comma separated)")))
+            }
         }
     }
 }
@@ -60,14 +62,12 @@ pub struct DataErrors {
 
 /// Δp of every model (ladder order) at a measured point of the run.
 fn model_values(run: &ValveRun, current: f64, q: f64) -> Result<&[f64]> {
-    let r = run
-        .at_current(current)
-        .ok_or_else(|| Error::External(format!("valve: the run has no field solution at the measured current {current} A")))?;
-    r.at_data
-        .iter()
-        .find(|(dq, _)| *dq == q)
-        .map(|(_, v)| v.as_slice())
-        .ok_or_else(|| Error::External(format!("valve: no model evaluation at the measured point {current} A, {q} m³/s")))
+    let r = run.at_current(current).ok_or_else(|| {
+        Error::invalid("fit.data", format!("the run has no field solution at the measured current {current} A"))
+    })?;
+    r.at_data.iter().find(|(dq, _)| *dq == q).map(|(_, v)| v.as_slice()).ok_or_else(|| {
+        Error::invalid("fit.data", format!("the run has no model evaluation at the measured point {current} A, {q} m³/s"))
+    })
 }
 
 pub fn data_errors(run: &ValveRun, data: &DataSet) -> Result<DataErrors> {
@@ -147,7 +147,7 @@ pub fn slit_pressure_drop(m: Model, input: &SlitInput, mu: f64, k: f64, q: f64) 
     s.tau.iter_mut().for_each(|p| p.1 *= k);
     s.tau_centre *= k;
     s.tau_mean_b *= k;
-    let profile = s.profile(m).map_err(|e| Error::External(format!("fit {}: {e}", m.id())))?;
+    let profile = s.profile(m)?;
     s.slit.pressure_drop(&profile, q)
 }
 
@@ -168,11 +168,12 @@ pub fn calibrate(run: &ValveRun, data: &[DataSet], params: &[FitParam], model: &
     let m = Model::ladder()
         .into_iter()
         .find(|m| m.id() == model)
-        .ok_or_else(|| Error::Usage(format!("--fit-model {model}: not a model id (a-poles … d-thin)")))?;
+        .ok_or_else(|| Error::invalid("fit.model", format!("{model}: not a model id (a-poles … d-thin)")))?;
     let Some(reading) = m.reading() else {
-        return Err(Error::Usage(format!(
-            "--fit-model {model}: only the slit models are calibrated (a duct model costs an ALG2 solve per point and iteration)"
-        )));
+        return Err(Error::invalid(
+            "fit.model",
+            format!("{model}: only the slit models are calibrated (a duct model costs an ALG2 solve per point and iteration)"),
+        ));
     };
     let mut currents: Vec<f64> = data.iter().flat_map(DataSet::currents).collect();
     currents.sort_by(f64::total_cmp);
@@ -182,9 +183,9 @@ pub fn calibrate(run: &ValveRun, data: &[DataSet], params: &[FitParam], model: &
     let mut n_at = 0usize;
     for d in data {
         for p in d.points.iter().filter(|p| p.pressure_drop_pa > 0.0) {
-            let r = run
-                .at_current(p.current_a)
-                .ok_or_else(|| Error::External(format!("valve: no field solution at {} A", p.current_a)))?;
+            let r = run.at_current(p.current_a).ok_or_else(|| {
+                Error::invalid("fit.data", format!("the run has no field solution at the measured current {} A", p.current_a))
+            })?;
             let input = &r.slit_inputs.iter().find(|(rd, _)| *rd == reading).expect("both readings").1;
             let o = Obs {
                 input,
@@ -200,7 +201,10 @@ pub fn calibrate(run: &ValveRun, data: &[DataSet], params: &[FitParam], model: &
     }
     let np = params.len();
     if fit.len() <= np {
-        return Err(Error::Usage(format!("--fit: {} points to fit {np} parameters; need more measured points", fit.len())));
+        return Err(Error::invalid(
+            "fit.params",
+            format!("{} points to fit {np} parameters; need more measured points", fit.len()),
+        ));
     }
     let (mu0, k0) = (run.viscosity_pa_s, 1.0);
     let unpack = |p: &[f64]| -> (f64, f64) {
@@ -276,7 +280,7 @@ pub fn least_squares(residuals: impl Fn(&[f64]) -> Result<Vec<f64>>, p0: Vec<f64
     let mut r = residuals(&p)?;
     let n = r.len();
     if n <= np {
-        return Err(Error::Usage(format!("--fit: {n} points to fit {np} parameters; need more measured points")));
+        return Err(Error::invalid("fit.params", format!("{n} points to fit {np} parameters; need more measured points")));
     }
     let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
     let jacobian = |p: &[f64], r: &[f64]| -> Result<Vec<Vec<f64>>> {

@@ -18,6 +18,7 @@
 //! (e) uniform τ0 (the area mean of τ0 over the section), (f) τ0(x, y) from the field at
 //! every quadrature point — the most complete model, the reference of the others.
 
+use crate::error::{Error, Result};
 use crate::flow::slit::{Slit, YieldProfile};
 use serde::Serialize;
 
@@ -154,8 +155,9 @@ pub struct SlitInput {
 }
 
 impl SlitInput {
-    /// The yield profile of model `m` (a slit model of this reading).
-    pub fn profile(&self, m: Model) -> Result<YieldProfile, String> {
+    /// The yield profile of model `m` (a slit model of this reading); a duct model, or τ0
+    /// samples that make no table, are an error naming the parameter.
+    pub fn profile(&self, m: Model) -> Result<YieldProfile> {
         let h = self.slit.gap;
         match m {
             Model::SlitCentre(_) => Ok(YieldProfile::constant(self.tau_centre)),
@@ -168,8 +170,9 @@ impl SlitInput {
                 let wall = (c0 + c2 * 0.25 * h * h).max(0.0);
                 Ok(YieldProfile::quadratic(centre, wall, h))
             }
-            Model::SlitExact(_) => YieldProfile::table(&self.tau),
-            Model::DuctUniform | Model::DuctField => Err(format!("{} is not a slit model", m.id())),
+            Model::SlitExact(_) => YieldProfile::table(&self.tau)
+                .map_err(|e| Error::invalid("slit_input.tau", format!("{}: the τ0 samples make no yield profile: {e}", m.id()))),
+            Model::DuctUniform | Model::DuctField => Err(Error::invalid("model", format!("{} is not a slit model", m.id()))),
         }
     }
 }

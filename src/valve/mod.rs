@@ -367,16 +367,16 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
         (Some(l), _) => l,
         (None, Formulation::Planar { depth }) => depth,
         (None, Formulation::Axisymmetric) => {
-            return Err(Error::Usage("an axisymmetric valve scene needs the active length (--length)".into()));
+            return Err(Error::invalid("valve.length", "an axisymmetric valve scene needs the active length"));
         }
     };
-    for (name, v) in [("viscosity", cfg.viscosity), ("length", length), ("tolerance", cfg.tolerance)] {
+    for (field, v) in [("valve.viscosity", cfg.viscosity), ("valve.length", length), ("valve.tolerance", cfg.tolerance)] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(Error::Usage(format!("--{name} must be a positive finite number (SI units), got {v}")));
+            return Err(Error::invalid(field, format!("must be a positive finite number (SI units), got {v}")));
         }
     }
     if let Some(q) = cfg.flow_rates.iter().find(|q| !(q.is_finite() && **q > 0.0)) {
-        return Err(Error::Usage(format!("--flow-rates: every flow rate must be a finite number > 0 m³/s, got {q}")));
+        return Err(Error::invalid("valve.flow_rates", format!("every flow rate must be a finite number > 0 m³/s, got {q}")));
     }
     let imax = scene.max_current();
     if imax == 0.0 {
@@ -426,7 +426,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
     }
     currents.sort_by(f64::total_cmp);
     if let Some(i) = currents.iter().find(|i| !i.is_finite() || **i < 0.0) {
-        return Err(Error::Usage(format!("--currents: every current must be a finite number ≥ 0 A, got {i}")));
+        return Err(Error::invalid("valve.currents", format!("every current must be a finite number ≥ 0 A, got {i}")));
     }
     field.last = None;
 
@@ -490,10 +490,10 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
         for m in Model::ladder().into_iter().filter(|m| !m.is_duct()) {
             let input = &inputs.iter().find(|(r, _)| Some(*r) == m.reading()).expect("both readings").1;
             let (dp, cost) = timed(2e-3, || {
-                let profile = input.profile(m).map_err(|e| Error::External(format!("valve {}: {e}", m.id())))?;
+                let profile = input.profile(m)?;
                 cfg.flow_rates.iter().map(|&q| input.slit.pressure_drop(&profile, q)).collect::<Result<Vec<f64>>>()
             })?;
-            let profile = input.profile(m).map_err(|e| Error::External(format!("valve {}: {e}", m.id())))?;
+            let profile = input.profile(m)?;
             let curve: Vec<(f64, f64)> =
                 q_curve.iter().map(|&q| input.slit.pressure_drop(&profile, q).map(|dp| (q, dp))).collect::<Result<_>>()?;
             curves.push((m, curve));
@@ -652,7 +652,7 @@ fn choose(models: &[ModelResult], nq: usize, tol: f64) -> Vec<String> {
 /// from the linear estimate at the scene's own current, to 1e-6 relative.
 fn current_for(f: &mut FieldStage, p: [f64; 2], target: f64) -> Result<f64> {
     if !(target.is_finite() && target > 0.0) {
-        return Err(Error::Usage(format!("--target-b must be a positive number of tesla, got {target}")));
+        return Err(Error::invalid("valve.target_b", format!("must be a positive number of tesla, got {target}")));
     }
     let b_of = |f: &mut FieldStage, i: f64| -> Result<f64> {
         let (s, _) = f.solve(i)?;
