@@ -22,7 +22,10 @@ use std::path::Path;
 /// The .pro text for `scene` with every coil current times `scale`, Newton to `tolerance`.
 pub fn pro(scene: &Scene, scale: f64, tolerance: f64) -> Result<String> {
     if scene.order != Order::P1 {
-        return Err(Error::Usage("export-getdp: only order = 1 is exported (the GetDP cross-check is first order)".into()));
+        return Err(Error::input(
+            &scene.path,
+            "order = 2: only order = 1 is exported to GetDP (the GetDP cross-check is first order)",
+        ));
     }
     if scene.formulation == Formulation::Axisymmetric {
         return pro_axisymmetric(scene, scale);
@@ -154,16 +157,17 @@ fn header(w: &mut String, scene: &Scene, scale: f64, planar: bool) -> Result<Hea
     let all = tags(&|_| true);
     let nl = tags(&|m| !scene.materials[m].material.is_linear());
     if !planar && !nl.is_empty() {
-        return Err(Error::Usage(
-            "export-getdp: the axisymmetric export is linear only (its references are linear cases); give mu_r".into(),
+        return Err(Error::input(
+            &scene.path,
+            "the axisymmetric GetDP export is linear only (its references are linear cases); give mu_r",
         ));
     }
     let coils: Vec<i32> = scene.region_current_density.iter().filter(|(_, j)| **j != 0.0).map(|(t, _)| *t).collect();
     let magnets = tags(&|m| scene.materials[m].is_magnet());
     if !planar && !magnets.is_empty() {
-        return Err(Error::Usage(
-            "export-getdp: the axisymmetric export has no permanent magnets (mrbench solves them; GetDP's references are planar)"
-                .into(),
+        return Err(Error::input(
+            &scene.path,
+            "the axisymmetric GetDP export has no permanent magnets (mrbench solves them; GetDP's references are planar)",
         ));
     }
     let bnd: Vec<String> =
