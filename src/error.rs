@@ -1,5 +1,7 @@
-//! Errors. Every error names where the bad input is (file and line, byte offset, CLI flag or
-//! TOML key) and what was expected there; the CLI maps them to exit code 2.
+//! Errors. Every error names where the bad input is (file and line, byte offset, TOML key or
+//! the parameter of a library call, which the CLI reports as its flag) and what was expected
+//! there; a failed solver or program keeps its own error as the source. The CLI maps them all
+//! to exit code 2.
 
 use std::fmt;
 use std::path::PathBuf;
@@ -72,27 +74,119 @@ pub enum MeshErrorKind {
 pub enum Error {
     #[error(transparent)]
     Mesh(#[from] MeshError),
-    /// A file that could not be read or written.
-    #[error("{path}: {message}")]
-    Io { path: PathBuf, message: String },
+    /// A file that could not be read or written: the path and the I/O error.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     /// A well-formed file whose content is wrong (unknown key, bad value, hash mismatch).
     #[error("{path}: {message}")]
     Input { path: PathBuf, message: String },
-    /// A bad command-line value; names the flag.
+    /// A bad command-line value; names the flag. Built by the CLI only: the library names
+    /// its parameters by [`Error::Invalid`].
     #[error("{0}")]
     Usage(String),
-    /// An external code could not be run.
+    /// A parameter of a library call outside its range; `field` names it as the library
+    /// knows it (`"valve.flow_rates"`), and the CLI says the flag it came from instead.
+    #[error("{field}: {message}")]
+    Invalid { field: &'static str, message: String },
+    /// A solver of the library that failed (a factorisation, a Newton or ALG2 iteration, a
+    /// DEM step): `stage` says what was being solved, `source` keeps the solver's own error.
+    #[error("{stage}: {source}")]
+    Solver {
+        stage: String,
+        #[source]
+        source: SolverError,
+    },
+    /// Output that could not be encoded (JSON, TOML, CSV) or drawn (a plot); `what` names it.
+    #[error("{what}: {source}")]
+    Encode {
+        what: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A check case that could not run, re-raised by a caller of the gate.
+    #[error(transparent)]
+    Case(#[from] crate::check::CaseError),
+    /// An external program (gmsh, GetDP, LAMMPS) that could not be run or failed.
     #[error("{0}")]
     External(String),
 }
 
+/// The typed error of a failed solver, kept by [`Error::Solver`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolverError {
+    #[error(transparent)]
+    Field(#[from] crate::field::FieldError),
+    #[error(transparent)]
+    Duct(#[from] crate::flow::duct::DuctError),
+    /// A sparse Cholesky factorisation outside the field and duct solvers.
+    #[error(transparent)]
+    Factor(#[from] crate::fem::solve::SolveError),
+    #[error(transparent)]
+    Dem(#[from] crate::dem::integrate::DemError),
+    #[error(transparent)]
+    Mutual(#[from] crate::dem::system::mutual::MutualError),
+    #[error(transparent)]
+    Contact(#[from] crate::dem::implicit::ContactSolveError),
+    /// A search of the library's own that has no error type (a bracketed root, a secant
+    /// iteration, a least-squares fit) and found no answer: what it looked for and why not.
+    #[error("{0}")]
+    Search(String),
+}
+
+/// The source that [`Error::io`] keeps: an `std::io::Error` as it is. A CSV error keeps its
+/// own I/O error where it has one, and is wrapped in one where not, so that the DEM's CSV
+/// writers, which pass theirs to [`Error::io`], keep it as the source.
+pub trait IntoIoError {
+    fn into_io_error(self) -> std::io::Error;
+}
+
+impl IntoIoError for std::io::Error {
+    fn into_io_error(self) -> std::io::Error {
+        self
+    }
+}
+
+impl IntoIoError for csv::Error {
+    fn into_io_error(self) -> std::io::Error {
+        if !self.is_io_error() {
+            return std::io::Error::other(self);
+        }
+        match self.into_kind() {
+            csv::ErrorKind::Io(e) => e,
+            other => std::io::Error::other(format!("{other:?}")),
+        }
+    }
+}
+
+impl<W> IntoIoError for csv::IntoInnerError<W> {
+    fn into_io_error(self) -> std::io::Error {
+        self.into_error()
+    }
+}
+
 impl Error {
-    pub fn io(path: impl Into<PathBuf>, e: impl fmt::Display) -> Self {
-        Error::Io { path: path.into(), message: e.to_string() }
+    pub fn io(path: impl Into<PathBuf>, e: impl IntoIoError) -> Self {
+        Error::Io { path: path.into(), source: e.into_io_error() }
     }
 
     pub fn input(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
         Error::Input { path: path.into(), message: message.into() }
+    }
+
+    pub fn invalid(field: &'static str, message: impl Into<String>) -> Self {
+        Error::Invalid { field, message: message.into() }
+    }
+
+    pub fn solver(stage: impl Into<String>, e: impl Into<SolverError>) -> Self {
+        Error::Solver { stage: stage.into(), source: e.into() }
+    }
+
+    pub fn encode(what: impl Into<String>, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Error::Encode { what: what.into(), source: e.into() }
     }
 }
 

@@ -120,7 +120,8 @@ fn paper_forces(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
         },
         Source::Record(id.into()),
     );
-    sys.compute_forces(scene.integrator.integrator().terms()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    sys.compute_forces(scene.integrator.integrator().terms())
+        .map_err(|e| Error::solver(format!("{}: the forces at the start", scene.path.display()), e))?;
     let ft = touching_force(&scene);
     let diff = |path: &Path| -> Result<f64> {
         let f = single_frame(path, n)?.vectors(["fx", "fy", "fz"], path)?;
@@ -146,7 +147,7 @@ fn paper_2000_steps(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let ov = Overrides { steps: Some(steps as u64), seed: Some(seed), ..Overrides::default() };
     let res = run::run(&scene, &ov, &mut |_, _| {}, &mut |_, _| Ok(()))?;
     if let Some(e) = &res.stopped {
-        return Err(Error::External(format!("mrbench's run stopped: {e}")));
+        return Err(Error::solver("mrbench's run stopped", e.clone()));
     }
     let p = &res.final_state;
     let n = p.len();
@@ -217,7 +218,7 @@ fn paper_chains(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let ov = Overrides { steps: Some(run_steps), seed: Some(CHAIN_SEEDS[0]), ..Overrides::default() };
     let res = run::run(&scene, &ov, &mut |_, _| {}, &mut |_, _| Ok(()))?;
     if let Some(e) = &res.stopped {
-        return Err(Error::External(format!("mrbench's run stopped: {e}")));
+        return Err(Error::solver("mrbench's run stopped", e.clone()));
     }
     let live = if ctx.quick && ctx.live {
         rows.notes.push("quick: the live LAMMPS runs (3 × 20 000 steps) are left out".into());

@@ -11,7 +11,7 @@ use crate::dem::model::magnetization::{Demagnetisation, Linear, Magnetization, S
 use crate::dem::model::particles::{Faces, Particles, SimBox};
 use crate::dem::run::{self, Overrides};
 use crate::dem::scene::{IntegratorKind, Scene};
-use crate::dem::system::mutual::MutualParams;
+use crate::dem::system::mutual::{MutualError, MutualParams};
 use crate::dem::system::{DipoleModel, Interactions, System};
 use crate::error::{Error, Result};
 use crate::units::MU0;
@@ -70,7 +70,7 @@ pub fn pair_force(
     angle_deg: f64,
     field: f64,
     mutual: bool,
-) -> std::result::Result<System, String> {
+) -> std::result::Result<System, MutualError> {
     let t = angle_deg.to_radians();
     let pos = [[0.0; 3], [separation * t.sin(), 0.0, -separation * t.cos()]];
     let p = Particles::new(&pos, &[radius, radius], 7800.0);
@@ -90,8 +90,8 @@ pub fn pair_force(
         viscosity: 0.0,
         far: None,
     };
-    let mut sys = System::new(p, sbox, inter).map_err(|e| e.to_string())?;
-    sys.compute_forces(crate::dem::system::ForceTerms { drag: false, contact_damping: false }).map_err(|e| e.to_string())?;
+    let mut sys = System::new(p, sbox, inter)?;
+    sys.compute_forces(crate::dem::system::ForceTerms { drag: false, contact_damping: false })?;
     Ok(sys)
 }
 
@@ -124,8 +124,12 @@ fn pair(c: &Common, a: DemPairArgs) -> Result<ExitCode> {
             ),
         );
     }
-    let fixed = pair_force(&sphere, r, d, a.angle_deg, h, false).map_err(Error::External)?;
-    let sys = if mutual { pair_force(&sphere, r, d, a.angle_deg, h, true).map_err(Error::External)? } else { fixed.clone() };
+    let fixed = pair_force(&sphere, r, d, a.angle_deg, h, false).map_err(|e| Error::solver("dem pair, fixed dipoles", e))?;
+    let sys = if mutual {
+        pair_force(&sphere, r, d, a.angle_deg, h, true).map_err(|e| Error::solver("dem pair, mutual dipoles", e))?
+    } else {
+        fixed.clone()
+    };
     let f = sys.f[1];
     let f0 = fixed.f[1];
     let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -214,7 +218,7 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
         stopped: res.stopped.as_ref().map(|e| e.to_string()),
         final_metrics: last,
     };
-    let json = serde_json::to_vec_pretty(&o).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_vec_pretty(&o).map_err(|e| Error::encode("run.json", e))?;
     crate::io::write_atomic(&out.join("run.json"), &json)?;
     let mut t = Table::new(&["step", "time_s", "contacts", "clusters", "largest", "P2", "wall-to-wall", "isolated"]);
     for m in &res.metrics {
@@ -268,7 +272,7 @@ fn export_lammps(c: &Common, a: DemExportArgs) -> Result<ExitCode> {
 fn csv_of<T: Serialize>(path: &std::path::Path, rows: impl IntoIterator<Item = T>) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in rows {
-        w.serialize(r).map_err(|e| Error::io(path, e))?;
+        w.serialize(r).map_err(|e| Error::encode(path.display().to_string(), e))?;
     }
     let bytes = w.into_inner().map_err(|e| Error::io(path, e))?;
     crate::io::write_atomic(path, &bytes)
@@ -303,7 +307,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
     };
     let s = study::run_study(&scene, &prm, &mut bar)?;
     pb.finish_and_clear();
-    let json = serde_json::to_vec_pretty(&s).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_vec_pretty(&s).map_err(|e| Error::encode("study.json", e))?;
     crate::io::write_atomic(&out.join("study.json"), &json)?;
     csv_of(&out.join("stability.csv"), s.stability.iter())?;
     #[derive(Serialize)]
@@ -399,7 +403,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         for r in &s.models.runs {
             let mut w = csv::Writer::from_writer(Vec::new());
             for m in &r.series {
-                w.serialize(m).map_err(|e| Error::io(&p, e))?;
+                w.serialize(m).map_err(|e| Error::encode(p.display().to_string(), e))?;
             }
             let bytes = w.into_inner().map_err(|e| Error::io(&p, e))?;
             for (k, line) in String::from_utf8_lossy(&bytes).lines().enumerate() {

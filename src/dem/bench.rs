@@ -63,7 +63,7 @@ pub fn time_steps(sys: &mut System, dt: f64, steps: u64) -> Result<f64> {
     // Inside the pool, as `run::run` steps (see there).
     rayon::scope(|_| {
         for _ in 0..steps {
-            integ.step(sys, dt).map_err(|e| Error::External(e.to_string()))?;
+            integ.step(sys, dt).map_err(|e| Error::solver("bench dem: a timed step", e))?;
         }
         Ok::<(), Error>(())
     })?;
@@ -76,8 +76,8 @@ pub fn cutoff_error(scene: &Scene, cutoff_diameters: f64) -> Result<f64> {
     let terms = ForceTerms { drag: false, contact_damping: false };
     let mut all = run::build(&with_cutoff(scene, None), None)?;
     let mut cut = run::build(&with_cutoff(scene, Some(cutoff_diameters)), None)?;
-    all.compute_forces(terms).map_err(|e| Error::External(e.to_string()))?;
-    cut.compute_forces(terms).map_err(|e| Error::External(e.to_string()))?;
+    all.compute_forces(terms).map_err(|e| Error::solver("bench dem: the forces with all pairs", e))?;
+    cut.compute_forces(terms).map_err(|e| Error::solver("bench dem: the forces at the cutoff", e))?;
     let n = all.p.len();
     let mut s2 = 0.0;
     for i in 0..n {

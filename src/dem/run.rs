@@ -47,9 +47,11 @@ pub fn build(scene: &Scene, seed: Option<u64>) -> Result<System> {
         sc.start = crate::dem::scene::Start::Random { count: *count, seed: s };
     }
     let p = sc.particles()?;
-    let mut sys = System::new(p, sc.sbox, sc.inter.clone()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    let mut sys = System::new(p, sc.sbox, sc.inter.clone())
+        .map_err(|e| Error::solver(format!("{}: the moments at the start", scene.path.display()), e))?;
     if sc.gradient.is_some() {
-        sys.set_gradient(sc.gradient).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+        sys.set_gradient(sc.gradient)
+            .map_err(|e| Error::solver(format!("{}: the moments in the field gradient", scene.path.display()), e))?;
     }
     Ok(sys)
 }
@@ -64,13 +66,14 @@ pub fn run(
     let steps = ov.steps.unwrap_or(scene.steps);
     let dt = ov.dt.unwrap_or(scene.dt);
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(Error::Usage(format!("--dt: expected a positive time step in s, found {dt}")));
+        return Err(Error::invalid("run.dt", format!("expected a positive time step in s, found {dt}")));
     }
     let kind = ov.integrator.unwrap_or(scene.integrator);
     let integ = kind.integrator_with(scene.tolerance);
     let mut sys = build(scene, ov.seed)?;
     let initial_state = sys.p.clone();
-    sys.compute_forces(integ.terms()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    sys.compute_forces(integ.terms())
+        .map_err(|e| Error::solver(format!("{}: the forces at the start", scene.path.display()), e))?;
     let estimates = StepEstimates::of(&sys);
     let mut metrics = vec![sample(&sys, scene, 0, dt)];
     dump(0, &sys)?;
@@ -149,9 +152,9 @@ pub fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
 pub fn write_metrics_csv(path: &Path, metrics: &[Metrics]) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for m in metrics {
-        w.serialize(m).map_err(|e| Error::io(path, e))?;
+        w.serialize(m).map_err(|e| Error::encode(path.display().to_string(), e))?;
     }
-    let bytes = w.into_inner().map_err(|e| Error::io(path, e))?;
+    let bytes = w.into_inner().map_err(|e| Error::encode(path.display().to_string(), e.into_error()))?;
     crate::io::write_atomic(path, &bytes)
 }
 
@@ -164,8 +167,10 @@ pub fn dump_metrics(scene: &Scene, frames: &[DumpFrame], path: &Path) -> Result<
         .iter()
         .map(|f| {
             let p = f.particles(scene.radius, scene.density, path)?;
-            let mut sys = System::new(p, scene.sbox, scene.inter.clone()).map_err(|e| Error::input(path, e.to_string()))?;
-            sys.compute_forces(integ.terms()).map_err(|e| Error::input(path, e.to_string()))?;
+            let mut sys = System::new(p, scene.sbox, scene.inter.clone())
+                .map_err(|e| Error::solver(format!("{}: the moments of a frame", path.display()), e))?;
+            sys.compute_forces(integ.terms())
+                .map_err(|e| Error::solver(format!("{}: the forces of a frame", path.display()), e))?;
             Ok(crate::dem::run::sample(&sys, scene, f.step, scene.dt))
         })
         .collect()

@@ -17,7 +17,7 @@
 //! smooth there: a polynomial plus λ² ln r), the plug exactly. Newtonian limit (τ0 = 0):
 //! Q = (πG/8μ)[R2⁴ − R1⁴ − (R2² − R1²)²/ln(R2/R1)]; thin-gap limit: the slit of width 2πR̄.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, SolverError};
 use crate::flow::slit::monotone_root;
 
 /// An annular gap with its fluid, SI units.
@@ -68,13 +68,17 @@ impl Annulus {
     }
 
     pub fn validate(&self) -> Result<()> {
-        for (name, v) in [("inner radius", self.inner), ("length", self.length), ("viscosity", self.viscosity)] {
+        for (field, v) in [("annulus.inner", self.inner), ("annulus.length", self.length), ("annulus.viscosity", self.viscosity)]
+        {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::Usage(format!("annulus: the {name} must be a positive finite number (SI), got {v}")));
+                return Err(Error::invalid(field, format!("must be a positive finite number (SI), got {v}")));
             }
         }
         if !(self.outer > self.inner) {
-            return Err(Error::Usage(format!("annulus: the outer radius {} must exceed the inner {}", self.outer, self.inner)));
+            return Err(Error::invalid(
+                "annulus.outer",
+                format!("the outer radius {} must exceed the inner {}", self.outer, self.inner),
+            ));
         }
         Ok(())
     }
@@ -136,10 +140,10 @@ impl Annulus {
     /// Δp (Pa) at flow rate Q (m³/s): the root of the increasing Q(Δp), to round-off.
     pub fn pressure_drop(&self, q: f64, tau0: f64) -> Result<f64> {
         if !(q.is_finite() && q >= 0.0) {
-            return Err(Error::Usage(format!("annulus: the flow rate must be a finite number ≥ 0 m³/s, got {q}")));
+            return Err(Error::invalid("annulus.flow_rate", format!("must be a finite number ≥ 0 m³/s, got {q}")));
         }
         if !(tau0.is_finite() && tau0 >= 0.0) {
-            return Err(Error::Usage(format!("annulus: the yield stress must be a finite number ≥ 0 Pa, got {tau0}")));
+            return Err(Error::invalid("annulus.yield_stress", format!("must be a finite number ≥ 0 Pa, got {tau0}")));
         }
         let onset = self.onset_pressure_drop(tau0);
         if q == 0.0 {
@@ -154,7 +158,7 @@ impl Annulus {
             }
             hi = onset + 2.0 * (hi - onset);
         }
-        Err(Error::External(format!("annulus: no pressure drop found for Q = {q:e} m³/s (τ0 = {tau0} Pa)")))
+        Err(Error::solver("annulus", SolverError::Search(format!("no pressure drop found for Q = {q:e} m³/s (τ0 = {tau0} Pa)"))))
     }
 }
 

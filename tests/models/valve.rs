@@ -318,3 +318,39 @@ fn the_annular_valve_ladder_is_newtonian_at_zero_current_and_rises_with_current(
     }
     assert!(r.currents[2].b_max_t > 0.3);
 }
+
+#[test]
+fn a_field_solve_that_fails_reaches_the_caller_with_its_type() {
+    use mrbench::field::FieldError;
+    use mrbench::{Error, SolverError};
+    let scene = Scene::read(&root().join("reference/scenes/valve.toml")).unwrap();
+    let mut cfg = ValveConfig { currents: Some(vec![2.0]), flow_rates: vec![1e-5], duct_cells: 4, ..Default::default() };
+    // one Newton step cannot solve the saturating iron at 2 A
+    cfg.field.max_iterations = 1;
+    match mrbench::valve::run(&scene, &CarlsonJolly::MRF_132DG, &cfg, &|_, _, _| {}) {
+        Err(Error::Solver { stage, source: SolverError::Field(FieldError::NotConverged { info, .. }) }) => {
+            assert_eq!(stage, "valve field at 2 A");
+            assert_eq!(info.iterations, 1, "{info:?}");
+        }
+        other => panic!("expected the field solver's own NotConverged, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_bad_valve_parameter_is_named_by_the_library_and_by_its_flag_in_the_cli() {
+    use mrbench::Error;
+    let scene = Scene::read(&root().join("reference/scenes/valve.toml")).unwrap();
+    let cfg = ValveConfig { flow_rates: vec![1e-5, -1e-5], ..Default::default() };
+    match mrbench::valve::run(&scene, &CarlsonJolly::MRF_132DG, &cfg, &|_, _, _| {}) {
+        Err(Error::Invalid { field: "valve.flow_rates", message }) => assert!(message.contains("-0.00001"), "{message}"),
+        other => panic!("expected Error::Invalid naming valve.flow_rates, got {other:?}"),
+    }
+    let o = mrbench(&["valve", "--flow-rates=1e-5,-1e-5", "--currents", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = text(&o.stderr);
+    assert!(e.contains("--flow-rates: every flow rate must be a finite number > 0"), "{e}");
+    let o = mrbench(&["valve", "--fit", "viscosity,magic"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = text(&o.stderr);
+    assert!(e.contains("--fit: magic: expected viscosity, yield-scale or both"), "{e}");
+}

@@ -291,7 +291,7 @@ pub fn record_whole_test_run(path: &std::path::Path, run: WholeTestRun) -> Resul
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
-    let json = serde_json::to_string_pretty(&runs).map_err(|e| Error::External(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&runs).map_err(|e| Error::encode("the whole-test runs as JSON", e))?;
     crate::io::write_atomic(path, json.as_bytes())?;
     Ok(runs)
 }

@@ -42,7 +42,8 @@ pub fn scene_case(
     let steps = ((steps as f64) / dt_factor).round() as u64;
     let integ = kind.integrator_with(scene.tolerance);
     let mut sys = run::build(&sc, None)?;
-    sys.compute_forces(integ.terms()).map_err(|e| Error::input(&scene.path, e.to_string()))?;
+    sys.compute_forces(integ.terms())
+        .map_err(|e| Error::solver(format!("{}: the forces at the start", scene.path.display()), e))?;
     let mut case = SceneCase {
         label: format!("{}, ξ = {xi}, {dt_factor}× dt", kind.name()),
         integrator: kind.name(),
