@@ -107,35 +107,48 @@ pub enum Error {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
-    /// A check case that could not run, re-raised by a caller of the gate.
-    #[error(transparent)]
-    Case(#[from] crate::check::CaseError),
+    /// A check case that could not run, re-raised by a caller of the gate: the case and why.
+    #[error("check case {case}: {message}")]
+    Case { case: String, message: String },
     /// An external program (gmsh, GetDP, LAMMPS) that could not be run or failed.
     #[error("{0}")]
     External(String),
 }
 
-/// The typed error of a failed solver, kept by [`Error::Solver`].
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SolverError {
-    #[error(transparent)]
-    Field(#[from] crate::field::FieldError),
-    #[error(transparent)]
-    Duct(#[from] crate::flow::duct::DuctError),
-    /// A sparse Cholesky factorisation outside the field and duct solvers.
-    #[error(transparent)]
-    Factor(#[from] crate::fem::solve::SolveError),
-    #[error(transparent)]
-    Dem(#[from] crate::dem::integrate::DemError),
-    #[error(transparent)]
-    Mutual(#[from] crate::dem::system::mutual::MutualError),
-    #[error(transparent)]
-    Contact(#[from] crate::dem::implicit::ContactSolveError),
-    /// A search of the library's own that has no error type (a bracketed root, a secant
-    /// iteration, a least-squares fit) and found no answer: what it looked for and why not.
-    #[error("{0}")]
-    Search(String),
+/// The error of a failed solver, kept by [`Error::Solver`] as the solver returned it: the
+/// field solver's `FieldError`, the duct's `DuctError`, a factorisation's `SolveError`, the
+/// DEM's `DemError`, `MutualError` or `ContactSolveError`, or [`SearchFailed`]. It is boxed
+/// so that this module, which every other module uses, depends on none of them; the type is
+/// recovered by [`SolverError::downcast_ref`].
+#[derive(Debug)]
+pub struct SolverError(Box<dyn std::error::Error + Send + Sync + 'static>);
+
+impl SolverError {
+    /// The solver's error as its own type, if it is a `T`.
+    pub fn downcast_ref<T: std::error::Error + 'static>(&self) -> Option<&T> {
+        self.0.downcast_ref::<T>()
+    }
 }
+
+impl fmt::Display for SolverError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+/// Transparent, as thiserror's `#[error(transparent)]`: the display and the source are the
+/// solver error's own.
+impl std::error::Error for SolverError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+/// A search of the library's own that has no error type (a bracketed root, a secant
+/// iteration, a least-squares fit) and found no answer: what it looked for and why not.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct SearchFailed(pub String);
 
 /// The source that [`Error::io`] keeps: an `std::io::Error` as it is. A CSV error keeps its
 /// own I/O error where it has one, and is wrapped in one where not, so that the DEM's CSV
@@ -181,8 +194,9 @@ impl Error {
         Error::Invalid { field, message: message.into() }
     }
 
-    pub fn solver(stage: impl Into<String>, e: impl Into<SolverError>) -> Self {
-        Error::Solver { stage: stage.into(), source: e.into() }
+    /// A failed solver: what was being solved and the solver's own error.
+    pub fn solver(stage: impl Into<String>, e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Error::Solver { stage: stage.into(), source: SolverError(Box::new(e)) }
     }
 
     pub fn encode(what: impl Into<String>, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {

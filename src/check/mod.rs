@@ -25,7 +25,7 @@ pub enum Family {
     Field,
     Flow,
     Dem,
-    /// The valve pipeline end to end (issue #6).
+    /// The valve pipeline end to end.
     Valve,
 }
 

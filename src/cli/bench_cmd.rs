@@ -108,6 +108,25 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
     let json = serde_json::to_string_pretty(&kept).map_err(|e| Error::encode("bench JSON", e))?;
     write_atomic(&out.join("bench.json"), json.as_bytes())?;
     emit(c.format, &rows, &t)?;
+    if let Some(readme) = &a.readme {
+        let speed: Vec<super::readme::SpeedRow> = kept
+            .iter()
+            .filter_map(|r| {
+                Some(super::readme::SpeedRow {
+                    family: crate::report::row_family(&r.family, &r.task),
+                    task: &r.task,
+                    input: &r.input,
+                    size: r.size,
+                    mrbench_s: r.mrbench_s,
+                    external: r.external.as_deref()?,
+                    external_s: r.external_s?,
+                    ratio: r.speedup?,
+                })
+            })
+            .collect();
+        super::readme::write_block(readme, "bench", &super::readme::bench_table(&speed))?;
+        note(c, &format!("rewrote the speed table of {}", readme.display()));
+    }
     note(
         c,
         &format!(

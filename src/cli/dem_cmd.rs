@@ -2,7 +2,7 @@
 
 use super::output::{Table, emit};
 use super::output::{note, out_dir, progress};
-use super::{Common, DemCommand, DemExportArgs, DemPairArgs, DemRunArgs, DemStudyArgs, EXIT_CHECK_FAILED};
+use super::{Common, DemCommand, DemExportArgs, DemPairArgs, DemRunArgs, DemStudyArgs, DemWholeTestArgs, EXIT_CHECK_FAILED};
 use crate::dem::analysis::Metrics;
 use crate::dem::lammps;
 use crate::dem::lammps_files;
@@ -25,6 +25,7 @@ pub fn run(c: &Common, d: DemCommand) -> Result<ExitCode> {
         DemCommand::Run(a) => run_scene(c, a),
         DemCommand::ExportLammps(a) => export_lammps(c, a),
         DemCommand::Study(a) => study(c, a),
+        DemCommand::WholeTest(a) => whole_test(c, a),
     }
 }
 
@@ -480,5 +481,91 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
             out.display()
         ),
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn whole_test(c: &Common, a: DemWholeTestArgs) -> Result<ExitCode> {
+    use crate::dem::study::{self, WholeTestParams};
+    let path = a.scene.clone().unwrap_or_else(|| c.root.join("reference/dem/paper.toml"));
+    let scene = Scene::read(&path)?;
+    let integrator = IntegratorKind::parse(&a.integrator).map_err(|e| Error::Usage(format!("--integrator: {e}")))?;
+    if !(a.dt_factor.is_finite() && a.dt_factor > 0.0) {
+        return Err(Error::Usage(format!("--dt-factor: expected a positive number, found {}", a.dt_factor)));
+    }
+    if a.far_every > 0 && !(a.near.is_finite() && a.near > 0.0) {
+        return Err(Error::Usage(format!("--near: expected a positive radius in diameters, found {}", a.near)));
+    }
+    let out = out_dir(c, "dem");
+    let p = WholeTestParams {
+        integrator,
+        dt_factor: a.dt_factor,
+        far: (a.far_every > 0).then_some((a.near, a.far_every, !a.hold_constant)),
+        skin_diameters: a.skin,
+        shift_m: a.shift,
+        tolerance: a.tol,
+        seed: a.seed,
+        seeds: a.seeds,
+        steps: a.steps.unwrap_or(scene.steps),
+        cache: Some(out.join("whole-test-cache")),
+        machine: crate::report::machine(),
+    };
+    let pb = progress(c, 1 + a.seeds, "whole test");
+    let done = |r: &study::ModelRun| {
+        pb.inc(1);
+        let last = r.series.last();
+        let time = if r.wall_s.is_nan() { "cached".to_string() } else { format!("{:.1} s", r.wall_s) };
+        pb.suspend(|| {
+            note(
+                c,
+                &format!(
+                    "{}: {} steps ({time}){}; contacts {}, largest cluster {}, P2 {:.4}, wall-to-wall {:.4}",
+                    r.spec.label,
+                    r.steps_done,
+                    r.stopped.as_ref().map_or(String::new(), |s| format!(", STOPPED {s}")),
+                    last.map_or(0, |m| m.contacts),
+                    last.map_or(0, |m| m.largest_cluster),
+                    last.map_or(f64::NAN, |m| m.bond_order_p2),
+                    last.map_or(f64::NAN, |m| m.wall_to_wall_fraction),
+                ),
+            )
+        });
+    };
+    let w = study::whole_test(&scene, &p, &done)?;
+    pb.finish_and_clear();
+    let verdict = match (&w.score, &w.runs[0].stopped) {
+        (Some(s), None) if s.max <= w.threshold => {
+            format!("score {:.3}, within the spread (threshold {:.3})", s.max, w.threshold)
+        }
+        (Some(s), None) => format!("score {:.3}, outside the spread (threshold {:.3}; worst: {})", s.max, w.threshold, s.worst),
+        (_, Some(why)) => format!("stopped ({why}), so not a match"),
+        (None, None) => "no sample to score".to_string(),
+    };
+    let mut t = Table::new(&["run", "steps", "wall (s)", "score"]);
+    for (k, r) in w.runs.iter().enumerate() {
+        let score = if k == 0 { w.score.as_ref().map_or("—".into(), |s| format!("{:.3}", s.max)) } else { String::new() };
+        t.row(vec![r.spec.label.clone(), r.steps_done.to_string(), format!("{:.1}", r.wall_s), score]);
+    }
+    #[derive(Serialize)]
+    struct Out<'a> {
+        model: &'a str,
+        score: Option<f64>,
+        threshold: f64,
+        seed_scores: &'a [f64],
+        verdict: &'a str,
+    }
+    let o = Out {
+        model: &w.runs[0].spec.label,
+        score: w.score.as_ref().map(|s| s.max),
+        threshold: w.threshold,
+        seed_scores: &w.seed_scores,
+        verdict: &verdict,
+    };
+    emit(c.format, &o, &t)?;
+    note(c, &format!("{}: {verdict}", w.runs[0].spec.label));
+    if let Some(record) = w.record {
+        let file = out.join("paper_8ms.json");
+        let all = study::record_whole_test_run(&file, record)?;
+        note(c, &format!("recorded in {} ({} runs)", file.display(), all.len()));
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -8,6 +8,7 @@ mod dem_cmd;
 mod field_cmd;
 mod flow_cmd;
 pub mod output;
+mod readme;
 mod valve_cmd;
 
 use crate::error::Error;
@@ -223,6 +224,20 @@ models.csv, model_series.csv, cutoff_errors.csv and the reference run's configur
         after_help = "Examples:\n  mrbench dem study --quick\n  mrbench dem study --model-steps 50000"
     )]
     Study(DemStudyArgs),
+    /// Score one model over the paper's whole test against plain Verlet's spread over starts
+    #[command(
+        name = "whole-test",
+        long_about = "Runs one model of the scene (default reference/dem/paper.toml) over its whole length (the paper's \
+500 000 steps of 1.6e-8 s, 8 ms) and plain velocity Verlet from starts 1..=--seeds, then scores the model against the plain \
+run from its own start (--seed): the largest deviation of the chain metrics over the run, in units of the plain runs' spread. \
+The model is within the spread when its score is at most the least score of another start against that run. Prints every \
+run (steps, wall time, final metrics) and the verdict; a scored run of the whole length is recorded in OUT/paper_8ms.json \
+(default OUT: reports/dem), which the DEM page of `mrbench report` charts as wall time against score. The plain runs' metrics \
+are kept in OUT/whole-test-cache/ and read back on later calls.",
+        after_help = "Examples:\n  mrbench dem whole-test --far-every 32 --near 1.5\n  \
+mrbench dem whole-test --integrator overdamped-implicit --dt-factor 10 --skin 0.5 --seeds 6 --seed 2"
+    )]
+    WholeTest(DemWholeTestArgs),
 }
 
 /// `mrbench dem export-lammps`.
@@ -239,6 +254,47 @@ pub struct DemExportArgs {
     /// Dump every this many steps [default: the scene's dump_every, else once at the end]
     #[arg(long)]
     pub dump_every: Option<u64>,
+}
+
+/// `mrbench dem whole-test`.
+#[derive(Args, Debug)]
+pub struct DemWholeTestArgs {
+    /// The scene [default: reference/dem/paper.toml under --root]
+    pub scene: Option<std::path::PathBuf>,
+    /// The model's integrator (verlet, overdamped, overdamped-implicit, overdamped-implicit-heun,
+    /// overdamped-implicit-bdf2, overdamped-implicit-adaptive)
+    #[arg(long, default_value = "verlet")]
+    pub integrator: String,
+    /// The model's step over the scene's dt
+    #[arg(long, default_value_t = 1.0)]
+    pub dt_factor: f64,
+    /// Multiple time stepping: far pairs summed every this many steps (0: every pair every step)
+    #[arg(long, default_value_t = 0)]
+    pub far_every: u32,
+    /// Multiple time stepping: the near radius, diameters
+    #[arg(long, default_value_t = 1.5)]
+    pub near: f64,
+    /// Multiple time stepping: hold the last far sum instead of extrapolating it
+    #[arg(long)]
+    pub hold_constant: bool,
+    /// The model's lists' skin, diameters [default: the scene's]
+    #[arg(long)]
+    pub skin: Option<f64>,
+    /// Move sphere 0 of the model's start along x by this much, m
+    #[arg(long, default_value_t = 0.0)]
+    pub shift: f64,
+    /// The adaptive integrator's error per substep, a fraction of R [default: the scene's]
+    #[arg(long)]
+    pub tol: Option<f64>,
+    /// The model's start, among 1..=--seeds
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Plain Verlet runs from starts 1..=SEEDS
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(2..=100))]
+    pub seeds: u64,
+    /// Length of every run in steps of the scene's dt [default: the scene's]
+    #[arg(long)]
+    pub steps: Option<u64>,
 }
 
 /// `mrbench dem study`.
@@ -537,6 +593,10 @@ pub struct CheckArgs {
     /// of 20 000 steps)
     #[arg(long)]
     pub quick: bool,
+    /// Also rewrite the accuracy table of this README between its `<!-- check:begin -->` and
+    /// `<!-- check:end -->` lines
+    #[arg(long, value_name = "FILE")]
+    pub readme: Option<std::path::PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -553,6 +613,10 @@ pub struct BenchArgs {
     /// field: approximate DOFs of the valve meshes gmsh generates for the GetDP comparison
     #[arg(long, value_delimiter = ',', default_value = "50000,200000,800000")]
     pub field_dofs: Vec<u64>,
+    /// Also rewrite the speed table of this README between its `<!-- bench:begin -->` and
+    /// `<!-- bench:end -->` lines, from every family's rows in OUT/bench.json
+    #[arg(long, value_name = "FILE")]
+    pub readme: Option<std::path::PathBuf>,
 }
 
 /// `--family` values.
@@ -595,6 +659,8 @@ fn parse_point(s: &str) -> Result<[f64; 2], String> {
 /// The flag that sets each library parameter an [`Error::Invalid`] can name: the library
 /// names its parameter, and the CLI's message names what the user typed instead.
 const FLAGS: &[(&str, &str)] = &[
+    ("whole_test.seed", "--seed"),
+    ("whole_test.steps", "--steps"),
     ("run.dt", "--dt"),
     ("valve.viscosity", "--viscosity"),
     ("valve.length", "--length"),

@@ -216,24 +216,26 @@ fn thousand() -> u64 {
     1000
 }
 
-/// Which integrator a scene or flag names.
+/// Which integrator a scene or flag names. A scene names it as `run.integrator` does
+/// (`"overdamped-implicit"`); the outputs write the variant's name (`"OverdampedImplicit"`),
+/// which reads back too.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, Deserialize)]
 pub enum IntegratorKind {
-    #[serde(rename(deserialize = "verlet"))]
+    #[serde(rename(deserialize = "verlet"), alias = "Verlet")]
     Verlet,
-    #[serde(rename(deserialize = "overdamped"))]
+    #[serde(rename(deserialize = "overdamped"), alias = "Overdamped")]
     Overdamped,
     /// Overdamped with implicit contacts.
-    #[serde(rename(deserialize = "overdamped-implicit"))]
+    #[serde(rename(deserialize = "overdamped-implicit"), alias = "OverdampedImplicit")]
     OverdampedImplicit,
     /// The same with Heun's corrector on the magnetic forces.
-    #[serde(rename(deserialize = "overdamped-implicit-heun"))]
+    #[serde(rename(deserialize = "overdamped-implicit-heun"), alias = "OverdampedImplicitHeun")]
     OverdampedImplicitHeun,
     /// The same as a second-order backward difference (SBDF2).
-    #[serde(rename(deserialize = "overdamped-implicit-bdf2"))]
+    #[serde(rename(deserialize = "overdamped-implicit-bdf2"), alias = "OverdampedImplicitBdf2")]
     OverdampedImplicitBdf2,
     /// Heun's, each step in substeps of a length its error estimate chooses.
-    #[serde(rename(deserialize = "overdamped-implicit-adaptive"))]
+    #[serde(rename(deserialize = "overdamped-implicit-adaptive"), alias = "OverdampedImplicitAdaptive")]
     OverdampedImplicitAdaptive,
 }
 

@@ -17,7 +17,7 @@
 //! smooth there: a polynomial plus λ² ln r), the plug exactly. Newtonian limit (τ0 = 0):
 //! Q = (πG/8μ)[R2⁴ − R1⁴ − (R2² − R1²)²/ln(R2/R1)]; thin-gap limit: the slit of width 2πR̄.
 
-use crate::error::{Error, Result, SolverError};
+use crate::error::{Error, Result};
 use crate::flow::slit::monotone_root;
 
 /// An annular gap with its fluid, SI units.
@@ -158,7 +158,10 @@ impl Annulus {
             }
             hi = onset + 2.0 * (hi - onset);
         }
-        Err(Error::solver("annulus", SolverError::Search(format!("no pressure drop found for Q = {q:e} m³/s (τ0 = {tau0} Pa)"))))
+        Err(Error::solver(
+            "annulus",
+            crate::error::SearchFailed(format!("no pressure drop found for Q = {q:e} m³/s (τ0 = {tau0} Pa)")),
+        ))
     }
 }
 

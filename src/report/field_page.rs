@@ -192,7 +192,7 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
     let report =
         crate::check::run_with(&crate::check::Ctx { root: root.to_path_buf(), live: false, quick: true }, &cases, |_| {});
     if let Some(e) = report.errors.first() {
-        return Err(e.clone().into());
+        return Err(Error::Case { case: e.case.clone(), message: e.message.clone() });
     }
     let rows: Vec<Vec<String>> = report
         .rows

@@ -17,7 +17,7 @@
 use super::ValveRun;
 use super::data::DataSet;
 use super::ladder::{Model, SlitInput};
-use crate::error::{Error, Result, SolverError};
+use crate::error::{Error, Result};
 use serde::Serialize;
 
 /// A calibrated parameter.
@@ -339,7 +339,7 @@ pub fn least_squares(residuals: impl Fn(&[f64]) -> Result<Vec<f64>>, p0: Vec<f64
 
 /// A least-squares fit that found no answer, as a solver failure of stage "fit".
 fn fit_failed(why: String) -> Error {
-    Error::solver("fit", SolverError::Search(why))
+    Error::solver("fit", crate::error::SearchFailed(why))
 }
 
 /// JᵀJ and Jᵀr for a Jacobian stored by columns.

@@ -22,7 +22,7 @@ pub mod data;
 pub mod fit;
 pub mod ladder;
 
-use crate::error::{Error, Result, SolverError};
+use crate::error::{Error, Result};
 use crate::fem::Order;
 use crate::field::scene::Scene;
 use crate::field::{FieldParams, FieldProblem, FieldSolution, Formulation};
@@ -676,7 +676,7 @@ fn current_for(f: &mut FieldStage, p: [f64; 2], target: f64) -> Result<f64> {
     }
     Err(Error::solver(
         "valve",
-        SolverError::Search(format!(
+        crate::error::SearchFailed(format!(
             "no current found that gives {target} T at the channel centre (last {i1} A gave {b1} T): the circuit saturates below it"
         )),
     ))

@@ -1,4 +1,4 @@
-//! The overdamped integrator with implicit contacts (issue #5, "what the overdamped integrator
+//! The overdamped integrator with implicit contacts ("what the overdamped integrator
 //! allows"): stable far above the explicit step's contact limit, at rest exactly on the force
 //! balance, first order (Euler) and second order (Heun's corrector, the backward difference
 //! SBDF2) in the magnetic forces against an exact solution, and its two linear solvers agreeing

@@ -1,4 +1,4 @@
-//! Physical invariants of the dipole DEM (issue #5, verification 1 and the guard of 3): exact
+//! Physical invariants of the dipole DEM: exact
 //! two-body forces, the mutual model's two-sphere closed forms, Newton's third law, a lone
 //! dipole at rest, the rebound of a sphere on a wall, and the stability guard. All cheap.
 

@@ -1,4 +1,4 @@
-//! Field solver against exact solutions, with fitted convergence rates (STYLE.md #6).
+//! Field solver against exact solutions, with fitted convergence rates.
 
 use mrbench::check::fitted_rate;
 use mrbench::fem::{Order, Space};

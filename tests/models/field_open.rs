@@ -1,5 +1,5 @@
 //! The open (asymptotic) boundary against the exact infinite-space field of two opposite
-//! line currents (gmsh/open_pair.geo), with the box error's fitted order (STYLE.md #6).
+//! line currents (gmsh/open_pair.geo), with the box error's fitted order.
 //!
 //! The pair's exterior field has the odd harmonics only,
 //! A = (μ0 I/2π) Σ_{m odd} (2/m)(d/ρ)^m cos mθ. On a circle of radius R, A = 0 reflects

@@ -73,7 +73,7 @@ fn at_zero_current_every_model_is_newtonian_and_exact() {
                 None => qk * l / rectangle_newtonian_flow_rate(ch.width(), ch.height(), 1.0, mu),
             };
             // slits: the Buckingham root to round-off; duct: P2 on 8 × 24 cells, whose
-            // Newtonian Q error the flow tests measured at 7e-5 (issue #4, P2 at H/8)
+            // Newtonian Q error the flow tests measured at 7e-5 (P2 at H/8)
             let tol = if m.kind.is_duct() { 1e-4 } else { 1e-12 };
             assert!((dp - expect).abs() <= tol * expect, "{} at Q = {qk}: {dp} vs {expect}", m.model);
         }
@@ -328,11 +328,17 @@ fn a_field_solve_that_fails_reaches_the_caller_with_its_type() {
     // one Newton step cannot solve the saturating iron at 2 A
     cfg.field.max_iterations = 1;
     match mrbench::valve::run(&scene, &CarlsonJolly::MRF_132DG, &cfg, &|_, _, _| {}) {
-        Err(Error::Solver { stage, source: SolverError::Field(FieldError::NotConverged { info, .. }) }) => {
-            assert_eq!(stage, "valve field at 2 A");
-            assert_eq!(info.iterations, 1, "{info:?}");
+        Err(Error::Solver { stage, source }) => {
+            let source: &SolverError = &source;
+            match source.downcast_ref::<FieldError>() {
+                Some(FieldError::NotConverged { info, .. }) => {
+                    assert_eq!(stage, "valve field at 2 A");
+                    assert_eq!(info.iterations, 1, "{info:?}");
+                }
+                other => panic!("expected the field solver's own NotConverged, got {other:?}"),
+            }
         }
-        other => panic!("expected the field solver's own NotConverged, got {other:?}"),
+        other => panic!("expected a solver failure, got {other:?}"),
     }
 }
 

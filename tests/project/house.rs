@@ -1,7 +1,7 @@
 //! The house rules of the source tree, checked on the files as they are: no import cycle
 //! between sibling modules at any level, no source file over [`MAX_LINES`] lines but the ones
-//! listed with their reason, no dates in the comments of `src/`, and a README that is a guide
-//! of at most [`README_MAX_LINES`] lines.
+//! listed with their reason, no dates in the comments of `src/`, an ARCHITECTURE.md that names
+//! every source file, and a README that is a guide of at most [`README_MAX_LINES`] lines.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -10,11 +10,7 @@ use std::path::{Path, PathBuf};
 const MAX_LINES: usize = 800;
 
 /// Files allowed over [`MAX_LINES`], each with the reason it is one file.
-const LONG_FILES: &[(&str, &str)] = &[
-    ("check/field_cases.rs", "not yet split into one file per case group"),
-    ("field/solver.rs", "not yet split into problem, Newton and Picard"),
-    ("report/dem_page.rs", "not yet split into sections around one chart helper"),
-];
+const LONG_FILES: &[(&str, &str)] = &[("report/dem_page.rs", "not yet split into sections around one chart helper")];
 
 const README_MAX_LINES: usize = 350;
 
@@ -395,6 +391,22 @@ fn comments_carry_no_dates() {
         }
     }
     assert!(dated.is_empty(), "dated comments: {}", dated.join(", "));
+}
+
+#[test]
+fn the_architecture_names_every_source_file() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("ARCHITECTURE.md")).unwrap();
+    let t = tree();
+    let missing: Vec<String> = t
+        .lines
+        .keys()
+        .map(|f| f.strip_prefix(src()).unwrap().display().to_string())
+        .filter(|rel| !text.contains(rel.as_str()))
+        .collect();
+    assert!(missing.is_empty(), "ARCHITECTURE.md does not name {}", missing.join(", "));
+    for outside in ["BRIEF.md", "TOOLCHAIN.md", "../shared"] {
+        assert!(!text.contains(outside), "ARCHITECTURE.md points outside the repository: {outside}");
+    }
 }
 
 #[test]

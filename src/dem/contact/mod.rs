@@ -1,11 +1,10 @@
-//! Normal contact between spheres and with walls: a linear spring–dashpot without tension.
-//!
-//! For an overlap g = Rᵢ + Rⱼ − |r| > 0 and the approach speed vₙ = −(vᵢ − vⱼ)·n̂ (n̂ from j to
-//! i), the force on i along n̂ is Fₙ = k_n g + c_n vₙ with c_n = ξ·2√(m_eff k_n),
-//! m_eff = mᵢmⱼ/(mᵢ + mⱼ) (ξ is the damping ratio; ξ = 1 is critical damping, C_cr). With
-//! `no_tension` the total is clipped at zero, Fₙ = max(0, k_n g + c_n vₙ), so a separating
-//! contact never pulls (LAMMPS' `limit_damping`). A wall is a sphere of infinite mass:
-//! m_eff = mᵢ. The restitution coefficient of a lone contact is e = exp(−πξ/√(1 − ξ²)).
+//! The contact pass: every contact candidate of the lists through the contact law
+//! ([`crate::dem::model::contact_law`]) in blocks of [`BLOCK`], with each candidate's state
+//! (the sign of its last unclipped force and its run of flips, two bit planes) carried from
+//! step to step for the stability guard's chatter test. Three paths give the same bits: the
+//! portable one (`portable.rs`), four candidates at a time from [`SphereRows`] with AVX2
+//! (`avx2.rs`) and eight by gathers with AVX-512 (`avx512.rs`); [`Path::of`] picks the one of
+//! the system's instruction set.
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;

@@ -1,5 +1,4 @@
-//! Where the integrators fail, and how little model the paper's scene needs (issue #5,
-//! verification 3 and 4). Everything here is found by runs, seeded and deterministic.
+//! Where the integrators fail, and how little model the paper's scene needs. Everything here is found by runs, seeded and deterministic.
 //!
 //! * **Stability** ([`largest_stable_dt`]): the largest dt at which a short run does not trip
 //!   the guard (NaN, overlap, speed bound, chatter), by geometric bisection between a stable
@@ -9,7 +8,7 @@
 //!   excited. Swept against k_n and ξ (the paper's wall-to-wall chain of 16 spheres) and
 //!   against the chain length, beside the estimates of [`ModeLimits`]. Bisection assumes one
 //!   boundary (stable below, unstable above); the bracket's runs say where that held.
-//! * **The paper's scene** ([`scene_case`]): the LAMMPS observations of issue #5 (at
+//! * **The paper's scene** ([`scene_case`]): the LAMMPS observations (at
 //!   dt = 1.6e-8 s, ξ = 0.7 chatters; ξ = 0.3 is clean at 1×, chatters at 1.5×, loses particles at
 //!   3×) and the overdamped integrator's steps. A chatter or speed trip is recorded and the run
 //!   goes on (to count how far chatter spreads); NaN or overlap ends it.
@@ -28,11 +27,13 @@ mod scene_cases;
 mod stability;
 #[cfg(test)]
 mod tests;
+mod whole_test;
 
 pub use accuracy::*;
 pub use models::*;
 pub use scene_cases::*;
 pub use stability::*;
+pub use whole_test::*;
 
 use crate::dem::analysis::{self, Metrics};
 use crate::dem::integrate::{DemError, GuardParams, ModeLimits, StepEstimates, Trip};

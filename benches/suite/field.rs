@@ -3,7 +3,7 @@
 //! (DOF map, pattern, symbolic factorisation) and the solve timed apart. `mrbench bench
 //! field` times the same against GetDP on meshes up to ~800k DOFs.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use mrbench::field::FieldParams;
 use mrbench::field::scene::Scene;
 use std::hint::black_box;
@@ -28,4 +28,3 @@ fn valve(c: &mut Criterion) {
 }
 
 criterion_group!(benches, valve);
-criterion_main!(benches);

@@ -1,7 +1,7 @@
 //! Speed of the gmsh reader (criterion): the committed valve mesh in each encoding, and a
 //! generated 200k-node mesh in MSH 2.2 ASCII (the size the foundation issue sets a bound on).
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use mrbench::mesh::{Mesh, PointLocator, ReadOptions, read_msh, write_msh22};
 use std::hint::black_box;
 use std::path::Path;
@@ -34,4 +34,3 @@ fn readers(c: &mut Criterion) {
 }
 
 criterion_group!(benches, readers);
-criterion_main!(benches);

@@ -4,7 +4,7 @@
 //! (P2 h = H/8 and P1 h = H/64, see the report's cost-against-accuracy chart; the bound is
 //! one second), with the regularised Picard solver on the same P2 mesh beside it.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use mrbench::fem::Order;
 use mrbench::flow::duct::{Alg2Params, Duct, PicardParams, Viscous, solve_regularised};
 use mrbench::flow::rheology::BiViscous;
@@ -67,4 +67,3 @@ fn duct(c: &mut Criterion) {
 }
 
 criterion_group!(benches, slit_curves, duct);
-criterion_main!(benches);

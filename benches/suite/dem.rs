@@ -7,7 +7,7 @@
 //! step's time depends on how far the run has gone). `mrbench bench dem` sets the Verlet steps
 //! beside LAMMPS on the same scene.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use mrbench::dem::integrate::{AdaptiveHeun, Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
 use mrbench::dem::run;
 use mrbench::dem::scene::Scene;
@@ -61,4 +61,3 @@ criterion_group! {
     config = Criterion::default().sample_size(20);
     targets = forces
 }
-criterion_main!(benches);
