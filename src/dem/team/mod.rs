@@ -28,39 +28,15 @@
 //! every task on the caller), and one loop at a time: a second caller that finds the team busy
 //! runs its tasks itself.
 
-use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::thread::Thread;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-/// How long a helper spins for the next loop before it parks.
-pub const SPIN: Duration = Duration::from_micros(500);
+mod protocol;
 
-/// For how much of [`SPIN`] it spins on the CPU alone; after that it yields between looks, so
-/// that other threads on its core (rayon's, building a neighbour list) run while it waits.
-pub const SPIN_HOT: Duration = Duration::from_micros(50);
-
-type Job = dyn Fn(usize) + Sync;
-
-/// The loop being run: the job (its borrow's lifetime erased while it is published) and its
-/// task count.
-struct Shared {
-    /// Published by the caller for each loop: a generation count times 256 plus the number of
-    /// helpers taking part (the first ones), read by a helper in one load.
-    epoch: AtomicU64,
-    /// A `*const Job` boxed once per loop, valid while a helper that entered the loop has not
-    /// finished it (written before `epoch`).
-    job: AtomicPtr<&'static Job>,
-    tasks: AtomicUsize,
-    /// Per helper: the generation it may enter, times 4, plus [`OPEN`], [`ENTERED`] or
-    /// [`CLOSED`]. Whoever moves it off `OPEN` first — the helper entering, the caller closing —
-    /// decides who runs that helper's tasks.
-    slots: Vec<AtomicU64>,
-    /// Per helper: the last generation it finished (after entering it).
-    done: Vec<AtomicU64>,
-    panicked: AtomicBool,
-}
+use protocol::Shared;
+pub use protocol::{SPIN, SPIN_HOT};
 
 /// Loops' shares the caller ran because their helper had not entered (see [`taken_over`]).
 static TAKEN_OVER: AtomicU64 = AtomicU64::new(0);
@@ -71,10 +47,6 @@ static TAKEN_OVER: AtomicU64 = AtomicU64::new(0);
 pub fn taken_over() -> u64 {
     TAKEN_OVER.load(Ordering::Relaxed)
 }
-
-const OPEN: u64 = 0;
-const ENTERED: u64 = 1;
-const CLOSED: u64 = 2;
 
 struct Helper {
     thread: Thread,
@@ -93,14 +65,7 @@ fn team() -> &'static Team {
     TEAM.get_or_init(|| {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let most = cores.saturating_sub(1).min(255);
-        let shared = Arc::new(Shared {
-            epoch: AtomicU64::new(0),
-            job: AtomicPtr::new(std::ptr::null_mut()),
-            tasks: AtomicUsize::new(0),
-            slots: (0..most).map(|_| AtomicU64::new(CLOSED)).collect(),
-            done: (0..most).map(|_| AtomicU64::new(0)).collect(),
-            panicked: AtomicBool::new(false),
-        });
+        let shared = Arc::new(Shared::new(most));
         let mut helpers = Vec::new();
         for id in 0..most {
             let parked = Arc::new(AtomicBool::new(false));
@@ -116,102 +81,11 @@ fn team() -> &'static Team {
     })
 }
 
-/// Run the tasks of member `member` of `members`: `member`, `member + members`, … Each task
-/// stays on the same thread from one loop to the next, so the buffers it writes stay in that
-/// core's cache (claiming tasks as they come would move them between the cores, at a cost of a
-/// quarter of the loop).
-fn work(s: &Shared, member: usize, members: usize, job: &(dyn Fn(usize) + Sync + '_)) {
-    let tasks = s.tasks.load(Ordering::Acquire);
-    (member..tasks).step_by(members).for_each(job);
-}
-
+/// Helper `id`'s thread: one loop after the other, for as long as the process runs.
 fn helper(id: usize, s: &Shared, parked: &AtomicBool) {
     let mut seen = 0u64;
     loop {
-        // Wait for a new epoch: spin, then park.
-        let start = Instant::now();
-        let mut spins = 0u32;
-        let mut cooled = false;
-        let epoch = loop {
-            let e = s.epoch.load(Ordering::Acquire);
-            if e != seen {
-                break e;
-            }
-            spins = spins.wrapping_add(1);
-            let waited = if spins.is_multiple_of(256) || cooled { start.elapsed() } else { Duration::ZERO };
-            if waited > SPIN {
-                parked.store(true, Ordering::SeqCst);
-                if s.epoch.load(Ordering::SeqCst) == seen {
-                    std::thread::park();
-                }
-                parked.store(false, Ordering::SeqCst);
-            } else if cooled || waited > SPIN_HOT {
-                cooled = true;
-                std::thread::yield_now();
-            } else {
-                std::hint::spin_loop();
-            }
-        };
-        seen = epoch;
-        if id >= (epoch % 256) as usize {
-            continue;
-        }
-        // Enter this loop, unless the caller has closed it to this helper already.
-        #[cfg(test)]
-        while tests::HOLD_HELPERS.load(Ordering::Acquire) {
-            std::thread::yield_now();
-        }
-        let generation = epoch / 256;
-        let open = generation * 4 + OPEN;
-        if s.slots[id].compare_exchange(open, generation * 4 + ENTERED, Ordering::AcqRel, Ordering::Acquire).is_err() {
-            continue;
-        }
-        // SAFETY: this helper has entered this generation, so the caller keeps the job alive
-        // (and publishes no other) until it signals below, after its last use.
-        let job: &Job = unsafe { *s.job.load(Ordering::Acquire) };
-        let members = (epoch % 256) as usize + 1;
-        if catch_unwind(AssertUnwindSafe(|| work(s, id + 1, members, job))).is_err() {
-            s.panicked.store(true, Ordering::Release);
-        }
-        s.done[id].store(generation, Ordering::Release);
-    }
-}
-
-/// Closes a published loop to the helpers that have not entered it and waits for those that
-/// have, also when the caller's own tasks unwind (the job must outlive every use).
-struct Join<'a> {
-    s: &'a Shared,
-    generation: u64,
-    helpers: usize,
-}
-
-impl Join<'_> {
-    /// Close helper `h`'s part of the loop if it has not entered: `true` if it is the caller's
-    /// to run now.
-    fn close(&self, h: usize) -> bool {
-        let g = self.generation * 4;
-        self.s.slots[h].compare_exchange(g + OPEN, g + CLOSED, Ordering::AcqRel, Ordering::Acquire).is_ok()
-    }
-}
-
-impl Drop for Join<'_> {
-    fn drop(&mut self) {
-        for h in 0..self.helpers {
-            if !self.close(h) && self.s.slots[h].load(Ordering::Acquire) == self.generation * 4 + ENTERED {
-                // Entered: it is running its tasks. Spin, then give the core up between looks
-                // (it may share this core with the helper on a crowded machine).
-                let mut spins = 0u32;
-                while self.s.done[h].load(Ordering::Acquire) != self.generation {
-                    spins = spins.saturating_add(1);
-                    if spins < 1 << 14 {
-                        std::hint::spin_loop();
-                    } else {
-                        std::thread::yield_now();
-                    }
-                }
-            }
-        }
-        self.s.job.store(std::ptr::null_mut(), Ordering::Release);
+        seen = s.step(id, seen, parked);
     }
 }
 
@@ -236,37 +110,18 @@ pub fn run(tasks: usize, f: &(dyn Fn(usize) + Sync)) {
     if helpers == 0 {
         return serial();
     }
-    let s = &*t.shared;
-    // SAFETY (lifetime): `Join` below does not return before every helper has finished with
-    // the job, so the erased borrow never outlives `f`.
-    let erased: &'static Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync + '_), &'static Job>(f) };
-    let boxed = Box::new(erased);
-    s.tasks.store(tasks, Ordering::Release);
-    s.panicked.store(false, Ordering::Release);
-    s.job.store(&*boxed as *const &'static Job as *mut &'static Job, Ordering::Release);
-    let generation = s.epoch.load(Ordering::Relaxed) / 256 + 1;
-    for slot in &s.slots[..helpers] {
-        slot.store(generation * 4 + OPEN, Ordering::Release);
-    }
-    s.epoch.store(generation * 256 + helpers as u64, Ordering::SeqCst);
-    for h in &t.helpers[..helpers] {
-        if h.parked.load(Ordering::SeqCst) {
-            h.thread.unpark();
-        }
-    }
-    {
-        let join = Join { s, generation, helpers };
-        work(s, 0, helpers + 1, f);
-        // The tasks of helpers that have not entered by now are the caller's.
-        for h in 0..helpers {
-            if join.close(h) {
-                TAKEN_OVER.fetch_add(1, Ordering::Relaxed);
-                work(s, h + 1, helpers + 1, f);
+    let wake = || {
+        for h in &t.helpers[..helpers] {
+            if h.parked.load(Ordering::SeqCst) {
+                h.thread.unpark();
             }
         }
-    }
-    drop(boxed);
-    if s.panicked.load(Ordering::Acquire) {
+    };
+    let took_over = || {
+        TAKEN_OVER.fetch_add(1, Ordering::Relaxed);
+    };
+    // SAFETY: the busy lock is held, so this is the team's one loop.
+    if unsafe { t.shared.run(tasks, helpers, f, wake, took_over) } {
         panic!("a task of a team loop panicked on a helper thread");
     }
 }
@@ -384,6 +239,8 @@ fn median(v: &mut [u64]) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::atomic::AtomicUsize;
+    use std::time::Duration;
 
     #[test]
     fn every_task_runs_once_whatever_the_thread_count() {
@@ -425,10 +282,6 @@ mod tests {
         });
     }
 
-    /// Test hook: helpers that see a loop wait here before entering it (a helper the OS has not
-    /// scheduled).
-    pub(super) static HOLD_HELPERS: AtomicBool = AtomicBool::new(false);
-
     /// A helper that does not come runs nothing: the caller closes the loop to it and runs its
     /// tasks, every task once, and does not wait for it; the next loop has the helper again.
     #[test]
@@ -440,7 +293,7 @@ mod tests {
             }
             let caller = std::thread::current().id();
             let on_caller = |held: bool| {
-                HOLD_HELPERS.store(held, Ordering::Release);
+                protocol::HOLD_HELPERS.store(held, Ordering::Release);
                 let hits: Vec<AtomicUsize> = (0..8).map(|_| AtomicUsize::new(0)).collect();
                 let mine = AtomicUsize::new(0);
                 run(8, &|t| {
@@ -451,7 +304,7 @@ mod tests {
                     hits[t].fetch_add(1, Ordering::Relaxed);
                     mine.fetch_add((std::thread::current().id() == caller) as usize, Ordering::Relaxed);
                 });
-                HOLD_HELPERS.store(false, Ordering::Release);
+                protocol::HOLD_HELPERS.store(false, Ordering::Release);
                 assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1), "held {held}");
                 mine.load(Ordering::Relaxed)
             };
