@@ -105,8 +105,12 @@ mod sync {
     #[cfg(loom)]
     impl<T> Drop for Held<T> {
         fn drop(&mut self) {
-            // SAFETY: the box is never freed (one small leak per modelled loop).
-            unsafe { (*self.0).with_mut(|v| *v = None) };
+            // Not while a task's panic unwinds the caller: a race found here would be a second
+            // panic, which aborts the tests.
+            if !std::thread::panicking() {
+                // SAFETY: the box is never freed (one small leak per modelled loop).
+                unsafe { (*self.0).with_mut(|v| *v = None) };
+            }
         }
     }
 
