@@ -27,6 +27,14 @@
 //! takes part only up to `rayon::current_num_threads()` threads (a 1-thread rayon pool runs
 //! every task on the caller), and one loop at a time: a second caller that finds the team busy
 //! runs its tasks itself.
+//!
+//! The part that races (the atomics of a loop, a helper's step, the caller's publish, close and
+//! join) is `protocol.rs`, which the crate `loom/` at the repository root compiles alone against
+//! loom and model-checks for one caller and one helper: over two loops every task runs exactly
+//! once and `run` returns only after all have run, a helper that comes after the caller closed
+//! its share runs nothing and never reads the dropped job, and a task's panic on the helper
+//! reaches the caller. Run it with `cargo test --release --manifest-path loom/Cargo.toml` (CI
+//! does); waiting helpers never park under loom, so the park and unpark handshake is not in it.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
