@@ -28,6 +28,16 @@ pub fn write_block(path: &Path, name: &str, block: &str) -> Result<()> {
     write_atomic(path, replace_block(&text, name, block, path)?.as_bytes())
 }
 
+/// `s` as a table cell: its own `|` escaped.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// An input as the table names it: a file by its name, anything else as it is.
+fn input_name(s: &str) -> &str {
+    if s.contains('/') { s.rsplit('/').next().unwrap_or(s) } else { s }
+}
+
 /// A number in three significant digits.
 fn sig3(v: f64) -> String {
     if v == 0.0 { "0".into() } else { format!("{v:.2e}") }
@@ -55,12 +65,13 @@ pub fn check_table(report: &CheckReport) -> String {
         };
         let worst = rows.iter().max_by(|a, b| part(a).total_cmp(&part(b)));
         let worst = worst.map_or(String::from("—"), |r| {
-            format!("{} {}: error {} against {} ({:.2} of it)", r.case, r.quantity, sig3(r.error), sig3(r.tolerance), part(r))
+            let of = if part(r) >= 0.01 { format!("{:.2}", part(r)) } else { sig3(part(r)) };
+            cell(&format!("{} {}: error {} against {} ({of} of it)", r.case, r.quantity, sig3(r.error), sig3(r.tolerance)))
         });
         s += &format!("| {family} | {cases} | {} | {failing} | {worst} |\n", rows.len());
     }
     for e in &report.errors {
-        s += &format!("| {} | {} could not run | | | {} |\n", e.family.name(), e.case, e.message.replace('|', "/"));
+        s += &format!("| {} | {} could not run | | | {} |\n", e.family.name(), e.case, cell(&e.message));
     }
     s
 }
@@ -87,11 +98,11 @@ pub fn bench_table(rows: &[SpeedRow]) -> String {
         s += &format!(
             "| {} | {} | {} | {} | {} | {} | {} | {:.1}× |\n",
             r.family,
-            r.task,
-            r.input,
+            cell(r.task),
+            cell(input_name(r.input)),
             r.size,
             sig3(r.mrbench_s),
-            r.external,
+            cell(r.external),
             sig3(r.external_s),
             r.ratio
         );
@@ -113,6 +124,8 @@ mod tests {
         let e = replace_block(text, "bench", "x", path).unwrap_err().to_string();
         assert!(e.contains("README.md") && e.contains("<!-- bench:begin -->"), "{e}");
         let swapped = "<!-- check:end -->\n<!-- check:begin -->\n";
+        assert_eq!(cell("|B| at x"), "\\|B\\| at x");
+        assert_eq!(input_name("reports/bench/valve_50k.msh"), "valve_50k.msh");
         assert!(replace_block(swapped, "check", "x", path).unwrap_err().to_string().contains("comes before"));
     }
 }

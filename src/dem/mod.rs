@@ -20,7 +20,7 @@
 //! * [`lammps_files`], [`scene`], [`lammps`]: LAMMPS data files and dumps, the TOML scene, the
 //!   LAMMPS deck of a scene and its runs;
 //! * [`run`]: a run of a scene; [`study`]: where the integrators fail and which model the
-//!   paper's scene needs; [`bench`]: the speed measurements.
+//!   paper's scene needs; [`bench`](mod@bench): the speed measurements.
 
 pub mod analysis;
 pub mod bench;

@@ -157,7 +157,7 @@ struct PartWork {
     direct: Direct,
 }
 
-/// A step's buffers, kept in the [`System`] between steps.
+/// A step's buffers, kept in the [`System`](crate::dem::system::System) between steps.
 #[derive(Clone, Debug, Default)]
 pub struct StepState {
     ws: Workspace,
@@ -203,7 +203,7 @@ pub struct Bdf2History {
     pub u: Vec<Vec3>,
 }
 
-/// Turn the Euler problem [`linearize`] left in `st` (γ/h, Fᵉ(xⁿ)) into the second-order
+/// Turn the Euler problem [`linearize`](crate::dem::integrate::linearize) left in `st` (γ/h, Fᵉ(xⁿ)) into the second-order
 /// backward difference's: γ/h → 3γ/(2h) and Fᵉ → 2Fᵉ(xⁿ) − Fᵉ(xⁿ⁻¹) + γ(xⁿ − xⁿ⁻¹)/(2h), with
 /// the last step's forces and displacement from `h` (its length must be this step's). The
 /// displacement u = xⁿ⁺¹ − xⁿ that minimises the new Φ then solves

@@ -2,7 +2,7 @@
 //!
 //! Each pair is evaluated once (half list, j > i): its force is added to i and subtracted
 //! from j, so Newton's third law holds exactly. The pairs are split into a fixed number of
-//! blocks ([`half_blocks`]: from the machine's cores, never from the thread count); each block
+//! blocks ([`half_blocks`](crate::dem::neighbor::blocks::half_blocks): from the machine's cores, never from the thread count); each block
 //! adds into its own buffer in list order, and the buffers are summed in block order. The
 //! result is therefore the same bit for bit whatever the number of threads.
 //!

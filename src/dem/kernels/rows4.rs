@@ -4,8 +4,8 @@
 pub(super) struct Aligned4([f64; 4]);
 
 /// A growable array of [f64; 4] rows that starts on a 32-byte boundary, for the rows the
-/// vector loops load and store 32 bytes at a time: the [x, y, z, m] rows ([`Parallel::xyzm`])
-/// and the loops' accumulators ([`BlockBufs`]). A `Vec<[f64; 4]>` is only 8-byte aligned:
+/// vector loops load and store 32 bytes at a time: the [x, y, z, m] rows ([`Parallel::xyzm`](super::Parallel::xyzm))
+/// and the loops' accumulators ([`BlockBufs`](super::BlockBufs)). A `Vec<[f64; 4]>` is only 8-byte aligned:
 /// placed 16 bytes off a 32-byte boundary (as the allocator often places it), every other row
 /// straddles two cache lines. On the paper's 1000 spheres at a 4-diameter cutoff, aligned rows
 /// and accumulators give Verlet steps of about 64–65 µs against 67–68 µs with both 16 bytes

@@ -97,7 +97,7 @@ pub struct BlockBufs {
 /// sum's writes cost what that pass does). `pairs` (the loop's size) decides
 /// whether the blocks run in parallel ([`PARALLEL_PAIRS`]); the result is the same bit for
 /// bit. `extra`, if given, runs once as one more task beside the blocks (after the last
-/// block's index: with two threads, on the caller's share, which [`blocks_with_lead`] can
+/// block's index: with two threads, on the caller's share, which [`blocks_with_lead`](crate::dem::neighbor::blocks::blocks_with_lead) can
 /// leave room for).
 pub fn blocked_sum(
     blocks: &[std::ops::Range<usize>],

@@ -31,7 +31,7 @@ pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::
 
 /// [`blocks_by_work`] with the even blocks (0, 2, …) `lead` pairs lighter, all together, than
 /// the odd ones: room on the calling thread, which runs the even blocks of two ([`crate::dem::team`]
-/// deals the tasks out in turn), for a task that [`blocked_sum`] runs beside them. The blocks
+/// deals the tasks out in turn), for a task that [`blocked_sum`](crate::dem::kernels::blocked_sum) runs beside them. The blocks
 /// depend on the counts alone, not on the threads.
 pub fn blocks_with_lead(n: usize, work: impl Fn(usize) -> usize, lead: usize) -> Vec<std::ops::Range<usize>> {
     blocks_of(half_blocks(), n, work, lead)
@@ -62,8 +62,8 @@ pub(crate) fn blocks_of(nb: usize, n: usize, work: impl Fn(usize) -> usize, lead
 }
 
 /// From this many particles on, the pair loops use *full* rows (each pair seen from both
-/// ends, nothing written to j, [`gathered`]) instead of half rows and per-block buffers
-/// ([`blocked_sum`]), whose buffers cost O(N) memory traffic per block. With rows in position
+/// ends, nothing written to j, [`gathered`](crate::dem::kernels::gathered)) instead of half rows and per-block buffers
+/// ([`blocked_sum`](crate::dem::kernels::blocked_sum)), whose buffers cost O(N) memory traffic per block. With rows in position
 /// space and [`half_blocks`] blocks, half rows are faster at every size `mrbench bench dem`
 /// runs (the paper's density, 6-diameter cutoff, 2 cores): a Verlet step takes 1.84 ms against
 /// 2.65 ms with full rows at 10 000 spheres and 21.2 against 30.3 ms at 100 000. Full rows
