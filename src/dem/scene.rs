@@ -182,7 +182,7 @@ fn thousand() -> u64 {
 }
 
 /// Which integrator a scene or flag names.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum IntegratorKind {
     Verlet,
     Overdamped,

@@ -85,7 +85,7 @@ pub fn chain_mode(n: usize, walls: bool) -> (f64, f64) {
 }
 
 /// The time scales that bound a stable step, s (for the lightest sphere).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepEstimates {
     /// Drag relaxation m/(6πμR): the overdamped model's time scale.
     pub drag_relaxation_s: f64,

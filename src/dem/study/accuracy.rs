@@ -2,7 +2,7 @@ use super::*;
 
 /// The cutoff's dipole-force error on one configuration: rms over spheres of
 /// |F_cutoff − F_all pairs|, divided by the touching-pair force.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CutoffError {
     pub configuration: &'static str,
     pub cutoff_diameters: f64,
@@ -45,7 +45,7 @@ pub fn cutoff_errors(scene: &Scene, p: &Particles, name: &'static str, cutoffs: 
 }
 
 /// Does the mutual solve converge on configuration `p`?
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MutualCheck {
     pub configuration: &'static str,
     pub demagnetisation: bool,

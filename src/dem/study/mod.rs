@@ -46,11 +46,11 @@ use crate::dem::system::mutual::MutualParams;
 use crate::dem::system::{DipoleModel, ForceTerms, System};
 use crate::error::{Error, Result};
 use rand::{RngExt, SeedableRng};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// What the study runs; [`StudyParams::full`] and [`StudyParams::quick`].
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StudyParams {
     /// Steps of each bisection run.
     pub probe_steps: u64,
@@ -153,7 +153,7 @@ impl StudyParams {
 }
 
 /// The scene's sphere and the scales the study measures in.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct Material {
     pub radius_m: f64,
     pub mass_kg: f64,
@@ -193,7 +193,8 @@ impl Material {
 }
 
 /// Everything the study found.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound(deserialize = "'de: 'static"))]
 pub struct Study {
     pub scene: String,
     pub params: StudyParams,

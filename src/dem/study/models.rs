@@ -1,7 +1,7 @@
 use super::*;
 
 /// One model of the scene for the model-choice comparison.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ModelSpec {
     pub label: String,
     pub integrator: IntegratorKind,
@@ -48,7 +48,7 @@ impl ModelSpec {
 }
 
 /// A model run: its metric series at the common sample times, its cost and its score.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ModelRun {
     pub spec: ModelSpec,
     pub dt_s: f64,
@@ -218,7 +218,7 @@ pub fn spread(refs: &[&ModelRun], n: usize) -> Vec<[f64; 6]> {
 }
 
 /// How far a run's chain metrics are from a base run's, in units of the seed spread σ.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Score {
     /// max over sample times t > 0 and metrics of |M − M_base|/σ.
     pub max: f64,
@@ -255,7 +255,8 @@ pub fn score(run: &ModelRun, base: &ModelRun, sigma: &[[f64; 6]], n: usize) -> O
 }
 
 /// The model-choice study's results.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound(deserialize = "'de: 'static"))]
 pub struct Models {
     pub runs: Vec<ModelRun>,
     pub cutoff_errors: Vec<CutoffError>,

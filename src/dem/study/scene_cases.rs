@@ -1,7 +1,7 @@
 use super::*;
 
 /// A run of the paper's scene with the guard watching but not stopping on chatter or speed.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SceneCase {
     pub label: String,
     pub integrator: &'static str,

@@ -144,7 +144,7 @@ pub fn largest_stable_dt(
 }
 
 /// One row of the stability table.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StabilityRow {
     pub sweep: &'static str,
     pub spheres: usize,
