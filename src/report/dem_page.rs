@@ -12,8 +12,8 @@
 //! A missing file is said on the page.
 
 use super::html::{Page, esc};
-use super::plot::{Chart, Disc, Legend, Series, SphereMap, Style};
-use super::when;
+use super::plot::{Chart, Disc, Figure, Legend, Series, SphereMap, Style};
+use super::{figure, when};
 use crate::dem::analysis::{self, Metrics};
 use crate::dem::model::contact_law::ContactLaw;
 use crate::dem::model::magnetization::{Demagnetisation, Linear, Sphere, Tanh};
@@ -26,11 +26,6 @@ use crate::units::MU0;
 use serde_json::Value;
 use std::path::Path;
 use std::sync::Arc;
-
-fn figure(page: &mut Page, out: &Path, name: &str, chart: &Chart, caption: &str) -> Result<()> {
-    page.figure(&chart.svg()?, name, caption);
-    chart.png(&out.join(name))
-}
 
 pub fn build(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
     let scene = Scene::read(&root.join("reference/dem/paper.toml"))?;
@@ -138,8 +133,7 @@ fn projection_maps(sbox: &SimBox, c: &Config, stem: &str, what: &str) -> Vec<(Sp
 
 fn projections(page: &mut Page, out: &Path, sbox: &SimBox, c: &Config, stem: &str, what: &str) -> Result<()> {
     for (m, name, caption) in projection_maps(sbox, c, stem, what) {
-        page.figure(&m.svg()?, &name, &caption);
-        m.png(&out.join(name))?;
+        figure(page, out, &name, &m, &caption)?;
     }
     Ok(())
 }

@@ -3,6 +3,7 @@
 //! saturation, manufactured-solution convergence with fitted rates, cost per mesh size, and the
 //! speed table of `mrbench bench field` against GetDP.
 
+use super::figure;
 use super::html::{Page, esc};
 use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
 use crate::check::fitted_rate;
@@ -15,11 +16,6 @@ use crate::mesh::{Mesh, PointLocator};
 use crate::units::MU0;
 use std::path::Path;
 use std::time::Instant;
-
-fn figure(page: &mut Page, out: &Path, name: &str, chart: &Chart, caption: &str) -> Result<()> {
-    page.figure(&chart.svg()?, name, caption);
-    chart.png(&out.join(name))
-}
 
 fn solve_err(e: FieldError) -> Error {
     Error::External(format!("field page: {e}"))
@@ -74,8 +70,7 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
             edges: view.is_some(),
             width: 900,
         };
-        page.figure(&m.svg()?, name, &format!("{title}; nonlinear iron, mrbench P1."));
-        m.png(&out.join(name))?;
+        figure(page, out, name, &m, &format!("{title}; nonlinear iron, mrbench P1."))?;
     }
 
     // ---- B across the gap, mrbench and GetDP

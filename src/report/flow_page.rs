@@ -2,6 +2,7 @@
 //! map with its unyielded zones, the cost of regularisation, ALG2 near arrest, and cost
 //! against accuracy.
 
+use super::figure;
 use super::html::{Page, esc};
 use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
 use crate::error::{Error, Result};
@@ -23,11 +24,6 @@ const MU: f64 = 0.112;
 
 fn duct_err(e: crate::flow::duct::DuctError) -> Error {
     Error::External(e.to_string())
-}
-
-fn figure(page: &mut Page, out: &Path, name: &str, chart: &Chart, caption: &str) -> Result<()> {
-    page.figure(&chart.svg()?, name, caption);
-    chart.png(&out.join(name))
 }
 
 pub fn build(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
@@ -177,8 +173,7 @@ pub fn build(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
             edges: false,
             width: 1000,
         };
-        page.figure(&m.svg()?, name, cap);
-        m.png(&out.join(name))?;
+        figure(page, out, name, &m, cap)?;
     }
     page.para(&format!(
         "Q = {:.5e} m³/s, unyielded area fraction {:.3}, {} ALG2 iterations, strain-rate residual {:.1e}.",

@@ -14,7 +14,7 @@ use crate::error::Result;
 use crate::io::write_atomic;
 use crate::mesh::{ElementKind, Mesh, ReadOptions, read_msh};
 use html::{Page, esc};
-use plot::{Chart, MeshColour, MeshMap, Style};
+use plot::{Chart, Figure, MeshColour, MeshMap, Style};
 use std::path::{Path, PathBuf};
 
 /// Where and on what the report was made.
@@ -108,6 +108,13 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
     Ok(out.join("index.html"))
 }
 
+/// Shows `plot` on `page` (inline SVG, captioned) and writes it as the PNG `out/name` the
+/// figure links to: the one way every page draws.
+pub(crate) fn figure(page: &mut Page, out: &Path, name: &str, plot: &impl Figure, caption: &str) -> Result<()> {
+    page.figure(&plot.svg()?, name, caption);
+    plot.png(&out.join(name))
+}
+
 /// When `path` was last written, for a caption.
 pub(crate) fn when(path: &Path) -> String {
     std::fs::metadata(path)
@@ -195,8 +202,7 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
             edges: name == "square",
             width: 900,
         };
-        page.figure(&regions.svg()?, &format!("mesh_{name}_regions.png"), "Physical groups of the 2D elements.");
-        regions.png(&out.join(format!("mesh_{name}_regions.png")))?;
+        figure(page, out, &format!("mesh_{name}_regions.png"), &regions, "Physical groups of the 2D elements.")?;
         let size: Vec<f64> = (0..tri.len()).map(|e| (2.0 * mesh.element_measure(tri, e)).sqrt()).collect();
         if let Some(v) = zoom {
             let m = MeshMap {
@@ -208,12 +214,13 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
                 edges: true,
                 width: 900,
             };
-            page.figure(
-                &m.svg()?,
+            figure(
+                page,
+                out,
                 &format!("mesh_{name}_size.png"),
+                &m,
                 "Element size h = √(2·area), log colour scale, around the pole gap.",
-            );
-            m.png(&out.join(format!("mesh_{name}_size.png")))?;
+            )?;
         }
         let mut sorted = size.clone();
         sorted.sort_by(f64::total_cmp);
@@ -226,8 +233,7 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
         )
         .series(&format!("{} triangles", tri.len()), cdf, Style::Line);
         c.log_x = true;
-        page.figure(&c.svg()?, &format!("mesh_{name}_sizes.png"), "Cumulative distribution of element sizes.");
-        c.png(&out.join(format!("mesh_{name}_sizes.png")))?;
+        figure(page, out, &format!("mesh_{name}_sizes.png"), &c, "Cumulative distribution of element sizes.")?;
     }
     Ok(())
 }

@@ -48,6 +48,25 @@ trait Draw {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String>;
 }
 
+/// A plot of a page: [`Chart`], [`MeshMap`] or [`SphereMap`], as an inline SVG and as a PNG
+/// file beside the page (the report's `figure` shows both).
+pub trait Figure {
+    /// Writes the plot as PNG.
+    fn png(&self, path: &Path) -> Result<()>;
+    /// Renders the plot as an SVG document.
+    fn svg(&self) -> Result<String>;
+}
+
+impl<D: Draw> Figure for D {
+    fn png(&self, path: &Path) -> Result<()> {
+        render_png(self, path)
+    }
+
+    fn svg(&self) -> Result<String> {
+        render_svg(self)
+    }
+}
+
 /// Render `d` as a PNG file (written beside the target, then renamed over it).
 fn render_png<D: Draw>(d: &D, path: &Path) -> Result<()> {
     register_fonts();
@@ -140,16 +159,6 @@ impl Chart {
     pub fn series_in(mut self, name: &str, points: Vec<(f64, f64)>, style: Style, colour: usize) -> Chart {
         self.series.push(Series { name: name.into(), points, style, band: None, colour: Some(colour) });
         self
-    }
-
-    /// Writes the chart as PNG.
-    pub fn png(&self, path: &Path) -> Result<()> {
-        render_png(self, path)
-    }
-
-    /// Renders the chart as an SVG document.
-    pub fn svg(&self) -> Result<String> {
-        render_svg(self)
     }
 
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
@@ -379,14 +388,6 @@ pub struct MeshMap<'a> {
 }
 
 impl MeshMap<'_> {
-    pub fn png(&self, path: &Path) -> Result<()> {
-        render_png(self, path)
-    }
-
-    pub fn svg(&self) -> Result<String> {
-        render_svg(self)
-    }
-
     fn view(&self) -> [f64; 4] {
         self.view.unwrap_or_else(|| {
             let b = self.mesh.bounding_box();
@@ -533,16 +534,6 @@ pub struct SphereMap {
     pub view: [f64; 4],
     pub discs: Vec<Disc>,
     pub width: u32,
-}
-
-impl SphereMap {
-    pub fn png(&self, path: &Path) -> Result<()> {
-        render_png(self, path)
-    }
-
-    pub fn svg(&self) -> Result<String> {
-        render_svg(self)
-    }
 }
 
 impl Draw for SphereMap {

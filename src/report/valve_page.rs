@@ -4,9 +4,9 @@
 //! model at once), errors against the reference, error against cost, the model-choice table,
 //! measured data with every model's errors, the calibration, and the run's stage times.
 
-use super::Stamp;
 use super::html::{Page, esc};
 use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
+use super::{Stamp, figure};
 use crate::error::Result;
 use crate::io::write_atomic;
 use crate::valve::data::DataSet;
@@ -14,11 +14,6 @@ use crate::valve::fit::{Calibration, DataErrors};
 use crate::valve::ladder::Model;
 use crate::valve::{CurrentResult, ValveRun};
 use std::path::{Path, PathBuf};
-
-fn figure(page: &mut Page, out: &Path, name: &str, chart: &Chart, caption: &str) -> Result<()> {
-    page.figure(&chart.svg()?, name, caption);
-    chart.png(&out.join(name))
-}
 
 fn colour_of(m: Model) -> (usize, Style) {
     let ladder = Model::ladder();
@@ -147,12 +142,13 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
                 edges: false,
                 width: 560,
             };
-            page.figure(
-                &m.svg()?,
+            figure(
+                &mut page,
+                out,
                 name,
+                &m,
                 &format!("{what} at the element centroids of the duct mesh; the poles are at the top and bottom."),
-            );
-            m.png(&out.join(name))?;
+            )?;
         }
     }
 
