@@ -8,29 +8,112 @@
 //! everything else is read from what `mrbench dem study` and `mrbench bench dem` wrote beside
 //! the report, in `OUT/dem/` and `OUT/bench/` (their default folders when OUT is `reports/`),
 //! and from the whole-test record `OUT/dem/paper_8ms.json` (a list of
-//! [`crate::dem::study::WholeTestRun`], one per model and start).
-//! A missing file is said on the page.
+//! [`crate::dem::study::WholeTestRun`], one per model and start). Each file is read as the
+//! struct that wrote it ([`Study`], [`DemBench`], [`WholeTestRun`], [`Metrics`] rows), so a
+//! renamed field is a compile error here, not an empty chart. A missing file is said on the
+//! page, and so is one that does not parse, with serde's message.
 
 use super::html::{Page, esc};
 use super::plot::{Chart, Disc, Figure, Legend, Series, SphereMap, Style};
 use super::{figure, when};
 use crate::dem::analysis::{self, Metrics};
+use crate::dem::bench::DemBench;
 use crate::dem::model::contact_law::ContactLaw;
 use crate::dem::model::magnetization::{Demagnetisation, Linear, Sphere, Tanh};
 use crate::dem::model::particles::{Faces, Particles, SimBox};
 use crate::dem::scene::Scene;
+use crate::dem::study::{ModelRun, Score, StabilityRow, Study, WholeTestRun};
 use crate::dem::system::mutual::MutualParams;
 use crate::dem::system::{DipoleModel, ForceTerms, Interactions, System};
 use crate::error::Result;
 use crate::units::MU0;
-use serde_json::Value;
+use serde::Deserialize;
 use std::path::Path;
 use std::sync::Arc;
+
+/// A record the page reads: no file, the struct that wrote it, or a file that is not one
+/// (with the note that says which file and what serde found).
+enum Record<T> {
+    Missing,
+    Read(T),
+    Bad(String),
+}
+
+impl<T> Record<T> {
+    /// The note on a file at `path` that is not `what`, with the reason.
+    fn bad(path: &Path, what: &str, why: impl std::fmt::Display) -> Self {
+        Record::Bad(format!(
+            "<b class=fail><code>{}</code> is not {what} this version reads:</b> {}. Run again the command that writes it.",
+            esc(&path.display().to_string()),
+            esc(&why.to_string())
+        ))
+    }
+
+    /// What a reader found at `path`: `Ok(None)` where there is no file.
+    fn of<E: std::fmt::Display>(found: std::result::Result<Option<T>, E>, path: &Path, what: &str) -> Self {
+        match found {
+            Ok(Some(t)) => Record::Read(t),
+            Ok(None) => Record::Missing,
+            Err(e) => Record::bad(path, what, e),
+        }
+    }
+
+    fn get(&self) -> Option<&T> {
+        match self {
+            Record::Read(t) => Some(t),
+            _ => None,
+        }
+    }
+
+    /// The record, or a paragraph on `page` that says why there is none: `missing` where
+    /// there is no file, the note where the file does not parse.
+    fn or_say(&self, page: &mut Page, missing: &str) -> Option<&T> {
+        match self {
+            Record::Read(t) => Some(t),
+            Record::Missing => {
+                page.para(missing);
+                None
+            }
+            Record::Bad(note) => {
+                page.para(note);
+                None
+            }
+        }
+    }
+}
+
+/// Reads the JSON file at `path` as `T` (`what` names it in the note when it does not parse).
+/// The text is kept for the rest of the program: the study's rows borrow their `&'static str`
+/// fields (sweep, integrator, configuration) from it; it is one file of some tens of kB.
+fn read_json<T: Deserialize<'static>>(path: &Path, what: &str) -> Record<T> {
+    let found = match std::fs::read_to_string(path) {
+        Ok(text) => serde_json::from_str(Box::leak(text.into_boxed_str())).map(Some).map_err(|e| e.to_string()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e.to_string()),
+    };
+    Record::of(found, path, what)
+}
+
+/// The CSV file at `path`, `None` where there is none.
+fn open_csv(path: &Path) -> csv::Result<Option<csv::Reader<std::fs::File>>> {
+    match csv::Reader::from_path(path) {
+        Ok(r) => Ok(Some(r)),
+        Err(e) if matches!(e.kind(), csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound) => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// Reads the CSV file at `path` as rows of `R` (`what` names it in the note).
+fn read_csv<R: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Record<Vec<R>> {
+    let found = open_csv(path).and_then(|r| r.map(|mut r| r.deserialize().collect()).transpose());
+    Record::of(found, path, what)
+}
 
 pub fn build(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
     let scene = Scene::read(&root.join("reference/dem/paper.toml"))?;
     let dir = out.join("dem");
-    let study: Option<Value> = std::fs::read_to_string(dir.join("study.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let study_file = dir.join("study.json");
+    let study: Record<Study> = read_json(&study_file, "a study (dem::study::Study)");
     page.para(&format!(
         "The paper's chain test (§V, <code>reference/dem/paper.toml</code>): {} spheres of R = 2.5 µm in an 80 µm walled cube, \
 H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</sub> = H), Stokes drag in μ = 0.25 Pa·s, contacts k<sub>n</sub> = 200 N/m, \
@@ -41,14 +124,21 @@ H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</su
             _ => "the".into(),
         },
         esc(&dir.display().to_string()),
-        if study.is_some() { format!("written {}", when(&dir.join("study.json"))) } else { "not there yet: run <code>mrbench dem study</code>".into() }
+        match &study {
+            Record::Read(_) => format!("written {}", when(&study_file)),
+            Record::Missing => "not there yet: run <code>mrbench dem study</code>".into(),
+            Record::Bad(_) => format!("written {}, but not readable: the sections below say why", when(&study_file)),
+        }
     ));
-    configurations(page, out, &scene, &dir)?;
+    configurations(page, out, &scene, &dir, study.get())?;
     metrics_section(page, root, out, &dir)?;
     two_body(page, out)?;
-    stability_section(page, out, study.as_ref())?;
+    stability_section(page, out, &study)?;
+    if let Some(s) = study.get() {
+        scene_cases_section(page, s);
+    }
     speed_section(page, out)?;
-    models_section(page, out, study.as_ref())?;
+    models_section(page, out, &study)?;
     whole_test_section(page, out, &dir)?;
     Ok(())
 }
@@ -66,17 +156,27 @@ fn config_of(p: Particles, sbox: &SimBox, gap: f64) -> Config {
     Config { p, cluster }
 }
 
-fn read_config(path: &Path) -> Option<Config> {
-    let mut r = csv::Reader::from_path(path).ok()?;
-    let (mut pos, mut rad, mut cl) = (Vec::new(), Vec::new(), Vec::new());
-    for rec in r.records() {
-        let rec = rec.ok()?;
-        let v = |k: usize| rec.get(k).and_then(|s| s.parse::<f64>().ok());
-        pos.push([v(0)?, v(1)?, v(2)?]);
-        rad.push(v(3)?);
-        cl.push(rec.get(4)?.parse::<usize>().ok()?);
+/// A row of `configuration_final.csv`, the columns of [`crate::dem::study::configuration_csv`].
+#[derive(Deserialize)]
+struct ConfigRow {
+    x_m: f64,
+    y_m: f64,
+    z_m: f64,
+    radius_m: f64,
+    cluster: usize,
+}
+
+fn read_config(path: &Path) -> Record<Config> {
+    match read_csv::<ConfigRow>(path, "a configuration (x_m, y_m, z_m, radius_m, cluster)") {
+        Record::Read(rows) => {
+            let pos: Vec<[f64; 3]> = rows.iter().map(|r| [r.x_m, r.y_m, r.z_m]).collect();
+            let rad: Vec<f64> = rows.iter().map(|r| r.radius_m).collect();
+            let cluster = rows.iter().map(|r| r.cluster).collect();
+            Record::Read(Config { p: Particles::new(&pos, &rad, 7800.0), cluster })
+        }
+        Record::Missing => Record::Missing,
+        Record::Bad(note) => Record::Bad(note),
     }
-    Some(Config { p: Particles::new(&pos, &rad, 7800.0), cluster: cl })
 }
 
 /// Colour per cluster of two or more spheres (numbered by first appearance), grey for single spheres.
@@ -157,51 +257,52 @@ pub fn snapshot_pngs(
     Ok(files)
 }
 
-fn configurations(page: &mut Page, out: &Path, scene: &Scene, dir: &Path) -> Result<()> {
+fn configurations(page: &mut Page, out: &Path, scene: &Scene, dir: &Path, study: Option<&Study>) -> Result<()> {
     page.heading("Configurations");
     let p0 = scene.particles()?;
     let c0 = config_of(p0, &scene.sbox, scene.contact_gap);
     projections(page, out, &scene.sbox, &c0, "initial", "start (random insertion, seed 1)")?;
     let final_file = dir.join("configuration_final.csv");
-    match read_config(&final_file) {
-        Some(c) => {
-            let steps = std::fs::read_to_string(dir.join("study.json"))
-                .ok()
-                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-                .and_then(|v| v["params"]["model_steps"].as_u64());
-            let what = match steps {
-                Some(n) => format!("after {n} verlet steps ({:.3} ms, seed 1)", n as f64 * scene.dt * 1e3),
-                None => "end of the reference run".into(),
-            };
-            projections(page, out, &scene.sbox, &c, "final", &what)?;
-        }
-        None => page.para(&format!(
-            "The final configuration is missing (<code>{}</code>): run <code>mrbench dem study</code>.",
-            esc(&final_file.display().to_string())
-        )),
+    let missing = format!(
+        "The final configuration is missing (<code>{}</code>): run <code>mrbench dem study</code>.",
+        esc(&final_file.display().to_string())
+    );
+    if let Some(c) = read_config(&final_file).or_say(page, &missing) {
+        let what = match study.map(|s| s.params.model_steps) {
+            Some(n) => format!("after {n} verlet steps ({:.3} ms, seed 1)", n as f64 * scene.dt * 1e3),
+            None => "end of the reference run".into(),
+        };
+        projections(page, out, &scene.sbox, c, "final", &what)?;
     }
     Ok(())
 }
 
 // ---------------------------------------------------------------- metrics against time
 
-/// The series of `model_series.csv` (model, then `Metrics` columns), in file order.
-pub fn read_model_series(path: &Path) -> Option<Vec<(String, Vec<Metrics>)>> {
-    let mut r = csv::Reader::from_path(path).ok()?;
-    let headers = r.headers().ok()?.clone();
-    let rest: csv::StringRecord = headers.iter().skip(1).collect();
-    let mut out: Vec<(String, Vec<Metrics>)> = Vec::new();
-    for rec in r.records() {
-        let rec = rec.ok()?;
-        let model = rec.get(0)?.to_string();
-        let row: csv::StringRecord = rec.iter().skip(1).collect();
-        let m: Metrics = row.deserialize(Some(&rest)).ok()?;
-        match out.last_mut() {
-            Some((name, v)) if *name == model => v.push(m),
-            _ => out.push((model, vec![m])),
+/// Chain metrics against time per model: (model, its samples).
+type ModelSeries = Vec<(String, Vec<Metrics>)>;
+
+/// The series of `model_series.csv` (model, then [`Metrics`] columns), in file order.
+fn read_model_series(path: &Path) -> Record<ModelSeries> {
+    let read = || -> std::result::Result<Option<ModelSeries>, String> {
+        let Some(mut r) = open_csv(path).map_err(|e| e.to_string())? else { return Ok(None) };
+        let headers = r.headers().map_err(|e| e.to_string())?.clone();
+        let rest: csv::StringRecord = headers.iter().skip(1).collect();
+        let mut out: ModelSeries = Vec::new();
+        for rec in r.records() {
+            let rec = rec.map_err(|e| e.to_string())?;
+            let line = rec.position().map_or(0, |p| p.line());
+            let model = rec.get(0).unwrap_or("").to_string();
+            let row: csv::StringRecord = rec.iter().skip(1).collect();
+            let m: Metrics = row.deserialize(Some(&rest)).map_err(|e| format!("line {line}: {e}"))?;
+            match out.last_mut() {
+                Some((name, v)) if *name == model => v.push(m),
+                _ => out.push((model, vec![m])),
+            }
         }
-    }
-    Some(out)
+        Ok(Some(out))
+    };
+    Record::of(read(), path, "a list of chain metrics per model (model, then dem::analysis::Metrics)")
 }
 
 /// **The LAMMPS hook**: chain metrics of LAMMPS runs of the same scene, one series per file
@@ -242,7 +343,14 @@ type MetricChart = (&'static str, &'static str, fn(&Metrics) -> f64);
 fn metrics_section(page: &mut Page, root: &Path, out: &Path, dir: &Path) -> Result<()> {
     page.heading("Chain metrics against time");
     let file = dir.join("model_series.csv");
-    let series = read_model_series(&file).unwrap_or_default();
+    let series = match read_model_series(&file) {
+        Record::Read(series) => series,
+        Record::Missing => Vec::new(),
+        Record::Bad(note) => {
+            page.para(&note);
+            Vec::new()
+        }
+    };
     let lammps = lammps_metrics(root);
     if series.is_empty() && lammps.is_empty() {
         page.para("No metrics yet: <code>mrbench dem study</code> writes <code>reports/dem/model_series.csv</code>; LAMMPS metrics are read from <code>reference/lammps/*/metrics*.csv</code>.");
@@ -386,44 +494,51 @@ fn two_body(page: &mut Page, out: &Path) -> Result<()> {
 
 // ---------------------------------------------------------------- stability
 
-fn num(v: &Value) -> Option<f64> {
-    v.as_f64()
+/// A quantity of a stability row, for an axis.
+type RowValue = fn(&StabilityRow) -> f64;
+
+/// The points (x, y) of `rows`.
+fn points(rows: &[&StabilityRow], x: RowValue, y: RowValue) -> Vec<(f64, f64)> {
+    rows.iter().map(|r| (x(r), y(r))).collect()
 }
 
-fn stability_section(page: &mut Page, out: &Path, study: Option<&Value>) -> Result<()> {
+fn stability_section(page: &mut Page, out: &Path, study: &Record<Study>) -> Result<()> {
     page.heading("Stability: the largest stable time step");
-    let Some(s) = study else {
-        page.para("Not run yet: <code>mrbench dem study</code> finds the largest stable dt by runs and writes <code>reports/dem/study.json</code>.");
+    let Some(s) = study.or_say(
+        page,
+        "Not run yet: <code>mrbench dem study</code> finds the largest stable dt by runs and writes <code>reports/dem/study.json</code>.",
+    ) else {
         return Ok(());
     };
-    let rows = s["stability"].as_array().cloned().unwrap_or_default();
-    let paper_dt = num(&s["paper_dt_s"]).unwrap_or(1.6e-8);
+    let rows = &s.stability;
+    let paper_dt = s.paper_dt_s;
     page.para(&format!(
-        "Found by runs: bisection on dt with runs of {} steps, stable meaning the guard does not trip (NaN, overlap > {} R, speed > {:.2} m/s = {}·F_touch/(6πμR), chatter: a contact force flipping sign on {} consecutive steps), \
+        "Found by runs: bisection on dt with runs of {} steps, stable meaning the guard does not trip (NaN, overlap > {:?} R, speed > {:.2} m/s = {:?}·F_touch/(6πμR), chatter: a contact force flipping sign on {} consecutive steps), \
 on straight chains of touching spheres along the field kicked by seeded velocities of the drift speed F_touch/(6πμR) = {:.3} m/s. \
 Estimates (dashed): the linear analysis of the chain's highest mode in <code>dem::integrate::ModeLimits</code> — velocity Verlet stable for \
 h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>).",
-        s["params"]["probe_steps"],
-        s["guard_max_overlap_r"],
-        num(&s["guard_speed_bound_m_s"]).unwrap_or(f64::NAN),
-        s["params"]["speed_bound"],
-        s["guard_chatter_steps"],
-        num(&s["material"]["v_ref"]).unwrap_or(f64::NAN)
+        s.params.probe_steps,
+        s.guard_max_overlap_r,
+        s.guard_speed_bound_m_s,
+        s.params.speed_bound,
+        s.guard_chatter_steps,
+        s.material.v_ref
     ));
-    let get = |r: &Value, k: &str| num(&r[k]).unwrap_or(f64::NAN);
-    let sel = |sweep: &str, integ: &str| -> Vec<&Value> {
-        rows.iter().filter(|r| r["sweep"] == sweep && r["integrator"] == integ).collect()
+    let sel = |sweep: &str, integ: &str| -> Vec<&StabilityRow> {
+        rows.iter().filter(|r| r.sweep == sweep && r.integrator == integ).collect()
     };
+    let (kn, xi, spheres): (RowValue, RowValue, RowValue) = (|r| r.kn_n_per_m, |r| r.xi, |r| r.spheres as f64);
+    let (stable, estimate): (RowValue, RowValue) = (|r| r.largest_stable_s, |r| r.estimate_stable_s);
     // against k_n, one series per ξ
-    let mut xis: Vec<f64> = sel("kn_xi", "verlet").iter().map(|r| get(r, "xi")).collect();
+    let mut xis: Vec<f64> = sel("kn_xi", "verlet").iter().map(|r| r.xi).collect();
     xis.sort_by(f64::total_cmp);
     xis.dedup();
-    let mut kns: Vec<f64> = sel("kn_xi", "verlet").iter().map(|r| get(r, "kn_n_per_m")).collect();
+    let mut kns: Vec<f64> = sel("kn_xi", "verlet").iter().map(|r| r.kn_n_per_m).collect();
     kns.sort_by(f64::total_cmp);
     kns.dedup();
-    let spheres = sel("kn_xi", "verlet").first().map(|r| r["spheres"].to_string()).unwrap_or_default();
+    let chain = sel("kn_xi", "verlet").first().map(|r| r.spheres.to_string()).unwrap_or_default();
     let mut c = Chart::new(
-        &format!("largest stable dt against k_n (chain of {spheres} between walls)"),
+        &format!("largest stable dt against k_n (chain of {chain} between walls)"),
         "contact stiffness k_n (N/m)",
         "largest stable dt (s)",
     );
@@ -431,36 +546,16 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
     c.log_y = true;
     c.legend = Legend::Right;
     c.size = (1000, 520);
-    for (k, &xi) in xis.iter().enumerate() {
-        let rs: Vec<&Value> = sel("kn_xi", "verlet").into_iter().filter(|r| get(r, "xi") == xi).collect();
-        c = c.series_in(
-            &format!("verlet, ξ = {xi}: runs"),
-            rs.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "largest_stable_s"))).collect(),
-            Style::LinePoints,
-            k,
-        );
-        c = c.series_in(
-            &format!("verlet, ξ = {xi}: estimate"),
-            rs.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "estimate_stable_s"))).collect(),
-            Style::Dashed,
-            k,
-        );
+    for (k, &x) in xis.iter().enumerate() {
+        let rs: Vec<&StabilityRow> = sel("kn_xi", "verlet").into_iter().filter(|r| r.xi == x).collect();
+        c = c.series_in(&format!("verlet, ξ = {x}: runs"), points(&rs, kn, stable), Style::LinePoints, k);
+        c = c.series_in(&format!("verlet, ξ = {x}: estimate"), points(&rs, kn, estimate), Style::Dashed, k);
     }
-    let od: Vec<&Value> =
-        sel("kn_xi", "overdamped").into_iter().filter(|r| get(r, "xi") == xis.first().copied().unwrap_or(0.3)).collect();
+    let od: Vec<&StabilityRow> =
+        sel("kn_xi", "overdamped").into_iter().filter(|r| r.xi == xis.first().copied().unwrap_or(0.3)).collect();
     let ko = xis.len();
-    c = c.series_in(
-        "overdamped: runs",
-        od.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "largest_stable_s"))).collect(),
-        Style::LinePoints,
-        ko,
-    );
-    c = c.series_in(
-        "overdamped: estimate 2γ/(μk_n)",
-        od.iter().map(|r| (get(r, "kn_n_per_m"), get(r, "estimate_stable_s"))).collect(),
-        Style::Dashed,
-        ko,
-    );
+    c = c.series_in("overdamped: runs", points(&od, kn, stable), Style::LinePoints, ko);
+    c = c.series_in("overdamped: estimate 2γ/(μk_n)", points(&od, kn, estimate), Style::Dashed, ko);
     if let (Some(a), Some(b)) = (kns.first(), kns.last()) {
         c = c.series_in("the paper's dt", vec![(*a, paper_dt), (*b, paper_dt)], Style::Line, 7);
     }
@@ -473,44 +568,19 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
     )?;
 
     // against ξ at the paper's k_n
-    let kn0 = num(&s["params"]["kns"][kns.iter().position(|&k| k == 200.0).unwrap_or(0)]).unwrap_or(200.0);
-    let at = |integ: &str| -> Vec<&Value> { sel("kn_xi", integ).into_iter().filter(|r| get(r, "kn_n_per_m") == kn0).collect() };
+    let kn0 = s.params.kns.get(kns.iter().position(|&k| k == 200.0).unwrap_or(0)).copied().unwrap_or(200.0);
+    let at = |integ: &str| -> Vec<&StabilityRow> { sel("kn_xi", integ).into_iter().filter(|r| r.kn_n_per_m == kn0).collect() };
     let mut c = Chart::new(&format!("largest stable dt against ξ (k_n = {kn0} N/m)"), "damping ratio ξ (1)", "dt (s)");
     c.legend = Legend::Right;
     c.size = (1000, 460);
     let v = at("verlet");
-    c = c.series_in("verlet: runs", v.iter().map(|r| (get(r, "xi"), get(r, "largest_stable_s"))).collect(), Style::LinePoints, 0);
-    c = c.series_in(
-        "verlet: stability estimate",
-        v.iter().map(|r| (get(r, "xi"), get(r, "estimate_stable_s"))).collect(),
-        Style::Dashed,
-        0,
-    );
-    c = c.series_in(
-        "verlet: chatter onset (negative root)",
-        v.iter().map(|r| (get(r, "xi"), get(r, "estimate_chatter_s"))).collect(),
-        Style::Dashed,
-        3,
-    );
-    c = c.series_in(
-        "old estimate √(m/k_n)",
-        v.iter().map(|r| (get(r, "xi"), get(r, "old_estimate_s"))).collect(),
-        Style::Dashed,
-        5,
-    );
+    c = c.series_in("verlet: runs", points(&v, xi, stable), Style::LinePoints, 0);
+    c = c.series_in("verlet: stability estimate", points(&v, xi, estimate), Style::Dashed, 0);
+    c = c.series_in("verlet: chatter onset (negative root)", points(&v, xi, |r| r.estimate_chatter_s), Style::Dashed, 3);
+    c = c.series_in("old estimate √(m/k_n)", points(&v, xi, |r| r.old_estimate_s), Style::Dashed, 5);
     let o = at("overdamped");
-    c = c.series_in(
-        "overdamped: runs",
-        o.iter().map(|r| (get(r, "xi"), get(r, "largest_stable_s"))).collect(),
-        Style::LinePoints,
-        1,
-    );
-    c = c.series_in(
-        "overdamped: estimate",
-        o.iter().map(|r| (get(r, "xi"), get(r, "estimate_stable_s"))).collect(),
-        Style::Dashed,
-        1,
-    );
+    c = c.series_in("overdamped: runs", points(&o, xi, stable), Style::LinePoints, 1);
+    c = c.series_in("overdamped: estimate", points(&o, xi, estimate), Style::Dashed, 1);
     c = c.series_in("the paper's dt", vec![(0.0, paper_dt), (1.0, paper_dt)], Style::Line, 7);
     figure(
         page,
@@ -527,20 +597,10 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
     for (k, (integ, walls)) in
         [("verlet", false), ("verlet", true), ("overdamped", false), ("overdamped", true)].into_iter().enumerate()
     {
-        let rs: Vec<&Value> = sel("chain_length", integ).into_iter().filter(|r| r["walls"].as_bool() == Some(walls)).collect();
+        let rs: Vec<&StabilityRow> = sel("chain_length", integ).into_iter().filter(|r| r.walls == walls).collect();
         let w = if walls { "between walls" } else { "free" };
-        c = c.series_in(
-            &format!("{integ}, {w}: runs"),
-            rs.iter().map(|r| (get(r, "spheres"), get(r, "largest_stable_s"))).collect(),
-            Style::LinePoints,
-            k,
-        );
-        c = c.series_in(
-            &format!("{integ}, {w}: estimate"),
-            rs.iter().map(|r| (get(r, "spheres"), get(r, "estimate_stable_s"))).collect(),
-            Style::Dashed,
-            k,
-        );
+        c = c.series_in(&format!("{integ}, {w}: runs"), points(&rs, spheres, stable), Style::LinePoints, k);
+        c = c.series_in(&format!("{integ}, {w}: estimate"), points(&rs, spheres, estimate), Style::Dashed, k);
     }
     c.log_x = true;
     figure(
@@ -551,23 +611,23 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
         "The highest mode of a chain of n rises from μ = 2 (a pair) to 4 (long chains), so the limit falls with n towards the long-chain value. A free pair's limit by runs lies far above its estimate: the unstable contact throws the spheres apart and drag takes the energy while they are apart, so only the speed bound stops it.",
     )?;
 
-    let cell = |v: Option<f64>| v.map_or("—".into(), |x| format!("{x:.3e}"));
+    let cell = |v: f64| format!("{v:.3e}");
     let table: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
             vec![
-                esc(r["sweep"].as_str().unwrap_or("")),
-                esc(r["integrator"].as_str().unwrap_or("")),
-                r["spheres"].to_string(),
-                if r["walls"].as_bool() == Some(true) { "walls".into() } else { "free".into() },
-                format!("{}", get(r, "kn_n_per_m")),
-                format!("{}", get(r, "xi")),
-                cell(num(&r["largest_stable_s"])),
-                cell(num(&r["smallest_unstable_s"])),
-                esc(r["trip"].as_str().unwrap_or("")),
-                cell(num(&r["estimate_stable_s"])),
-                cell(num(&r["estimate_chatter_s"])),
-                cell(num(&r["old_estimate_s"])),
+                esc(r.sweep),
+                esc(r.integrator),
+                r.spheres.to_string(),
+                if r.walls { "walls".into() } else { "free".into() },
+                format!("{}", r.kn_n_per_m),
+                format!("{}", r.xi),
+                cell(r.largest_stable_s),
+                r.smallest_unstable_s.map_or("—".into(), cell),
+                esc(r.trip.map_or("", |t| t.name())),
+                cell(r.estimate_stable_s),
+                cell(r.estimate_chatter_s),
+                cell(r.old_estimate_s),
             ]
         })
         .collect();
@@ -588,7 +648,13 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
         ],
         &table,
     );
+    Ok(())
+}
 
+// ---------------------------------------------------------------- the paper's scene
+
+/// The study's runs of the paper's scene, beside what LAMMPS did at the same settings.
+fn scene_cases_section(page: &mut Page, s: &Study) {
     page.heading("The paper's scene at the LAMMPS boundaries");
     let lammps = |integ: &str, xi: f64, f: f64| -> &str {
         match (integ, (xi * 10.0).round() as i32, (f * 10.0).round() as i32) {
@@ -599,35 +665,32 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
             _ => "—",
         }
     };
-    let cases = s["scene_cases"].as_array().cloned().unwrap_or_default();
-    let table: Vec<Vec<String>> = cases
+    let table: Vec<Vec<String>> = s
+        .scene_cases
         .iter()
         .map(|r| {
-            let integ = r["integrator"].as_str().unwrap_or("");
-            let (xi, f) = (get(r, "xi"), get(r, "dt_factor"));
-            let trip = match (r["first_trip"].as_str(), r["first_trip_step"].as_u64()) {
-                (Some(t), Some(st)) => format!(
-                    "{t} at step {st}{}",
-                    if r["ended_early"].as_bool() == Some(true) { " (ended: NaN or overlap)" } else { "" }
-                ),
+            let trip = match (r.first_trip, r.first_trip_step) {
+                (Some(t), Some(st)) => {
+                    format!("{} at step {st}{}", t.name(), if r.ended_early { " (ended: NaN or overlap)" } else { "" })
+                }
                 _ => "clean".into(),
             };
             vec![
-                esc(integ),
-                format!("{xi}"),
-                format!("{f}× = {:.2e} s", get(r, "dt_s")),
-                format!("{}/{}", r["steps_done"], r["steps"]),
+                esc(r.integrator),
+                format!("{}", r.xi),
+                format!("{}× = {:.2e} s", r.dt_factor, r.dt_s),
+                format!("{}/{}", r.steps_done, r.steps),
                 esc(&trip),
-                r["chattering_ever"].to_string(),
-                format!("{:.3}", get(r, "max_speed_m_s")),
-                format!("{}", r["final_metrics"]["largest_cluster"]),
-                esc(lammps(integ, xi, f)),
+                r.chattering_ever.to_string(),
+                format!("{:.3}", r.max_speed_m_s),
+                format!("{}", r.final_metrics.largest_cluster),
+                esc(lammps(r.integrator, r.xi, r.dt_factor)),
             ]
         })
         .collect();
     page.para(&format!(
         "Runs of the paper's scene for {} steps of the paper's dt (the same physical time at every dt). A chatter or speed trip is recorded and the run goes on to see how far the chatter spreads; a NaN or an overlap ends it.",
-        s["params"]["scene_steps"]
+        s.params.scene_steps
     ));
     page.table(
         &[
@@ -643,7 +706,6 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
         ],
         &table,
     );
-    Ok(())
 }
 
 // ---------------------------------------------------------------- speed
@@ -661,14 +723,13 @@ fn speed_section(page: &mut Page, out: &Path) -> Result<()> {
 /// line of slope 1 through the smallest size.
 fn scaling_chart(page: &mut Page, out: &Path) -> Result<()> {
     let file = out.join("bench/dem_bench.json");
-    let Some(b) = std::fs::read_to_string(&file)
-        .ok()
-        .and_then(|t| serde_json::from_str::<crate::dem::bench::DemBench>(&t).ok())
-        .filter(|b| !b.scaling.is_empty())
-    else {
-        page.para("No scaling run yet (<code>reports/bench/dem_bench.json</code>, written by <code>mrbench bench dem</code>).");
+    let missing = "No scaling run yet (<code>reports/bench/dem_bench.json</code>, written by <code>mrbench bench dem</code>).";
+    let bench: Record<DemBench> = read_json(&file, "a DEM bench record (dem::bench::DemBench)");
+    let Some(b) = bench.or_say(page, missing) else { return Ok(()) };
+    if b.scaling.is_empty() {
+        page.para(missing);
         return Ok(());
-    };
+    }
     let pts: Vec<(f64, f64)> = b.scaling.iter().map(|p| (p.particles as f64, p.seconds_per_step)).collect();
     let (n0, t0) = pts[0];
     let mut c = Chart::new(
@@ -711,15 +772,18 @@ fn score_chart(title: &str, cost: &str, score: &str, height: u32) -> Chart {
     c
 }
 
-fn models_section(page: &mut Page, out: &Path, study: Option<&Value>) -> Result<()> {
+fn models_section(page: &mut Page, out: &Path, study: &Record<Study>) -> Result<()> {
     page.heading("Model no more than the scene needs");
-    let Some(s) = study else {
-        page.para("Not run yet: <code>mrbench dem study</code> compares the overdamped integrator, cutoffs, all pairs and mutual dipoles against the seed-to-seed spread of velocity-Verlet runs.");
+    let Some(s) = study.or_say(
+        page,
+        "Not run yet: <code>mrbench dem study</code> compares the overdamped integrator, cutoffs, all pairs and mutual dipoles against the seed-to-seed spread of velocity-Verlet runs.",
+    ) else {
         return Ok(());
     };
-    let runs = s["models"]["runs"].as_array().cloned().unwrap_or_default();
-    let paper_dt = num(&s["paper_dt_s"]).unwrap_or(1.6e-8);
-    let threshold = num(&s["models"]["threshold"]).unwrap_or(f64::NAN);
+    let runs = &s.models.runs;
+    let threshold = s.models.threshold;
+    let seeds: Vec<String> = s.params.seeds.iter().map(u64::to_string).collect();
+    let seeds = format!("[{}]", seeds.join(","));
     page.para(&format!(
         "Each model runs the paper's scene from seed 1 for {} steps of the paper's dt ({:.3} ms; mutual-dipole runs {} steps: each step is an iterative solve); \
 velocity Verlet at the paper's dt over seeds {} makes the spread σ of each compared metric (contacts per sphere, clusters, largest cluster, single spheres, P2, \
@@ -727,13 +791,12 @@ wall-to-wall fraction) at each sample time, floored at one sphere. Score: the la
 velocity-Verlet run from the same seed (for the demagnetised mutual model: the demagnetised fixed model). The other seeds scored the same way are the \
 yardstick: <b>within the spread</b> means a score ≤ {threshold:.2}, the smallest score of a change of seed — the model moves the chains less than any other \
 start does. Cost: dipole pair terms evaluated per simulated millisecond (load-independent; the wall times in the table are from a shared machine: {}).",
-        s["params"]["model_steps"],
-        num(&s["params"]["model_steps"]).unwrap_or(0.0) * paper_dt * 1e3,
-        s["params"]["mutual_steps"],
-        s["params"]["seeds"],
+        s.params.model_steps,
+        s.params.model_steps as f64 * s.paper_dt_s * 1e3,
+        s.params.mutual_steps,
+        seeds,
         esc(&super::machine())
     ));
-    let get = |r: &Value, k: &str| num(&r[k]).unwrap_or(f64::NAN);
     let mut c = score_chart(
         "cost against accuracy of the model choices",
         "dipole pair evaluations per simulated ms (1)",
@@ -742,17 +805,12 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
     );
     let (mut xmin, mut xmax) = (f64::INFINITY, 0.0f64);
     for (k, r) in runs.iter().enumerate() {
-        let (x, y) = (get(r, "pair_evaluations_per_ms"), num(&r["score"]["max"]).unwrap_or(f64::NAN));
+        let (x, y) = (r.pair_evaluations_per_ms, r.score.as_ref().map_or(f64::NAN, |z| z.max));
         if x.is_finite() && y.is_finite() {
             xmin = xmin.min(x);
             xmax = xmax.max(x);
-            let stopped = if r["stopped"].is_string() { " (stopped: unstable)" } else { "" };
-            c = c.series_in(
-                &format!("{}{stopped}", r["spec"]["label"].as_str().unwrap_or("")),
-                vec![(x, y.max(SCORE_FLOOR))],
-                Style::Points,
-                k,
-            );
+            let stopped = if r.stopped.is_some() { " (stopped: unstable)" } else { "" };
+            c = c.series_in(&format!("{}{stopped}", r.spec.label), vec![(x, y.max(SCORE_FLOOR))], Style::Points, k);
         }
     }
     if xmax > 0.0 && threshold.is_finite() {
@@ -770,34 +828,7 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
         &c,
         "Each model's cost and its distance from the velocity-Verlet run of the same seed, in seed-spread units; below the dashed line a model changes the chain metrics less than a change of seed does.",
     )?;
-    let table: Vec<Vec<String>> = runs
-        .iter()
-        .map(|r| {
-            vec![
-                esc(r["spec"]["label"].as_str().unwrap_or("")),
-                format!("{:.3e}", get(r, "dt_s")),
-                r["steps_done"].to_string(),
-                format!("{:.3e}", get(r, "pair_evaluations_per_ms")),
-                format!("{:.1}", get(r, "wall_s_per_ms")),
-                num(&r["score"]["max"]).map_or("—".into(), |z| format!("{z:.2}")),
-                num(&r["score"]["rms"]).map_or("—".into(), |z| format!("{z:.2}")),
-                match r["within_spread"].as_bool() {
-                    Some(true) => "<span class=pass>yes</span>".into(),
-                    Some(false) => "<span class=fail>no</span>".into(),
-                    None => {
-                        if r["spec"]["label"].as_str().is_some_and(|l| l.starts_with("verlet reference")) {
-                            "(yardstick)".into()
-                        } else {
-                            "—".into()
-                        }
-                    }
-                },
-                esc(r["score"]["worst"].as_str().unwrap_or("")),
-                num(&r["mutual_iterations_mean"]).map_or("".into(), |x| format!("{x:.1}")),
-                esc(r["stopped"].as_str().unwrap_or("")),
-            ]
-        })
-        .collect();
+    let table: Vec<Vec<String>> = runs.iter().map(model_row).collect();
     page.table(
         &[
             "model",
@@ -814,35 +845,65 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
         ],
         &table,
     );
-    let errs = s["models"]["cutoff_errors"].as_array().cloned().unwrap_or_default();
+    accuracy_tables(page, s);
+    Ok(())
+}
+
+/// A row of the model table: the run, its cost and its score.
+fn model_row(r: &ModelRun) -> Vec<String> {
+    let score = |f: fn(&Score) -> f64| r.score.as_ref().map_or("—".into(), |z| format!("{:.2}", f(z)));
+    vec![
+        esc(&r.spec.label),
+        format!("{:.3e}", r.dt_s),
+        r.steps_done.to_string(),
+        format!("{:.3e}", r.pair_evaluations_per_ms),
+        format!("{:.1}", r.wall_s_per_ms),
+        score(|z| z.max),
+        score(|z| z.rms),
+        match r.within_spread {
+            Some(true) => "<span class=pass>yes</span>".into(),
+            Some(false) => "<span class=fail>no</span>".into(),
+            None if r.spec.label.starts_with("verlet reference") => "(yardstick)".into(),
+            None => "—".into(),
+        },
+        esc(r.score.as_ref().map_or("", |z| z.worst.as_str())),
+        r.mutual_iterations_mean.map_or("".into(), |x| format!("{x:.1}")),
+        esc(r.stopped.as_deref().unwrap_or("")),
+    ]
+}
+
+/// The cutoffs' force errors and the mutual solve's checks on the start and final
+/// configurations.
+fn accuracy_tables(page: &mut Page, s: &Study) {
+    let errs = &s.models.cutoff_errors;
     if !errs.is_empty() {
         page.para("Dipole-force error of a cutoff against all pairs (rms and max over spheres of |F<sub>cut</sub> − F<sub>all</sub>|, over the touching-pair force F_touch = (3μ0/4π)·2m²/(2R)⁴); LAMMPS measured 1.4 %, 0.6 % and 0.26 % rms at 4, 6 and 8 diameters on the start configuration:");
         let t: Vec<Vec<String>> = errs
             .iter()
             .map(|e| {
                 vec![
-                    esc(e["configuration"].as_str().unwrap_or("")),
-                    format!("{}", get(e, "cutoff_diameters")),
-                    format!("{:.3} %", 100.0 * get(e, "rms_over_f_touch")),
-                    format!("{:.3} %", 100.0 * get(e, "max_over_f_touch")),
+                    esc(e.configuration),
+                    format!("{}", e.cutoff_diameters),
+                    format!("{:.3} %", 100.0 * e.rms_over_f_touch),
+                    format!("{:.3} %", 100.0 * e.max_over_f_touch),
                 ]
             })
             .collect();
         page.table(&["configuration", "cutoff (diameters)", "rms / F_touch", "max / F_touch"], &t);
     }
-    let mc = s["models"]["mutual_checks"].as_array().cloned().unwrap_or_default();
+    let mc = &s.models.mutual_checks;
     if !mc.is_empty() {
         page.para("The mutual solve (relaxed Jacobi, ω = 0.5, tolerance 1e-6) on the start and the final configuration of the reference run:");
         let t: Vec<Vec<String>> = mc
             .iter()
             .map(|m| {
                 vec![
-                    esc(m["configuration"].as_str().unwrap_or("")),
-                    if m["demagnetisation"].as_bool() == Some(true) { "sphere".into() } else { "none".into() },
-                    if m["converged"].as_bool() == Some(true) { "yes".into() } else { "<b class=fail>no</b>".into() },
-                    m["iterations"].to_string(),
-                    num(&m["residual"]).map_or("—".into(), |x| format!("{x:.2e}")),
-                    num(&m["max_moment_ratio"]).map_or("—".into(), |x| format!("{x:.3}")),
+                    esc(m.configuration),
+                    if m.demagnetisation { "sphere".into() } else { "none".into() },
+                    if m.converged { "yes".into() } else { "<b class=fail>no</b>".into() },
+                    m.iterations.to_string(),
+                    format!("{:.2e}", m.residual),
+                    m.max_moment_ratio.map_or("—".into(), |x| format!("{x:.3}")),
                 ]
             })
             .collect();
@@ -851,7 +912,6 @@ start does. Cost: dipole pair terms evaluated per simulated millisecond (load-in
             &t,
         );
     }
-    Ok(())
 }
 
 // ---------------------------------------------------------------- the whole 8 ms test
@@ -874,12 +934,12 @@ fn legend_name(model: &str) -> String {
 fn whole_test_section(page: &mut Page, out: &Path, dir: &Path) -> Result<()> {
     page.heading("The whole 8 ms test: wall time against accuracy");
     let file = dir.join("paper_8ms.json");
-    let runs = match crate::dem::study::read_whole_test_runs(&file)? {
-        Some(runs) => runs,
-        None => {
-            page.para("No whole-test runs recorded yet: <code>cargo run --release --example dem_paper_8ms</code> (with <code>SEEDS=6</code>, and <code>SEED</code> for the start) scores one model over the paper's 8 ms against the plain Verlet run from the same start and records it in <code>reports/dem/paper_8ms.json</code>.");
-            return Ok(());
-        }
+    let record: Record<Vec<WholeTestRun>> = read_json(&file, "a list of whole-test runs (dem::study::WholeTestRun)");
+    let Some(runs) = record.or_say(
+        page,
+        "No whole-test runs recorded yet: <code>cargo run --release --example dem_paper_8ms</code> (with <code>SEEDS=6</code>, and <code>SEED</code> for the start) scores one model over the paper's 8 ms against the plain Verlet run from the same start and records it in <code>reports/dem/paper_8ms.json</code>.",
+    ) else {
+        return Ok(());
     };
     page.para(&format!(
         "Each model runs the paper's scene for its 8 ms from a start (the seed of the random insertion) and is scored against the plain velocity-Verlet run \
@@ -933,7 +993,7 @@ Verlet at a 6-diameter cutoff, and in under 5 s by the cheapest model that match
     let summary: Vec<Vec<String>> = models
         .iter()
         .map(|m| {
-            let of: Vec<&crate::dem::study::WholeTestRun> = runs.iter().filter(|r| r.model == *m).collect();
+            let of: Vec<&WholeTestRun> = runs.iter().filter(|r| r.model == *m).collect();
             let within: Vec<String> = of.iter().filter(|r| r.within_spread).map(|r| r.seed.to_string()).collect();
             let outside: Vec<String> = of.iter().filter(|r| !r.within_spread).map(|r| r.seed.to_string()).collect();
             // The wall times of the runs that went the whole way (a stopped run's is short).
@@ -995,15 +1055,8 @@ mod tests {
     /// The page builds where nothing has been run, and says what is missing.
     #[test]
     fn builds_without_study_or_bench_files() {
-        let root = tempfile::tempdir().unwrap();
-        std::fs::create_dir_all(root.path().join("reference/dem")).unwrap();
-        let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-        std::fs::copy(here.join("reference/dem/paper.toml"), root.path().join("reference/dem/paper.toml")).unwrap();
-        let out = tempfile::tempdir().unwrap();
-        let stamp = super::super::Stamp { date: "today".into(), revision: "r".into(), machine: "m".into() };
-        let mut page = Page::new("Particles", &stamp, &[]);
-        build(&mut page, root.path(), out.path()).unwrap();
-        let html = page.finish();
+        let (root, out) = scene_root();
+        let html = page_of(root.path(), out.path());
         for missing in [
             "final configuration is missing",
             "No metrics yet",
@@ -1016,6 +1069,122 @@ mod tests {
         for png in ["dem_initial_xz.png", "dem_initial_xy.png", "dem_two_body_along.png", "dem_two_body_across.png"] {
             assert_eq!(&std::fs::read(out.path().join(png)).unwrap()[1..4], b"PNG", "{png}");
         }
+    }
+
+    /// A project root holding the paper's scene, and an empty report folder.
+    fn scene_root() -> (tempfile::TempDir, tempfile::TempDir) {
+        let root = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(root.path().join("reference/dem")).unwrap();
+        let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+        std::fs::copy(here.join("reference/dem/paper.toml"), root.path().join("reference/dem/paper.toml")).unwrap();
+        (root, tempfile::tempdir().unwrap())
+    }
+
+    fn page_of(root: &Path, out: &Path) -> String {
+        let stamp = super::super::Stamp { date: "today".into(), revision: "r".into(), machine: "m".into() };
+        let mut page = Page::new("Particles", &stamp, &[]);
+        build(&mut page, root, out).unwrap();
+        page.finish()
+    }
+
+    /// A study of one stability row and one scored model run, as `mrbench dem study` writes it.
+    fn small_study(scene: &Scene) -> Study {
+        use crate::dem::study::{Material, ModelSpec, Models, StudyParams};
+        let run = ModelRun {
+            spec: ModelSpec::verlet("overdamped, 7× dt".into(), scene, 1, 100),
+            dt_s: 1.12e-7,
+            steps_done: 100,
+            wall_s: 0.5,
+            wall_s_per_ms: 3.0,
+            stopped: None,
+            series: Vec::new(),
+            pair_evaluations_per_ms: 4.5e9,
+            against: Some("verlet reference, seed 1".into()),
+            score: Some(Score { max: 0.77, rms: 0.31, worst: "P2 at t = 1e-6 s".into(), samples: 4 }),
+            within_spread: Some(true),
+            mutual_iterations_mean: None,
+            substeps: None,
+            final_state: None,
+            initial_state: None,
+        };
+        let row = StabilityRow {
+            sweep: "kn_xi",
+            spheres: 16,
+            walls: true,
+            kn_n_per_m: 200.0,
+            xi: 0.3,
+            integrator: "verlet",
+            largest_stable_s: 2.608e-8,
+            smallest_unstable_s: Some(2.675e-8),
+            trip: Some(crate::dem::integrate::Trip::Chatter),
+            estimate_stable_s: 2.6e-8,
+            estimate_chatter_s: 1.7e-8,
+            old_estimate_s: 5.0e-8,
+            runs: 6,
+            message: None,
+        };
+        Study {
+            scene: "paper.toml".into(),
+            params: StudyParams::quick(),
+            material: Material::of(scene),
+            guard_speed_bound_m_s: 3.02,
+            guard_chatter_steps: 8,
+            guard_max_overlap_r: 0.1,
+            paper_dt_s: scene.dt,
+            stability: vec![row],
+            scene_cases: Vec::new(),
+            models: Models {
+                runs: vec![run],
+                cutoff_errors: Vec::new(),
+                mutual_checks: Vec::new(),
+                threshold: 1.99,
+                spread_final: Vec::new(),
+            },
+            wall_s: 1.0,
+        }
+    }
+
+    /// The page reads `study.json` as the [`Study`] that wrote it.
+    #[test]
+    fn reads_the_study_as_written() {
+        let (root, out) = scene_root();
+        let scene = Scene::read(&root.path().join("reference/dem/paper.toml")).unwrap();
+        std::fs::create_dir_all(out.path().join("dem")).unwrap();
+        let json = serde_json::to_vec_pretty(&small_study(&scene)).unwrap();
+        std::fs::write(out.path().join("dem/study.json"), json).unwrap();
+        let html = page_of(root.path(), out.path());
+        assert!(!html.contains("Not run yet"), "{html}");
+        assert!(html.contains("<td>kn_xi</td><td>verlet</td><td>16</td><td>walls</td><td>200</td><td>0.3</td>"), "{html}");
+        assert!(html.contains("<td>overdamped, 7× dt</td>") && html.contains("<td>0.77</td><td>0.31</td>"));
+        assert!(html.contains("score ≤ 1.99") && html.contains("over seeds [1,2,3]"));
+        assert!(html.contains("overlap > 0.1 R") && html.contains("= 10.0·F_touch"));
+    }
+
+    /// A record that does not parse as its struct is said where its section would be, with
+    /// the file and serde's message; the rest of the page is built.
+    #[test]
+    fn a_record_that_does_not_parse_is_named_with_the_reason() {
+        let (root, out) = scene_root();
+        let dem = out.path().join("dem");
+        std::fs::create_dir_all(&dem).unwrap();
+        std::fs::create_dir_all(out.path().join("bench")).unwrap();
+        std::fs::write(dem.join("study.json"), r#"{"scene": "paper.toml", "params": 3}"#).unwrap();
+        std::fs::write(dem.join("paper_8ms.json"), r#"[{"model": "heun"}]"#).unwrap();
+        std::fs::write(dem.join("model_series.csv"), "model,step\nverlet,x\n").unwrap();
+        std::fs::write(out.path().join("bench/bench.json"), r#"[{"family": "dem", "task": "dem step"}]"#).unwrap();
+        std::fs::write(out.path().join("bench/dem_bench.json"), "{").unwrap();
+        let html = page_of(root.path(), out.path());
+        let said = |file: &str, why: &str| {
+            let at = html.find(&format!("{file}</code> is not ")).unwrap_or_else(|| panic!("{file}: {html}"));
+            assert!(html[at..].split("</p>").next().unwrap().contains(why), "{file}: {why}: {html}");
+        };
+        said("study.json", "invalid type: integer `3`, expected struct StudyParams");
+        said("paper_8ms.json", "missing field `seed`");
+        said("model_series.csv", "line 2");
+        said("dem_bench.json", "EOF while parsing");
+        assert_eq!(html.matches("study.json</code> is not a study").count(), 2, "stability and models");
+        assert!(html.contains("but not readable: the sections below say why"));
+        assert!(html.contains("Two bodies: mutual against fixed dipoles"));
     }
 
     /// Recorded whole-test runs come out as the chart and one table row per model and start.
