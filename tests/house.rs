@@ -13,7 +13,6 @@ const MAX_LINES: usize = 800;
 const LONG_FILES: &[(&str, &str)] = &[
     ("check/field_cases.rs", "not yet split into one file per case group"),
     ("field/solver.rs", "not yet split into problem, Newton and Picard"),
-    ("report/dem_page.rs", "not yet split into sections around one chart helper"),
 ];
 
 const README_MAX_LINES: usize = 350;
