@@ -50,6 +50,28 @@ pub fn write(
         &stamp,
         &[("index.html", "Valve"), ("annular.html", "Annular valve (--scene annular)"), ("../index.html", "Full report")],
     );
+    let head = headline_current(run);
+    intro(&mut page, run);
+    gap_field(&mut page, out, run)?;
+    channel_maps(&mut page, out, run, head)?;
+    yield_stress(&mut page, out, run)?;
+    pressure_drop(&mut page, out, run, head, data)?;
+    error_cost(&mut page, out, run)?;
+    model_choice(&mut page, run);
+    measurements(&mut page, out, run, data, errors)?;
+    if let Some(cal) = cal {
+        calibration(&mut page, cal);
+    }
+    damper_note(&mut page, damper);
+    run_cost(&mut page, run);
+    baseline(&mut page, root);
+    let path = out.join("index.html");
+    write_atomic(&path, page.finish().as_bytes())?;
+    Ok(path)
+}
+
+/// The scene, the fluid and the discretisations, and the current of the paper's 0.6 T.
+fn intro(page: &mut Page, run: &ValveRun) {
     let ch = run.channel;
     page.para(&format!(
         "Scene <code>{}</code>: the paper's valve (BRIEF.md scene 1). Channel {:.2} × {:.2} mm (x × y; the field crosses it along y, \
@@ -69,32 +91,33 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
     if let Some(i) = run.target_current_a {
         page.para(&format!("The current that gives 0.6 T at the channel centre: <b>{i:.4} A</b> (secant iteration on B(I))."));
     }
+}
 
-    // ---- field across the gap
-    page.heading("Flux density across the gap (the paper's Fig. 7)");
-    let mut c = Chart::new("|B| across the gap, pole to pole", "distance from the lower pole face y (mm)", "|B| (T)");
+/// |B| along a line of the channel (`line`: position in m, |B| in T), one curve per current
+/// above zero, positions in mm.
+fn b_lines(run: &ValveRun, title: &str, x_label: &str, line: fn(&CurrentResult) -> &[(f64, f64)]) -> Chart {
+    let mut c = Chart::new(title, x_label, "|B| (T)");
     for (k, r) in run.currents.iter().enumerate().filter(|(_, r)| r.current_a > 0.0) {
-        c = c.series_in(&format!("{:.3} A", r.current_a), r.gap_b.iter().map(|&(s, b)| (s * 1e3, b)).collect(), Style::Line, k);
+        c = c.series_in(&format!("{:.3} A", r.current_a), line(r).iter().map(|&(s, b)| (s * 1e3, b)).collect(), Style::Line, k);
     }
     c.legend = Legend::UpperRight;
+    c
+}
+
+/// |B| across the gap and across the thin side per current (the paper's Fig. 7), and the
+/// field's numbers per current.
+fn gap_field(page: &mut Page, out: &Path, run: &ValveRun) -> Result<()> {
+    page.heading("Flux density across the gap (the paper's Fig. 7)");
+    let c = b_lines(run, "|B| across the gap, pole to pole", "distance from the lower pole face y (mm)", |r| &r.gap_b);
     figure(
-        &mut page,
+        page,
         out,
         "valve_gap_b.png",
         &c,
         "|B| along x = channel centre from pole face to pole face, one curve per coil current (P1 elements: B is constant in each triangle, hence the steps).",
     )?;
-    let mut c = Chart::new("|B| across the thin side, at the mid-plane", "distance from the left wall x (mm)", "|B| (T)");
-    for (k, r) in run.currents.iter().enumerate().filter(|(_, r)| r.current_a > 0.0) {
-        c = c.series_in(
-            &format!("{:.3} A", r.current_a),
-            r.across_b.iter().map(|&(s, b)| (s * 1e3, b)).collect(),
-            Style::Line,
-            k,
-        );
-    }
-    c.legend = Legend::UpperRight;
-    figure(&mut page, out, "valve_across_b.png", &c, "|B| along y = channel centre from aluminium wall to aluminium wall.")?;
+    let c = b_lines(run, "|B| across the thin side, at the mid-plane", "distance from the left wall x (mm)", |r| &r.across_b);
+    figure(page, out, "valve_across_b.png", &c, "|B| along y = channel centre from aluminium wall to aluminium wall.")?;
     let rows: Vec<Vec<String>> = run
         .currents
         .iter()
@@ -124,9 +147,11 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
         ],
         &rows,
     );
+    Ok(())
+}
 
-    // ---- maps
-    let head = headline_current(run);
+/// |B| and τ0 over the channel's cross-section at the headline current.
+fn channel_maps(page: &mut Page, out: &Path, run: &ValveRun, head: &CurrentResult) -> Result<()> {
     if let Ok(tri) = run.duct_mesh.triangles() {
         page.heading("The channel cross-section");
         for (name, values, label, what) in [
@@ -143,7 +168,7 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
                 width: 560,
             };
             figure(
-                &mut page,
+                page,
                 out,
                 name,
                 &m,
@@ -151,8 +176,11 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
             )?;
         }
     }
+    Ok(())
+}
 
-    // ---- τ0 across the gap
+/// τ0 from the mid-plane to the pole face per current, with the paper's quadratic fit.
+fn yield_stress(page: &mut Page, out: &Path, run: &ValveRun) -> Result<()> {
     page.heading("Yield stress across the gap");
     let mut c = Chart::new(
         "τ0 across the half gap (poles reading) and the quadratic fit",
@@ -178,14 +206,18 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
     c.legend = Legend::Right;
     c.size = (1000, 560);
     figure(
-        &mut page,
+        page,
         out,
         "valve_tau_profile.png",
         &c,
         "τ0(|B|) from the mid-plane to the pole face (solid) and the paper's quadratic profile fitted by least squares (dashed).",
     )?;
+    Ok(())
+}
 
-    // ---- Δp(Q)
+/// Δp(Q) of every model at the headline current (with any measured points there), and of the
+/// paper's model, the best slit and the reference at every current.
+fn pressure_drop(page: &mut Page, out: &Path, run: &ValveRun, head: &CurrentResult, data: &[DataSet]) -> Result<()> {
     page.heading("Pressure drop against flow rate: the model ladder (the paper's Fig. 9, every model)");
     let mut c = Chart::new(
         &format!("Δp(Q) at {:.3} A (B = {:.3} T at the centre)", head.current_a, head.b_centre_t),
@@ -224,7 +256,7 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
     c.legend = Legend::Right;
     c.size = (1000, 560);
     figure(
-        &mut page,
+        page,
         out,
         "valve_dp_ladder.png",
         &c,
@@ -253,14 +285,18 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
     c.legend = Legend::Right;
     c.size = (1000, 620);
     figure(
-        &mut page,
+        page,
         out,
         "valve_dp_currents.png",
         &c,
         "One colour per current: dashed the paper's modified Buckingham (gap = pole to pole), solid the exact-profile slit across the thin side, points the reference duct.",
     )?;
+    Ok(())
+}
 
-    // ---- errors and cost
+/// Each model's largest error against the reference and its cost, as a table and a chart, and
+/// the reference's own discretisation error.
+fn error_cost(page: &mut Page, out: &Path, run: &ValveRun) -> Result<()> {
     page.heading("Error against cost");
     let ladder = Model::ladder();
     let mut rows = Vec::new();
@@ -309,7 +345,7 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
     c.legend = Legend::Right;
     c.size = (1000, 520);
     figure(
-        &mut page,
+        page,
         out,
         "valve_error_cost.png",
         &c,
@@ -333,6 +369,12 @@ at {:.3} A differ by {}. Model errors well above this are real; the model choice
             100.0 * run.tolerance
         ));
     }
+    Ok(())
+}
+
+/// The first model up the ladder within the tolerance, per current and flow rate, and why the
+/// slits miss.
+fn model_choice(page: &mut Page, run: &ValveRun) {
     page.heading("Which model suffices where");
     page.para(&format!(
         "The first model up the ladder (a → f, the order of what each takes from the field and of its measured cost; of the two \
@@ -372,8 +414,11 @@ far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
         .collect();
     let h: Vec<&str> = header.iter().map(String::as_str).collect();
     page.table(&h, &rows);
+}
 
-    // ---- data
+/// Each measured data set against every model: the error table and one chart per measured
+/// current.
+fn measurements(page: &mut Page, out: &Path, run: &ValveRun, data: &[DataSet], errors: &[DataErrors]) -> Result<()> {
     page.heading("Against measurements");
     if data.is_empty() {
         page.para("No measured points for this valve were given (<code>--data FILE.csv</code>). The damper measurements in <code>../shared/data/</code> (Duchanoy et al. 2019) are for annular dampers, not this valve: they are held against the annular models below. The Kubík et al. 2023 pinch-valve fits come without a geometry and cannot be predicted by any scene here.");
@@ -429,7 +474,7 @@ far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
             c.legend = Legend::Right;
             c.size = (1000, 520);
             figure(
-                &mut page,
+                page,
                 out,
                 &format!("valve_data_{}_{ci}.png", errors.iter().position(|x| x.path == e.path).unwrap_or(0)),
                 &c,
@@ -437,20 +482,24 @@ far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
             )?;
         }
     }
-    if let Some(cal) = cal {
-        page.heading("Calibration");
-        let fitted: Vec<String> = cal
-            .fitted
-            .iter()
-            .map(|f| format!("{:?} = {:.4e} ± {:.2e} {}", f.parameter, f.value, f.standard_error, f.unit))
-            .collect();
-        page.para(&format!(
-            "Model {} fitted on the currents {:?} A ({} points), held out {:?} A ({} points), {} Gauss–Newton iterations: {}. RMS relative error on the fitted points {:.2} % → {:.2} %, on the held-out points {:.2} % → {:.2} %.",
-            cal.model, cal.fit_currents_a, cal.fit_points, cal.test_currents_a, cal.test_points, cal.iterations, fitted.join("; "),
-            100.0 * cal.fit_rms_before, 100.0 * cal.fit_rms_after, 100.0 * cal.test_rms_before, 100.0 * cal.test_rms_after
-        ));
-    }
+    Ok(())
+}
 
+/// The fitted parameters and the errors before and after, on the fitted and the held-out
+/// currents.
+fn calibration(page: &mut Page, cal: &Calibration) {
+    page.heading("Calibration");
+    let fitted: Vec<String> =
+        cal.fitted.iter().map(|f| format!("{:?} = {:.4e} ± {:.2e} {}", f.parameter, f.value, f.standard_error, f.unit)).collect();
+    page.para(&format!(
+        "Model {} fitted on the currents {:?} A ({} points), held out {:?} A ({} points), {} Gauss–Newton iterations: {}. RMS relative error on the fitted points {:.2} % → {:.2} %, on the held-out points {:.2} % → {:.2} %.",
+        cal.model, cal.fit_currents_a, cal.fit_points, cal.test_currents_a, cal.test_points, cal.iterations, fitted.join("; "),
+        100.0 * cal.fit_rms_before, 100.0 * cal.fit_rms_after, 100.0 * cal.test_rms_before, 100.0 * cal.test_rms_after
+    ));
+}
+
+/// Where the annular damper measurements are held against models, or that they are absent.
+fn damper_note(page: &mut Page, damper: Option<&crate::valve::damper::DamperReport>) {
     match damper {
         Some(d) => {
             let best = d.errors.iter().min_by(|a, b| a.peak_rms_relative.total_cmp(&b.peak_rms_relative));
@@ -465,8 +514,10 @@ far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
             "The annular damper measurements (Duchanoy et al. 2019) are read from <code>../shared/data/</code>, which this checkout does not have: that comparison is left out.",
         ),
     }
+}
 
-    // ---- timing
+/// The run's wall time per stage.
+fn run_cost(page: &mut Page, run: &ValveRun) {
     page.heading("What the run cost");
     let t = &run.timing;
     page.table(
@@ -481,10 +532,6 @@ far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
             vec!["total".into(), format!("{:.3}", t.total_s)],
         ],
     );
-    baseline(&mut page, root);
-    let path = out.join("index.html");
-    write_atomic(&path, page.finish().as_bytes())?;
-    Ok(path)
 }
 
 /// The ratio against the anchor codes, from the last `mrbench bench valve` (its JSON), which
