@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 const MAX_LINES: usize = 800;
 
 /// Files allowed over [`MAX_LINES`], each with the reason it is one file.
-const LONG_FILES: &[(&str, &str)] = &[("report/dem_page.rs", "not yet split into sections around one chart helper")];
+const LONG_FILES: &[(&str, &str)] = &[];
 
 const README_MAX_LINES: usize = 350;
 

@@ -39,7 +39,7 @@ pub(super) fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> 
     let ours = p.element_b(&s.a);
     let bmax = b_ref.iter().fold(0.0f64, |m, v| m.max(v.1[0].hypot(v.1[1])));
     let db = b_ref.iter().fold(0.0f64, |m, &(e, b)| m.max((ours[e][0] - b[0]).hypot(ours[e][1] - b[1])));
-    let why = "issue #3: P1 agrees with GetDP to 1e-8 of max |A| (max |B|); both solve the same discrete system \
+    let why = "P1 agrees with GetDP to 1e-8 of max |A| (max |B|); both solve the same discrete system \
                (same mesh, one-point rule, same ν(B²) table), so only the direct solvers' round-off and, when \
                nonlinear, the two Newton loops' 1e-10 stopping points separate them";
     if ctx.live && crate::reference::installed("getdp") {
@@ -95,7 +95,7 @@ pub(super) fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> 
         let v = text.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok());
         v.map(Some).ok_or_else(|| Error::input(&path, "expected a GetDP OnGlobal table line: 0 <value>"))
     };
-    let why_global = "issue #3: flux linkage and energy agree with GetDP's own integrals of its field like A and B (1e-8; the same one-point rule on the same mesh)";
+    let why_global = "flux linkage and energy agree with GetDP's own integrals of its field like A and B (1e-8; the same one-point rule on the same mesh)";
     if let Some(lambda) = global("linkage.txt")? {
         let ours = scene.flux_linkage(&p, &s.a);
         let tol = Tolerance { abs: None, rel: Some(1e-8), why: why_global.into() };
@@ -119,8 +119,7 @@ pub(super) fn against_getdp(ctx: &Ctx, rows: &mut Rows, id: &str) -> Result<()> 
         let tol = Tolerance {
             abs: None,
             rel: Some(1e-8),
-            why: "issue #3: the energy ∫∫H dB of GetDP's field (its B per element, mrbench's w(B)) against mrbench's, like B"
-                .into(),
+            why: "the energy ∫∫H dB of GetDP's field (its B per element, mrbench's w(B)) against mrbench's, like B".into(),
         };
         rows.compare("stored energy ∫ w(B) dV of GetDP's B per element", "J", ours, theirs, &tol, src);
     }
