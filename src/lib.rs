@@ -21,6 +21,10 @@
 // says that more plainly than zipped iterators. Negated comparisons (`!(x > 0.0)`) are how
 // the input checks reject NaN along with the out-of-range values.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+// The module docs describe every layer, the crate-private ones (the DEM's kernels, lists,
+// contact pass and thread team) included, and link to them: the docs are built with
+// `--document-private-items` (as CI does), where every such link resolves and is checked.
+#![allow(rustdoc::private_intra_doc_links)]
 
 pub mod check;
 pub mod cli;

@@ -114,7 +114,6 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
             .filter_map(|r| {
                 Some(super::readme::SpeedRow {
                     family: crate::report::row_family(&r.family, &r.task),
-                    task: &r.task,
                     input: &r.input,
                     size: r.size,
                     mrbench_s: r.mrbench_s,

@@ -24,17 +24,17 @@
 
 pub mod analysis;
 pub mod bench;
-pub mod contact;
+pub(crate) mod contact;
 pub mod implicit;
 pub mod integrate;
 pub mod isa;
-pub mod kernels;
+pub(crate) mod kernels;
 pub mod lammps;
 pub mod lammps_files;
 pub mod model;
-pub mod neighbor;
+pub(crate) mod neighbor;
 pub mod run;
 pub mod scene;
 pub mod study;
 pub mod system;
-pub mod team;
+pub(crate) mod team;

@@ -67,10 +67,6 @@ impl ContactStates {
         self.run.len()
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.run.is_empty()
-    }
-
     /// The state of candidate `c`.
     pub fn get(&self, c: usize) -> ContactState {
         let sign = match (bit(&self.signed, c), bit(&self.positive, c)) {
@@ -131,10 +127,12 @@ pub struct CandidateForces {
 
 impl CandidateForces {
     #[inline]
+    #[cfg(test)]
     pub fn closed(&self, c: usize) -> bool {
         bit(&self.closed, c)
     }
     #[inline]
+    #[cfg(test)]
     pub fn pushing(&self, c: usize) -> bool {
         bit(&self.pushing, c)
     }

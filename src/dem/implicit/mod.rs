@@ -21,7 +21,7 @@
 //! sphere beyond half the lists' skin, or a contact could be missed
 //! (`integrate::DemError::StepTooLong`).
 //!
-//! Φ is a sum over the connected parts of the contact candidates' graph, so [`solve`] minimises
+//! Φ is a sum over the connected parts of the contact candidates' graph, so [`solve`](fn@solve) minimises
 //! each part on its own, the parts spread over the helper team ([`crate::dem::team`]; each part's
 //! solve is serial and its own, so the result does not depend on the threads). Over the paper's
 //! 8 ms run by the adaptive step at 200× its dt, a solve's 1000 spheres fall in 29 parts on
@@ -35,7 +35,7 @@
 //! exact Newton step is the answer. It is warm-started from the last step's displacement. The
 //! residual R = Fᵉ + Fᶜ(u) − γu/h is the force balance that is left, N; a part's solve stops
 //! when its ‖R‖ ≤ `rel_tol`·(‖Fᵉ‖ + ‖Fᶜ(u)‖) on its own spheres (then the whole problem meets
-//! the same bound: see [`solve`]) and fails with [`ContactSolveError`] otherwise.
+//! the same bound: see [`solve`](fn@solve)) and fails with [`ContactSolveError`] otherwise.
 
 pub mod ldl;
 mod partition;

@@ -1,6 +1,6 @@
 use super::*;
 
-/// The connected parts of a problem's candidate graph: see [`solve`].
+/// The connected parts of a problem's candidate graph: see [`solve`](fn@super::solve).
 #[derive(Clone, Debug, Default)]
 pub struct Partition {
     pub(super) n: usize,

@@ -25,14 +25,16 @@ pub(crate) fn blocks_for_cores(cores: usize) -> usize {
 
 /// Split rows 0..n into at most [`half_blocks`] consecutive ranges of about equal work
 /// (`work(i)` pairs in row i).
+#[cfg(test)]
 pub fn blocks_by_work(n: usize, work: impl Fn(usize) -> usize) -> Vec<std::ops::Range<usize>> {
     blocks_with_lead(n, work, 0)
 }
 
-/// [`blocks_by_work`] with the even blocks (0, 2, …) `lead` pairs lighter, all together, than
-/// the odd ones: room on the calling thread, which runs the even blocks of two ([`crate::dem::team`]
-/// deals the tasks out in turn), for a task that [`blocked_sum`](crate::dem::kernels::blocked_sum) runs beside them. The blocks
-/// depend on the counts alone, not on the threads.
+/// Rows 0..n in at most [`half_blocks`] consecutive ranges of about equal work (`work(i)` pairs
+/// in row i), the even blocks (0, 2, …) `lead` pairs lighter, all together, than the odd ones:
+/// room on the calling thread, which runs the even blocks of two ([`crate::dem::team`] deals the
+/// tasks out in turn), for a task that [`blocked_sum`](crate::dem::kernels::blocked_sum) runs
+/// beside them. The blocks depend on the counts alone, not on the threads.
 pub fn blocks_with_lead(n: usize, work: impl Fn(usize) -> usize, lead: usize) -> Vec<std::ops::Range<usize>> {
     blocks_of(half_blocks(), n, work, lead)
 }

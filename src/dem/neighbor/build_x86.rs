@@ -1,4 +1,4 @@
-/// The reaches of [`NeighborList::build`]'s vector path (a walled box whose dipole reach
+/// The reaches of [`NeighborList::build`](super::NeighborList::build)'s vector path (a walled box whose dipole reach
 /// covers the contact reach), squared where named so.
 #[cfg(target_arch = "x86_64")]
 pub(super) struct RowReach {
@@ -33,9 +33,9 @@ pub(super) fn room(
 
 #[cfg(target_arch = "x86_64")]
 impl RowReach {
-    /// The rows of position q (particle i = order[q]) from the candidates `cand` (consecutive
+    /// The rows of position q (particle i = `order[q]`) from the candidates `cand` (consecutive
     /// positions), appended to `rows` = [dipole, contact] as the scalar loops of
-    /// [`NeighborList::build`] would: dipole, positions u > q within the dipole reach (any
+    /// [`NeighborList::build`](super::NeighborList::build) would: dipole, positions u > q within the dipole reach (any
     /// u ≠ q, with full rows); contact, particles j > i within
     /// max(Rᵢ + Rⱼ, r_in) + skin. The same r² expression as the scalar path, so the same rows;
     /// sixteen candidates at a time, kept lanes compressed into place.

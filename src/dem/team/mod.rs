@@ -6,7 +6,7 @@
 //! after a few dozen `sched_yield` rounds, and waking them again costs more than half the loop
 //! would save: on 2 cores, the 31 000-pair loop of the 4-diameter cutoff runs slower on two
 //! rayon threads than on one. Here a helper that has just finished a loop spins on an atomic
-//! for up to [`SPIN`] before it parks (yielding its core between looks after [`SPIN_HOT`]), so
+//! for up to [`SPIN`](protocol::SPIN) before it parks (yielding its core between looks after [`SPIN_HOT`](protocol::SPIN_HOT)), so
 //! in a run of steps it is always awake for the next loop and starts within a fraction of a
 //! microsecond.
 //!
@@ -36,25 +36,16 @@
 //! reaches the caller. Run it with `cargo test --release --manifest-path loom/Cargo.toml` (CI
 //! does); waiting helpers never park under loom, so the park and unpark handshake is not in it.
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::thread::Thread;
 use std::time::Instant;
 
 mod protocol;
 
+#[cfg(test)]
+use protocol::SPIN;
 use protocol::Shared;
-pub use protocol::{SPIN, SPIN_HOT};
-
-/// Loops' shares the caller ran because their helper had not entered (see [`taken_over`]).
-static TAKEN_OVER: AtomicU64 = AtomicU64::new(0);
-
-/// How many helpers' shares of a loop the callers have run themselves so far, because the
-/// helper had not entered the loop when the caller finished its own share: near zero on a
-/// machine with a core for each thread, many on a crowded one.
-pub fn taken_over() -> u64 {
-    TAKEN_OVER.load(Ordering::Relaxed)
-}
 
 struct Helper {
     thread: Thread,
@@ -125,9 +116,7 @@ pub fn run(tasks: usize, f: &(dyn Fn(usize) + Sync)) {
             }
         }
     };
-    let took_over = || {
-        TAKEN_OVER.fetch_add(1, Ordering::Relaxed);
-    };
+    let took_over = || {};
     // SAFETY: the busy lock is held, so this is the team's one loop.
     if unsafe { t.shared.run(tasks, helpers, f, wake, took_over) } {
         panic!("a task of a team loop panicked on a helper thread");
@@ -233,6 +222,7 @@ impl Placement {
     }
 
     /// The place chosen by the last trial (the caller before the first).
+    #[cfg(test)]
     pub fn chosen_team(&self) -> bool {
         self.team
     }
