@@ -4,6 +4,7 @@
 
 pub mod dem_page;
 mod field_page;
+mod flow_data;
 mod flow_page;
 pub mod html;
 pub mod plot;
@@ -16,6 +17,9 @@ use crate::mesh::{ElementKind, Mesh, ReadOptions, read_msh};
 use html::{Page, esc};
 use plot::{Chart, Figure, MeshColour, MeshMap, Style};
 use std::path::{Path, PathBuf};
+
+/// Points of a curve in a page's data, (x, y).
+pub type Curve = Vec<(f64, f64)>;
 
 /// Where and on what the report was made.
 #[derive(Clone, Debug, serde::Serialize)]
