@@ -3,6 +3,7 @@
 //! page), stamped with the date, the git revision and the machine.
 
 pub mod dem_page;
+mod field_data;
 mod field_page;
 mod flow_data;
 mod flow_page;
