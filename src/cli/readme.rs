@@ -33,9 +33,13 @@ fn cell(s: &str) -> String {
     s.replace('|', "\\|")
 }
 
-/// An input as the table names it: a file by its name, anything else as it is.
+/// An input as the table names it: a file (a path whose last part has an extension) by its
+/// name, anything else as it is.
 fn input_name(s: &str) -> &str {
-    if s.contains('/') { s.rsplit('/').next().unwrap_or(s) } else { s }
+    match s.rsplit_once('/') {
+        Some((_, name)) if name.contains('.') && !s.contains(' ') => name,
+        _ => s,
+    }
 }
 
 /// A number in three significant digits.
@@ -87,15 +91,15 @@ pub struct SpeedRow<'a> {
     pub ratio: f64,
 }
 
-/// The speed table, one row per family: the range of the ratio comparator time / mrbench time
-/// over the family's timed tasks, and the ratio at its largest input.
+/// The speed table, one row per family and comparator: the range of the ratio comparator
+/// time / mrbench time over the family's timed tasks, and the ratio at its largest input.
 pub fn bench_table(rows: &[SpeedRow]) -> String {
-    let mut by: BTreeMap<&str, Vec<&SpeedRow>> = BTreeMap::new();
+    let mut by: BTreeMap<(&str, &str), Vec<&SpeedRow>> = BTreeMap::new();
     for r in rows {
-        by.entry(r.family).or_default().push(r);
+        by.entry((r.family, r.external)).or_default().push(r);
     }
     let mut s = String::from("| family | against | tasks | ratio | at the largest input |\n|---|---|---:|---|---|\n");
-    for (family, rs) in &by {
+    for ((family, _), rs) in &by {
         let lo = rs.iter().map(|r| r.ratio).fold(f64::INFINITY, f64::min);
         let hi = rs.iter().map(|r| r.ratio).fold(0.0, f64::max);
         let big = rs.iter().max_by_key(|r| r.size).expect("a family has a row");
@@ -130,6 +134,7 @@ mod tests {
         let swapped = "<!-- check:end -->\n<!-- check:begin -->\n";
         assert_eq!(cell("|B| at x"), "\\|B\\| at x");
         assert_eq!(input_name("reports/bench/valve_50k.msh"), "valve_50k.msh");
+        assert_eq!(input_name("3 × 1 mm, P1, h = H/64"), "3 × 1 mm, P1, h = H/64");
         assert!(replace_block(swapped, "check", "x", path).unwrap_err().to_string().contains("comes before"));
     }
 }
