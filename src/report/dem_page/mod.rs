@@ -53,7 +53,7 @@ impl<T> Record<T> {
     /// The note on a file at `path` that is not `what`, with the reason.
     fn bad(path: &Path, what: &str, why: impl std::fmt::Display) -> Self {
         Record::Bad(format!(
-            "<b class=fail><code>{}</code> is not {what} this version reads:</b> {}. Run again the command that writes it.",
+            "<b class=fail><code>{}</code> is not {what} this version reads:</b> {}. Write it again with the command that makes it, or move it away.",
             esc(&path.display().to_string()),
             esc(&why.to_string())
         ))
