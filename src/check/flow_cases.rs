@@ -108,7 +108,7 @@ fn duct_newtonian(_: &Ctx, rows: &mut Rows) -> Result<()> {
         "m³/s",
         q,
         rectangle_newtonian_flow_rate(w, h, g, mu),
-        &rel(1e-4, "discretisation: P2 error ~h^3.7 (tests/flow_duct.rs), 7e-5 at h = H/8"),
+        &rel(1e-4, "discretisation: P2 error ~h^3.7 (tests/models/flow_duct.rs), 7e-5 at h = H/8"),
         Source::Exact,
     );
     Ok(())
