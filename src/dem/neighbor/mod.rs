@@ -167,7 +167,9 @@ impl NeighborList {
         self.isa
     }
 
-    /// Build for `isa` (at most the CPU's best) from the next build on.
+    /// Build for `isa` (at most the CPU's best) from the next build on. The rows are padded for
+    /// the instruction set they were built for, so the lists must be rebuilt before the next pair
+    /// loop ([`crate::dem::system::System::set_isa`] does).
     pub fn set_isa(&mut self, isa: Isa) {
         self.isa = isa.at_most_best();
     }
