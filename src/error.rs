@@ -150,40 +150,9 @@ impl std::error::Error for SolverError {
 #[error("{0}")]
 pub struct SearchFailed(pub String);
 
-/// The source that [`Error::io`] keeps: an `std::io::Error` as it is. A CSV error keeps its
-/// own I/O error where it has one, and is wrapped in one where not, so that the DEM's CSV
-/// writers, which pass theirs to [`Error::io`], keep it as the source.
-pub trait IntoIoError {
-    fn into_io_error(self) -> std::io::Error;
-}
-
-impl IntoIoError for std::io::Error {
-    fn into_io_error(self) -> std::io::Error {
-        self
-    }
-}
-
-impl IntoIoError for csv::Error {
-    fn into_io_error(self) -> std::io::Error {
-        if !self.is_io_error() {
-            return std::io::Error::other(self);
-        }
-        match self.into_kind() {
-            csv::ErrorKind::Io(e) => e,
-            other => std::io::Error::other(format!("{other:?}")),
-        }
-    }
-}
-
-impl<W> IntoIoError for csv::IntoInnerError<W> {
-    fn into_io_error(self) -> std::io::Error {
-        self.into_error()
-    }
-}
-
 impl Error {
-    pub fn io(path: impl Into<PathBuf>, e: impl IntoIoError) -> Self {
-        Error::Io { path: path.into(), source: e.into_io_error() }
+    pub fn io(path: impl Into<PathBuf>, e: std::io::Error) -> Self {
+        Error::Io { path: path.into(), source: e }
     }
 
     pub fn input(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {

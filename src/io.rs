@@ -5,6 +5,20 @@ use crate::error::{Error, Result};
 use std::io::Write;
 use std::path::Path;
 
+/// `rows` as CSV (a header from the first row's fields), in memory; an error names `what`.
+pub fn csv_bytes<T: serde::Serialize>(what: &str, rows: impl IntoIterator<Item = T>) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| Error::encode(what, e))?;
+    }
+    w.into_inner().map_err(|e| Error::encode(what, e.into_error()))
+}
+
+/// `rows` as CSV to `path`, atomically ([`csv_bytes`], [`write_atomic`]).
+pub fn write_csv<T: serde::Serialize>(path: &Path, rows: impl IntoIterator<Item = T>) -> Result<()> {
+    write_atomic(path, &csv_bytes(&path.display().to_string(), rows)?)
+}
+
 /// Writes `bytes` to `path` atomically (temporary file + rename), creating parent folders.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |w| w.write_all(bytes))

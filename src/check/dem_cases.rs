@@ -185,7 +185,7 @@ fn chain_metrics(m: &Metrics) -> [(&'static str, &'static str, f64); 8] {
 }
 
 fn read_metrics(path: &Path) -> Result<Vec<Metrics>> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| Error::io(path, e))?;
+    let mut r = csv::Reader::from_reader(std::fs::File::open(path).map_err(|e| Error::io(path, e))?);
     r.deserialize().enumerate().map(|(k, m)| m.map_err(|e| Error::input(path, format!("row {}: {e}", k + 1)))).collect()
 }
 

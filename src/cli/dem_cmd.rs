@@ -270,15 +270,6 @@ fn export_lammps(c: &Common, a: DemExportArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn csv_of<T: Serialize>(path: &std::path::Path, rows: impl IntoIterator<Item = T>) -> Result<()> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for r in rows {
-        w.serialize(r).map_err(|e| Error::encode(path.display().to_string(), e))?;
-    }
-    let bytes = w.into_inner().map_err(|e| Error::io(path, e))?;
-    crate::io::write_atomic(path, &bytes)
-}
-
 fn fmt_opt(v: Option<f64>) -> String {
     v.map_or("—".into(), |v| format!("{v:.3e}"))
 }
@@ -310,7 +301,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
     pb.finish_and_clear();
     let json = serde_json::to_vec_pretty(&s).map_err(|e| Error::encode("study.json", e))?;
     crate::io::write_atomic(&out.join("study.json"), &json)?;
-    csv_of(&out.join("stability.csv"), s.stability.iter())?;
+    crate::io::write_csv(&out.join("stability.csv"), s.stability.iter())?;
     #[derive(Serialize)]
     struct SceneCsv<'a> {
         case: &'a str,
@@ -331,7 +322,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         largest_cluster: usize,
         wall_s: f64,
     }
-    csv_of(
+    crate::io::write_csv(
         &out.join("scene.csv"),
         s.scene_cases.iter().map(|r| SceneCsv {
             case: &r.label,
@@ -374,7 +365,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         worst: &'a str,
         stopped: &'a str,
     }
-    csv_of(
+    crate::io::write_csv(
         &out.join("models.csv"),
         s.models.runs.iter().map(|r| ModelCsv {
             model: &r.spec.label,
@@ -402,11 +393,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         let p = out.join("model_series.csv");
         let mut text = String::new();
         for r in &s.models.runs {
-            let mut w = csv::Writer::from_writer(Vec::new());
-            for m in &r.series {
-                w.serialize(m).map_err(|e| Error::encode(p.display().to_string(), e))?;
-            }
-            let bytes = w.into_inner().map_err(|e| Error::io(&p, e))?;
+            let bytes = crate::io::csv_bytes(&p.display().to_string(), &r.series)?;
             for (k, line) in String::from_utf8_lossy(&bytes).lines().enumerate() {
                 if k == 0 {
                     if text.is_empty() {
@@ -419,7 +406,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         }
         crate::io::write_atomic(&p, text.as_bytes())?;
     }
-    csv_of(&out.join("cutoff_errors.csv"), s.models.cutoff_errors.iter())?;
+    crate::io::write_csv(&out.join("cutoff_errors.csv"), s.models.cutoff_errors.iter())?;
     let reference = &s.models.runs[0];
     for (name, p) in
         [("configuration_initial.csv", &reference.initial_state), ("configuration_final.csv", &reference.final_state)]

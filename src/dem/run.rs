@@ -150,12 +150,7 @@ pub fn sample(sys: &System, scene: &Scene, step: u64, dt: f64) -> Metrics {
 
 /// Write the metrics as CSV (atomically).
 pub fn write_metrics_csv(path: &Path, metrics: &[Metrics]) -> Result<()> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for m in metrics {
-        w.serialize(m).map_err(|e| Error::encode(path.display().to_string(), e))?;
-    }
-    let bytes = w.into_inner().map_err(|e| Error::encode(path.display().to_string(), e.into_error()))?;
-    crate::io::write_atomic(path, &bytes)
+    crate::io::write_csv(path, metrics)
 }
 
 /// The chain metrics of every frame of a LAMMPS dump, measured by mrbench's own analysis
