@@ -19,6 +19,13 @@ pub fn write_csv<T: serde::Serialize>(path: &Path, rows: impl IntoIterator<Item 
     write_atomic(path, &csv_bytes(&path.display().to_string(), rows)?)
 }
 
+/// Reads an `f64` that JSON may hold as `null`: serde_json writes a NaN or an infinity as
+/// `null`, so a field that can be NaN (a bond order without contacts, the cost of a run that
+/// did not start) reads its `null` back as NaN. Use as `#[serde(deserialize_with = ...)]`.
+pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// Writes `bytes` to `path` atomically (temporary file + rename), creating parent folders.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |w| w.write_all(bytes))

@@ -12,31 +12,10 @@ use crate::flow::slit::{Slit, YieldProfile};
 use crate::io::write_atomic;
 use crate::mesh::{Mesh, ReadOptions, read_msh, write_msh22};
 use crate::reference;
-use serde::Serialize;
+use crate::report::bench_rows::{self, BenchRow};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
-
-/// One timed task.
-#[derive(Clone, Serialize, serde::Deserialize)]
-struct Timing {
-    /// The `bench` family that made the row (mesh, flow, field, valve, dem); empty in a row
-    /// read without one (`serde(default)`).
-    #[serde(default)]
-    family: String,
-    task: String,
-    input: String,
-    /// Problem size: nodes for meshes, DOFs for FE solves, points for curves.
-    size: usize,
-    mrbench_s: f64,
-    /// Accuracy of mrbench's result where a reference exists (relative), else null.
-    mrbench_error: Option<f64>,
-    external: Option<String>,
-    external_s: Option<f64>,
-    external_error: Option<f64>,
-    /// external_s / mrbench_s: how many times faster mrbench is.
-    speedup: Option<f64>,
-}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -57,8 +36,8 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
     let out = out_dir(c, "bench");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     let mut rows = Vec::new();
-    fn tagged(family: &str, rows: Vec<Timing>) -> Vec<Timing> {
-        rows.into_iter().map(|r| Timing { family: family.to_string(), ..r }).collect()
+    fn tagged(family: &str, rows: Vec<BenchRow>) -> Vec<BenchRow> {
+        rows.into_iter().map(|r| BenchRow { family: family.to_string(), ..r }).collect()
     }
     let all = a.family.is_none();
     if all || a.family == Some(FamilyArg::Mesh) {
@@ -94,15 +73,9 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
     }
     // One family's run replaces that family's rows in bench.json and keeps the others (the
     // report pages read each family's rows from the one file).
-    let mut kept: Vec<Timing> = Vec::new();
-    if !all && let Ok(text) = std::fs::read_to_string(out.join("bench.json")) {
-        let old: Vec<Timing> = serde_json::from_str(&text).map_err(|e| {
-            Error::Usage(format!(
-                "{}: not a bench.json this version can merge into ({e}); move it away or run every family",
-                out.join("bench.json").display()
-            ))
-        })?;
-        kept.extend(old.into_iter().filter(|r| rows.iter().all(|n| n.family != crate::report::row_family(&r.family, &r.task))));
+    let mut kept: Vec<BenchRow> = Vec::new();
+    if !all && let Some(old) = bench_rows::read(&out.join("bench.json"))? {
+        kept.extend(old.into_iter().filter(|r| rows.iter().all(|n| n.family != r.family())));
     }
     kept.extend(rows.iter().cloned());
     let json = serde_json::to_string_pretty(&kept).map_err(|e| Error::encode("bench JSON", e))?;
@@ -113,7 +86,7 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
             .iter()
             .filter_map(|r| {
                 Some(super::readme::SpeedRow {
-                    family: crate::report::row_family(&r.family, &r.task),
+                    family: r.family(),
                     input: &r.input,
                     size: r.size,
                     mrbench_s: r.mrbench_s,
@@ -139,7 +112,7 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
 
 /// The mesh reader on the committed gmsh meshes and a generated large mesh, against gmsh
 /// loading and re-saving the same file.
-fn mesh_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
+fn mesh_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<BenchRow>> {
     let side = ((a.nodes as f64).sqrt().round() as usize).max(2) - 1;
     let big = out.join(format!("generated_{}k.msh", (side + 1) * (side + 1) / 1000));
     write_msh22(&big, &Mesh::structured_rectangle(1.0, 1.0, side, side), &[])?;
@@ -178,7 +151,7 @@ fn mesh_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Tim
         } else {
             None
         };
-        rows.push(Timing {
+        rows.push(BenchRow {
             family: String::new(),
             task: "read mesh".into(),
             input: input.display().to_string(),
@@ -213,7 +186,7 @@ fn duct_err(e: DuctError) -> Error {
 /// (bi-viscous, μ_r/μ = 1000) Picard solver that CFD codes use, on the same mesh, both
 /// measured against a refined ALG2 solution (P2, h = H/48, tolerance 1e-7). No external
 /// code solves these; the comparator is the other method.
-fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<Timing>> {
+fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
     let slit = Slit { gap: GAP, width: WIDTH, length: LENGTH, viscosity: MU };
     let table: Vec<(f64, f64)> =
@@ -235,7 +208,7 @@ fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<Timing>> {
             Ok(())
         })? / 100.0;
         let round_trip = qs.iter().zip(&dps).skip(1).map(|(&q, &dp)| (slit.flow_rate(p, dp) - q).abs() / q).fold(0.0, f64::max);
-        rows.push(Timing {
+        rows.push(BenchRow {
             family: String::new(),
             task: "slit Δp(Q), 200 points".into(),
             input: (*name).into(),
@@ -276,7 +249,7 @@ fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<Timing>> {
             qr = solve_regularised(&d, &law, g, &PicardParams::default()).map_err(duct_err)?.flow_rate;
             Ok(())
         })?;
-        rows.push(Timing {
+        rows.push(BenchRow {
             family: String::new(),
             task: "duct Bingham, τ0/(G H) = 0.2, ALG2 to 1e-6".into(),
             input: format!("3 × 1 mm, {order:?}, h = H/{n}"),
@@ -307,7 +280,7 @@ fn peak_rss() -> Option<u64> {
 /// getdp -solve -pos, Newton to 1e-10; one run), wall time and peak memory, and |B| at the
 /// gap centre from both. Without gmsh
 /// the committed coarse/default/fine meshes are used; without getdp mrbench runs alone.
-fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
+fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<BenchRow>> {
     use crate::field::FieldParams;
     use crate::field::getdp::read_triangle_b;
     use crate::field::scene::Scene;
@@ -380,7 +353,7 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
             }
         }
         let b_ours = centre.map(|f| f.b_abs_t);
-        rows.push(Timing {
+        rows.push(BenchRow {
             family: String::new(),
             task: format!(
                 "field, nonlinear valve at 5 A, Newton to 1e-10 ({} iterations); |B| gap centre {} T (GetDP {} T); peak memory {} (GetDP {})",
@@ -414,7 +387,7 @@ fn field_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Ti
 /// counted on both sides). GetDP is charged only for the final currents, not for the search
 /// of the 0.6 T current that mrbench's time includes. The duct models have no counterpart in
 /// the anchor codes and are timed apart.
-fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
+fn valve_rows(c: &Common) -> Result<Vec<BenchRow>> {
     use crate::field::scene::Scene;
     let scene_path = c.root.join("reference/scenes/valve.toml");
     let scene = Scene::read(&scene_path)?;
@@ -456,7 +429,7 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
         ext = Some(total);
     }
     Ok(vec![
-        Timing {
+        BenchRow {
             family: String::new(),
             task: format!(
                 "valve pipeline, field + slit models: {} currents (search for 0.6 T included), {} slit models × {} flow rates; error = max |ΔB|/B at the channel centre against GetDP",
@@ -473,7 +446,7 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
             external_error: None,
             speedup: ext.map(|e| e / ours_field),
         },
-        Timing {
+        BenchRow {
             family: String::new(),
             task: format!(
                 "valve pipeline, whole default run (duct models (e), (f) at every point, the reference's h/2 check): {:.1} s of it in the duct models",
@@ -495,7 +468,7 @@ fn valve_rows(c: &Common) -> Result<Vec<Timing>> {
 /// mrbench against LAMMPS serial and under `mpirun -np 2` on the same start, each the median
 /// of --repeat runs (at most 3) made in turn; then the cost per step at 1000 to 100 000
 /// spheres at the same density (6-diameter cutoff), each the median of --repeat pieces.
-fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timing>> {
+fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<BenchRow>> {
     use crate::dem::bench::{self as db, CutoffTiming, DemBench, ScalingPoint};
     use crate::dem::run as drun;
     use crate::dem::scene::Scene;
@@ -534,7 +507,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
         let (serial, np2) = ((!serial.is_empty()).then(|| median(serial)), (!np2.is_empty()).then(|| median(np2)));
         let name = cut.map_or("all pairs".to_string(), |d| format!("cutoff {d} diameters"));
         for (who, v) in [("lammps serial", serial), ("lammps mpirun -np 2", np2)] {
-            rows.push(Timing {
+            rows.push(BenchRow {
                 family: String::new(),
                 task: format!("dem verlet step, {name} (error: rms force vs all pairs / touching force)"),
                 input: "reference/dem/paper.toml".into(),
@@ -576,7 +549,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Timi
             seconds_per_step: s_step,
             ns_per_particle_step: s_step / n as f64 * 1e9,
         });
-        rows.push(Timing {
+        rows.push(BenchRow {
             family: String::new(),
             task: "dem verlet step, scaling at the paper's density, cutoff 6 diameters".into(),
             input: format!("{n} spheres"),

@@ -326,7 +326,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         &out.join("scene.csv"),
         s.scene_cases.iter().map(|r| SceneCsv {
             case: &r.label,
-            integrator: r.integrator,
+            integrator: &r.integrator,
             xi: r.xi,
             dt_factor: r.dt_factor,
             dt_s: r.dt_s,
@@ -420,7 +420,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
     let mut t = Table::new(&["study", "case", "dt stable, s", "dt unstable, s", "trip", "estimate, s", "chatter est., s"]);
     for r in &s.stability {
         t.row(vec![
-            r.sweep.into(),
+            r.sweep.clone(),
             format!("{} n={} {} kn={} ξ={}", r.integrator, r.spheres, if r.walls { "walls" } else { "free" }, r.kn_n_per_m, r.xi),
             format!("{:.3e}", r.largest_stable_s),
             fmt_opt(r.smallest_unstable_s),

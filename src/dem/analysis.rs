@@ -28,6 +28,7 @@ pub struct Metrics {
     pub mean_cluster_size: f64,
     pub largest_cluster: usize,
     /// ⟨P2(cos θ)⟩ of the contacts against the field (NaN without contacts).
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub bond_order_p2: f64,
     /// Fraction of spheres in clusters that touch both walls normal to the field.
     pub wall_to_wall_fraction: f64,

@@ -2,6 +2,8 @@
 //! family, self-contained (inline CSS, inline SVG plots, each plot also as a PNG beside the
 //! page), stamped with the date, the git revision and the machine.
 
+pub mod bench_rows;
+mod dem_data;
 pub mod dem_page;
 mod field_data;
 mod field_page;
@@ -130,43 +132,50 @@ pub(crate) fn when(path: &Path) -> String {
         .unwrap_or_default()
 }
 
-/// The `mrbench bench` family of a `bench.json` row: its `family`, or for rows written before
-/// rows carried it, its task's first word.
-pub(crate) fn row_family<'a>(family: &'a str, task: &'a str) -> &'a str {
-    if family.is_empty() { task.split([' ', ',']).next().unwrap_or("") } else { family }
-}
-
 /// The rows of one `mrbench bench` family from `OUT/bench/bench.json` as a table (rows written
 /// before they carried their family are recognised by their task's first word); `missing` is
-/// said instead when there are none. Returns whether there were rows.
-pub(crate) fn bench_table(page: &mut Page, out: &Path, family: &str, missing: &str) -> bool {
-    use serde_json::Value;
+/// said instead when there are none, and the reason when the file cannot be read.
+pub(crate) fn bench_table(page: &mut Page, out: &Path, family: &str, missing: &str) -> BenchTable {
     let file = out.join("bench/bench.json");
-    let v: Option<Value> = std::fs::read_to_string(&file).ok().and_then(|t| serde_json::from_str(&t).ok());
-    let ours = |r: &&Value| row_family(r["family"].as_str().unwrap_or(""), r["task"].as_str().unwrap_or("")) == family;
-    let rows: Vec<Value> = match &v {
-        Some(Value::Array(a)) => a.iter().filter(ours).cloned().collect(),
-        _ => Vec::new(),
+    let rows: Vec<bench_rows::BenchRow> = match bench_rows::read(&file) {
+        Ok(rows) => rows.unwrap_or_default().into_iter().filter(|r| r.family() == family).collect(),
+        Err(e) => {
+            page.para(&format!("{} ({})", missing, esc(&e.to_string())));
+            return BenchTable::Unreadable;
+        }
     };
     if rows.is_empty() {
         page.para(missing);
-        return false;
+        return BenchTable::NoRows;
     }
-    let cell = |r: &Value, k: &str| match &r[k] {
-        Value::Number(n) if k == "speedup" => n.as_f64().map_or("—".into(), |x| format!("{x:.1}×")),
-        Value::Number(n) if k == "size" => n.to_string(),
-        Value::Number(n) => n.as_f64().map_or("—".into(), |x| format!("{x:.4e}")),
-        Value::String(s) => esc(s),
-        Value::Null => "—".into(),
-        o => esc(&o.to_string()),
-    };
+    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".into(), f);
     let table: Vec<Vec<String>> = rows
         .iter()
-        .map(|r| ["task", "input", "size", "mrbench_s", "external", "external_s", "speedup"].iter().map(|k| cell(r, k)).collect())
+        .map(|r| {
+            vec![
+                esc(&r.task),
+                esc(&r.input),
+                r.size.to_string(),
+                format!("{:.4e}", r.mrbench_s),
+                r.external.as_deref().map_or("—".into(), esc),
+                opt(r.external_s, &|x| format!("{x:.4e}")),
+                opt(r.speedup, &|x| format!("{x:.1}×")),
+            ]
+        })
         .collect();
     page.para(&format!("From <code>mrbench bench {family}</code> ({}, this machine):", when(&file)));
     page.table(&["task", "input", "size", "mrbench (s)", "external", "external (s)", "ratio"], &table);
-    true
+    BenchTable::Rows
+}
+
+/// What [`bench_table`] found in `bench.json` for its family.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum BenchTable {
+    Rows,
+    /// No such file, or no row of the family: the bench has not been run for it.
+    NoRows,
+    /// The file is there but is not a list of rows (said on the page).
+    Unreadable,
 }
 
 fn check_section(page: &mut Page, check: &CheckReport) {

@@ -538,35 +538,32 @@ fn run_cost(page: &mut Page, run: &ValveRun) {
 /// runs GetDP per current: too slow to repeat inside every valve run.
 fn baseline(page: &mut Page, root: &Path) {
     let file = root.join("reports/bench/bench.json");
-    let rows: Vec<serde_json::Value> = std::fs::read_to_string(&file)
-        .ok()
-        .and_then(|t| serde_json::from_str::<Vec<serde_json::Value>>(&t).ok())
-        .unwrap_or_default()
-        .into_iter()
-        .filter(|r| r["task"].as_str().is_some_and(|t| t.starts_with("valve pipeline")))
-        .collect();
+    let missing = "The same pipeline in the anchor codes (GetDP per current on the same mesh, plus the same slit formulas) is timed by <code>mrbench bench valve</code>; run it to see the ratio here.";
+    let rows: Vec<super::bench_rows::BenchRow> = match super::bench_rows::read(&file) {
+        Ok(rows) => rows.unwrap_or_default().into_iter().filter(|r| r.task.starts_with("valve pipeline")).collect(),
+        Err(e) => {
+            page.para(&format!("{missing} ({})", esc(&e.to_string())));
+            return;
+        }
+    };
     if rows.is_empty() {
-        page.para("The same pipeline in the anchor codes (GetDP per current on the same mesh, plus the same slit formulas) is timed by <code>mrbench bench valve</code>; run it to see the ratio here.");
+        page.para(missing);
         return;
     }
-    let when = std::fs::metadata(&file)
-        .and_then(|m| m.modified())
-        .map(|t| chrono::DateTime::<chrono::Utc>::from(t).format("%Y-%m-%d %H:%M UTC").to_string())
-        .unwrap_or_default();
-    let cell = |v: &serde_json::Value, k: &str| v[k].as_f64().map_or("—".into(), |x| format!("{x:.3}"));
+    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".into(), f);
     let table: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
             vec![
-                esc(r["task"].as_str().unwrap_or("")),
-                cell(r, "mrbench_s"),
-                r["external"].as_str().map_or("—".into(), esc),
-                cell(r, "external_s"),
-                r["speedup"].as_f64().map_or("—".into(), |x| format!("{x:.1}×")),
+                esc(&r.task),
+                format!("{:.3}", r.mrbench_s),
+                r.external.as_deref().map_or("—".into(), esc),
+                opt(r.external_s, &|x| format!("{x:.3}")),
+                opt(r.speedup, &|x| format!("{x:.1}×")),
             ]
         })
         .collect();
-    page.para(&format!("Against the anchor codes, from <code>mrbench bench valve</code> ({when}, this machine):"));
+    page.para(&format!("Against the anchor codes, from <code>mrbench bench valve</code> ({}, this machine):", super::when(&file)));
     page.table(&["task", "mrbench (s)", "baseline", "baseline (s)", "ratio"], &table);
 }
 
@@ -759,4 +756,45 @@ local τ0(z) integrated along the gap (lubrication approximation).",
     let path = out.join("annular.html");
     write_atomic(&path, page.finish().as_bytes())?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn baseline_of(root: &Path) -> String {
+        let stamp = Stamp { date: "today".into(), revision: "r".into(), machine: "m".into() };
+        let mut page = Page::new("Valve", &stamp, &[]);
+        baseline(&mut page, root);
+        page.finish()
+    }
+
+    /// The baseline table shows the valve pipeline's rows of `bench.json`, typed; it says
+    /// what to run where there are none, and why where the file is not a bench record.
+    #[test]
+    fn baseline_reads_the_valve_rows_of_bench_json() {
+        let root = tempfile::tempdir().unwrap();
+        assert!(baseline_of(root.path()).contains("run it to see the ratio here"));
+        let bench = root.path().join("reports/bench");
+        std::fs::create_dir_all(&bench).unwrap();
+        let row = super::super::bench_rows::BenchRow {
+            family: "valve".into(),
+            task: "valve pipeline, 4 currents".into(),
+            input: "gmsh/valve.msh".into(),
+            size: 4,
+            mrbench_s: 0.5,
+            mrbench_error: None,
+            external: Some("GetDP + slit formulas".into()),
+            external_s: Some(20.0),
+            external_error: None,
+            speedup: Some(40.0),
+        };
+        let other = super::super::bench_rows::BenchRow { family: "flow".into(), task: "flow slit".into(), ..row.clone() };
+        std::fs::write(bench.join("bench.json"), serde_json::to_string(&[row, other]).unwrap()).unwrap();
+        let html = baseline_of(root.path());
+        assert!(html.contains("<td>valve pipeline, 4 currents</td><td>0.500</td><td>GetDP + slit formulas</td><td>20.000</td><td>40.0×</td>"), "{html}");
+        assert!(!html.contains("flow slit"));
+        std::fs::write(bench.join("bench.json"), "{}").unwrap();
+        assert!(baseline_of(root.path()).contains("not a bench.json this version reads"));
+    }
 }

@@ -4,7 +4,7 @@ use super::*;
 /// |F_cutoff − F_all pairs|, divided by the touching-pair force.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CutoffError {
-    pub configuration: &'static str,
+    pub configuration: String,
     pub cutoff_diameters: f64,
     pub rms_over_f_touch: f64,
     pub max_over_f_touch: f64,
@@ -35,7 +35,7 @@ pub fn cutoff_errors(scene: &Scene, p: &Particles, name: &'static str, cutoffs: 
             let d: Vec<f64> =
                 f.iter().zip(&all).map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()).collect();
             CutoffError {
-                configuration: name,
+                configuration: name.to_string(),
                 cutoff_diameters: c,
                 rms_over_f_touch: (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt() / mat.f_touch_n,
                 max_over_f_touch: d.iter().copied().fold(0.0, f64::max) / mat.f_touch_n,
@@ -47,7 +47,7 @@ pub fn cutoff_errors(scene: &Scene, p: &Particles, name: &'static str, cutoffs: 
 /// Does the mutual solve converge on configuration `p`?
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MutualCheck {
-    pub configuration: &'static str,
+    pub configuration: String,
     pub demagnetisation: bool,
     pub converged: bool,
     pub iterations: usize,
@@ -66,7 +66,7 @@ pub fn mutual_check(scene: &Scene, p: &Particles, name: &'static str, demag: boo
             let info = sys.mutual.clone().unwrap_or_default();
             let mmax = (0..sys.p.len()).map(|i| (0..3).map(|k| sys.p.m[k][i].powi(2)).sum::<f64>().sqrt()).fold(0.0, f64::max);
             MutualCheck {
-                configuration: name,
+                configuration: name.to_string(),
                 demagnetisation: demag,
                 converged: true,
                 iterations: info.iterations,
@@ -76,7 +76,7 @@ pub fn mutual_check(scene: &Scene, p: &Particles, name: &'static str, demag: boo
             }
         }
         Err(e) => MutualCheck {
-            configuration: name,
+            configuration: name.to_string(),
             demagnetisation: demag,
             converged: false,
             iterations: e.iterations,

@@ -195,7 +195,6 @@ impl Material {
 
 /// Everything the study found.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(bound(deserialize = "'de: 'static"))]
 pub struct Study {
     pub scene: String,
     pub params: StudyParams,

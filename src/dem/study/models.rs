@@ -55,12 +55,14 @@ pub struct ModelRun {
     pub steps_done: u64,
     pub wall_s: f64,
     /// Wall time per millisecond of simulated time, s.
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub wall_s_per_ms: f64,
     pub stopped: Option<String>,
     #[serde(skip)]
     pub series: Vec<Metrics>,
     /// Dipole pair terms evaluated per simulated ms (force loops, and each mutual iteration's
     /// field loop): the cost without the machine's load in it.
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub pair_evaluations_per_ms: f64,
     /// The run it is scored against, its [`Score`], and whether that is within the spread.
     pub against: Option<String>,
@@ -256,7 +258,6 @@ pub fn score(run: &ModelRun, base: &ModelRun, sigma: &[[f64; 6]], n: usize) -> O
 
 /// The model-choice study's results.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(bound(deserialize = "'de: 'static"))]
 pub struct Models {
     pub runs: Vec<ModelRun>,
     pub cutoff_errors: Vec<CutoffError>,

@@ -4,7 +4,7 @@ use super::*;
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SceneCase {
     pub label: String,
-    pub integrator: &'static str,
+    pub integrator: String,
     pub xi: f64,
     pub dt_factor: f64,
     pub dt_s: f64,
@@ -46,7 +46,7 @@ pub fn scene_case(
         .map_err(|e| Error::solver(format!("{}: the forces at the start", scene.path.display()), e))?;
     let mut case = SceneCase {
         label: format!("{}, ξ = {xi}, {dt_factor}× dt", kind.name()),
-        integrator: kind.name(),
+        integrator: kind.name().to_string(),
         xi,
         dt_factor,
         dt_s: dt,

@@ -146,12 +146,12 @@ pub fn largest_stable_dt(
 /// One row of the stability table.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StabilityRow {
-    pub sweep: &'static str,
+    pub sweep: String,
     pub spheres: usize,
     pub walls: bool,
     pub kn_n_per_m: f64,
     pub xi: f64,
-    pub integrator: &'static str,
+    pub integrator: String,
     pub largest_stable_s: f64,
     pub smallest_unstable_s: Option<f64>,
     pub trip: Option<Trip>,
@@ -209,12 +209,12 @@ pub fn stability(scene: &Scene, prm: &StudyParams, progress: Progress) -> Vec<St
         let make = || chain_system(scene, n, walls, law, prm.kick * mat.v_ref, prm.seed);
         let s = largest_stable_dt(&make, kind, guess, prm.probe_steps, &guard, prm.rel_tol);
         rows.push(StabilityRow {
-            sweep,
+            sweep: sweep.to_string(),
             spheres: n,
             walls,
             kn_n_per_m: kn,
             xi,
-            integrator: kind.name(),
+            integrator: kind.name().to_string(),
             largest_stable_s: s.largest_stable_s,
             smallest_unstable_s: s.smallest_unstable_s,
             trip: s.trip,

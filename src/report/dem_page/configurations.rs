@@ -2,27 +2,16 @@
 //! projections, spheres coloured by cluster.
 
 use super::{Record, read_csv};
-use crate::dem::analysis;
 use crate::dem::model::particles::{Particles, SimBox};
 use crate::dem::scene::Scene;
 use crate::dem::study::Study;
+use crate::report::dem_data::Configuration as Config;
 use crate::error::Result;
 use crate::report::figure;
 use crate::report::html::{Page, esc};
 use crate::report::plot::{Disc, Figure, SphereMap};
 use serde::Deserialize;
 use std::path::Path;
-
-/// Spheres, radii and cluster labels.
-struct Config {
-    p: Particles,
-    cluster: Vec<usize>,
-}
-
-fn config_of(p: Particles, sbox: &SimBox, gap: f64) -> Config {
-    let cluster = analysis::cluster_labels(p.len(), &analysis::contacts(&p, sbox, gap));
-    Config { p, cluster }
-}
 
 /// A row of `configuration_final.csv`, the columns of [`crate::dem::study::configuration_csv`].
 #[derive(Deserialize)]
@@ -117,7 +106,7 @@ pub fn snapshot_pngs(
     stem: &str,
     what: &str,
 ) -> Result<Vec<std::path::PathBuf>> {
-    let c = config_of(p.clone(), sbox, gap);
+    let c = Config::of(p.clone(), sbox, gap);
     let mut files = Vec::new();
     for (m, name, _) in projection_maps(sbox, &c, stem, what) {
         m.png(&out.join(&name))?;
@@ -126,11 +115,9 @@ pub fn snapshot_pngs(
     Ok(files)
 }
 
-pub(super) fn section(page: &mut Page, out: &Path, scene: &Scene, dir: &Path, study: Option<&Study>) -> Result<()> {
+pub(super) fn section(page: &mut Page, out: &Path, scene: &Scene, initial: &Config, dir: &Path, study: Option<&Study>) -> Result<()> {
     page.heading("Configurations");
-    let p0 = scene.particles()?;
-    let c0 = config_of(p0, &scene.sbox, scene.contact_gap);
-    projections(page, out, &scene.sbox, &c0, "initial", "start (random insertion, seed 1)")?;
+    projections(page, out, &scene.sbox, initial, "initial", "start (random insertion, seed 1)")?;
     let final_file = dir.join("configuration_final.csv");
     let missing = format!(
         "The final configuration is missing (<code>{}</code>): run <code>mrbench dem study</code>.",

@@ -4,8 +4,8 @@
 //! the speed table, the cost against accuracy of the model choices, and the whole 8 ms test's
 //! wall time against its score per model and start.
 //!
-//! Only the two-body forces and the initial configuration are computed here (milliseconds);
-//! everything else is read from what `mrbench dem study` and `mrbench bench dem` wrote beside
+//! Only the two-body forces and the initial configuration are computed for the page
+//! (milliseconds, in [`super::dem_data`]); everything else is read from what `mrbench dem study` and `mrbench bench dem` wrote beside
 //! the report, in `OUT/dem/` and `OUT/bench/` (their default folders when OUT is `reports/`),
 //! and from the whole-test record `OUT/dem/paper_8ms.json` (a list of
 //! [`crate::dem::study::WholeTestRun`], one per model and start). Each file is read as the
@@ -34,11 +34,12 @@ pub use metrics::lammps_metrics;
 
 use super::html::{Page, esc};
 use super::plot::{Chart, Legend};
+use super::dem_data::dem_data;
 use super::when;
 use crate::dem::scene::Scene;
 use crate::dem::study::Study;
 use crate::error::Result;
-use serde::Deserialize;
+use serde::de::DeserializeOwned;
 use std::path::Path;
 
 /// A record the page reads: no file, the struct that wrote it, or a file that is not one
@@ -93,11 +94,9 @@ impl<T> Record<T> {
 }
 
 /// Reads the JSON file at `path` as `T` (`what` names it in the note when it does not parse).
-/// The text is kept for the rest of the program: the study's rows borrow their `&'static str`
-/// fields (sweep, integrator, configuration) from it; it is one file of some tens of kB.
-fn read_json<T: Deserialize<'static>>(path: &Path, what: &str) -> Record<T> {
+fn read_json<T: DeserializeOwned>(path: &Path, what: &str) -> Record<T> {
     let found = match std::fs::read_to_string(path) {
-        Ok(text) => serde_json::from_str(Box::leak(text.into_boxed_str())).map(Some).map_err(|e| e.to_string()),
+        Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| e.to_string()),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(e.to_string()),
     };
@@ -114,7 +113,7 @@ fn open_csv(path: &Path) -> csv::Result<Option<csv::Reader<std::fs::File>>> {
 }
 
 /// Reads the CSV file at `path` as rows of `R` (`what` names it in the note).
-fn read_csv<R: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Record<Vec<R>> {
+fn read_csv<R: DeserializeOwned>(path: &Path, what: &str) -> Record<Vec<R>> {
     let found = open_csv(path).and_then(|r| r.map(|mut r| r.deserialize().collect()).transpose());
     Record::of(found, path, what)
 }
@@ -141,9 +140,10 @@ H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</su
             Record::Bad(_) => format!("written {}, but not readable: the sections below say why", when(&study_file)),
         }
     ));
-    configurations::section(page, out, &scene, &dir, study.get())?;
+    let data = dem_data(&scene)?;
+    configurations::section(page, out, &scene, &data.initial, &dir, study.get())?;
     metrics::section(page, root, out, &dir)?;
-    two_body::section(page, out)?;
+    two_body::section(page, out, &data.two_body)?;
     stability::section(page, out, &study)?;
     if let Some(s) = study.get() {
         scene_cases::section(page, s);

@@ -119,7 +119,7 @@ fn accuracy_tables(page: &mut Page, s: &Study) {
             .iter()
             .map(|e| {
                 vec![
-                    esc(e.configuration),
+                    esc(&e.configuration),
                     format!("{}", e.cutoff_diameters),
                     format!("{:.3} %", 100.0 * e.rms_over_f_touch),
                     format!("{:.3} %", 100.0 * e.max_over_f_touch),
@@ -135,7 +135,7 @@ fn accuracy_tables(page: &mut Page, s: &Study) {
             .iter()
             .map(|m| {
                 vec![
-                    esc(m.configuration),
+                    esc(&m.configuration),
                     if m.demagnetisation { "sphere".into() } else { "none".into() },
                     if m.converged { "yes".into() } else { "<b class=fail>no</b>".into() },
                     m.iterations.to_string(),

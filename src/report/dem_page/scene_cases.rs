@@ -26,7 +26,7 @@ pub(super) fn section(page: &mut Page, s: &Study) {
                 _ => "clean".into(),
             };
             vec![
-                esc(r.integrator),
+                esc(&r.integrator),
                 format!("{}", r.xi),
                 format!("{}× = {:.2e} s", r.dt_factor, r.dt_s),
                 format!("{}/{}", r.steps_done, r.steps),
@@ -34,7 +34,7 @@ pub(super) fn section(page: &mut Page, s: &Study) {
                 r.chattering_ever.to_string(),
                 format!("{:.3}", r.max_speed_m_s),
                 format!("{}", r.final_metrics.largest_cluster),
-                esc(lammps(r.integrator, r.xi, r.dt_factor)),
+                esc(lammps(&r.integrator, r.xi, r.dt_factor)),
             ]
         })
         .collect();

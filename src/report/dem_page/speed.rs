@@ -11,7 +11,8 @@ use std::path::Path;
 pub(super) fn section(page: &mut Page, out: &Path) -> Result<()> {
     page.heading("Speed");
     let missing = "<code>mrbench bench dem</code> has not been run (no DEM rows in <code>reports/bench/bench.json</code>): steps per second on the paper's scene at cutoffs of 4, 6, 8 diameters and all pairs, against LAMMPS, will show here.";
-    if !crate::report::bench_table(page, out, "dem", missing) {
+    // The scaling run has its own file: it is shown unless the bench has not run at all.
+    if crate::report::bench_table(page, out, "dem", missing) == crate::report::BenchTable::NoRows {
         return Ok(());
     }
     scaling_chart(page, out)

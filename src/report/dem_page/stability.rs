@@ -131,8 +131,8 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
         .iter()
         .map(|r| {
             vec![
-                esc(r.sweep),
-                esc(r.integrator),
+                esc(&r.sweep),
+                esc(&r.integrator),
                 r.spheres.to_string(),
                 if r.walls { "walls".into() } else { "free".into() },
                 format!("{}", r.kn_n_per_m),

@@ -53,12 +53,12 @@ fn small_study(scene: &Scene) -> Study {
         initial_state: None,
     };
     let row = StabilityRow {
-        sweep: "kn_xi",
+        sweep: "kn_xi".into(),
         spheres: 16,
         walls: true,
         kn_n_per_m: 200.0,
         xi: 0.3,
-        integrator: "verlet",
+        integrator: "verlet".into(),
         largest_stable_s: 2.608e-8,
         smallest_unstable_s: Some(2.675e-8),
         trip: Some(crate::dem::integrate::Trip::Chatter),
@@ -95,10 +95,18 @@ fn reads_the_study_as_written() {
     let (root, out) = scene_root();
     let scene = Scene::read(&root.path().join("reference/dem/paper.toml")).unwrap();
     std::fs::create_dir_all(out.path().join("dem")).unwrap();
-    let json = serde_json::to_vec_pretty(&small_study(&scene)).unwrap();
+    let mut study = small_study(&scene);
+    // A run that did not start has NaN costs, which JSON holds as null: they read back.
+    let mut stopped = study.models.runs[0].clone();
+    (stopped.wall_s_per_ms, stopped.pair_evaluations_per_ms) = (f64::NAN, f64::NAN);
+    stopped.stopped = Some("overlap at the start".into());
+    study.models.runs.push(stopped);
+    let json = serde_json::to_vec_pretty(&study).unwrap();
+    assert!(String::from_utf8_lossy(&json).contains("\"wall_s_per_ms\": null"));
     std::fs::write(out.path().join("dem/study.json"), json).unwrap();
     let html = page_of(root.path(), out.path());
-    assert!(!html.contains("Not run yet"), "{html}");
+    assert!(!html.contains("Not run yet") && !html.contains("is not a study"), "{html}");
+    assert!(html.contains("overlap at the start"), "{html}");
     assert!(html.contains("<td>kn_xi</td><td>verlet</td><td>16</td><td>walls</td><td>200</td><td>0.3</td>"), "{html}");
     assert!(html.contains("<td>overdamped, 7× dt</td>") && html.contains("<td>0.77</td><td>0.31</td>"));
     assert!(html.contains("score ≤ 1.99") && html.contains("over seeds [1,2,3]"));
@@ -127,6 +135,7 @@ fn a_record_that_does_not_parse_is_named_with_the_reason() {
     said("paper_8ms.json", "missing field `seed`");
     said("model_series.csv", "line 2");
     said("dem_bench.json", "EOF while parsing");
+    assert!(html.contains("not a bench.json this version reads (missing field `input`"), "{html}");
     assert_eq!(html.matches("study.json</code> is not a study").count(), 2, "stability and models");
     assert!(html.contains("but not readable: the sections below say why"));
     assert!(html.contains("Two bodies: mutual against fixed dipoles"));
