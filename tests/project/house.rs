@@ -438,3 +438,43 @@ fn a_cycle_between_siblings_is_found_and_a_use_of_the_parent_is_not_one() {
     // x uses y, and y uses the parent a and its own child: no cycle.
     assert!(cycles(&tree(vec![edge("a::x", "a::y"), edge("a::y", "a"), edge("a::y", "a::y::z")])).is_empty());
 }
+
+/// Each crate's features as `cargo tree` resolves them, with (`dev`) or without the
+/// dev-dependencies: `{name version}` → features.
+fn resolved_features(dev: bool) -> BTreeMap<String, BTreeSet<String>> {
+    let edges = if dev { "normal,build,dev,features" } else { "normal,build,features" };
+    let out = std::process::Command::new(env!("CARGO"))
+        .args(["tree", "--offline", "--locked", "-e", edges, "--prefix", "none", "-f", "{p} {f}"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo tree runs");
+    assert!(out.status.success(), "cargo tree: {}", String::from_utf8_lossy(&out.stderr));
+    let mut crates: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let parts: Vec<&str> = line.split_whitespace().collect();
+        // "name vX.Y.Z [(path)] [features] [(*)]"; lines of feature nodes start `name feature`.
+        if parts.len() < 2 || !parts[1].starts_with('v') {
+            continue;
+        }
+        let features = parts[2..].iter().filter(|p| !p.starts_with('(')).flat_map(|p| p.split(',')).map(str::to_string);
+        crates.entry(format!("{} {}", parts[0], parts[1])).or_default().extend(features);
+    }
+    crates
+}
+
+/// `cargo build --release` and `cargo test --release` share their dependencies' builds only
+/// where the dev-dependencies switch on no feature the library's build lacks (a differing
+/// feature rebuilds the crate and everything above it); Cargo.toml declares those features.
+#[test]
+fn the_tests_resolve_the_same_features_as_the_build() {
+    let (build, test) = (resolved_features(false), resolved_features(true));
+    assert!(build.len() > 50, "cargo tree listed {} crates", build.len());
+    let differ: Vec<String> = build
+        .iter()
+        .filter_map(|(k, f)| {
+            let t = &test[k];
+            (t != f).then(|| format!("{k}: the tests add {:?}", t.difference(f).collect::<Vec<_>>()))
+        })
+        .collect();
+    assert!(differ.is_empty(), "declare these features on the normal dependencies in Cargo.toml:\n{}", differ.join("\n"));
+}
