@@ -80,6 +80,57 @@ pub struct Row {
     pub why: String,
     pub source: Source,
     pub pass: bool,
+    /// What kind of check the row is: a reference within a tolerance, or a bound.
+    pub kind: CheckKind,
+}
+
+/// How a [`Row`] passes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CheckKind {
+    /// |value − reference| ≤ tolerance.
+    Within,
+    /// value ≤ reference (the bound); the error is the excess.
+    AtMost,
+    /// value ≥ reference (the bound); the error is the shortfall.
+    AtLeast,
+    /// value > 0.
+    Positive,
+}
+
+/// A number to 3 significant digits, for the check tables.
+fn sig3(x: f64) -> String {
+    format!("{x:.2e}")
+}
+
+impl Row {
+    /// The reference, error and tolerance cells of the check tables: a bound is shown as
+    /// "≤ b" or "≥ b" with its margin, not as a reference with a zero tolerance.
+    pub fn cells(&self) -> [String; 3] {
+        match self.kind {
+            CheckKind::Within => [format!("{:.6e}", self.reference), sig3(self.error), sig3(self.tolerance)],
+            CheckKind::AtMost => [format!("≤ {:.6e}", self.reference), self.margin(), "(a bound)".into()],
+            CheckKind::AtLeast => [format!("≥ {:.6e}", self.reference), self.margin(), "(a bound)".into()],
+            CheckKind::Positive => ["> 0".into(), if self.pass { "—".into() } else { "not > 0".into() }, "(a bound)".into()],
+        }
+    }
+
+    /// A bound's distance from the value: "margin m" when it holds, "over by e" when not.
+    fn margin(&self) -> String {
+        if self.pass { format!("margin {}", sig3((self.reference - self.value).abs())) } else { format!("over by {}", sig3(self.error)) }
+    }
+
+    /// How much of what the check allows the value uses: error / tolerance, value / bound for
+    /// an upper bound, bound / value for a lower one (1 at the limit, above 1 failing).
+    pub fn used(&self) -> f64 {
+        let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else if a == 0.0 { 0.0 } else { f64::INFINITY };
+        match self.kind {
+            CheckKind::Within => ratio(self.error, self.tolerance),
+            CheckKind::AtMost => ratio(self.value.max(0.0), self.reference),
+            CheckKind::AtLeast => ratio(self.reference, self.value.max(0.0)),
+            CheckKind::Positive => if self.pass { 0.0 } else { f64::INFINITY },
+        }
+    }
 }
 
 /// A case that could not run (missing file, stale record): it fails the gate.
@@ -120,6 +171,22 @@ pub struct Ctx {
     /// 2000 of its 20 000 steps), as `cargo test` and `mrbench report` do; `mrbench check`
     /// runs them in full unless given `--quick`.
     pub quick: bool,
+    /// The folder of the third-party measurements ([`default_data_dir`] unless told).
+    pub data_dir: PathBuf,
+}
+
+impl Ctx {
+    /// A context with the third-party data in its default folder ([`default_data_dir`]).
+    pub fn new(root: PathBuf, live: bool, quick: bool) -> Ctx {
+        let data_dir = default_data_dir(&root);
+        Ctx { root, live, quick, data_dir }
+    }
+}
+
+/// Where the third-party measurements are when no folder is named: `../shared/data` beside
+/// the project root (they are read there, never copied into the repository).
+pub fn default_data_dir(root: &std::path::Path) -> PathBuf {
+    root.join("../shared/data")
 }
 
 /// Builds [`Row`]s for one case.
@@ -135,24 +202,30 @@ impl Rows<'_> {
         let error = (value - reference).abs();
         let bound = tol.bound(reference);
         let pass = value.is_finite() && error <= bound;
-        self.push(quantity, unit, [value, reference, error, bound], &tol.why, source, pass);
+        self.push(quantity, unit, [value, reference, error, bound], &tol.why, source, pass, CheckKind::Within);
     }
 
     /// An upper bound: passes when `value ≤ bound` (error = excess, tolerance 0).
     pub fn at_most(&mut self, quantity: &str, unit: &str, value: f64, bound: f64, why: &str, source: Source) {
         let pass = value.is_finite() && value <= bound;
-        self.push(quantity, unit, [value, bound, (value - bound).max(0.0), 0.0], why, source, pass);
+        self.push(quantity, unit, [value, bound, (value - bound).max(0.0), 0.0], why, source, pass, CheckKind::AtMost);
     }
 
     /// A lower bound: passes when `value ≥ bound` (error = shortfall, tolerance 0).
     pub fn at_least(&mut self, quantity: &str, unit: &str, value: f64, bound: f64, why: &str, source: Source) {
         let pass = value.is_finite() && value >= bound;
-        self.push(quantity, unit, [value, bound, (bound - value).max(0.0), 0.0], why, source, pass);
+        self.push(quantity, unit, [value, bound, (bound - value).max(0.0), 0.0], why, source, pass, CheckKind::AtLeast);
+    }
+
+    /// A sign: passes when `value > 0`.
+    pub fn positive(&mut self, quantity: &str, unit: &str, value: f64, why: &str, source: Source) {
+        let pass = value.is_finite() && value > 0.0;
+        self.push(quantity, unit, [value, 0.0, (-value).max(0.0), 0.0], why, source, pass, CheckKind::Positive);
     }
 
     /// One row: `[value, reference, error, tolerance]`.
     #[allow(clippy::too_many_arguments)]
-    fn push(&mut self, quantity: &str, unit: &str, v: [f64; 4], why: &str, source: Source, pass: bool) {
+    fn push(&mut self, quantity: &str, unit: &str, v: [f64; 4], why: &str, source: Source, pass: bool, kind: CheckKind) {
         let [value, reference, error, tolerance] = v;
         self.rows.push(Row {
             case: self.case.name.to_string(),
@@ -166,6 +239,7 @@ impl Rows<'_> {
             why: why.to_string(),
             source,
             pass,
+            kind,
         });
     }
 

@@ -28,7 +28,7 @@ pub fn cases() -> Vec<Case> {
         Case {
             name: "valve/damper_measurements",
             family: Family::Valve,
-            description: "The annular models against the Duchanoy et al. (2019) damper measurements: no model's error may exceed the recorded baseline (record data/duchanoy2019_damper_errors); skipped, saying so, without ../shared/data.",
+            description: "The annular models against the Duchanoy et al. (2019) damper measurements: no model's error may exceed the recorded baseline (record data/duchanoy2019_damper_errors); skipped, saying so, without the third-party data folder (--data-dir).",
             run: damper_measurements,
         },
         Case {
@@ -200,10 +200,10 @@ fn reference_resolution(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
 fn damper_measurements(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     use crate::valve::damper::{DamperSet, errors};
     let id = "data/duchanoy2019_damper_errors";
-    let data = ctx.root.join("../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv");
+    let data = ctx.data_dir.join(crate::valve::damper::DATA_FILE);
     if !data.exists() {
         rows.notes.push(format!(
-            "{} is absent (a fresh clone without ../shared/data): the damper comparison is skipped",
+            "{} is absent (the third-party data folder; --data-dir names it): the damper comparison is skipped",
             data.display()
         ));
         return Ok(());

@@ -148,7 +148,7 @@ fn family_of(f: FamilyArg) -> Family {
 }
 
 fn run_checks(c: &Common, family: Option<Family>, live: bool, quick: bool) -> CheckReport {
-    let ctx = check::Ctx { root: c.root.clone(), live, quick };
+    let ctx = check::Ctx { root: c.root.clone(), live, quick, data_dir: super::output::data_dir(c) };
     let cases: Vec<_> = check::registry().into_iter().filter(|k| family.is_none_or(|f| f == k.family)).collect();
     let pb = progress(c, cases.len() as u64, "checks");
     let report = check::run_with(&ctx, &cases, |name| {
@@ -166,9 +166,9 @@ fn check_table(report: &CheckReport) -> Table {
             r.case.clone(),
             r.quantity.clone(),
             format!("{:.6e}", r.value),
-            format!("{:.6e}", r.reference),
-            format!("{:.2e}", r.error),
-            format!("{:.2e}", r.tolerance),
+            r.cells()[0].clone(),
+            r.cells()[1].clone(),
+            r.cells()[2].clone(),
             r.unit.clone(),
             if r.pass { "pass".into() } else { "FAIL".into() },
         ]);

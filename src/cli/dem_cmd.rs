@@ -171,7 +171,9 @@ struct RunOut<'a> {
     steps_per_s: f64,
     pair_evaluations_per_s: f64,
     list_builds: usize,
+    /// The step limits on the start's contacts and on the last step's.
     stable_step_estimates: crate::dem::integrate::StepEstimates,
+    stable_step_estimates_end: crate::dem::integrate::StepEstimates,
     stopped: Option<String>,
     final_metrics: &'a Metrics,
 }
@@ -216,6 +218,7 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
         pair_evaluations_per_s: res.pair_evaluations_per_s,
         list_builds: res.list_builds,
         stable_step_estimates: res.estimates,
+        stable_step_estimates_end: res.final_estimates,
         stopped: res.stopped.as_ref().map(|e| e.to_string()),
         final_metrics: last,
     };
@@ -449,7 +452,8 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
             r.spec.label.clone(),
             format!("{:.3e}", r.dt_s),
             String::new(),
-            r.stopped.clone().unwrap_or_default(),
+            // The reason can be a paragraph: it follows the table, so the column stays narrow.
+            if r.stopped.is_some() { "stopped (below)".into() } else { String::new() },
             format!("{:.2} s wall, {:.3e} pairs/ms", r.wall_s, r.pair_evaluations_per_ms),
             match (&r.score, r.within_spread) {
                 (Some(z), Some(w)) => format!("score {:.2} ({})", z.max, if w { "within" } else { "outside" }),
@@ -459,6 +463,11 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         ]);
     }
     emit(c.format, &s, &t)?;
+    if c.format == super::output::Format::Table {
+        for r in s.models.runs.iter().filter(|r| r.stopped.is_some()) {
+            println!("{} stopped: {}", r.spec.label, r.stopped.as_deref().unwrap_or(""));
+        }
+    }
     note(
         c,
         &format!(

@@ -1,6 +1,6 @@
 //! `mrbench flow slit | duct`.
 
-use super::output::{Table, emit};
+use super::output::{Table, digits_for, emit, sig};
 use super::{Common, DuctArgs, FlowCommand, FlowCommon, SlitArgs};
 use crate::error::{Error, Result};
 use crate::fem::Order;
@@ -167,10 +167,11 @@ fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
     let mut t = Table::new(&["model", "flow_rate_m3_s", "pressure_drop_pa", "plug_fraction", "onset_pressure_drop_pa"]);
     t.row(vec![
         out.model.into(),
-        format!("{:.12e}", out.flow_rate_m3_s),
-        format!("{:.12e}", out.pressure_drop_pa),
+        // The slit's formulas are exact: 7 digits are as many as a reader can use (JSON has 17).
+        sig(out.flow_rate_m3_s, 7),
+        sig(out.pressure_drop_pa, 7),
         format!("{:.6}", out.plug_fraction),
-        format!("{:.12e}", out.onset_pressure_drop_pa),
+        sig(out.onset_pressure_drop_pa, 7),
     ]);
     emit(c.format, &out, &t)?;
     Ok(ExitCode::SUCCESS)
@@ -251,14 +252,27 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
         alg2_solves: solves,
     };
     write_duct_fields(&d, &mesh, &sol.u, &sol.unyielded, &super::output::out_dir(c, "flow"))?;
-    let mut t = Table::new(&["model", "flow_rate_m3_s", "pressure_drop_pa", "plug_fraction", "iterations", "residual", "dofs"]);
+    let mut t = Table::new(&[
+        "model",
+        "flow_rate_m3_s",
+        "pressure_drop_pa",
+        "plug_fraction",
+        "iterations",
+        "residual",
+        "estimated_error",
+        "dofs",
+    ]);
+    // The digits the solver's stopping rule guarantees (its estimated relative error in Q);
+    // the mesh's error is the user's to judge (a refinement, or `mrbench check`).
+    let digits = digits_for(out.estimated_error);
     t.row(vec![
         out.model.into(),
-        format!("{:.9e}", out.flow_rate_m3_s),
-        format!("{:.9e}", out.pressure_drop_pa),
+        sig(out.flow_rate_m3_s, digits),
+        sig(out.pressure_drop_pa, digits),
         format!("{:.6}", out.plug_fraction),
         out.iterations.to_string(),
         format!("{:.3e}", out.residual),
+        format!("{:.1e}", out.estimated_error),
         out.dofs.to_string(),
     ]);
     emit(c.format, &out, &t)?;

@@ -44,7 +44,9 @@ pub struct Cli {
 /// Flags every subcommand takes.
 #[derive(Args, Debug, Clone)]
 pub struct Common {
-    /// Folder for files written by the command [default: reports/COMMAND]
+    /// Folder for files written by the command. Without it, each command writes under the
+    /// root's reports/: `valve` into reports/valve, `dem` into reports/dem, `report` into
+    /// reports/ itself; each command's help names its files
     #[arg(long, global = true, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// How results are printed on stdout
@@ -53,9 +55,13 @@ pub struct Common {
     /// No progress bars and no notes on stderr (errors are still printed)
     #[arg(long, short, global = true)]
     pub quiet: bool,
-    /// Project root holding gmsh/ and reference/ [default: the current folder]
+    /// Project root holding gmsh/ and reference/ (`.`: the folder mrbench is run from)
     #[arg(long, global = true, value_name = "DIR", default_value = ".")]
     pub root: PathBuf,
+    /// Folder of the third-party measurements (the damper set that `valve` and `check` read).
+    /// Without it: ../shared/data beside the root
+    #[arg(long, global = true, value_name = "DIR")]
+    pub data_dir: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -103,7 +109,7 @@ into the yield stress τ0 (Pa) through the fluid law, and computes Δp (Pa) at t
 profile — each with the gap read as pole-to-pole and as the thin side — (e) the duct cross-section with uniform τ0 and (f) with \
 τ0(x, y) from the field, the reference. Per operating point it names the cheapest model within --tolerance of (f). With --data it \
 adds measured points; with --fit it calibrates viscosity and a yield scale on some currents and tests on the others. Writes \
-reports/valve/index.html (charts, tables), valve.json and CSVs under --out.",
+reports/valve/index.html (charts, tables), valve.json, conclusion.json (the run in words) and CSVs under --out.",
         after_help = "Examples:\n  mrbench valve\n  mrbench valve --currents 0,1,2,3 --flow-rates 5e-6,1e-5,2e-5 --format json\n  \
 mrbench valve --data my_valve.csv --fit viscosity,yield-scale"
     )]
@@ -149,7 +155,7 @@ pub struct ValveArgs {
     /// models against the Duchanoy et al. damper measurements) or a field scene file
     #[arg(long, default_value = "planar", value_name = "planar|annular|FILE.toml")]
     pub scene: String,
-    /// The annular damper measurements [default: ../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv]
+    /// The annular damper measurements [default: duchanoy2019_small_MR_dampers_timeseries.csv in --data-dir]
     #[arg(long, value_name = "FILE.csv")]
     pub damper_data: Option<PathBuf>,
     /// Fluid law τ0(B): mrf-132dg, mrf-140cg, mrf-122eg (Carlson–Jolly) or table:FILE.csv (B_T,tau0_Pa)
@@ -179,8 +185,9 @@ pub struct ValveArgs {
     /// Calibrate on the data: `viscosity`, `yield-scale` or both (comma separated)
     #[arg(long, value_delimiter = ',')]
     pub fit: Vec<String>,
-    /// The slit model --fit calibrates (a-poles … d-thin; c-poles is the paper's)
-    #[arg(long, default_value = "c-poles")]
+    /// The slit model --fit calibrates: a-poles … d-thin (c-poles is the paper's), or best-slit,
+    /// the one closest to the duct reference over this run
+    #[arg(long, default_value = "best-slit")]
     pub fit_model: String,
     /// Duct mesh: cells across the channel's narrow side (P2 elements)
     #[arg(long, default_value_t = 10)]
@@ -217,7 +224,7 @@ overdamped integrator cannot be exported faithfully and are refused with the rea
         long_about = "The stability study and the model choice, all by runs, \
 seeded and deterministic. Stability: the largest dt at which short runs do not trip the guard (NaN, overlap, speed, chatter), \
 by bisection, for velocity Verlet and the overdamped integrator, on straight chains of touching spheres against k_n and ξ and \
-against the chain length, beside the linear-mode estimates. The paper scene at the issue's LAMMPS points (ξ = 0.3 at 1×, 1.5×, \
+against the chain length, beside the linear-mode estimates. The paper scene at the points LAMMPS was run at (ξ = 0.3 at 1×, 1.5×, \
 3× dt; ξ = 0.7 at 1×) and the overdamped integrator's steps. Model choice: overdamped at larger dt, cutoffs, all pairs and \
 mutual dipoles against the seed-to-seed spread of velocity Verlet runs. Writes OUT/study.json, stability.csv, scene.csv, \
 models.csv, model_series.csv, cutoff_errors.csv and the reference run's configurations (default OUT: reports/dem).",

@@ -65,6 +65,21 @@ impl Table {
     }
 }
 
+/// `x` to `digits` significant digits in scientific notation: what the tables print, each
+/// with the digits its numerics carry (JSON keeps every digit).
+pub fn sig(x: f64, digits: usize) -> String {
+    format!("{x:.*e}", digits.saturating_sub(1))
+}
+
+/// The significant digits a result of relative error `err` carries: one past the first
+/// uncertain digit, at least 3 and at most 9 (the tables' width).
+pub fn digits_for(err: f64) -> usize {
+    if !(err.is_finite() && err > 0.0) {
+        return if err == 0.0 { 9 } else { 3 };
+    }
+    ((-err.log10()).ceil() as usize + 1).clamp(3, 9)
+}
+
 /// Prints `value` as JSON, or `table` as a table or CSV.
 pub fn emit<T: Serialize>(format: Format, value: &T, table: &Table) -> Result<()> {
     match format {
@@ -78,6 +93,11 @@ pub fn emit<T: Serialize>(format: Format, value: &T, table: &Table) -> Result<()
 /// The folder a command writes to: `--out`, else `reports/COMMAND` under the root.
 pub(super) fn out_dir(c: &Common, command: &str) -> PathBuf {
     c.out.clone().unwrap_or_else(|| c.root.join("reports").join(command))
+}
+
+/// The folder of the third-party measurements: `--data-dir`, else ../shared/data beside the root.
+pub(super) fn data_dir(c: &Common) -> PathBuf {
+    c.data_dir.clone().unwrap_or_else(|| crate::check::default_data_dir(&c.root))
 }
 
 /// A message on stderr, unless `--quiet`.

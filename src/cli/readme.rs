@@ -3,7 +3,7 @@
 //! the lines between its two marker comments, `<!-- check:begin -->` … `<!-- check:end -->`
 //! or `<!-- bench:begin -->` … `<!-- bench:end -->`, and leaves the rest of the file as it is.
 
-use crate::check::{CheckReport, Row};
+use crate::check::{CheckKind, CheckReport, Row};
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
 use std::collections::BTreeMap;
@@ -58,19 +58,16 @@ pub fn check_table(report: &CheckReport) -> String {
     for (family, rows) in &by {
         let cases = rows.iter().map(|r| r.case.as_str()).collect::<std::collections::BTreeSet<_>>().len();
         let failing = rows.iter().filter(|r| !r.pass).count();
-        let part = |r: &Row| {
-            if r.tolerance > 0.0 {
-                r.error / r.tolerance
-            } else if r.error == 0.0 {
-                0.0
-            } else {
-                f64::INFINITY
-            }
-        };
-        let worst = rows.iter().max_by(|a, b| part(a).total_cmp(&part(b)));
+        let worst = rows.iter().max_by(|a, b| a.used().total_cmp(&b.used()));
         let worst = worst.map_or(String::from("—"), |r| {
-            let of = if part(r) >= 0.01 { format!("{:.2}", part(r)) } else { sig3(part(r)) };
-            cell(&format!("{} {}: error {} against {} ({of} of it)", r.case, r.quantity, sig3(r.error), sig3(r.tolerance)))
+            let used = r.used();
+            let of = if used >= 0.01 { format!("{used:.2}") } else { sig3(used) };
+            let [reference, error, _] = r.cells();
+            let what = match r.kind {
+                CheckKind::Within => format!("error {} against {}", sig3(r.error), sig3(r.tolerance)),
+                _ => format!("{} {reference}, {error}", sig3(r.value)),
+            };
+            cell(&format!("{} {}: {what} ({of} of it)", r.case, r.quantity))
         });
         s += &format!("| {family} | {cases} | {} | {failing} | {worst} |\n", rows.len());
     }

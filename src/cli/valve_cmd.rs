@@ -25,6 +25,8 @@ struct Headline<'a> {
     damper: Option<&'a crate::valve::damper::DamperReport>,
     timing: &'a crate::valve::Timing,
     report: String,
+    /// The run in words ([`crate::valve::conclusion`]).
+    conclusion: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -41,8 +43,7 @@ struct CurrentHeadline<'a> {
 }
 
 pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
-    let damper_path =
-        a.damper_data.clone().unwrap_or_else(|| c.root.join("../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv"));
+    let damper_path = a.damper_data.clone().unwrap_or_else(|| super::output::data_dir(c).join(crate::valve::damper::DATA_FILE));
     if a.scene == "annular" {
         return annular(c, &a, &damper_path);
     }
@@ -58,7 +59,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     if !params.is_empty() && data.is_empty() {
         return Err(Error::Usage("--fit needs measured points (--data FILE.csv)".into()));
     }
-    let damper = damper_set(c, &a, &damper_path)?;
+    let damper = damper_set(&a, &damper_path)?;
     let scene = Scene::read(&scene_path)?;
     let mut cfg = ValveConfig {
         viscosity: a.viscosity,
@@ -86,27 +87,36 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     let run = crate::valve::run(&scene, law.as_ref(), &cfg, &progress)?;
     pb.finish_and_clear();
     let errors: Vec<fit::DataErrors> = data.iter().map(|d| fit::data_errors(&run, d)).collect::<Result<_>>()?;
-    let calibration = if params.is_empty() { None } else { Some(fit::calibrate(&run, &data, &params, &a.fit_model)?) };
+    let fit_model = match a.fit_model.as_str() {
+        "best-slit" => crate::valve::conclusion::best_slit(&run).unwrap_or_else(|| "c-poles".into()),
+        m => m.to_string(),
+    };
+    let calibration = if params.is_empty() { None } else { Some(fit::calibrate(&run, &data, &params, &fit_model)?) };
     let damper =
         damper.map(|d| crate::valve::damper::report(&d, Some(crate::valve::damper::DamperModel::Buckingham))).transpose()?;
 
     let out = super::output::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     write_outputs(&out, &run, law.as_ref())?;
-    let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref(), damper.as_ref())?;
+    // The conclusion on its own, for the report's front page.
+    let conclusion = crate::valve::conclusion::conclusion(&run, &errors, calibration.as_ref());
+    let json = serde_json::to_string_pretty(&conclusion).map_err(|e| Error::encode("conclusion.json", e))?;
+    write_atomic(&out.join("conclusion.json"), json.as_bytes())?;
+    let damper_page = damper.as_ref().ok_or(damper_path.as_path());
+    let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref(), damper_page)?;
     // the annular valve and the damper set on their own page (a few seconds)
     let t_annular = std::time::Instant::now();
     let annular_scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
     let annular_cfg =
         crate::valve::annular::AnnularConfig { viscosity: a.viscosity, tolerance: a.tolerance, ..Default::default() };
     let annular_run = crate::valve::annular::run(&annular_scene, law.as_ref(), &annular_cfg)?;
-    crate::report::valve_page::write_annular(&c.root, &out, &annular_run, damper.as_ref())?;
+    crate::report::valve_page::write_annular(&c.root, &out, &annular_run, damper_page)?;
     let annular_s = t_annular.elapsed().as_secs_f64();
     print(c, &run, &errors, calibration.as_ref(), damper.as_ref(), &report.display().to_string())?;
     super::output::note(
         c,
         &format!(
-            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.1} s, current search {:.1} s, slit models {:.3} s, duct models {:.1} s), then the annular valve and damper set in {:.1} s; report {}",
+            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.1} s, current search {:.1} s, slit models {:.3} s, duct models {:.1} s), then the annular valve{} in {:.1} s; report {}",
             run.currents.len(),
             run.flow_rates_m3_s.len(),
             run.currents.first().map_or(0, |r| r.models.len()),
@@ -115,6 +125,10 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
             run.timing.current_search_s,
             run.timing.slit_models_s,
             run.timing.duct_models_s,
+            match &damper {
+                Some(_) => " and the damper set".to_string(),
+                None => format!(" (the damper set is not in this run: {} is absent; --data-dir)", damper_path.display()),
+            },
             annular_s,
             report.display()
         ),
@@ -179,6 +193,7 @@ fn print(
         damper,
         timing: &run.timing,
         report: report.to_string(),
+        conclusion: crate::valve::conclusion::conclusion(run, errors, cal),
     };
     let mut t = Table::new(&[
         "current_a",
@@ -205,7 +220,11 @@ fn print(
             ]);
         }
     }
-    emit(c.format, &head, &t)
+    emit(c.format, &head, &t)?;
+    if c.format == super::output::Format::Table {
+        println!("\n{}", head.conclusion.join("\n"));
+    }
+    Ok(())
 }
 
 /// `--scene annular`: the axisymmetric annular valve (field → τ0(z) → Δp(Q), the annular
@@ -215,7 +234,7 @@ fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<E
     use crate::valve::damper::{DamperModel, report};
     let t = std::time::Instant::now();
     let law = super::flow_cmd::fluid_law(&a.fluid)?;
-    let set = damper_set(c, a, damper_path)?;
+    let set = damper_set(a, damper_path)?;
     let scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
     let mut cfg = AnnularConfig { viscosity: a.viscosity, tolerance: a.tolerance, ..Default::default() };
     if let Some(i) = &a.currents {
@@ -228,7 +247,7 @@ fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<E
     let d = set.map(|s| report(&s, Some(DamperModel::Buckingham))).transpose()?;
     let out = super::output::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
-    let page = crate::report::valve_page::write_annular(&c.root, &out, &field, d.as_ref())?;
+    let page = crate::report::valve_page::write_annular(&c.root, &out, &field, d.as_ref().ok_or(damper_path))?;
     let mut table =
         Table::new(&["current_a", "b_max_t", "tau_mean_pa", "flow_rate_m3_s", "dp_reference_pa", "choice", "a_slit_mean_error"]);
     for r in &field.currents {
@@ -250,19 +269,22 @@ fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<E
         damper: Option<&'a crate::valve::damper::DamperReport>,
     }
     emit(c.format, &Out { field: &field, damper: d.as_ref() }, &table)?;
-    super::output::note(c, &format!("annular valve in {:.1} s; report {}", t.elapsed().as_secs_f64(), page.display()));
+    let dampers = match &d {
+        Some(_) => " and the damper set".to_string(),
+        None => format!(" (the damper set is not in this run: {} is absent; --data-dir)", damper_path.display()),
+    };
+    super::output::note(c, &format!("annular valve{dampers} in {:.1} s; report {}", t.elapsed().as_secs_f64(), page.display()));
     Ok(ExitCode::SUCCESS)
 }
 
 /// The damper measurements: read when present; absent, an error if the user named the file,
-/// else a note (a fresh clone without ../shared/data) and no comparison.
-fn damper_set(c: &Common, a: &ValveArgs, path: &std::path::Path) -> Result<Option<crate::valve::damper::DamperSet>> {
+/// else none (a clone without the third-party data folder), which the summary line says.
+fn damper_set(a: &ValveArgs, path: &std::path::Path) -> Result<Option<crate::valve::damper::DamperSet>> {
     if path.exists() {
         return Ok(Some(crate::valve::damper::DamperSet::read(path)?));
     }
     if a.damper_data.is_some() {
         return Err(Error::io(path, std::io::Error::from(std::io::ErrorKind::NotFound)));
     }
-    super::output::note(c, &format!("{} is absent: the annular damper comparison is left out", path.display()));
     Ok(None)
 }

@@ -32,7 +32,10 @@ pub struct RunResult {
     pub steps_per_s: f64,
     pub pair_evaluations_per_s: f64,
     pub list_builds: usize,
+    /// The step limits on the start's contact graph and on the last step's (a random
+    /// insertion starts without contacts, so only the end's count the chains' contacts).
     pub estimates: StepEstimates,
+    pub final_estimates: StepEstimates,
     /// Why the run stopped early, if it did.
     pub stopped: Option<DemError>,
 }
@@ -131,6 +134,7 @@ pub fn run(
         pair_evaluations_per_s: (sys.pair_evaluations - pairs0) as f64 / wall.max(1e-12),
         list_builds: sys.list.builds,
         estimates,
+        final_estimates: StepEstimates::of(&sys),
         stopped,
     })
 }

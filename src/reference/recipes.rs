@@ -378,8 +378,9 @@ pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
 
 /// The damper set's model errors, recorded as the baseline of the valve check.
 fn damper_errors(root: &Path, _tmp: &Path) -> Result<Made> {
-    let rel = "../shared/data/duchanoy2019_small_MR_dampers_timeseries.csv";
-    let set = crate::valve::damper::DamperSet::read(&root.join(rel))?;
+    // The record names its input relative to the root: the default data folder.
+    let rel = format!("../shared/data/{}", crate::valve::damper::DATA_FILE);
+    let set = crate::valve::damper::DamperSet::read(&root.join(&rel))?;
     let mut values = BTreeMap::new();
     let mut tolerances = BTreeMap::new();
     for e in crate::valve::damper::errors(&set)? {
@@ -478,7 +479,7 @@ fn lammps_paper(root: &Path, tmp: &Path, case: LammpsCase) -> Result<Made> {
                 Tolerance {
                     abs: Some(1e-10),
                     rel: None,
-                    why: "issue #5: max_i |F_i − F_i,LAMMPS| over the touching-pair force 6(μ0/4π)m²/(2R)⁴ (the largest pair term of \
+                    why: "max_i |F_i − F_i,LAMMPS| over the touching-pair force 6(μ0/4π)m²/(2R)⁴ (the largest pair term of \
                           the scene; a particle's own net force can be near zero). Both codes sum the same ≤ ~250 pair terms per \
                           sphere, each ≤ that force, in different orders, and LAMMPS' p²·qqr2e differs from (μ0/4π)m² by a few ulp: \
                           round-off ~ n·ε ≈ 6e-14, so 1e-10 only fails on a different formula, constant or cutoff"
@@ -503,7 +504,7 @@ fn lammps_paper(root: &Path, tmp: &Path, case: LammpsCase) -> Result<Made> {
                 Tolerance {
                     abs: Some(1e-6),
                     rel: None,
-                    why: "issue #5: max_i |x_i − x_i,LAMMPS| / R after 2000 steps from the same start; the two integrators take the \
+                    why: "max_i |x_i − x_i,LAMMPS| / R after 2000 steps from the same start; the two integrators take the \
                           same steps in the same order, so only the forces' round-off (1e-15 of the touching force) and its growth \
                           through contacts that form within the 2000 steps separate them"
                         .into(),

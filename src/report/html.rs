@@ -6,7 +6,7 @@ use crate::check::Row;
 
 const CSS: &str = "body{font-family:DejaVu Sans,Verdana,sans-serif;max-width:1100px;margin:1.5em auto;padding:0 1em;color:#222}\
 nav a{margin-right:1.2em}header{border-bottom:1px solid #ccc;margin-bottom:1em}\
-.stamp{color:#666;font-size:0.85em}table{border-collapse:collapse;margin:0.8em 0;font-size:0.85em}\
+.stamp{color:#666;font-size:0.85em}table{border-collapse:collapse;margin:0.8em 0;font-size:0.85em;display:block;max-width:100%;overflow-x:auto}details summary{cursor:pointer;margin:0.4em 0}\
 td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f3f3f3}td:first-child,td:nth-child(2){text-align:left}\
 .pass{color:#1a7f37;font-weight:bold}.fail{color:#c62828;font-weight:bold}figure{margin:1em 0}\
 figure svg{max-width:100%;height:auto}figcaption{color:#555;font-size:0.9em}code{background:#f5f5f5;padding:0 3px}";
@@ -43,6 +43,21 @@ impl Page {
         self.body.push_str(&format!("<p>{html}</p>\n"));
     }
 
+    /// Trusted HTML as it is (a `<details>` around a long table, say).
+    pub fn raw(&mut self, html: &str) {
+        self.body.push_str(html);
+    }
+
+    /// A bulleted list of trusted HTML items.
+    pub fn list(&mut self, items: &[String]) {
+        self.body.push_str("<ul>");
+        for i in items {
+            self.body.push_str(&format!("<li>{i}</li>"));
+        }
+        self.body.push_str("</ul>
+");
+    }
+
     /// A table of trusted HTML cells.
     pub fn table(&mut self, header: &[&str], rows: &[Vec<String>]) {
         self.body.push_str("<table><tr>");
@@ -68,9 +83,9 @@ impl Page {
                     esc(&r.case),
                     esc(&r.quantity),
                     format!("{:.6e}", r.value),
-                    format!("{:.6e}", r.reference),
-                    format!("{:.3e}", r.error),
-                    format!("<span title=\"{}\">{:.3e}</span>", esc(&r.why), r.tolerance),
+                    esc(&r.cells()[0]),
+                    esc(&r.cells()[1]),
+                    format!("<span title=\"{}\">{}</span>", esc(&r.why), esc(&r.cells()[2])),
                     esc(&r.unit),
                     esc(&r.source.to_string()),
                     if r.pass { "<span class=pass>pass</span>".into() } else { "<span class=fail>FAIL</span>".into() },

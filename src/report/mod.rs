@@ -83,6 +83,7 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
 
     let mut index = Page::new("mrbench report", &stamp, &nav);
     index.para("mrbench holds MR-fluid models — magnetic field, valve flow, particle chains — against exact solutions, established codes (gmsh, GetDP, LAMMPS) and measurements, and reports accuracy, cost and where each model breaks.");
+    conclusions(&mut index, out, check);
     check_section(&mut index, check);
     write_atomic(&out.join("index.html"), index.finish().as_bytes())?;
 
@@ -178,26 +179,76 @@ pub(crate) enum BenchTable {
     Unreadable,
 }
 
+/// The front page's headline: the valve run's conclusion in words (from `OUT/valve/conclusion.json`,
+/// which `mrbench valve` writes), then per family what the gate found and what the speed runs
+/// measured (`OUT/bench/bench.json`).
+fn conclusions(page: &mut Page, out: &Path, check: &CheckReport) {
+    page.heading("What mrbench concluded");
+    let file = out.join("valve/conclusion.json");
+    match std::fs::read_to_string(&file).map(|t| serde_json::from_str::<Vec<String>>(&t)) {
+        Ok(Ok(lines)) => {
+            page.para(&format!("<b>The valve</b> (<a href=\"valve/index.html\">its page</a>, <code>mrbench valve</code>, {}):", when(&file)));
+            page.list(&lines.iter().map(|l| esc(l)).collect::<Vec<_>>());
+        }
+        Ok(Err(e)) => page.para(&format!("<b>The valve</b>: <code>{}</code> is not a list of sentences ({}).", esc(&file.display().to_string()), esc(&e.to_string()))),
+        Err(_) => page.para("<b>The valve</b>: not run into this folder yet — <code>mrbench valve</code> (about 30 s on 2 cores) says which model this valve needs, at what cost, and how far the paper's model is from it."),
+    }
+    let bench = bench_rows::read(&out.join("bench/bench.json")).ok().flatten().unwrap_or_default();
+    let mut rows = Vec::new();
+    for family in ["mesh", "field", "flow", "valve", "dem"] {
+        let ours: Vec<&Row> = check.rows.iter().filter(|r| r.family.name() == family).collect();
+        let failing = ours.iter().filter(|r| !r.pass).count();
+        let closest = ours.iter().max_by(|a, b| a.used().total_cmp(&b.used())).map_or("—".into(), |r| {
+            let used = r.used();
+            let used = if used >= 0.01 { format!("{used:.3}") } else { format!("{used:.1e}") };
+            format!("{} {} ({used} of what it allows)", esc(&r.case), esc(&r.quantity))
+        });
+        let ratios: Vec<f64> = bench.iter().filter(|r| r.family() == family).filter_map(|r| r.speedup).collect();
+        let speed = if ratios.is_empty() {
+            format!("not measured here (<code>mrbench bench {family}</code>)")
+        } else {
+            let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+            format!("{lo:.1}–{hi:.1}× faster over {} tasks", ratios.len())
+        };
+        let verdict = if failing == 0 { "<span class=pass>all pass</span>".to_string() } else { format!("<span class=fail>{failing} FAIL</span>") };
+        rows.push(vec![family.to_string(), ours.len().to_string(), verdict, closest, speed]);
+    }
+    page.table(&["family", "quantities checked", "verdict", "closest to its limit", "speed against the external code"], &rows);
+}
+
 fn check_section(page: &mut Page, check: &CheckReport) {
     page.heading("Accuracy gate");
     let verdict = if check.passed() { "all checks pass" } else { "some checks FAIL" };
+    let mut cases: Vec<&str> = check.rows.iter().map(|r| r.case.as_str()).collect();
+    cases.dedup();
     page.para(&format!(
-        "{} quantities in {} cases: {verdict} ({} failing). The same table is written by <code>mrbench check</code> to <code>reports/check/check.json</code>.",
+        "{} quantities in {} cases: {verdict} ({} failing). The report runs the quick variant of the DEM chain case (compared at two early steps, not at the last three dumps of the full run), so <code>mrbench check</code>, which writes the same table to <code>reports/check/check.json</code>, counts more quantities of that case; the notes below say which. One table per family (click to open):",
         check.rows.len(),
-        {
-            let mut c: Vec<&str> = check.rows.iter().map(|r| r.case.as_str()).collect();
-            c.dedup();
-            c.len()
-        },
+        cases.len(),
         check.failures()
     ));
-    let rows: Vec<&Row> = check.rows.iter().collect();
-    page.check_table(&rows);
+    for family in ["mesh", "field", "flow", "valve", "dem"] {
+        let rows: Vec<&Row> = check.rows.iter().filter(|r| r.family.name() == family).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let failing = rows.iter().filter(|r| !r.pass).count();
+        page.raw(&format!(
+            "<details{}><summary>{family}: {} quantities, {}</summary>\n",
+            if failing > 0 { " open" } else { "" },
+            rows.len(),
+            if failing == 0 { "all pass".to_string() } else { format!("{failing} FAIL") }
+        ));
+        page.check_table(&rows);
+        page.raw("</details>\n");
+    }
     for e in &check.errors {
         page.para(&format!("<b class=fail>case {} could not run:</b> {}", esc(&e.case), esc(&e.message)));
     }
-    for n in &check.notes {
-        page.para(&esc(n));
+    if !check.notes.is_empty() {
+        page.raw(&format!("<details><summary>What the cases say about their runs ({} notes)</summary>\n", check.notes.len()));
+        page.list(&check.notes.iter().map(|n| esc(n)).collect::<Vec<_>>());
+        page.raw("</details>\n");
     }
 }
 

@@ -75,6 +75,9 @@ pub struct Run {
     pub samples: Vec<(f64, f64)>,
 }
 
+/// The file of the damper set (Duchanoy et al. 2019) in the third-party data folder.
+pub const DATA_FILE: &str = "duchanoy2019_small_MR_dampers_timeseries.csv";
+
 /// The whole set.
 #[derive(Clone, Debug)]
 pub struct DamperSet {

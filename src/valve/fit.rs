@@ -29,6 +29,14 @@ pub enum FitParam {
 }
 
 impl FitParam {
+    /// The parameter's name for a reader (the same as its `--fit` value).
+    pub fn label(self) -> &'static str {
+        match self {
+            FitParam::Viscosity => "viscosity",
+            FitParam::YieldScale => "yield-stress scale",
+        }
+    }
+
     pub fn parse(s: &str) -> Result<FitParam> {
         match s {
             "viscosity" => Ok(FitParam::Viscosity),

@@ -17,6 +17,7 @@
 //! across it along y.
 
 pub mod annular;
+pub mod conclusion;
 pub mod damper;
 pub mod data;
 pub mod fit;

@@ -216,6 +216,8 @@ fn calibration_recovers_viscosity_and_yield_scale_from_synthetic_points() {
         data.to_str().unwrap(),
         "--fit",
         "viscosity,yield-scale",
+        "--fit-model",
+        "c-poles",
         "--format",
         "json",
         "--out",
@@ -233,6 +235,14 @@ fn calibration_recovers_viscosity_and_yield_scale_from_synthetic_points() {
     assert_eq!(fit["test_currents_a"], serde_json::json!([2.0]));
     assert!(fit["test_rms_after"].as_f64().unwrap() <= 1e-6, "{fit}");
     assert!(fit["test_rms_before"].as_f64().unwrap() > 0.05, "{fit}");
+    // The conclusion: the calibration in words; c-poles misses the duct reference by ~75 %
+    // on this valve, so it is warned about; 0.15 Pa·s and 0.8 are within a factor 3 of what
+    // was given (0.112 Pa·s, 1), so they are not.
+    let lines: Vec<&str> = v["conclusion"].as_array().unwrap().iter().map(|l| l.as_str().unwrap()).collect();
+    assert!(lines.iter().any(|l| l.starts_with("Calibrated c-poles on 8 points: viscosity = 0.1500 ± ")), "{lines:?}");
+    assert!(lines.iter().any(|l| l.starts_with("Warning: the calibrated model c-poles misses the reference by up to ")), "{lines:?}");
+    assert!(!lines.iter().any(|l| l.starts_with("Warning: the fitted")), "{lines:?}");
+    assert!(lines[0].starts_with("Adequate within 5 % of the reference"), "{lines:?}");
     // the data errors: model c-poles with the default μ and scale is off; the table lists every model
     let models = v["data"][0]["models"].as_array().unwrap();
     assert_eq!(models.len(), 10);

@@ -290,7 +290,7 @@ fn the_exported_deck_runs_as_written() {
 /// in tests/validation.rs through the whole gate).
 #[test]
 fn the_lammps_force_record_agrees_particle_by_particle() {
-    let ctx = mrbench::check::Ctx { root: root(), live: false, quick: true };
+    let ctx = mrbench::check::Ctx::new(root(), false, true);
     let cases: Vec<_> = mrbench::check::registry().into_iter().filter(|c| c.name == "dem/lammps_paper_forces").collect();
     let report = mrbench::check::run_with(&ctx, &cases, |_| {});
     assert!(report.errors.is_empty(), "{:?}", report.errors);

@@ -10,7 +10,7 @@ fn root() -> PathBuf {
 
 #[test]
 fn every_registered_case_passes() {
-    let report = check::run(&Ctx { root: root(), live: false, quick: true }, None);
+    let report = check::run(&Ctx::new(root(), false, true), None);
     for e in &report.errors {
         eprintln!("{}: {}", e.case, e.message);
     }
@@ -40,7 +40,7 @@ fn a_changed_mesh_makes_its_record_stale_and_the_gate_fail() {
     let p = dir.path().join("gmsh/square_41.msh");
     let text = std::fs::read_to_string(&p).unwrap().replacen("0.2000000000000003 0 0", "0.2000000000000004 0 0", 1);
     std::fs::write(&p, text).unwrap();
-    let report = check::run(&Ctx { root: dir.path().to_path_buf(), live: false, quick: true }, None);
+    let report = check::run(&Ctx::new(dir.path().to_path_buf(), false, true), None);
     assert!(!report.passed());
     let e = report.errors.iter().find(|e| e.case == "mesh/square_encodings").expect("stale record reported");
     assert!(e.message.contains("gmsh/square_41.msh changed"), "{}", e.message);
@@ -67,7 +67,7 @@ fn a_wrong_region_area_fails_its_quantity() {
     let old_hash = mrbench::io::sha256_file(&root().join("gmsh/square.msh")).unwrap();
     let r = std::fs::read_to_string(&rec).unwrap().replace(&old_hash, &new_hash);
     std::fs::write(&rec, r).unwrap();
-    let report = check::run(&Ctx { root: dir.path().to_path_buf(), live: false, quick: true }, Some(check::Family::Mesh));
+    let report = check::run(&Ctx::new(dir.path().to_path_buf(), false, true), Some(check::Family::Mesh));
     let left = report.rows.iter().find(|r| r.case == "mesh/square_measures" && r.quantity == "measure left").unwrap();
     assert!(!left.pass, "area {} passed against 1", left.value);
 }

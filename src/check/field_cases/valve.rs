@@ -125,13 +125,6 @@ pub(super) fn valve_physics(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     }
     let zero = Tolerance { abs: Some(0.0), rel: None, why: "energy is positive and strictly increasing in |I|".into() };
     rows.compare("largest energy decrease over 1…10 A (nonlinear)", "J", worst_drop.max(0.0), 0.0, &zero, Source::Exact);
-    rows.at_least(
-        "energy at 1 A (nonlinear)",
-        "J",
-        first_w.unwrap_or(f64::NAN),
-        f64::MIN_POSITIVE,
-        "energy is positive",
-        Source::Exact,
-    );
+    rows.positive("energy at 1 A (nonlinear)", "J", first_w.unwrap_or(f64::NAN), "energy is positive", Source::Exact);
     Ok(())
 }

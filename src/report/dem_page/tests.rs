@@ -111,6 +111,7 @@ fn reads_the_study_as_written() {
     assert!(html.contains("<td>overdamped, 7× dt</td>") && html.contains("<td>0.77</td><td>0.31</td>"));
     assert!(html.contains("score ≤ 1.99") && html.contains("over seeds [1,2,3]"));
     assert!(html.contains("overlap > 0.1 R") && html.contains("= 10.0·F_touch"));
+    assert_eq!(crate::report::plot::tests::layout_faults(), Vec::<String>::new(), "the page's charts keep the layout rules");
 }
 
 /// A record that does not parse as its struct is said where its section would be, with

@@ -11,7 +11,9 @@ use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
 
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+mod layout;
+
+static FONT: &[u8] = include_bytes!("../../../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
 /// Registers the embedded font as "sans-serif" (all styles used here). Idempotent.
@@ -24,7 +26,8 @@ pub fn register_fonts() {
     });
 }
 
-/// Width in pixels of the legend column of [`Legend::Right`].
+/// Widest legend column beside the plot, px, or 45 % of a wider chart ([`Legend::Right`], or
+/// where no corner is free); a column is as wide as its longest name needs, up to this.
 const LEGEND_WIDTH: u32 = 330;
 
 /// Colours for series and regions, distinguishable and print-safe (Tableau 10).
@@ -180,25 +183,62 @@ impl Chart {
         (pad(x, self.log_x), pad(y, self.log_y))
     }
 
-    fn draw_chart<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        if self.legend == Legend::Right {
-            let (w, _) = root.dim_in_pixel();
-            let (plot, side) = root.split_horizontally(w.saturating_sub(LEGEND_WIDTH));
-            self.draw_side_legend(&side)?;
-            return self.draw_plot(&plot);
-        }
-        self.draw_plot(root)
+    /// Where the legend goes and which series coincide ([`layout`]), decided on a throwaway
+    /// SVG of the same size before anything is drawn.
+    fn plan(&self) -> std::result::Result<Plan, String> {
+        let mut svg = String::new();
+        let root = SVGBackend::with_string(&mut svg, self.size).into_drawing_area();
+        let root = root.titled(&self.title, ("sans-serif", 20)).map_err(|e| e.to_string())?;
+        self.draw_plot(&root, None)
     }
 
-    /// The legend as a column: one sample and name per named series.
-    fn draw_side_legend<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+    fn draw_chart<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let plan = self.plan()?;
+        // The title spans the whole chart, legend column included.
+        let root = &root.titled(&self.title, ("sans-serif", 20)).map_err(|e| e.to_string())?;
+        let named = self.series.iter().any(|s| !s.name.is_empty());
+        if named && (self.legend == Legend::Right || plan.corner.is_none()) {
+            let (w, _) = root.dim_in_pixel();
+            let (plot, side) = root.split_horizontally(w.saturating_sub(plan.side_width.min(LEGEND_WIDTH.max(w * 45 / 100))));
+            self.draw_side_legend(&side, &plan)?;
+            return self.draw_plot(&plot, Some(&Plan { corner: None, ..plan })).map(|_| ());
+        }
+        self.draw_plot(root, Some(&plan)).map(|_| ())
+    }
+
+    /// The legend's entries: each drawn series' name, joined with the names of the series that
+    /// coincide with it; (series index, text).
+    fn legend_entries(&self, same: &[Option<usize>]) -> Vec<(usize, String)> {
+        let mut entries = Vec::new();
+        for (i, s) in self.series.iter().enumerate() {
+            if same.get(i).copied().flatten().is_some() {
+                continue;
+            }
+            let mut names: Vec<&str> = vec![s.name.as_str()];
+            names.extend((0..self.series.len()).filter(|&j| same.get(j).copied().flatten() == Some(i)).map(|j| self.series[j].name.as_str()));
+            names.retain(|n| !n.is_empty());
+            if !names.is_empty() {
+                entries.push((i, names.join(" = ")));
+            }
+        }
+        entries
+    }
+
+    /// The style a series is drawn in: a line of three points or fewer gets its points shown.
+    fn style_of(&self, s: &Series) -> Style {
+        if s.style == Style::Line && s.points.len() <= 3 { Style::LinePoints } else { s.style }
+    }
+
+    /// The legend as a column: one sample and name per entry.
+    fn draw_side_legend<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, plan: &Plan) -> std::result::Result<(), String> {
         let e = |e: &dyn std::fmt::Display| e.to_string();
         let font = ("sans-serif", 14).into_font();
-        for (row, (i, s)) in self.series.iter().enumerate().filter(|(_, s)| !s.name.is_empty()).enumerate() {
+        for (row, (i, name)) in self.legend_entries(&plan.same).into_iter().enumerate() {
+            let s = &self.series[i];
             let c = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
             let y = 50 + 22 * row as i32;
-            match s.style {
+            match self.style_of(s) {
                 Style::Points => area.draw(&Circle::new((12, y), 3, c.filled())).map_err(|x| e(&x))?,
                 Style::Dashed => {
                     for x in [0, 12] {
@@ -211,22 +251,24 @@ impl Chart {
                     area.draw(&Circle::new((10, y), 3, c.filled())).map_err(|x| e(&x))?;
                 }
             }
-            area.draw(&Text::new(s.name.clone(), (28, y - 8), font.clone())).map_err(|x| e(&x))?;
+            area.draw(&Text::new(name, (28, y - 8), font.clone())).map_err(|x| e(&x))?;
         }
         Ok(())
     }
 
-    fn draw_plot<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+    /// Lays the chart out on `root`; with a `plan`, draws it (legend inset at the plan's corner,
+    /// none when it has none), without one only plans it.
+    fn draw_plot<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, plan: Option<&Plan>) -> std::result::Result<Plan, String> {
         let ((x0, x1), (y0, y1)) = self.ranges();
         match (self.log_x, self.log_y) {
-            (false, false) => self.draw_in(root, x0..x1, y0..y1),
-            (true, false) => self.draw_in(root, (x0..x1).log_scale(), y0..y1),
-            (false, true) => self.draw_in(root, x0..x1, (y0..y1).log_scale()),
-            (true, true) => self.draw_in(root, (x0..x1).log_scale(), (y0..y1).log_scale()),
+            (false, false) => self.draw_in(root, x0..x1, y0..y1, plan),
+            (true, false) => self.draw_in(root, (x0..x1).log_scale(), y0..y1, plan),
+            (false, true) => self.draw_in(root, x0..x1, (y0..y1).log_scale(), plan),
+            (true, true) => self.draw_in(root, (x0..x1).log_scale(), (y0..y1).log_scale(), plan),
         }
     }
 
-    fn draw_in<DB, X, Y>(&self, root: &DrawingArea<DB, Shift>, xs: X, ys: Y) -> std::result::Result<(), String>
+    fn draw_in<DB, X, Y>(&self, root: &DrawingArea<DB, Shift>, xs: X, ys: Y, plan: Option<&Plan>) -> std::result::Result<Plan, String>
     where
         DB: DrawingBackend,
         X: AsRangedCoord<Value = f64>,
@@ -237,12 +279,47 @@ impl Chart {
         let e = |e: &dyn std::fmt::Display| e.to_string();
         let ((x0, x1), (y0, y1)) = self.ranges();
         let mut chart = ChartBuilder::on(root)
-            .caption(&self.title, ("sans-serif", 20))
             .margin(14)
             .x_label_area_size(48)
             .y_label_area_size(78)
             .build_cartesian_2d(xs, ys)
             .map_err(|x| e(&x))?;
+        let keep = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0);
+        let Some(plan) = plan else {
+            let base = chart.plotting_area().get_base_pixel();
+            let area = chart.plotting_area().dim_in_pixel();
+            let pix: Vec<Vec<(f64, f64)>> = self
+                .series
+                .iter()
+                .map(|s| {
+                    s.points
+                        .iter()
+                        .copied()
+                        .filter(keep)
+                        .map(|p| {
+                            let (x, y) = chart.backend_coord(&p);
+                            ((x - base.0) as f64, (y - base.1) as f64)
+                        })
+                        .collect()
+                })
+                .collect();
+            let same = layout::coinciding(&pix);
+            let mut samples = Vec::new();
+            for (i, s) in self.series.iter().enumerate() {
+                let px: Vec<layout::Px> = pix[i].iter().map(|&(x, y)| (x as i32, y as i32)).collect();
+                layout::samples(&px, self.style_of(s) != Style::Points, &mut samples);
+            }
+            let names: Vec<String> = self.legend_entries(&same).into_iter().map(|(_, n)| n).collect();
+            let size = layout::legend_size(&names, &("sans-serif", 14).into_font().into());
+            let prefer = if self.legend == Legend::Right { Legend::UpperRight } else { self.legend };
+            let corner = if names.is_empty() { Some(prefer) } else { layout::free_corner(prefer, size, area, &samples) };
+            #[cfg(test)]
+            tests::record(layout::Placed { title: self.title.clone(), covered: corner.map_or(0, |c| layout::covered(c, size, area, &samples)) });
+            // the column: sample (20 px) and gap, the longest name, a margin
+            let side_width = (size.0 - 30 - 20 + 28 + 16).max(0) as u32;
+            return Ok(Plan { corner, same, side_width });
+        };
+        let (xt, yt) = (layout::TickLabels::default(), layout::TickLabels::default());
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
@@ -253,13 +330,18 @@ impl Chart {
             .y_labels(if self.log_y { 40 } else { 10 })
             .x_max_light_lines(if self.log_x { 0 } else { 10 })
             .y_max_light_lines(if self.log_y { 0 } else { 10 })
-            .x_label_formatter(&|v| if self.log_x { fmt_log_tick(*v) } else { fmt_tick(snap_zero(*v, x0, x1)) })
-            .y_label_formatter(&|v| if self.log_y { fmt_log_tick(*v) } else { fmt_tick(snap_zero(*v, y0, y1)) })
+            .x_label_formatter(&|v| xt.label(*v, if self.log_x { fmt_log_tick(*v) } else { fmt_tick(snap_zero(*v, x0, x1)) }))
+            .y_label_formatter(&|v| yt.label(*v, if self.log_y { fmt_log_tick(*v) } else { fmt_tick(snap_zero(*v, y0, y1)) }))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(|x| e(&x))?;
-        let keep = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0);
+        #[cfg(test)]
+        tests::record_ticks(&self.title, xt.written(), yt.written());
+        let entries = self.legend_entries(&plan.same);
         for (i, s) in self.series.iter().enumerate() {
+            if plan.same.get(i).copied().flatten().is_some() {
+                continue;
+            }
             let c = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
             if let Some(band) = &s.band {
                 let mut poly: Vec<(f64, f64)> = band.iter().map(|&(x, _, hi)| (x, hi)).collect();
@@ -268,10 +350,11 @@ impl Chart {
                 chart.draw_series(std::iter::once(Polygon::new(poly, c.mix(0.18).filled()))).map_err(|x| e(&x))?;
             }
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(keep).collect();
-            if s.style == Style::LinePoints {
+            let style = self.style_of(s);
+            if style == Style::LinePoints {
                 chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(|x| e(&x))?;
             }
-            let anno = match s.style {
+            let anno = match style {
                 Style::Line | Style::LinePoints => {
                     chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(2))).map_err(|x| e(&x))?
                 }
@@ -280,22 +363,25 @@ impl Chart {
                 }
                 Style::Points => chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(|x| e(&x))?,
             };
-            let style = s.style;
-            anno.label(s.name.clone()).legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
-                match style {
-                    Style::Points => Circle::new((x + 9, y), 3, c.filled()).into_dyn(),
-                    Style::Dashed => PathElement::new(vec![(x, y), (x + 6, y)], c.stroke_width(2)).into_dyn(),
-                    _ => PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)).into_dyn(),
-                }
-            });
+            if let Some((_, name)) = entries.iter().find(|(k, _)| *k == i) {
+                anno.label(name.clone()).legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+                    match style {
+                        Style::Points => Circle::new((x + 9, y), 3, c.filled()).into_dyn(),
+                        Style::Dashed => PathElement::new(vec![(x, y), (x + 6, y)], c.stroke_width(2)).into_dyn(),
+                        _ => PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)).into_dyn(),
+                    }
+                });
+            }
         }
-        if self.legend != Legend::Right && self.series.iter().any(|s| !s.name.is_empty()) {
+        if let Some(corner) = plan.corner
+            && !entries.is_empty()
+        {
             chart
                 .configure_series_labels()
                 .label_font(("sans-serif", 14))
                 .border_style(BLACK.mix(0.4))
                 .background_style(WHITE.mix(0.85))
-                .position(match self.legend {
+                .position(match corner {
                     Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
                     Legend::UpperRight => SeriesLabelPosition::UpperRight,
                     Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
@@ -304,8 +390,19 @@ impl Chart {
                 .draw()
                 .map_err(|x| e(&x))?;
         }
-        Ok(())
+        Ok(plan.clone())
     }
+}
+
+/// What the planning pass of a chart decided ([`layout`]).
+#[derive(Clone, Debug)]
+struct Plan {
+    /// The corner of the inset legend; `None`: beside the plot.
+    corner: Option<Legend>,
+    /// Per series, the earlier series it coincides with.
+    same: Vec<Option<usize>>,
+    /// Width of the legend column beside the plot, px (at most [`LEGEND_WIDTH`]).
+    side_width: u32,
 }
 
 impl Draw for Chart {
@@ -668,34 +765,4 @@ fn finish_png(tmp: &Path, path: &Path) -> Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ticks_are_short() {
-        assert_eq!(fmt_tick(0.0), "0");
-        assert_eq!(fmt_tick(0.25), "0.25");
-        assert_eq!(fmt_tick(1500.0), "1500");
-        assert_eq!(fmt_tick(2.5e-5), "2.5e-5");
-        assert_eq!(fmt_tick(-3e6), "-3e6");
-        assert_eq!(fmt_log_tick(0.02), "0.02");
-        assert_eq!(fmt_log_tick(5e-7), "5e-7");
-        assert_eq!(fmt_log_tick(0.07), "");
-        assert_eq!(fmt_log_tick(300.0), "");
-    }
-
-    #[test]
-    fn clipping_keeps_inside_and_cuts_outside() {
-        let tri = [(0.0, 0.0), (2.0, 0.0), (0.0, 2.0)];
-        assert_eq!(clip_to(&tri, [-1.0, 3.0, -1.0, 3.0]).len(), 3);
-        let c = clip_to(&tri, [0.0, 1.0, 0.0, 1.0]);
-        assert!(c.iter().all(|p| p.0 <= 1.0 + 1e-15 && p.1 <= 1.0 + 1e-15));
-        assert!(clip_to(&tri, [5.0, 6.0, 5.0, 6.0]).is_empty());
-    }
-
-    #[test]
-    fn colormap_ends() {
-        assert_eq!(colormap(0.0), RGBColor(68, 1, 84));
-        assert_eq!(colormap(1.0), RGBColor(253, 231, 37));
-    }
-}
+pub(crate) mod tests;

@@ -15,6 +15,12 @@ use crate::valve::ladder::Model;
 use crate::valve::{CurrentResult, ValveRun};
 use std::path::{Path, PathBuf};
 
+mod annular;
+#[cfg(test)]
+mod tests;
+
+pub use annular::{damper_section, write_annular};
+
 fn colour_of(m: Model) -> (usize, Style) {
     let ladder = Model::ladder();
     let k = ladder.iter().position(|x| *x == m).unwrap_or(0);
@@ -34,6 +40,10 @@ fn headline_current(run: &ValveRun) -> &CurrentResult {
         .expect("at least one current")
 }
 
+/// The damper comparison, or the measurements' file that is absent (a clone without the data
+/// folder: `--data-dir`).
+pub type Damper<'a> = std::result::Result<&'a crate::valve::damper::DamperReport, &'a Path>;
+
 /// Writes the page; returns its path.
 pub fn write(
     root: &Path,
@@ -42,7 +52,7 @@ pub fn write(
     data: &[DataSet],
     errors: &[DataErrors],
     cal: Option<&Calibration>,
-    damper: Option<&crate::valve::damper::DamperReport>,
+    damper: Damper,
 ) -> Result<PathBuf> {
     let stamp = Stamp::now(root);
     let mut page = Page::new(
@@ -52,13 +62,15 @@ pub fn write(
     );
     let head = headline_current(run);
     intro(&mut page, run);
+    page.heading("Conclusion");
+    page.list(&crate::valve::conclusion::conclusion(run, errors, cal).iter().map(|l| esc(l)).collect::<Vec<_>>());
     gap_field(&mut page, out, run)?;
     channel_maps(&mut page, out, run, head)?;
     yield_stress(&mut page, out, run)?;
     pressure_drop(&mut page, out, run, head, data)?;
     error_cost(&mut page, out, run)?;
     model_choice(&mut page, run);
-    measurements(&mut page, out, run, data, errors)?;
+    measurements(&mut page, out, run, data, errors, damper.is_ok())?;
     if let Some(cal) = cal {
         calibration(&mut page, cal);
     }
@@ -418,10 +430,22 @@ far less: the uniform-τ0 duct (e) stays within {:.1} % of (f).",
 
 /// Each measured data set against every model: the error table and one chart per measured
 /// current.
-fn measurements(page: &mut Page, out: &Path, run: &ValveRun, data: &[DataSet], errors: &[DataErrors]) -> Result<()> {
+fn measurements(
+    page: &mut Page,
+    out: &Path,
+    run: &ValveRun,
+    data: &[DataSet],
+    errors: &[DataErrors],
+    dampers: bool,
+) -> Result<()> {
     page.heading("Against measurements");
     if data.is_empty() {
-        page.para("No measured points for this valve were given (<code>--data FILE.csv</code>). The damper measurements in <code>../shared/data/</code> (Duchanoy et al. 2019) are for annular dampers, not this valve: they are held against the annular models below. The Kubík et al. 2023 pinch-valve fits come without a geometry and cannot be predicted by any scene here.");
+        let dampers = if dampers {
+            "The damper measurements of Duchanoy et al. (2019) are for annular dampers, not this valve: the annular valve page holds them against the annular models."
+        } else {
+            "The damper measurements of Duchanoy et al. (2019), for annular dampers, are absent from this run (next section)."
+        };
+        page.para(&format!("No measured points for this valve were given (<code>--data FILE.csv</code>). {dampers} The Kubík et al. 2023 pinch-valve fits come without a geometry and cannot be predicted by any scene here."));
     }
     for (d, e) in data.iter().zip(errors) {
         page.para(&format!(
@@ -490,7 +514,7 @@ fn measurements(page: &mut Page, out: &Path, run: &ValveRun, data: &[DataSet], e
 fn calibration(page: &mut Page, cal: &Calibration) {
     page.heading("Calibration");
     let fitted: Vec<String> =
-        cal.fitted.iter().map(|f| format!("{:?} = {:.4e} ± {:.2e} {}", f.parameter, f.value, f.standard_error, f.unit)).collect();
+        cal.fitted.iter().map(|f| format!("{} = {:.4e} ± {:.2e} {}", f.parameter.label(), f.value, f.standard_error, f.unit)).collect();
     page.para(&format!(
         "Model {} fitted on the currents {:?} A ({} points), held out {:?} A ({} points), {} Gauss–Newton iterations: {}. RMS relative error on the fitted points {:.2} % → {:.2} %, on the held-out points {:.2} % → {:.2} %.",
         cal.model, cal.fit_currents_a, cal.fit_points, cal.test_currents_a, cal.test_points, cal.iterations, fitted.join("; "),
@@ -499,9 +523,9 @@ fn calibration(page: &mut Page, cal: &Calibration) {
 }
 
 /// Where the annular damper measurements are held against models, or that they are absent.
-fn damper_note(page: &mut Page, damper: Option<&crate::valve::damper::DamperReport>) {
+fn damper_note(page: &mut Page, damper: Damper) {
     match damper {
-        Some(d) => {
+        Ok(d) => {
             let best = d.errors.iter().min_by(|a, b| a.peak_rms_relative.total_cmp(&b.peak_rms_relative));
             page.para(&format!(
                 "The annular damper measurements (Duchanoy et al. 2019, {} runs) are held against the annular-gap models on the \
@@ -510,9 +534,10 @@ fn damper_note(page: &mut Page, damper: Option<&crate::valve::damper::DamperRepo
                 best.map_or("—".into(), |e| format!("{:.0} % ({})", 100.0 * e.peak_rms_relative, e.model))
             ));
         }
-        None => page.para(
-            "The annular damper measurements (Duchanoy et al. 2019) are read from <code>../shared/data/</code>, which this checkout does not have: that comparison is left out.",
-        ),
+        Err(path) => page.para(&format!(
+            "The annular damper measurements (Duchanoy et al. 2019) are not in this run: <code>{}</code> is absent (<code>--data-dir</code> names the folder of the third-party data), so that comparison is left out.",
+            esc(&path.display().to_string())
+        )),
     }
 }
 
@@ -538,7 +563,7 @@ fn run_cost(page: &mut Page, run: &ValveRun) {
 /// runs GetDP per current: too slow to repeat inside every valve run.
 fn baseline(page: &mut Page, root: &Path) {
     let file = root.join("reports/bench/bench.json");
-    let missing = "The same pipeline in the anchor codes (GetDP per current on the same mesh, plus the same slit formulas) is timed by <code>mrbench bench valve</code>; run it to see the ratio here.";
+    let missing = "The same pipeline in the anchor codes (GetDP per current on the same mesh, plus the same slit formulas) is timed by <code>mrbench bench valve</code> (GetDP per current: minutes), after which the ratio shows here.";
     let rows: Vec<super::bench_rows::BenchRow> = match super::bench_rows::read(&file) {
         Ok(rows) => rows.unwrap_or_default().into_iter().filter(|r| r.task.starts_with("valve pipeline")).collect(),
         Err(e) => {
@@ -565,236 +590,4 @@ fn baseline(page: &mut Page, root: &Path) {
         .collect();
     page.para(&format!("Against the anchor codes, from <code>mrbench bench valve</code> ({}, this machine):", super::when(&file)));
     page.table(&["task", "mrbench (s)", "baseline", "baseline (s)", "ratio"], &table);
-}
-
-/// The damper set against the annular models: the error table, the calibration, and force
-/// against velocity for a weak-field and a strong-field run of one damper (the loops the
-/// quasi-static models cannot follow).
-pub fn damper_section(page: &mut Page, out: &Path, d: &crate::valve::damper::DamperReport) -> Result<()> {
-    use crate::valve::damper::DamperModel;
-    page.heading("Annular dampers against measurements (Duchanoy et al. 2019)");
-    page.para(&format!(
-        "<code>{}</code> — {}. {} runs of {} dampers (annular gap 1–2 mm, active length 3–10 mm, two fluids), each with the yield \
-stress the authors assigned to it; the coil current is not stated. Force against velocity predicted from the geometry, the \
-viscosity and that yield stress, with <b>no fitting</b>: Q = A_p|v| through the gap, F = sign(v)·A_p·Δp(Q). Third-party data, \
-read from <code>../shared/data/</code> (not copied into this repository).",
-        esc(&d.path),
-        esc(&d.source),
-        d.runs,
-        d.dampers
-    ));
-    let rows: Vec<Vec<String>> = d
-        .errors
-        .iter()
-        .map(|e| {
-            vec![
-                e.model.to_string(),
-                esc(DamperModel::ALL.iter().find(|m| m.id() == e.model).map_or("", |m| m.label())),
-                format!("{:.1}", 100.0 * e.peak_rms_relative),
-                format!("{:.1}", 100.0 * e.peak_max_relative),
-                format!("{:.1}", 100.0 * e.loop_rms_normalised),
-                format!("{:.2e}", e.cost_s),
-            ]
-        })
-        .collect();
-    page.table(
-        &[
-            "model",
-            "what",
-            "RMS error at peak velocity (%)",
-            "max error at peak velocity (%)",
-            "RMS over the loop, of max |F| (%)",
-            "cost per sample (s)",
-        ],
-        &rows,
-    );
-    page.para(
-        "Where the quasi-static models fail: the measured forces barely rise with the assigned yield stress (a 20× range of τ0 moves the \
-peak force by tens of percent), so the models that carry the yield stress over-predict the strong-field runs several times over, \
-while the Newtonian one under-predicts the weak-field runs; and the measured loops are open — the force changes sign well before the \
-velocity does (friction, compliance, inertia of a cyclic test), which no steady valve-mode model can produce.",
-    );
-    if let Some(c) = &d.calibration {
-        if let Some(why) = &c.two_parameter_failure {
-            page.para(&format!(
-                "Fitting the viscosity and the yield-stress scale together fails: {}. The yield scale alone is fitted below (viscosity as stated).",
-                esc(why)
-            ));
-        }
-        page.para(&format!(
-            "Calibration of the {} model on the peak-velocity forces of the runs with even yield rank within their damper ({} runs), \
-tested on the odd ones ({} runs): viscosity scale {:.3} ± {:.3}, yield-stress scale {:.4} ± {:.4}. RMS relative error on the fitted \
-runs {:.1} % → {:.1} %, on the held-out runs {:.1} % → {:.1} %. A yield scale far below 1 says the assigned yield stresses are not \
-what acts in the gap.",
-            c.model,
-            c.fit_runs,
-            c.test_runs,
-            c.viscosity_scale,
-            c.viscosity_scale_se,
-            c.yield_scale,
-            c.yield_scale_se,
-            100.0 * c.fit_rms_before,
-            100.0 * c.fit_rms_after,
-            100.0 * c.test_rms_before,
-            100.0 * c.test_rms_after
-        ));
-    }
-    for (k, (title, loop_)) in d.loops.iter().enumerate() {
-        let mut c = Chart::new(title, "piston velocity v (mm/s)", "force F (N)");
-        c = c.series_in("measured", loop_.measured.iter().map(|&(v, f)| (v * 1e3, f)).collect(), Style::Points, 9);
-        for (j, (m, pts)) in loop_.models.iter().enumerate() {
-            c = c.series_in(m, pts.iter().map(|&(v, f)| (v * 1e3, f)).collect(), Style::Line, j);
-        }
-        c.legend = Legend::UpperLeft;
-        figure(
-            page,
-            out,
-            &format!("valve_damper_loop_{k}.png"),
-            &c,
-            "Measured force–velocity loop (points) and each model's quasi-static curve.",
-        )?;
-    }
-    Ok(())
-}
-
-/// `mrbench valve --scene annular`: the annular valve page.
-pub fn write_annular(
-    root: &Path,
-    out: &Path,
-    run: &crate::valve::annular::AnnularRun,
-    d: Option<&crate::valve::damper::DamperReport>,
-) -> Result<PathBuf> {
-    use crate::valve::annular::AnnularModel;
-    let stamp = Stamp::now(root);
-    let mut page = Page::new(
-        "The annular valve",
-        &stamp,
-        &[("index.html", "Valve"), ("annular.html", "Annular valve"), ("../index.html", "Full report")],
-    );
-    let g = run.gap;
-    page.para(&format!(
-        "Scene <code>{}</code>: an axisymmetric damper piston with a coil in its groove and a {:.2} mm annular gap (r {:.1}–{:.1} mm, \
-z {:.1}–{:.1} mm) to the housing; {} field DOFs (P1, Newton). The flow runs along z through the gap; the field crosses it radially \
-at the two pole flanges, so τ0 varies along the flow. Plastic viscosity {} Pa·s. Reference: (d), the exact Bingham annulus with the \
-local τ0(z) integrated along the gap (lubrication approximation).",
-        esc(&run.scene),
-        g.width() * 1e3,
-        g.x[0] * 1e3,
-        g.x[1] * 1e3,
-        g.y[0] * 1e3,
-        g.y[1] * 1e3,
-        run.field_dofs,
-        run.viscosity_pa_s
-    ));
-    let mut c = Chart::new("|B| along the gap at mid-gap radius", "axial position z (mm)", "|B| (T)");
-    for (k, r) in run.currents.iter().enumerate().filter(|(_, r)| r.current_a > 0.0) {
-        c = c.series_in(&format!("{} A", r.current_a), r.b_z.iter().map(|&(z, b)| (z * 1e3, b)).collect(), Style::Line, k);
-    }
-    c.legend = Legend::UpperRight;
-    figure(
-        &mut page,
-        out,
-        "annular_b_z.png",
-        &c,
-        "|B| at the middle of the gap along the flow: high at the flanges, near zero over the coil groove.",
-    )?;
-    let mut rows = Vec::new();
-    for r in &run.currents {
-        for m in &r.models {
-            let mut row = vec![
-                format!("{}", r.current_a),
-                format!("{:.3}", r.b_max_t),
-                format!("{:.0}", r.tau_mean_pa),
-                esc(AnnularModel::ALL.iter().find(|x| x.id() == m.model).map_or("", |x| x.label())),
-            ];
-            row.extend(m.pressure_drop_pa.iter().zip(&m.relative_error).map(|(p, e)| format!("{:.4e} ({:.1} %)", p, 100.0 * e)));
-            row.push(format!("{:.1e}", m.cost_s));
-            rows.push(row);
-        }
-    }
-    let mut header = vec!["current (A)".to_string(), "max B (T)".into(), "mean τ0 (Pa)".into(), "model".into()];
-    header.extend(run.flow_rates_m3_s.iter().map(|q| format!("Δp at Q = {q:.1e} m³/s (error)")));
-    header.push("cost per point (s)".into());
-    let h: Vec<&str> = header.iter().map(String::as_str).collect();
-    page.heading("Pressure drop: the annular ladder");
-    page.table(&h, &rows);
-    let choice: Vec<Vec<String>> = run
-        .currents
-        .iter()
-        .map(|r| {
-            let mut row = vec![format!("{}", r.current_a)];
-            row.extend(r.choice.iter().map(|c| c.to_string()));
-            row
-        })
-        .collect();
-    let mut header = vec!["current (A)".to_string()];
-    header.extend(run.flow_rates_m3_s.iter().map(|q| format!("Q = {q:.1e} m³/s")));
-    let h: Vec<&str> = header.iter().map(String::as_str).collect();
-    page.para("The first model up the ladder within the tolerance of (d):");
-    page.table(&h, &choice);
-    let head = run.currents.iter().max_by(|a, b| a.current_a.total_cmp(&b.current_a)).expect("a current");
-    let mut c = Chart::new(&format!("Δp per model at {} A", head.current_a), "flow rate Q (m³/s)", "pressure drop Δp (MPa)");
-    for (k, m) in head.models.iter().enumerate() {
-        c = c.series_in(
-            m.model,
-            run.flow_rates_m3_s.iter().zip(&m.pressure_drop_pa).map(|(&q, &p)| (q, p * 1e-6)).collect(),
-            Style::LinePoints,
-            k,
-        );
-    }
-    figure(
-        &mut page,
-        out,
-        "annular_dp.png",
-        &c,
-        "The annular ladder at the highest current: the mean-τ0 models against the local ones.",
-    )?;
-    match d {
-        Some(d) => damper_section(&mut page, out, d)?,
-        None => page.para("The damper measurements (../shared/data) are absent: that section is left out."),
-    }
-    let path = out.join("annular.html");
-    write_atomic(&path, page.finish().as_bytes())?;
-    Ok(path)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn baseline_of(root: &Path) -> String {
-        let stamp = Stamp { date: "today".into(), revision: "r".into(), machine: "m".into() };
-        let mut page = Page::new("Valve", &stamp, &[]);
-        baseline(&mut page, root);
-        page.finish()
-    }
-
-    /// The baseline table shows the valve pipeline's rows of `bench.json`, typed; it says
-    /// what to run where there are none, and why where the file is not a bench record.
-    #[test]
-    fn baseline_reads_the_valve_rows_of_bench_json() {
-        let root = tempfile::tempdir().unwrap();
-        assert!(baseline_of(root.path()).contains("run it to see the ratio here"));
-        let bench = root.path().join("reports/bench");
-        std::fs::create_dir_all(&bench).unwrap();
-        let row = super::super::bench_rows::BenchRow {
-            family: "valve".into(),
-            task: "valve pipeline, 4 currents".into(),
-            input: "gmsh/valve.msh".into(),
-            size: 4,
-            mrbench_s: 0.5,
-            mrbench_error: None,
-            external: Some("GetDP + slit formulas".into()),
-            external_s: Some(20.0),
-            external_error: None,
-            speedup: Some(40.0),
-        };
-        let other = super::super::bench_rows::BenchRow { family: "flow".into(), task: "flow slit".into(), ..row.clone() };
-        std::fs::write(bench.join("bench.json"), serde_json::to_string(&[row, other]).unwrap()).unwrap();
-        let html = baseline_of(root.path());
-        assert!(html.contains("<td>valve pipeline, 4 currents</td><td>0.500</td><td>GetDP + slit formulas</td><td>20.000</td><td>40.0×</td>"), "{html}");
-        assert!(!html.contains("flow slit"));
-        std::fs::write(bench.join("bench.json"), "{}").unwrap();
-        assert!(baseline_of(root.path()).contains("not a bench.json this version reads"));
-    }
 }
