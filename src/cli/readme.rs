@@ -54,7 +54,7 @@ pub fn check_table(report: &CheckReport) -> String {
     for r in &report.rows {
         by.entry(r.family.name().to_string()).or_default().push(r);
     }
-    let mut s = String::from("| family | cases | quantities | failing | closest to its tolerance |\n|---|---:|---:|---:|---|\n");
+    let mut s = String::from("| family | cases | quantities | failing | closest to its limit (a tolerance or a bound) |\n|---|---:|---:|---:|---|\n");
     for (family, rows) in &by {
         let cases = rows.iter().map(|r| r.case.as_str()).collect::<std::collections::BTreeSet<_>>().len();
         let failing = rows.iter().filter(|r| !r.pass).count();
@@ -65,7 +65,7 @@ pub fn check_table(report: &CheckReport) -> String {
             let [reference, error, _] = r.cells();
             let what = match r.kind {
                 CheckKind::Within => format!("error {} against {}", sig3(r.error), sig3(r.tolerance)),
-                _ => format!("{} {reference}, {error}", sig3(r.value)),
+                _ => format!("{:.6e} {reference}, {error}", r.value),
             };
             cell(&format!("{} {}: {what} ({of} of it)", r.case, r.quantity))
         });
