@@ -117,18 +117,36 @@ impl Row {
 
     /// A bound's distance from the value: "margin m" when it holds, "over by e" when not.
     fn margin(&self) -> String {
-        if self.pass { format!("margin {}", sig3((self.reference - self.value).abs())) } else { format!("over by {}", sig3(self.error)) }
+        if self.pass {
+            format!("margin {}", sig3((self.reference - self.value).abs()))
+        } else {
+            format!("over by {}", sig3(self.error))
+        }
     }
 
     /// How much of what the check allows the value uses: error / tolerance, value / bound for
     /// an upper bound, bound / value for a lower one (1 at the limit, above 1 failing).
     pub fn used(&self) -> f64 {
-        let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else if a == 0.0 { 0.0 } else { f64::INFINITY };
+        let ratio = |a: f64, b: f64| {
+            if b > 0.0 {
+                a / b
+            } else if a == 0.0 {
+                0.0
+            } else {
+                f64::INFINITY
+            }
+        };
         match self.kind {
             CheckKind::Within => ratio(self.error, self.tolerance),
             CheckKind::AtMost => ratio(self.value.max(0.0), self.reference),
             CheckKind::AtLeast => ratio(self.reference, self.value.max(0.0)),
-            CheckKind::Positive => if self.pass { 0.0 } else { f64::INFINITY },
+            CheckKind::Positive => {
+                if self.pass {
+                    0.0
+                } else {
+                    f64::INFINITY
+                }
+            }
         }
     }
 }

@@ -54,7 +54,9 @@ pub fn check_table(report: &CheckReport) -> String {
     for r in &report.rows {
         by.entry(r.family.name().to_string()).or_default().push(r);
     }
-    let mut s = String::from("| family | cases | quantities | failing | closest to its limit (a tolerance or a bound) |\n|---|---:|---:|---:|---|\n");
+    let mut s = String::from(
+        "| family | cases | quantities | failing | closest to its limit (a tolerance or a bound) |\n|---|---:|---:|---:|---|\n",
+    );
     for (family, rows) in &by {
         let cases = rows.iter().map(|r| r.case.as_str()).collect::<std::collections::BTreeSet<_>>().len();
         let failing = rows.iter().filter(|r| !r.pass).count();

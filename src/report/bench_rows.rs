@@ -45,7 +45,10 @@ pub fn read(path: &Path) -> Result<Option<Vec<BenchRow>>> {
         Err(e) => return Err(Error::io(path, e)),
     };
     serde_json::from_str(&text).map(Some).map_err(|e| {
-        Error::Usage(format!("{}: not a bench.json this version reads ({e}); move it away, or run `mrbench bench` with every family to rewrite it", path.display()))
+        Error::Usage(format!(
+            "{}: not a bench.json this version reads ({e}); move it away, or run `mrbench bench` with every family to rewrite it",
+            path.display()
+        ))
     })
 }
 

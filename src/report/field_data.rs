@@ -245,8 +245,7 @@ fn convergence() -> Result<Vec<Convergence>> {
 fn exact(root: &Path) -> Result<Exact> {
     let names = ["field/c_core_exact", "field/sphere_axi_exact"];
     let cases: Vec<_> = crate::check::registry().into_iter().filter(|c| names.contains(&c.name)).collect();
-    let report =
-        crate::check::run_with(&crate::check::Ctx::new(root.to_path_buf(), false, true), &cases, |_| {});
+    let report = crate::check::run_with(&crate::check::Ctx::new(root.to_path_buf(), false, true), &cases, |_| {});
     if let Some(e) = report.errors.first() {
         return Err(Error::External(format!("{}: {}", e.case, e.message)));
     }

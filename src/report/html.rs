@@ -54,8 +54,10 @@ impl Page {
         for i in items {
             self.body.push_str(&format!("<li>{i}</li>"));
         }
-        self.body.push_str("</ul>
-");
+        self.body.push_str(
+            "</ul>
+",
+        );
     }
 
     /// A table of trusted HTML cells.

@@ -210,7 +210,11 @@ fn conclusions(page: &mut Page, out: &Path, check: &CheckReport) {
             let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
             format!("{lo:.1}–{hi:.1}× faster over {} tasks", ratios.len())
         };
-        let verdict = if failing == 0 { "<span class=pass>all pass</span>".to_string() } else { format!("<span class=fail>{failing} FAIL</span>") };
+        let verdict = if failing == 0 {
+            "<span class=pass>all pass</span>".to_string()
+        } else {
+            format!("<span class=fail>{failing} FAIL</span>")
+        };
         rows.push(vec![family.to_string(), ours.len().to_string(), verdict, closest, speed]);
     }
     page.table(&["family", "quantities checked", "verdict", "closest to its limit", "speed against the external code"], &rows);

@@ -35,9 +35,10 @@ fn spread(run: &ValveRun, model: &str) -> Option<(f64, f64)> {
 /// The slit model with the smallest largest error against the reference over the run: what
 /// `--fit-model best-slit` (the default) calibrates.
 pub fn best_slit(run: &ValveRun) -> Option<String> {
-    let ids: Vec<String> = run.currents.first().map_or(Vec::new(), |r| {
-        r.models.iter().filter(|m| m.kind.reading().is_some()).map(|m| m.model.clone()).collect()
-    });
+    let ids: Vec<String> = run
+        .currents
+        .first()
+        .map_or(Vec::new(), |r| r.models.iter().filter(|m| m.kind.reading().is_some()).map(|m| m.model.clone()).collect());
     ids.into_iter().filter_map(|m| spread(run, &m).map(|s| (m, s.0))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(m, _)| m)
 }
 
@@ -70,16 +71,12 @@ pub fn conclusion(run: &ValveRun, data: &[DataErrors], cal: Option<&Calibration>
     let uses: Vec<String> = chosen
         .iter()
         .map(|(m, n)| {
-            let at = if *n == points { format!("at all {points} operating points") } else { format!("at {n} of {points} points") };
+            let at =
+                if *n == points { format!("at all {points} operating points") } else { format!("at {n} of {points} points") };
             format!("{} {at}, {:.2e} s per point", label(m), cost(m))
         })
         .collect();
-    lines.push(format!(
-        "Adequate within {} of the reference ({}): {}.",
-        pct(run.tolerance),
-        label(REFERENCE),
-        uses.join("; ")
-    ));
+    lines.push(format!("Adequate within {} of the reference ({}): {}.", pct(run.tolerance), label(REFERENCE), uses.join("; ")));
     if let Some((max, mean)) = spread(run, PAPER) {
         lines.push(format!(
             "The paper's model, {}, is {} off the reference on average and up to {}{}.",
@@ -122,7 +119,11 @@ pub fn conclusion(run: &ValveRun, data: &[DataErrors], cal: Option<&Calibration>
         }
     }
     if let Some(c) = cal {
-        let fitted: Vec<String> = c.fitted.iter().map(|f| format!("{} = {:.4} ± {:.2} {}", f.parameter.label(), f.value, f.standard_error, f.unit)).collect();
+        let fitted: Vec<String> = c
+            .fitted
+            .iter()
+            .map(|f| format!("{} = {:.4} ± {:.2} {}", f.parameter.label(), f.value, f.standard_error, f.unit))
+            .collect();
         lines.push(format!(
             "Calibrated {} on {} points: {}; rms error {} → {} on them, {} → {} on the {} held-out points.",
             c.model,

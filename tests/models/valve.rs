@@ -240,7 +240,10 @@ fn calibration_recovers_viscosity_and_yield_scale_from_synthetic_points() {
     // was given (0.112 Pa·s, 1), so they are not.
     let lines: Vec<&str> = v["conclusion"].as_array().unwrap().iter().map(|l| l.as_str().unwrap()).collect();
     assert!(lines.iter().any(|l| l.starts_with("Calibrated c-poles on 8 points: viscosity = 0.1500 ± ")), "{lines:?}");
-    assert!(lines.iter().any(|l| l.starts_with("Warning: the calibrated model c-poles misses the reference by up to ")), "{lines:?}");
+    assert!(
+        lines.iter().any(|l| l.starts_with("Warning: the calibrated model c-poles misses the reference by up to ")),
+        "{lines:?}"
+    );
     assert!(!lines.iter().any(|l| l.starts_with("Warning: the fitted")), "{lines:?}");
     assert!(lines[0].starts_with("Adequate within 5 % of the reference"), "{lines:?}");
     // the data errors: model c-poles with the default μ and scale is off; the table lists every model

@@ -5,8 +5,8 @@ use super::{Record, read_csv};
 use crate::dem::model::particles::{Particles, SimBox};
 use crate::dem::scene::Scene;
 use crate::dem::study::Study;
-use crate::report::dem_data::Configuration as Config;
 use crate::error::Result;
+use crate::report::dem_data::Configuration as Config;
 use crate::report::figure;
 use crate::report::html::{Page, esc};
 use crate::report::plot::{Disc, Figure, SphereMap};
@@ -115,7 +115,14 @@ pub fn snapshot_pngs(
     Ok(files)
 }
 
-pub(super) fn section(page: &mut Page, out: &Path, scene: &Scene, initial: &Config, dir: &Path, study: Option<&Study>) -> Result<()> {
+pub(super) fn section(
+    page: &mut Page,
+    out: &Path,
+    scene: &Scene,
+    initial: &Config,
+    dir: &Path,
+    study: Option<&Study>,
+) -> Result<()> {
     page.heading("Configurations");
     projections(page, out, &scene.sbox, initial, "initial", "start (random insertion, seed 1)")?;
     let final_file = dir.join("configuration_final.csv");

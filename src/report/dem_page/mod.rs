@@ -32,9 +32,9 @@ mod whole_test;
 pub use configurations::snapshot_pngs;
 pub use metrics::lammps_metrics;
 
+use super::dem_data::dem_data;
 use super::html::{Page, esc};
 use super::plot::{Chart, Legend};
-use super::dem_data::dem_data;
 use super::when;
 use crate::dem::scene::Scene;
 use crate::dem::study::Study;

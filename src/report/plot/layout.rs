@@ -47,7 +47,9 @@ pub(super) fn legend_size(names: &[String], font: &TextStyle) -> Px {
     for n in names {
         text.push_line(n.as_str());
     }
-    let (w, h) = text.estimate_dimension().unwrap_or((8 * names.iter().map(|n| n.chars().count()).max().unwrap_or(0) as i32, 18 * names.len() as i32));
+    let (w, h) = text
+        .estimate_dimension()
+        .unwrap_or((8 * names.iter().map(|n| n.chars().count()).max().unwrap_or(0) as i32, 18 * names.len() as i32));
     (w + 30 + 20, h + 20)
 }
 

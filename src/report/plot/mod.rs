@@ -216,7 +216,11 @@ impl Chart {
                 continue;
             }
             let mut names: Vec<&str> = vec![s.name.as_str()];
-            names.extend((0..self.series.len()).filter(|&j| same.get(j).copied().flatten() == Some(i)).map(|j| self.series[j].name.as_str()));
+            names.extend(
+                (0..self.series.len())
+                    .filter(|&j| same.get(j).copied().flatten() == Some(i))
+                    .map(|j| self.series[j].name.as_str()),
+            );
             names.retain(|n| !n.is_empty());
             if !names.is_empty() {
                 entries.push((i, names.join(" = ")));
@@ -231,7 +235,11 @@ impl Chart {
     }
 
     /// The legend as a column: one sample and name per entry.
-    fn draw_side_legend<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, plan: &Plan) -> std::result::Result<(), String> {
+    fn draw_side_legend<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        plan: &Plan,
+    ) -> std::result::Result<(), String> {
         let e = |e: &dyn std::fmt::Display| e.to_string();
         let font = ("sans-serif", 14).into_font();
         for (row, (i, name)) in self.legend_entries(&plan.same).into_iter().enumerate() {
@@ -258,7 +266,11 @@ impl Chart {
 
     /// Lays the chart out on `root`; with a `plan`, draws it (legend inset at the plan's corner,
     /// none when it has none), without one only plans it.
-    fn draw_plot<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, plan: Option<&Plan>) -> std::result::Result<Plan, String> {
+    fn draw_plot<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        plan: Option<&Plan>,
+    ) -> std::result::Result<Plan, String> {
         let ((x0, x1), (y0, y1)) = self.ranges();
         match (self.log_x, self.log_y) {
             (false, false) => self.draw_in(root, x0..x1, y0..y1, plan),
@@ -268,7 +280,13 @@ impl Chart {
         }
     }
 
-    fn draw_in<DB, X, Y>(&self, root: &DrawingArea<DB, Shift>, xs: X, ys: Y, plan: Option<&Plan>) -> std::result::Result<Plan, String>
+    fn draw_in<DB, X, Y>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        xs: X,
+        ys: Y,
+        plan: Option<&Plan>,
+    ) -> std::result::Result<Plan, String>
     where
         DB: DrawingBackend,
         X: AsRangedCoord<Value = f64>,
@@ -314,7 +332,10 @@ impl Chart {
             let prefer = if self.legend == Legend::Right { Legend::UpperRight } else { self.legend };
             let corner = if names.is_empty() { Some(prefer) } else { layout::free_corner(prefer, size, area, &samples) };
             #[cfg(test)]
-            tests::record(layout::Placed { title: self.title.clone(), covered: corner.map_or(0, |c| layout::covered(c, size, area, &samples)) });
+            tests::record(layout::Placed {
+                title: self.title.clone(),
+                covered: corner.map_or(0, |c| layout::covered(c, size, area, &samples)),
+            });
             // the column: sample (20 px) and gap, the longest name, a margin
             let side_width = (size.0 - 30 - 20 + 28 + 16).max(0) as u32;
             return Ok(Plan { corner, same, side_width });

@@ -71,7 +71,8 @@ fn charts_keep_their_layout_rules() {
 #[test]
 fn coinciding_curves_share_one_legend_entry() {
     let pts: Vec<(f64, f64)> = (0..10).map(|k| (k as f64, (k * k) as f64)).collect();
-    let c = Chart::new("same", "x (1)", "y (1)").series("model a", pts.clone(), Style::Line).series("model b", pts, Style::Dashed);
+    let c =
+        Chart::new("same", "x (1)", "y (1)").series("model a", pts.clone(), Style::Line).series("model b", pts, Style::Dashed);
     let svg = c.svg().unwrap();
     assert!(svg.contains("model a = model b"), "{svg}");
     let _ = layout_faults();

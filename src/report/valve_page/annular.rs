@@ -2,11 +2,11 @@
 //! annular-gap models against the damper measurements.
 
 use super::Damper;
+use crate::error::Result;
+use crate::io::write_atomic;
 use crate::report::html::{Page, esc};
 use crate::report::plot::{Chart, Legend, Style};
 use crate::report::{Stamp, figure};
-use crate::error::Result;
-use crate::io::write_atomic;
 use std::path::{Path, PathBuf};
 
 /// The damper set against the annular models: the error table, the calibration, and force
@@ -100,12 +100,7 @@ what acts in the gap.",
 }
 
 /// `mrbench valve --scene annular`: the annular valve page.
-pub fn write_annular(
-    root: &Path,
-    out: &Path,
-    run: &crate::valve::annular::AnnularRun,
-    d: Damper,
-) -> Result<PathBuf> {
+pub fn write_annular(root: &Path, out: &Path, run: &crate::valve::annular::AnnularRun, d: Damper) -> Result<PathBuf> {
     use crate::valve::annular::AnnularModel;
     let stamp = Stamp::now(root);
     let mut page = Page::new(

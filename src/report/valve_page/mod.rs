@@ -513,8 +513,11 @@ fn measurements(
 /// currents.
 fn calibration(page: &mut Page, cal: &Calibration) {
     page.heading("Calibration");
-    let fitted: Vec<String> =
-        cal.fitted.iter().map(|f| format!("{} = {:.4e} ± {:.2e} {}", f.parameter.label(), f.value, f.standard_error, f.unit)).collect();
+    let fitted: Vec<String> = cal
+        .fitted
+        .iter()
+        .map(|f| format!("{} = {:.4e} ± {:.2e} {}", f.parameter.label(), f.value, f.standard_error, f.unit))
+        .collect();
     page.para(&format!(
         "Model {} fitted on the currents {:?} A ({} points), held out {:?} A ({} points), {} Gauss–Newton iterations: {}. RMS relative error on the fitted points {:.2} % → {:.2} %, on the held-out points {:.2} % → {:.2} %.",
         cal.model, cal.fit_currents_a, cal.fit_points, cal.test_currents_a, cal.test_points, cal.iterations, fitted.join("; "),
@@ -588,6 +591,9 @@ fn baseline(page: &mut Page, root: &Path) {
             ]
         })
         .collect();
-    page.para(&format!("Against the anchor codes, from <code>mrbench bench valve</code> ({}, this machine):", super::when(&file)));
+    page.para(&format!(
+        "Against the anchor codes, from <code>mrbench bench valve</code> ({}, this machine):",
+        super::when(&file)
+    ));
     page.table(&["task", "mrbench (s)", "baseline", "baseline (s)", "ratio"], &table);
 }

@@ -30,7 +30,12 @@ fn baseline_reads_the_valve_rows_of_bench_json() {
     let other = super::super::bench_rows::BenchRow { family: "flow".into(), task: "flow slit".into(), ..row.clone() };
     std::fs::write(bench.join("bench.json"), serde_json::to_string(&[row, other]).unwrap()).unwrap();
     let html = baseline_of(root.path());
-    assert!(html.contains("<td>valve pipeline, 4 currents</td><td>0.500</td><td>GetDP + slit formulas</td><td>20.000</td><td>40.0×</td>"), "{html}");
+    assert!(
+        html.contains(
+            "<td>valve pipeline, 4 currents</td><td>0.500</td><td>GetDP + slit formulas</td><td>20.000</td><td>40.0×</td>"
+        ),
+        "{html}"
+    );
     assert!(!html.contains("flow slit"));
     std::fs::write(bench.join("bench.json"), "{}").unwrap();
     assert!(baseline_of(root.path()).contains("not a bench.json this version reads"));
