@@ -23,7 +23,26 @@ pub enum Location {
 pub struct MeshError {
     pub path: String,
     pub at: Location,
-    pub kind: MeshErrorKind,
+    /// Boxed, so that a `Result` carrying a `MeshError` (or an [`Error`]) stays a few words
+    /// whatever a kind holds.
+    pub kind: Box<MeshErrorKind>,
+}
+
+impl MeshError {
+    pub fn new(path: impl Into<String>, at: Location, kind: MeshErrorKind) -> Self {
+        MeshError { path: path.into(), at, kind: Box::new(kind) }
+    }
+}
+
+impl Location {
+    /// The place in words, for a message that names a second place: "line 12", "byte 40".
+    pub fn place(&self) -> String {
+        match self {
+            Location::Line(l) => format!("line {l}"),
+            Location::Byte(b) => format!("byte {b}"),
+            Location::File => "the file".into(),
+        }
+    }
 }
 
 impl fmt::Display for Location {
@@ -45,6 +64,16 @@ pub enum MeshErrorKind {
     Truncated(&'static str),
     #[error("expected {what} ({expected}), found '{found}'")]
     Expected { what: &'static str, expected: &'static str, found: String },
+    /// A line of a line-oriented ASCII section with another number of fields than the format
+    /// gives it; `layout` names the fields.
+    #[error("{what} has {found} fields, expected {expected}: {layout}")]
+    FieldCount { what: &'static str, found: usize, expected: String, layout: String },
+    /// A section marker, an empty line or the end of the file where a record belongs.
+    #[error("expected {what} {index} of the {count} that {} announces, found '{found}'", header.place())]
+    MissingRecord { what: &'static str, index: usize, count: usize, header: Location, found: String },
+    /// A record after the last one that the section's header announces.
+    #[error("{what} beyond the {count} that {} announces: found '{found}' where {marker} belongs", header.place())]
+    ExtraRecord { what: &'static str, count: usize, header: Location, marker: &'static str, found: String },
     #[error("missing {marker}: found '{found}' instead")]
     MissingEnd { marker: &'static str, found: String },
     #[error("no {0} section in the file")]
@@ -59,6 +88,8 @@ pub enum MeshErrorKind {
     UnsupportedElementType { code: i64, name: &'static str },
     #[error("element {element} refers to node {node}, which $Nodes does not define")]
     NodeOutOfRange { element: u64, node: i64 },
+    #[error("element {element} lists node {node} twice")]
+    RepeatedNode { element: u64, node: u64 },
     #[error("duplicate node tag {0}")]
     DuplicateNode(u64),
     #[error("node {node}: coordinate {axis} is {value}, not a finite number")]

@@ -9,4 +9,5 @@ mod flow_duct;
 mod flow_slit;
 mod mesh_bad_input;
 mod mesh_io;
+mod mesh_lines;
 mod valve;
