@@ -92,6 +92,12 @@ pub enum MeshErrorKind {
     RepeatedNode { element: u64, node: u64 },
     #[error("duplicate node tag {0}")]
     DuplicateNode(u64),
+    #[error("duplicate element tag {0}")]
+    DuplicateElement(u64),
+    #[error("{what} tag {tag} lies outside [{min}, {max}], the range that {} gives", header.place())]
+    TagOutOfRange { what: &'static str, tag: u64, min: u64, max: u64, header: Location },
+    #[error("a second name for physical group (dimension {dim}, tag {tag}); {} names it \"{first_name}\"", first.place())]
+    DuplicatePhysicalName { dim: u8, tag: i32, first_name: String, first: Location },
     #[error("node {node}: coordinate {axis} is {value}, not a finite number")]
     NonFinite { node: u64, axis: &'static str, value: f64 },
     #[error("physical name \"{name}\" (dimension {dim}, tag {tag}) refers to no element")]

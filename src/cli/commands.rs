@@ -38,17 +38,23 @@ struct MeshInfo<'a> {
     bounding_box_m: BoundingBox,
 }
 
-fn read_mesh(file: &Path, length_unit: f64) -> Result<Mesh> {
+/// The mesh of a `mesh` command; elements in no physical group, which its region list
+/// leaves out, are said on stderr.
+fn read_mesh(c: &Common, file: &Path, length_unit: f64) -> Result<Mesh> {
     if !(length_unit.is_finite() && length_unit > 0.0) {
         return Err(Error::Usage(format!("--length-unit must be a positive number of metres per mesh unit, got {length_unit}")));
     }
-    Ok(read_msh(file, ReadOptions { length_unit })?)
+    let mesh = read_msh(file, ReadOptions { length_unit })?;
+    if let Some(w) = mesh.untagged_warning() {
+        note(c, &format!("warning: {}: {w}", file.display()));
+    }
+    Ok(mesh)
 }
 
 fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
     match m {
         MeshCommand::Info { file, length_unit } => {
-            let mesh = read_mesh(&file, length_unit)?;
+            let mesh = read_mesh(c, &file, length_unit)?;
             let info = MeshInfo {
                 file: file.display().to_string(),
                 format: &mesh.format,
@@ -83,7 +89,7 @@ fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
             emit(c.format, &info, &t)?;
         }
         MeshCommand::Convert { input, output, length_unit } => {
-            let mesh = read_mesh(&input, length_unit)?;
+            let mesh = read_mesh(c, &input, length_unit)?;
             match output.extension().and_then(|e| e.to_str()) {
                 Some("msh") => write_msh22(&output, &mesh, &[])?,
                 Some("vtu") => write_vtu(&output, &mesh, &[])?,
@@ -97,7 +103,7 @@ fn mesh(c: &Common, m: MeshCommand) -> Result<ExitCode> {
             note(c, &format!("wrote {}", output.display()));
         }
         MeshCommand::Locate { file, point, length_unit } => {
-            let mesh = read_mesh(&file, length_unit)?;
+            let mesh = read_mesh(c, &file, length_unit)?;
             let tri = mesh.triangles().map_err(|e| Error::input(&file, e))?;
             let loc = PointLocator::new(&mesh, tri);
             #[derive(Serialize)]

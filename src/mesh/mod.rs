@@ -289,6 +289,27 @@ impl Mesh {
             .collect()
     }
 
+    /// Per kind, how many elements are in no physical group (physical tag 0), and of how
+    /// many; kinds where every element is in a group are left out. gmsh writes such
+    /// elements for a geometry without physical groups and, beside the grouped ones, with
+    /// `-save_all`, so the reader keeps them; no region holds them.
+    pub fn untagged(&self) -> Vec<(ElementKind, usize, usize)> {
+        self.blocks
+            .iter()
+            .map(|b| (b.kind, b.physical.iter().filter(|&&p| p == 0).count(), b.len()))
+            .filter(|&(_, n, _)| n > 0)
+            .collect()
+    }
+
+    /// The warning for [`Mesh::untagged`], for a caller that lists regions or solves by
+    /// them to print: "12 of 400 tri3 elements are in no physical group (tag 0); no region
+    /// holds them". `None` when every element is in a group.
+    pub fn untagged_warning(&self) -> Option<String> {
+        let counts: Vec<String> = self.untagged().iter().map(|(k, n, of)| format!("{n} of {of} {k}")).collect();
+        (!counts.is_empty())
+            .then(|| format!("{} elements are in no physical group (tag 0); no region holds them", counts.join(", ")))
+    }
+
     /// Bounding box of all nodes (zeros for an empty mesh).
     pub fn bounding_box(&self) -> BoundingBox {
         if self.nodes.is_empty() {

@@ -89,6 +89,20 @@ fn mesh_info_json() {
 }
 
 #[test]
+fn mesh_info_warns_of_elements_in_no_physical_group() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("tests/inputs/good_v22.msh")).unwrap();
+    // the edge (line element 1) in no group, as gmsh -save_all writes it, and no name for it
+    let p = dir.path().join("save_all.msh");
+    std::fs::write(&p, text.replace("2\n1 2 \"edge\"\n", "1\n").replace("1 1 2 2 1 1 2", "1 1 2 0 1 1 2")).unwrap();
+    let o = mrbench(&["mesh", "info", p.to_str().unwrap()], &root());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("save_all.msh: 1 of 1 line2 elements are in no physical group (tag 0)"), "{}", stderr(&o));
+    let o = mrbench(&["mesh", "info", "gmsh/square.msh"], &root());
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+}
+
+#[test]
 fn mesh_locate_and_convert() {
     let o = mrbench(&["mesh", "locate", "gmsh/valve.msh", "--point", "0,0", "--format", "json"], &root());
     assert!(o.status.success(), "{}", stderr(&o));

@@ -8,6 +8,7 @@ impl Reader<'_> {
     /// MSH 2.2 `$Nodes`: a count line, then one line "tag x y z" per node.
     pub(super) fn nodes_v2_ascii(&mut self) -> Result<(), MeshError> {
         let (header, n) = self.count_line("number of nodes")?;
+        self.some_nodes(n, header)?;
         self.reserve_nodes(n);
         for i in 1..=n {
             let at = self.c.record("node", i, n, header)?;
@@ -51,6 +52,7 @@ impl Reader<'_> {
                 let nt = l.tag(3 + ntags + k, "element node")?;
                 nodes.push(self.node_index(i64::try_from(nt).unwrap_or(i64::MAX), tag, at)?);
             }
+            self.add_element_tag(tag, at, n)?;
             self.distinct_nodes(tag, &nodes, at)?;
             self.push_element(kind, tag, physical, entity, &nodes);
         }
@@ -111,10 +113,11 @@ impl Reader<'_> {
     /// MSH 4.1 `$Nodes`: a header line, then per block a line "dim entity parametric n", n
     /// lines of one tag and n lines of coordinates (x y z, then u and v for a parametric block).
     pub(super) fn nodes_v4_ascii(&mut self) -> Result<(), MeshError> {
-        let TagHeader { at: header, blocks: nblocks, n, .. } = self.tag_header(&NODE_HEADER)?;
+        let h = self.tag_header(&NODE_HEADER)?;
+        let TagHeader { at: header, blocks: nblocks, n, .. } = h;
+        self.some_nodes(n, header)?;
         let limit = self.c.buf.len();
         self.reserve_nodes(n);
-        let mut tags = Vec::new();
         for b in 1..=nblocks {
             let at = self.c.record("node block", b, nblocks, header)?;
             let l = self.c.line_at(at);
@@ -125,15 +128,16 @@ impl Reader<'_> {
             let m = l.count(3, "number of nodes in block", limit)?;
             self.block_fits("node", m, self.nodes.len(), n, header, at)?;
             let extra = if parametric != 0 { dim.clamp(0, 3) as usize } else { 0 };
-            tags.clear();
             for i in 1..=m {
                 let at = self.c.record("node tag", i, m, at)?;
                 let l = self.c.line_at(at);
                 l.fields_exactly(1, "node tag line", || "one node tag".into())?;
-                tags.push(l.tag(0, "node tag")?);
+                let tag = l.tag(0, "node tag")?;
+                self.in_range(&h, "node", tag, at)?;
+                self.add_node_tag(tag, at, n)?;
             }
-            for (i, &tag) in tags.iter().enumerate() {
-                let at = self.c.record("node coordinate line", i + 1, m, at)?;
+            for i in 1..=m {
+                let at = self.c.record("node coordinate line", i, m, at)?;
                 let l = self.c.line_at(at);
                 l.fields_exactly(3 + extra, "node coordinate line", || match extra {
                     0 => "x, y, z".into(),
@@ -143,7 +147,7 @@ impl Reader<'_> {
                     l.float(3 + k, "parametric coordinate")?;
                 }
                 let xyz = [l.float(0, "node x")?, l.float(1, "node y")?, l.float(2, "node z")?];
-                self.push_node(tag, xyz, at, n)?;
+                self.add_coordinates(xyz, at)?;
             }
         }
         self.c.end_after("$EndNodes", "node blocks", nblocks, header)?;
@@ -153,7 +157,8 @@ impl Reader<'_> {
     /// MSH 4.1 `$Elements`: a header line, then per block a line "dim entity type n" and n
     /// lines "tag node…".
     pub(super) fn elements_v4_ascii(&mut self) -> Result<(), MeshError> {
-        let TagHeader { at: header, blocks: nblocks, n, .. } = self.tag_header(&ELEMENT_HEADER)?;
+        let h = self.tag_header(&ELEMENT_HEADER)?;
+        let TagHeader { at: header, blocks: nblocks, n, .. } = h;
         let limit = self.c.buf.len();
         let mut nodes = Vec::with_capacity(6);
         let mut total = 0usize;
@@ -170,7 +175,7 @@ impl Reader<'_> {
             if dim != i32::from(kind.dim()) {
                 return Err(l.err(K::Invalid(format!("element block of dimension {dim} holds {kind} elements"))));
             }
-            let phys = self.block_physicals(kind.dim(), entity);
+            let phys = self.block_physicals(kind.dim(), entity, block)?;
             let nn = kind.nodes();
             for i in 1..=m {
                 let at = self.c.record("element", i, m, block)?;
@@ -182,6 +187,8 @@ impl Reader<'_> {
                     let nt = l.tag(1 + k, "element node")?;
                     nodes.push(self.node_index(i64::try_from(nt).unwrap_or(i64::MAX), tag, at)?);
                 }
+                self.in_range(&h, "element", tag, at)?;
+                self.add_element_tag(tag, at, n)?;
                 self.distinct_nodes(tag, &nodes, at)?;
                 for &p in &phys {
                     self.push_element(kind, tag, p, entity, &nodes);

@@ -7,7 +7,8 @@ use crate::error::{MeshError, MeshErrorKind as K};
 impl Reader<'_> {
     /// MSH 2.2 `$Nodes`: an ASCII count line, then per node an int tag and three doubles.
     pub(super) fn nodes_v2_binary(&mut self) -> Result<(), MeshError> {
-        let (_, n) = self.count_line("number of nodes")?;
+        let (header, n) = self.count_line("number of nodes")?;
+        self.some_nodes(n, header)?;
         self.reserve_nodes(n);
         for _ in 0..n {
             let at = self.c.here();
@@ -37,7 +38,11 @@ impl Reader<'_> {
             }
             for _ in 0..follow {
                 let at = self.c.here();
-                let tag = self.c.bin_i32("element tag")?.max(0) as u64;
+                let tag = self.c.bin_i32("element tag")?;
+                let tag = u64::try_from(tag).map_err(|_| {
+                    self.c.err_at(at, K::Expected { what: "element tag", expected: "a tag ≥ 0", found: tag.to_string() })
+                })?;
+                self.add_element_tag(tag, at, n)?;
                 let mut first = [0i32; 3];
                 for k in 0..ntags as usize {
                     let v = self.c.bin_i32("element tag list")?;
@@ -97,9 +102,10 @@ impl Reader<'_> {
     /// MSH 4.1 `$Nodes`: a header of four size_t, then per block its header (three ints and
     /// a size_t), its size_t tags and its coordinates.
     pub(super) fn nodes_v4_binary(&mut self) -> Result<(), MeshError> {
-        let TagHeader { at: header, blocks: nblocks, n, .. } = self.tag_header(&NODE_HEADER)?;
+        let h = self.tag_header(&NODE_HEADER)?;
+        let TagHeader { at: header, blocks: nblocks, n, .. } = h;
+        self.some_nodes(n, header)?;
         self.reserve_nodes(n);
-        let mut tags = Vec::new();
         for _ in 0..nblocks {
             let at = self.c.here();
             let dim = self.c.bin_i32("entity dimension")?;
@@ -108,17 +114,19 @@ impl Reader<'_> {
             let m = self.c.bin_count("number of nodes in block")?;
             self.block_fits("node", m, self.nodes.len(), n, header, at)?;
             let extra = if parametric != 0 { dim.clamp(0, 3) as usize } else { 0 };
-            tags.clear();
             for _ in 0..m {
-                tags.push(self.c.bin_size("node tag")?);
+                let at = self.c.here();
+                let tag = self.c.bin_size("node tag")?;
+                self.in_range(&h, "node", tag, at)?;
+                self.add_node_tag(tag, at, n)?;
             }
-            for &tag in &tags {
+            for _ in 0..m {
                 let at = self.c.here();
                 let xyz = [self.c.bin_f64("node x")?, self.c.bin_f64("node y")?, self.c.bin_f64("node z")?];
                 for _ in 0..extra {
                     self.c.bin_f64("parametric coordinate")?;
                 }
-                self.push_node(tag, xyz, at, n)?;
+                self.add_coordinates(xyz, at)?;
             }
         }
         self.c.expect_end("$EndNodes")?;
@@ -128,7 +136,8 @@ impl Reader<'_> {
     /// MSH 4.1 `$Elements`: a header of four size_t, then per block its header (three ints
     /// and a size_t) and per element a size_t tag and its size_t nodes.
     pub(super) fn elements_v4_binary(&mut self) -> Result<(), MeshError> {
-        let TagHeader { at: header, blocks: nblocks, n, .. } = self.tag_header(&ELEMENT_HEADER)?;
+        let h = self.tag_header(&ELEMENT_HEADER)?;
+        let TagHeader { at: header, blocks: nblocks, n, .. } = h;
         let mut nodes = Vec::with_capacity(6);
         let mut total = 0usize;
         for _ in 0..nblocks {
@@ -142,10 +151,12 @@ impl Reader<'_> {
             if dim != i32::from(kind.dim()) {
                 return Err(self.c.err_at(at, K::Invalid(format!("element block of dimension {dim} holds {kind} elements"))));
             }
-            let phys = self.block_physicals(kind.dim(), entity);
+            let phys = self.block_physicals(kind.dim(), entity, at)?;
             for _ in 0..m {
                 let at = self.c.here();
                 let tag = self.c.bin_size("element tag")?;
+                self.in_range(&h, "element", tag, at)?;
+                self.add_element_tag(tag, at, n)?;
                 nodes.clear();
                 for _ in 0..kind.nodes() {
                     let nt = self.c.bin_size("element node")?;

@@ -269,10 +269,16 @@ impl Line<'_, '_> {
         self.parsed(i, what, "a number")
     }
 
-    /// A node or element tag: an integer ≥ 0.
+    /// A node or element tag: an integer ≥ 0 (a size_t of the format).
     pub(super) fn tag(&self, i: usize, what: &'static str) -> Result<u64, MeshError> {
-        let v = self.int(i, what)?;
-        u64::try_from(v).map_err(|_| self.err(K::Expected { what, expected: "a tag ≥ 0", found: v.to_string() }))
+        let t = self.fields[i];
+        match std::str::from_utf8(t).ok().and_then(|s| s.parse::<u64>().ok()) {
+            Some(v) => Ok(v),
+            None => Err(self.err(match self.int(i, what) {
+                Ok(v) => K::Expected { what, expected: "a tag ≥ 0", found: v.to_string() },
+                Err(e) => *e.kind,
+            })),
+        }
     }
 
     /// A count ≥ 0 no larger than the file (`limit` bytes), so that nothing is allocated

@@ -16,6 +16,17 @@
 //! entity lines with a space) and `\r` (CRLF files). A blank line is an error, except at the
 //! end of the file. Binary sections have no lines: they are read as a byte stream, and their
 //! errors name a byte offset.
+//!
+//! # What a well-formed file may not say
+//! In every encoding, each an error on the line (or at the offset) that says it: a second
+//! name for one physical (dim, tag), which would silently replace the first; no node; a node
+//! or element tag given twice (a 4.1 element in two physical groups is one tag, two element
+//! records); a 4.1 header whose tag range [min, max] is inverted or too small for its count,
+//! or a tag outside it; a 4.1 element block on an entity that `$Entities` does not define.
+//! Elements in no physical group (physical tag 0) are kept, as gmsh writes them for a
+//! geometry without physical groups and with `-save_all`; [`Mesh::untagged_warning`] says
+//! how many there are for a caller to print, and a field scene, which needs every triangle
+//! in a region, refuses them.
 
 mod ascii;
 mod binary;
@@ -61,20 +72,21 @@ pub fn read_msh_bytes(bytes: &[u8], name: &str, opts: ReadOptions) -> Result<Mes
     r.finish(opts)
 }
 
-/// Tag → index map for nodes: dense when tags are compact, hashed otherwise.
-enum NodeIndex {
+/// Tag → index map for node and element tags: dense when tags are compact, hashed
+/// otherwise.
+enum TagIndex {
     Dense(Vec<u32>),
     Sparse(HashMap<u64, u32>),
 }
 
-impl NodeIndex {
+impl TagIndex {
     fn with_capacity(n: usize) -> Self {
-        NodeIndex::Dense(Vec::with_capacity(n + 1))
+        TagIndex::Dense(Vec::with_capacity(n + 1))
     }
 
     /// Inserts; returns false if the tag was already present.
     fn insert(&mut self, tag: u64, index: u32, expected: usize) -> bool {
-        if let NodeIndex::Dense(v) = self {
+        if let TagIndex::Dense(v) = self {
             let limit = 16 * expected as u64 + 1024;
             if tag < limit {
                 let t = tag as usize;
@@ -89,18 +101,18 @@ impl NodeIndex {
             }
             let map: HashMap<u64, u32> =
                 v.iter().enumerate().filter(|(_, i)| **i != u32::MAX).map(|(t, i)| (t as u64, *i)).collect();
-            *self = NodeIndex::Sparse(map);
+            *self = TagIndex::Sparse(map);
         }
         match self {
-            NodeIndex::Sparse(m) => m.insert(tag, index).is_none(),
-            NodeIndex::Dense(_) => unreachable!("converted above"),
+            TagIndex::Sparse(m) => m.insert(tag, index).is_none(),
+            TagIndex::Dense(_) => unreachable!("converted above"),
         }
     }
 
     fn get(&self, tag: u64) -> Option<u32> {
         match self {
-            NodeIndex::Dense(v) => v.get(tag as usize).copied().filter(|&i| i != u32::MAX),
-            NodeIndex::Sparse(m) => m.get(&tag).copied(),
+            TagIndex::Dense(v) => v.get(tag as usize).copied().filter(|&i| i != u32::MAX),
+            TagIndex::Sparse(m) => m.get(&tag).copied(),
         }
     }
 }
@@ -111,7 +123,10 @@ struct Reader<'a> {
     version: Option<String>,
     nodes: Vec<[f64; 3]>,
     node_tags: Vec<u64>,
-    index: Option<NodeIndex>,
+    /// node tag → node index
+    index: Option<TagIndex>,
+    /// element tags of the file (a 4.1 element in two groups is one tag, two records)
+    element_tags: Option<TagIndex>,
     /// (dim, tag) → (name, line of the $PhysicalNames entry)
     names: BTreeMap<(u8, i32), (String, Location)>,
     /// MSH 4.1: (dim, entity tag) → physical tags
@@ -121,28 +136,34 @@ struct Reader<'a> {
     seen_elements: bool,
 }
 
-/// The header of a 4.1 `$Nodes` or `$Elements` section: where it is, its block count and
-/// its entry count.
+/// The header of a 4.1 `$Nodes` or `$Elements` section: where it is, its block count, its
+/// entry count and the range [min, max] of its tags.
+#[derive(Clone, Copy)]
 struct TagHeader {
     at: Location,
     blocks: usize,
     n: usize,
+    min: u64,
+    max: u64,
 }
 
-/// The names of a 4.1 section header's line and fields, for messages.
+/// The names of a 4.1 section header's line, fields and entries, for messages.
 struct HeaderNames {
     line: &'static str,
     fields: [&'static str; 4],
+    entries: &'static str,
 }
 
 const NODE_HEADER: HeaderNames = HeaderNames {
     line: "$Nodes header",
     fields: ["number of node blocks", "number of nodes", "minimum node tag", "maximum node tag"],
+    entries: "nodes",
 };
 
 const ELEMENT_HEADER: HeaderNames = HeaderNames {
     line: "$Elements header",
     fields: ["number of element blocks", "number of elements", "minimum element tag", "maximum element tag"],
+    entries: "elements",
 };
 
 /// The fields of a 2.2 element line, for messages.
@@ -258,20 +279,44 @@ impl<'a> Reader<'a> {
     /// or four size_t (binary).
     fn tag_header(&mut self, names: &HeaderNames) -> Result<TagHeader, MeshError> {
         let [blocks, n, min, max] = names.fields;
-        if self.c.binary {
+        let h = if self.c.binary {
             let at = self.c.here();
             let (blocks, n) = (self.c.bin_count(blocks)?, self.c.bin_count(n)?);
-            self.c.bin_count(min)?;
-            self.c.bin_count(max)?;
-            return Ok(TagHeader { at, blocks, n });
+            TagHeader { at, blocks, n, min: self.c.bin_size(min)?, max: self.c.bin_size(max)? }
+        } else {
+            let at = self.c.header(names.line, 4, "number of blocks, number of entries, minimum tag, maximum tag")?;
+            let l = self.c.line_at(at);
+            let limit = self.c.buf.len();
+            TagHeader { at, blocks: l.count(0, blocks, limit)?, n: l.count(1, n, limit)?, min: l.tag(2, min)?, max: l.tag(3, max)? }
+        };
+        // gmsh writes the range of no tags as [SIZE_MAX, 0]
+        if h.n > 0 && (h.min > h.max || (h.n - 1) as u64 > h.max - h.min) {
+            let (line, TagHeader { n, min, max, .. }) = (names.line, h);
+            let wrong = if min > max {
+                format!("{line}: minimum tag {min} is above the maximum {max}")
+            } else {
+                format!("{line}: {n} {} cannot have distinct tags in [{min}, {max}]", names.entries)
+            };
+            return Err(self.c.err_at(h.at, K::Invalid(wrong)));
         }
-        let at = self.c.header(names.line, 4, "number of blocks, number of entries, minimum tag, maximum tag")?;
-        let l = self.c.line_at(at);
-        let limit = self.c.buf.len();
-        let h = TagHeader { at, blocks: l.count(0, blocks, limit)?, n: l.count(1, n, limit)? };
-        l.tag(2, min)?;
-        l.tag(3, max)?;
         Ok(h)
+    }
+
+    /// Tag `tag` of a 4.1 node or element (`what`) at `at` lies in its header's range.
+    fn in_range(&self, h: &TagHeader, what: &'static str, tag: u64, at: Location) -> Result<(), MeshError> {
+        if !(h.min..=h.max).contains(&tag) {
+            let (min, max, header) = (h.min, h.max, h.at);
+            return Err(self.c.err_at(at, K::TagOutOfRange { what, tag, min, max, header }));
+        }
+        Ok(())
+    }
+
+    /// A mesh has nodes: `n`, the count at `at`, is not 0.
+    fn some_nodes(&self, n: usize, at: Location) -> Result<(), MeshError> {
+        if n == 0 {
+            return Err(self.c.err_at(at, K::Invalid("$Nodes holds no node; a mesh has at least one".into())));
+        }
+        Ok(())
     }
 
     /// A line holding one count (2.2 `$Nodes` and `$Elements`, `$PhysicalNames`): where it
@@ -310,6 +355,10 @@ impl<'a> Reader<'a> {
                     }));
                 }
             };
+            if let Some((first_name, first)) = self.names.get(&(dim as u8, tag)) {
+                let (first_name, first) = (first_name.clone(), *first);
+                return Err(l.err(K::DuplicatePhysicalName { dim: dim as u8, tag, first_name, first }));
+            }
             self.names.insert((dim as u8, tag), (name, at));
         }
         self.c.end_after("$EndPhysicalNames", "physical names", n, header)
@@ -346,17 +395,46 @@ impl<'a> Reader<'a> {
         self.node_tags.reserve(n);
     }
 
+    /// A node (2.2): its tag, then its coordinates.
     fn push_node(&mut self, tag: u64, xyz: [f64; 3], at: Location, expected: usize) -> Result<(), MeshError> {
-        if let Some(k) = xyz.iter().position(|v| !v.is_finite()) {
-            return Err(self.c.err_at(at, K::NonFinite { node: tag, axis: ["x", "y", "z"][k], value: xyz[k] }));
-        }
-        let idx = self.nodes.len() as u32;
-        let index = self.index.get_or_insert_with(|| NodeIndex::with_capacity(expected));
+        self.finite(tag, xyz, at)?;
+        self.add_node_tag(tag, at, expected)?;
+        self.nodes.push(xyz);
+        Ok(())
+    }
+
+    /// The tag of the next node, whose coordinates [`Reader::add_coordinates`] adds
+    /// (a 4.1 block lists its tags before its coordinates).
+    fn add_node_tag(&mut self, tag: u64, at: Location, expected: usize) -> Result<(), MeshError> {
+        let idx = self.node_tags.len() as u32;
+        let index = self.index.get_or_insert_with(|| TagIndex::with_capacity(expected));
         if !index.insert(tag, idx, expected) {
             return Err(self.c.err_at(at, K::DuplicateNode(tag)));
         }
-        self.nodes.push(xyz);
         self.node_tags.push(tag);
+        Ok(())
+    }
+
+    /// The coordinates of the first node whose tag has none yet.
+    fn add_coordinates(&mut self, xyz: [f64; 3], at: Location) -> Result<(), MeshError> {
+        self.finite(self.node_tags[self.nodes.len()], xyz, at)?;
+        self.nodes.push(xyz);
+        Ok(())
+    }
+
+    fn finite(&self, tag: u64, xyz: [f64; 3], at: Location) -> Result<(), MeshError> {
+        match xyz.iter().position(|v| !v.is_finite()) {
+            Some(k) => Err(self.c.err_at(at, K::NonFinite { node: tag, axis: ["x", "y", "z"][k], value: xyz[k] })),
+            None => Ok(()),
+        }
+    }
+
+    /// An element tag of the file, each given once; `expected` elements in all.
+    fn add_element_tag(&mut self, tag: u64, at: Location, expected: usize) -> Result<(), MeshError> {
+        let index = self.element_tags.get_or_insert_with(|| TagIndex::with_capacity(expected));
+        if !index.insert(tag, 0, expected) {
+            return Err(self.c.err_at(at, K::DuplicateElement(tag)));
+        }
         Ok(())
     }
 
@@ -375,12 +453,19 @@ impl<'a> Reader<'a> {
         }
     }
 
-    /// The physical tags of the elements of a 4.1 block on entity (`dim`, `entity`): one
-    /// element record per tag, or a single 0 for an entity in no physical group.
-    fn block_physicals(&self, dim: u8, entity: i32) -> Vec<i32> {
+    /// The physical tags of the elements of a 4.1 block on entity (`dim`, `entity`), its
+    /// header at `at`: one element record per tag, or a single 0 for an entity in no
+    /// physical group. An entity that `$Entities` does not define is an error, not tag 0: a
+    /// partitioned mesh's blocks are on the entities of `$PartitionedEntities`, which this
+    /// reader does not read, and their elements would be in no region.
+    fn block_physicals(&self, dim: u8, entity: i32, at: Location) -> Result<Vec<i32>, MeshError> {
         match self.entities.get(&(dim, entity)) {
-            Some(p) if !p.is_empty() => p.iter().map(|t| t.abs()).collect(),
-            _ => vec![0],
+            Some(p) if !p.is_empty() => Ok(p.iter().map(|t| t.abs()).collect()),
+            Some(_) => Ok(vec![0]),
+            None => {
+                let what = ["point", "curve", "surface", "volume"][dim as usize];
+                Err(self.c.err_at(at, K::Invalid(format!("element block on {what} {entity}, which $Entities does not define"))))
+            }
         }
     }
 

@@ -132,6 +132,8 @@ fn a_count_that_does_not_match_its_lines_is_an_error_where_they_part() {
             (27, "2 7 2 3", 27, "a block of 3 elements, after 0 in the blocks before it, exceeds the 2 that line 26 announces"),
             (27, "2 7 2 1", 29, "element blocks beyond the 1 that line 26 announces: found '2 10 30 40' where $EndElements belongs"),
             (26, "2 2 1 2", 30, "expected element block 2 of the 2 that line 26 announces"),
+            (26, "1 3 1 3", 26, "$Elements header says 3 elements, its blocks hold 2"),
+            (14, "1 5 1 40", 14, "$Nodes header says 5 nodes, its blocks hold 4"),
         ],
     );
 }
@@ -200,4 +202,44 @@ fn a_line_that_reads_as_another_valid_layout_is_still_an_error_on_that_line() {
     assert_eq!(e.to_string(), "t.msh:13: curve 5 has 3 bounding points; a curve has 2 at most");
     let twice = V41.replace("0 0 1 0\n7 0 0 0 1 1 0 2 1 -2 0", "0 0 2 0\n7 0 0 0 1 1 0 2 1 -2 0\n7 0 0 0 1 1 0 0 0");
     assert_eq!(read(&twice).unwrap_err().to_string(), "t.msh:12: surface 7 is defined twice");
+}
+
+#[test]
+fn what_a_well_formed_file_may_not_say_is_an_error_on_the_line_that_says_it() {
+    assert_rejected(
+        V22,
+        &[
+            (7, "1 2 \"domain\"", 7, "a second name for physical group (dimension 1, tag 2); line 6 names it \"edge\""),
+            (20, "2 2 2 1 1 1 3 4", 20, "duplicate element tag 2"),
+            (10, "0", 10, "$Nodes holds no node; a mesh has at least one"),
+        ],
+    );
+    assert_rejected(
+        V41,
+        &[
+            (7, "2 1 \"b c\"", 7, "a second name for physical group (dimension 2, tag 1); line 6 names it \"a\""),
+            (29, "1 10 30 40", 29, "duplicate element tag 1"),
+            (14, "0 0 0 0", 14, "$Nodes holds no node"),
+            (14, "1 4 40 10", 14, "$Nodes header: minimum tag 40 is above the maximum 10"),
+            (14, "1 4 10 12", 14, "$Nodes header: 4 nodes cannot have distinct tags in [10, 12]"),
+            (14, "1 4 10 30", 19, "node tag 40 lies outside [10, 30], the range that line 14 gives"),
+            (14, "1 4 20 50", 16, "node tag 10 lies outside [20, 50]"),
+            (26, "1 2 2 2", 26, "$Elements header: 2 elements cannot have distinct tags in [2, 2]"),
+            (26, "1 2 2 5", 28, "element tag 1 lies outside [2, 5], the range that line 26 gives"),
+            (27, "2 8 2 2", 27, "element block on surface 8, which $Entities does not define"),
+        ],
+    );
+}
+
+#[test]
+fn elements_in_no_physical_group_are_kept_and_counted_for_a_warning() {
+    // 2.2 with -save_all: the line is in no group
+    let m = read(&with_line(V22, 18, "1 1 2 0 1 1 2").replace("2\n1 2 \"edge\"\n", "1\n")).unwrap();
+    assert_eq!(m.untagged(), vec![(ElementKind::Line2, 1, 1)]);
+    assert_eq!(m.untagged_warning().unwrap(), "1 of 1 line2 elements are in no physical group (tag 0); no region holds them");
+    assert_eq!(read(V22).unwrap().untagged_warning(), None);
+    // gmsh writes the range of no element as [SIZE_MAX, 0]
+    let no_groups = V41.replace("7 0 0 0 1 1 0 2 1 -2 0", "7 0 0 0 1 1 0 0 0").replace("2\n2 1 \"a\"\n2 2 \"b c\"\n", "0\n");
+    let empty = no_groups.replace("1 2 1 2\n2 7 2 2\n1 10 20 30\n2 10 30 40\n", "0 0 18446744073709551615 0\n");
+    assert!(read(&empty).unwrap().blocks.is_empty());
 }
