@@ -21,7 +21,7 @@ mod vtu;
 
 pub use locate::{Located, PointLocator};
 pub use msh_read::{ReadOptions, read_msh, read_msh_bytes};
-pub use msh_write::{DataLocation, ResultView, write_msh22};
+pub use msh_write::{DataLocation, ResultView, write_msh22, write_msh22_to};
 pub use vtu::write_vtu;
 
 use serde::Serialize;

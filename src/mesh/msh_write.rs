@@ -33,7 +33,9 @@ pub fn write_msh22(path: &Path, mesh: &Mesh, views: &[ResultView]) -> Result<()>
     write_atomic_with(path, |w| write_msh22_to(w, mesh, views))
 }
 
-fn write_msh22_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::io::Result<()> {
+/// [`write_msh22`] into any writer: the file's bytes, for a caller that keeps them in
+/// memory (the fuzz target reads them back).
+pub fn write_msh22_to(w: &mut dyn Write, mesh: &Mesh, views: &[ResultView]) -> std::io::Result<()> {
     writeln!(w, "$MeshFormat\n2.2 0 8\n$EndMeshFormat")?;
     let named: Vec<_> = mesh.groups.iter().filter(|g| g.name.is_some()).collect();
     if !named.is_empty() {

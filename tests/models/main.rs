@@ -10,4 +10,5 @@ mod flow_slit;
 mod mesh_bad_input;
 mod mesh_io;
 mod mesh_lines;
+mod mesh_rewrite;
 mod valve;

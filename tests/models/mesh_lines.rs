@@ -138,3 +138,22 @@ fn every_line_with_a_token_dropped_or_doubled_is_an_error_on_that_line() {
     assert!(wrong.is_empty(), "{} mutants not rejected on their line:\n{}", wrong.len(), wrong.join("\n"));
     assert_eq!(tally.values().map(|t| t.accepted).sum::<usize>(), 2 * ACCEPTED.len(), "each accepted mutant, LF and CRLF");
 }
+
+/// The rule on the writer's output of every small committed mesh, as the fuzz target checks it
+/// on what it finds: every line's last token dropped or doubled is an error on that line.
+#[test]
+fn the_rewritten_committed_meshes_keep_the_rule_on_every_line() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut mutants = 0;
+    for dir in ["gmsh", "fuzz/seeds", "tests/inputs"] {
+        for entry in std::fs::read_dir(root.join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            let Ok(mesh) = mrbench::mesh::read_msh(&path, ReadOptions::default()) else { continue };
+            if mesh.nodes.len() <= 300 {
+                mutants += crate::mesh_rewrite::rewrite_keeps_the_line_rule(&mesh, usize::MAX)
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            }
+        }
+    }
+    assert!(mutants > 5000, "{mutants}");
+}
