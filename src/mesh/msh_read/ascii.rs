@@ -176,6 +176,7 @@ impl Reader<'_> {
                 return Err(l.err(K::Invalid(format!("element block of dimension {dim} holds {kind} elements"))));
             }
             let phys = self.block_physicals(kind.dim(), entity, block)?;
+            self.reserve_elements(kind, m.saturating_mul(phys.len()));
             let nn = kind.nodes();
             for i in 1..=m {
                 let at = self.c.record("element", i, m, block)?;

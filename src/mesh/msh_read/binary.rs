@@ -152,6 +152,7 @@ impl Reader<'_> {
                 return Err(self.c.err_at(at, K::Invalid(format!("element block of dimension {dim} holds {kind} elements"))));
             }
             let phys = self.block_physicals(kind.dim(), entity, at)?;
+            self.reserve_elements(kind, m.saturating_mul(phys.len()));
             for _ in 0..m {
                 let at = self.c.here();
                 let tag = self.c.bin_size("element tag")?;

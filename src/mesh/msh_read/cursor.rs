@@ -185,28 +185,34 @@ impl<'a> Cursor<'a> {
         Err(self.err_at(at, K::ExtraRecord { what, count, header, marker, found: show(self.text) }))
     }
 
-    pub(super) fn bytes(&mut self, n: usize, what: &'static str) -> Result<&'a [u8], MeshError> {
-        if self.buf.len() - self.pos < n {
-            return Err(self.err(K::Truncated(what)));
+    /// The next `N` bytes of a binary part.
+    #[inline]
+    pub(super) fn array<const N: usize>(&mut self, what: &'static str) -> Result<[u8; N], MeshError> {
+        match self.buf[self.pos..].first_chunk::<N>() {
+            Some(&a) => {
+                self.pos += N;
+                Ok(a)
+            }
+            None => Err(self.err(K::Truncated(what))),
         }
-        let s = &self.buf[self.pos..self.pos + n];
-        self.pos += n;
-        Ok(s)
     }
 
+    #[inline]
     pub(super) fn bin_i32(&mut self, what: &'static str) -> Result<i32, MeshError> {
-        Ok(i32::from_le_bytes(self.bytes(4, what)?.try_into().unwrap()))
+        self.array(what).map(i32::from_le_bytes)
     }
 
+    #[inline]
     pub(super) fn bin_f64(&mut self, what: &'static str) -> Result<f64, MeshError> {
-        Ok(f64::from_le_bytes(self.bytes(8, what)?.try_into().unwrap()))
+        self.array(what).map(f64::from_le_bytes)
     }
 
+    #[inline]
     pub(super) fn bin_size(&mut self, what: &'static str) -> Result<u64, MeshError> {
-        Ok(match self.size_t {
-            4 => u32::from_le_bytes(self.bytes(4, what)?.try_into().unwrap()) as u64,
-            _ => u64::from_le_bytes(self.bytes(8, what)?.try_into().unwrap()),
-        })
+        match self.size_t {
+            4 => self.array(what).map(|a| u64::from(u32::from_le_bytes(a))),
+            _ => self.array(what).map(u64::from_le_bytes),
+        }
     }
 
     /// A binary size_t count (MSH 4.1), no larger than the file.
@@ -256,7 +262,12 @@ impl Line<'_, '_> {
     }
 
     pub(super) fn int(&self, i: usize, what: &'static str) -> Result<i64, MeshError> {
-        self.parsed(i, what, "an integer")
+        let t = self.fields[i];
+        let v = match t.split_first() {
+            Some((b'-', rest)) => digits(rest).and_then(|v| i64::try_from(v).ok()).map(|v| -v),
+            _ => digits(t).and_then(|v| i64::try_from(v).ok()),
+        };
+        v.map_or_else(|| self.parsed(i, what, "an integer"), Ok)
     }
 
     /// An int of the format (dimensions, entity and physical tags, element types).
@@ -272,7 +283,7 @@ impl Line<'_, '_> {
     /// A node or element tag: an integer ≥ 0 (a size_t of the format).
     pub(super) fn tag(&self, i: usize, what: &'static str) -> Result<u64, MeshError> {
         let t = self.fields[i];
-        match std::str::from_utf8(t).ok().and_then(|s| s.parse::<u64>().ok()) {
+        match digits(t).or_else(|| std::str::from_utf8(t).ok().and_then(|s| s.parse::<u64>().ok())) {
             Some(v) => Ok(v),
             None => Err(self.err(match self.int(i, what) {
                 Ok(v) => K::Expected { what, expected: "a tag ≥ 0", found: v.to_string() },
@@ -291,6 +302,26 @@ impl Line<'_, '_> {
         }
         Ok(n)
     }
+}
+
+/// The value of a field of 1 to 19 decimal digits (which cannot overflow a u64), the form
+/// gmsh writes integers in; `None` for any other field, which `str::parse` then reads or
+/// rejects. Parsing digits here rather than through `str` reads the benchmark's generated
+/// 200k-node MSH 2.2 mesh in 111 ms instead of 129 ms (one core, `benches/suite/mesh_io.rs`'s
+/// file).
+fn digits(t: &[u8]) -> Option<u64> {
+    if t.is_empty() || t.len() > 19 {
+        return None;
+    }
+    let mut v = 0u64;
+    for &b in t {
+        let d = b.wrapping_sub(b'0');
+        if d > 9 {
+            return None;
+        }
+        v = v * 10 + u64::from(d);
+    }
+    Some(v)
 }
 
 /// A field or line for a message: its first 40 bytes.

@@ -80,22 +80,35 @@ enum TagIndex {
 }
 
 impl TagIndex {
+    /// For `n` tags, sized at once for tags 0..=n (gmsh numbers from 1, usually without gaps).
     fn with_capacity(n: usize) -> Self {
-        TagIndex::Dense(Vec::with_capacity(n + 1))
+        TagIndex::Dense(vec![u32::MAX; n + 1])
     }
 
     /// Inserts; returns false if the tag was already present.
+    #[inline]
     fn insert(&mut self, tag: u64, index: u32, expected: usize) -> bool {
+        if let TagIndex::Dense(v) = self
+            && let Some(slot) = v.get_mut(tag as usize)
+        {
+            let new = *slot == u32::MAX;
+            if new {
+                *slot = index;
+            }
+            return new;
+        }
+        self.insert_beyond(tag, index, expected)
+    }
+
+    /// [`TagIndex::insert`] of a tag past the dense table: the table grows, up to 16 slots
+    /// a tag; beyond, the tags are too sparse for a table and go to a hash map.
+    #[cold]
+    fn insert_beyond(&mut self, tag: u64, index: u32, expected: usize) -> bool {
         if let TagIndex::Dense(v) = self {
             let limit = 16 * expected as u64 + 1024;
             if tag < limit {
                 let t = tag as usize;
-                if t >= v.len() {
-                    v.resize(t + 1, u32::MAX);
-                }
-                if v[t] != u32::MAX {
-                    return false;
-                }
+                v.resize((t + 1).max(2 * v.len()).min(limit as usize), u32::MAX);
                 v[t] = index;
                 return true;
             }
@@ -117,6 +130,21 @@ impl TagIndex {
     }
 }
 
+/// The element tags read so far, to find a repeat. While they increase, as gmsh writes
+/// them, the last one is enough: one comparison an element. At the first that does not, a
+/// table of them all, built from the blocks, where a 4.1 element in two physical groups is
+/// two consecutive records of one tag.
+enum ElementTags {
+    Increasing(Option<u64>),
+    Table(TagIndex),
+}
+
+impl Default for ElementTags {
+    fn default() -> Self {
+        ElementTags::Increasing(None)
+    }
+}
+
 #[derive(Default)]
 struct Reader<'a> {
     c: Cursor<'a>,
@@ -125,13 +153,14 @@ struct Reader<'a> {
     node_tags: Vec<u64>,
     /// node tag → node index
     index: Option<TagIndex>,
-    /// element tags of the file (a 4.1 element in two groups is one tag, two records)
-    element_tags: Option<TagIndex>,
+    /// element tags of the file, for repeats
+    element_tags: ElementTags,
     /// (dim, tag) → (name, line of the $PhysicalNames entry)
     names: BTreeMap<(u8, i32), (String, Location)>,
     /// MSH 4.1: (dim, entity tag) → physical tags
     entities: HashMap<(u8, i32), Vec<i32>>,
-    blocks: BTreeMap<ElementKind, ElementBlock>,
+    /// One block per kind, at `kind as usize` (the order of [`ElementKind::ALL`]).
+    blocks: [Option<ElementBlock>; 6],
     seen_nodes: bool,
     seen_elements: bool,
 }
@@ -255,8 +284,7 @@ impl<'a> Reader<'a> {
         if file_type == 1 {
             // after the line, the int 1 written in the file's byte order
             self.c.binary = true;
-            let one = self.c.bytes(4, "byte-order check")?;
-            if one != 1i32.to_le_bytes() {
+            if self.c.array::<4>("byte-order check")? != 1i32.to_le_bytes() {
                 return Err(self.c.err(K::Invalid("binary mesh is not little-endian (byte-order check is not 1)".into())));
             }
         }
@@ -303,6 +331,7 @@ impl<'a> Reader<'a> {
     }
 
     /// Tag `tag` of a 4.1 node or element (`what`) at `at` lies in its header's range.
+    #[inline]
     fn in_range(&self, h: &TagHeader, what: &'static str, tag: u64, at: Location) -> Result<(), MeshError> {
         if !(h.min..=h.max).contains(&tag) {
             let (min, max, header) = (h.min, h.max, h.at);
@@ -405,6 +434,7 @@ impl<'a> Reader<'a> {
 
     /// The tag of the next node, whose coordinates [`Reader::add_coordinates`] adds
     /// (a 4.1 block lists its tags before its coordinates).
+    #[inline]
     fn add_node_tag(&mut self, tag: u64, at: Location, expected: usize) -> Result<(), MeshError> {
         let idx = self.node_tags.len() as u32;
         let index = self.index.get_or_insert_with(|| TagIndex::with_capacity(expected));
@@ -416,12 +446,14 @@ impl<'a> Reader<'a> {
     }
 
     /// The coordinates of the first node whose tag has none yet.
+    #[inline]
     fn add_coordinates(&mut self, xyz: [f64; 3], at: Location) -> Result<(), MeshError> {
         self.finite(self.node_tags[self.nodes.len()], xyz, at)?;
         self.nodes.push(xyz);
         Ok(())
     }
 
+    #[inline]
     fn finite(&self, tag: u64, xyz: [f64; 3], at: Location) -> Result<(), MeshError> {
         match xyz.iter().position(|v| !v.is_finite()) {
             Some(k) => Err(self.c.err_at(at, K::NonFinite { node: tag, axis: ["x", "y", "z"][k], value: xyz[k] })),
@@ -430,9 +462,32 @@ impl<'a> Reader<'a> {
     }
 
     /// An element tag of the file, each given once; `expected` elements in all.
+    #[inline]
     fn add_element_tag(&mut self, tag: u64, at: Location, expected: usize) -> Result<(), MeshError> {
-        let index = self.element_tags.get_or_insert_with(|| TagIndex::with_capacity(expected));
-        if !index.insert(tag, 0, expected) {
+        if let ElementTags::Increasing(last) = &mut self.element_tags
+            && last.is_none_or(|l| tag > l)
+        {
+            *last = Some(tag);
+            return Ok(());
+        }
+        self.add_element_tag_to_table(tag, at, expected)
+    }
+
+    /// [`Reader::add_element_tag`] once the tags no longer increase.
+    fn add_element_tag_to_table(&mut self, tag: u64, at: Location, expected: usize) -> Result<(), MeshError> {
+        if let ElementTags::Increasing(_) = self.element_tags {
+            let mut table = TagIndex::with_capacity(expected);
+            for b in self.blocks.iter().flatten() {
+                for (k, &t) in b.tags.iter().enumerate() {
+                    if k == 0 || b.tags[k - 1] != t {
+                        table.insert(t, 0, expected);
+                    }
+                }
+            }
+            self.element_tags = ElementTags::Table(table);
+        }
+        let ElementTags::Table(table) = &mut self.element_tags else { unreachable!("a table above") };
+        if !table.insert(tag, 0, expected) {
             return Err(self.c.err_at(at, K::DuplicateElement(tag)));
         }
         Ok(())
@@ -475,11 +530,13 @@ impl<'a> Reader<'a> {
     /// line with a token dropped or doubled before its nodes can still have the length that
     /// its type and tag count give, but then its tag count reads as 1 or its partition
     /// count does not match: both are errors.
+    #[inline]
     fn tags_v2(&self, ntags: usize, first: [i32; 3], at: Location) -> Result<(i32, i32), MeshError> {
+        if ntags == 2 || (ntags > 2 && i64::from(first[2]) == ntags as i64 - 3) {
+            return Ok((first[0], first[1]));
+        }
         let wrong = match ntags {
             0 | 1 => format!("element tag count {ntags}, expected at least 2 (physical, elementary)"),
-            2 => return Ok((first[0], first[1])),
-            n if i64::from(first[2]) == n as i64 - 3 => return Ok((first[0], first[1])),
             n => format!("element tag count {n}: the third tag counts the partition tags after it, so it is {}, not {}", n - 3, first[2]),
         };
         Err(self.c.err_at(at, K::Invalid(wrong)))
@@ -487,10 +544,13 @@ impl<'a> Reader<'a> {
 
     /// An element lists each node once: gmsh writes no degenerate element, and a token
     /// doubled in a line can give one.
+    #[inline]
     fn distinct_nodes(&self, tag: u64, nodes: &[u32], at: Location) -> Result<(), MeshError> {
-        for (k, n) in nodes.iter().enumerate() {
-            if nodes[..k].contains(n) {
-                return Err(self.c.err_at(at, K::RepeatedNode { element: tag, node: self.node_tags[*n as usize] }));
+        for (k, &n) in nodes.iter().enumerate().skip(1) {
+            for &m in &nodes[..k] {
+                if m == n {
+                    return Err(self.c.err_at(at, K::RepeatedNode { element: tag, node: self.node_tags[n as usize] }));
+                }
             }
         }
         Ok(())
@@ -522,8 +582,19 @@ impl<'a> Reader<'a> {
         Ok(())
     }
 
+    /// Room in the block of `kind` for `m` more element records, as many as the rest of
+    /// the file has bytes at most: nothing is allocated for a count the file cannot hold.
+    fn reserve_elements(&mut self, kind: ElementKind, m: usize) {
+        let m = m.min(self.c.buf.len() - self.c.pos);
+        let b = self.blocks[kind as usize].get_or_insert_with(|| ElementBlock::new(kind));
+        b.tags.reserve(m);
+        b.physical.reserve(m);
+        b.entity.reserve(m);
+        b.connectivity.reserve(m * kind.nodes());
+    }
+
     fn push_element(&mut self, kind: ElementKind, tag: u64, physical: i32, entity: i32, nodes: &[u32]) {
-        let b = self.blocks.entry(kind).or_insert_with(|| ElementBlock::new(kind));
+        let b = self.blocks[kind as usize].get_or_insert_with(|| ElementBlock::new(kind));
         b.tags.push(tag);
         b.physical.push(physical);
         b.entity.push(entity);
@@ -532,7 +603,7 @@ impl<'a> Reader<'a> {
 
     fn finish(self, opts: ReadOptions) -> Result<Mesh, MeshError> {
         let mut present: BTreeSet<(u8, i32)> = BTreeSet::new();
-        for b in self.blocks.values() {
+        for b in self.blocks.iter().flatten() {
             let d = b.kind.dim();
             let mut last = None;
             for &p in &b.physical {
@@ -557,7 +628,7 @@ impl<'a> Reader<'a> {
             format: MeshFormat { version: self.version.unwrap_or_default(), binary: self.c.binary },
             nodes,
             node_tags: self.node_tags,
-            blocks: self.blocks.into_values().collect(),
+            blocks: self.blocks.into_iter().flatten().collect(),
             groups,
         })
     }
