@@ -22,7 +22,8 @@
 //! name for one physical (dim, tag), which would silently replace the first; no node; a node
 //! or element tag given twice (a 4.1 element in two physical groups is one tag, two element
 //! records); a 4.1 header whose tag range [min, max] is inverted or too small for its count,
-//! or a tag outside it; a 4.1 element block on an entity that `$Entities` does not define.
+//! or a tag outside it; a 4.1 element block on an entity that `$Entities` does not define;
+//! a second `$Nodes` or `$Elements` section.
 //! Elements in no physical group (physical tag 0) are kept, as gmsh writes them for a
 //! geometry without physical groups and with `-save_all`; [`Mesh::untagged_warning`] says
 //! how many there are for a caller to print, and a field scene, which needs every triangle
@@ -409,6 +410,9 @@ impl<'a> Reader<'a> {
     fn elements(&mut self, at: Location) -> Result<(), MeshError> {
         if !self.seen_nodes {
             return Err(self.c.err_at(at, K::Invalid("$Elements before $Nodes".into())));
+        }
+        if self.seen_elements {
+            return Err(self.c.err_at(at, K::Invalid("a second $Elements section".into())));
         }
         self.seen_elements = true;
         match (self.v4(), self.c.binary) {

@@ -214,6 +214,8 @@ fn what_a_well_formed_file_may_not_say_is_an_error_on_the_line_that_says_it() {
             (10, "0", 10, "$Nodes holds no node; a mesh has at least one"),
         ],
     );
+    let twice = V22.replace("$EndElements\n", "$EndElements\n$Elements\n1\n4 1 2 2 1 3 4\n$EndElements\n");
+    assert_eq!(read(&twice).unwrap_err().to_string(), "t.msh:22: a second $Elements section");
     assert_rejected(
         V41,
         &[
