@@ -9,4 +9,6 @@ mod flow_duct;
 mod flow_slit;
 mod mesh_bad_input;
 mod mesh_io;
+mod mesh_lines;
+mod mesh_rewrite;
 mod valve;
