@@ -547,7 +547,9 @@ impl Scene {
                 _ => {
                     let scene = self.path.display();
                     let message = match tag {
-                        0 => format!("triangle {e} is in no physical group (tag 0), so no [[regions]] entry of {scene} covers it"),
+                        0 => {
+                            format!("triangle {e} is in no physical group (tag 0), so no [[regions]] entry of {scene} covers it")
+                        }
                         _ => format!("triangle {e} is in physical group {tag}, which no [[regions]] entry of {scene} covers"),
                     };
                     return Err(Error::input(&self.mesh_path, message));

@@ -106,9 +106,12 @@ fn every_line_with_a_token_dropped_or_doubled_is_an_error_on_that_line() {
             for k in 0..tokens.len() {
                 for doubled in [false, true] {
                     let mut t = tokens.clone();
-                    if doubled { t.insert(k, tokens[k]) } else { t.remove(k); }
-                    let mutant: String =
-                        lines[..i].concat() + &t.join(" ") + end + &lines[i + 1..].concat();
+                    if doubled {
+                        t.insert(k, tokens[k])
+                    } else {
+                        t.remove(k);
+                    }
+                    let mutant: String = lines[..i].concat() + &t.join(" ") + end + &lines[i + 1..].concat();
                     let row = tally.entry(class.clone()).or_default();
                     row.tried += 1;
                     let what = format!("{name}:{} with token {} {}", i + 1, k + 1, if doubled { "doubled" } else { "dropped" });

@@ -121,7 +121,9 @@ impl Reader<'_> {
         for b in 1..=nblocks {
             let at = self.c.record("node block", b, nblocks, header)?;
             let l = self.c.line_at(at);
-            l.fields_exactly(4, "node block header", || "entity dimension, entity tag, parametric (0 or 1), number of nodes".into())?;
+            l.fields_exactly(4, "node block header", || {
+                "entity dimension, entity tag, parametric (0 or 1), number of nodes".into()
+            })?;
             let dim = l.int32(0, "entity dimension")?;
             l.int32(1, "entity tag")?;
             let parametric = l.int32(2, "parametric flag")?;
@@ -165,7 +167,9 @@ impl Reader<'_> {
         for b in 1..=nblocks {
             let block = self.c.record("element block", b, nblocks, header)?;
             let l = self.c.line_at(block);
-            l.fields_exactly(4, "element block header", || "entity dimension, entity tag, element type, number of elements".into())?;
+            l.fields_exactly(4, "element block header", || {
+                "entity dimension, entity tag, element type, number of elements".into()
+            })?;
             let dim = l.int32(0, "entity dimension")?;
             let entity = l.int32(1, "entity tag")?;
             let code = l.int(2, "element type")?;
@@ -218,7 +222,9 @@ impl Reader<'_> {
             let place = header.place();
             return Err(self.c.err_at(
                 at,
-                K::Invalid(format!("a block of {m} {what}s, after {before} in the blocks before it, exceeds the {n} that {place} announces")),
+                K::Invalid(format!(
+                    "a block of {m} {what}s, after {before} in the blocks before it, exceeds the {n} that {place} announces"
+                )),
             ));
         }
         Ok(())
@@ -236,7 +242,9 @@ impl Reader<'_> {
     /// The elements read match the count of the `$Elements` header at `header`.
     pub(super) fn element_total(&self, n: usize, total: usize, header: Location) -> Result<(), MeshError> {
         if total != n {
-            return Err(self.c.err_at(header, K::Invalid(format!("$Elements header says {n} elements, its blocks hold {total}"))));
+            return Err(self
+                .c
+                .err_at(header, K::Invalid(format!("$Elements header says {n} elements, its blocks hold {total}"))));
         }
         Ok(())
     }

@@ -14,8 +14,9 @@ impl Reader<'_> {
             let at = self.c.here();
             let tag = self.c.bin_i32("node tag")?;
             let xyz = [self.c.bin_f64("node x")?, self.c.bin_f64("node y")?, self.c.bin_f64("node z")?];
-            let tag = u64::try_from(tag)
-                .map_err(|_| self.c.err_at(at, K::Expected { what: "node tag", expected: "a tag ≥ 0", found: tag.to_string() }))?;
+            let tag = u64::try_from(tag).map_err(|_| {
+                self.c.err_at(at, K::Expected { what: "node tag", expected: "a tag ≥ 0", found: tag.to_string() })
+            })?;
             self.push_node(tag, xyz, at, n)?;
         }
         self.c.expect_end("$EndNodes")

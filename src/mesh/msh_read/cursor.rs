@@ -115,7 +115,13 @@ impl<'a> Cursor<'a> {
     /// Reads the line of record `index` (from 1) of the `count` that the header at
     /// `header` announces. A section marker, an empty line or the end of the file where a
     /// record belongs is an error on that line.
-    pub(super) fn record(&mut self, what: &'static str, index: usize, count: usize, header: Location) -> Result<Location, MeshError> {
+    pub(super) fn record(
+        &mut self,
+        what: &'static str,
+        index: usize,
+        count: usize,
+        header: Location,
+    ) -> Result<Location, MeshError> {
         self.record_line::<false>(what, index, count, header)
     }
 
@@ -296,7 +302,8 @@ impl Line<'_, '_> {
     /// for a count the file cannot hold.
     pub(super) fn count(&self, i: usize, what: &'static str, limit: usize) -> Result<usize, MeshError> {
         let v = self.int(i, what)?;
-        let n = usize::try_from(v).map_err(|_| self.err(K::Expected { what, expected: "a count ≥ 0", found: v.to_string() }))?;
+        let n =
+            usize::try_from(v).map_err(|_| self.err(K::Expected { what, expected: "a count ≥ 0", found: v.to_string() }))?;
         if n > limit {
             return Err(self.err(K::Expected { what, expected: "a count no larger than the file", found: n.to_string() }));
         }

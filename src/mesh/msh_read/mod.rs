@@ -216,7 +216,9 @@ impl<'a> Reader<'a> {
             let tok = match self.c.fields[..] {
                 [t] => t,
                 _ if self.version.is_none() => {
-                    return Err(self.c.err_at(at, K::Expected { what: "file header", expected: "$MeshFormat", found: self.c.found() }));
+                    return Err(self
+                        .c
+                        .err_at(at, K::Expected { what: "file header", expected: "$MeshFormat", found: self.c.found() }));
                 }
                 _ => {
                     let found = self.c.found();
@@ -225,10 +227,9 @@ impl<'a> Reader<'a> {
                 }
             };
             if self.version.is_none() && tok != b"$MeshFormat" {
-                return Err(self.c.err_at(
-                    at,
-                    K::Expected { what: "file header", expected: "$MeshFormat", found: cursor::show(tok) },
-                ));
+                return Err(self
+                    .c
+                    .err_at(at, K::Expected { what: "file header", expected: "$MeshFormat", found: cursor::show(tok) }));
             }
             match tok {
                 b"$MeshFormat" => self.mesh_format()?,
@@ -275,7 +276,11 @@ impl<'a> Reader<'a> {
         let file_type = l.int(1, "file type")?;
         let data_size = l.int(2, "data size")?;
         if !(file_type == 0 || file_type == 1) {
-            return Err(l.err(K::Expected { what: "file type", expected: "0 (ASCII) or 1 (binary)", found: file_type.to_string() }));
+            return Err(l.err(K::Expected {
+                what: "file type",
+                expected: "0 (ASCII) or 1 (binary)",
+                found: file_type.to_string(),
+            }));
         }
         if version == "4.1" && !(data_size == 4 || data_size == 8) {
             return Err(l.err(K::Expected { what: "data size", expected: "4 or 8", found: data_size.to_string() }));
@@ -316,7 +321,13 @@ impl<'a> Reader<'a> {
             let at = self.c.header(names.line, 4, "number of blocks, number of entries, minimum tag, maximum tag")?;
             let l = self.c.line_at(at);
             let limit = self.c.buf.len();
-            TagHeader { at, blocks: l.count(0, blocks, limit)?, n: l.count(1, n, limit)?, min: l.tag(2, min)?, max: l.tag(3, max)? }
+            TagHeader {
+                at,
+                blocks: l.count(0, blocks, limit)?,
+                n: l.count(1, n, limit)?,
+                min: l.tag(2, min)?,
+                max: l.tag(3, max)?,
+            }
         };
         // gmsh writes the range of no tags as [SIZE_MAX, 0]
         if h.n > 0 && (h.min > h.max || (h.n - 1) as u64 > h.max - h.min) {
@@ -541,7 +552,11 @@ impl<'a> Reader<'a> {
         }
         let wrong = match ntags {
             0 | 1 => format!("element tag count {ntags}, expected at least 2 (physical, elementary)"),
-            n => format!("element tag count {n}: the third tag counts the partition tags after it, so it is {}, not {}", n - 3, first[2]),
+            n => format!(
+                "element tag count {n}: the third tag counts the partition tags after it, so it is {}, not {}",
+                n - 3,
+                first[2]
+            ),
         };
         Err(self.c.err_at(at, K::Invalid(wrong)))
     }

@@ -90,7 +90,12 @@ fn a_line_with_a_field_too_many_or_too_few_is_an_error_on_that_line_in_2_2() {
     assert_rejected(
         V22,
         &[
-            (19, "2 2 2 1 1 1 2 3 4", 19, "element line has 9 fields, expected 8: tag, type, number of tags, 2 tags, the 3 nodes of a tri3"),
+            (
+                19,
+                "2 2 2 1 1 1 2 3 4",
+                19,
+                "element line has 9 fields, expected 8: tag, type, number of tags, 2 tags, the 3 nodes of a tri3",
+            ),
             (19, "2 2 2 1 1 1 2", 19, "element line has 7 fields, expected 8"),
             (18, "1 1 2 2 1 1 2 3", 18, "element line has 8 fields, expected 7"),
             (18, "1 1 2 2 1 1", 18, "element line has 6 fields, expected 7"),
@@ -130,7 +135,12 @@ fn a_count_that_does_not_match_its_lines_is_an_error_where_they_part() {
             (15, "2 7 0 5", 15, "a block of 5 nodes, after 0 in the blocks before it, exceeds the 4 that line 14 announces"),
             (15, "2 7 0 3", 19, "node coordinate line has 1 fields, expected 3"),
             (27, "2 7 2 3", 27, "a block of 3 elements, after 0 in the blocks before it, exceeds the 2 that line 26 announces"),
-            (27, "2 7 2 1", 29, "element blocks beyond the 1 that line 26 announces: found '2 10 30 40' where $EndElements belongs"),
+            (
+                27,
+                "2 7 2 1",
+                29,
+                "element blocks beyond the 1 that line 26 announces: found '2 10 30 40' where $EndElements belongs",
+            ),
             (26, "2 2 1 2", 30, "expected element block 2 of the 2 that line 26 announces"),
             (26, "1 3 1 3", 26, "$Elements header says 3 elements, its blocks hold 2"),
             (14, "1 5 1 40", 14, "$Nodes header says 5 nodes, its blocks hold 4"),
@@ -169,7 +179,8 @@ fn trailing_blanks_and_crlf_are_accepted_and_nothing_else_changes() {
         let a = read(base).unwrap();
         let spaced: String = base.lines().map(|l| format!("{l} \t \r\n")).collect();
         assert_eq!(read(&spaced).unwrap(), a);
-        let tabs: String = base.lines().map(|l| if l.contains('"') { format!("{l}\n") } else { l.replace(' ', "\t") + "\n" }).collect();
+        let tabs: String =
+            base.lines().map(|l| if l.contains('"') { format!("{l}\n") } else { l.replace(' ', "\t") + "\n" }).collect();
         assert_eq!(read(&tabs).unwrap(), a);
         assert_eq!(read(&format!("{base}\n\n  \n")).unwrap(), a, "blank lines after the last section");
     }
@@ -183,7 +194,12 @@ fn a_line_that_reads_as_another_valid_layout_is_still_an_error_on_that_line() {
             // tag dropped: "2 2 1 1 1 2 3" is a tri3 with the one tag 1
             (19, "2 2 1 1 1 2 3", 19, "element tag count 1, expected at least 2 (physical, elementary)"),
             (19, "2 2 0 1 2 3", 19, "element tag count 0"),
-            (19, "2 2 3 1 1 2 1 2 3", 19, "element tag count 3: the third tag counts the partition tags after it, so it is 0, not 2"),
+            (
+                19,
+                "2 2 3 1 1 2 1 2 3",
+                19,
+                "element tag count 3: the third tag counts the partition tags after it, so it is 0, not 2",
+            ),
             // tag doubled: "3 3 2 2 1 1 1 3 4" is a quad4 on nodes 1 1 3 4
             (20, "3 3 2 2 1 1 1 3 4", 20, "element 3 lists node 1 twice"),
         ],
@@ -192,7 +208,12 @@ fn a_line_that_reads_as_another_valid_layout_is_still_an_error_on_that_line() {
     assert_rejected(
         V41,
         &[
-            (11, "7 0 0 0 1 1 0 2 1 -2 3 1 2 3", 11, "surface 7 is bounded by curve 1, which $Entities does not define before it"),
+            (
+                11,
+                "7 0 0 0 1 1 0 2 1 -2 3 1 2 3",
+                11,
+                "surface 7 is bounded by curve 1, which $Entities does not define before it",
+            ),
             (29, "2 10 30 30", 29, "element 2 lists node 30 twice"),
         ],
     );
