@@ -1,4 +1,4 @@
-// An axisymmetric MR damper piston with an annular valve (issue #6), x = r ≥ 0, y = z:
+// An axisymmetric MR damper piston with an annular valve, x = r ≥ 0, y = z:
 // a steel piston (radius 20 mm, axial length 26 mm) with a coil in a groove of its outer
 // surface (r 14…20 mm, z −5…5 mm: two 8 mm pole flanges either side), the annular MR gap of
 // 1 mm between the piston and the steel housing (inner radius 21 mm, wall 5 mm, z −30…30 mm),

@@ -1,4 +1,4 @@
-// Planar cross-section of the paper's MR valve magnetic circuit (Scene 1, BRIEF.md):
+// Planar cross-section of the paper's MR valve magnetic circuit:
 // a C-shaped silicon-iron core whose gap limb narrows to 1 mm wide pole tips facing each
 // other across the 3 mm channel (field along y), the MR channel between them with an
 // aluminium plate on each side, a 140-turn coil on the back limb (coil_plus inside the

@@ -55,7 +55,9 @@ pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         Error::io(path, e)
-    })
+    })?;
+    crate::run_folder::record_write(path);
+    Ok(())
 }
 
 /// sha256 of a file, lower-case hex.

@@ -13,9 +13,10 @@
 //!   solver code never matches strings.
 //! * Iterative solvers have a `Params` (with `Default`), an `Info` and a typed error.
 //! * Every external reference is a self-describing record ([`mod@reference`]), rewritten only by
-//!   `mrbench reference regen`.
+//!   `mrbench reference regen` and sealed against edits by hand (`mrbench reference approve`).
 //! * Files are written atomically ([`io`]): a failed run never leaves a half-written output
-//!   over a good one.
+//!   over a good one; a folder of outputs ends complete and of one run, with its manifest
+//!   written last, or visibly incomplete ([`run_folder`]).
 
 // Numerical loops index several arrays by the same i or k (x[k][i], f[i][k], …): a range loop
 // says that more plainly than zipped iterators. Negated comparisons (`!(x > 0.0)`) are how
@@ -37,6 +38,7 @@ pub mod io;
 pub mod mesh;
 pub mod reference;
 pub mod report;
+pub mod run_folder;
 pub mod toml_file;
 pub mod units;
 pub mod valve;

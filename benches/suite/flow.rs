@@ -1,5 +1,5 @@
 //! Speed of the flow models (criterion): a 200-point slit Δp(Q) curve for each yield
-//! profile kind (issue #4 asks for well under a millisecond), and the 1 × 3 mm valve duct at
+//! profile kind (the goal: well under a millisecond), and the 1 × 3 mm valve duct at
 //! yield number τ0/(G H) = 0.2 by ALG2 at the two meshes that reach 1e-3 accuracy in Q
 //! (P2 h = H/8 and P1 h = H/64, see the report's cost-against-accuracy chart; the bound is
 //! one second), with the regularised Picard solver on the same P2 mesh beside it.

@@ -312,24 +312,19 @@ pub fn run_with(ctx: &Ctx, cases: &[Case], mut done: impl FnMut(&str)) -> CheckR
     report
 }
 
-/// Loads a record and fails when any of its inputs or outputs changed since it was made:
-/// a stale reference must be regenerated, not trusted.
+/// Loads a record and fails when any of its inputs or outputs changed since it was made, or
+/// its own entries (tolerances, values, recorded hashes) since it was sealed: a stale
+/// reference must be regenerated or approved, not trusted.
 pub fn fresh_record(root: &Path, id: &str) -> Result<LoadedRecord> {
     let rec = LoadedRecord::load(root, id)?;
-    let bad: Vec<String> = rec
-        .verify(root)
-        .into_iter()
-        .filter(|s| !s.is_match())
-        .map(|s| match s {
-            crate::reference::HashStatus::Changed { path, .. } => format!("{path} changed"),
-            crate::reference::HashStatus::Missing { path } => format!("{path} missing"),
-            crate::reference::HashStatus::Match { .. } => unreachable!(),
-        })
-        .collect();
+    let bad: Vec<String> = rec.verify(root).into_iter().filter(|s| !s.is_match()).map(|s| s.to_string()).collect();
     if !bad.is_empty() {
         return Err(crate::Error::input(
             &rec.path,
-            format!("stale record ({}); run `mrbench reference regen {id}`", bad.join(", ")),
+            format!(
+                "stale record ({}); run `mrbench reference regen {id}`, or `mrbench reference approve {id}` to accept an edit of the record's own entries",
+                bad.join(", ")
+            ),
         ));
     }
     Ok(rec)

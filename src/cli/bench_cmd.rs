@@ -34,7 +34,12 @@ fn time_it(repeat: u32, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
 
 pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
     let out = out_dir(c, "bench");
-    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    // one manifest per family run (`bench.json` is shared: each run rewrites it with its rows)
+    let command = match &a.family {
+        Some(f) => format!("bench {}", format!("{f:?}").to_lowercase()),
+        None => "bench".to_string(),
+    };
+    let folder = crate::run_folder::RunFolder::begin(&out, &command)?;
     let mut rows = Vec::new();
     fn tagged(family: &str, rows: Vec<BenchRow>) -> Vec<BenchRow> {
         rows.into_iter().map(|r| BenchRow { family: family.to_string(), ..r }).collect()
@@ -80,6 +85,7 @@ pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
     kept.extend(rows.iter().cloned());
     let json = serde_json::to_string_pretty(&kept).map_err(|e| Error::encode("bench JSON", e))?;
     write_atomic(&out.join("bench.json"), json.as_bytes())?;
+    folder.finish()?;
     emit(c.format, &rows, &t)?;
     if let Some(readme) = &a.readme {
         let speed: Vec<super::readme::SpeedRow> = kept

@@ -257,7 +257,11 @@ fn reference_cmd(c: &Common, r: ReferenceCommand) -> Result<ExitCode> {
                     rec.record.version.clone(),
                     rec.record.date.clone(),
                     status.len().to_string(),
-                    if stale.is_empty() { "match".into() } else { format!("STALE: {} changed or missing", stale.len()) },
+                    if stale.is_empty() {
+                        "match".into()
+                    } else {
+                        format!("STALE: {}", stale.iter().map(|s| s.to_string()).collect::<Vec<_>>().join("; "))
+                    },
                 ]);
                 listed.push(Listed {
                     id,
@@ -298,6 +302,18 @@ fn reference_cmd(c: &Common, r: ReferenceCommand) -> Result<ExitCode> {
             for id in ids {
                 let path = reference::regen(&c.root, &id)?;
                 note(c, &format!("regenerated {id}: wrote {}", path.display()));
+            }
+        }
+        ReferenceCommand::Approve { case } => {
+            let ids = if case == "all" { reference::discover(&c.root)? } else { vec![case] };
+            for id in ids {
+                let changes = reference::approve(&c.root, &id)?;
+                if changes.is_empty() {
+                    note(c, &format!("{id}: sealed as it is; nothing to approve"));
+                } else {
+                    let what: Vec<String> = changes.iter().map(|c| c.to_string()).collect();
+                    println!("{id}: sealed again ({})", what.join("; "));
+                }
             }
         }
     }

@@ -192,7 +192,7 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
         seed: a.seed,
     };
     let out = out_dir(c, "dem");
-    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let folder = crate::run_folder::RunFolder::begin(&out, "dem run")?;
     let steps = ov.steps.unwrap_or(scene.steps);
     let pb = progress(c, steps, "dem run");
     let mut dumps = lammps_files::DumpWriter::new(&out.join("dump.lammpstrj"))?;
@@ -237,6 +237,7 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
             format!("{:.3}", m.isolated_fraction),
         ]);
     }
+    folder.finish()?;
     emit(c.format, &o, &t)?;
     note(
         c,
@@ -293,7 +294,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
         prm.probe_steps = n.max(1);
     }
     let out = out_dir(c, "dem");
-    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let folder = crate::run_folder::RunFolder::begin(&out, "dem study")?;
     let pb = progress(c, 1, "dem study");
     let mut bar = |what: &str, done: u64, total: u64| {
         pb.set_message(what.to_string());
@@ -468,6 +469,7 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
             println!("{} stopped: {}", r.spec.label, r.stopped.as_deref().unwrap_or(""));
         }
     }
+    folder.finish()?;
     note(
         c,
         &format!(
@@ -560,7 +562,9 @@ fn whole_test(c: &Common, a: DemWholeTestArgs) -> Result<ExitCode> {
     note(c, &format!("{}: {verdict}", w.runs[0].spec.label));
     if let Some(record) = w.record {
         let file = out.join("paper_8ms.json");
+        let folder = crate::run_folder::RunFolder::begin(&out, "dem whole-test")?;
         let all = study::record_whole_test_run(&file, record)?;
+        folder.finish()?;
         note(c, &format!("recorded in {} ({} runs)", file.display(), all.len()));
     }
     Ok(ExitCode::SUCCESS)

@@ -23,9 +23,10 @@ fn export(c: &Common, a: FieldExportArgs) -> Result<ExitCode> {
     let (scale, _) = scale_for(&scene, a.current)?;
     let pro = crate::field::getdp::pro(&scene, scale, a.tolerance)?;
     let dir = super::output::out_dir(c, "field");
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let folder = crate::run_folder::RunFolder::begin(&dir, "field export")?;
     crate::io::write_atomic(&dir.join("field.pro"), pro.as_bytes())?;
     write_msh22(&dir.join("field.msh"), &scene.mesh, &[])?;
+    folder.finish()?;
     if !c.quiet {
         eprintln!("wrote {} and {}", dir.join("field.pro").display(), dir.join("field.msh").display());
     }
@@ -205,8 +206,9 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
         inductance_h: (current != 0.0).then(|| lambda / current),
     };
     let dir = super::output::out_dir(c, "field");
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let folder = crate::run_folder::RunFolder::begin(&dir, "field solve")?;
     write_fields(&scene, &p, &s.a, &dir)?;
+    folder.finish()?;
     let mut t = Table::new(&["probe", "s (m)", "x (m)", "y (m)", "B_x (T)", "B_y (T)", "|B| (T)", "|H| (A/m)"]);
     for pr in &out.probes {
         for k in 0..pr.x_m.len() {

@@ -651,6 +651,14 @@ pub enum ReferenceCommand {
         /// Record id, e.g. gmsh/valve; `all` regenerates every case
         case: String,
     },
+    /// Seal a record again after an edit of its own text (a reason reworded, a tolerance changed
+    /// on purpose), saying which entries it re-seals; refuses when a file differs from its hash
+    #[command(after_help = "Example:\n  mrbench reference approve lammps/paper_forces\n\nThe edit and the approval \
+belong in one commit, where a reviewer sees the entries that changed.")]
+    Approve {
+        /// Record id, e.g. gmsh/valve; `all` approves every record
+        case: String,
+    },
 }
 
 fn parse_point(s: &str) -> Result<[f64; 2], String> {

@@ -26,7 +26,7 @@ struct Headline<'a> {
     timing: &'a crate::valve::Timing,
     report: String,
     /// The run in words ([`crate::valve::conclusion`]).
-    conclusion: Vec<String>,
+    conclusion: &'a [String],
 }
 
 #[derive(Serialize)]
@@ -96,14 +96,20 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
         damper.map(|d| crate::valve::damper::report(&d, Some(crate::valve::damper::DamperModel::Buckingham))).transpose()?;
 
     let out = super::output::out_dir(c, "valve");
-    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let folder = crate::run_folder::RunFolder::begin(&out, "valve")?;
     write_outputs(&out, &run, law.as_ref())?;
     // The conclusion on its own, for the report's front page.
     let conclusion = crate::valve::conclusion::conclusion(&run, &errors, calibration.as_ref());
     let json = serde_json::to_string_pretty(&conclusion).map_err(|e| Error::encode("conclusion.json", e))?;
     write_atomic(&out.join("conclusion.json"), json.as_bytes())?;
     let damper_page = damper.as_ref().ok_or(damper_path.as_path());
-    let report = crate::report::valve_page::write(&c.root, &out, &run, &data, &errors, calibration.as_ref(), damper_page)?;
+    let outcome = crate::report::valve_page::Outcome {
+        data: &data,
+        errors: &errors,
+        calibration: calibration.as_ref(),
+        conclusion: &conclusion,
+    };
+    let report = crate::report::valve_page::write(&c.root, &out, &run, &outcome, damper_page)?;
     // the annular valve and the damper set on their own page (a few seconds)
     let t_annular = std::time::Instant::now();
     let annular_scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
@@ -112,7 +118,8 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     let annular_run = crate::valve::annular::run(&annular_scene, law.as_ref(), &annular_cfg)?;
     crate::report::valve_page::write_annular(&c.root, &out, &annular_run, damper_page)?;
     let annular_s = t_annular.elapsed().as_secs_f64();
-    print(c, &run, &errors, calibration.as_ref(), damper.as_ref(), &report.display().to_string())?;
+    folder.finish()?;
+    print(c, &run, &outcome, damper.as_ref(), &report.display().to_string())?;
     super::output::note(
         c,
         &format!(
@@ -165,8 +172,7 @@ fn write_outputs(out: &std::path::Path, run: &ValveRun, law: &dyn crate::flow::f
 fn print(
     c: &Common,
     run: &ValveRun,
-    errors: &[fit::DataErrors],
-    cal: Option<&fit::Calibration>,
+    outcome: &crate::report::valve_page::Outcome,
     damper: Option<&crate::valve::damper::DamperReport>,
     report: &str,
 ) -> Result<()> {
@@ -188,12 +194,12 @@ fn print(
                 choice: &r.choice,
             })
             .collect(),
-        data: errors.to_vec(),
-        fit: cal,
+        data: outcome.errors.to_vec(),
+        fit: outcome.calibration,
         damper,
         timing: &run.timing,
         report: report.to_string(),
-        conclusion: crate::valve::conclusion::conclusion(run, errors, cal),
+        conclusion: outcome.conclusion,
     };
     let mut t = Table::new(&[
         "current_a",

@@ -484,6 +484,8 @@ impl DumpWriter {
     pub fn finish(self) -> Result<()> {
         let f = self.w.into_inner().map_err(|e| Error::io(&self.tmp, e.into_error()))?;
         f.sync_all().map_err(|e| Error::io(&self.tmp, e))?;
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| Error::io(&self.path, e))
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| Error::io(&self.path, e))?;
+        crate::run_folder::record_write(&self.path);
+        Ok(())
     }
 }

@@ -414,6 +414,18 @@ impl Mesh {
     /// 2-node lines (physical group 2 "boundary"). For benchmarks and tests that need a mesh
     /// of a chosen size without gmsh.
     pub fn structured_rectangle(w: f64, h: f64, nx: usize, ny: usize) -> Mesh {
+        Mesh::rectangle(w, h, nx, ny, false)
+    }
+
+    /// [`Mesh::structured_rectangle`] with each cell's diagonal pointing at the centre, so that
+    /// for even nx and ny the mesh is its own mirror image about both centre lines: a solution
+    /// with the rectangle's symmetry (the duct's four dead corners) keeps it, where one
+    /// diagonal direction favours two opposite corners.
+    pub fn mirrored_rectangle(w: f64, h: f64, nx: usize, ny: usize) -> Mesh {
+        Mesh::rectangle(w, h, nx, ny, true)
+    }
+
+    fn rectangle(w: f64, h: f64, nx: usize, ny: usize, mirrored: bool) -> Mesh {
         let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
         let mut nodes = Vec::with_capacity((nx + 1) * (ny + 1));
         for j in 0..=ny {
@@ -445,8 +457,13 @@ impl Mesh {
         }
         for j in 0..ny {
             for i in 0..nx {
-                push(&mut tri, 1, &[id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-                push(&mut tri, 1, &[id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                if !mirrored || (2 * i < nx) == (2 * j < ny) {
+                    push(&mut tri, 1, &[id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                    push(&mut tri, 1, &[id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                } else {
+                    push(&mut tri, 1, &[id(i, j), id(i + 1, j), id(i, j + 1)]);
+                    push(&mut tri, 1, &[id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)]);
+                }
             }
         }
         let n = nodes.len();

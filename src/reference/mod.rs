@@ -24,13 +24,17 @@
 //!
 //! [values]                          # reference numbers read from the outputs
 //! "b_mid" = 0.5
+//!
+//! [seal]                            # hashes of the entries above (seal)
 //! ```
 //!
-//! Records are written only by [`regen`] (the `mrbench reference regen` command), never by
-//! a test. Loading checks the schema (unknown keys are errors); [`LoadedRecord::verify`] checks
-//! every hash.
+//! Records are written only by [`regen`] (the `mrbench reference regen` command) and sealed
+//! again by [`approve`] (`mrbench reference approve`, for an edit of the record's own text),
+//! never by a test. Loading checks the schema (unknown keys are errors); [`LoadedRecord::verify`]
+//! checks every file's hash and the seal over the record's own entries.
 
 mod recipes;
+pub mod seal;
 
 pub use recipes::{CHAIN_SEEDS, CHAIN_STEPS, GMSH_VARIANTS, LAMMPS_SCENE, Made, Recipe, installed, recipes, regen, version_of};
 
@@ -86,6 +90,9 @@ pub struct Record {
     pub tolerances: BTreeMap<String, Tolerance>,
     #[serde(default)]
     pub values: BTreeMap<String, f64>,
+    /// The hashes of the entries above ([`seal`]); `None` in a record never sealed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seal: Option<seal::Seal>,
 }
 
 /// A record with where it was found.
@@ -97,18 +104,42 @@ pub struct LoadedRecord {
     pub record: Record,
 }
 
-/// Whether a file still has the bytes the record says.
+/// Whether a file still has the bytes the record says, or an entry of the record itself
+/// differs from its seal.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum HashStatus {
-    Match { path: String },
-    Changed { path: String, expected: String, found: String },
-    Missing { path: String },
+    Match {
+        path: String,
+    },
+    Changed {
+        path: String,
+        expected: String,
+        found: String,
+    },
+    Missing {
+        path: String,
+    },
+    /// The record's own text changed since it was sealed ([`seal`]).
+    RecordEdited {
+        change: seal::SealChange,
+    },
 }
 
 impl HashStatus {
     pub fn is_match(&self) -> bool {
         matches!(self, HashStatus::Match { .. })
+    }
+}
+
+impl std::fmt::Display for HashStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            HashStatus::Match { path } => write!(f, "{path} matches"),
+            HashStatus::Changed { path, .. } => write!(f, "{path} changed"),
+            HashStatus::Missing { path } => write!(f, "{path} missing"),
+            HashStatus::RecordEdited { change } => write!(f, "{change}"),
+        }
     }
 }
 
@@ -133,21 +164,33 @@ impl LoadedRecord {
         Ok(LoadedRecord { id: id.to_string(), path, record })
     }
 
-    /// Checks every input and output hash against the files under `root`.
+    /// Checks the record's own entries against its seal, then every input and output hash
+    /// against the files under `root`. A file whose recorded hash was itself edited is
+    /// reported as that edit only: the file may be as it was, the record is what changed.
     pub fn verify(&self, root: &Path) -> Vec<HashStatus> {
-        self.record
-            .inputs
-            .iter()
-            .chain(&self.record.outputs)
-            .map(|f| {
-                let p = root.join(&f.path);
-                match sha256_file(&p) {
-                    Ok(h) if h == f.sha256 => HashStatus::Match { path: f.path.clone() },
-                    Ok(h) => HashStatus::Changed { path: f.path.clone(), expected: f.sha256.clone(), found: h },
-                    Err(_) => HashStatus::Missing { path: f.path.clone() },
-                }
-            })
-            .collect()
+        let changes = seal::changes(&self.record);
+        let edited = |kind: &str, path: &str| {
+            changes.iter().any(|c| matches!(c, seal::SealChange::Edited { entry } if *entry == format!("{kind}/{path}")))
+        };
+        let files = self.record.inputs.iter().map(|f| ("inputs", f)).chain(self.record.outputs.iter().map(|f| ("outputs", f)));
+        let mut status: Vec<HashStatus> =
+            files.filter(|(kind, f)| !edited(kind, &f.path)).map(|(_, f)| self.file_status(root, f)).collect();
+        status.extend(changes.into_iter().map(|change| HashStatus::RecordEdited { change }));
+        status
+    }
+
+    /// Whether the file `f` names has the hash `f` records.
+    fn file_status(&self, root: &Path, f: &FileHash) -> HashStatus {
+        match sha256_file(&root.join(&f.path)) {
+            Ok(h) if h == f.sha256 => HashStatus::Match { path: f.path.clone() },
+            Ok(h) => HashStatus::Changed { path: f.path.clone(), expected: f.sha256.clone(), found: h },
+            Err(_) => HashStatus::Missing { path: f.path.clone() },
+        }
+    }
+
+    /// The statuses of the record's files alone, without its seal.
+    pub fn verify_files(&self, root: &Path) -> Vec<HashStatus> {
+        self.record.inputs.iter().chain(&self.record.outputs).map(|f| self.file_status(root, f)).collect()
     }
 
     /// The reference value and tolerance of `quantity`, or an error naming the record.
@@ -175,4 +218,44 @@ pub fn discover(root: &Path) -> Result<Vec<String>> {
     }
     ids.sort();
     Ok(ids)
+}
+
+/// The first line of every record: who writes it and how an edit is accepted.
+pub fn header(id: &str) -> String {
+    format!(
+        "# Written by `mrbench reference regen {id}`. An edit by hand makes the record stale until \
+`mrbench reference approve {id}` seals it again.\n"
+    )
+}
+
+/// Writes `record` to `path` under its [`header`], sealed as it is now.
+pub fn write_sealed(path: &Path, id: &str, mut record: Record) -> Result<()> {
+    record.seal = None;
+    record.seal = Some(seal::seal(&record));
+    let text = toml::to_string_pretty(&record).map_err(|e| Error::encode("record.toml", e))?;
+    crate::io::write_atomic(path, format!("{}{text}", header(id)).as_bytes())
+}
+
+/// Seals the record `id` again as it is now (`mrbench reference approve`), after an edit of
+/// its own entries — a reason reworded, a tolerance changed on purpose — and returns the
+/// entries it re-sealed (empty: it was sealed as it is). Refuses when a file differs from its
+/// recorded hash: a changed input or output is regenerated (`mrbench reference regen`), not
+/// approved.
+pub fn approve(root: &Path, id: &str) -> Result<Vec<seal::SealChange>> {
+    let rec = LoadedRecord::load(root, id)?;
+    let files: Vec<String> = rec.verify_files(root).iter().filter(|s| !s.is_match()).map(|s| s.to_string()).collect();
+    if !files.is_empty() {
+        return Err(Error::input(
+            &rec.path,
+            format!(
+                "{}: the files differ from the record, so `mrbench reference regen {id}` remakes it; approve seals only the record's own text",
+                files.join(", ")
+            ),
+        ));
+    }
+    let changes = seal::changes(&rec.record);
+    if !changes.is_empty() {
+        write_sealed(&rec.path, id, rec.record)?;
+    }
+    Ok(changes)
 }

@@ -368,11 +368,10 @@ pub fn regen(root: &Path, id: &str) -> Result<PathBuf> {
         outputs,
         tolerances: made.tolerances,
         values: made.values,
+        seal: None,
     };
-    let text = toml::to_string_pretty(&record).map_err(|e| Error::encode("record.toml", e))?;
     let path = root.join("reference").join(id).join("record.toml");
-    let header = format!("# Written by `mrbench reference regen {id}`; do not edit by hand.\n");
-    write_atomic(&path, format!("{header}{text}").as_bytes())?;
+    super::write_sealed(&path, id, record)?;
     Ok(path)
 }
 

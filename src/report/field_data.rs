@@ -27,6 +27,8 @@ pub struct FieldData {
     /// |B| from pole to pole per current, mrbench and GetDP.
     pub gap: Vec<GapProfile>,
     pub b_of_i: BOfI,
+    /// The current that gives 0.6 T at the gap centre (nonlinear iron, the scene's channel), A.
+    pub current_for_0_6_t: Option<f64>,
     pub solvers: Solvers,
     pub convergence: Vec<Convergence>,
     pub exact: Exact,
@@ -158,7 +160,8 @@ pub fn field_data(root: &Path, scene: &Scene) -> Result<FieldData> {
         }
     }
     let ideal: Curve = currents.iter().map(|&i| (i, MU0 * 5.0 * 140.0 * i / 3e-3)).collect();
-    let solvers = solvers(scene, &p, &nl)?;
+    let i06 = current_for_0_6_t(&nl);
+    let solvers = solvers(scene, &p, i06)?;
     Ok(FieldData {
         depth_m: match scene.formulation {
             Formulation::Planar { depth } => depth,
@@ -168,6 +171,7 @@ pub fn field_data(root: &Path, scene: &Scene) -> Result<FieldData> {
         map_b,
         gap,
         b_of_i: BOfI { nonlinear: nl, linear: li, ideal },
+        current_for_0_6_t: i06,
         solvers,
         convergence: convergence()?,
         exact: exact(root)?,
@@ -175,12 +179,14 @@ pub fn field_data(root: &Path, scene: &Scene) -> Result<FieldData> {
     })
 }
 
-/// Newton and Picard at 5 × the current that gives 0.6 T at the gap centre (read off `nl`).
-fn solvers(scene: &Scene, p: &FieldProblem, nl: &[(f64, f64)]) -> Result<Solvers> {
-    let i06 = nl
-        .windows(2)
-        .find(|w| w[0].1 <= 0.6 && w[1].1 > 0.6)
-        .map(|w| w[0].0 + (0.6 - w[0].1) * (w[1].0 - w[0].0) / (w[1].1 - w[0].1));
+/// The current where the B(I) curve `nl` crosses 0.6 T, linearly interpolated between its
+/// 0.5 A samples.
+fn current_for_0_6_t(nl: &[(f64, f64)]) -> Option<f64> {
+    nl.windows(2).find(|w| w[0].1 <= 0.6 && w[1].1 > 0.6).map(|w| w[0].0 + (0.6 - w[0].1) * (w[1].0 - w[0].0) / (w[1].1 - w[0].1))
+}
+
+/// Newton and Picard at 5 × `i06`, the current that gives 0.6 T at the gap centre.
+fn solvers(scene: &Scene, p: &FieldProblem, i06: Option<f64>) -> Result<Solvers> {
     let deep = 5.0 * i06.unwrap_or(2.0);
     let mut runs = Vec::new();
     for (name, prm) in [

@@ -7,7 +7,7 @@
 use super::field_data::{FieldData, field_data};
 use super::figure;
 use super::html::{Page, esc};
-use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
+use super::plot::{Chart, Legend, LengthUnit, MeshColour, MeshMap, Style};
 use crate::error::{Error, Result};
 use crate::field::scene::Scene;
 use crate::mesh::Mesh;
@@ -33,13 +33,17 @@ meshes (<code>reference/getdp/</code>, made by <code>mrbench reference regen</co
     map(page, out, data, mesh)?;
     gap(page, out, data)?;
     b_of_i(page, out, data)?;
+    one_valve(page, out, data);
     solvers(page, out, data)?;
     convergence(page, out, data)?;
     exact(page, data);
     cost(page, data);
     page.heading("Speed against GetDP");
-    let missing = "<code>mrbench bench field</code> has not been run (no field rows in <code>reports/bench/bench.json</code>): the nonlinear valve at ~50k, 200k and 800k DOFs against GetDP on the same meshes, wall time, peak memory and B at the gap centre from both, will show here.";
-    super::bench_table(page, out, "field", missing);
+    let missing = super::fillers::Filler::BenchField.sentence(
+        "reports/bench/bench.json",
+        "the nonlinear valve at ~50k, 200k and 800k DOFs beside GetDP on the same meshes: wall time, peak memory and B at the gap centre from both",
+    );
+    super::bench_table(page, out, "field", &missing);
     Ok(())
 }
 
@@ -58,6 +62,7 @@ fn map(page: &mut Page, out: &Path, data: &FieldData, mesh: &Mesh) -> Result<()>
             view,
             edges: view.is_some(),
             width: 900,
+            unit: LengthUnit::Millimetre,
         };
         figure(page, out, name, &m, &format!("{title}; nonlinear iron, mrbench P1."))?;
     }
@@ -66,11 +71,12 @@ fn map(page: &mut Page, out: &Path, data: &FieldData, mesh: &Mesh) -> Result<()>
 
 fn gap(page: &mut Page, out: &Path, data: &FieldData) -> Result<()> {
     page.heading("B across the gap");
-    let mut chart = Chart::new("|B| from pole to pole (x = 0)", "y across the gap (m)", "|B| (T)");
+    let mut chart = Chart::new("|B| from pole to pole (x = 0)", "y across the gap (mm)", "|B| (T)");
+    let mm = |c: &super::Curve| c.iter().map(|&(y, b)| (y * 1e3, b)).collect::<super::Curve>();
     for (k, g) in data.gap.iter().enumerate() {
-        chart = chart.series_in(&format!("mrbench, {} A", g.current_a), g.mrbench.clone(), Style::Line, k).series_in(
+        chart = chart.series_in(&format!("mrbench, {} A", g.current_a), mm(&g.mrbench), Style::Line, k).series_in(
             &format!("GetDP 3.2, {} A", g.current_a),
-            g.getdp.clone(),
+            mm(&g.getdp),
             Style::Points,
             k,
         );
@@ -101,6 +107,31 @@ fn b_of_i(page: &mut Page, out: &Path, data: &FieldData) -> Result<()> {
         &c,
         "Saturation bends B(I) away from the linear-iron line; the ideal-circuit line bounds both (the paper reaches 0.6 T between the poles).",
     )
+}
+
+/// Why `mrbench valve` needs more current than this page for 0.6 T: its channel has the
+/// fluid's B(H), this page's a linear μr = 5.
+fn one_valve(page: &mut Page, out: &Path, data: &FieldData) {
+    let Some(i06) = data.current_for_0_6_t else { return };
+    let file = out.join("valve/valve.json");
+    let valve = std::fs::read_to_string(&file).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let theirs =
+        valve.as_ref().and_then(|v| Some((v.get("target_current_a")?.as_f64()?, v.get("channel_mu_r_at_target")?.as_f64()?)));
+    let valve_says = match theirs {
+        Some((i, mu)) => format!(
+            "<code>mrbench valve</code> (<a href=\"valve/index.html\">its page</a>) finds it at <b>{i:.3} A</b>: its channel has the \
+fluid's own B(H) (the Carlson–Jolly curve of MRF-132DG), whose B/(μ0 H) is {mu:.2} at 0.6 T, so the gap's reluctance is larger and \
+the coil needs more ampere-turns."
+        ),
+        None => "<code>mrbench valve</code> gives the channel the fluid's own B(H) (the Carlson–Jolly curve of MRF-132DG, whose \
+B/(μ0 H) falls below 5 as it saturates) and so needs more current for the same 0.6 T; run it to see its current here."
+            .into(),
+    };
+    page.para(&format!(
+        "<b>One valve, two channel models.</b> With this page's channel, a linear μr = 5 (the datasheet's low-field slope, as \
+the GetDP records are made), 0.6 T at the gap centre takes <b>{i06:.2} A</b> (read off the nonlinear-iron curve above). {valve_says} \
+The valve's current is the one to design with: its channel is the fluid the yield law describes."
+    ));
 }
 
 fn solvers(page: &mut Page, out: &Path, data: &FieldData) -> Result<()> {

@@ -214,7 +214,7 @@ fn profiles(law: &CarlsonJolly, slit: &Slit) -> Result<Profiles> {
 
 fn duct_map(g: f64, tau: f64) -> Result<DuctMap> {
     let cells = (96, 32);
-    let mesh = Mesh::structured_rectangle(WIDTH, GAP, cells.0, cells.1);
+    let mesh = Mesh::mirrored_rectangle(WIDTH, GAP, cells.0, cells.1);
     let d = Duct::new(&mesh, Order::P1, Viscous::Bingham { viscosity: MU }, move |_, _| tau).map_err(duct_err)?;
     let s = d.solve_alg2(g, &Alg2Params::default(), None).map_err(duct_err)?;
     let tri = mesh.triangles().map_err(Error::Usage)?;
@@ -232,9 +232,9 @@ fn duct_map(g: f64, tau: f64) -> Result<DuctMap> {
 }
 
 impl FlowData {
-    /// The mesh [`DuctMap`]'s values are on (a structured mesh is described by its cells).
+    /// The mesh [`DuctMap`]'s values are on (a mirrored structured mesh, described by its cells).
     pub fn duct_map_mesh(&self) -> Mesh {
-        Mesh::structured_rectangle(self.width_m, self.gap_m, self.duct_map.cells.0, self.duct_map.cells.1)
+        Mesh::mirrored_rectangle(self.width_m, self.gap_m, self.duct_map.cells.0, self.duct_map.cells.1)
     }
 }
 

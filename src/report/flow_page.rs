@@ -6,7 +6,7 @@
 use super::figure;
 use super::flow_data::{FlowData, flow_data};
 use super::html::{Page, esc};
-use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
+use super::plot::{Chart, Legend, LengthUnit, MeshColour, MeshMap, Style};
 use crate::error::{Error, Result};
 use crate::fem::Order;
 use std::path::Path;
@@ -74,13 +74,14 @@ fn profiles(page: &mut Page, out: &Path, data: &FlowData) -> Result<()> {
     let p = &data.profiles;
     let mut chart = Chart::new(
         &format!("Velocity profiles at Δp = {:.2} MPa, B = {} T", p.dp_pa / 1e6, p.b_t),
-        "distance from mid-plane s (m)",
+        "distance from mid-plane s (mm)",
         "velocity u (m/s)",
     );
+    let mm = |c: &super::Curve| c.iter().map(|&(s, u)| (s * 1e3, u)).collect::<super::Curve>();
     for (colour, prof) in p.profiles.iter().enumerate() {
-        chart = chart.series_in(&prof.name, prof.velocity.clone(), Style::Line, colour).series_in(
+        chart = chart.series_in(&prof.name, mm(&prof.velocity), Style::Line, colour).series_in(
             &format!("{}: unyielded (plug, stagnant)", prof.name),
-            prof.unyielded.clone(),
+            mm(&prof.unyielded),
             Style::Points,
             colour,
         );
@@ -111,7 +112,7 @@ fn duct_map(page: &mut Page, out: &Path, data: &FlowData) -> Result<()> {
             "flow_duct_unyielded.png",
             &d.unyielded,
             "unyielded (1) / yielded (0)",
-            "Unyielded zones (q = 0 exactly in ALG2): the central plug and the dead corners.",
+            "Unyielded zones (q = 0 exactly in ALG2): the central plug. Stagnant zones in the corners exist at any yield stress (Mosolov & Miasnikov) but at τ0/(G H) = 0.2 they are smaller than one cell of this mesh (h = H/32), so none shows. The mesh's diagonals point at the centre, so it is mirror-symmetric like the duct: on a mesh with one diagonal direction, two opposite corners showed a cell-sized dead zone and the other two none, a bias of that mesh.",
         ),
     ] {
         let m = MeshMap {
@@ -122,6 +123,7 @@ fn duct_map(page: &mut Page, out: &Path, data: &FlowData) -> Result<()> {
             view: None,
             edges: false,
             width: 1000,
+            unit: LengthUnit::Millimetre,
         };
         figure(page, out, name, &m, cap)?;
     }

@@ -7,6 +7,7 @@ mod dem_data;
 pub mod dem_page;
 mod field_data;
 mod field_page;
+pub mod fillers;
 mod flow_data;
 mod flow_page;
 pub mod html;
@@ -18,7 +19,7 @@ use crate::error::Result;
 use crate::io::write_atomic;
 use crate::mesh::{ElementKind, Mesh, ReadOptions, read_msh};
 use html::{Page, esc};
-use plot::{Chart, Figure, MeshColour, MeshMap, Style};
+use plot::{Chart, Figure, LengthUnit, MeshColour, MeshMap, Style};
 use std::path::{Path, PathBuf};
 
 /// Points of a curve in a page's data, (x, y).
@@ -69,7 +70,7 @@ pub fn machine() -> String {
 
 /// Builds the report under `out` from the project at `root`; returns the index path.
 pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
-    std::fs::create_dir_all(out).map_err(|e| crate::Error::io(out, e))?;
+    let folder = crate::run_folder::RunFolder::begin(out, "report")?;
     let stamp = Stamp::now(root);
     let pages = [
         ("index.html", "Overview"),
@@ -115,7 +116,19 @@ pub fn build(root: &Path, out: &Path, check: &CheckReport) -> Result<PathBuf> {
         dem.check_table(&rows);
     }
     write_atomic(&out.join("dem.html"), dem.finish().as_bytes())?;
+    folder.finish()?;
     Ok(out.join("index.html"))
+}
+
+/// A warning on `page` when the files `command` wrote into `dir` are not of one complete run
+/// ([`crate::run_folder`]); nothing when they are or when the command never wrote there.
+pub(crate) fn run_folder_warning(page: &mut Page, dir: &Path, command: &str) {
+    if !dir.exists() {
+        return;
+    }
+    if let Some(problem) = crate::run_folder::status(dir, command).problem(dir, command) {
+        page.para(&format!("<b class=fail>Not one complete run:</b> {}.", esc(&problem)));
+    }
 }
 
 /// Shows `plot` on `page` (inline SVG, captioned) and writes it as the PNG `out/name` the
@@ -187,11 +200,25 @@ fn conclusions(page: &mut Page, out: &Path, check: &CheckReport) {
     let file = out.join("valve/conclusion.json");
     match std::fs::read_to_string(&file).map(|t| serde_json::from_str::<Vec<String>>(&t)) {
         Ok(Ok(lines)) => {
-            page.para(&format!("<b>The valve</b> (<a href=\"valve/index.html\">its page</a>, <code>mrbench valve</code>, {}):", when(&file)));
+            page.para(&format!(
+                "<b>The valve</b> (<a href=\"valve/index.html\">its page</a>, <code>mrbench valve</code>, {}):",
+                when(&file)
+            ));
+            run_folder_warning(page, &out.join("valve"), "valve");
             page.list(&lines.iter().map(|l| esc(l)).collect::<Vec<_>>());
         }
-        Ok(Err(e)) => page.para(&format!("<b>The valve</b>: <code>{}</code> is not a list of sentences ({}).", esc(&file.display().to_string()), esc(&e.to_string()))),
-        Err(_) => page.para("<b>The valve</b>: not run into this folder yet — <code>mrbench valve</code> (about 30 s on 2 cores) says which model this valve needs, at what cost, and how far the paper's model is from it."),
+        Ok(Err(e)) => page.para(&format!(
+            "<b>The valve</b>: <code>{}</code> is not a list of sentences ({}).",
+            esc(&file.display().to_string()),
+            esc(&e.to_string())
+        )),
+        Err(_) => page.para(&format!(
+            "<b>The valve</b>: {}",
+            fillers::Filler::Valve.sentence(
+                &file.display().to_string(),
+                "which model this valve needs, at what cost, and how far the paper's model is from it, in words"
+            )
+        )),
     }
     let bench = bench_rows::read(&out.join("bench/bench.json")).ok().flatten().unwrap_or_default();
     let mut rows = Vec::new();
@@ -205,7 +232,10 @@ fn conclusions(page: &mut Page, out: &Path, check: &CheckReport) {
         });
         let ratios: Vec<f64> = bench.iter().filter(|r| r.family() == family).filter_map(|r| r.speedup).collect();
         let speed = if ratios.is_empty() {
-            format!("not measured here (<code>mrbench bench {family}</code>)")
+            match fillers::Filler::bench(family) {
+                Some(f) => format!("not measured here: <code>{}</code>, {}", f.command(), f.duration()),
+                None => "not measured here".into(),
+            }
         } else {
             let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
             format!("{lo:.1}–{hi:.1}× faster over {} tasks", ratios.len())
@@ -272,6 +302,7 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
             view: None,
             edges: name == "square",
             width: 900,
+            unit: LengthUnit::Metre,
         };
         figure(page, out, &format!("mesh_{name}_regions.png"), &regions, "Physical groups of the 2D elements.")?;
         let size: Vec<f64> = (0..tri.len()).map(|e| (2.0 * mesh.element_measure(tri, e)).sqrt()).collect();
@@ -284,6 +315,7 @@ fn mesh_page(page: &mut Page, root: &Path, out: &Path) -> Result<()> {
                 view: Some(v),
                 edges: true,
                 width: 900,
+                unit: LengthUnit::Metre,
             };
             figure(
                 page,

@@ -76,7 +76,7 @@ pub fn conclusion(run: &ValveRun, data: &[DataErrors], cal: Option<&Calibration>
             format!("{} {at}, {:.2e} s per point", label(m), cost(m))
         })
         .collect();
-    lines.push(format!("Adequate within {} of the reference ({}): {}.", pct(run.tolerance), label(REFERENCE), uses.join("; ")));
+    lines.push(format!("Adequate within {} of the reference, {}: {}.", pct(run.tolerance), label(REFERENCE), uses.join("; ")));
     if let Some((max, mean)) = spread(run, PAPER) {
         lines.push(format!(
             "The paper's model, {}, is {} off the reference on average and up to {}{}.",
@@ -100,7 +100,10 @@ pub fn conclusion(run: &ValveRun, data: &[DataErrors], cal: Option<&Calibration>
     if let Some(target) = run.target_current_a
         && let Some(r) = run.currents.iter().find(|r| r.current_a == target)
     {
-        lines.push(format!("{target:.3} A gives {:.3} T at the channel centre.", r.b_centre_t));
+        lines.push(format!(
+            "{target:.3} A gives {:.3} T at the channel centre, where the channel's B/(μ0 H) is {:.2}.",
+            r.b_centre_t, run.channel_mu_r_at_target
+        ));
     }
     for d in data {
         let mut by_error: Vec<_> = d.models.iter().filter(|m| m.rms_relative.is_finite()).collect();

@@ -92,6 +92,15 @@ impl Default for ValveConfig {
     }
 }
 
+/// B/(μ0 H) of the channel group's material at flux density `b` (NaN if the group has none).
+fn channel_mu_r(scene: &Scene, group: &str, b: f64) -> f64 {
+    let tag = scene.mesh.groups.iter().find(|g| g.dim == 2 && g.name.as_deref() == Some(group)).map(|g| g.tag);
+    match tag.and_then(|t| scene.region_material.get(&t)) {
+        Some(&m) => 1.0 / (crate::units::MU0 * scene.materials[m].material.nu(b * b).0),
+        None => f64::NAN,
+    }
+}
+
 /// The fluid channel: an axis-aligned rectangle, m.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Channel {
@@ -232,6 +241,9 @@ pub struct ValveRun {
     pub duct_dofs: usize,
     pub flow_rates_m3_s: Vec<f64>,
     pub tolerance: f64,
+    /// The channel material's B/(μ0 H) at `target_b`: what the channel's reluctance is at the
+    /// target flux density (a B(H) fluid falls below its low-field μr as it saturates).
+    pub channel_mu_r_at_target: f64,
     /// The current that gives `target_b` at the channel centre, A.
     pub target_current_a: Option<f64>,
     pub currents: Vec<CurrentResult>,
@@ -598,6 +610,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
         flow_rates_m3_s: cfg.flow_rates.clone(),
         tolerance: cfg.tolerance,
         target_current_a: target_current,
+        channel_mu_r_at_target: channel_mu_r(scene, &cfg.channel_group, cfg.target_b),
         currents: results,
         timing,
         reference_check,

@@ -11,4 +11,5 @@ mod mesh_bad_input;
 mod mesh_io;
 mod mesh_lines;
 mod mesh_rewrite;
+mod snapshots;
 mod valve;

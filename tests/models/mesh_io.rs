@@ -162,3 +162,54 @@ fn structured_mesh_reads_back_after_writing() {
     let back = read_msh(&p, ReadOptions::default()).unwrap();
     assert_eq!(m.diff(&back), Default::default());
 }
+
+/// The mirrored rectangle is its own image under x → w − x and y → h − y (each triangle's
+/// corner set, in exact integer cell units), covers the rectangle with positive orientation,
+/// and differs from the one-diagonal mesh, which has neither mirror symmetry.
+#[test]
+fn the_mirrored_rectangle_is_its_own_mirror_image() {
+    use std::collections::BTreeSet;
+    let (nx, ny) = (6, 4);
+    let cells = |m: &Mesh| -> BTreeSet<[(i64, i64); 3]> {
+        let t = m.triangles().unwrap();
+        (0..t.len())
+            .map(|e| {
+                let mut c: Vec<(i64, i64)> = t.element(e)[..3]
+                    .iter()
+                    .map(|&n| {
+                        let p = m.nodes[n as usize];
+                        ((p[0] / 3.0 * nx as f64).round() as i64, (p[1] / 2.0 * ny as f64).round() as i64)
+                    })
+                    .collect();
+                c.sort_unstable();
+                [c[0], c[1], c[2]]
+            })
+            .collect()
+    };
+    let flip = |s: &BTreeSet<[(i64, i64); 3]>, fx: bool, fy: bool| -> BTreeSet<[(i64, i64); 3]> {
+        s.iter()
+            .map(|t| {
+                let mut c: Vec<(i64, i64)> =
+                    t.iter().map(|&(i, j)| (if fx { nx as i64 - i } else { i }, if fy { ny as i64 - j } else { j })).collect();
+                c.sort_unstable();
+                [c[0], c[1], c[2]]
+            })
+            .collect()
+    };
+    let mirrored = Mesh::mirrored_rectangle(3.0, 2.0, nx, ny);
+    let m = cells(&mirrored);
+    assert_eq!(m.len(), 2 * nx * ny);
+    assert_eq!(flip(&m, true, false), m, "not symmetric about x = w/2");
+    assert_eq!(flip(&m, false, true), m, "not symmetric about y = h/2");
+    let one_way = cells(&Mesh::structured_rectangle(3.0, 2.0, nx, ny));
+    assert_ne!(flip(&one_way, true, false), one_way);
+    let t = mirrored.triangles().unwrap();
+    let area: f64 = (0..t.len()).map(|e| mirrored.element_measure(t, e)).sum();
+    assert!((area - 6.0).abs() < 1e-13);
+    for e in 0..t.len() {
+        let n = t.element(e);
+        let [a, b, c] = [0, 1, 2].map(|k| mirrored.nodes[n[k] as usize]);
+        let twice_area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+        assert!(twice_area > 0.0, "triangle {e} is clockwise");
+    }
+}

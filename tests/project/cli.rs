@@ -417,3 +417,60 @@ fn field_sweep_reports_b_and_inductance_per_current() {
         assert!((l - li).abs() <= 1e-9 * l, "{l} {li}");
     }
 }
+
+/// A copy of record `id` and every file it lists under a fresh root.
+fn copy_record(dst: &Path, id: &str) {
+    let rec = mrbench::reference::LoadedRecord::load(&root(), id).unwrap();
+    let files = rec.record.inputs.iter().chain(&rec.record.outputs).map(|f| f.path.clone());
+    for rel in files.chain([format!("reference/{id}/record.toml")]) {
+        let to = dst.join(&rel);
+        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+        std::fs::copy(root().join(&rel), to).unwrap();
+    }
+}
+
+/// The record's own entries are sealed: a loosened tolerance, a moved value, a rewritten file
+/// hash and a removed seal each make the record stale naming what changed (a rewritten hash as
+/// the record's edit, not as the file's); `reference approve` seals an edit of the record's
+/// text again and refuses when a file no longer has its recorded hash.
+#[test]
+fn an_edit_of_a_record_is_named_until_it_is_approved() {
+    use mrbench::reference::{HashStatus, LoadedRecord, seal::SealChange};
+    let id = "lammps/paper_forces";
+    let dir = tempfile::tempdir().unwrap();
+    copy_record(dir.path(), id);
+    let file = dir.path().join(format!("reference/{id}/record.toml"));
+    let edit = |from: &str, to: &str| {
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.contains(from), "{from}");
+        std::fs::write(&file, text.replacen(from, to, 1)).unwrap();
+    };
+    let stale = || -> Vec<HashStatus> {
+        LoadedRecord::load(dir.path(), id).unwrap().verify(dir.path()).into_iter().filter(|s| !s.is_match()).collect()
+    };
+    let edited = |entry: &str| HashStatus::RecordEdited { change: SealChange::Edited { entry: entry.into() } };
+    assert_eq!(stale(), []);
+
+    edit("abs = 0.0000000001", "abs = 0.001");
+    edit("particles = 1000.0", "particles = 1001.0");
+    assert_eq!(stale(), [edited("tolerances/force_difference_over_touching"), edited("values/particles")]);
+    let root_arg = dir.path().to_str().unwrap();
+    let list = mrbench(&["reference", "list", "--root", root_arg], &root());
+    assert!(stdout(&list).contains("STALE: record entry tolerances/force_difference_over_touching edited"), "{}", stdout(&list));
+    let o = mrbench(&["reference", "approve", id, "--root", root_arg], &root());
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("tolerances/force_difference_over_touching") && stdout(&o).contains("values/particles"));
+    assert_eq!(stale(), []);
+
+    let rec = LoadedRecord::load(dir.path(), id).unwrap();
+    let input = &rec.record.inputs[0];
+    edit(&input.sha256, &"0".repeat(64));
+    assert_eq!(stale(), [edited(&format!("inputs/{}", input.path))], "named as the record's edit, not the file's");
+    let o = mrbench(&["reference", "approve", id, "--root", root_arg], &root());
+    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
+    assert!(stderr(&o).contains(&format!("{} changed", input.path)) && stderr(&o).contains("regen"), "{}", stderr(&o));
+
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, &text[..text.find("[seal]").unwrap()]).unwrap();
+    assert_eq!(stale().last(), Some(&HashStatus::RecordEdited { change: SealChange::Unsealed }));
+}

@@ -19,6 +19,30 @@ fn every_registered_case_passes() {
     }
     assert!(report.passed());
     assert!(report.rows.len() >= 40);
+    // The check table as a snapshot: what each row checks, against what and within what.
+    // Values are left out: many are differences at round-off (1e-15 of a force), which move
+    // with the machine; the models' values are in tests/models/snapshots.rs. References to 6
+    // significant digits (records and closed forms), tolerances to 3.
+    let sig = |x: f64, d: usize| if x == 0.0 { "0".to_string() } else { format!("{:.*e}", d - 1, x) };
+    // The damper case runs only where the third-party data folder is beside the checkout (not
+    // on a fresh clone): its rows are left out so the snapshot is the same on both.
+    let table: Vec<String> = report
+        .rows
+        .iter()
+        .filter(|r| r.case != "valve/damper_measurements")
+        .map(|r| {
+            format!(
+                "{} | {} | {:?} | reference {} | tolerance {} | {}",
+                r.case,
+                r.quantity,
+                r.kind,
+                sig(r.reference, 6),
+                sig(r.tolerance, 3),
+                if r.pass { "pass" } else { "FAIL" }
+            )
+        })
+        .collect();
+    insta::assert_snapshot!("check_table", table.join("\n"));
 }
 
 fn copy_project(dst: &Path) {

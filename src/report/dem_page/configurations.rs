@@ -8,7 +8,8 @@ use crate::dem::study::Study;
 use crate::error::Result;
 use crate::report::dem_data::Configuration as Config;
 use crate::report::figure;
-use crate::report::html::{Page, esc};
+use crate::report::fillers::Filler;
+use crate::report::html::Page;
 use crate::report::plot::{Disc, Figure, SphereMap};
 use serde::Deserialize;
 use std::path::Path;
@@ -126,10 +127,7 @@ pub(super) fn section(
     page.heading("Configurations");
     projections(page, out, &scene.sbox, initial, "initial", "start (random insertion, seed 1)")?;
     let final_file = dir.join("configuration_final.csv");
-    let missing = format!(
-        "The final configuration is missing (<code>{}</code>): run <code>mrbench dem study</code>.",
-        esc(&final_file.display().to_string())
-    );
+    let missing = Filler::DemStudy.sentence(&final_file.display().to_string(), "the reference run's final configuration");
     if let Some(c) = read_config(&final_file).or_say(page, &missing) {
         let what = match study.map(|s| s.params.model_steps) {
             Some(n) => format!("after {n} verlet steps ({:.3} ms, seed 1)", n as f64 * scene.dt * 1e3),

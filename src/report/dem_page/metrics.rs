@@ -5,6 +5,7 @@ use super::{Record, open_csv};
 use crate::dem::analysis::Metrics;
 use crate::error::Result;
 use crate::report::figure;
+use crate::report::fillers::Filler;
 use crate::report::html::Page;
 use crate::report::plot::{Chart, Legend, Series, Style};
 use std::path::Path;
@@ -83,7 +84,10 @@ pub(super) fn section(page: &mut Page, root: &Path, out: &Path, dir: &Path) -> R
     };
     let lammps = lammps_metrics(root);
     if series.is_empty() && lammps.is_empty() {
-        page.para("No metrics yet: <code>mrbench dem study</code> writes <code>reports/dem/model_series.csv</code>; LAMMPS metrics are read from <code>reference/lammps/*/metrics*.csv</code>.");
+        page.para(&Filler::DemStudy.sentence(
+            "reports/dem/model_series.csv",
+            "the chain metrics of every model over time (LAMMPS' are read from reference/lammps/*/metrics*.csv)",
+        ));
         return Ok(());
     }
     let seeds: Vec<&(String, Vec<Metrics>)> = series.iter().filter(|(n, _)| n.starts_with("verlet reference")).collect();

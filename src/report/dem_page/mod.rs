@@ -33,6 +33,7 @@ pub use configurations::snapshot_pngs;
 pub use metrics::lammps_metrics;
 
 use super::dem_data::dem_data;
+use super::fillers::Filler;
 use super::html::{Page, esc};
 use super::plot::{Chart, Legend};
 use super::when;
@@ -136,10 +137,13 @@ H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</su
         esc(&dir.display().to_string()),
         match &study {
             Record::Read(_) => format!("written {}", when(&study_file)),
-            Record::Missing => "not there yet: run <code>mrbench dem study</code>".into(),
+            Record::Missing => format!("not there yet: <code>mrbench dem study</code>, {}", Filler::DemStudy.duration()),
             Record::Bad(_) => format!("written {}, but not readable: the sections below say why", when(&study_file)),
         }
     ));
+    if study.get().is_some() {
+        super::run_folder_warning(page, &dir, "dem study");
+    }
     let data = dem_data(&scene)?;
     configurations::section(page, out, &scene, &data.initial, &dir, study.get())?;
     metrics::section(page, root, out, &dir)?;

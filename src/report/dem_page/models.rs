@@ -5,6 +5,7 @@ use super::{Record, SCORE_FLOOR, score_chart};
 use crate::dem::study::{ModelRun, Score, Study};
 use crate::error::Result;
 use crate::report::figure;
+use crate::report::fillers::Filler;
 use crate::report::html::{Page, esc};
 use crate::report::plot::Style;
 use std::path::Path;
@@ -13,7 +14,10 @@ pub(super) fn section(page: &mut Page, out: &Path, study: &Record<Study>) -> Res
     page.heading("Model no more than the scene needs");
     let Some(s) = study.or_say(
         page,
-        "Not run yet: <code>mrbench dem study</code> compares the overdamped integrator, cutoffs, all pairs and mutual dipoles against the seed-to-seed spread of velocity-Verlet runs.",
+        &Filler::DemStudy.sentence(
+            "reports/dem/study.json",
+            "the overdamped integrator, cutoffs, all pairs and mutual dipoles scored against the seed-to-seed spread of velocity-Verlet runs, with their costs",
+        ),
     ) else {
         return Ok(());
     };

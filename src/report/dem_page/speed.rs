@@ -4,15 +4,19 @@ use super::{Record, read_json};
 use crate::dem::bench::DemBench;
 use crate::error::Result;
 use crate::report::figure;
+use crate::report::fillers::Filler;
 use crate::report::html::{Page, esc};
 use crate::report::plot::{Chart, Style};
 use std::path::Path;
 
 pub(super) fn section(page: &mut Page, out: &Path) -> Result<()> {
     page.heading("Speed");
-    let missing = "<code>mrbench bench dem</code> has not been run (no DEM rows in <code>reports/bench/bench.json</code>): steps per second on the paper's scene at cutoffs of 4, 6, 8 diameters and all pairs, against LAMMPS, will show here.";
+    let missing = Filler::BenchDem.sentence(
+        "reports/bench/bench.json",
+        "the cost per step on the paper's scene at cutoffs of 4, 6, 8 diameters and all pairs, beside LAMMPS on the same scene, and the cost against N",
+    );
     // The scaling run has its own file: it is shown unless the bench has not run at all.
-    if crate::report::bench_table(page, out, "dem", missing) == crate::report::BenchTable::NoRows {
+    if crate::report::bench_table(page, out, "dem", &missing) == crate::report::BenchTable::NoRows {
         return Ok(());
     }
     scaling_chart(page, out)
@@ -22,11 +26,11 @@ pub(super) fn section(page: &mut Page, out: &Path) -> Result<()> {
 /// line of slope 1 through the smallest size.
 fn scaling_chart(page: &mut Page, out: &Path) -> Result<()> {
     let file = out.join("bench/dem_bench.json");
-    let missing = "No scaling run yet (<code>reports/bench/dem_bench.json</code>, written by <code>mrbench bench dem</code>).";
+    let missing = Filler::BenchDem.sentence("reports/bench/dem_bench.json", "the cost per step against the number of spheres");
     let bench: Record<DemBench> = read_json(&file, "a DEM bench record (dem::bench::DemBench)");
-    let Some(b) = bench.or_say(page, missing) else { return Ok(()) };
+    let Some(b) = bench.or_say(page, &missing) else { return Ok(()) };
     if b.scaling.is_empty() {
-        page.para(missing);
+        page.para(&missing);
         return Ok(());
     }
     let pts: Vec<(f64, f64)> = b.scaling.iter().map(|p| (p.particles as f64, p.seconds_per_step)).collect();

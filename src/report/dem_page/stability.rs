@@ -5,6 +5,7 @@ use super::Record;
 use crate::dem::study::{StabilityRow, Study};
 use crate::error::Result;
 use crate::report::figure;
+use crate::report::fillers::Filler;
 use crate::report::html::{Page, esc};
 use crate::report::plot::{Chart, Legend, Style};
 use std::path::Path;
@@ -21,7 +22,10 @@ pub(super) fn section(page: &mut Page, out: &Path, study: &Record<Study>) -> Res
     page.heading("Stability: the largest stable time step");
     let Some(s) = study.or_say(
         page,
-        "Not run yet: <code>mrbench dem study</code> finds the largest stable dt by runs and writes <code>reports/dem/study.json</code>.",
+        &Filler::DemStudy.sentence(
+            "reports/dem/study.json",
+            "the largest stable dt found by runs, per integrator, against k_n, ξ and the chain length",
+        ),
     ) else {
         return Ok(());
     };

@@ -1,15 +1,20 @@
 use super::*;
 use crate::dem::study::{ModelRun, Score, StabilityRow};
 
-/// The page builds where nothing has been run, and says what is missing.
+/// The page builds where nothing has been run, and every section with nothing to draw says
+/// which command fills it and how long that takes.
 #[test]
 fn builds_without_study_or_bench_files() {
     let (root, out) = scene_root();
     let html = page_of(root.path(), out.path());
-    for missing in
-        ["final configuration is missing", "No metrics yet", "Not run yet", "has not been run", "No whole-test runs recorded yet"]
-    {
-        assert!(html.contains(missing), "{missing}");
+    // configurations, metrics, stability, models; speed and scaling; the whole test
+    for (command, sections) in [
+        ("mrbench dem study</code> (about", 4),
+        ("mrbench bench dem</code> (about", 1),
+        ("mrbench dem whole-test --seeds 6</code> (about", 1),
+    ] {
+        let said = html.matches(&format!("<b>Not in this folder yet.</b> <code>{command}")).count();
+        assert_eq!(said, sections, "{command}");
     }
     for png in ["dem_initial_xz.png", "dem_initial_xy.png", "dem_two_body_along.png", "dem_two_body_across.png"] {
         assert_eq!(&std::fs::read(out.path().join(png)).unwrap()[1..4], b"PNG", "{png}");

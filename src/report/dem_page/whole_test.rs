@@ -4,6 +4,7 @@
 use super::{Record, SCORE_FLOOR, read_json, score_chart};
 use crate::dem::study::WholeTestRun;
 use crate::error::Result;
+use crate::report::fillers::Filler;
 use crate::report::html::{Page, esc};
 use crate::report::plot::Style;
 use crate::report::{figure, when};
@@ -30,7 +31,10 @@ pub(super) fn section(page: &mut Page, out: &Path, dir: &Path) -> Result<()> {
     let record: Record<Vec<WholeTestRun>> = read_json(&file, "a list of whole-test runs (dem::study::WholeTestRun)");
     let Some(runs) = record.or_say(
         page,
-        "No whole-test runs recorded yet: <code>mrbench dem whole-test --seeds 6</code> (with <code>--seed</code> for the start, and the model's flags) scores one model over the paper's 8 ms against the plain Verlet run from the same start and records it in <code>reports/dem/paper_8ms.json</code>.",
+        &Filler::DemWholeTest.sentence(
+            "reports/dem/paper_8ms.json",
+            "one model (its flags; --seed for the start) over the paper's whole 8 ms scored against the plain Verlet run from the same start, recorded run by run",
+        ),
     ) else {
         return Ok(());
     };

@@ -504,7 +504,35 @@ pub struct MeshMap<'a> {
     pub edges: bool,
     /// Width of the plot in pixels; the height follows the view's aspect ratio.
     pub width: u32,
+    /// The unit the axes are labelled in (the mesh is in metres).
+    pub unit: LengthUnit,
 }
+
+/// A length unit for map axes: the page's one unit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LengthUnit {
+    Metre,
+    Millimetre,
+}
+
+impl LengthUnit {
+    fn per_metre(self) -> f64 {
+        match self {
+            LengthUnit::Metre => 1.0,
+            LengthUnit::Millimetre => 1e3,
+        }
+    }
+    fn symbol(self) -> &'static str {
+        match self {
+            LengthUnit::Metre => "m",
+            LengthUnit::Millimetre => "mm",
+        }
+    }
+}
+
+/// Height over width a map may be drawn at; a view outside is stretched to the nearest bound
+/// and its title says by how much.
+const MAP_ASPECT: (f64, f64) = (0.2, 3.0);
 
 impl MeshMap<'_> {
     fn view(&self) -> [f64; 4] {
@@ -514,12 +542,29 @@ impl MeshMap<'_> {
         })
     }
 
+    /// The view's height over width, and the factor the drawing stretches y by to keep it
+    /// within [`MAP_ASPECT`] (1 for a true aspect ratio).
+    fn aspect(&self) -> (f64, f64) {
+        let v = self.view();
+        let truth = (v[3] - v[2]) / (v[1] - v[0]).max(f64::MIN_POSITIVE);
+        let shown = truth.clamp(MAP_ASPECT.0, MAP_ASPECT.1);
+        (shown, shown / truth)
+    }
+
+    /// The title with the stretch said, when the map is not at its true aspect ratio.
+    fn full_title(&self) -> String {
+        let (_, stretch) = self.aspect();
+        if (stretch - 1.0).abs() < 0.01 {
+            self.title.clone()
+        } else {
+            format!("{} (y stretched ×{})", self.title, fmt_tick(stretch))
+        }
+    }
+
     /// Plot area is placed left; 190 px on the right hold the colour bar or legend.
     fn pixels(&self) -> (u32, u32) {
-        let v = self.view();
-        let aspect = ((v[3] - v[2]) / (v[1] - v[0]).max(f64::MIN_POSITIVE)).clamp(0.2, 3.0);
         let plot_w = self.width.saturating_sub(190 + 90).max(200) as f64;
-        (self.width, (plot_w * aspect) as u32 + 110)
+        (self.width, (plot_w * self.aspect().0) as u32 + 110)
     }
 
     fn draw_map<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
@@ -527,9 +572,11 @@ impl MeshMap<'_> {
         root.fill(&WHITE).map_err(|x| e(&x))?;
         let (w, _) = root.dim_in_pixel();
         let (main, side) = root.split_horizontally(w.saturating_sub(190));
-        let v = self.view();
+        let k = self.unit.per_metre();
+        let v = self.view().map(|c| c * k);
+        let (x_desc, y_desc) = (format!("x ({})", self.unit.symbol()), format!("y ({})", self.unit.symbol()));
         let mut chart = ChartBuilder::on(&main)
-            .caption(&self.title, ("sans-serif", 20))
+            .caption(self.full_title(), ("sans-serif", 20))
             .margin(12)
             .x_label_area_size(44)
             .y_label_area_size(78)
@@ -538,13 +585,14 @@ impl MeshMap<'_> {
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_desc("x (m)")
-            .y_desc("y (m)")
+            .x_desc(x_desc)
+            .y_desc(y_desc)
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 15))
             .x_label_formatter(&|v| fmt_tick(*v))
             .y_label_formatter(&|v| fmt_tick(*v))
-            .x_labels(((w.saturating_sub(190 + 90)) / 110).clamp(2, 6) as usize)
+            // a label per ~70 px, at least 4 asked, so a narrow map still gets several nice ticks
+            .x_labels(((w.saturating_sub(190 + 90)) / 70).clamp(4, 8) as usize)
             .draw()
             .map_err(|x| e(&x))?;
         let groups: Vec<i32> = {
@@ -561,7 +609,7 @@ impl MeshMap<'_> {
         for el in 0..self.block.len() {
             let n = self.block.element(el);
             let tri: Vec<(f64, f64)> =
-                n[..3].iter().map(|&i| (self.mesh.nodes[i as usize][0], self.mesh.nodes[i as usize][1])).collect();
+                n[..3].iter().map(|&i| (k * self.mesh.nodes[i as usize][0], k * self.mesh.nodes[i as usize][1])).collect();
             let clipped = clip_to(&tri, v);
             if clipped.len() < 3 {
                 continue;
@@ -598,6 +646,9 @@ impl MeshMap<'_> {
                 for k in 0..=4 {
                     let t = k as f64 / 4.0;
                     let val = if log { 10f64.powf(lo.log10() + t * (hi.log10() - lo.log10())) } else { lo + t * (hi - lo) };
+                    // a value within a millionth of the bar's span of zero is zero at the bar's
+                    // resolution (a velocity's −8e-12 m/s round-off at a wall is not its minimum)
+                    let val = if !log && val.abs() < 1e-6 * (hi - lo) { 0.0 } else { val };
                     let y = y0 + ((1.0 - t) * (bh - 1) as f64) as i32;
                     side.draw(&Text::new(fmt_tick(val), (x0 + 28, y - 7), font.clone())).map_err(|x| e(&x))?;
                 }
@@ -782,7 +833,9 @@ fn finish_png(tmp: &Path, path: &Path) -> Result<()> {
     std::fs::rename(tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(tmp);
         Error::io(path, e)
-    })
+    })?;
+    crate::run_folder::record_write(path);
+    Ok(())
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 //! measured data with every model's errors, the calibration, and the run's stage times.
 
 use super::html::{Page, esc};
-use super::plot::{Chart, Legend, MeshColour, MeshMap, Style};
+use super::plot::{Chart, Legend, LengthUnit, MeshColour, MeshMap, Style};
 use super::{Stamp, figure};
 use crate::error::Result;
 use crate::io::write_atomic;
@@ -44,16 +44,19 @@ fn headline_current(run: &ValveRun) -> &CurrentResult {
 /// folder: `--data-dir`).
 pub type Damper<'a> = std::result::Result<&'a crate::valve::damper::DamperReport, &'a Path>;
 
+/// What the run was held against besides its own reference: the measured data sets with every
+/// model's errors on them, the calibration if one ran, and the run's conclusion in words
+/// ([`crate::valve::conclusion::conclusion`], computed once by the command).
+pub struct Outcome<'a> {
+    pub data: &'a [DataSet],
+    pub errors: &'a [DataErrors],
+    pub calibration: Option<&'a Calibration>,
+    pub conclusion: &'a [String],
+}
+
 /// Writes the page; returns its path.
-pub fn write(
-    root: &Path,
-    out: &Path,
-    run: &ValveRun,
-    data: &[DataSet],
-    errors: &[DataErrors],
-    cal: Option<&Calibration>,
-    damper: Damper,
-) -> Result<PathBuf> {
+pub fn write(root: &Path, out: &Path, run: &ValveRun, outcome: &Outcome, damper: Damper) -> Result<PathBuf> {
+    let Outcome { data, errors, calibration: cal, conclusion } = *outcome;
     let stamp = Stamp::now(root);
     let mut page = Page::new(
         "The valve, end to end",
@@ -63,7 +66,7 @@ pub fn write(
     let head = headline_current(run);
     intro(&mut page, run);
     page.heading("Conclusion");
-    page.list(&crate::valve::conclusion::conclusion(run, errors, cal).iter().map(|l| esc(l)).collect::<Vec<_>>());
+    page.list(&conclusion.iter().map(|l| esc(l)).collect::<Vec<_>>());
     gap_field(&mut page, out, run)?;
     channel_maps(&mut page, out, run, head)?;
     yield_stress(&mut page, out, run)?;
@@ -101,7 +104,13 @@ sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.
         run.duct_dofs
     ));
     if let Some(i) = run.target_current_a {
-        page.para(&format!("The current that gives 0.6 T at the channel centre: <b>{i:.4} A</b> (secant iteration on B(I))."));
+        page.para(&format!(
+            "The current that gives 0.6 T at the channel centre: <b>{i:.4} A</b> (secant iteration on B(I)). The channel \
+has the fluid's own B(H), whose B/(μ0 H) is {:.2} at 0.6 T; the field page solves the same circuit with a linear channel of \
+μr = 5 (<code>reference/scenes/valve_nonlinear.toml</code>, the scene its GetDP records are made from), a smaller gap reluctance, \
+and so finds 0.6 T at a lower current: both are right for their channel, and this page's is the fluid's.",
+            run.channel_mu_r_at_target
+        ));
     }
 }
 
@@ -178,6 +187,7 @@ fn channel_maps(page: &mut Page, out: &Path, run: &ValveRun, head: &CurrentResul
                 view: None,
                 edges: false,
                 width: 560,
+                unit: LengthUnit::Millimetre,
             };
             figure(
                 page,
@@ -566,7 +576,10 @@ fn run_cost(page: &mut Page, run: &ValveRun) {
 /// runs GetDP per current: too slow to repeat inside every valve run.
 fn baseline(page: &mut Page, root: &Path) {
     let file = root.join("reports/bench/bench.json");
-    let missing = "The same pipeline in the anchor codes (GetDP per current on the same mesh, plus the same slit formulas) is timed by <code>mrbench bench valve</code> (GetDP per current: minutes), after which the ratio shows here.";
+    let missing = super::fillers::Filler::BenchValve.sentence(
+        "reports/bench/bench.json",
+        "the same pipeline in the anchor codes (GetDP per current on the same mesh, plus the same slit formulas) timed beside this one, and the ratio",
+    );
     let rows: Vec<super::bench_rows::BenchRow> = match super::bench_rows::read(&file) {
         Ok(rows) => rows.unwrap_or_default().into_iter().filter(|r| r.task.starts_with("valve pipeline")).collect(),
         Err(e) => {
@@ -575,7 +588,7 @@ fn baseline(page: &mut Page, root: &Path) {
         }
     };
     if rows.is_empty() {
-        page.para(missing);
+        page.para(&missing);
         return;
     }
     let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".into(), f);

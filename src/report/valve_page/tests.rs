@@ -12,7 +12,7 @@ fn baseline_of(root: &Path) -> String {
 #[test]
 fn baseline_reads_the_valve_rows_of_bench_json() {
     let root = tempfile::tempdir().unwrap();
-    assert!(baseline_of(root.path()).contains("after which the ratio shows here"));
+    assert!(baseline_of(root.path()).contains("<b>Not in this folder yet.</b> <code>mrbench bench valve</code> (about"));
     let bench = root.path().join("reports/bench");
     std::fs::create_dir_all(&bench).unwrap();
     let row = super::super::bench_rows::BenchRow {
