@@ -56,8 +56,30 @@ pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::
         let _ = std::fs::remove_file(&tmp);
         Error::io(path, e)
     })?;
-    crate::run_folder::record_write(path);
+    record_write(path);
     Ok(())
+}
+
+/// Every file written by [`write_atomic`] (and the other writers that rename into place)
+/// since the process started, in order: a [`crate::run_folder::RunFolder`] lists the ones
+/// under its folder in its manifest.
+static WRITTEN: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Notes that `path` was just written into place.
+pub fn record_write(path: &Path) {
+    if let Ok(mut w) = WRITTEN.lock() {
+        w.push(path.to_path_buf());
+    }
+}
+
+/// How many files [`record_write`] has noted so far.
+pub fn written_count() -> usize {
+    WRITTEN.lock().map_or(0, |w| w.len())
+}
+
+/// The files noted after the first `mark`.
+pub fn written_since(mark: usize) -> Vec<std::path::PathBuf> {
+    WRITTEN.lock().map(|w| w[mark.min(w.len())..].to_vec()).unwrap_or_default()
 }
 
 /// sha256 of a file, lower-case hex.

@@ -16,21 +16,9 @@
 //! file one overwrites shows in the other's status as changed.
 
 use crate::error::{Error, Result};
-use crate::io::{sha256_file, write_atomic};
+use crate::io::{sha256_file, write_atomic, written_count, written_since};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-
-/// Files written by [`crate::io::write_atomic`] since the process started, for the open run
-/// folders to claim at [`RunFolder::finish`].
-static WRITTEN: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
-
-/// Called by [`crate::io::write_atomic`] after each rename into place.
-pub(crate) fn record_write(path: &Path) {
-    if let Ok(mut w) = WRITTEN.lock() {
-        w.push(path.to_path_buf());
-    }
-}
 
 /// One file of a manifest, relative to the folder.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -61,7 +49,8 @@ pub struct RunFolder {
     dir: PathBuf,
     command: String,
     started: String,
-    /// Where [`WRITTEN`] stood at `begin`: the files after it are this run's.
+    /// How many files the process had written at `begin` ([`crate::io::written_count`]): the
+    /// ones after are this run's.
     mark: usize,
 }
 
@@ -77,7 +66,7 @@ impl RunFolder {
             Err(e) => return Err(Error::io(&manifest, e)),
         }
         remove_dead_temporaries(dir);
-        let mark = WRITTEN.lock().map_or(0, |w| w.len());
+        let mark = written_count();
         Ok(RunFolder { dir: dir.to_path_buf(), command: command.to_string(), started: now(), mark })
     }
 
@@ -89,12 +78,13 @@ impl RunFolder {
     /// Writes the manifest of every file this run wrote under the folder (each with its hash
     /// as it is now), last, and returns its path.
     pub fn finish(self) -> Result<PathBuf> {
-        let written: Vec<PathBuf> = WRITTEN.lock().map(|w| w[self.mark.min(w.len())..].to_vec()).unwrap_or_default();
+        let written = written_since(self.mark);
         let mut files: Vec<ManifestFile> = Vec::new();
         for p in written {
             let Ok(rel) = p.strip_prefix(&self.dir) else { continue };
             let rel = rel.to_string_lossy().replace('\\', "/");
-            if files.iter().any(|f| f.path == rel) {
+            // a scratch file the run removed again (the bench's generated mesh) is not an output
+            if files.iter().any(|f| f.path == rel) || !p.exists() {
                 continue;
             }
             files.push(ManifestFile { path: rel, sha256: sha256_file(&p)? });

@@ -485,7 +485,7 @@ impl DumpWriter {
         let f = self.w.into_inner().map_err(|e| Error::io(&self.tmp, e.into_error()))?;
         f.sync_all().map_err(|e| Error::io(&self.tmp, e))?;
         std::fs::rename(&self.tmp, &self.path).map_err(|e| Error::io(&self.path, e))?;
-        crate::run_folder::record_write(&self.path);
+        crate::io::record_write(&self.path);
         Ok(())
     }
 }

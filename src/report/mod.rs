@@ -238,7 +238,10 @@ fn conclusions(page: &mut Page, out: &Path, check: &CheckReport) {
             }
         } else {
             let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
-            format!("{lo:.1}–{hi:.1}× faster over {} tasks", ratios.len())
+            match ratios.len() {
+                1 => format!("{lo:.1}× faster (1 task)"),
+                n => format!("{lo:.1}–{hi:.1}× faster over {n} tasks"),
+            }
         };
         let verdict = if failing == 0 {
             "<span class=pass>all pass</span>".to_string()

@@ -91,6 +91,8 @@ fn a_wrong_region_area_fails_its_quantity() {
     let old_hash = mrbench::io::sha256_file(&root().join("gmsh/square.msh")).unwrap();
     let r = std::fs::read_to_string(&rec).unwrap().replace(&old_hash, &new_hash);
     std::fs::write(&rec, r).unwrap();
+    // the edited record sealed again, as `mrbench reference approve` does
+    assert!(!mrbench::reference::approve(dir.path(), "gmsh/square").unwrap().is_empty());
     let report = check::run(&Ctx::new(dir.path().to_path_buf(), false, true), Some(check::Family::Mesh));
     let left = report.rows.iter().find(|r| r.case == "mesh/square_measures" && r.quantity == "measure left").unwrap();
     assert!(!left.pass, "area {} passed against 1", left.value);

@@ -90,6 +90,12 @@ pub(super) fn section(page: &mut Page, root: &Path, out: &Path, dir: &Path) -> R
         ));
         return Ok(());
     }
+    if series.is_empty() {
+        page.para(&Filler::DemStudy.sentence(
+            "reports/dem/model_series.csv",
+            "mrbench's series on these charts (velocity Verlet over seeds, with their spread as a band, and the cheaper models); until then they show LAMMPS alone",
+        ));
+    }
     let seeds: Vec<&(String, Vec<Metrics>)> = series.iter().filter(|(n, _)| n.starts_with("verlet reference")).collect();
     let others: Vec<&(String, Vec<Metrics>)> =
         series.iter().filter(|(n, _)| n.starts_with("overdamped") || n.contains("all pairs")).collect();
@@ -99,6 +105,16 @@ pub(super) fn section(page: &mut Page, root: &Path, out: &Path, dir: &Path) -> R
         ("bond order", "⟨P2(cos θ)⟩ against the field (1)", |m| m.bond_order_p2),
         ("single spheres", "fraction of spheres touching none (1)", |m| m.isolated_fraction),
     ];
+    // the caption says what is drawn: the band exists only where mrbench's seed runs are in
+    let shown = match (seeds.is_empty(), lammps.is_empty()) {
+        (false, false) => {
+            "mrbench's runs (the shaded band: the spread of the velocity-Verlet runs over seeds) and LAMMPS' (points)"
+        }
+        (false, true) => "mrbench's runs (the shaded band: the spread of the velocity-Verlet runs over seeds)",
+        (true, false) if series.is_empty() => "LAMMPS' runs from the same starts (points); mrbench's are not in this folder yet",
+        (true, false) => "mrbench's runs (no velocity-Verlet seeds among them, so no band) and LAMMPS' (points)",
+        (true, true) => "mrbench's runs (no velocity-Verlet seeds among them, so no band)",
+    };
     for (k, (title, ylab, get)) in metrics.iter().enumerate() {
         let mut c = Chart::new(title, "time t (ms)", ylab);
         c.legend = Legend::Right;
@@ -132,13 +148,7 @@ pub(super) fn section(page: &mut Page, root: &Path, out: &Path, dir: &Path) -> R
         for (j, (name, v)) in lammps.iter().enumerate() {
             c = c.series_in(name, v.iter().map(|m| (m.time_s * 1e3, get(m))).collect(), Style::Points, 7 + j % 3);
         }
-        figure(
-            page,
-            out,
-            &format!("dem_metrics_{k}.png"),
-            &c,
-            &format!("{title} against time; the shaded band is the spread of the velocity-Verlet runs over seeds."),
-        )?;
+        figure(page, out, &format!("dem_metrics_{k}.png"), &c, &format!("{title} against time: {shown}."))?;
     }
     if lammps.is_empty() {
         page.para("LAMMPS: no <code>reference/lammps/*/metrics*.csv</code> yet, so no LAMMPS series on these charts (the hook is <code>dem_page::lammps_metrics</code>).");

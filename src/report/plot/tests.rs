@@ -1,4 +1,5 @@
 use super::*;
+use super::mesh_map::clip_to;
 use std::cell::RefCell;
 
 /// A chart's title and the tick texts it wrote on x and on y.

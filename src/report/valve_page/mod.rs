@@ -149,7 +149,7 @@ fn gap_field(page: &mut Page, out: &Path, run: &ValveRun) -> Result<()> {
                 format!("{:.4}", r.b_mean_section_t),
                 format!("{:.0}", r.tau0_centre_pa),
                 format!("{:.0}", r.tau0_mean_section_pa),
-                format!("{:.0} + {:.4e}·s²", r.quadratic_poles.0, r.quadratic_poles.1),
+                format!("{:.0} + {:.1}·s²", r.quadratic_poles.0, r.quadratic_poles.1 * 1e-6),
                 r.newton_iterations.to_string(),
                 format!("{:.3}", r.field_wall_s),
             ]
@@ -162,7 +162,7 @@ fn gap_field(page: &mut Page, out: &Path, run: &ValveRun) -> Result<()> {
             "B mean over section (T)",
             "τ0 centre (Pa)",
             "τ0 mean (Pa)",
-            "quadratic τ0 fit, poles (Pa, s in m)",
+            "quadratic τ0 fit, poles (Pa, s in mm)",
             "Newton its",
             "field solve (s)",
         ],
