@@ -221,7 +221,7 @@ fn conclusions(page: &mut Page, out: &Path, check: &CheckReport) {
         )),
     }
     let bench = bench_rows::read(&out.join("bench/bench.json")).ok().flatten().unwrap_or_default();
-    let mut rows = Vec::new();
+    let mut rows: Vec<String> = Vec::new();
     for family in ["mesh", "field", "flow", "valve", "dem"] {
         let ours: Vec<&Row> = check.rows.iter().filter(|r| r.family.name() == family).collect();
         let failing = ours.iter().filter(|r| !r.pass).count();
@@ -248,9 +248,42 @@ fn conclusions(page: &mut Page, out: &Path, check: &CheckReport) {
         } else {
             format!("<span class=fail>{failing} FAIL</span>")
         };
-        rows.push(vec![family.to_string(), ours.len().to_string(), verdict, closest, speed]);
+        rows.push(format!(
+            "<b>{family}</b>: {} quantities checked, {}: {verdict}; the closest to its limit is {closest}. Speed against the external code: {speed}.",
+            ours.len(),
+            against(&ours)
+        ));
     }
-    page.table(&["family", "quantities checked", "verdict", "closest to its limit", "speed against the external code"], &rows);
+    page.list(&rows);
+}
+
+/// What a family's rows are checked against, in words: "12 against exact solutions and 30
+/// against GetDP's records".
+fn against(rows: &[&Row]) -> String {
+    let mut kinds: Vec<(String, usize)> = Vec::new();
+    for r in rows {
+        let what = match &r.source {
+            crate::check::Source::Exact => "exact solutions".to_string(),
+            crate::check::Source::Record(id) => match id.split('/').next().unwrap_or("") {
+                "getdp" => "GetDP's records".into(),
+                "gmsh" => "gmsh's records".into(),
+                "lammps" => "LAMMPS' records".into(),
+                "data" => "measured data".into(),
+                other => format!("{other} records"),
+            },
+            crate::check::Source::Live(p) => format!("live {p} runs"),
+        };
+        match kinds.iter_mut().find(|(k, _)| *k == what) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((what, 1)),
+        }
+    }
+    let parts: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} against {k}")).collect();
+    match parts.len() {
+        0 => "none".into(),
+        1 => parts[0].clone(),
+        n => format!("{} and {}", parts[..n - 1].join(", "), parts[n - 1]),
+    }
 }
 
 fn check_section(page: &mut Page, check: &CheckReport) {

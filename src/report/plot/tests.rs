@@ -1,5 +1,5 @@
-use super::*;
 use super::mesh_map::clip_to;
+use super::*;
 use std::cell::RefCell;
 
 /// A chart's title and the tick texts it wrote on x and on y.
