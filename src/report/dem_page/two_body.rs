@@ -32,7 +32,7 @@ pub(super) fn section(page: &mut Page, out: &Path, two_body: &[TwoBody; 2]) -> R
             &format!("dem_two_body_{file}.png"),
             &c,
             &format!(
-                "The mutual model's two-sphere force over the fixed-dipole force, {name}, H = 2e5 A/m; lines: the closed form {closed} of a linear law (β = χ/3 without demagnetisation, χ/(χ + 3) with it); the tanh law saturates, so its ratio lies below that of the linear law with the same initial slope (tests/models/dem_physics.rs holds the linear points to ~1e-13)."
+                "The mutual model's two-sphere force over the fixed-dipole force, {name}, H = 2e5 A/m. For a linear law the closed form {closed} (β = χ/3 without demagnetisation, χ/(χ + 3) with it) falls on mrbench's points, so each is drawn once and its legend entry names both; the tanh law saturates, so its ratio lies below that of the linear law with the same initial slope (tests/models/dem_physics.rs holds the linear points to ~1e-13)."
             ),
         )?;
     }

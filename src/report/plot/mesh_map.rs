@@ -2,7 +2,7 @@
 //! physical regions with their names), in the page's length unit and at the true aspect ratio
 //! or with the stretch said in the title.
 
-use super::{Draw, PALETTE, colormap, fmt_tick};
+use super::{Draw, PALETTE, colormap, fmt_tick, snap_zero};
 use crate::mesh::{ElementBlock, Mesh};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -113,8 +113,8 @@ impl MeshMap<'_> {
             .y_desc(y_desc)
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 15))
-            .x_label_formatter(&|v| fmt_tick(*v))
-            .y_label_formatter(&|v| fmt_tick(*v))
+            .x_label_formatter(&|x| fmt_tick(snap_zero(*x, v[0], v[1])))
+            .y_label_formatter(&|y| fmt_tick(snap_zero(*y, v[2], v[3])))
             // a label per ~70 px, at least 4 asked, so a narrow map still gets several nice ticks
             .x_labels(((w.saturating_sub(190 + 90)) / 70).clamp(4, 8) as usize)
             .draw()

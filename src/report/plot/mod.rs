@@ -471,7 +471,7 @@ pub fn fmt_tick(v: f64) -> String {
 }
 
 /// A tick within round-off of zero (plotters steps ticks by adding) is zero.
-fn snap_zero(v: f64, lo: f64, hi: f64) -> f64 {
+pub(super) fn snap_zero(v: f64, lo: f64, hi: f64) -> f64 {
     if v.abs() < 1e-9 * (hi - lo).abs() { 0.0 } else { v }
 }
 

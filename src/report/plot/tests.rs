@@ -106,3 +106,32 @@ fn colormap_ends() {
     assert_eq!(colormap(0.0), RGBColor(68, 1, 84));
     assert_eq!(colormap(1.0), RGBColor(253, 231, 37));
 }
+
+/// A mesh map's axes print a tick at zero as 0, not as the round-off of the tick step
+/// (the valve's regions map showed "6.94e-18"), in metres and in millimetres.
+#[test]
+fn mesh_map_ticks_at_zero_print_as_zero() {
+    let mesh = crate::mesh::read_msh(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("gmsh/valve.msh"),
+        crate::mesh::ReadOptions::default(),
+    )
+    .unwrap();
+    let tri = mesh.triangles().unwrap();
+    for unit in [LengthUnit::Metre, LengthUnit::Millimetre] {
+        let m = MeshMap {
+            mesh: &mesh,
+            block: tri,
+            title: "valve".into(),
+            colour: MeshColour::Regions,
+            view: None,
+            edges: false,
+            width: 900,
+            unit,
+        };
+        let svg = m.svg().unwrap();
+        let texts: Vec<&str> = svg.split("<text").skip(1).filter_map(|t| t.split('>').nth(1)?.split('<').next()).collect();
+        let ticks: Vec<f64> = texts.iter().filter_map(|t| t.trim().parse::<f64>().ok()).collect();
+        assert!(ticks.contains(&0.0), "{unit:?}: a tick at zero: {texts:?}");
+        assert!(ticks.iter().all(|&t| t == 0.0 || t.abs() > 1e-6), "{unit:?}: {ticks:?}");
+    }
+}
