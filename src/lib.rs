@@ -34,6 +34,7 @@ pub mod fem;
 pub mod field;
 pub mod flow;
 pub mod io;
+pub mod limits;
 pub mod mesh;
 pub mod reference;
 pub mod report;
