@@ -428,11 +428,21 @@ pub fn read_dump(path: &Path) -> Result<Vec<DumpFrame>> {
 }
 
 /// A LAMMPS-style text dump (`.lammpstrj`, opens in OVITO), written to a temporary file and
-/// renamed over the target when finished, so that a failed run leaves the last good dump.
+/// renamed over the target when finished, so that a failed run leaves the last good dump;
+/// dropped unfinished (an error on the way), it removes its temporary file.
 pub struct DumpWriter {
     path: std::path::PathBuf,
     tmp: std::path::PathBuf,
-    w: std::io::BufWriter<std::fs::File>,
+    /// `None` once finished.
+    w: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl Drop for DumpWriter {
+    fn drop(&mut self) {
+        if self.w.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 impl DumpWriter {
@@ -442,7 +452,7 @@ impl DumpWriter {
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "dump".into());
         let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
         let f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        Ok(DumpWriter { path: path.to_path_buf(), tmp, w: std::io::BufWriter::new(f) })
+        Ok(DumpWriter { path: path.to_path_buf(), tmp, w: Some(std::io::BufWriter::new(f)) })
     }
 
     /// One frame: id type x y z vx vy vz radius mux muy muz fx fy fz (SI).
@@ -477,13 +487,20 @@ impl DumpWriter {
                 sys.f[i][2]
             ));
         }
-        self.w.write_all(s.as_bytes()).map_err(|e| Error::io(&self.tmp, e))
+        let w = self.w.as_mut().expect("frames are written before finish");
+        w.write_all(s.as_bytes()).map_err(|e| Error::io(&self.tmp, e))
     }
 
     /// Flush and move the dump into place.
-    pub fn finish(self) -> Result<()> {
-        let f = self.w.into_inner().map_err(|e| Error::io(&self.tmp, e.into_error()))?;
-        f.sync_all().map_err(|e| Error::io(&self.tmp, e))?;
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| Error::io(&self.path, e))
+    pub fn finish(mut self) -> Result<()> {
+        let w = self.w.take().expect("finished once");
+        let done = w.into_inner().map_err(|e| Error::io(&self.tmp, e.into_error())).and_then(|f| {
+            f.sync_all().map_err(|e| Error::io(&self.tmp, e))?;
+            std::fs::rename(&self.tmp, &self.path).map_err(|e| Error::io(&self.path, e))
+        });
+        if done.is_err() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+        done
     }
 }

@@ -17,8 +17,8 @@
 //! * [`implicit`]: the implicit contact solve of the overdamped step and its block LDLᵀ;
 //! * [`integrate`]: the integrators, one file per scheme, and the stability guard;
 //! * [`analysis`]: chain metrics;
-//! * [`lammps_files`], [`scene`], [`lammps`]: LAMMPS data files and dumps, the TOML scene, the
-//!   LAMMPS deck of a scene and its runs;
+//! * [`lammps_files`], [`start`], [`scene`], [`lammps`]: LAMMPS data files and dumps, the
+//!   checks of a start read from one, the TOML scene, the LAMMPS deck of a scene and its runs;
 //! * [`run`]: a run of a scene; [`study`]: where the integrators fail and which model the
 //!   paper's scene needs; [`bench`](mod@bench): the speed measurements.
 
@@ -35,6 +35,7 @@ pub mod model;
 pub(crate) mod neighbor;
 pub mod run;
 pub mod scene;
+pub mod start;
 pub mod study;
 pub mod system;
 pub(crate) mod team;

@@ -7,6 +7,7 @@ use crate::dem::model::particles::Particles;
 use crate::dem::scene::{IntegratorKind, Scene};
 use crate::dem::system::System;
 use crate::error::{Error, Result};
+use crate::limits;
 use std::path::Path;
 use std::time::Instant;
 
@@ -71,6 +72,12 @@ pub fn run(
     if !(dt.is_finite() && dt > 0.0) {
         return Err(Error::invalid("run.dt", format!("expected a positive time step in s, found {dt}")));
     }
+    // the scene reader refuses these; a scene built in code is held to the same limits
+    limits::STEPS.check_u64(steps).map_err(|m| Error::invalid("run.steps", m))?;
+    limits::INTERVAL.check_u64(scene.metrics_every).map_err(|m| Error::invalid("run.metrics_every", m))?;
+    if let Some(every) = scene.dump_every {
+        limits::INTERVAL.check_u64(every).map_err(|m| Error::invalid("run.dump_every", m))?;
+    }
     let kind = ov.integrator.unwrap_or(scene.integrator);
     let integ = kind.integrator_with(scene.tolerance);
     let mut sys = build(scene, ov.seed)?;
@@ -79,6 +86,7 @@ pub fn run(
         .map_err(|e| Error::solver(format!("{}: the forces at the start", scene.path.display()), e))?;
     let estimates = StepEstimates::of(&sys);
     let mut metrics = vec![sample(&sys, scene, 0, dt)];
+    start_is_finite(&sys, &metrics[0], scene)?;
     dump(0, &sys)?;
     let t0 = Instant::now();
     let pairs0 = sys.pair_evaluations;
@@ -137,6 +145,34 @@ pub fn run(
         final_estimates: StepEstimates::of(&sys),
         stopped,
     })
+}
+
+/// The start's forces and energies are finite, or the run is refused as bad input: every
+/// number of a scene is within its range ([`crate::limits`]), so a start that is not finite
+/// comes from numbers that combine beyond double precision, and stepping it would only report
+/// an integrator failure at step 1.
+fn start_is_finite(sys: &System, m: &Metrics, scene: &Scene) -> Result<()> {
+    let energies = [("kinetic", m.kinetic_energy_j), ("magnetic", m.magnetic_energy_j), ("elastic", m.elastic_energy_j)];
+    if let Some((what, e)) = energies.iter().find(|(_, e)| !e.is_finite()) {
+        return Err(Error::input(
+            &scene.path,
+            format!("the start's {what} energy is {e}: the scene's numbers overflow double precision"),
+        ));
+    }
+    if let Some(i) = (0..sys.p.len()).find(|&i| sys.f[i].iter().any(|f| !f.is_finite())) {
+        let f = sys.f[i];
+        return Err(Error::input(
+            &scene.path,
+            format!(
+                "the start's force on sphere {} is ({:e}, {:e}, {:e}) N: the scene's numbers overflow double precision",
+                i + 1,
+                f[0],
+                f[1],
+                f[2]
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The metrics of `sys` at `step` (chain analysis plus energies; the elastic energy is that of

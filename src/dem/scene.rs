@@ -44,6 +44,7 @@ use crate::dem::model::particles::{Faces, Particles, SimBox, Vec3};
 use crate::dem::system::mutual::MutualParams;
 use crate::dem::system::{DipoleModel, Interactions};
 use crate::error::{Error, Result};
+use crate::limits;
 use crate::units::MU0;
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
@@ -71,7 +72,7 @@ struct SceneFile {
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 struct ParticlesFile {
-    count: Option<usize>,
+    count: Option<i64>,
     porosity: Option<f64>,
     radius_m: f64,
     density_kg_m3: f64,
@@ -158,11 +159,11 @@ struct DipolesFile {
     cutoff: Option<AllPairs>,
     skin_diameters: Option<f64>,
     near_diameters: Option<f64>,
-    far_every: Option<u32>,
+    far_every: Option<i64>,
     far_hold: Option<FarHold>,
     mutual_tolerance: Option<f64>,
     mutual_relaxation: Option<f64>,
-    mutual_max_iterations: Option<usize>,
+    mutual_max_iterations: Option<i64>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -179,10 +180,10 @@ struct ContactFile {
 struct RunFile {
     integrator: IntegratorKind,
     dt_s: f64,
-    steps: u64,
+    steps: i64,
     #[serde(default = "thousand")]
-    metrics_every: u64,
-    dump_every: Option<u64>,
+    metrics_every: i64,
+    dump_every: Option<i64>,
     /// The adaptive integrator's error per substep, a fraction of R.
     tolerance_r: Option<f64>,
 }
@@ -191,7 +192,7 @@ struct RunFile {
 #[serde(deny_unknown_fields)]
 struct GuardFile {
     max_overlap_r: Option<f64>,
-    chatter_steps: Option<u32>,
+    chatter_steps: Option<i64>,
     max_speed_m_s: Option<f64>,
     enabled: Option<bool>,
 }
@@ -212,7 +213,7 @@ fn walled() -> [Faces; 3] {
 fn yes() -> bool {
     true
 }
-fn thousand() -> u64 {
+fn thousand() -> i64 {
     1000
 }
 
@@ -337,12 +338,28 @@ impl Scene {
     fn from_file(f: SceneFile, path: &Path) -> Result<Self> {
         let bad = |key: &str, msg: String| Error::input(path, format!("{key}: {msg}"));
         let positive = |key: &str, v: f64| -> Result<f64> {
-            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(bad(key, format!("expected a positive number, found {v}"))) }
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(bad(key, format!("expected a positive number, found {}", limits::num(v))))
+            }
         };
-        let radius = positive("particles.radius_m", f.particles.radius_m)?;
+        let ranged = |key: &str, v: f64, r: &limits::Range| r.check(v).map_err(|m| bad(key, m));
+        let count = |key: &str, v: i64, c: &limits::Count| c.check(v).map_err(|m| bad(key, m));
+        let radius = ranged("particles.radius_m", f.particles.radius_m, &limits::SPHERE_RADIUS)?;
         let density = positive("particles.density_kg_m3", f.particles.density_kg_m3)?;
         for k in 0..3 {
-            positive("box.size_m", f.sbox.size_m[k])?;
+            ranged("box.size_m", f.sbox.size_m[k], &limits::DEM_LENGTH)?;
+            if !(f.sbox.origin_m[k].abs() <= limits::DEM_LENGTH.max) {
+                return Err(bad(
+                    "box.origin_m",
+                    format!(
+                        "expected finite coordinates within ±{} m, found {}",
+                        limits::num(limits::DEM_LENGTH.max),
+                        limits::num(f.sbox.origin_m[k])
+                    ),
+                ));
+            }
         }
         let faces = f.sbox.faces;
         let lo = f.sbox.origin_m;
@@ -351,16 +368,39 @@ impl Scene {
         let base = path.parent().unwrap_or(Path::new("."));
         let start = match (&f.particles.data_file, f.particles.count, f.particles.porosity) {
             (Some(d), None, None) => Start::DataFile(base.join(d)),
-            (None, Some(c), None) if c > 0 => Start::Random { count: c, seed: f.particles.seed },
+            (None, Some(c), None) => {
+                Start::Random { count: count("particles.count", c, &limits::PARTICLES)? as usize, seed: f.particles.seed }
+            }
             (None, None, Some(phi)) if phi > 0.0 && phi < 1.0 => {
-                let c = ((1.0 - phi) * sbox.volume() / crate::dem::model::particles::sphere_volume(radius)).round() as usize;
-                Start::Random { count: c.max(1), seed: f.particles.seed }
+                let c = ((1.0 - phi) * sbox.volume() / crate::dem::model::particles::sphere_volume(radius)).round();
+                let c = limits::PARTICLES.check_u64(c as u64).map_err(|m| {
+                    bad(
+                        "particles.porosity",
+                        format!("porosity {phi} of this box gives {c:.0} spheres of radius {radius:e} m: {m}"),
+                    )
+                })?;
+                Start::Random { count: c as usize, seed: f.particles.seed }
             }
             _ => {
                 return Err(bad("particles", "give exactly one of count (> 0), porosity (between 0 and 1) or data_file".into()));
             }
         };
-        let viscosity = positive("fluid.viscosity_pa_s", f.fluid.viscosity_pa_s)?;
+        let viscosity = ranged("fluid.viscosity_pa_s", f.fluid.viscosity_pa_s, &limits::VISCOSITY)?;
+        let h = f.field.h_a_per_m;
+        let h_abs = crate::dem::model::particles::norm(h);
+        if !(h_abs == 0.0 || limits::FIELD.check(h_abs).is_ok()) {
+            return Err(bad(
+                "field.h_a_per_m",
+                format!(
+                    "[{}, {}, {}]: |H| = {} A/m: {}, or 0",
+                    limits::num(h[0]),
+                    limits::num(h[1]),
+                    limits::num(h[2]),
+                    limits::num(h_abs),
+                    limits::FIELD.expected()
+                ),
+            ));
+        }
         let m = &f.magnetization;
         positive("magnetization.chi", m.chi)?;
         let (law, spec): (Arc<dyn Magnetization>, LawSpec) = match m.law {
@@ -387,14 +427,17 @@ impl Scene {
             mp.relaxation = w;
         }
         if let Some(n) = d.mutual_max_iterations {
-            mp.max_iter = n.max(1);
+            mp.max_iter = count("dipoles.mutual_max_iterations", n, &limits::ITERATIONS)? as usize;
         }
         let dipoles = match d.model {
             ModelName::Fixed => DipoleModel::Fixed,
             ModelName::Mutual => DipoleModel::Mutual(mp),
         };
         let cutoff_diameters = match (d.cutoff_diameters, d.cutoff) {
-            (Some(c), None) => Some(positive("dipoles.cutoff_diameters", c)?),
+            (Some(c), None) => Some(
+                at_least_a_diameter(c, "no two spheres that do not overlap are within it, so there are no dipole forces at all")
+                    .map_err(|m| bad("dipoles.cutoff_diameters", m))?,
+            ),
             (None, Some(AllPairs::All)) => None,
             _ => return Err(bad("dipoles", "give exactly one of cutoff_diameters or cutoff = \"all\"".into())),
         };
@@ -416,10 +459,12 @@ impl Scene {
             }
             (None, None) => None,
             (Some(near), Some(every)) => {
-                let near = positive("dipoles.near_diameters", near)?;
-                if every == 0 {
-                    return Err(bad("dipoles.far_every", "expected a whole number of steps ≥ 1, found 0".into()));
-                }
+                let near = at_least_a_diameter(
+                    near,
+                    "no pair of spheres that do not overlap is near, so every pair is summed as a far one",
+                )
+                .map_err(|m| bad("dipoles.near_diameters", m))?;
+                let every = count("dipoles.far_every", every, &limits::SHORT_INTERVAL)? as u32;
                 if let Some(c) = cutoff_diameters
                     && near >= c
                 {
@@ -440,7 +485,7 @@ impl Scene {
         }
         let inter = Interactions {
             sphere: Sphere { law, demag },
-            h_ext: f.field.h_a_per_m,
+            h_ext: h,
             dipoles,
             cutoff,
             skin,
@@ -450,13 +495,16 @@ impl Scene {
         };
         let integrator = f.run.integrator;
         let dt = positive("run.dt_s", f.run.dt_s)?;
+        let steps = count("run.steps", f.run.steps, &limits::STEPS)?;
+        let metrics_every = count("run.metrics_every", f.run.metrics_every, &limits::INTERVAL)?;
+        let dump_every = f.run.dump_every.map(|e| count("run.dump_every", e, &limits::INTERVAL)).transpose()?;
         let tolerance = f.run.tolerance_r.map_or(Ok(AdaptiveHeun::DEFAULT_TOL), |t| positive("run.tolerance_r", t))?;
         let mut guard = GuardParams::default();
         if let Some(o) = f.guard.max_overlap_r {
             guard.max_overlap = positive("guard.max_overlap_r", o)?;
         }
         if let Some(c) = f.guard.chatter_steps {
-            guard.chatter_steps = c.max(1);
+            guard.chatter_steps = count("guard.chatter_steps", c, &limits::SHORT_INTERVAL)? as u32;
         }
         if let Some(s) = f.guard.max_speed_m_s {
             guard.max_speed = positive("guard.max_speed_m_s", s)?;
@@ -468,6 +516,16 @@ impl Scene {
             None => None,
             Some(g) => {
                 let origin = f.field.gradient_origin_m.unwrap_or(std::array::from_fn(|k| 0.5 * (lo[k] + hi[k])));
+                if let Some(o) = origin.iter().find(|o| !(o.abs() <= limits::DEM_LENGTH.max)) {
+                    return Err(bad(
+                        "field.gradient_origin_m",
+                        format!(
+                            "expected finite coordinates within ±{} m, found {}",
+                            limits::num(limits::DEM_LENGTH.max),
+                            limits::num(*o)
+                        ),
+                    ));
+                }
                 Some(crate::dem::system::FieldGradient::new(g, origin).map_err(|e| bad("field.gradient_a_per_m2", e))?)
             }
         };
@@ -482,9 +540,9 @@ impl Scene {
             cutoff_diameters,
             integrator,
             dt,
-            steps: f.run.steps,
-            metrics_every: f.run.metrics_every.max(1),
-            dump_every: f.run.dump_every,
+            steps,
+            metrics_every,
+            dump_every,
             tolerance,
             guard,
             contact_gap,
@@ -500,7 +558,11 @@ impl Scene {
                 let pos = random_insertion(&self.sbox, self.radius, *count, *seed).map_err(|e| Error::input(&self.path, e))?;
                 Ok(Particles::new(&pos, &vec![self.radius; pos.len()], self.density))
             }
-            Start::DataFile(d) => crate::dem::lammps_files::read_data(d, self.density),
+            Start::DataFile(d) => {
+                let p = crate::dem::lammps_files::read_data(d, self.density)?;
+                crate::dem::start::check(&p, &self.sbox, self.guard.max_overlap).map_err(|e| Error::input(d, e))?;
+                Ok(p)
+            }
         }
     }
 
@@ -510,6 +572,16 @@ impl Scene {
             Start::Random { seed, .. } => Some(seed),
             Start::DataFile(_) => None,
         }
+    }
+}
+
+/// A radius in diameters (`dipoles.cutoff_diameters`, `dipoles.near_diameters`): finite and at
+/// least one diameter, the closest two spheres that do not overlap come; below it `why`.
+fn at_least_a_diameter(v: f64, why: &str) -> std::result::Result<f64, String> {
+    if v.is_finite() && v >= 1.0 {
+        Ok(v)
+    } else {
+        Err(format!("expected a finite number of diameters ≥ 1, found {}: below one diameter {why}", limits::num(v)))
     }
 }
 

@@ -202,7 +202,7 @@ fn far_field_keys_are_checked() {
     let e = with("near_diameters = 6.0\nfar_every = 8").unwrap_err().to_string();
     assert!(e.contains("dipoles.near_diameters") && e.contains("below the cutoff"), "{e}");
     let e = with("near_diameters = 2.0\nfar_every = 0").unwrap_err().to_string();
-    assert!(e.contains("dipoles.far_every") && e.contains("≥ 1"), "{e}");
+    assert!(e.contains("dipoles.far_every: expected a whole number of steps from 1 to") && e.ends_with("found 0"), "{e}");
     assert!(far.linear, "the default hold is linear");
     assert!(!with("near_diameters = 2.0\nfar_every = 8\nfar_hold = \"constant\"").unwrap().inter.far.unwrap().linear);
     // A name that is none of the holds: the line of `far_hold`, the name and the valid ones.

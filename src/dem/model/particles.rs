@@ -60,6 +60,35 @@ impl Particles {
     }
 }
 
+/// |v|: √(x² + y² + z²) where the sum of the squares is finite and normal (the same bits
+/// as that formula there), and the largest component times the norm of v over it where the
+/// squares would overflow or underflow: a field of 1.35e154 A/m squares to infinity, and its
+/// norm is not. NaN if a component is NaN.
+pub fn norm(v: Vec3) -> f64 {
+    let s = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if (s.is_finite() && s >= f64::MIN_POSITIVE) || s.is_nan() {
+        return s.sqrt();
+    }
+    let m = v[0].abs().max(v[1].abs()).max(v[2].abs());
+    if m == 0.0 || m.is_infinite() {
+        return m;
+    }
+    let u = [v[0] / m, v[1] / m, v[2] / m];
+    m * (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
+}
+
+/// A vector of magnitude `m` along `v`, whose norm is `vn` > 0: (m/|v|)·v, as a moment is
+/// formed from |H|, where m/|v| is a normal number (the same bits as that formula there), and
+/// m·(v/|v|) where it is not (|H| = 1e300 A/m makes m/|H| subnormal and drops its digits).
+pub fn along(m: f64, v: Vec3, vn: f64) -> Vec3 {
+    let s = m / vn;
+    if s.is_normal() || s == 0.0 || !s.is_finite() {
+        [s * v[0], s * v[1], s * v[2]]
+    } else {
+        [m * (v[0] / vn), m * (v[1] / vn), m * (v[2] / vn)]
+    }
+}
+
 /// Volume of a sphere of radius `r`, m³.
 pub fn sphere_volume(r: f64) -> f64 {
     4.0 / 3.0 * std::f64::consts::PI * r * r * r

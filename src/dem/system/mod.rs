@@ -15,7 +15,7 @@ use crate::dem::isa::Isa;
 use crate::dem::kernels::{self, General, Parallel};
 use crate::dem::model::contact_law::ContactLaw;
 use crate::dem::model::magnetization::Sphere;
-use crate::dem::model::particles::{Faces, Particles, SimBox, Vec3};
+use crate::dem::model::particles::{Faces, Particles, SimBox, Vec3, along, norm};
 use crate::dem::neighbor::{NeighborList, PruneMode};
 use mutual::{MutualError, MutualInfo, MutualParams};
 use rayon::prelude::*;
@@ -77,9 +77,9 @@ impl Interactions {
 
     /// The fixed-model moment of a sphere of radius `r` in the field `h`, A·m².
     pub fn fixed_moment_in(&self, r: f64, h: Vec3) -> Vec3 {
-        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
-        let m = if hn > 0.0 { self.sphere.moment(r, hn) / hn } else { 0.0 };
-        [m * h[0], m * h[1], m * h[2]]
+        let hn = norm(h);
+        // (a zero field keeps the signs of its zeros, as m = 0·h)
+        if hn > 0.0 { along(self.sphere.moment(r, hn), h, hn) } else { [0.0 * h[0], 0.0 * h[1], 0.0 * h[2]] }
     }
 }
 
@@ -154,6 +154,9 @@ pub struct FieldGradient {
 impl FieldGradient {
     /// Check that `g` is symmetric and traceless to round-off relative to its largest entry.
     pub fn new(g: [[f64; 3]; 3], origin: Vec3) -> Result<Self, String> {
+        if let Some(v) = g.iter().flatten().find(|v| !v.is_finite()) {
+            return Err(format!("the field gradient has an entry {v}: every ∂H_a/∂x_b must be a finite number of A/m²"));
+        }
         let scale = g.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
         let tol = 8.0 * f64::EPSILON * scale;
         for a in 0..3 {
@@ -415,7 +418,7 @@ impl System {
     /// the field's unit vector; `None` for any other moments.
     fn parallel_direction(&self) -> Option<Vec3> {
         let h = self.inter.h_ext;
-        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+        let hn = norm(h);
         let fixed = matches!(self.inter.dipoles, DipoleModel::Fixed) && self.gradient.is_none();
         (fixed && hn > 0.0).then(|| [h[0] / hn, h[1] / hn, h[2] / hn])
     }

@@ -84,12 +84,11 @@ pub fn solve(
             .enumerate()
             .map(|(i, hd)| {
                 let h = [h_ext[i][0] + hd[0], h_ext[i][1] + hd[1], h_ext[i][2] + hd[2]];
-                let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+                let hn = crate::dem::model::particles::norm(h);
                 if hn == 0.0 {
                     return [0.0; 3];
                 }
-                let s = vol[i] * sphere.magnetization(hn) / hn;
-                [s * h[0], s * h[1], s * h[2]]
+                crate::dem::model::particles::along(vol[i] * sphere.magnetization(hn), h, hn)
             })
             .collect();
         let mut dmax: f64 = 0.0;

@@ -460,3 +460,46 @@ fn forces_do_not_depend_on_the_thread_count() {
         assert_eq!(forces(1), forces(3), "cutoff {cut:?} full rows {full}");
     }
 }
+
+/// The fixed moment is the law's at |H| along any direction, also where H's square leaves
+/// double precision (|H| = 1.35e154 A/m squares to infinity, 1e-160 to below the normal
+/// range): the tanh law saturates there, and a field of 1e-160 along three axes still has its
+/// moment along H. Below the overflow the moment is the plain formula's, bit for bit.
+#[test]
+fn the_fixed_moment_follows_h_where_its_square_overflows_or_underflows() {
+    use crate::dem::model::magnetization::{Magnetization, Tanh};
+    use crate::dem::model::particles::{norm, sphere_volume};
+    let law = Tanh { chi: 5.25, ms: 2.1 / crate::units::MU0 };
+    let inter = |h: Vec3| Interactions {
+        sphere: Sphere { law: std::sync::Arc::new(law), demag: crate::dem::model::magnetization::Demagnetisation::None },
+        h_ext: h,
+        dipoles: DipoleModel::Fixed,
+        cutoff: None,
+        skin: 0.0,
+        contact: ContactLaw { kn: 1.0, xi: 0.0, no_tension: true },
+        viscosity: 0.0,
+        far: None,
+    };
+    let r = 2.5e-6;
+    let saturated = sphere_volume(r) * law.ms;
+    for h in [1.3e154, 1.35e154, 1e200, 1e300, f64::MAX] {
+        for dir in [[0.0, 0.0, -1.0], [0.6, -0.8, 0.0], [0.48, -0.6, 0.64]] {
+            let m = inter([h * dir[0], h * dir[1], h * dir[2]]).fixed_moment(r);
+            let n = norm(m);
+            assert!((n - saturated).abs() <= 4.0 * f64::EPSILON * saturated, "|H| = {h:e} along {dir:?}: |m| = {n:e}");
+            for k in 0..3 {
+                assert!(
+                    (m[k] - saturated * dir[k]).abs() <= 4.0 * f64::EPSILON * saturated,
+                    "|H| = {h:e} along {dir:?}: m = {m:?}"
+                );
+            }
+        }
+    }
+    let tiny = inter([1e-160, 1e-160, 1e-160]).fixed_moment(r);
+    assert!(tiny.iter().all(|&m| m > 0.0 && m == tiny[0]), "{tiny:?}");
+    let h: Vec3 = [0.6e5, -0.4e5, -1.8e5];
+    let plain = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+    assert_eq!(norm(h).to_bits(), plain.to_bits());
+    let s = sphere_volume(r) * law.magnetization(plain) / plain;
+    assert_eq!(inter(h).fixed_moment(r), [s * h[0], s * h[1], s * h[2]]);
+}
