@@ -45,6 +45,7 @@ use super::post::RegionForce;
 use super::solver::{FieldError, FieldProblem, Formulation, OpenBoundary};
 use crate::error::{Error, Result};
 use crate::fem::{Order, Space};
+use crate::limits;
 use crate::mesh::{GroupRef, Mesh, ReadOptions, read_msh};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -219,7 +220,7 @@ struct ProbeFile {
 struct LineFile {
     from: [f64; 2],
     to: [f64; 2],
-    n: usize,
+    n: i64,
 }
 
 /// A probe: a point or a line of `n` points (m).
@@ -312,15 +313,18 @@ impl Scene {
         let f: SceneFile = crate::toml_file::read_toml(path)?;
         let bad = |msg: String| Error::input(path, msg);
         let dir = path.parent().unwrap_or(Path::new("."));
-        if !(f.length_unit.is_finite() && f.length_unit > 0.0) {
-            return Err(bad(format!("length_unit must be > 0 (metres per mesh unit), got {}", f.length_unit)));
+        if limits::LENGTH.check(f.length_unit).is_err() {
+            return Err(bad(format!(
+                "length_unit: expected metres per mesh unit from {} to {} (a nanometre to a kilometre), found {}",
+                limits::num(limits::LENGTH.min),
+                limits::num(limits::LENGTH.max),
+                limits::num(f.length_unit)
+            )));
         }
         let formulation = match f.formulation {
             FormulationName::Planar => {
                 let depth = f.depth.ok_or_else(|| bad("formulation = \"planar\" needs depth (m)".into()))?;
-                if !(depth.is_finite() && depth > 0.0) {
-                    return Err(bad(format!("depth must be > 0 m, got {depth}")));
-                }
+                limits::LENGTH.check(depth).map_err(|m| bad(format!("depth: {m}")))?;
                 Formulation::Planar { depth }
             }
             FormulationName::Axisymmetric => {
@@ -342,20 +346,35 @@ impl Scene {
                     if m.fill_factor.is_some() {
                         return Err(bad(format!("materials.{name}: fill_factor needs bh_curve (a linear material has none)")));
                     }
-                    if !(mu.is_finite() && mu > 0.0) {
-                        return Err(bad(format!("materials.{name}.mu_r must be > 0, got {mu}")));
-                    }
+                    limits::MU_R.check(mu).map_err(|e| bad(format!("materials.{name}.mu_r: {e}")))?;
                     Material::Linear { mu_r: mu }
                 }
                 (None, Some(csv)) => {
+                    // the factor is the scene's, checked here, so that its error names this key
+                    let fill = m.fill_factor.unwrap_or(1.0);
+                    if !(fill > 0.0 && fill <= 1.0) {
+                        return Err(bad(format!(
+                            "materials.{name}.fill_factor: expected a fraction of iron in the lamination stack, 0 < f ≤ 1, found {}",
+                            limits::num(fill)
+                        )));
+                    }
                     material_files.push(dir.join(csv));
-                    Material::Nonlinear(BhCurve::read(&dir.join(csv), m.fill_factor.unwrap_or(1.0))?)
+                    Material::Nonlinear(BhCurve::read(&dir.join(csv), fill)?)
                 }
                 _ => return Err(bad(format!("materials.{name}: give exactly one of mu_r and bh_curve"))),
             };
             let coercivity = match (m.coercivity, m.magnetization_deg) {
                 (None, None) => [0.0; 2],
-                (Some(hc), Some(deg)) if hc.is_finite() && hc >= 0.0 && deg.is_finite() => {
+                (Some(hc), Some(deg)) => {
+                    if !(hc.is_finite() && hc >= 0.0) {
+                        return Err(bad(format!("materials.{name}.coercivity_A_per_m must be ≥ 0 and finite, got {hc}")));
+                    }
+                    if !(deg.is_finite() && deg.abs() <= 360.0) {
+                        return Err(bad(format!(
+                            "materials.{name}.magnetization_deg: expected an angle from -360 to 360 degrees from +x, found {}",
+                            limits::num(deg)
+                        )));
+                    }
                     if !material.is_linear() {
                         return Err(bad(format!(
                             "materials.{name}: a magnet (coercivity_A_per_m) needs a linear recoil law, mu_r, not bh_curve"
@@ -363,9 +382,6 @@ impl Scene {
                     }
                     let t = deg.to_radians();
                     [hc * t.cos(), hc * t.sin()]
-                }
-                (Some(hc), Some(_)) => {
-                    return Err(bad(format!("materials.{name}.coercivity_A_per_m must be ≥ 0 and finite, got {hc}")));
                 }
                 _ => {
                     return Err(bad(format!(
@@ -419,13 +435,40 @@ impl Scene {
             let area: f64 = (0..tri.len()).filter(|&e| tri.physical[e] == tag).map(|e| mesh.element_measure(tri, e)).sum();
             let j = match (r.turns, r.current_a, r.current_density) {
                 (Some(n), Some(i), None) => {
-                    if !(n.is_finite() && n > 0.0 && i.is_finite()) {
-                        return Err(bad(format!("regions: group {name}: turns must be > 0 and current_A finite")));
+                    if n.fract() != 0.0 || limits::TURNS.check_u64(n as u64).is_err() {
+                        return Err(bad(format!(
+                            "regions: group {name}: turns: {}, found {}",
+                            limits::TURNS.expected(),
+                            limits::num(n)
+                        )));
+                    }
+                    if !(i.abs() <= limits::CURRENT.max) {
+                        return Err(bad(format!(
+                            "regions: group {name}: current_A: {}, found {}",
+                            signed(&limits::CURRENT),
+                            limits::num(i)
+                        )));
                     }
                     coils.push(CoilSide { group: name.clone(), tag, turns: n, current: i, area });
-                    n * i / area
+                    let j = n * i / area;
+                    if !(j.abs() <= limits::CURRENT_DENSITY.max) {
+                        return Err(bad(format!(
+                            "regions: group {name}: turns × current_A over the group's {area:e} m² is {j:e} A/m²: {}",
+                            signed(&limits::CURRENT_DENSITY)
+                        )));
+                    }
+                    j
                 }
-                (None, None, Some(j)) if j.is_finite() => j,
+                (None, None, Some(j)) => {
+                    if !(j.abs() <= limits::CURRENT_DENSITY.max) {
+                        return Err(bad(format!(
+                            "regions: group {name}: current_density_A_m2: {}, found {}",
+                            signed(&limits::CURRENT_DENSITY),
+                            limits::num(j)
+                        )));
+                    }
+                    j
+                }
                 (None, None, None) => 0.0,
                 _ => {
                     return Err(bad(format!(
@@ -500,12 +543,36 @@ impl Scene {
             let (tag, _) = group_of(&fo.group, 2, "forces")?;
             forces.push(ForceSpec { name: fo.name.clone(), tag });
         }
+        if let Some(name) = first_repeat(f.forces.iter().map(|fo| fo.name.as_str())) {
+            return Err(bad(format!("forces: the name {name:?} is given twice; each force is printed under its name")));
+        }
+        if let Some(name) = first_repeat(f.probes.iter().map(|p| p.name.as_str())) {
+            return Err(bad(format!(
+                "probes: the name {name:?} is given twice; each probe is printed and looked up by its name"
+            )));
+        }
         let mut probes = Vec::new();
         for p in &f.probes {
+            let finite = |key: &str, x: &[f64; 2]| -> Result<()> {
+                match x.iter().all(|v| v.is_finite()) {
+                    true => Ok(()),
+                    false => {
+                        Err(bad(format!("probes: {}: {key} = [{}, {}]: expected finite coordinates in m", p.name, x[0], x[1])))
+                    }
+                }
+            };
             probes.push(match (&p.point, &p.line) {
-                (Some(at), None) => Probe::Point { name: p.name.clone(), at: *at },
-                (None, Some(l)) if l.n >= 2 => Probe::Line { name: p.name.clone(), from: l.from, to: l.to, n: l.n },
-                (None, Some(_)) => return Err(bad(format!("probes: {}: a line needs n ≥ 2", p.name))),
+                (Some(at), None) => {
+                    finite("point", at)?;
+                    Probe::Point { name: p.name.clone(), at: *at }
+                }
+                (None, Some(l)) => {
+                    finite("line.from", &l.from)?;
+                    finite("line.to", &l.to)?;
+                    // 10^5 points at most: the limit and its reason are limits::LINE_POINTS
+                    let n = limits::LINE_POINTS.check(l.n).map_err(|m| bad(format!("probes: {}: line.n: {m}", p.name)))?;
+                    Probe::Line { name: p.name.clone(), from: l.from, to: l.to, n: n as usize }
+                }
                 _ => return Err(bad(format!("probes: {}: give exactly one of point and line", p.name))),
             });
         }
@@ -607,6 +674,17 @@ impl Scene {
         let w: BTreeMap<i32, f64> = self.coils.iter().map(|c| (c.tag, c.turns / c.area * c.current / imax)).collect();
         p.weighted_integral_of_a(a, |e| w.get(&p.space.physical[e]).copied().unwrap_or(0.0))
     }
+}
+
+/// The first name that comes twice.
+fn first_repeat<'a>(names: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    let mut seen = std::collections::BTreeSet::new();
+    names.into_iter().find(|n| !seen.insert(*n))
+}
+
+/// What a signed quantity's range expects: its magnitude at most the range's end.
+fn signed(r: &limits::Range) -> String {
+    format!("expected a number of {} within ±{} ({})", r.unit, limits::num(r.max), r.why)
 }
 
 /// The nodes of the line elements of physical group `tag`.

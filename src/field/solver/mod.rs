@@ -345,6 +345,13 @@ impl FieldProblem {
         self.pattern.n_free
     }
 
+    /// The round-off floor of the relative residual ‖R‖/‖F‖, 64 ε √n for n free DOFs (ε times
+    /// the number of terms of a row sum, with a margin): Newton stops there whatever smaller
+    /// tolerance it is given.
+    pub fn residual_floor(&self) -> f64 {
+        64.0 * f64::EPSILON * (self.pattern.n_free as f64).sqrt()
+    }
+
     /// Quadrature points per element.
     pub fn points_per_element(&self) -> usize {
         self.nq

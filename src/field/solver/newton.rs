@@ -260,7 +260,7 @@ impl FieldProblem {
             return Ok(FieldSolution { a, info });
         }
         // round-off floor of the residual: ε · (number of terms) · ‖F‖
-        let floor = 64.0 * f64::EPSILON * (nf as f64).sqrt();
+        let floor = self.residual_floor();
         let mut factored = false;
         let mut full_step = false;
         for it in 1..=params.max_iterations {
