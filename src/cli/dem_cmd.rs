@@ -14,6 +14,7 @@ use crate::dem::scene::{IntegratorKind, Scene};
 use crate::dem::system::mutual::{MutualError, MutualParams};
 use crate::dem::system::{DipoleModel, Interactions, System};
 use crate::error::{Error, Result};
+use crate::limits;
 use crate::units::MU0;
 use serde::Serialize;
 use std::process::ExitCode;
@@ -97,18 +98,15 @@ pub fn pair_force(
 }
 
 fn pair(c: &Common, a: DemPairArgs) -> Result<ExitCode> {
-    let pos = |name: &str, v: f64| -> Result<f64> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(Error::Usage(format!("--{name} must be a positive finite number (SI units), got {v}")))
-        }
-    };
-    let r = pos("radius", a.radius)?;
-    let d = pos("separation", a.separation)?;
-    let h = pos("field", a.field)?;
-    if !a.angle_deg.is_finite() {
-        return Err(Error::Usage(format!("--angle-deg must be finite, got {}", a.angle_deg)));
+    let ranged = |flag: &str, v: f64, r: &limits::Range| r.check(v).map_err(|m| Error::Usage(format!("--{flag}: {m}")));
+    let r = ranged("radius", a.radius, &limits::SPHERE_RADIUS)?;
+    let d = ranged("separation", a.separation, &limits::DEM_LENGTH)?;
+    let h = ranged("field", a.field, &limits::FIELD)?;
+    if !(a.angle_deg.is_finite() && a.angle_deg.abs() <= 360.0) {
+        return Err(Error::Usage(format!(
+            "--angle-deg: expected an angle from -360 to 360 degrees, found {}",
+            limits::num(a.angle_deg)
+        )));
     }
     let mutual = match a.model.as_str() {
         "fixed" => false,
@@ -133,7 +131,29 @@ fn pair(c: &Common, a: DemPairArgs) -> Result<ExitCode> {
     };
     let f = sys.f[1];
     let f0 = fixed.f[1];
-    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let norm = crate::dem::model::particles::norm;
+    // a moment or force that is not a number, or a moment of zero in a field, is no result
+    let inputs = format!(
+        "--radius {} --separation {} --angle-deg {} --field {}",
+        limits::num(r),
+        limits::num(d),
+        a.angle_deg,
+        limits::num(h)
+    );
+    for (what, v) in [
+        ("the moment of the first sphere", sys.p.moment(0)),
+        ("the moment of the second", sys.p.moment(1)),
+        ("the force", f),
+        ("the fixed-dipole force", f0),
+    ] {
+        let n = norm(v);
+        if !n.is_finite() || (what.starts_with("the moment") && n == 0.0) {
+            return Err(Error::Usage(format!(
+                "mrbench dem pair: {what} comes out as [{:e}, {:e}, {:e}] for {inputs}: these inputs combine beyond double precision",
+                v[0], v[1], v[2]
+            )));
+        }
+    }
     let out = PairOut {
         model: if mutual { "mutual" } else { "fixed" },
         radius_m: r,
@@ -261,9 +281,6 @@ fn export_lammps(c: &Common, a: DemExportArgs) -> Result<ExitCode> {
     let sys = run::build(&scene, a.seed)?;
     let mut opts = lammps::DeckOptions::steps(&scene, a.steps.unwrap_or(scene.steps));
     if let Some(d) = a.dump_every {
-        if d == 0 {
-            return Err(Error::Usage("--dump-every must be at least 1".into()));
-        }
         opts.dump_every = d;
     }
     let dir = out_dir(c, "dem-lammps");
@@ -283,14 +300,11 @@ fn study(c: &Common, a: DemStudyArgs) -> Result<ExitCode> {
     let scene = Scene::read(&path)?;
     let mut prm = if a.quick { StudyParams::quick() } else { StudyParams::full() };
     if let Some(n) = a.model_steps {
-        if n == 0 {
-            return Err(Error::Usage("--model-steps must be at least 1".into()));
-        }
         prm.mutual_steps = prm.mutual_steps.min(n);
         prm.model_steps = n;
     }
     if let Some(n) = a.probe_steps {
-        prm.probe_steps = n.max(1);
+        prm.probe_steps = n;
     }
     let out = out_dir(c, "dem");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
@@ -488,8 +502,11 @@ fn whole_test(c: &Common, a: DemWholeTestArgs) -> Result<ExitCode> {
     if !(a.dt_factor.is_finite() && a.dt_factor > 0.0) {
         return Err(Error::Usage(format!("--dt-factor: expected a positive number, found {}", a.dt_factor)));
     }
-    if a.far_every > 0 && !(a.near.is_finite() && a.near > 0.0) {
-        return Err(Error::Usage(format!("--near: expected a positive radius in diameters, found {}", a.near)));
+    if a.far_every > 0 && !(a.near.is_finite() && a.near >= 1.0) {
+        return Err(Error::Usage(format!(
+            "--near: expected a finite number of diameters ≥ 1, found {}: below one diameter no pair of spheres that do not overlap is near",
+            a.near
+        )));
     }
     let out = out_dir(c, "dem");
     let p = WholeTestParams {

@@ -1,6 +1,6 @@
 //! `mrbench field solve | sweep`.
 
-use super::output::{Table, emit};
+use super::output::{Table, emit, note};
 use super::{Common, FieldCommand, FieldExportArgs, FieldSolveArgs, FieldSweepArgs};
 use crate::error::{Error, Result};
 use crate::field::scene::{Probe, Scene};
@@ -83,11 +83,36 @@ struct SolveOut {
 }
 
 /// Current scale for `--current I`: the factor on every coil current.
+/// A solution whose probes, region means or energies are not finite is an error naming the
+/// scene and the current, never a success: every number of a scene is within its range, so
+/// this is the scene's numbers combining beyond double precision.
+fn solution_is_a_number(out: &SolveOut, a: &FieldSolveArgs) -> Result<()> {
+    let probes = out.probes.iter().flat_map(|p| {
+        let values = p.b_x_t.iter().chain(&p.b_y_t).chain(&p.b_abs_t).chain(&p.h_abs_a_m).chain(&p.flux_wb);
+        values.map(move |v| (format!("B or |H| at probe {}", p.name), *v))
+    });
+    let regions = out.regions.iter().map(|r| (format!("the mean |B| of region {}", r.group), r.mean_b_t));
+    let totals = [("the energy", out.energy_j), ("the co-energy", out.coenergy_j), ("the flux linkage", out.flux_linkage_wb)];
+    let all = probes.chain(regions).chain(totals.into_iter().map(|(w, v)| (w.to_string(), v)));
+    for (what, v) in all {
+        if !v.is_finite() {
+            let at = a.current.map_or("its own currents".to_string(), |i| format!("--current {i:e}"));
+            return Err(Error::input(
+                &a.scene,
+                format!("{what} comes out as {v} at {at}: the scene's numbers combine beyond double precision"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn scale_for(scene: &Scene, current: Option<f64>) -> Result<(f64, f64)> {
     let imax = scene.max_current();
     match current {
         None => Ok((1.0, imax)),
-        Some(i) if !i.is_finite() => Err(Error::Usage(format!("--current must be finite (A), got {i}"))),
+        Some(i) if crate::limits::CURRENT.check(i).is_err() => {
+            Err(Error::Usage(format!("--current: {}", crate::limits::CURRENT.check(i).unwrap_err())))
+        }
         Some(i) if imax == 0.0 => Err(Error::Usage(format!(
             "--current {i}: the scene has no coil with a current to scale (give current_A in a [[regions]] entry)"
         ))),
@@ -139,9 +164,7 @@ fn params(method: &str, tolerance: f64) -> Result<FieldParams> {
         "picard" => Method::Picard,
         other => return Err(Error::Usage(format!("--method {other}: expected newton or picard"))),
     };
-    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
-        return Err(Error::Usage(format!("--tolerance must be in (0, 1), got {tolerance}")));
-    }
+    crate::limits::TOLERANCE.check(tolerance).map_err(|m| Error::Usage(format!("--tolerance: {m}")))?;
     let relaxation = if method == Method::Picard { 0.5 } else { 1.0 };
     Ok(FieldParams {
         method,
@@ -163,6 +186,17 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
     let t = Instant::now();
     let p = scene.problem()?;
     let t_setup = t.elapsed().as_secs_f64();
+    if params.tolerance < p.residual_floor() {
+        note(
+            c,
+            &format!(
+                "note: --tolerance {:e} is below the residual's round-off floor at {} DOFs, 64 ε √n = {:.2e}: the solve stops at the floor and reports the residual it reached",
+                params.tolerance,
+                p.dofs(),
+                p.residual_floor()
+            ),
+        );
+    }
     let s = solved(&p, scale, &params, None)?;
     let wall = t.elapsed().as_secs_f64();
     if std::env::var_os("MRBENCH_PHASES").is_some() {
@@ -204,6 +238,7 @@ fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
         flux_linkage_wb: lambda,
         inductance_h: (current != 0.0).then(|| lambda / current),
     };
+    solution_is_a_number(&out, &a)?;
     let dir = super::output::out_dir(c, "field");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     write_fields(&scene, &p, &s.a, &dir)?;

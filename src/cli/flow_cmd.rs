@@ -7,6 +7,7 @@ use crate::fem::Order;
 use crate::flow::duct::{Alg2Params, Duct, DuctError, Viscous};
 use crate::flow::fluid::{CarlsonJolly, TableLaw, YieldLaw};
 use crate::flow::slit::{ProfileKind, ProfilePoint, Slit, YieldProfile};
+use crate::limits;
 use crate::mesh::Mesh;
 use crate::mesh::{DataLocation, ReadOptions, ResultView, read_msh, write_msh22, write_vtu};
 use serde::Serialize;
@@ -20,20 +21,10 @@ pub fn run(c: &Common, f: FlowCommand) -> Result<ExitCode> {
     }
 }
 
-fn positive(name: &str, v: f64) -> Result<f64> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::Usage(format!("--{name} must be a positive finite number (SI units), got {v}")))
-    }
-}
-
-fn non_negative(name: &str, v: f64) -> Result<f64> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::Usage(format!("--{name} must be a finite number ≥ 0 (SI units), got {v}")))
-    }
+/// The flag's value if it lies in the range its model holds for ([`crate::limits`]); else
+/// an error naming the flag, the range and its reason.
+fn ranged(flag: &str, v: f64, r: &limits::Range) -> Result<f64> {
+    r.check(v).map_err(|m| Error::Usage(format!("--{flag}: {m}")))
 }
 
 /// Either side of the Δp–Q relation, checked.
@@ -44,10 +35,30 @@ enum Given {
 
 fn given(f: &FlowCommon) -> Result<Given> {
     match (f.dp, f.flow_rate) {
-        (Some(dp), None) => Ok(Given::Dp(non_negative("dp", dp)?)),
-        (None, Some(q)) => Ok(Given::Q(non_negative("flow-rate", q)?)),
+        (Some(dp), None) => Ok(Given::Dp(ranged("dp", dp, &limits::PRESSURE_DROP)?)),
+        (None, Some(q)) => Ok(Given::Q(ranged("flow-rate", q, &limits::FLOW_RATE)?)),
         _ => Err(Error::Usage("give exactly one of --dp and --flow-rate".into())),
     }
+}
+
+/// The flags a result came from, as a user typed them, for the message of a result that is
+/// not a number.
+fn flags_of(pairs: &[(&str, Option<f64>)]) -> String {
+    pairs.iter().filter_map(|(f, v)| v.map(|v| format!("--{f} {}", limits::num(v)))).collect::<Vec<_>>().join(" ")
+}
+
+/// A result that is not finite, or zero where its inputs say it is not, is an error naming the
+/// inputs, never a success: with every input within its range this does not happen, and where
+/// it would, the numbers combine beyond double precision.
+fn result_is_a_number(command: &str, values: &[(&str, f64, bool)], inputs: &str) -> Result<()> {
+    for &(name, v, positive) in values {
+        if !v.is_finite() || (positive && v == 0.0) {
+            return Err(Error::Usage(format!(
+                "mrbench {command}: {name} comes out as {v} for {inputs}: these inputs combine beyond double precision"
+            )));
+        }
+    }
+    Ok(())
 }
 
 #[derive(Serialize)]
@@ -83,6 +94,10 @@ pub fn fluid_law(name: &str) -> Result<Box<dyn YieldLaw>> {
 pub fn read_profile(path: &Path, column: &str, law: Option<&dyn YieldLaw>) -> Result<YieldProfile> {
     let (points, _) = crate::io::read_two_columns(path, ["s_m", column])?;
     let points: Vec<(f64, f64)> = points.into_iter().map(|(s, v)| (s, law.map_or(v, |l| l.yield_stress(v)))).collect();
+    if let Some((k, (s, tau))) = points.iter().enumerate().find(|(_, p)| limits::YIELD_STRESS.check(p.1).is_err()) {
+        let e = limits::YIELD_STRESS.check(*tau).unwrap_err();
+        return Err(Error::input(path, format!("row {} (s = {s:e} m): τ0: {e}", k + 1)));
+    }
     YieldProfile::table(&points).map_err(|e| Error::input(path, e))
 }
 
@@ -124,16 +139,25 @@ fn field_profile(scene_path: &Path, probe: &str, current: Option<f64>, gap: f64,
 
 fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
     let s = Slit {
-        gap: positive("gap", a.gap)?,
-        width: positive("width", a.width)?,
-        length: positive("length", a.flow.length)?,
-        viscosity: positive("viscosity", a.flow.viscosity)?,
+        gap: ranged("gap", a.gap, &limits::LENGTH)?,
+        width: ranged("width", a.width, &limits::LENGTH)?,
+        length: ranged("length", a.flow.length, &limits::LENGTH)?,
+        viscosity: ranged("viscosity", a.flow.viscosity, &limits::VISCOSITY)?,
+    };
+    // 0 asks for no profile; up to 10^5 points otherwise (the limit's reason is in limits)
+    let profile_points = match a.profile_points {
+        0 => 0,
+        n => limits::PROFILE_POINTS
+            .check_u64(n as u64)
+            .map_err(|m| Error::Usage(format!("--profile-points: 0 for no profile, else {m}")))? as usize,
     };
     let profile = match (&a.yield_profile, a.yield_quadratic, &a.field_profile) {
         (Some(p), _, _) => read_profile(p, "tau0_Pa", None)?,
-        (None, Some([tc, tw]), _) => {
-            YieldProfile::quadratic(non_negative("yield-quadratic", tc)?, non_negative("yield-quadratic", tw)?, s.gap)
-        }
+        (None, Some([tc, tw]), _) => YieldProfile::quadratic(
+            ranged("yield-quadratic", tc, &limits::YIELD_STRESS)?,
+            ranged("yield-quadratic", tw, &limits::YIELD_STRESS)?,
+            s.gap,
+        ),
         (None, None, Some(p)) => {
             let law = fluid_law(&a.fluid)?;
             read_profile(p, "B_T", Some(law.as_ref()))?
@@ -143,7 +167,7 @@ fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
                 let law = fluid_law(&a.fluid)?;
                 field_profile(scene, &a.field_probe, a.field_current, s.gap, law.as_ref())?
             }
-            None => YieldProfile::constant(non_negative("yield-stress", a.yield_stress)?),
+            None => YieldProfile::constant(ranged("yield-stress", a.yield_stress, &limits::YIELD_STRESS)?),
         },
     };
     let (q, dp) = match given(&a.flow)? {
@@ -162,8 +186,27 @@ fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
         pressure_drop_pa: dp,
         plug_fraction: s.plug_fraction(&profile, dp),
         onset_pressure_drop_pa: s.onset_pressure_drop(&profile),
-        velocity_profile: if a.profile_points > 0 { s.velocity_profile(&profile, dp, a.profile_points) } else { Vec::new() },
+        velocity_profile: if profile_points > 0 { s.velocity_profile(&profile, dp, profile_points) } else { Vec::new() },
     };
+    let inputs = flags_of(&[
+        ("gap", Some(a.gap)),
+        ("width", Some(a.width)),
+        ("length", Some(a.flow.length)),
+        ("viscosity", Some(a.flow.viscosity)),
+        ("yield-stress", Some(a.yield_stress)),
+        ("dp", a.flow.dp),
+        ("flow-rate", a.flow.flow_rate),
+    ]);
+    // flowing beyond the rounding of φ = 2τ0/(G h) at the onset, where Q rightly rounds to 0
+    let flowing = dp > out.onset_pressure_drop_pa * (1.0 + 16.0 * f64::EPSILON);
+    let mut values = vec![
+        ("the flow rate", q, flowing),
+        ("the pressure drop", dp, q > 0.0),
+        ("the plug fraction", out.plug_fraction, false),
+        ("the onset pressure drop", out.onset_pressure_drop_pa, false),
+    ];
+    values.extend(out.velocity_profile.iter().map(|p| ("a velocity of the profile", p.u_m_s, false)));
+    result_is_a_number("flow slit", &values, &inputs)?;
     let mut t = Table::new(&["model", "flow_rate_m3_s", "pressure_drop_pa", "plug_fraction", "onset_pressure_drop_pa"]);
     t.row(vec![
         out.model.into(),
@@ -194,33 +237,46 @@ struct DuctOut {
 }
 
 fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
-    let len = positive("length", a.flow.length)?;
-    let mu = positive("viscosity", a.flow.viscosity)?;
-    let tau = non_negative("yield-stress", a.yield_stress)?;
-    let tol = positive("tolerance", a.tolerance)?;
-    let (mesh, size) = match &a.mesh {
+    let len = ranged("length", a.flow.length, &limits::LENGTH)?;
+    let mu = ranged("viscosity", a.flow.viscosity, &limits::VISCOSITY)?;
+    let tau = ranged("yield-stress", a.yield_stress, &limits::YIELD_STRESS)?;
+    let tol = ranged("tolerance", a.tolerance, &limits::TOLERANCE)?;
+    let (mesh, size, source) = match &a.mesh {
         Some(file) => {
             let m = read_msh(file, ReadOptions::default())?;
+            duct_section(&m, file)?;
             let t = m.triangles().map_err(|e| Error::input(file, e))?;
             let h = (0..t.len()).map(|e| (2.0 * m.element_measure(t, e)).sqrt()).fold(0.0, f64::max);
-            (m, h)
+            (m, h, format!("--mesh {}", file.display()))
         }
         None => {
-            let (w, h) = (positive("width", a.width.unwrap_or(f64::NAN))?, positive("height", a.height.unwrap_or(f64::NAN))?);
-            let size = positive("mesh-size", a.mesh_size.unwrap_or(w.min(h) / 16.0))?;
-            let (nx, ny) = ((w / size).ceil().max(1.0) as usize, (h / size).ceil().max(1.0) as usize);
-            if nx * ny > 4_000_000 {
-                return Err(Error::Usage(format!(
-                    "--mesh-size {size}: {nx} × {ny} cells is more than this command meshes (4e6)"
-                )));
-            }
-            (Mesh::structured_rectangle(w, h, nx, ny), size)
+            let w = ranged("width", a.width.unwrap_or(f64::NAN), &limits::LENGTH)?;
+            let h = ranged("height", a.height.unwrap_or(f64::NAN), &limits::LENGTH)?;
+            let (size, source) = match a.mesh_size {
+                Some(s) => (ranged("mesh-size", s, &limits::LENGTH)?, format!("--mesh-size {}", limits::num(s))),
+                None => (
+                    w.min(h) / 16.0,
+                    format!(
+                        "--width {} and --height {} with the default element size min(W, H)/16",
+                        limits::num(w),
+                        limits::num(h)
+                    ),
+                ),
+            };
+            let (nx, ny) = rectangle_cells(w, h, size, &source)?;
+            (Mesh::structured_rectangle(w, h, nx, ny), size, source)
         }
     };
     let order = if a.order == 1 { Order::P1 } else { Order::P2 };
     let fail = |e: DuctError| Error::solver("mrbench flow duct", e);
     let d = Duct::new(&mesh, order, Viscous::Bingham { viscosity: mu }, move |_, _| tau).map_err(fail)?;
-    let params = Alg2Params { tolerance: tol, max_iterations: a.max_iterations, ..Default::default() };
+    if d.dofs() < MIN_DUCT_DOFS {
+        return Err(Error::Usage(format!(
+            "{source}: the section has {} velocity DOFs inside its no-slip wall; at least {MIN_DUCT_DOFS} (4 × 4 P1 cells) resolve a flow",
+            d.dofs()
+        )));
+    }
+    let params = Alg2Params { tolerance: tol, max_iterations: a.max_iterations as usize, ..Default::default() };
     let (sol, solves, iterations, dp) = match given(&a.flow)? {
         Given::Dp(dp) => {
             let s = d.solve_alg2(dp / len, &params, None).map_err(fail)?;
@@ -251,6 +307,21 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
         mesh_size_m: size,
         alg2_solves: solves,
     };
+    let inputs = flags_of(&[
+        ("width", a.width),
+        ("height", a.height),
+        ("length", Some(a.flow.length)),
+        ("viscosity", Some(a.flow.viscosity)),
+        ("yield-stress", Some(a.yield_stress)),
+        ("dp", a.flow.dp),
+        ("flow-rate", a.flow.flow_rate),
+    ]);
+    let values = [
+        ("the flow rate", out.flow_rate_m3_s, false),
+        ("the pressure drop", out.pressure_drop_pa, out.flow_rate_m3_s > 0.0),
+        ("the plug fraction", out.plug_fraction, false),
+    ];
+    result_is_a_number("flow duct", &values, &inputs)?;
     write_duct_fields(&d, &mesh, &sol.u, &sol.unyielded, &super::output::out_dir(c, "flow"))?;
     let mut t = Table::new(&[
         "model",
@@ -277,6 +348,56 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
     ]);
     emit(c.format, &out, &t)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Cells of a structured section: the most this command meshes (`4·10^6` cells, 16·10^6 P2
+/// DOFs: gigabytes and hours of ALG2), the fewest 4 across the narrow side (fewer leave the
+/// velocity between the walls and the plug unresolved). Counted in floating point, so a size
+/// far below the sides is refused rather than wrapped; `source` names the flags that set it.
+fn rectangle_cells(w: f64, h: f64, size: f64, source: &str) -> Result<(usize, usize)> {
+    const MAX_CELLS: f64 = 4e6;
+    let (nx, ny) = ((w / size).ceil().max(1.0), (h / size).ceil().max(1.0));
+    if nx * ny > MAX_CELLS {
+        return Err(Error::Usage(format!(
+            "{source}: a {} × {} m section in cells of {} m is {nx:.0} × {ny:.0} cells, more than this command meshes \
+             (4e6 cells: 16e6 P2 DOFs, gigabytes and hours of ALG2); give a larger --mesh-size",
+            limits::num(w),
+            limits::num(h),
+            limits::num(size)
+        )));
+    }
+    if nx.min(ny) < 4.0 {
+        return Err(Error::Usage(format!(
+            "{source}: a {} × {} m section in cells of {} m is {nx:.0} × {ny:.0} cells; at least 4 across the \
+             narrow side resolve the velocity between the walls and the plug",
+            limits::num(w),
+            limits::num(h),
+            limits::num(size)
+        )));
+    }
+    Ok((nx as usize, ny as usize))
+}
+
+/// The fewest velocity DOFs a duct solve takes: those of 4 × 4 P1 cells.
+const MIN_DUCT_DOFS: usize = 9;
+
+/// A duct section is one 2D physical group, the fluid, with no slip on its whole boundary:
+/// a mesh of several regions (a field mesh) would be solved as if all of it were fluid.
+fn duct_section(m: &Mesh, file: &Path) -> Result<()> {
+    let regions: Vec<String> =
+        m.groups.iter().filter(|g| g.dim == 2).map(|g| g.name.clone().unwrap_or_else(|| g.tag.to_string())).collect();
+    if regions.len() > 1 {
+        return Err(Error::input(
+            file,
+            format!(
+                "--mesh: a duct section is one 2D physical group, the fluid, with no slip on its whole boundary; this mesh has {}: {} \
+                 (mesh the fluid's section alone)",
+                regions.len(),
+                regions.join(", ")
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Writes the velocity (at the mesh nodes) and the unyielded fraction of each element as

@@ -12,6 +12,7 @@ mod readme;
 mod valve_cmd;
 
 use crate::error::Error;
+use crate::limits;
 use clap::{Args, Parser, Subcommand};
 use output::Format;
 use std::path::PathBuf;
@@ -253,13 +254,13 @@ pub struct DemExportArgs {
     /// The scene file (TOML)
     pub scene: PathBuf,
     /// Number of steps of the LAMMPS run (0: forces only) [default: the scene's]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = |s: &str| limits::DECK_STEPS.parse(s))]
     pub steps: Option<u64>,
     /// Seed of the random start [default: the scene's]
     #[arg(long)]
     pub seed: Option<u64>,
     /// Dump every this many steps [default: the scene's dump_every, else once at the end]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = |s: &str| limits::INTERVAL.parse(s))]
     pub dump_every: Option<u64>,
 }
 
@@ -300,7 +301,7 @@ pub struct DemWholeTestArgs {
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(2..=100))]
     pub seeds: u64,
     /// Length of every run in steps of the scene's dt [default: the scene's]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = |s: &str| limits::STEPS.parse(s))]
     pub steps: Option<u64>,
 }
 
@@ -313,10 +314,10 @@ pub struct DemStudyArgs {
     #[arg(long)]
     pub quick: bool,
     /// Length of the model-choice runs in steps of the scene's dt [default: 20000, --quick 2000]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = |s: &str| limits::STEPS.parse(s))]
     pub model_steps: Option<u64>,
     /// Steps of each bisection run [default: 4000, --quick 1500]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = |s: &str| limits::STEPS.parse(s))]
     pub probe_steps: Option<u64>,
 }
 
@@ -352,7 +353,7 @@ pub struct DemRunArgs {
     /// The scene file (TOML)
     pub scene: PathBuf,
     /// Number of steps [default: the scene's]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = |s: &str| limits::STEPS.parse(s))]
     pub steps: Option<u64>,
     /// Integrator: verlet, overdamped, overdamped-implicit, overdamped-implicit-heun or overdamped-implicit-bdf2 [default: the scene's]
     #[arg(long)]
@@ -551,8 +552,8 @@ pub struct DuctArgs {
     #[arg(long, allow_hyphen_values = true, default_value_t = 1e-6)]
     pub tolerance: f64,
     /// ALG2 iteration cap
-    #[arg(long, default_value_t = 50_000)]
-    pub max_iterations: usize,
+    #[arg(long, default_value_t = 50_000, allow_hyphen_values = true, value_parser = |s: &str| limits::ITERATIONS.parse(s))]
+    pub max_iterations: u64,
 }
 
 #[derive(Subcommand, Debug)]
@@ -618,7 +619,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 200_000, value_parser = clap::value_parser!(u64).range(4..=20_000_000))]
     pub nodes: u64,
     /// field: approximate DOFs of the valve meshes gmsh generates for the GetDP comparison
-    #[arg(long, value_delimiter = ',', default_value = "50000,200000,800000")]
+    #[arg(long, value_delimiter = ',', default_value = "50000,200000,800000", value_parser = |s: &str| limits::FIELD_DOFS.parse(s))]
     pub field_dofs: Vec<u64>,
     /// Also rewrite the speed table of this README between its `<!-- bench:begin -->` and
     /// `<!-- bench:end -->` lines, from every family's rows in OUT/bench.json
@@ -669,6 +670,7 @@ const FLAGS: &[(&str, &str)] = &[
     ("whole_test.seed", "--seed"),
     ("whole_test.steps", "--steps"),
     ("run.dt", "--dt"),
+    ("run.steps", "--steps"),
     ("valve.viscosity", "--viscosity"),
     ("valve.length", "--length"),
     ("valve.tolerance", "--tolerance"),

@@ -75,9 +75,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     if !(a.tolerance > 0.0 && a.tolerance < 1.0) {
         return Err(Error::Usage(format!("--tolerance must be in (0, 1), got {}", a.tolerance)));
     }
-    if a.duct_cells == 0 || a.duct_cells > 200 {
-        return Err(Error::Usage(format!("--duct-cells must be 1 to 200, got {}", a.duct_cells)));
-    }
+    crate::limits::DUCT_CELLS.check_u64(a.duct_cells as u64).map_err(|m| Error::Usage(format!("--duct-cells: {m}")))?;
     let pb = super::output::progress(c, 1, "valve");
     let progress = |what: &str, done: usize, all: usize| {
         pb.set_length(all as u64);

@@ -76,6 +76,13 @@ impl DataSet {
                         ));
                     }
                 }
+                if let Some((k, n)) = names.iter().enumerate().find(|(k, n)| names[..*k].contains(n)) {
+                    let first = names.iter().position(|m| m == n).unwrap_or(0);
+                    return Err(err(
+                        line,
+                        format!("column {n:?} is both column {} and column {}; each column is given once", first + 1, k + 1),
+                    ));
+                }
                 if let Some(u) = names.iter().find(|n| !REQUIRED.contains(&n.as_str()) && !OPTIONAL.contains(&n.as_str())) {
                     return Err(err(
                         line,
@@ -105,6 +112,13 @@ impl DataSet {
                 pressure_drop_uncertainty_pa: get("pressure_drop_uncertainty_pa")?,
                 line,
             };
+            for (name, v, r) in [
+                ("flow_rate_m3_s", p.flow_rate_m3_s, &crate::limits::FLOW_RATE),
+                ("pressure_drop_pa", p.pressure_drop_pa, &crate::limits::PRESSURE_DROP),
+                ("current_a", p.current_a, &crate::limits::CURRENT),
+            ] {
+                r.check(v).map_err(|m| err(line, format!("{name}: {m}")))?;
+            }
             if p.flow_rate_m3_s == 0.0 {
                 return Err(err(
                     line,
@@ -196,6 +210,10 @@ mod tests {
             ),
             ("# source: x\nflow_rate_m3_s,pressure_drop_pa,current_a\n1e-5,2\n", "line 3: 2 values, the header has 3"),
             ("# source: x\nflow_rate_m3_s,pressure_drop_pa,current_a,colour\n", "line 2: unknown column \"colour\""),
+            (
+                "# source: x\nflow_rate_m3_s,pressure_drop_pa,current_a,pressure_drop_pa\n1e-5,2,1,3\n",
+                "line 2: column \"pressure_drop_pa\" is both column 2 and column 4",
+            ),
             ("# source: x\nflow_rate_m3_s,pressure_drop_pa,current_a\n", "no data rows"),
         ] {
             let e = parse(text).unwrap_err().to_string();

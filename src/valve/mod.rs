@@ -30,6 +30,7 @@ use crate::field::{FieldParams, FieldProblem, FieldSolution, Formulation};
 use crate::flow::duct::{Alg2Params, Duct, Viscous};
 use crate::flow::fluid::YieldLaw;
 use crate::flow::slit::Slit;
+use crate::limits;
 use crate::mesh::{Mesh, PointLocator};
 use ladder::{Model, Reading, SlitInput, trapezoid_mean};
 use serde::Serialize;
@@ -376,8 +377,20 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
             return Err(Error::invalid(field, format!("must be a positive finite number (SI units), got {v}")));
         }
     }
+    // each value is a solve per model: the lists' lengths are limited as limits::SWEEP_VALUES says
+    limits::sweep_length(cfg.flow_rates.len()).map_err(|m| Error::invalid("valve.flow_rates", m))?;
+    if let Some(c) = &cfg.currents {
+        limits::sweep_length(c.len()).map_err(|m| Error::invalid("valve.currents", m))?;
+    }
     if let Some(q) = cfg.flow_rates.iter().find(|q| !(q.is_finite() && **q > 0.0)) {
         return Err(Error::invalid("valve.flow_rates", format!("every flow rate must be a finite number > 0 m³/s, got {q}")));
+    }
+    // and within the ranges the slit and duct models hold for
+    for (field, v, r) in [("valve.viscosity", cfg.viscosity, &limits::VISCOSITY), ("valve.length", length, &limits::LENGTH)] {
+        r.check(v).map_err(|m| Error::invalid(field, m))?;
+    }
+    for &q in &cfg.flow_rates {
+        limits::FLOW_RATE.check(q).map_err(|m| Error::invalid("valve.flow_rates", m))?;
     }
     let imax = scene.max_current();
     if imax == 0.0 {
@@ -428,6 +441,9 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
     currents.sort_by(f64::total_cmp);
     if let Some(i) = currents.iter().find(|i| !i.is_finite() || **i < 0.0) {
         return Err(Error::invalid("valve.currents", format!("every current must be a finite number ≥ 0 A, got {i}")));
+    }
+    for &i in &currents {
+        limits::CURRENT.check(i).map_err(|m| Error::invalid("valve.currents", m))?;
     }
     field.last = None;
 
