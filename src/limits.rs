@@ -181,6 +181,10 @@ pub const TURNS: Count =
 pub const LENGTH: Range =
     Range::new("m", 1e-9, 1e3, "a nanometre to a kilometre: below it no material is a continuum, above it no device exists");
 
+/// Metres per mesh unit (`length_unit`, `--length-unit`).
+pub const LENGTH_UNIT: Range =
+    Range::new("m per mesh unit", 1e-9, 1e3, "from a mesh drawn in nanometres to one drawn in kilometres");
+
 /// Plastic viscosity (Pa·s).
 pub const VISCOSITY: Range =
     Range::new("Pa·s", 1e-6, 1e9, "from below any liquid's (liquid helium, 3e-6 Pa·s) to beyond pitch's (1e8 Pa·s)");

@@ -41,9 +41,7 @@ struct MeshInfo<'a> {
 /// The mesh of a `mesh` command; elements in no physical group, which its region list
 /// leaves out, are said on stderr.
 fn read_mesh(c: &Common, file: &Path, length_unit: f64) -> Result<Mesh> {
-    if !(length_unit.is_finite() && length_unit > 0.0) {
-        return Err(Error::Usage(format!("--length-unit must be a positive number of metres per mesh unit, got {length_unit}")));
-    }
+    crate::limits::LENGTH_UNIT.check(length_unit).map_err(|m| Error::Usage(format!("--length-unit: {m}")))?;
     let mesh = read_msh(file, ReadOptions { length_unit })?;
     if let Some(w) = mesh.untagged_warning() {
         note(c, &format!("warning: {}: {w}", file.display()));

@@ -20,7 +20,7 @@ pub fn run(c: &Common, f: FieldCommand) -> Result<ExitCode> {
 
 fn export(c: &Common, a: FieldExportArgs) -> Result<ExitCode> {
     let scene = Scene::read_with_mesh(&a.scene, a.mesh.as_deref())?;
-    let (scale, _) = scale_for(&scene, a.current)?;
+    let (scale, _) = scale_for(&scene, a.current, "--current")?;
     let pro = crate::field::getdp::pro(&scene, scale, a.tolerance)?;
     let dir = super::output::out_dir(c, "field");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
@@ -106,15 +106,16 @@ fn solution_is_a_number(out: &SolveOut, a: &FieldSolveArgs) -> Result<()> {
     Ok(())
 }
 
-fn scale_for(scene: &Scene, current: Option<f64>) -> Result<(f64, f64)> {
+/// The factor that scales the scene's coils to `current` (A), given by `flag`.
+fn scale_for(scene: &Scene, current: Option<f64>, flag: &str) -> Result<(f64, f64)> {
     let imax = scene.max_current();
     match current {
         None => Ok((1.0, imax)),
         Some(i) if crate::limits::CURRENT.check(i).is_err() => {
-            Err(Error::Usage(format!("--current: {}", crate::limits::CURRENT.check(i).unwrap_err())))
+            Err(Error::Usage(format!("{flag}: {}", crate::limits::CURRENT.check(i).unwrap_err())))
         }
         Some(i) if imax == 0.0 => Err(Error::Usage(format!(
-            "--current {i}: the scene has no coil with a current to scale (give current_A in a [[regions]] entry)"
+            "{flag} {i}: the scene has no coil with a current to scale (give current_A in a [[regions]] entry)"
         ))),
         Some(i) => Ok((i / imax, i)),
     }
@@ -181,7 +182,7 @@ fn solved(p: &FieldProblem, scale: f64, params: &FieldParams, start: Option<&[f6
 
 fn solve(c: &Common, a: FieldSolveArgs) -> Result<ExitCode> {
     let scene = Scene::read_with_mesh(&a.scene, a.mesh.as_deref())?;
-    let (scale, current) = scale_for(&scene, a.current)?;
+    let (scale, current) = scale_for(&scene, a.current, "--current")?;
     let params = params(&a.method, a.tolerance)?;
     let t = Instant::now();
     let p = scene.problem()?;
@@ -314,7 +315,7 @@ fn sweep(c: &Common, a: FieldSweepArgs) -> Result<ExitCode> {
     let mut rows = Vec::new();
     let mut last: Option<Vec<f64>> = None;
     for &i in &a.currents {
-        let (scale, current) = scale_for(&scene, Some(i))?;
+        let (scale, current) = scale_for(&scene, Some(i), "--currents")?;
         let s = p
             .solve_with(&mut chol, scale, &params, last.as_deref())
             .map_err(|e| Error::solver(format!("mrbench field sweep at {i} A"), e))?;

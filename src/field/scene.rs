@@ -313,14 +313,7 @@ impl Scene {
         let f: SceneFile = crate::toml_file::read_toml(path)?;
         let bad = |msg: String| Error::input(path, msg);
         let dir = path.parent().unwrap_or(Path::new("."));
-        if limits::LENGTH.check(f.length_unit).is_err() {
-            return Err(bad(format!(
-                "length_unit: expected metres per mesh unit from {} to {} (a nanometre to a kilometre), found {}",
-                limits::num(limits::LENGTH.min),
-                limits::num(limits::LENGTH.max),
-                limits::num(f.length_unit)
-            )));
-        }
+        limits::LENGTH_UNIT.check(f.length_unit).map_err(|m| bad(format!("length_unit: {m}")))?;
         let formulation = match f.formulation {
             FormulationName::Planar => {
                 let depth = f.depth.ok_or_else(|| bad("formulation = \"planar\" needs depth (m)".into()))?;
