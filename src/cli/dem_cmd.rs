@@ -273,6 +273,17 @@ fn run_scene(c: &Common, a: DemRunArgs) -> Result<ExitCode> {
         eprintln!("mrbench dem run: stopped: {e}");
         return Ok(ExitCode::from(EXIT_CHECK_FAILED));
     }
+    // With the guard off nothing stops a run that leaves the numbers; its end is then no
+    // result, and the run fails as an unstable one does (its outputs are written to look at).
+    let energies = [("kinetic", last.kinetic_energy_j), ("magnetic", last.magnetic_energy_j), ("elastic", last.elastic_energy_j)];
+    if let Some((what, e)) = energies.iter().find(|(_, e)| !e.is_finite()) {
+        let why = match scene.guard.enabled {
+            false => "the guard is off (guard.enabled = false), so no step stopped the run where it went",
+            true => "the guard checks positions, velocities and forces, which stayed finite",
+        };
+        eprintln!("mrbench dem run: the end is not a number: its {what} energy is {e} after {} steps; {why}", res.steps_done);
+        return Ok(ExitCode::from(EXIT_CHECK_FAILED));
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -417,3 +417,28 @@ fn field_sweep_reports_b_and_inductance_per_current() {
         assert!((l - li).abs() <= 1e-9 * l, "{l} {li}");
     }
 }
+
+/// Issue #31: with the guard off, a run whose numbers leave double precision is not printed as
+/// a success: its end's energies are NaN, and it exits 1 saying so (its outputs are written).
+#[test]
+fn a_run_with_the_guard_off_that_goes_to_nan_exits_1_saying_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("reference/dem/paper.toml")).unwrap();
+    let scene = [
+        ("count = 1000", "count = 20"),
+        ("steps = 500000", "steps = 200"),
+        ("dt_s = 1.6e-8", "dt_s = 1e-4"),
+        ("metrics_every = 5000", "metrics_every = 50"),
+        ("dump_every = 50000", "dump_every = 100\n\n[guard]\nenabled = false"),
+    ]
+    .iter()
+    .fold(text, |t, (a, b)| t.replace(a, b));
+    let path = dir.path().join("nan.toml");
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.path().join("out");
+    let o = mrbench(&["dem", "run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"], &root());
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("the end is not a number") && e.contains("after 200 steps") && e.contains("guard.enabled = false"), "{e}");
+    assert!(out.join("run.json").exists() && out.join("metrics.csv").exists());
+}
