@@ -89,6 +89,11 @@ pub fn read_data_file(path: &Path) -> Result<DataFile> {
 
 /// The particles of a data file whose atoms all have the scene's `density` (kg/m³).
 pub fn read_data(path: &Path, density: f64) -> Result<Particles> {
+    read_data_of_density(path, density).map(|d| d.particles)
+}
+
+/// [`read_data`] with the rest of the file (its box, each atom's line).
+pub fn read_data_of_density(path: &Path, density: f64) -> Result<DataFile> {
     let d = read_data_file(path)?;
     for (i, &rho) in d.density.iter().enumerate() {
         if (rho - density).abs() > 1e-12 * density {
@@ -98,7 +103,7 @@ pub fn read_data(path: &Path, density: f64) -> Result<Particles> {
             ));
         }
     }
-    Ok(d.particles)
+    Ok(d)
 }
 
 fn parse_data(text: &str, path: &Path) -> Result<DataFile> {

@@ -559,9 +559,10 @@ impl Scene {
                 Ok(Particles::new(&pos, &vec![self.radius; pos.len()], self.density))
             }
             Start::DataFile(d) => {
-                let p = crate::dem::lammps_files::read_data(d, self.density)?;
-                crate::dem::start::check(&p, &self.sbox, self.guard.max_overlap).map_err(|e| Error::input(d, e))?;
-                Ok(p)
+                let file = crate::dem::lammps_files::read_data_of_density(d, self.density)?;
+                crate::dem::start::same_box(file.lo, file.hi, &self.sbox).map_err(|e| Error::input(d, e))?;
+                crate::dem::start::check(&file.particles, &self.sbox, self.guard.max_overlap).map_err(|e| Error::input(d, e))?;
+                Ok(file.particles)
             }
         }
     }

@@ -1,5 +1,5 @@
-//! A start configuration read from a file is input, checked as input: every centre inside the
-//! box, no sphere through a wall and no two spheres inside each other by more than the
+//! A start configuration read from a file is input, checked as input: the file's box the
+//! scene's, every centre inside it, no sphere through a wall and no two spheres inside each other by more than the
 //! stability guard allows (`guard.max_overlap_r`, a fraction of the smaller radius). Such a
 //! start would trip the guard at step 1 and read as an unstable integrator; it is refused
 //! before the run instead (exit 2), naming the spheres by their ids in the file (index + 1)
@@ -8,6 +8,28 @@
 use crate::dem::model::particles::{Faces, Particles, SimBox, Vec3};
 use crate::limits::num;
 use std::collections::HashMap;
+
+/// The data file's box (`lo`, `hi`) is the scene's, to 4 ulps of each side: a run uses the
+/// scene's box, and positions made for another box would be read into it without a word.
+pub fn same_box(lo: Vec3, hi: Vec3, sbox: &SimBox) -> Result<(), String> {
+    let axis = ["x", "y", "z"];
+    for k in 0..3 {
+        let tol = 4.0 * f64::EPSILON * sbox.length(k);
+        if (lo[k] - sbox.lo[k]).abs() > tol || (hi[k] - sbox.hi[k]).abs() > tol {
+            return Err(format!(
+                "its box, {} from {} to {} m, is not the scene's (box.origin_m and box.size_m: {} from {} to {} m); \
+                 a run takes the scene's box, so write the file for it or give the scene the file's",
+                axis[k],
+                num(lo[k]),
+                num(hi[k]),
+                axis[k],
+                num(sbox.lo[k]),
+                num(sbox.hi[k])
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// The first sphere outside the box or through a wall, else the pair that overlaps most
 /// beyond `max_overlap` (a fraction of the smaller radius) and how many pairs do: the message
@@ -152,6 +174,19 @@ mod tests {
             let e = check(&p, &walled(10.0), 0.1).unwrap_err();
             assert!(e.starts_with(want), "{e}\n  expected: {want}");
         }
+    }
+
+    #[test]
+    fn a_data_files_box_must_be_the_scenes() {
+        let b = walled(10.0);
+        assert_eq!(same_box([0.0; 3], [10.0; 3], &b), Ok(()));
+        assert_eq!(same_box([0.0; 3], [10.0 + 8.0 * f64::EPSILON, 10.0, 10.0], &b), Ok(()));
+        let e = same_box([0.0; 3], [10.0, 12.0, 10.0], &b).unwrap_err();
+        assert!(
+            e.starts_with("its box, y from 0 to 12 m, is not the scene's (box.origin_m and box.size_m: y from 0 to 10 m)"),
+            "{e}"
+        );
+        assert!(same_box([-1.0, 0.0, 0.0], [10.0; 3], &b).unwrap_err().starts_with("its box, x from -1 to 10 m"));
     }
 
     #[test]
