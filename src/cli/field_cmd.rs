@@ -312,6 +312,8 @@ fn sweep(c: &Common, a: FieldSweepArgs) -> Result<ExitCode> {
     let p = scene.problem()?;
     let params = FieldParams::default();
     let mut chol = p.solver().map_err(|e| Error::solver("mrbench field sweep", e))?;
+    // each current is a solve: as many as limits::SWEEP_VALUES allows
+    crate::limits::sweep_length(a.currents.len()).map_err(|m| Error::Usage(format!("--currents: {m}")))?;
     let mut rows = Vec::new();
     let mut last: Option<Vec<f64>> = None;
     for &i in &a.currents {
@@ -322,6 +324,15 @@ fn sweep(c: &Common, a: FieldSweepArgs) -> Result<ExitCode> {
         let probes = probe(&scene, &p, &s.a)?;
         let (w, _) = p.energies(&s.a);
         let lambda = scene.flux_linkage(&p, &s.a);
+        // a result that is not finite is no row of the sweep, as in `field solve`
+        let values = probes.iter().flat_map(|p| p.b_abs_t.iter().map(move |b| (format!("|B| at probe {}", p.name), *b)));
+        let totals = [("the energy".to_string(), w), ("the flux linkage".to_string(), lambda)];
+        if let Some((what, v)) = values.chain(totals).find(|(_, v)| !v.is_finite()) {
+            return Err(Error::input(
+                &a.scene,
+                format!("{what} comes out as {v} at {i} A (--currents): the scene's numbers combine beyond double precision"),
+            ));
+        }
         for pr in probes {
             for k in 0..pr.b_abs_t.len() {
                 rows.push(SweepRow {
