@@ -499,3 +499,25 @@ fn a_run_with_the_guard_off_that_goes_to_nan_exits_1_saying_so() {
     assert!(e.contains("the end is not a number") && e.contains("after 200 steps") && e.contains("guard.enabled = false"), "{e}");
     assert!(out.join("run.json").exists() && out.join("metrics.csv").exists());
 }
+
+/// Output into a pipe whose reader has gone (`mrbench … | head`) ends the process quietly by
+/// SIGPIPE, as other Unix tools do, instead of a panic with exit 101.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mrbench"))
+        .args(["field", "solve", "reference/scenes/valve_nonlinear.toml", "--format", "json", "-q", "--out"])
+        .arg(dir.path())
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_ne!(o.status.code(), Some(101));
+    assert!(o.status.success() || o.status.signal() == Some(13), "{:?}", o.status);
+}
