@@ -5,7 +5,8 @@ use super::output::{Table, emit, note, out_dir, progress};
 use super::{Common, EXIT_CHECK_FAILED};
 use crate::dem::lammps_files::DumpWriter;
 use crate::dem::scene::Scene;
-use crate::dem::shear::sweep::{self, BinghamFit, Scaling, SweepPoint};
+use crate::dem::shear::record::{FieldRecord, PointRecord, ShearRecord};
+use crate::dem::shear::sweep::{self, Scaling, SweepPoint};
 use crate::error::{Error, Result};
 use crate::limits;
 use clap::Args;
@@ -37,46 +38,6 @@ pub struct DemShearArgs {
 pub enum ScalingArg {
     Similar,
     None,
-}
-
-/// One run's line of the summary.
-#[derive(Serialize)]
-struct PointOut {
-    field_a_per_m: f64,
-    magnetisation_a_per_m: f64,
-    rate_per_s: f64,
-    mason_number: f64,
-    #[serde(flatten)]
-    summary: crate::dem::shear::Summary,
-    stopped: Option<String>,
-    samples_csv: String,
-    /// The field of the run this point is scaled from by the similarity (not run itself), A/m.
-    scaled_from_a_per_m: Option<f64>,
-}
-
-/// The yield stress at one field: the peak of its lowest-rate run, and the Bingham fit of its
-/// steady stresses (the particles' and the carrier's ηγ̇) where it has two rates or more.
-#[derive(Serialize, Clone, Copy)]
-struct FieldOut {
-    field_a_per_m: f64,
-    magnetisation_a_per_m: f64,
-    static_yield_stress_pa: f64,
-    static_yield_strain: f64,
-    lowest_rate_per_s: f64,
-    mason_number: f64,
-    bingham: Option<BinghamFit>,
-}
-
-#[derive(Serialize)]
-struct ShearOut {
-    scene: String,
-    seed: Option<u64>,
-    scaling: Scaling,
-    mobile_spheres: usize,
-    layer_spheres: usize,
-    volume_fraction: f64,
-    points: Vec<PointOut>,
-    yield_stress: Vec<FieldOut>,
 }
 
 pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
@@ -119,6 +80,7 @@ pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
         "wall_s",
         "scaled_from",
     ]);
+    let view = scene.shear.as_ref().map_or([0, 2], |s| [s.axis, s.normal]);
     for (k, p) in points.iter().enumerate() {
         let name = format!("shear_{k}");
         crate::io::write_csv(&out.join(format!("{name}_samples.csv")), &p.run.samples)?;
@@ -130,8 +92,28 @@ pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
         dump.frame_of(p.run.summary.steps, &p.run.final_state, &scene.sbox, &p.run.final_forces, &types)?;
         dump.finish()?;
         let s = &p.run.summary;
-        let end = format!("after shear to {:.2} at {:.3e} A/m", p.run.samples.last().map_or(0.0, |x| x.strain), p.field_a_per_m);
-        crate::report::dem_page::snapshot_pngs(&out, &scene.sbox, &p.run.final_state, scene.contact_gap, &name, &end)?;
+        let end = format!("strain {:.2}, {:.2e} A/m", p.run.samples.last().map_or(0.0, |x| x.strain), p.field_a_per_m);
+        let start = format!("start of the shear, {:.2e} A/m", p.field_a_per_m);
+        let snapshots = vec![
+            crate::report::dem_page::slab_png(
+                &out,
+                &scene.sbox,
+                &p.run.initial_state,
+                scene.contact_gap,
+                &format!("{name}_start"),
+                &start,
+                view,
+            )?,
+            crate::report::dem_page::slab_png(
+                &out,
+                &scene.sbox,
+                &p.run.final_state,
+                scene.contact_gap,
+                &format!("{name}_end"),
+                &end,
+                view,
+            )?,
+        ];
         t.row(vec![
             format!("{:.4e}", p.field_a_per_m),
             format!("{:.4e}", p.rate_per_s),
@@ -146,24 +128,29 @@ pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
             format!("{:.1}", s.wall_s),
             p.scaled_from_a_per_m.map_or("run".into(), |h| format!("{h:.4e}")),
         ]);
-        outs.push(PointOut {
-            field_a_per_m: p.field_a_per_m,
+        outs.push(PointRecord {
             magnetisation_a_per_m: p.magnetisation_a_per_m,
-            rate_per_s: p.rate_per_s,
             mason_number: p.mason,
             summary: *s,
+            snapshots,
             stopped: p.run.stopped.as_ref().map(|e| e.to_string()),
             samples_csv: format!("{name}_samples.csv"),
             scaled_from_a_per_m: p.scaled_from_a_per_m,
         });
     }
     let yield_stress = per_field(&points);
-    crate::io::write_csv(&out.join("tau0_h.csv"), yield_stress.iter().map(Tau0Row::of))?;
     let first = &points[0].run.summary;
-    let o = ShearOut {
+    let model = Tau0Model { volume_fraction: first.volume_fraction, dipoles: scene.dipole_model_name() };
+    // by increasing field, the order the valve's --particle-tau0 reads
+    let mut by_field: Vec<&FieldRecord> = yield_stress.iter().collect();
+    by_field.sort_by(|a, b| a.field_a_per_m.total_cmp(&b.field_a_per_m));
+    crate::io::write_csv(&out.join("tau0_h.csv"), by_field.into_iter().map(|f| Tau0Row::of(f, model)))?;
+    let o = ShearRecord {
         scene: a.scene.display().to_string(),
         seed: a.seed.or(scene.seed()),
         scaling,
+        dipoles: scene.dipole_model_name().to_string(),
+        saturation_magnetisation_a_per_m: scene.inter.sphere.law.saturation().unwrap_or(f64::NAN),
         mobile_spheres: first.mobile_spheres,
         layer_spheres: first.layer_spheres,
         volume_fraction: first.volume_fraction,
@@ -195,7 +182,7 @@ pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
 
 /// Per field, in the order swept: the static yield stress (the peak of the run at its lowest
 /// rate) and the Bingham fit of its steady stresses.
-fn per_field(points: &[SweepPoint]) -> Vec<FieldOut> {
+fn per_field(points: &[SweepPoint]) -> Vec<FieldRecord> {
     let mut fields: Vec<f64> = Vec::new();
     for p in points {
         if !fields.contains(&p.field_a_per_m) {
@@ -209,7 +196,7 @@ fn per_field(points: &[SweepPoint]) -> Vec<FieldOut> {
             let low = at.iter().min_by(|a, b| a.rate_per_s.total_cmp(&b.rate_per_s)).expect("a field has a run");
             let steady: Vec<(f64, f64)> =
                 at.iter().map(|p| (p.rate_per_s, p.run.summary.steady_pa + p.run.summary.viscous_pa)).collect();
-            FieldOut {
+            FieldRecord {
                 field_a_per_m: h,
                 magnetisation_a_per_m: low.magnetisation_a_per_m,
                 static_yield_stress_pa: low.run.summary.peak_pa,
@@ -220,6 +207,14 @@ fn per_field(points: &[SweepPoint]) -> Vec<FieldOut> {
             }
         })
         .collect()
+}
+
+/// The particle model a tau0_h.csv is of (a column each, the same on every line, so the valve's
+/// `--particle-tau0` can say what it reads).
+#[derive(Clone, Copy)]
+struct Tau0Model {
+    volume_fraction: f64,
+    dipoles: &'static str,
 }
 
 /// A line of tau0_h.csv.
@@ -233,10 +228,12 @@ struct Tau0Row {
     dynamic_yield_stress_pa: f64,
     dynamic_yield_stress_stderr_pa: f64,
     plastic_viscosity_pa_s: f64,
+    volume_fraction: f64,
+    dipoles: &'static str,
 }
 
 impl Tau0Row {
-    fn of(f: &FieldOut) -> Tau0Row {
+    fn of(f: &FieldRecord, model: Tau0Model) -> Tau0Row {
         let b = f.bingham;
         Tau0Row {
             field_a_per_m: f.field_a_per_m,
@@ -247,6 +244,8 @@ impl Tau0Row {
             dynamic_yield_stress_pa: b.map_or(f64::NAN, |b| b.yield_stress_pa),
             dynamic_yield_stress_stderr_pa: b.map_or(f64::NAN, |b| b.yield_stress_stderr_pa),
             plastic_viscosity_pa_s: b.map_or(f64::NAN, |b| b.plastic_viscosity_pa_s),
+            volume_fraction: model.volume_fraction,
+            dipoles: model.dipoles,
         }
     }
 }

@@ -116,7 +116,7 @@ reports/valve/index.html (charts, tables), valve.json, conclusion.json (the run 
         after_help = "Examples:\n  mrbench valve\n  mrbench valve --currents 0,1,2,3 --flow-rates 5e-6,1e-5,2e-5 --format json\n  \
 mrbench valve --data my_valve.csv --fit viscosity,yield-scale"
     )]
-    Valve(ValveArgs),
+    Valve(valve_cmd::ValveArgs),
     /// Run the accuracy gate: every validation case against its reference; exit 1 on any failure
     #[command(
         long_about = "Runs every registered validation case, compares each quantity with its reference (exact solution, \
@@ -149,52 +149,6 @@ OUT/bench.json.",
     /// List, verify and regenerate the reference records under reference/
     #[command(subcommand)]
     Reference(ReferenceCommand),
-}
-
-/// `mrbench valve`.
-#[derive(Args, Debug)]
-pub struct ValveArgs {
-    /// The valve: `planar` (the paper's valve, reference/scenes/valve.toml), `annular` (the annular-gap
-    /// models against the Duchanoy et al. damper measurements) or a field scene file
-    #[arg(long, default_value = "planar", value_name = "planar|annular|FILE.toml")]
-    pub scene: String,
-    /// The annular damper measurements [default: duchanoy2019_small_MR_dampers_timeseries.csv in --data-dir]
-    #[arg(long, value_name = "FILE.csv")]
-    pub damper_data: Option<PathBuf>,
-    /// Fluid law τ0(B): mrf-132dg, mrf-140cg, mrf-122eg (Carlson–Jolly) or table:FILE.csv (B_T,tau0_Pa)
-    #[arg(long, default_value = "mrf-132dg")]
-    pub fluid: String,
-    /// Plastic (off-state) viscosity, Pa·s [MRF-132DG datasheet: 0.112 at 40 °C]
-    #[arg(long, default_value_t = 0.112)]
-    pub viscosity: f64,
-    /// Active length along the flow, m [default: the planar scene's depth]
-    #[arg(long)]
-    pub length: Option<f64>,
-    /// Coil currents, A, comma separated [default: the sweep to --target-b plus saturation]
-    #[arg(long, value_delimiter = ',')]
-    pub currents: Option<Vec<f64>>,
-    /// Reference flow rates, m³/s, comma separated
-    #[arg(long, value_delimiter = ',', default_value = "2.5e-6,5e-6,1e-5,1.5e-5,2e-5,2.5e-5")]
-    pub flow_rates: Vec<f64>,
-    /// B at the channel centre the default sweep spans to, T
-    #[arg(long, default_value_t = 0.6)]
-    pub target_b: f64,
-    /// Model choice: the cheapest model within this relative error of the duct with τ0(x, y)
-    #[arg(long, default_value_t = 0.05)]
-    pub tolerance: f64,
-    /// Measured points (CSV: flow_rate_m3_s, pressure_drop_pa, current_a, a `# source:` line); repeatable
-    #[arg(long, value_name = "FILE.csv")]
-    pub data: Vec<PathBuf>,
-    /// Calibrate on the data: `viscosity`, `yield-scale` or both (comma separated)
-    #[arg(long, value_delimiter = ',')]
-    pub fit: Vec<String>,
-    /// The slit model --fit calibrates: a-poles … d-thin (c-poles is the paper's), or best-slit,
-    /// the one closest to the duct reference over this run
-    #[arg(long, default_value = "best-slit")]
-    pub fit_model: String,
-    /// Duct mesh: cells across the channel's narrow side (P2 elements)
-    #[arg(long, default_value_t = 10)]
-    pub duct_cells: usize,
 }
 
 /// `mrbench dem …`.

@@ -1,15 +1,78 @@
 //! `mrbench valve`: the valve end to end (src/valve), its report page and its headline.
 
+use super::Common;
 use super::output::{Table, emit};
-use super::{Common, ValveArgs};
 use crate::error::{Error, Result};
 use crate::field::scene::Scene;
 use crate::io::write_atomic;
 use crate::valve::data::DataSet;
 use crate::valve::fit::{self, FitParam};
 use crate::valve::{ValveConfig, ValveRun};
+use clap::Args;
 use serde::Serialize;
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// `mrbench valve`.
+#[derive(Args, Debug)]
+pub struct ValveArgs {
+    /// The valve: `planar` (the paper's valve, reference/scenes/valve.toml), `annular` (the annular-gap
+    /// models against the Duchanoy et al. damper measurements) or a field scene file
+    #[arg(long, default_value = "planar", value_name = "planar|annular|FILE.toml")]
+    pub scene: String,
+    /// The annular damper measurements [default: duchanoy2019_small_MR_dampers_timeseries.csv in --data-dir]
+    #[arg(long, value_name = "FILE.csv")]
+    pub damper_data: Option<PathBuf>,
+    /// Fluid law τ0(B): mrf-132dg, mrf-140cg, mrf-122eg (Carlson–Jolly) or table:FILE.csv (B_T,tau0_Pa)
+    #[arg(long, default_value = "mrf-132dg")]
+    pub fluid: String,
+    /// Plastic (off-state) viscosity, Pa·s [MRF-132DG datasheet: 0.112 at 40 °C]
+    #[arg(long, default_value_t = 0.112)]
+    pub viscosity: f64,
+    /// Active length along the flow, m [default: the planar scene's depth]
+    #[arg(long)]
+    pub length: Option<f64>,
+    /// Coil currents, A, comma separated [default: the sweep to --target-b plus saturation]
+    #[arg(long, value_delimiter = ',')]
+    pub currents: Option<Vec<f64>>,
+    /// Reference flow rates, m³/s, comma separated
+    #[arg(long, value_delimiter = ',', default_value = "2.5e-6,5e-6,1e-5,1.5e-5,2e-5,2.5e-5")]
+    pub flow_rates: Vec<f64>,
+    /// B at the channel centre the default sweep spans to, T
+    #[arg(long, default_value_t = 0.6)]
+    pub target_b: f64,
+    /// Model choice: the cheapest model within this relative error of the duct with τ0(x, y)
+    #[arg(long, default_value_t = 0.05)]
+    pub tolerance: f64,
+    /// Measured points (CSV: flow_rate_m3_s, pressure_drop_pa, current_a, a `# source:` line); repeatable
+    #[arg(long, value_name = "FILE.csv")]
+    pub data: Vec<PathBuf>,
+    /// Calibrate on the data: `viscosity`, `yield-scale` or both (comma separated)
+    #[arg(long, value_delimiter = ',')]
+    pub fit: Vec<String>,
+    /// The slit model --fit calibrates: a-poles … d-thin (c-poles is the paper's), or best-slit,
+    /// the one closest to the duct reference over this run
+    #[arg(long, default_value = "best-slit")]
+    pub fit_model: String,
+    /// Duct mesh: cells across the channel's narrow side (P2 elements)
+    #[arg(long, default_value_t = 10)]
+    pub duct_cells: usize,
+    /// τ0(H) from the particle model: a tau0_h.csv `mrbench dem shear` wrote. The reference (f)
+    /// is solved again with it at every current, beside the --fluid law, on the page's
+    /// "τ0 from the particle model" section and in particle.json
+    #[arg(long, value_name = "FILE.csv")]
+    pub particle_tau0: Option<PathBuf>,
+    /// Which yield stress of that table: static (the stress–strain peak) or dynamic (the
+    /// Bingham fit's intercept; needs two rates or more per field)
+    #[arg(long, default_value = "static")]
+    pub particle_tau0_kind: Tau0KindArg,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Tau0KindArg {
+    Static,
+    Dynamic,
+}
 
 /// The headline numbers (`--format json`).
 #[derive(Serialize)]
@@ -27,6 +90,8 @@ struct Headline<'a> {
     report: String,
     /// The run in words ([`crate::valve::conclusion`]).
     conclusion: &'a [String],
+    /// (f) again with τ0 from the particle model (`--particle-tau0`).
+    particle: Option<&'a crate::valve::particle::ParticleRung>,
 }
 
 #[derive(Serialize)]
@@ -61,6 +126,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     }
     let damper = damper_set(&a, &damper_path)?;
     let scene = Scene::read(&scene_path)?;
+    let particle = particle_table(&a, &scene)?;
     let mut cfg = ValveConfig {
         viscosity: a.viscosity,
         length: a.length,
@@ -83,6 +149,12 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
         pb.set_message(what.to_string());
     };
     let run = crate::valve::run(&scene, law.as_ref(), &cfg, &progress)?;
+    let particle = particle
+        .map(|(table, material)| {
+            progress("τ0 from the particle model", run.currents.len(), run.currents.len());
+            crate::valve::particle::run(&run, law.as_ref(), material, &table, &cfg)
+        })
+        .transpose()?;
     pb.finish_and_clear();
     let errors: Vec<fit::DataErrors> = data.iter().map(|d| fit::data_errors(&run, d)).collect::<Result<_>>()?;
     let fit_model = match a.fit_model.as_str() {
@@ -96,6 +168,13 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     let out = super::output::out_dir(c, "valve");
     let folder = crate::run_folder::RunFolder::begin(&out, "valve")?;
     write_outputs(&out, &run, law.as_ref())?;
+    match &particle {
+        Some(p) => {
+            let json = serde_json::to_string_pretty(p).map_err(|e| Error::encode("particle.json", e))?;
+            write_atomic(&out.join("particle.json"), json.as_bytes())?;
+        }
+        None => remove_stale(&out.join("particle.json"))?,
+    }
     // The conclusion on its own, for the report's front page.
     let conclusion = crate::valve::conclusion::conclusion(&run, &errors, calibration.as_ref());
     let json = serde_json::to_string_pretty(&conclusion).map_err(|e| Error::encode("conclusion.json", e))?;
@@ -106,6 +185,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
         errors: &errors,
         calibration: calibration.as_ref(),
         conclusion: &conclusion,
+        particle: particle.as_ref(),
     };
     let report = crate::report::valve_page::write(&c.root, &out, &run, &outcome, damper_page)?;
     // the annular valve and the damper set on their own page (a few seconds)
@@ -139,6 +219,37 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
         ),
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The `--particle-tau0` table and the channel material whose B–H curve gives H in the fluid,
+/// read before anything is computed.
+fn particle_table<'a>(
+    a: &ValveArgs,
+    scene: &'a Scene,
+) -> Result<Option<(crate::valve::particle::ParticleTau0, &'a crate::field::material::Material)>> {
+    use crate::valve::particle::{ParticleTau0, Tau0Kind};
+    let Some(path) = &a.particle_tau0 else { return Ok(None) };
+    let kind = match a.particle_tau0_kind {
+        Tau0KindArg::Static => Tau0Kind::Static,
+        Tau0KindArg::Dynamic => Tau0Kind::Dynamic,
+    };
+    let table = ParticleTau0::read(path, kind)?;
+    let group = crate::valve::ValveConfig::default().channel_group;
+    let material = crate::valve::channel_material(scene, &group).ok_or_else(|| {
+        Error::input(
+            &scene.path,
+            format!("--particle-tau0 needs the channel group {group:?} to have a material (its B–H curve gives H)"),
+        )
+    })?;
+    Ok(Some((table, material)))
+}
+
+/// Removes an output a previous run wrote that this run does not (so the page never shows it).
+fn remove_stale(path: &std::path::Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(path, e)),
+        _ => Ok(()),
+    }
 }
 
 /// valve.json (the whole run), one CSV of Δp per model, current and flow rate, and one of |B|
@@ -198,6 +309,7 @@ fn print(
         timing: &run.timing,
         report: report.to_string(),
         conclusion: outcome.conclusion,
+        particle: outcome.particle,
     };
     let mut t = Table::new(&[
         "current_a",

@@ -621,6 +621,15 @@ impl Scene {
         })
     }
 
+    /// The dipole model's name as the scene gives it: fixed, mutual or corrected.
+    pub fn dipole_model_name(&self) -> &'static str {
+        match (self.inter.corrected.is_some(), self.inter.dipoles) {
+            (true, _) => "corrected",
+            (false, crate::dem::system::DipoleModel::Fixed) => "fixed",
+            (false, crate::dem::system::DipoleModel::Mutual(_)) => "mutual",
+        }
+    }
+
     /// The corrected pair model of this scene: its own where it names one, else the one of the
     /// default range for its material and field (what a study, a bench or `dem pair-error`
     /// sets beside the scene's point dipoles).

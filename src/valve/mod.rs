@@ -22,6 +22,7 @@ pub mod damper;
 pub mod data;
 pub mod fit;
 pub mod ladder;
+pub mod particle;
 
 use crate::error::{Error, Result};
 use crate::fem::Order;
@@ -93,11 +94,16 @@ impl Default for ValveConfig {
     }
 }
 
+/// The material of the scene's 2D physical group `group`, if it has one.
+pub fn channel_material<'a>(scene: &'a Scene, group: &str) -> Option<&'a crate::field::material::Material> {
+    let tag = scene.mesh.groups.iter().find(|g| g.dim == 2 && g.name.as_deref() == Some(group)).map(|g| g.tag)?;
+    scene.region_material.get(&tag).map(|&m| &scene.materials[m].material)
+}
+
 /// B/(μ0 H) of the channel group's material at flux density `b` (NaN if the group has none).
 fn channel_mu_r(scene: &Scene, group: &str, b: f64) -> f64 {
-    let tag = scene.mesh.groups.iter().find(|g| g.dim == 2 && g.name.as_deref() == Some(group)).map(|g| g.tag);
-    match tag.and_then(|t| scene.region_material.get(&t)) {
-        Some(&m) => 1.0 / (crate::units::MU0 * scene.materials[m].material.nu(b * b).0),
+    match channel_material(scene, group) {
+        Some(m) => 1.0 / (crate::units::MU0 * m.nu(b * b).0),
         None => f64::NAN,
     }
 }
@@ -207,6 +213,9 @@ pub struct CurrentResult {
     pub section_b: Vec<f64>,
     #[serde(skip)]
     pub section_tau: Vec<f64>,
+    /// |B| at the duct's quadrature points (what (e) and (f) take τ0 from), T.
+    #[serde(skip)]
+    pub duct_b: Vec<f64>,
     /// Δp(Q) curves of the slit models on a fine flow-rate grid: (model id, points).
     #[serde(skip)]
     pub curves: Vec<(Model, Vec<(f64, f64)>)>,
@@ -608,6 +617,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
             choice,
             section_b,
             section_tau,
+            duct_b: qp_b,
             curves,
             at_data: data_q.iter().enumerate().map(|(k, &q)| (q, data_dp.iter().map(|d| d[k]).collect())).collect(),
             slit_inputs: inputs,

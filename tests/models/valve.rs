@@ -373,3 +373,39 @@ fn a_bad_valve_parameter_is_named_by_the_library_and_by_its_flag_in_the_cli() {
     let e = text(&o.stderr);
     assert!(e.contains("--fit: magic: expected viscosity, yield-scale or both"), "{e}");
 }
+
+/// The particle rung fed the fluid law itself as its τ0(H) table reproduces the reference (f).
+/// The pipeline is homogeneous of degree one in (G, τ0, u), so τ0 within a factor 1 ± δ at every
+/// quadrature point puts the pressure drop within 1 ± δ; δ is measured here (the table's power-law
+/// interpolation and the B–H table's H(B) against the law's exact inverse), and each of the two
+/// flow-rate matches adds its tolerance, 10 × the duct tolerance.
+#[test]
+fn the_particle_rung_with_the_fluid_law_as_its_table_is_the_reference() {
+    use mrbench::flow::fluid::YieldLaw;
+    use mrbench::valve::particle::{self, ParticleLaw, ParticleTau0, Tau0Kind};
+    let law = CarlsonJolly::MRF_132DG;
+    let run = short_run(&[0.0, 1.5, 5.0], &[5e-6, 2e-5], 0.05);
+    let scene = Scene::read(&root().join("reference/scenes/valve.toml")).unwrap();
+    let material = mrbench::valve::channel_material(&scene, "mr").unwrap();
+    let points: Vec<(f64, f64)> =
+        (0..=200).map(|k| 10f64.powf(2.0 + 5.0 * k as f64 / 200.0)).map(|h| (h, law.yield_stress_h(h))).collect();
+    let table =
+        ParticleTau0 { points, kind: Tau0Kind::Static, volume_fraction: 0.32, dipoles: "fixed".into(), file: "sampled".into() };
+    let cfg = ValveConfig { duct_cells: 8, ..Default::default() };
+    let rung = particle::run(&run, &law, material, &table, &cfg).unwrap();
+    let as_law = ParticleLaw { table: &table, material };
+    for (c, r) in rung.currents.iter().zip(&run.currents) {
+        let delta = r
+            .duct_b
+            .iter()
+            .filter(|&&b| b > 0.0)
+            .map(|&b| (as_law.yield_stress(b) - law.yield_stress(b)).abs() / law.yield_stress(b))
+            .fold(0.0, f64::max);
+        assert!(delta < 1e-2, "{} A: δ = {delta}", c.current_a);
+        let tol = delta + 2.0 * 10.0 * cfg.duct_tolerance;
+        for (dp, reference) in c.pressure_drop_pa.iter().zip(&c.reference_pa) {
+            assert!((dp - reference).abs() <= tol * reference, "{} A: {dp} against {reference} (δ = {delta})", c.current_a);
+        }
+        assert_eq!((c.share_below, c.share_above), (if c.current_a == 0.0 { 1.0 } else { 0.0 }, 0.0));
+    }
+}

@@ -574,6 +574,19 @@ fn dem_shear_sweeps_fields_and_writes_its_files() {
     }
     let tau = std::fs::read_to_string(dir.path().join("tau0_h.csv")).unwrap();
     assert_eq!(tau.lines().count(), 3, "{tau}");
+    // the valve reads the table (by increasing field) and the particle page the record
+    use mrbench::valve::particle::{ParticleTau0, Tau0Kind};
+    let table = ParticleTau0::read(&dir.path().join("tau0_h.csv"), Tau0Kind::Static).unwrap();
+    assert_eq!(table.points.iter().map(|p| p.0).collect::<Vec<_>>(), vec![5e4, 2e5]);
+    assert_eq!((table.dipoles.as_str(), table.points[1].1), ("fixed", p0));
+    let rec: mrbench::dem::shear::record::ShearRecord =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("shear.json")).unwrap()).unwrap();
+    assert_eq!(rec.points.len(), 2);
+    for p in &rec.points {
+        for f in &p.snapshots {
+            assert!(dir.path().join(f).exists(), "{f}");
+        }
+    }
     let o = mrbench(&["dem", "shear", "reference/dem/paper.toml", "--out", out], &root());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("reference/dem/paper.toml: no [shear] table"), "{}", stderr(&o));

@@ -23,6 +23,10 @@ pub trait Magnetization: Send + Sync + std::fmt::Debug {
     fn initial_susceptibility(&self) -> f64 {
         self.slope(0.0)
     }
+    /// The saturation magnetisation Ms, A/m, for a law that saturates.
+    fn saturation(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// M = χ H.
@@ -55,6 +59,9 @@ impl Magnetization for Tanh {
     fn slope(&self, h: f64) -> f64 {
         let t = (self.chi * h / self.ms).tanh();
         self.chi * (1.0 - t * t)
+    }
+    fn saturation(&self) -> Option<f64> {
+        Some(self.ms)
     }
 }
 

@@ -9,10 +9,12 @@
 //! * [`run`](mod@run): a sheared run and its summary;
 //! * [`sweep`]: sweeps over fields and rates, the Mason number, the Bingham fit;
 //! * [`lammps`](mod@lammps): the sheared scene's LAMMPS deck;
+//! * [`record`]: `shear.json`, written by `mrbench dem shear` and read by the particle page;
 //! * [`chain`]: the exact reference, a tilted chain of point dipoles in closed form.
 
 pub mod chain;
 pub mod lammps;
+pub mod record;
 pub mod run;
 pub mod setup;
 pub mod stress;

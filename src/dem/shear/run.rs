@@ -38,32 +38,46 @@ pub struct ShearRun {
 }
 
 /// The run in numbers.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
     pub mobile_spheres: usize,
     pub layer_spheres: usize,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub volume_fraction: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub field_a_per_m: f64,
     /// The nominal shear rate (0 for the quasi-static protocol), 1/s.
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub rate_per_s: f64,
     /// The largest particle stress τ_virial of the stress–strain curve (smoothed over
     /// `smoothing_strain`), Pa, and its strain: the static yield stress.
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub peak_pa: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub peak_strain: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub smoothing_strain: f64,
     /// The mean particle stress τ_virial over the steady part (the second half of the strain),
     /// Pa, and its standard error (ten blocks); the carrier's ηγ̇ is beside it.
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub steady_pa: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub steady_stderr_pa: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub viscous_pa: f64,
     /// Over the steady part, the mean of τ_wall − τ_virial and its standard error, Pa.
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub wall_minus_virial_pa: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub wall_minus_virial_stderr_pa: f64,
     /// The largest |τ_wall − (τ_dipole + τ_contact + τ_inertia)| over the samples
     /// (the momentum balance, exact up to round-off), Pa.
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub balance_residual_pa: f64,
     pub steps: u64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub wall_s: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub steps_per_s: f64,
 }
 

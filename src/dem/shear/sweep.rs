@@ -18,20 +18,21 @@
 //! of R and the Mason number the scene's; and where the similarity is exact (fixed dipoles,
 //! overdamped) the sweep runs the scene's field once and scales it to the others
 //! ([`SweepPoint::scaled_from_a_per_m`]). With inertia the Stokes number m γ̇/(6πμR) grows as s
-//! and the dashpots' share as √s, so every field runs. With the scene's stiffness, step and
+//! and the dashpots' share as √s, so every field runs, and its step follows the stability limits
+//! instead (dt/√s at a stronger field, the scene's at a weaker one: `scene_at_field`). With the scene's stiffness, step and
 //! rate at every field (`Scaling::None`), a weaker field runs at a larger Mason number and a
 //! stronger one with deeper contacts.
 
 use super::run::{ShearOverrides, ShearRun};
 use super::{Protocol, run};
 use crate::dem::model::particles::{norm, sphere_volume};
-use crate::dem::scene::Scene;
+use crate::dem::scene::{IntegratorKind, Scene};
 use crate::error::{Error, Result};
 use crate::units::MU0;
 use std::sync::Arc;
 
 /// How a field sweep sets each field's contact stiffness, step and rate.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Scaling {
     /// By (M(H)/M(H_scene))², keeping the Mason number and the overlaps (module doc).
     Similar,
@@ -75,7 +76,12 @@ pub fn scene_at_field(scene: &Scene, h: f64, scaling: Scaling) -> Result<Scene> 
         let m = magnetisation(&sc);
         let s = (m / m0).powi(2);
         sc.inter.contact.kn *= s;
-        sc.dt /= s;
+        // Overdamped, every time scale of the model goes as 1/s, so the step does too (the
+        // similarity). With inertia the drag relaxation m/(6πμR) does not scale and the contact
+        // period √(m/k_n) goes as 1/√s: a step stretched by 1/s at a weaker field outgrows both
+        // (the small Verlet scene at 1e5 A/m, s = 0.30, chattered at step 12), so it shrinks
+        // with the contact period at a stronger field and stays the scene's at a weaker one.
+        sc.dt /= if sc.integrator == IntegratorKind::Verlet { s.sqrt().max(1.0) } else { s };
         sc.guard.max_speed *= s;
         if let Some(spec) = sc.shear.as_mut()
             && let Protocol::Rate { rate } = spec.protocol
@@ -243,11 +249,15 @@ pub fn sweep(
 
 /// A least-squares line τ = τ_d + η_p γ̇ through (rate, stress) points, with the standard errors
 /// of both from the residuals (NaN with fewer than three points).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BinghamFit {
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub yield_stress_pa: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub yield_stress_stderr_pa: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub plastic_viscosity_pa_s: f64,
+    #[serde(deserialize_with = "crate::io::f64_or_nan")]
     pub plastic_viscosity_stderr_pa_s: f64,
     pub points: usize,
 }

@@ -97,6 +97,43 @@ fn projections(page: &mut Page, out: &Path, sbox: &SimBox, c: &Config, stem: &st
     Ok(())
 }
 
+/// A slab one diameter thick through the middle of the box, seen along its normal: the spheres
+/// whose centres lie within the largest radius of the mid-plane, on the plane of axes
+/// `view = [a, b]`, coloured by the clusters they form within the slab (so the strands of the
+/// chains that cross it show, where a projection of the whole box is one blue block). Written
+/// under `out` as `<stem>_slab.png`; returns that name.
+pub fn slab_png(out: &Path, sbox: &SimBox, p: &Particles, gap: f64, stem: &str, what: &str, view: [usize; 2]) -> Result<String> {
+    let [a, b] = view;
+    let depth = 3 - a - b;
+    let (r, mid) = (p.max_radius(), 0.5 * (sbox.lo[depth] + sbox.hi[depth]));
+    let inside: Vec<usize> = (0..p.len()).filter(|&i| (p.x[depth][i] - mid).abs() <= r).collect();
+    let pos: Vec<[f64; 3]> = inside.iter().map(|&i| p.position(i)).collect();
+    let rad: Vec<f64> = inside.iter().map(|&i| p.radius[i]).collect();
+    let c = Config::of(Particles::new(&pos, &rad, 7800.0), sbox, gap);
+    let col = colours(&c);
+    let um = 1e6;
+    let axis = ["x", "y", "z"];
+    let m = SphereMap {
+        title: format!("{what}: slab at {} = {:.0} µm", axis[depth], mid * um),
+        x_label: format!("{} (µm)", axis[a]),
+        y_label: format!("{} (µm)", axis[b]),
+        view: [sbox.lo[a] * um, sbox.hi[a] * um, sbox.lo[b] * um, sbox.hi[b] * um],
+        discs: (0..c.p.len())
+            .map(|i| Disc {
+                x: c.p.x[a][i] * um,
+                y: c.p.x[b][i] * um,
+                r: c.p.radius[i] * um,
+                colour: col[i],
+                depth: c.p.x[depth][i],
+            })
+            .collect(),
+        width: 540,
+    };
+    let name = format!("{stem}_slab.png");
+    m.png(&out.join(&name))?;
+    Ok(name)
+}
+
 /// PNG snapshots of a configuration (x–z and x–y projections coloured by cluster) under
 /// `out`, named `dem_<stem>_xz.png` and `dem_<stem>_xy.png` (what `mrbench dem run` writes).
 pub fn snapshot_pngs(

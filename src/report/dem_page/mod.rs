@@ -22,6 +22,7 @@ mod configurations;
 mod exact_pair;
 mod metrics;
 mod models;
+mod rheology;
 mod scene_cases;
 mod speed;
 mod stability;
@@ -30,7 +31,7 @@ mod tests;
 mod two_body;
 mod whole_test;
 
-pub use configurations::snapshot_pngs;
+pub use configurations::{slab_png, snapshot_pngs};
 pub use metrics::lammps_metrics;
 
 use super::dem_data::dem_data;
@@ -157,6 +158,7 @@ H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</su
     speed::section(page, out)?;
     models::section(page, out, &study)?;
     whole_test::section(page, out, &dir)?;
+    rheology::section(page, out, &crate::check::default_data_dir(root))?;
     Ok(())
 }
 

@@ -16,6 +16,7 @@ use crate::valve::{CurrentResult, ValveRun};
 use std::path::{Path, PathBuf};
 
 mod annular;
+mod particle;
 #[cfg(test)]
 mod tests;
 
@@ -52,11 +53,13 @@ pub struct Outcome<'a> {
     pub errors: &'a [DataErrors],
     pub calibration: Option<&'a Calibration>,
     pub conclusion: &'a [String],
+    /// (f) with τ0 from the particle model, where `--particle-tau0` gave a table.
+    pub particle: Option<&'a crate::valve::particle::ParticleRung>,
 }
 
 /// Writes the page; returns its path.
 pub fn write(root: &Path, out: &Path, run: &ValveRun, outcome: &Outcome, damper: Damper) -> Result<PathBuf> {
-    let Outcome { data, errors, calibration: cal, conclusion } = *outcome;
+    let Outcome { data, errors, calibration: cal, conclusion, particle } = *outcome;
     let stamp = Stamp::now(root);
     let mut page = Page::new(
         "The valve, end to end",
@@ -73,6 +76,7 @@ pub fn write(root: &Path, out: &Path, run: &ValveRun, outcome: &Outcome, damper:
     pressure_drop(&mut page, out, run, head, data)?;
     error_cost(&mut page, out, run)?;
     model_choice(&mut page, run);
+    particle::section(&mut page, out, run, particle)?;
     measurements(&mut page, out, run, data, errors, damper.is_ok())?;
     if let Some(cal) = cal {
         calibration(&mut page, cal);
