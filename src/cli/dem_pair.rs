@@ -61,7 +61,7 @@ struct ExactOut {
     chi: f64,
     /// Multipoles per sphere that met the tolerance.
     multipoles: usize,
-    /// The last relative change of the polarisabilities between two truncations.
+    /// The estimated relative error of the polarisabilities and their derivatives.
     change: f64,
     /// The same force by the Maxwell stress on the second sphere, N.
     maxwell_force_n: [f64; 3],

@@ -31,12 +31,21 @@
 //! sin θ cos θ [2πμ0 Σ n(n+1) C⁰₂,ₙ₊₁ A¹₂ₙ − 2πμ0 Σ (n+1)(n+2) C¹₂,ₙ₊₁ A⁰₂ₙ]. Both are exact for the
 //! truncated problem's limit; their difference measures the truncation.
 //!
-//! **Convergence.** N grows (×1.5 from 8) until α∥, α⊥ and their derivatives change by less than
-//! the tolerance relative to the force scale between two successive N (`multipoles` in the
-//! result says how many were needed). The coefficients decay geometrically for a gap; at contact
-//! the rate tends to 1 as χ grows: equal spheres at contact to 1e-10 take N = 93 at χ = 1, 315 at
-//! χ = 5.25 (about 10 ms), 1200 at χ = 30 (a quarter of a second), and more than 1200 at χ = 100;
-//! from a gap of 0.1a, 62 whatever χ (0.14 ms; `cargo bench --bench suite -- dem_exact_pair`).
+//! **Convergence.** Equal spheres solve the folded system made symmetric positive definite
+//! ([`folded`]): one Cholesky factor grows with N, and every truncation below N is read from it
+//! in O(N²), so α and α' are known at four truncations evenly spaced in √N. At contact their
+//! error decays as exp(−c√N) (geometrically in √N, faster for a gap), so the geometric tail of
+//! those four values estimates the distance from the limit; N grows by the steps that tail
+//! predicts until twice it is below the tolerance, α against the isolated pair's and each α'
+//! against its own magnitude (`change` in the result is that estimate, `multipoles` the larger
+//! N of the two orientations). Against N = 1500 the estimate is above the true error in every
+//! case the tests try (test `the_folded_solve_meets_its_tolerance_against_a_large_truncation`).
+//! Equal spheres at contact to 1e-10 take N = 65 at χ = 1, 209 at χ = 5.25 (0.52 ms), 1083 at
+//! χ = 30 (about 25 ms) and 3508 at χ = 100 (beyond the default `max_multipoles`); from a gap
+//! of 0.1a, 49 whatever χ (0.053 ms); the correction table of 128 nodes 7 ms
+//! (`cargo bench --bench suite -- dem_exact_pair`). Unequal
+//! radii grow N ×1.5 from 8 with a dense LU each until α∥, α⊥ and their derivatives change by
+//! less than the tolerance between two successive N.
 
 use super::dipole::pair_force;
 use super::particles::Vec3;
@@ -59,8 +68,9 @@ pub struct TwoSpheres {
 /// Convergence settings of [`TwoSpheres::solve`].
 #[derive(Clone, Copy, Debug)]
 pub struct ExactParams {
-    /// Relative change of the polarisabilities and their derivatives between two successive
-    /// truncations below which the expansion is converged.
+    /// Estimated relative error of the polarisabilities and their derivatives (for unequal
+    /// radii: their relative change between two successive truncations) below which the
+    /// expansion is converged.
     pub tol: f64,
     /// The largest truncation N tried.
     pub max_multipoles: usize,
@@ -78,7 +88,7 @@ pub enum ExactError {
     #[error("the spheres overlap: centre distance {d:e} m < a1 + a2 = {contact:e} m")]
     Overlap { d: f64, contact: f64 },
     #[error(
-        "the multipole expansion did not converge to {tol:e} with N = {n} multipoles (last relative change {change:e}); raise max_multipoles or widen the gap"
+        "the multipole expansion did not converge to {tol:e} with N = {n} multipoles (last error estimate {change:e}); raise max_multipoles or widen the gap"
     )]
     NotConverged { n: usize, tol: f64, change: f64 },
     #[error("{0}")]
@@ -108,7 +118,8 @@ pub struct Exact {
     pub transverse: Mode,
     /// The truncation N that met the tolerance.
     pub multipoles: usize,
-    /// The last relative change of the polarisabilities and their derivatives.
+    /// The estimated relative error of the polarisabilities and their derivatives (for unequal
+    /// radii: their last relative change between two truncations).
     pub change: f64,
 }
 
@@ -157,6 +168,16 @@ impl TwoSpheres {
     /// The solution converged to `params.tol`.
     pub fn solve(&self, d: f64, params: &ExactParams) -> Result<Exact, ExactError> {
         self.check(d)?;
+        if self.a1 == self.a2
+            && let Some(e) = self.solve_folded(d, params)?
+        {
+            return Ok(e);
+        }
+        self.solve_ladder(d, params)
+    }
+
+    /// [`TwoSpheres::solve`] by the ×1.5 ladder of dense LU solves.
+    fn solve_ladder(&self, d: f64, params: &ExactParams) -> Result<Exact, ExactError> {
         let mut n = 8usize.min(params.max_multipoles.max(1));
         let mut last = self.solve_truncated(d, n)?;
         loop {
@@ -235,38 +256,84 @@ impl TwoSpheres {
         let alpha = 4.0 * PI * (a1.powi(3) * x[(0, 0)] + a2.powi(3) * second(&x, 0));
         let dalpha = 4.0 * PI * (a1.powi(3) * dx[(0, 0)] + a2.powi(3) * second(&dx, 0));
         let xs = [(0..n).map(|j| x[(j, 0)]).collect::<Vec<_>>(), (0..n).map(|j| second(&x, j)).collect::<Vec<_>>()];
-        // the scaled incident coefficients up to degree N + 1 (the Maxwell sums pair C at n + 1
-        // with A at n)
-        let incident = |other: &[f64], e: &[f64], at_first: bool| -> Vec<f64> {
-            (1..=cols)
-                .map(|k| {
-                    let applied = if k == 1 { -1.0 } else { 0.0 };
-                    let from_other: f64 = (1..=n)
-                        .map(|j| if at_first { sign(j + m) } else { sign(k + m) } * e[(j - 1) * cols + k - 1] * other[j - 1])
-                        .sum();
-                    applied + from_other
-                })
-                .collect()
-        };
-        let c = [incident(&xs[1], &e12, true), incident(&xs[0], &e21, false)];
-        Mode { alpha, dalpha, x: xs, c }
+        mode_from(m, [&e12, &e21], cols, xs, alpha, dalpha)
     }
+}
+
+/// The mode of the scaled coefficients `xs` (N per sphere) with its incident coefficients to
+/// degree `cols`, from the coupling tables `e` (N × `cols`: into sphere 1, into sphere 2).
+fn mode_from(m: usize, e: [&[f64]; 2], cols: usize, xs: [Vec<f64>; 2], alpha: f64, dalpha: f64) -> Mode {
+    let n = xs[0].len();
+    let sign = |p: usize| if p.is_multiple_of(2) { 1.0 } else { -1.0 };
+    // the scaled incident coefficients up to degree N + 1 (the Maxwell sums pair C at n + 1
+    // with A at n)
+    let incident = |other: &[f64], e: &[f64], at_first: bool| -> Vec<f64> {
+        (1..=cols)
+            .map(|k| {
+                let applied = if k == 1 { -1.0 } else { 0.0 };
+                let from_other: f64 = (1..=n)
+                    .map(|j| if at_first { sign(j + m) } else { sign(k + m) } * e[(j - 1) * cols + k - 1] * other[j - 1])
+                    .sum();
+                applied + from_other
+            })
+            .collect()
+    };
+    let c = [incident(&xs[1], e[0], true), incident(&xs[0], e[1], false)];
+    Mode { alpha, dalpha, x: xs, c }
 }
 
 /// The scaled coaxial re-expansion coefficients (j+k)!/((j−m)!(k+m)!) ρⱼ^(j+2) ρᵢ^(k−1) for
 /// j = 1..=rows (row), k = 1..=cols (column), with ρⱼ the source sphere's radius over d and ρᵢ the
-/// receiving one's. Built by recurrence in k from the k = 1 column, so no factorial overflows.
+/// receiving one's. Built by recurrence in k from the k = 1 column, so no factorial overflows;
+/// where that column's entry would underflow (ρⱼ^(j+2) below 1e-250: near contact from j ≈ 800)
+/// the row starts instead at its largest entry, k ≈ j ρᵢ/(1 − ρᵢ), from logarithms, and runs
+/// both ways, its entries below 1e-290 set to zero.
 fn coupling(rows: usize, cols: usize, m: usize, rho_j: f64, rho_i: f64) -> Vec<f64> {
     let mut e = vec![0.0; rows * cols];
+    // ln n! up to rows + cols + 1, built only where a row needs it
+    let mut ln_fact: Vec<f64> = Vec::new();
+    let ratio = |j: usize, k: usize| (j + k + 1) as f64 / (k + 1 + m) as f64 * rho_i;
     for j in 1..=rows {
         // (j+1)!/((j−m)!(1+m)!): j + 1 for m = 0, j(j+1)/2 for m = 1
         let jf = j as f64;
         let first = if m == 0 { jf + 1.0 } else { 0.5 * jf * (jf + 1.0) };
-        let mut v = first * rho_j.powi(j as i32 + 2);
-        for k in 1..=cols {
-            e[(j - 1) * cols + k - 1] = v;
-            // (j+k+1)!/(k+1+m)! over (j+k)!/(k+m)!
-            v *= (j + k + 1) as f64 / (k + 1 + m) as f64 * rho_i;
+        let start = rho_j.powi(j as i32 + 2);
+        let row = &mut e[(j - 1) * cols..j * cols];
+        if start >= 1e-250 {
+            let mut v = first * start;
+            for k in 1..=cols {
+                row[k - 1] = v;
+                // (j+k+1)!/(k+1+m)! over (j+k)!/(k+m)!
+                v *= ratio(j, k);
+            }
+            continue;
+        }
+        if ln_fact.is_empty() {
+            ln_fact = std::iter::once(0.0)
+                .chain((1..=rows + cols + 1).scan(0.0, |acc, i| {
+                    *acc += (i as f64).ln();
+                    Some(*acc)
+                }))
+                .collect();
+        }
+        let k0 = ((jf * rho_i / (1.0 - rho_i)).round() as usize).clamp(1, cols);
+        let ln_v = ln_fact[j + k0] - ln_fact[j - m] - ln_fact[k0 + m] + (jf + 2.0) * rho_j.ln() + (k0 as f64 - 1.0) * rho_i.ln();
+        let peak = ln_v.exp();
+        let mut v = peak;
+        for k in k0..=cols {
+            if v < 1e-290 {
+                break;
+            }
+            row[k - 1] = v;
+            v *= ratio(j, k);
+        }
+        let mut v = peak;
+        for k in (1..k0).rev() {
+            v /= ratio(j, k);
+            if v < 1e-290 {
+                break;
+            }
+            row[k - 1] = v;
         }
     }
     e
@@ -309,12 +376,16 @@ impl Exact {
         let k = MU0 * h0 * h0 * a2 * a2;
         let (ax, tr) = (&self.axial, &self.transverse);
         let (mut fz0, mut fz1, mut fxa, mut fxb) = (0.0, 0.0, 0.0, 0.0);
-        for j in 1..=ax.x[1].len() {
+        // the two modes may be truncated at different N; each mode's incident coefficients
+        // reach one degree beyond the larger
+        let at = |v: &[f64], j: usize| v.get(j).copied().unwrap_or(0.0);
+        for j in 1..=ax.x[1].len().max(tr.x[1].len()) {
             let jf = j as f64;
-            fz0 += (jf + 1.0) * ax.c[1][j] * ax.x[1][j - 1];
-            fz1 += jf * (jf + 1.0) * (jf + 2.0) * tr.c[1][j] * tr.x[1][j - 1];
-            fxa += (jf + 1.0) * (jf + 2.0) * tr.c[1][j] * ax.x[1][j - 1];
-            fxb += jf * (jf + 1.0) * ax.c[1][j] * tr.x[1][j - 1];
+            let (xa, xt) = (at(&ax.x[1], j - 1), at(&tr.x[1], j - 1));
+            fz0 += (jf + 1.0) * ax.c[1][j] * xa;
+            fz1 += jf * (jf + 1.0) * (jf + 2.0) * tr.c[1][j] * xt;
+            fxa += (jf + 1.0) * (jf + 2.0) * tr.c[1][j] * xa;
+            fxb += jf * (jf + 1.0) * ax.c[1][j] * xt;
         }
         let fz = -4.0 * PI * fz0 * c * c - 2.0 * PI * fz1 * s * s;
         let fx = 2.0 * PI * s * c * (fxb - fxa);
@@ -371,6 +442,8 @@ pub fn axial_force(chi: f64, a1: f64, a2: f64, d: f64, h0: f64, tol: f64) -> Res
     let params = ExactParams { tol, ..ExactParams::default() };
     Ok(TwoSpheres { chi, a1, a2 }.solve(d, &params)?.force_coenergy(h0, 0.0)[0])
 }
+
+mod folded;
 
 #[cfg(test)]
 mod tests;

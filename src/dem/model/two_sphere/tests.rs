@@ -307,3 +307,31 @@ fn each_sphere_answers_the_field_incident_on_it() {
         }
     }
 }
+
+#[test]
+fn the_folded_solve_meets_its_tolerance_against_a_large_truncation() {
+    // equal spheres (the growing Cholesky factor) against the dense LU at N = 1500, far beyond
+    // convergence: the forces along and across the line and the torque-like part each to 1e-10
+    // of themselves, and no worse than the estimate the solve reports
+    for (chi, gap) in [(PAPER_CHI, 0.0), (1.0, 0.0), (PAPER_CHI, 0.01), (PAPER_CHI, 0.1)] {
+        let pair = TwoSpheres { chi, a1: 1.0, a2: 1.0 };
+        let d = 2.0 + gap;
+        let e = pair.solve(d, &ExactParams::default()).unwrap();
+        let reference = pair.solve_truncated(d, 1500).unwrap();
+        assert!(e.change <= 1e-10, "χ {chi} gap {gap}: estimate {:e}", e.change);
+        for (what, got, want) in [
+            ("F along, field along", e.force_coenergy(1.0, 0.0)[0], reference.force_coenergy(1.0, 0.0)[0]),
+            ("F along, field across", e.force_coenergy(1.0, PI / 2.0)[0], reference.force_coenergy(1.0, PI / 2.0)[0]),
+            ("F across, field at 45°", e.force_coenergy(1.0, PI / 4.0)[1], reference.force_coenergy(1.0, PI / 4.0)[1]),
+            ("Maxwell F along", e.force_maxwell(1.0, 0.0)[0], reference.force_maxwell(1.0, 0.0)[0]),
+        ] {
+            let rel = (got - want).abs() / want.abs();
+            assert!(
+                rel <= 1e-10 && rel <= e.change.max(1e-14),
+                "χ {chi} gap {gap} {what}: relative error {rel:e}, estimate {:e}, N = {}",
+                e.change,
+                e.multipoles
+            );
+        }
+    }
+}
