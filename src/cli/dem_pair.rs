@@ -252,7 +252,7 @@ pub fn pair(c: &Common, a: DemPairArgs) -> Result<ExitCode> {
         note(
             c,
             &format!(
-                "exact: χ = {:.4} (the law's M/H at the field), {} multipoles (last change {:.1e}); |F| / |F_point-dipole| = {:.6}",
+                "exact: χ = {:.4} (the law's M/H at the field), {} multipoles (estimated error {:.1e}); |F| / |F_point-dipole| = {:.6}",
                 e.chi, e.multipoles, e.change, e.ratio_to_point_dipoles
             ),
         );
