@@ -40,12 +40,13 @@
 //! against its own magnitude (`change` in the result is that estimate, `multipoles` the larger
 //! N of the two orientations). Against N = 1500 the estimate is above the true error in every
 //! case the tests try (test `the_folded_solve_meets_its_tolerance_against_a_large_truncation`).
-//! Equal spheres at contact to 1e-10 take N = 65 at χ = 1, 209 at χ = 5.25 (0.52 ms), 1083 at
+//! Equal spheres at contact to 1e-10 take N = 65 at χ = 1, 209 at χ = 5.25 (0.45 ms), 1083 at
 //! χ = 30 (about 25 ms) and 3508 at χ = 100 (beyond the default `max_multipoles`); from a gap
-//! of 0.1a, 49 whatever χ (0.053 ms); the correction table of 128 nodes 7 ms
-//! (`cargo bench --bench suite -- dem_exact_pair`). Unequal
-//! radii grow N ×1.5 from 8 with a dense LU each until α∥, α⊥ and their derivatives change by
-//! less than the tolerance between two successive N.
+//! of 0.1a, 49 whatever χ (0.045 ms); the correction table of 128 nodes 6 ms
+//! (`cargo bench --bench suite -- dem_exact_pair`; N = 315 and 8 ms at contact, 0.12 ms at the
+//! gap and 50–130 ms for the table by the ×1.5 ladder of dense LU solves on the same machine).
+//! Unequal radii keep that ladder: N grows ×1.5 from 8 with a dense LU each until α∥, α⊥ and
+//! their derivatives change by less than the tolerance between two successive N.
 
 use super::dipole::pair_force;
 use super::particles::Vec3;
