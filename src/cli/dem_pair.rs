@@ -61,7 +61,7 @@ struct ExactOut {
     chi: f64,
     /// Multipoles per sphere that met the tolerance.
     multipoles: usize,
-    /// The last relative change of the polarisabilities between two truncations.
+    /// The estimated relative error of the polarisabilities and their derivatives.
     change: f64,
     /// The same force by the Maxwell stress on the second sphere, N.
     maxwell_force_n: [f64; 3],
@@ -252,7 +252,7 @@ pub fn pair(c: &Common, a: DemPairArgs) -> Result<ExitCode> {
         note(
             c,
             &format!(
-                "exact: χ = {:.4} (the law's M/H at the field), {} multipoles (last change {:.1e}); |F| / |F_point-dipole| = {:.6}",
+                "exact: χ = {:.4} (the law's M/H at the field), {} multipoles (estimated error {:.1e}); |F| / |F_point-dipole| = {:.6}",
                 e.chi, e.multipoles, e.change, e.ratio_to_point_dipoles
             ),
         );
