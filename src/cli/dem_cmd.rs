@@ -21,6 +21,7 @@ pub fn run(c: &Common, d: DemCommand) -> Result<ExitCode> {
         DemCommand::Study(a) => study(c, a),
         DemCommand::WholeTest(a) => whole_test(c, a),
         DemCommand::Shear(a) => super::dem_shear::shear(c, a),
+        DemCommand::ShearStability(a) => super::dem_shear::stability(c, a),
     }
 }
 

@@ -34,6 +34,21 @@ pub struct DemShearArgs {
     pub seed: Option<u64>,
 }
 
+#[derive(Args, Debug)]
+pub struct DemShearStabilityArgs {
+    /// The sheared scene (TOML with a [shear] table at a rate), e.g. reference/dem/shear_small.toml
+    pub scene: PathBuf,
+    /// Factors on the scene's time step (the smallest is the reference), comma-separated
+    #[arg(long, value_delimiter = ',', default_value = "0.5,1,1.5,2,3,4")]
+    pub dt_factors: Vec<f64>,
+    /// Factors on the scene's shear rate (the lowest is the reference), comma-separated
+    #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,1,2,4,8,16")]
+    pub rate_factors: Vec<f64>,
+    /// Seed of the random start [default: the scene's]
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum ScalingArg {
     Similar,
@@ -248,4 +263,59 @@ impl Tau0Row {
             dipoles: model.dipoles,
         }
     }
+}
+
+/// `mrbench dem shear-stability`: the step and rate ladders of [`crate::dem::shear::stability`].
+pub fn stability(c: &Common, a: DemShearStabilityArgs) -> Result<ExitCode> {
+    let scene = Scene::read(&a.scene)?;
+    if scene.shear.is_none() {
+        return Err(Error::input(&a.scene, "no [shear] table: `mrbench dem shear-stability` runs a sheared scene"));
+    }
+    for (flag, v) in [("--dt-factors", &a.dt_factors), ("--rate-factors", &a.rate_factors)] {
+        limits::sweep_length(v.len()).map_err(|m| Error::invalid(flag, m))?;
+    }
+    let out = out_dir(c, "dem-shear");
+    let folder = crate::run_folder::RunFolder::begin(&out, "dem shear-stability")?;
+    let pb = progress(c, (a.dt_factors.len() + a.rate_factors.len()) as u64, "dem shear-stability");
+    let s = crate::dem::shear::stability::study(&scene, &a.dt_factors, &a.rate_factors, a.seed, &mut |k, _| {
+        pb.set_position(k as u64)
+    })?;
+    pb.finish_and_clear();
+    let json = serde_json::to_vec_pretty(&s).map_err(|e| Error::encode("shear_stability.json", e))?;
+    crate::io::write_atomic(&out.join("shear_stability.json"), &json)?;
+    folder.finish()?;
+    let mut t =
+        Table::new(&["ladder", "factor", "dt_s", "rate_1_s", "Mn", "steady_Pa", "±", "rel_diff", "bound", "verdict", "wall_s"]);
+    for (name, pts) in [("step", &s.step), ("rate", &s.rate)] {
+        for p in pts {
+            t.row(vec![
+                name.to_string(),
+                format!("{}", p.factor),
+                format!("{:.3e}", p.dt_s),
+                format!("{:.3e}", p.rate_per_s),
+                format!("{:.2e}", p.mason_number),
+                format!("{:.4e}", p.summary.steady_pa),
+                format!("{:.2e}", p.summary.steady_stderr_pa),
+                format!("{:+.3e}", p.relative_difference),
+                format!("{:.2e}", p.relative_bound),
+                format!("{:?}", p.verdict).to_lowercase(),
+                format!("{:.1}", p.summary.wall_s),
+            ]);
+        }
+    }
+    emit(c.format, &s, &t)?;
+    note(
+        c,
+        &format!(
+            "step within its error up to ×{} of {:.3e} s ({}); rate up to ×{} of {:.3e} 1/s ({}); {}",
+            s.largest_step_within,
+            s.dt_s,
+            s.step_fails_by.as_deref().unwrap_or("none failed"),
+            s.largest_rate_within,
+            s.rate_per_s,
+            s.rate_fails_by.as_deref().unwrap_or("none failed"),
+            out.join("shear_stability.json").display()
+        ),
+    );
+    Ok(ExitCode::SUCCESS)
 }

@@ -186,6 +186,16 @@ shear_K_samples.csv, shear_K_metrics.csv, shear_K.lammpstrj (start and end; OVIT
         after_help = "Example:\n  mrbench dem shear reference/dem/shear.toml --fields 5e4,1e5,2e5 --out /tmp/shear"
     )]
     Shear(dem_shear::DemShearArgs),
+    /// Push a sheared scene's time step and shear rate up until its stress leaves its error
+    #[command(
+        name = "shear-stability",
+        long_about = "Runs a sheared scene (rate protocol) at the scene's step times each of --dt-factors and at its rate \
+times each of --rate-factors. Against the smallest step (the lowest rate), a run is within when its steady particle stress \
+differs by at most three combined standard errors (ten blocks each), stopped when the stability guard ends it (its message \
+says which limit), off when it runs to the end outside the error. Writes OUT/shear_stability.json; the particle page charts it.",
+        after_help = "Example:\n  mrbench dem shear-stability reference/dem/shear_small.toml --dt-factors 0.5,1,2,3 --rate-factors 0.25,1,4,16"
+    )]
+    ShearStability(dem_shear::DemShearStabilityArgs),
     /// Write a LAMMPS deck and data file for the same scene
     #[command(
         name = "export-lammps",

@@ -591,3 +591,39 @@ fn dem_shear_sweeps_fields_and_writes_its_files() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("reference/dem/paper.toml: no [shear] table"), "{}", stderr(&o));
 }
+
+/// The stability study of the small Verlet sheared scene: twice its step chatters (the guard
+/// stops it and names the limit), and four times its rate moves the steady stress beyond three
+/// standard errors of the scene's rate (the Mason-number dependence the particle page charts).
+#[test]
+fn dem_shear_stability_finds_where_the_step_and_the_rate_fail() {
+    use mrbench::dem::shear::stability::{ShearStability, Verdict};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let o = mrbench(
+        &[
+            "dem",
+            "shear-stability",
+            "reference/dem/shear_small.toml",
+            "--dt-factors",
+            "1,2",
+            "--rate-factors",
+            "1,4",
+            "--out",
+            out,
+        ],
+        &root(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: ShearStability =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("shear_stability.json")).unwrap()).unwrap();
+    assert_eq!(s.step.iter().map(|p| p.verdict).collect::<Vec<_>>(), vec![Verdict::Reference, Verdict::Stopped]);
+    assert!(s.step[1].stopped.as_deref().unwrap().contains("chatter"), "{:?}", s.step[1].stopped);
+    assert_eq!(s.largest_step_within, 1.0);
+    assert_eq!(s.rate[1].verdict, Verdict::Off);
+    assert!(s.rate[1].relative_difference > s.rate[1].relative_bound, "{:?}", s.rate[1]);
+    assert!(s.rate_fails_by.as_deref().unwrap().contains("outside its error"));
+    let o = mrbench(&["dem", "shear-stability", "reference/dem/shear_small.toml", "--dt-factors", "1", "--out", out], &root());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--dt-factors"), "{}", stderr(&o));
+}

@@ -8,6 +8,7 @@
 //! * [`stress`]: the wall and virial stresses of a system;
 //! * [`run`](mod@run): a sheared run and its summary;
 //! * [`sweep`]: sweeps over fields and rates, the Mason number, the Bingham fit;
+//! * [`stability`]: the step and the rate pushed up until the stress leaves its error;
 //! * [`lammps`](mod@lammps): the sheared scene's LAMMPS deck;
 //! * [`record`]: `shear.json`, written by `mrbench dem shear` and read by the particle page;
 //! * [`chain`]: the exact reference, a tilted chain of point dipoles in closed form.
@@ -17,6 +18,7 @@ pub mod lammps;
 pub mod record;
 pub mod run;
 pub mod setup;
+pub mod stability;
 pub mod stress;
 pub mod sweep;
 #[cfg(test)]

@@ -24,6 +24,7 @@ mod metrics;
 mod models;
 mod rheology;
 mod scene_cases;
+mod shear_stability;
 mod speed;
 mod stability;
 #[cfg(test)]
@@ -159,6 +160,7 @@ H = 2e5 A/m along −z, fixed dipoles m = 6.09e-11 A·m² (tanh law, H<sub>i</su
     models::section(page, out, &study)?;
     whole_test::section(page, out, &dir)?;
     rheology::section(page, out, &crate::check::default_data_dir(root))?;
+    shear_stability::section(page, out)?;
     Ok(())
 }
 
