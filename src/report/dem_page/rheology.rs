@@ -46,15 +46,16 @@ pub(super) fn section(page: &mut Page, out: &Path, data_dir: &Path) -> Result<()
     let missing = format!(
         "<b>Not in this folder yet.</b> <code>mrbench dem shear reference/dem/shear.toml --fields 2.5e4,5e4,1e5,2e5,4e5,8e5</code> \
          (about 2½ min on 2 cores: fixed dipoles, overdamped, so one run is scaled to every field; add \
-         <code>--rates 250,1000,4000</code> for the Mason-number plot and the Bingham fits, three runs) writes <code>{}</code>.",
+         <code>--rates 250,1000,4000</code> for the Mason-number plot and the Bingham fits: three runs, about 12 min, most of it \
+         the lowest rate's) writes <code>{}</code>.",
         esc(&file.display().to_string())
     );
     let Some(r) = record.or_say(page, &missing) else { return Ok(()) };
     page.para(&format!(
         "<code>{}</code>: {} spheres at φ = {:.3} between two rough walls (layers of {} held spheres each) normal to the field, \
          periodic across; {} dipoles; the top wall moves along the shear axis. Static yield stress = the peak of the particle \
-         (virial) stress over the strain, smoothed over 0.02; the wall stress equals it to round-off (check \
-         <code>dem/shear_wall_virial</code>). Read from <code>{}</code> ({}).",
+         (virial) stress over the strain, smoothed over 0.02; the wall stress agrees with it (check \
+         <code>dem/shear_wall_virial</code>: to round-off overdamped, within three standard errors with inertia). Read from <code>{}</code> ({}).",
         esc(&r.scene),
         r.mobile_spheres,
         r.volume_fraction,
@@ -218,8 +219,8 @@ fn yield_curve(page: &mut Page, out: &Path, r: &ShearRecord, data_dir: &Path) ->
          (τ = (ζ(3)/8) φ μ0 M² γ(4 − γ²)/(1 + γ²)^(7/2), peak {peak:.4} φμ0M² at γ = {:.3}), lies far above the \
          fluid's saturation (Carlson–Jolly: {:.0} kPa at φ = {:.2}). Ginder & Davis (Appl. Phys. Lett. 65, 1994) trace both to \
          the contacts: the field concentrates in the gap between touching spheres, which saturate there first — what point \
-         dipoles cannot have and the corrected pair model (exact linear two-sphere factors) only half has: it doubles τ0 at \
-         2e5 A/m (issue note). {measured_note}",
+         dipoles cannot have and the corrected pair model (exact linear two-sphere factors) only half has: it raises τ0 at \
+         2e5 A/m from 0.221 to 0.570 of Carlson–Jolly's at φ = 0.32 (check <code>dem/shear_yield_measured</code>). {measured_note}",
         plateau * 1e-3,
         affine_chain_peak_strain(),
         at_phi.yield_stress_h(1e9) * 1e-3,

@@ -17,7 +17,7 @@ pub fn section(page: &mut Page, out: &Path, run: &ValveRun, rung: Option<&Partic
     let Some(p) = rung else {
         page.para(
             "<b>Not in this run.</b> <code>mrbench dem shear reference/dem/shear.toml --fields 2.5e4,5e4,1e5,2e5,4e5,8e5</code> \
-             (about 1½ min on 2 cores: fixed dipoles, overdamped, so one run is scaled to every field) writes \
+             (about 2½ min on 2 cores: fixed dipoles, overdamped, so one run is scaled to every field) writes \
              <code>reports/dem-shear/tau0_h.csv</code>, the particle model's yield stress against the field; \
              <code>mrbench valve --particle-tau0 reports/dem-shear/tau0_h.csv</code> then solves the reference (f) again with \
              it at every current, beside the fluid maker's curve.",
