@@ -586,6 +586,7 @@ fn dem_rows(c: &Common, a: &BenchArgs, out: &std::path::Path) -> Result<Vec<Benc
         pb.inc(1);
     }
     rows.push(corrected_row(a, &scene)?);
+    rows.extend(sheared_rows(c, a, lmp)?);
     pb.inc(1);
     let mut scaling = Vec::new();
     for n in [1000usize, 3000, 10_000, 30_000, 100_000] {
@@ -675,6 +676,66 @@ fn corrected_row(a: &BenchArgs, scene: &crate::dem::scene::Scene) -> Result<Benc
         external_error: None,
         speedup: Some(tf / tc),
     })
+}
+
+/// The sheared scene (`reference/dem/shear.toml`, 2065 spheres between two layers of 144) under
+/// velocity Verlet at its step, the top layer moving at its rate, against LAMMPS serial and under
+/// `mpirun -np 2` on the same start and deck (`dem export-lammps`: the layers by `fix move`, the
+/// affine drag by `fix addforce`, the layers' forces in the thermo every `sample_every` steps).
+/// The scene runs overdamped, which LAMMPS has no fix for, so both sides take Verlet here: the
+/// per-step work (dipole pairs, contacts, held layers, drag) is the same.
+fn sheared_rows(c: &Common, a: &BenchArgs, lmp: bool) -> Result<Vec<BenchRow>> {
+    use crate::dem::shear::{Protocol, lammps as shear_lammps, setup};
+    let path = c.root.join("reference/dem/shear.toml");
+    let mut scene = crate::dem::scene::Scene::read(&path)?;
+    scene.integrator = crate::dem::scene::IntegratorKind::Verlet;
+    let spec = scene.shear.ok_or_else(|| Error::input(&path, "the sheared bench scene has no [shear] table"))?;
+    let Protocol::Rate { rate } = spec.protocol else {
+        return Err(Error::input(&path, "the sheared bench scene shears at a rate"));
+    };
+    let steps = 1000;
+    let (mut ours, mut serial, mut np2) = (Vec::new(), Vec::new(), Vec::new());
+    let mut atoms = 0;
+    for _ in 0..a.repeat.clamp(1, 3) {
+        let mut sys = setup::build(&scene, &spec, scene.seed())?;
+        atoms = sys.p.len();
+        let held = sys.held.as_mut().expect("a sheared system holds its layers");
+        let gap = held.gap();
+        held.set_top_velocity(rate * gap, &mut sys.p);
+        sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
+            .map_err(|e| Error::solver("bench dem, sheared scene", e))?;
+        ours.push(crate::dem::bench::time_steps(&mut sys, scene.dt, steps)?);
+        if lmp {
+            let (p, layer) = setup::start(&scene, &spec, scene.seed())?;
+            let mut deck = shear_lammps::ShearDeck::of(&scene, &spec)?;
+            (deck.rest_steps, deck.shear_steps, deck.dump_every) = (0, steps, steps);
+            let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+            shear_lammps::export(&scene, &spec, &p, &layer, dir.path(), &deck, scene.seed())?;
+            for (np, into) in [(1, &mut serial), (2, &mut np2)] {
+                let run = crate::dem::lammps::run_in(dir.path(), np)?;
+                note(c, &format!("lammps sheared np {np}: {} steps in {:.3} s (loop)", run.steps, run.loop_s));
+                into.push(run.loop_s / run.steps.max(1) as f64);
+            }
+        }
+    }
+    let ours = median(ours);
+    let mut rows = Vec::new();
+    for (who, v) in [("lammps serial", serial), ("lammps mpirun -np 2", np2)] {
+        let theirs = (!v.is_empty()).then(|| median(v));
+        rows.push(BenchRow {
+            family: String::new(),
+            task: "dem sheared scene, verlet step with the top layer moving, cutoff 6 diameters".into(),
+            input: "reference/dem/shear.toml (integrator verlet)".into(),
+            size: atoms,
+            mrbench_s: ours,
+            mrbench_error: None,
+            external: Some(who.into()),
+            external_s: theirs,
+            external_error: None,
+            speedup: theirs.map(|t| t / ours),
+        });
+    }
+    Ok(rows)
 }
 
 /// LAMMPS' steps per second on `scene` (exported deck from the scene's start, `steps` steps,
