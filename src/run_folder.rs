@@ -60,11 +60,7 @@ impl RunFolder {
     pub fn begin(dir: &Path, command: &str) -> Result<RunFolder> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let manifest = dir.join(manifest_name(command));
-        match std::fs::remove_file(&manifest) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => return Err(Error::io(&manifest, e)),
-        }
+        crate::io::remove_if_present(&manifest)?;
         remove_dead_temporaries(dir);
         let mark = written_count();
         Ok(RunFolder { dir: dir.to_path_buf(), command: command.to_string(), started: now(), mark })

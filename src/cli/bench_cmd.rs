@@ -694,23 +694,28 @@ fn sheared_rows(c: &Common, a: &BenchArgs, lmp: bool) -> Result<Vec<BenchRow>> {
         return Err(Error::input(&path, "the sheared bench scene shears at a rate"));
     };
     let steps = 1000;
+    // one start for both codes and every repeat; the deck is written once and run each time
+    let (p, layer) = setup::start(&scene, &spec, scene.seed())?;
+    let atoms = p.len();
+    let deck_dir = if lmp {
+        let mut deck = shear_lammps::ShearDeck::of(&scene, &spec)?;
+        (deck.rest_steps, deck.shear_steps, deck.dump_every) = (0, steps, steps);
+        let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+        shear_lammps::export(&scene, &spec, &p, &layer, dir.path(), &deck, scene.seed())?;
+        Some(dir)
+    } else {
+        None
+    };
     let (mut ours, mut serial, mut np2) = (Vec::new(), Vec::new(), Vec::new());
-    let mut atoms = 0;
     for _ in 0..a.repeat.clamp(1, 3) {
-        let mut sys = setup::build(&scene, &spec, scene.seed())?;
-        atoms = sys.p.len();
+        let mut sys = setup::build_from(&scene, &spec, p.clone(), layer.clone())?;
         let held = sys.held.as_mut().expect("a sheared system holds its layers");
         let gap = held.gap();
         held.set_top_velocity(rate * gap, &mut sys.p);
         sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
             .map_err(|e| Error::solver("bench dem, sheared scene", e))?;
         ours.push(crate::dem::bench::time_steps(&mut sys, scene.dt, steps)?);
-        if lmp {
-            let (p, layer) = setup::start(&scene, &spec, scene.seed())?;
-            let mut deck = shear_lammps::ShearDeck::of(&scene, &spec)?;
-            (deck.rest_steps, deck.shear_steps, deck.dump_every) = (0, steps, steps);
-            let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
-            shear_lammps::export(&scene, &spec, &p, &layer, dir.path(), &deck, scene.seed())?;
+        if let Some(dir) = &deck_dir {
             for (np, into) in [(1, &mut serial), (2, &mut np2)] {
                 let run = crate::dem::lammps::run_in(dir.path(), np)?;
                 note(c, &format!("lammps sheared np {np}: {} steps in {:.3} s (loop)", run.steps, run.loop_s));

@@ -5,12 +5,11 @@ use super::output::{Table, emit, note, out_dir, progress};
 use super::{Common, EXIT_CHECK_FAILED};
 use crate::dem::lammps_files::DumpWriter;
 use crate::dem::scene::Scene;
-use crate::dem::shear::record::{FieldRecord, PointRecord, ShearRecord};
+use crate::dem::shear::record::{FieldRecord, PointRecord, ShearRecord, Tau0Row};
 use crate::dem::shear::sweep::{self, Scaling, SweepPoint};
 use crate::error::{Error, Result};
 use crate::limits;
 use clap::Args;
-use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -155,11 +154,11 @@ pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
     }
     let yield_stress = per_field(&points);
     let first = &points[0].run.summary;
-    let model = Tau0Model { volume_fraction: first.volume_fraction, dipoles: scene.dipole_model_name() };
+    let dipoles = scene.dipole_model_name();
     // by increasing field, the order the valve's --particle-tau0 reads
     let mut by_field: Vec<&FieldRecord> = yield_stress.iter().collect();
     by_field.sort_by(|a, b| a.field_a_per_m.total_cmp(&b.field_a_per_m));
-    crate::io::write_csv(&out.join("tau0_h.csv"), by_field.into_iter().map(|f| Tau0Row::of(f, model)))?;
+    crate::io::write_csv(&out.join("tau0_h.csv"), by_field.into_iter().map(|f| Tau0Row::of(f, first.volume_fraction, dipoles)))?;
     let o = ShearRecord {
         scene: a.scene.display().to_string(),
         seed: a.seed.or(scene.seed()),
@@ -222,47 +221,6 @@ fn per_field(points: &[SweepPoint]) -> Vec<FieldRecord> {
             }
         })
         .collect()
-}
-
-/// The particle model a tau0_h.csv is of (a column each, the same on every line, so the valve's
-/// `--particle-tau0` can say what it reads).
-#[derive(Clone, Copy)]
-struct Tau0Model {
-    volume_fraction: f64,
-    dipoles: &'static str,
-}
-
-/// A line of tau0_h.csv.
-#[derive(Serialize)]
-struct Tau0Row {
-    field_a_per_m: f64,
-    magnetisation_a_per_m: f64,
-    static_yield_stress_pa: f64,
-    static_yield_strain: f64,
-    mason_number: f64,
-    dynamic_yield_stress_pa: f64,
-    dynamic_yield_stress_stderr_pa: f64,
-    plastic_viscosity_pa_s: f64,
-    volume_fraction: f64,
-    dipoles: &'static str,
-}
-
-impl Tau0Row {
-    fn of(f: &FieldRecord, model: Tau0Model) -> Tau0Row {
-        let b = f.bingham;
-        Tau0Row {
-            field_a_per_m: f.field_a_per_m,
-            magnetisation_a_per_m: f.magnetisation_a_per_m,
-            static_yield_stress_pa: f.static_yield_stress_pa,
-            static_yield_strain: f.static_yield_strain,
-            mason_number: f.mason_number,
-            dynamic_yield_stress_pa: b.map_or(f64::NAN, |b| b.yield_stress_pa),
-            dynamic_yield_stress_stderr_pa: b.map_or(f64::NAN, |b| b.yield_stress_stderr_pa),
-            plastic_viscosity_pa_s: b.map_or(f64::NAN, |b| b.plastic_viscosity_pa_s),
-            volume_fraction: model.volume_fraction,
-            dipoles: model.dipoles,
-        }
-    }
 }
 
 /// `mrbench dem shear-stability`: the step and rate ladders of [`crate::dem::shear::stability`].

@@ -173,7 +173,8 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
             let json = serde_json::to_string_pretty(p).map_err(|e| Error::encode("particle.json", e))?;
             write_atomic(&out.join("particle.json"), json.as_bytes())?;
         }
-        None => remove_stale(&out.join("particle.json"))?,
+        // a previous run's, which this run's page must not show
+        None => crate::io::remove_if_present(&out.join("particle.json"))?,
     }
     // The conclusion on its own, for the report's front page.
     let conclusion = crate::valve::conclusion::conclusion(&run, &errors, calibration.as_ref());
@@ -242,14 +243,6 @@ fn particle_table<'a>(
         )
     })?;
     Ok(Some((table, material)))
-}
-
-/// Removes an output a previous run wrote that this run does not (so the page never shows it).
-fn remove_stale(path: &std::path::Path) -> Result<()> {
-    match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(path, e)),
-        _ => Ok(()),
-    }
 }
 
 /// valve.json (the whole run), one CSV of Δp per model, current and flow rate, and one of |B|

@@ -657,7 +657,7 @@ fn empty_info() -> crate::field::FieldInfo {
 }
 
 /// Area mean of a quadrature-point field over the duct section.
-fn section_mean(duct: &Duct, values: &[f64]) -> f64 {
+pub(crate) fn section_mean(duct: &Duct, values: &[f64]) -> f64 {
     let w = duct.quadrature_weights();
     let total: f64 = w.iter().sum();
     values.iter().zip(w).map(|(v, w)| v * w).sum::<f64>() / total

@@ -20,12 +20,13 @@
 //! continuum field model computes in the fluid; the table's volume fraction and dipole model
 //! are carried to the page beside the fluid law's.
 
-use super::{ValveConfig, ValveRun};
+use super::{ValveConfig, ValveRun, section_mean};
+use crate::dem::shear::record::Tau0Row;
 use crate::error::{Error, Result};
 use crate::field::material::Material;
 use crate::flow::duct::{Alg2Params, Duct, Viscous};
 use crate::flow::fluid::YieldLaw;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 
@@ -48,16 +49,6 @@ impl Tau0Kind {
     }
 }
 
-/// A line of `tau0_h.csv` as the valve reads it (other columns are ignored).
-#[derive(Deserialize)]
-struct Row {
-    field_a_per_m: f64,
-    static_yield_stress_pa: f64,
-    dynamic_yield_stress_pa: f64,
-    volume_fraction: f64,
-    dipoles: String,
-}
-
 /// τ0(H) from a particle model.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ParticleTau0 {
@@ -78,12 +69,12 @@ pub enum Range {
 }
 
 impl ParticleTau0 {
-    /// Reads `tau0_h.csv` as `mrbench dem shear` writes it. Refused, naming the file and row:
+    /// Reads `tau0_h.csv` as `mrbench dem shear` writes it ([`Tau0Row`]). Refused, naming the file and row:
     /// fewer than two fields, fields not increasing, a yield stress that is not a positive
     /// finite number (a dynamic one is NaN where the field has a single rate), rows of different
     /// volume fractions or dipole models.
     pub fn read(path: &Path, kind: Tau0Kind) -> Result<ParticleTau0> {
-        let rows: Vec<Row> = crate::io::read_csv_rows(path)?;
+        let rows: Vec<Tau0Row> = crate::io::read_csv_rows(path)?;
         if rows.len() < 2 {
             return Err(Error::input(path, format!("a τ0(H) table needs two fields or more, found {}", rows.len())));
         }
@@ -228,17 +219,16 @@ pub fn run(
     let law = ParticleLaw { table, material };
     let mut duct = Duct::new(&run.duct_mesh, cfg.duct_order, Viscous::Bingham { viscosity: run.viscosity_pa_s }, |_, _| 0.0)
         .map_err(|e| Error::solver("valve duct", e))?;
-    let weights = duct.quadrature_weights().to_vec();
-    let area: f64 = weights.iter().sum();
-    let mean = |v: &[f64]| v.iter().zip(&weights).map(|(t, w)| t * w).sum::<f64>() / area;
+    let points = duct.quadrature_weights().len();
     let alg2 = Alg2Params { tolerance: cfg.duct_tolerance, ..Default::default() };
     let mut currents = Vec::with_capacity(run.currents.len());
     for c in &run.currents {
-        if c.duct_b.len() != weights.len() {
+        if c.duct_b.len() != points {
             return Err(Error::invalid("valve.particle_tau0", "the run's |B| at the duct's quadrature points is missing"));
         }
         let ranges: Vec<(f64, Range)> = c.duct_b.iter().map(|&b| table.at(law.field(b))).collect();
-        let share = |r: Range| ranges.iter().zip(&weights).filter(|((_, x), _)| *x == r).fold(0.0, |s, (_, w)| s + w) / area;
+        let share = |r: Range| section_mean(&duct, &ranges.iter().map(|x| if x.1 == r { 1.0 } else { 0.0 }).collect::<Vec<_>>());
+        let (share_below, share_above) = (share(Range::Below), share(Range::Above));
         duct.tau0 = ranges.iter().map(|r| r.0).collect();
         let reference_tau: Vec<f64> = c.duct_b.iter().map(|&b| fluid.yield_stress(b)).collect();
         let dp = run
@@ -256,10 +246,10 @@ pub fn run(
             current_a: c.current_a,
             pressure_drop_pa: dp,
             reference_pa: reference.pressure_drop_pa.clone(),
-            tau0_mean_pa: mean(&duct.tau0),
-            reference_tau0_mean_pa: mean(&reference_tau),
-            share_below: share(Range::Below),
-            share_above: share(Range::Above),
+            tau0_mean_pa: section_mean(&duct, &duct.tau0),
+            reference_tau0_mean_pa: section_mean(&duct, &reference_tau),
+            share_below,
+            share_above,
         });
     }
     let b_max = run.currents.iter().flat_map(|c| c.duct_b.iter().copied()).fold(0.0, f64::max).max(0.1);

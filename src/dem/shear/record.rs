@@ -1,5 +1,6 @@
-//! What `mrbench dem shear` writes to `shear.json`, and what the particle page reads back: the
-//! same types both ways, so a renamed field is a compile error, not an empty chart.
+//! What `mrbench dem shear` writes to `shear.json` and `tau0_h.csv`, and what the particle page
+//! and the valve's `--particle-tau0` read back: the same types both ways, so a renamed field is a
+//! compile error, not an empty chart or a missing column.
 
 use super::Summary;
 use super::sweep::{BinghamFit, Scaling};
@@ -55,4 +56,40 @@ pub struct ShearRecord {
     pub volume_fraction: f64,
     pub points: Vec<PointRecord>,
     pub yield_stress: Vec<FieldRecord>,
+}
+
+/// A line of `tau0_h.csv`, by increasing field. The particle model (volume fraction, dipoles) is
+/// a column each, the same on every line, so a reader can say what it reads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tau0Row {
+    pub field_a_per_m: f64,
+    pub magnetisation_a_per_m: f64,
+    pub static_yield_stress_pa: f64,
+    pub static_yield_strain: f64,
+    pub mason_number: f64,
+    /// The Bingham fit's, NaN where the field has a single rate.
+    pub dynamic_yield_stress_pa: f64,
+    pub dynamic_yield_stress_stderr_pa: f64,
+    pub plastic_viscosity_pa_s: f64,
+    pub volume_fraction: f64,
+    /// fixed, mutual or corrected.
+    pub dipoles: String,
+}
+
+impl Tau0Row {
+    pub fn of(f: &FieldRecord, volume_fraction: f64, dipoles: &str) -> Tau0Row {
+        let b = f.bingham;
+        Tau0Row {
+            field_a_per_m: f.field_a_per_m,
+            magnetisation_a_per_m: f.magnetisation_a_per_m,
+            static_yield_stress_pa: f.static_yield_stress_pa,
+            static_yield_strain: f.static_yield_strain,
+            mason_number: f.mason_number,
+            dynamic_yield_stress_pa: b.map_or(f64::NAN, |b| b.yield_stress_pa),
+            dynamic_yield_stress_stderr_pa: b.map_or(f64::NAN, |b| b.yield_stress_stderr_pa),
+            plastic_viscosity_pa_s: b.map_or(f64::NAN, |b| b.plastic_viscosity_pa_s),
+            volume_fraction,
+            dipoles: dipoles.to_string(),
+        }
+    }
 }

@@ -58,6 +58,11 @@ pub fn start(scene: &Scene, spec: &ShearSpec, seed: Option<u64>) -> Result<(Part
 /// The system of a sheared scene at its start, the layers held at rest.
 pub fn build(scene: &Scene, spec: &ShearSpec, seed: Option<u64>) -> Result<System> {
     let (p, layer) = start(scene, spec, seed)?;
+    build_from(scene, spec, p, layer)
+}
+
+/// The sheared system of a start [`start`] made (`layer`: 0 mobile, 1 bottom, 2 top).
+pub fn build_from(scene: &Scene, spec: &ShearSpec, p: Particles, layer: Vec<u8>) -> Result<System> {
     let mut sys = System::new(p, scene.sbox, scene.inter.clone())
         .map_err(|e| Error::solver(format!("{}: the moments at the start", scene.path.display()), e))?;
     let (zb, zt) = spec.layer_planes(&scene.sbox, scene.radius);
