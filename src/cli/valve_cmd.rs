@@ -108,6 +108,7 @@ struct CurrentHeadline<'a> {
 }
 
 pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
+    let t_start = std::time::Instant::now();
     let damper_path = a.damper_data.clone().unwrap_or_else(|| super::output::data_dir(c).join(crate::valve::damper::DATA_FILE));
     if a.scene == "annular" {
         return annular(c, &a, &damper_path);
@@ -142,6 +143,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
         return Err(Error::Usage(format!("--tolerance must be in (0, 1), got {}", a.tolerance)));
     }
     crate::limits::DUCT_CELLS.check_u64(a.duct_cells as u64).map_err(|m| Error::Usage(format!("--duct-cells: {m}")))?;
+    let read_s = t_start.elapsed().as_secs_f64();
     let pb = super::output::progress(c, 1, "valve");
     let progress = |what: &str, done: usize, all: usize| {
         pb.set_length(all as u64);
@@ -188,7 +190,9 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
         conclusion: &conclusion,
         particle: particle.as_ref(),
     };
+    let t_report = std::time::Instant::now();
     let report = crate::report::valve_page::write(&c.root, &out, &run, &outcome, damper_page)?;
+    let report_s = t_report.elapsed().as_secs_f64();
     // the annular valve and the damper set on their own page (a few seconds)
     let t_annular = std::time::Instant::now();
     let annular_scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
@@ -202,7 +206,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     super::output::note(
         c,
         &format!(
-            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.1} s, current search {:.1} s, slit models {:.3} s, duct models {:.1} s), then the annular valve{} in {:.1} s; report {}",
+            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.2} s, current search {:.2} s, slit models {:.2} s, duct models {:.2} s, the reference's h/2 check {:.2} s), then the annular valve{} in {:.1} s; inputs read in {:.2} s, report pages written in {:.2} s, {:.1} s in all; report {}",
             run.currents.len(),
             run.flow_rates_m3_s.len(),
             run.currents.first().map_or(0, |r| r.models.len()),
@@ -211,11 +215,15 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
             run.timing.current_search_s,
             run.timing.slit_models_s,
             run.timing.duct_models_s,
+            run.timing.reference_check_s,
             match &damper {
                 Some(_) => " and the damper set".to_string(),
                 None => format!(" (the damper set is not in this run: {} is absent; --data-dir)", damper_path.display()),
             },
             annular_s,
+            read_s,
+            report_s,
+            t_start.elapsed().as_secs_f64(),
             report.display()
         ),
     );

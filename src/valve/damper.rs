@@ -23,6 +23,7 @@
 use crate::error::{Error, Result};
 use crate::flow::annulus::Annulus;
 use crate::flow::slit::{Slit, YieldProfile};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -226,27 +227,34 @@ pub fn errors(set: &DamperSet) -> Result<Vec<DamperErrors>> {
     DamperModel::ALL
         .iter()
         .map(|&m| {
-            let t = std::time::Instant::now();
-            let (mut peak2, mut peakmax, mut loop2, mut n, mut samples) = (0.0, 0.0f64, 0.0, 0usize, 0usize);
-            for r in &set.runs {
-                let (v, f) = r.peak();
-                let e = (r.force(m, v, mu_scale, k)? - f) / f;
-                peak2 += e * e;
-                peakmax = peakmax.max(e.abs());
-                let fmax = r.max_force();
-                for &(v, f) in &r.samples {
-                    let e = (r.force(m, v, mu_scale, k)? - f) / fmax;
-                    loop2 += e * e;
-                    samples += 1;
-                }
-                n += 1;
-            }
+            // the runs in parallel, each timed on its own thread: the cost stays one core's
+            let per_run = set
+                .runs
+                .par_iter()
+                .map(|r| {
+                    let t = std::time::Instant::now();
+                    let (v, f) = r.peak();
+                    let peak = (r.force(m, v, mu_scale, k)? - f) / f;
+                    let fmax = r.max_force();
+                    let mut loop2 = 0.0;
+                    for &(v, f) in &r.samples {
+                        loop2 += ((r.force(m, v, mu_scale, k)? - f) / fmax).powi(2);
+                    }
+                    Ok((peak, loop2, r.samples.len(), t.elapsed().as_secs_f64()))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let n = per_run.len();
+            let samples: usize = per_run.iter().map(|r| r.2).sum();
+            let peak2: f64 = per_run.iter().map(|r| r.0 * r.0).sum();
+            let peakmax = per_run.iter().fold(0.0f64, |m, r| m.max(r.0.abs()));
+            let loop2: f64 = per_run.iter().map(|r| r.1).sum();
+            let seconds: f64 = per_run.iter().map(|r| r.3).sum();
             Ok(DamperErrors {
                 model: m.id(),
                 peak_rms_relative: (peak2 / n as f64).sqrt(),
                 peak_max_relative: peakmax,
                 loop_rms_normalised: (loop2 / samples as f64).sqrt(),
-                cost_s: t.elapsed().as_secs_f64() / (samples + n) as f64,
+                cost_s: seconds / (samples + n) as f64,
             })
         })
         .collect()

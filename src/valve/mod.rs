@@ -28,12 +28,13 @@ use crate::error::{Error, Result};
 use crate::fem::Order;
 use crate::field::scene::Scene;
 use crate::field::{FieldParams, FieldProblem, FieldSolution, Formulation};
-use crate::flow::duct::{Alg2Params, Duct, Viscous};
+use crate::flow::duct::{Duct, IpmParams, Viscous};
 use crate::flow::fluid::YieldLaw;
 use crate::flow::slit::Slit;
 use crate::limits;
 use crate::mesh::{Mesh, PointLocator};
 use ladder::{Model, Reading, SlitInput, trapezoid_mean};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -344,13 +345,13 @@ fn full_line(f: &FieldStage, a: &[f64], from: [f64; 2], to: [f64; 2], n: usize) 
         .collect()
 }
 
-/// Wall time per run of `work`: the fastest of five batches, each repeated until it lasts at
+/// Wall time per run of `work`: the fastest of three batches, each repeated until it lasts at
 /// least `min_s` (for the microsecond-scale slit models; the minimum is the least disturbed
 /// by other load on the machine). Returns the last result too.
 fn timed<T>(min_s: f64, mut work: impl FnMut() -> Result<T>) -> Result<(T, f64)> {
     let mut best = f64::INFINITY;
     let mut out = None;
-    for _ in 0..5 {
+    for _ in 0..3 {
         let t = Instant::now();
         let mut n = 0u32;
         loop {
@@ -439,7 +440,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
             [(p(0)[0] + p(1)[0] + p(2)[0]) / 3.0, (p(0)[1] + p(1)[1] + p(2)[1]) / 3.0]
         })
         .collect();
-    let alg2 = Alg2Params { tolerance: cfg.duct_tolerance, ..Default::default() };
+    let ipm = IpmParams { tolerance: cfg.duct_tolerance, ..Default::default() };
     timing.setup_s = t0.elapsed().as_secs_f64();
 
     // ---- the currents
@@ -527,7 +528,7 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
         let mut data_dp: Vec<Vec<f64>> = Vec::new();
         for m in Model::ladder().into_iter().filter(|m| !m.is_duct()) {
             let input = &inputs.iter().find(|(r, _)| Some(*r) == m.reading()).expect("both readings").1;
-            let (dp, cost) = timed(2e-3, || {
+            let (dp, cost) = timed(1e-3, || {
                 let profile = input.profile(m)?;
                 cfg.flow_rates.iter().map(|&q| input.slit.pressure_drop(&profile, q)).collect::<Result<Vec<f64>>>()
             })?;
@@ -548,21 +549,23 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
         let tau_mean = section_mean(&duct, &qp_tau);
         for m in [Model::DuctUniform, Model::DuctField] {
             progress(&m.id(), ci, currents.len());
-            let t = Instant::now();
             duct.tau0 = match m {
                 Model::DuctUniform => vec![tau_mean; qp_tau.len()],
                 _ => qp_tau.clone(),
             };
-            let solve = |q: f64| -> Result<f64> {
-                let (s, _, _) = duct
-                    .solve_for_flow_rate(q, &alg2, 10.0 * cfg.duct_tolerance)
+            // the flow rates are independent solves: in parallel, each timed on its own thread,
+            // so that the cost per point stays one core's
+            let solve = |q: f64| -> Result<(f64, f64)> {
+                let t = Instant::now();
+                let s = duct
+                    .solve_ipm_flow_rate(q, &ipm)
                     .map_err(|e| Error::solver(format!("valve {} at {current} A, Q = {q:e} m³/s", m.id()), e))?;
-                Ok(s.gradient * length)
+                Ok((s.gradient * length, t.elapsed().as_secs_f64()))
             };
-            let dp = cfg.flow_rates.iter().map(|&q| solve(q)).collect::<Result<Vec<f64>>>()?;
-            let cost = (t.elapsed().as_secs_f64() + cost_section) / nq as f64;
-            data_dp.push(data_q.iter().map(|&q| solve(q)).collect::<Result<Vec<f64>>>()?);
-            models.push(ModelResult::new(m, dp, cost));
+            let solved = cfg.flow_rates.par_iter().map(|&q| solve(q)).collect::<Result<Vec<(f64, f64)>>>()?;
+            let cost = (solved.iter().map(|s| s.1).sum::<f64>() + cost_section) / nq as f64;
+            data_dp.push(data_q.par_iter().map(|&q| solve(q).map(|s| s.0)).collect::<Result<Vec<f64>>>()?);
+            models.push(ModelResult::new(m, solved.iter().map(|s| s.0).collect(), cost));
         }
         timing.duct_models_s += ts.elapsed().as_secs_f64();
 
@@ -576,14 +579,15 @@ pub fn run(scene: &Scene, law: &dyn YieldLaw, cfg: &ValveConfig, progress: Progr
             fine.tau0 =
                 fine.quadrature_points().iter().map(|&p| field.b_at(a, p).map(|b| law.yield_stress(b))).collect::<Result<_>>()?;
             let ends = [0, nq - 1];
-            let mut fine_dp = Vec::new();
-            for &k in &ends {
-                let q = cfg.flow_rates[k];
-                let (s, _, _) = fine
-                    .solve_for_flow_rate(q, &alg2, 10.0 * cfg.duct_tolerance)
-                    .map_err(|e| Error::solver(format!("valve reference check at {current} A, Q = {q:e} m³/s"), e))?;
-                fine_dp.push(s.gradient * length);
-            }
+            let fine_dp = ends
+                .par_iter()
+                .map(|&k| {
+                    let q = cfg.flow_rates[k];
+                    fine.solve_ipm_flow_rate(q, &ipm)
+                        .map(|s| s.gradient * length)
+                        .map_err(|e| Error::solver(format!("valve reference check at {current} A, Q = {q:e} m³/s"), e))
+                })
+                .collect::<Result<Vec<f64>>>()?;
             let coarse: Vec<f64> = ends.iter().map(|&k| reference[k]).collect();
             reference_check = Some(ReferenceCheck {
                 current_a: current,

@@ -24,7 +24,7 @@ use super::{ValveConfig, ValveRun, section_mean};
 use crate::dem::shear::record::Tau0Row;
 use crate::error::{Error, Result};
 use crate::field::material::Material;
-use crate::flow::duct::{Alg2Params, Duct, Viscous};
+use crate::flow::duct::{Duct, IpmParams, Viscous};
 use crate::flow::fluid::YieldLaw;
 use serde::Serialize;
 use std::path::Path;
@@ -220,7 +220,7 @@ pub fn run(
     let mut duct = Duct::new(&run.duct_mesh, cfg.duct_order, Viscous::Bingham { viscosity: run.viscosity_pa_s }, |_, _| 0.0)
         .map_err(|e| Error::solver("valve duct", e))?;
     let points = duct.quadrature_weights().len();
-    let alg2 = Alg2Params { tolerance: cfg.duct_tolerance, ..Default::default() };
+    let ipm = IpmParams { tolerance: cfg.duct_tolerance, ..Default::default() };
     let mut currents = Vec::with_capacity(run.currents.len());
     for c in &run.currents {
         if c.duct_b.len() != points {
@@ -235,7 +235,7 @@ pub fn run(
             .flow_rates_m3_s
             .iter()
             .map(|&q| {
-                let (s, _, _) = duct.solve_for_flow_rate(q, &alg2, 10.0 * cfg.duct_tolerance).map_err(|e| {
+                let s = duct.solve_ipm_flow_rate(q, &ipm).map_err(|e| {
                     Error::solver(format!("valve, τ0 from the particle model, at {} A, Q = {q:e} m³/s", c.current_a), e)
                 })?;
                 Ok(s.gradient * run.length_m)

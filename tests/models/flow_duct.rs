@@ -1,6 +1,7 @@
 //! The duct solvers against exact results: the Newtonian series with fitted convergence
-//! rates, Bingham arrest at the Mosolov–Miasnikov gradient, the wide-duct limit, and the
-//! regularised models' error against ALG2.
+//! rates, Bingham arrest at the Mosolov–Miasnikov gradient, the wide-duct limit, the
+//! regularised models' error against ALG2, and the interior-point method against ALG2 at tight
+//! tolerance and near arrest.
 
 use mrbench::check::fitted_rate;
 use mrbench::fem::Order;
@@ -105,4 +106,79 @@ fn iteration_cap_returns_the_last_residuals() {
         }
         other => panic!("expected NotConverged, got {other:?}"),
     }
+}
+
+/// Far from arrest (the 1 × 3 duct at τ0/(G H) = 0.2, P2, h = H/8, 16 % unyielded) the
+/// interior point reaches 1e-10 where ALG2's strain-rate residual creeps below 1e-7 and stays
+/// above 1e-8 after 20 000 iterations. They solve the same discrete problem, so their flow
+/// rates agree to the sum of their tolerances.
+#[test]
+fn interior_point_reaches_1e_10_and_agrees_with_alg2_to_their_tolerances() {
+    let mesh = Mesh::structured_rectangle(W, H, 24, 8);
+    let g = 1e7;
+    let tau = 0.2 * g * H;
+    let d = Duct::new(&mesh, Order::P2, Viscous::Bingham { viscosity: MU }, move |_, _| tau).unwrap();
+    let tol = 1e-10;
+    let ipm = d.solve_ipm(g, &IpmParams { tolerance: tol, ..Default::default() }).unwrap();
+    let alg2_tol = 1e-7;
+    let alg2 = d.solve_alg2(g, &Alg2Params { tolerance: alg2_tol, ..Default::default() }, None).unwrap();
+    let diff = (ipm.flow_rate - alg2.flow_rate).abs() / ipm.flow_rate;
+    assert!(diff <= tol + alg2_tol, "Q: interior point {:e}, ALG2 {:e} ({diff:e})", ipm.flow_rate, alg2.flow_rate);
+    match d.solve_alg2(g, &Alg2Params { tolerance: 1e-8, max_iterations: 20_000, ..Default::default() }, None) {
+        Err(DuctError::NotConverged { info, .. }) => assert!(info.residual > 1e-8, "{info:?}"),
+        Ok(s) => panic!("ALG2 reached 1e-8 in {} iterations: the interior point is no longer needed here", s.info.iterations),
+        Err(e) => panic!("{e}"),
+    }
+    // the set-flow-rate solve recovers the gradient: G is its constraint's multiplier
+    let back = d.solve_ipm_flow_rate(ipm.flow_rate, &IpmParams { tolerance: tol, ..Default::default() }).unwrap();
+    assert!((back.gradient - g).abs() <= 2.0 * tol * g, "G = {:e} for {g:e}", back.gradient);
+    assert!((back.flow_rate - ipm.flow_rate).abs() <= 1e-14 * ipm.flow_rate);
+}
+
+/// Near arrest (the square, τ0 at 0.95 of the arrest value for G, P2, h = a/16: 63 % of the
+/// section unyielded) the interior point converges to 1e-10 where ALG2's linear rate leaves it
+/// short of 1e-8 after 20 000 iterations; below the arrest gradient it returns a flow below the
+/// arrest floor, and the set-flow-rate solve finds the gradient again.
+#[test]
+fn interior_point_converges_near_arrest_where_alg2_stalls() {
+    let a = 1e-3;
+    let mesh = Mesh::structured_rectangle(a, a, 16, 16);
+    let tau = 1.0;
+    let gc = rectangle_arrest_gradient(a, a, tau);
+    let d = Duct::new(&mesh, Order::P2, Viscous::Bingham { viscosity: MU }, move |_, _| tau).unwrap();
+    let tol = 1e-10;
+    let params = IpmParams { tolerance: tol, ..Default::default() };
+    let g = gc / 0.95;
+    let near = d.solve_ipm(g, &params).unwrap();
+    assert!(near.unyielded_fraction > 0.5 && near.unyielded_fraction < 1.0, "{}", near.unyielded_fraction);
+    let back = d.solve_ipm_flow_rate(near.flow_rate, &IpmParams { tolerance: 1e-9, ..Default::default() }).unwrap();
+    assert!((back.gradient - g).abs() <= 2e-9 * g, "G/G_c = {} for {}", back.gradient / gc, g / gc);
+    match d.solve_alg2(g, &Alg2Params { tolerance: 1e-8, max_iterations: 20_000, ..Default::default() }, None) {
+        Err(DuctError::NotConverged { info, last, .. }) => {
+            assert!(info.estimated_error > 1e-8);
+            // short of its tolerance, but on the way to the interior point's answer
+            assert!((last.flow_rate - near.flow_rate).abs() < 1e-3 * near.flow_rate);
+        }
+        Ok(s) => {
+            panic!("ALG2 converged near arrest in {} iterations: the interior point is no longer needed here", s.info.iterations)
+        }
+        Err(e) => panic!("{e}"),
+    }
+    let qn = d.flow_rate_of(&d.newtonian(gc, MU).unwrap());
+    let below = d.solve_ipm(0.95 * gc, &params).unwrap();
+    assert!(below.flow_rate <= ARREST_FLOOR * qn, "Q/Q_N = {:e}", below.flow_rate / qn);
+    assert_eq!(below.unyielded_fraction, 1.0);
+}
+
+#[test]
+fn interior_point_refuses_herschel_bulkley_and_bad_parameters() {
+    let mesh = Mesh::structured_rectangle(W, H, 6, 2);
+    let hb = Duct::new(&mesh, Order::P1, Viscous::HerschelBulkley { consistency: 1.0, index: 0.5 }, |_, _| 1.0).unwrap();
+    let e = hb.solve_ipm(1e6, &IpmParams::default()).unwrap_err().to_string();
+    assert!(e.contains("use ALG2 for Herschel–Bulkley"), "{e}");
+    let d = Duct::new(&mesh, Order::P1, Viscous::Bingham { viscosity: MU }, |_, _| 1.0).unwrap();
+    let e = d.solve_ipm(1e6, &IpmParams { reduction: 1.0, ..Default::default() }).unwrap_err().to_string();
+    assert!(e.contains("barrier reduction > 1"), "{e}");
+    let e = d.solve_ipm_flow_rate(-1.0, &IpmParams::default()).unwrap_err().to_string();
+    assert!(e.contains("flow rate must be finite and > 0"), "{e}");
 }

@@ -378,7 +378,7 @@ fn a_bad_valve_parameter_is_named_by_the_library_and_by_its_flag_in_the_cli() {
 /// The pipeline is homogeneous of degree one in (G, τ0, u), so τ0 within a factor 1 ± δ at every
 /// quadrature point puts the pressure drop within 1 ± δ; δ is measured here (the table's power-law
 /// interpolation and the B–H table's H(B) against the law's exact inverse), and each of the two
-/// flow-rate matches adds its tolerance, 10 × the duct tolerance.
+/// duct solves (at the set flow rate, G to the duct tolerance) adds that tolerance.
 #[test]
 fn the_particle_rung_with_the_fluid_law_as_its_table_is_the_reference() {
     use mrbench::flow::fluid::YieldLaw;
@@ -402,7 +402,7 @@ fn the_particle_rung_with_the_fluid_law_as_its_table_is_the_reference() {
             .map(|&b| (as_law.yield_stress(b) - law.yield_stress(b)).abs() / law.yield_stress(b))
             .fold(0.0, f64::max);
         assert!(delta < 1e-2, "{} A: δ = {delta}", c.current_a);
-        let tol = delta + 2.0 * 10.0 * cfg.duct_tolerance;
+        let tol = delta + 2.0 * cfg.duct_tolerance;
         for (dp, reference) in c.pressure_drop_pa.iter().zip(&c.reference_pa) {
             assert!((dp - reference).abs() <= tol * reference, "{} A: {dp} against {reference} (δ = {delta})", c.current_a);
         }
