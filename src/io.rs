@@ -98,6 +98,11 @@ pub fn written_since(mark: usize) -> Vec<std::path::PathBuf> {
     WRITTEN.lock().map(|w| w[mark.min(w.len())..].to_vec()).unwrap_or_default()
 }
 
+/// Whether `program` is a file in a folder of PATH (an external code that may be run).
+pub fn on_path(program: &str) -> bool {
+    std::env::var_os("PATH").map(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file())).unwrap_or(false)
+}
+
 /// sha256 of a file, lower-case hex.
 pub fn sha256_file(path: &Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;

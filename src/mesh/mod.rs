@@ -14,6 +14,8 @@
 //! * Node ordering inside an element is gmsh's: corners first, then edge mid-nodes
 //!   (0–1, 1–2, 2–0 for the 6-node triangle), which is also VTK's order.
 
+pub mod builtin;
+pub mod gmsh;
 mod locate;
 mod msh_read;
 mod msh_write;

@@ -334,9 +334,9 @@ fn run(cwd: &Path, program: &str, args: &[String], last: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Whether `program` is on PATH.
+/// Whether `program` is on PATH ([`crate::io::on_path`]).
 pub fn installed(program: &str) -> bool {
-    std::env::var_os("PATH").map(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file())).unwrap_or(false)
+    crate::io::on_path(program)
 }
 
 /// The version an external code reports, e.g. `"4.8.4"` for gmsh.
