@@ -8,6 +8,7 @@
 mod dem_cases;
 mod dem_pair_cases;
 mod dem_shear_cases;
+mod design_cases;
 mod field_cases;
 mod flow_cases;
 mod mesh_cases;
@@ -288,6 +289,7 @@ pub fn registry() -> Vec<Case> {
     cases.extend(flow_cases::cases());
     cases.extend(field_cases::cases());
     cases.extend(valve_cases::cases());
+    cases.extend(design_cases::cases());
     cases.extend(dem_cases::cases());
     cases.extend(dem_pair_cases::cases());
     cases.extend(dem_shear_cases::cases());

@@ -12,6 +12,7 @@ mod flow_cmd;
 pub mod output;
 mod readme;
 mod valve_cmd;
+mod valve_design;
 
 use crate::error::Error;
 use crate::limits;

@@ -6,6 +6,7 @@ use crate::error::{Error, Result};
 use crate::field::scene::Scene;
 use crate::io::write_atomic;
 use crate::valve::data::DataSet;
+use crate::valve::design::{Design, Family, MeshRecord};
 use crate::valve::fit::{self, FitParam};
 use crate::valve::{ValveConfig, ValveRun};
 use clap::Args;
@@ -14,7 +15,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// `mrbench valve`.
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct ValveArgs {
     /// The valve: `planar` (the paper's valve, reference/scenes/valve.toml), `annular` (the annular-gap
     /// models against the Duchanoy et al. damper measurements) or a field scene file
@@ -24,11 +25,13 @@ pub struct ValveArgs {
     #[arg(long, value_name = "FILE.csv")]
     pub damper_data: Option<PathBuf>,
     /// Fluid law τ0(B): mrf-132dg, mrf-140cg, mrf-122eg (Carlson–Jolly) or table:FILE.csv (B_T,tau0_Pa)
-    #[arg(long, default_value = "mrf-132dg")]
-    pub fluid: String,
-    /// Plastic (off-state) viscosity, Pa·s [MRF-132DG datasheet: 0.112 at 40 °C]
-    #[arg(long, default_value_t = 0.112)]
-    pub viscosity: f64,
+    /// [default: a --design's fluid.law, else mrf-132dg]
+    #[arg(long)]
+    pub fluid: Option<String>,
+    /// Plastic (off-state) viscosity, Pa·s [default: a --design's fluid.viscosity_pa_s, else 0.112, the MRF-132DG
+    /// datasheet's at 40 °C]
+    #[arg(long)]
+    pub viscosity: Option<f64>,
     /// Active length along the flow, m [default: the planar scene's depth]
     #[arg(long)]
     pub length: Option<f64>,
@@ -66,6 +69,8 @@ pub struct ValveArgs {
     /// Bingham fit's intercept; needs two rates or more per field)
     #[arg(long, default_value = "static")]
     pub particle_tau0_kind: Tau0KindArg,
+    #[command(flatten)]
+    pub design: super::valve_design::DesignArgs,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -107,28 +112,62 @@ struct CurrentHeadline<'a> {
     choice: &'a [String],
 }
 
+/// The fluid law and viscosity when neither the flags nor a design name them.
+const FLUID: &str = "mrf-132dg";
+const VISCOSITY: f64 = 0.112;
+
 pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     let damper_path = a.damper_data.clone().unwrap_or_else(|| super::output::data_dir(c).join(crate::valve::damper::DATA_FILE));
+    if a.design.given() {
+        let p = super::valve_design::prepare(c, &a.design, &a.scene)?;
+        // the design's fluid where no flag names one
+        let mut a = a.clone();
+        a.fluid = a.fluid.or_else(|| p.design.fluid_law.clone());
+        a.viscosity = a.viscosity.or(p.design.viscosity);
+        return match p.design.family {
+            Family::Planar(_) => {
+                planar(c, &a, &damper_path, Planar::Design { design: &p.design, scene: Box::new(p.scene), mesh: p.mesh })
+            }
+            Family::Annular(_) => annular(c, &a, &damper_path, &p.scene, Some((&p.design, &p.mesh))),
+        };
+    }
     if a.scene == "annular" {
-        return annular(c, &a, &damper_path);
+        let scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
+        return annular(c, &a, &damper_path, &scene, None);
     }
     let scene_path = match a.scene.as_str() {
         "planar" => c.root.join("reference/scenes/valve.toml"),
         other if other.ends_with(".toml") => other.into(),
         other => return Err(Error::Usage(format!("--scene {other}: expected planar, annular or a scene FILE.toml"))),
     };
-    let law = super::flow_cmd::fluid_law(&a.fluid)?;
+    planar(c, &a, &damper_path, Planar::Read(&scene_path))
+}
+
+/// Where the planar run's scene comes from.
+pub enum Planar<'a> {
+    /// A scene file with its mesh.
+    Read(&'a std::path::Path),
+    /// A design's scene, built in memory on its mesh; the run measures the mesh's error.
+    Design { design: &'a Design, scene: Box<Scene>, mesh: MeshRecord },
+}
+
+/// The planar valve: read every input, run the pipeline, write the outputs and the page.
+pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: Planar) -> Result<ExitCode> {
+    let law = super::flow_cmd::fluid_law(a.fluid.as_deref().unwrap_or(FLUID))?;
     let params: Vec<FitParam> = a.fit.iter().map(|s| FitParam::parse(s)).collect::<Result<_>>()?;
     // read every input before computing or writing anything
     let data: Vec<DataSet> = a.data.iter().map(|p| DataSet::read(p)).collect::<Result<_>>()?;
     if !params.is_empty() && data.is_empty() {
         return Err(Error::Usage("--fit needs measured points (--data FILE.csv)".into()));
     }
-    let damper = damper_set(&a, &damper_path)?;
-    let scene = Scene::read(&scene_path)?;
-    let particle = particle_table(&a, &scene)?;
+    let damper = damper_set(a, damper_path)?;
+    let (scene, design) = match source {
+        Planar::Read(path) => (Scene::read(path)?, None),
+        Planar::Design { design, scene, mesh } => (*scene, Some((design, mesh))),
+    };
+    let particle = particle_table(a, &scene)?;
     let mut cfg = ValveConfig {
-        viscosity: a.viscosity,
+        viscosity: a.viscosity.unwrap_or(VISCOSITY),
         length: a.length,
         flow_rates: a.flow_rates.clone(),
         currents: a.currents.clone(),
@@ -149,6 +188,14 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
         pb.set_message(what.to_string());
     };
     let run = crate::valve::run(&scene, law.as_ref(), &cfg, &progress)?;
+    let design = design
+        .map(|(d, mesh)| {
+            progress("the design's mesh at h/2", run.currents.len(), run.currents.len());
+            // at the 0.6 T current, else the largest the run solved
+            let current = run.target_current_a.unwrap_or_else(|| run.currents.iter().fold(0.0, |m, r| r.current_a.max(m)));
+            d.record(&scene, &mesh, current)
+        })
+        .transpose()?;
     let particle = particle
         .map(|(table, material)| {
             progress("τ0 from the particle model", run.currents.len(), run.currents.len());
@@ -168,6 +215,7 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     let out = super::output::out_dir(c, "valve");
     let folder = crate::run_folder::RunFolder::begin(&out, "valve")?;
     write_outputs(&out, &run, law.as_ref())?;
+    super::valve_design::write_record(&out, design.as_ref())?;
     match &particle {
         Some(p) => {
             let json = serde_json::to_string_pretty(p).map_err(|e| Error::encode("particle.json", e))?;
@@ -180,25 +228,32 @@ pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
     let conclusion = crate::valve::conclusion::conclusion(&run, &errors, calibration.as_ref());
     let json = serde_json::to_string_pretty(&conclusion).map_err(|e| Error::encode("conclusion.json", e))?;
     write_atomic(&out.join("conclusion.json"), json.as_bytes())?;
-    let damper_page = damper.as_ref().ok_or(damper_path.as_path());
+    let damper_page = damper.as_ref().ok_or(damper_path);
     let outcome = crate::report::valve_page::Outcome {
         data: &data,
         errors: &errors,
         calibration: calibration.as_ref(),
         conclusion: &conclusion,
         particle: particle.as_ref(),
+        design: design.as_ref(),
     };
     let report = crate::report::valve_page::write(&c.root, &out, &run, &outcome, damper_page)?;
     // the annular valve and the damper set on their own page (a few seconds)
     let t_annular = std::time::Instant::now();
     let annular_scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
-    let annular_cfg =
-        crate::valve::annular::AnnularConfig { viscosity: a.viscosity, tolerance: a.tolerance, ..Default::default() };
+    let annular_cfg = crate::valve::annular::AnnularConfig {
+        viscosity: a.viscosity.unwrap_or(VISCOSITY),
+        tolerance: a.tolerance,
+        ..Default::default()
+    };
     let annular_run = crate::valve::annular::run(&annular_scene, law.as_ref(), &annular_cfg)?;
     crate::report::valve_page::write_annular(&c.root, &out, &annular_run, damper_page)?;
     let annular_s = t_annular.elapsed().as_secs_f64();
     folder.finish()?;
     print(c, &run, &outcome, damper.as_ref(), &report.display().to_string())?;
+    if let Some(d) = &design {
+        super::output::note(c, &super::valve_design::summary(d));
+    }
     super::output::note(
         c,
         &format!(
@@ -336,26 +391,35 @@ fn print(
     Ok(())
 }
 
-/// `--scene annular`: the axisymmetric annular valve (field → τ0(z) → Δp(Q), the annular
-/// ladder) and the damper set against the annular-gap models.
-fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<ExitCode> {
+/// `--scene annular` (or an annular design): the axisymmetric annular valve (field → τ0(z) →
+/// Δp(Q), the annular ladder) and the damper set against the annular-gap models; a design's
+/// record (its mesh and mesh error) is made from the run by `design`.
+pub fn annular(
+    c: &Common,
+    a: &ValveArgs,
+    damper_path: &std::path::Path,
+    scene: &Scene,
+    design: Option<(&Design, &MeshRecord)>,
+) -> Result<ExitCode> {
     use crate::valve::annular::{AnnularConfig, run};
     use crate::valve::damper::{DamperModel, report};
     let t = std::time::Instant::now();
-    let law = super::flow_cmd::fluid_law(&a.fluid)?;
+    let law = super::flow_cmd::fluid_law(a.fluid.as_deref().unwrap_or(FLUID))?;
     let set = damper_set(a, damper_path)?;
-    let scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
-    let mut cfg = AnnularConfig { viscosity: a.viscosity, tolerance: a.tolerance, ..Default::default() };
+    let mut cfg = AnnularConfig { viscosity: a.viscosity.unwrap_or(VISCOSITY), tolerance: a.tolerance, ..Default::default() };
     if let Some(i) = &a.currents {
         cfg.currents = i.clone();
     }
     if let Some(q) = cfg.flow_rates.iter().chain(cfg.currents.iter()).find(|v| !(v.is_finite() && **v >= 0.0)) {
         return Err(Error::Usage(format!("--currents: every current must be a finite number ≥ 0 A, got {q}")));
     }
-    let field = run(&scene, law.as_ref(), &cfg)?;
+    let field = run(scene, law.as_ref(), &cfg)?;
+    let top = cfg.currents.iter().copied().fold(0.0, f64::max);
+    let record = design.map(|(d, mesh)| d.record(scene, mesh, top)).transpose()?;
     let d = set.map(|s| report(&s, Some(DamperModel::Buckingham))).transpose()?;
     let out = super::output::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    super::valve_design::write_record(&out, record.as_ref())?;
     let page = crate::report::valve_page::write_annular(&c.root, &out, &field, d.as_ref().ok_or(damper_path))?;
     let mut table =
         Table::new(&["current_a", "b_max_t", "tau_mean_pa", "flow_rate_m3_s", "dp_reference_pa", "choice", "a_slit_mean_error"]);
@@ -383,6 +447,9 @@ fn annular(c: &Common, a: &ValveArgs, damper_path: &std::path::Path) -> Result<E
         None => format!(" (the damper set is not in this run: {} is absent; --data-dir)", damper_path.display()),
     };
     super::output::note(c, &format!("annular valve{dampers} in {:.1} s; report {}", t.elapsed().as_secs_f64(), page.display()));
+    if let Some(d) = &record {
+        super::output::note(c, &super::valve_design::summary(d));
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -311,25 +311,31 @@ impl Scene {
     /// (a refinement study): its regions must satisfy the scene as the original does.
     pub fn read_with_mesh(path: &Path, mesh_override: Option<&Path>) -> Result<Scene> {
         let f: SceneFile = crate::toml_file::read_toml(path)?;
-        let bad = |msg: String| Error::input(path, msg);
+        let formulation = header(&f, path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        limits::LENGTH_UNIT.check(f.length_unit).map_err(|m| bad(format!("length_unit: {m}")))?;
-        let formulation = match f.formulation {
-            FormulationName::Planar => {
-                let depth = f.depth.ok_or_else(|| bad("formulation = \"planar\" needs depth (m)".into()))?;
-                limits::LENGTH.check(depth).map_err(|m| bad(format!("depth: {m}")))?;
-                Formulation::Planar { depth }
-            }
-            FormulationName::Axisymmetric => {
-                if f.depth.is_some() {
-                    return Err(bad("depth applies to formulation = \"planar\" only".into()));
-                }
-                Formulation::Axisymmetric
-            }
-        };
-        let OrderFile(order) = f.order;
         let mesh_path = mesh_override.map(Path::to_path_buf).unwrap_or_else(|| dir.join(&f.mesh));
         let mesh = read_msh(&mesh_path, ReadOptions { length_unit: f.length_unit })?;
+        Scene::assemble(path, f, formulation, mesh_path, mesh)
+    }
+
+    /// A scene from the text of a scene file and a mesh made in memory (a valve design's):
+    /// `origin` is the file the text stands for (errors name it; B–H tables are relative to
+    /// its folder), `mesh_path` what errors call the mesh. The text's `mesh` key names the
+    /// file the mesh would be written to; `length_unit` must be 1 (the mesh is in metres).
+    pub fn from_text(text: &str, origin: &Path, mesh: Mesh, mesh_path: PathBuf) -> Result<Scene> {
+        let f: SceneFile = crate::toml_file::parse_toml(text, origin)?;
+        let formulation = header(&f, origin)?;
+        if f.length_unit != 1.0 {
+            return Err(Error::input(origin, "length_unit: a mesh made in memory is in metres: expected 1"));
+        }
+        Scene::assemble(origin, f, formulation, mesh_path, mesh)
+    }
+
+    /// The scene of the file `f` (read from `path`) on its mesh.
+    fn assemble(path: &Path, f: SceneFile, formulation: Formulation, mesh_path: PathBuf, mesh: Mesh) -> Result<Scene> {
+        let bad = |msg: String| Error::input(path, msg);
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let OrderFile(order) = f.order;
         let mut materials = Vec::new();
         let mut material_files = Vec::new();
         let mut index = BTreeMap::new();
@@ -667,6 +673,26 @@ impl Scene {
         let w: BTreeMap<i32, f64> = self.coils.iter().map(|c| (c.tag, c.turns / c.area * c.current / imax)).collect();
         p.weighted_integral_of_a(a, |e| w.get(&p.space.physical[e]).copied().unwrap_or(0.0))
     }
+}
+
+/// The checks of a scene file's head (length unit, formulation and depth), made before its
+/// mesh is read.
+fn header(f: &SceneFile, path: &Path) -> Result<Formulation> {
+    let bad = |msg: String| Error::input(path, msg);
+    limits::LENGTH_UNIT.check(f.length_unit).map_err(|m| bad(format!("length_unit: {m}")))?;
+    Ok(match f.formulation {
+        FormulationName::Planar => {
+            let depth = f.depth.ok_or_else(|| bad("formulation = \"planar\" needs depth (m)".into()))?;
+            limits::LENGTH.check(depth).map_err(|m| bad(format!("depth: {m}")))?;
+            Formulation::Planar { depth }
+        }
+        FormulationName::Axisymmetric => {
+            if f.depth.is_some() {
+                return Err(bad("depth applies to formulation = \"planar\" only".into()));
+            }
+            Formulation::Axisymmetric
+        }
+    })
 }
 
 /// The first name that comes twice.

@@ -20,6 +20,7 @@ pub mod annular;
 pub mod conclusion;
 pub mod damper;
 pub mod data;
+pub mod design;
 pub mod fit;
 pub mod ladder;
 pub mod particle;

@@ -14,3 +14,4 @@ mod mesh_rewrite;
 mod snapshots;
 mod two_spheres;
 mod valve;
+mod valve_design;

@@ -2,7 +2,8 @@
 //! line of its stderr (after its `error:` prefix) is the message beside the input, naming the
 //! file and key or the flag, what was expected and what was found. Scenes are
 //! `dem_scene/NAME.toml`, run by `mrbench dem run`, and `field_scene/NAME.toml`, solved by
-//! `mrbench field solve`, each with `NAME.expected`; the flags are the cases of `flags.toml`,
+//! `mrbench field solve`, and `valve_design/NAME.toml`, run by `mrbench valve --design`, each
+//! with `NAME.expected`; the flags are the cases of `flags.toml`,
 //! where a case may instead be accepted with a warning on stderr that says what was assumed.
 //! A refused run leaves no file behind, not even a temporary one.
 
@@ -47,7 +48,9 @@ fn files_under(dir: &Path) -> Vec<PathBuf> {
 #[test]
 fn every_bad_scene_is_refused_with_its_message_and_leaves_no_file() {
     let mut n = 0;
-    for (folder, command) in [("dem_scene", ["dem", "run"]), ("field_scene", ["field", "solve"])] {
+    for (folder, command) in
+        [("dem_scene", ["dem", "run"]), ("field_scene", ["field", "solve"]), ("valve_design", ["valve", "--design"])]
+    {
         let mut paths: Vec<PathBuf> = std::fs::read_dir(bad().join(folder)).unwrap().map(|e| e.unwrap().path()).collect();
         paths.sort();
         for path in paths.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {

@@ -16,6 +16,7 @@ use crate::valve::{CurrentResult, ValveRun};
 use std::path::{Path, PathBuf};
 
 mod annular;
+mod design;
 mod particle;
 #[cfg(test)]
 mod tests;
@@ -55,11 +56,13 @@ pub struct Outcome<'a> {
     pub conclusion: &'a [String],
     /// (f) with τ0 from the particle model, where `--particle-tau0` gave a table.
     pub particle: Option<&'a crate::valve::particle::ParticleRung>,
+    /// The design the run's scene was built from (`--design`), with its mesh's error.
+    pub design: Option<&'a crate::valve::design::DesignRecord>,
 }
 
 /// Writes the page; returns its path.
 pub fn write(root: &Path, out: &Path, run: &ValveRun, outcome: &Outcome, damper: Damper) -> Result<PathBuf> {
-    let Outcome { data, errors, calibration: cal, conclusion, particle } = *outcome;
+    let Outcome { data, errors, calibration: cal, conclusion, particle, design: made_from } = *outcome;
     let stamp = Stamp::now(root);
     let mut page = Page::new(
         "The valve, end to end",
@@ -67,7 +70,8 @@ pub fn write(root: &Path, out: &Path, run: &ValveRun, outcome: &Outcome, damper:
         &[("index.html", "Valve"), ("annular.html", "Annular valve (--scene annular)"), ("../index.html", "Full report")],
     );
     let head = headline_current(run);
-    intro(&mut page, run);
+    intro(&mut page, run, made_from.is_some());
+    design::section(&mut page, made_from);
     page.heading("Conclusion");
     page.list(&conclusion.iter().map(|l| esc(l)).collect::<Vec<_>>());
     gap_field(&mut page, out, run)?;
@@ -89,16 +93,18 @@ pub fn write(root: &Path, out: &Path, run: &ValveRun, outcome: &Outcome, damper:
     Ok(path)
 }
 
-/// The scene, the fluid and the discretisations, and the current of the paper's 0.6 T.
-fn intro(page: &mut Page, run: &ValveRun) {
+/// The scene (`design`: built from a design's parameters), the fluid and the discretisations,
+/// and the current of the paper's 0.6 T.
+fn intro(page: &mut Page, run: &ValveRun, design: bool) {
     let ch = run.channel;
     page.para(&format!(
-        "Scene <code>{}</code>: the paper's valve. Channel {:.2} × {:.2} mm (x × y; the field crosses it along y, \
+        "Scene <code>{}</code>: {}. Channel {:.2} × {:.2} mm (x × y; the field crosses it along y, \
 pole to pole), active length L = {} mm along the flow. Fluid: {}; plastic viscosity μ = {} Pa·s. Field: {} DOFs, Newton to 1e-10 at \
 each current; duct: {} DOFs (P2). Reference model: (f), the duct cross-section with τ0(x, y) from the field; every other model's \
 error is relative to it. <b>The paper's own measurements (its Fig. 5 and 9) are not published as numbers and are not among the data \
 sets</b>; no public table of MR-valve Δp(Q) at several currents could be found.",
         esc(&run.scene),
+        if design { "a valve design, the paper's valve with the dimensions below" } else { "the paper's valve" },
         ch.width() * 1e3,
         ch.height() * 1e3,
         run.length_m * 1e3,
