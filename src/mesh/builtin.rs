@@ -87,11 +87,15 @@ pub struct BuiltinParams {
     /// spade's refinement lifts every angle above this, degrees (spade guarantees up to 30°,
     /// and terminates reliably at 25°).
     pub min_angle_deg: f64,
+    /// The most points a mesh may have: sizes that ask for more are refused before the
+    /// triangulation (4·10^6 points are about 8·10^6 triangles, a field solve of minutes and
+    /// gigabytes).
+    pub max_points: usize,
 }
 
 impl Default for BuiltinParams {
     fn default() -> Self {
-        BuiltinParams { cell_over_h: 1.2, clearance: 0.5, min_angle_deg: 25.0 }
+        BuiltinParams { cell_over_h: 1.2, clearance: 0.5, min_angle_deg: 25.0, max_points: 4_000_000 }
     }
 }
 
@@ -124,50 +128,7 @@ pub fn mesh(layout: &Layout, size: &dyn Fn([f64; 2]) -> f64, params: &BuiltinPar
     let t0 = Instant::now();
     check_layout(layout)?;
     let runs = runs(layout);
-    // 2. boundary points, each run from corner to corner (corners shared by key)
-    let mut points: Vec<[f64; 2]> = Vec::new();
-    let mut index: BTreeMap<[u64; 2], usize> = BTreeMap::new();
-    let mut id = |p: [f64; 2], points: &mut Vec<[f64; 2]>| -> usize {
-        *index.entry([p[0].to_bits(), p[1].to_bits()]).or_insert_with(|| {
-            points.push(p);
-            points.len() - 1
-        })
-    };
-    let mut edges = Vec::new();
-    for r in &runs {
-        let ts = graded_steps(r, size)?;
-        let mut last = id(r.a, &mut points);
-        for &t in &ts[1..ts.len() - 1] {
-            let p = [r.a[0] + t * (r.b[0] - r.a[0]), r.a[1] + t * (r.b[1] - r.a[1])];
-            let k = id(p, &mut points);
-            edges.push([last, k]);
-            last = k;
-        }
-        let end = id(r.b, &mut points);
-        edges.push([last, end]);
-    }
-    let boundary_points = points.len();
-    // 3. interior points from the quadtree
-    let (lo, hi) = bounds(&layout.outline);
-    let side = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-    let mut stack = vec![([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])], 0.5 * side)];
-    while let Some((c, half)) = stack.pop() {
-        if outside_by(layout, c) > half * std::f64::consts::SQRT_2 {
-            continue;
-        }
-        let h = size(c);
-        if !(h > 0.0 && h.is_finite()) {
-            return Err(format!("the element size at ({:e}, {:e}) m is {h}: expected a positive number of metres", c[0], c[1]));
-        }
-        if 2.0 * half > params.cell_over_h * h {
-            let q = 0.5 * half;
-            for (dx, dy) in [(-q, -q), (q, -q), (-q, q), (q, q)] {
-                stack.push(([c[0] + dx, c[1] + dy], q));
-            }
-        } else if layout.inside(c) && runs.iter().all(|r| distance(r, c) >= params.clearance * h) {
-            points.push(c);
-        }
-    }
+    let (points, edges, boundary_points) = place_points(layout, &runs, size, params)?;
     let interior_points = points.len() - boundary_points;
     // 4. the constrained triangulation and its refinement
     let vertices: Vec<Point2<f64>> = points.iter().map(|p| Point2::new(p[0], p[1])).collect();
@@ -268,6 +229,76 @@ pub fn mesh(layout: &Layout, size: &dyn Fn([f64; 2]) -> f64, params: &BuiltinPar
         seconds: t0.elapsed().as_secs_f64(),
     };
     Ok((mesh, info))
+}
+
+/// The boundary points (graded along each run) and the interior ones (the quadtree's leaf
+/// centres), the boundary pieces as index pairs, and how many of the points are on the
+/// boundary (module doc, steps 2 and 3).
+#[allow(clippy::type_complexity)]
+fn place_points(
+    layout: &Layout,
+    runs: &[Run],
+    size: &dyn Fn([f64; 2]) -> f64,
+    params: &BuiltinParams,
+) -> Result<(Vec<[f64; 2]>, Vec<[usize; 2]>, usize), String> {
+    // 2. boundary points, each run from corner to corner (corners shared by key)
+    let mut points: Vec<[f64; 2]> = Vec::new();
+    let mut index: BTreeMap<[u64; 2], usize> = BTreeMap::new();
+    let mut id = |p: [f64; 2], points: &mut Vec<[f64; 2]>| -> usize {
+        *index.entry([p[0].to_bits(), p[1].to_bits()]).or_insert_with(|| {
+            points.push(p);
+            points.len() - 1
+        })
+    };
+    let mut edges = Vec::new();
+    for r in runs {
+        let ts = graded_steps(r, size, params.max_points)?;
+        let mut last = id(r.a, &mut points);
+        for &t in &ts[1..ts.len() - 1] {
+            let p = [r.a[0] + t * (r.b[0] - r.a[0]), r.a[1] + t * (r.b[1] - r.a[1])];
+            let k = id(p, &mut points);
+            edges.push([last, k]);
+            last = k;
+        }
+        let end = id(r.b, &mut points);
+        edges.push([last, end]);
+    }
+    let boundary_points = points.len();
+    // 3. interior points from the quadtree
+    let (lo, hi) = bounds(&layout.outline);
+    let side = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let mut stack = vec![([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])], 0.5 * side)];
+    while let Some((c, half)) = stack.pop() {
+        if outside_by(layout, c) > half * std::f64::consts::SQRT_2 {
+            continue;
+        }
+        let h = size(c);
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(format!("the element size at ({:e}, {:e}) m is {h}: expected a positive number of metres", c[0], c[1]));
+        }
+        if points.len() + stack.len() > params.max_points {
+            return Err(format!(
+                "the element sizes ask for more than {} points (the size is {h:e} m at ({:e}, {:e}) m): larger sizes or fewer divisions",
+                params.max_points, c[0], c[1]
+            ));
+        }
+        if 2.0 * half > params.cell_over_h * h {
+            let q = 0.5 * half;
+            for (dx, dy) in [(-q, -q), (q, -q), (-q, q), (q, q)] {
+                stack.push(([c[0] + dx, c[1] + dy], q));
+            }
+        } else if layout.inside(c) && runs.iter().all(|r| distance(r, c) >= params.clearance * h) {
+            points.push(c);
+        }
+    }
+    Ok((points, edges, boundary_points))
+}
+
+/// How many points a mesh of `layout` at `size` would start from (boundary and interior,
+/// before spade's refinement adds its few): a design's size checked before gmsh meshes it.
+pub fn point_count(layout: &Layout, size: &dyn Fn([f64; 2]) -> f64, params: &BuiltinParams) -> Result<usize, String> {
+    check_layout(layout)?;
+    Ok(place_points(layout, &runs(layout), size, params)?.0.len())
 }
 
 fn push(b: &mut ElementBlock, tag: i32, conn: &[u32]) {
@@ -452,7 +483,7 @@ fn distance(r: &Run, p: [f64; 2]) -> f64 {
 /// The fractions 0 = t0 < … < tN = 1 along a run at equal steps of ∫ ds / h (module doc,
 /// step 2): the integral is summed in steps of a quarter of the local size, so a size that
 /// doubles within a step is resolved.
-fn graded_steps(r: &Run, size: &dyn Fn([f64; 2]) -> f64) -> Result<Vec<f64>, String> {
+fn graded_steps(r: &Run, size: &dyn Fn([f64; 2]) -> f64, max_points: usize) -> Result<Vec<f64>, String> {
     let len = (r.b[0] - r.a[0]).hypot(r.b[1] - r.a[1]);
     let at = |t: f64| [r.a[0] + t * (r.b[0] - r.a[0]), r.a[1] + t * (r.b[1] - r.a[1])];
     // (t, ∫ ds/h from 0 to t)
@@ -463,6 +494,11 @@ fn graded_steps(r: &Run, size: &dyn Fn([f64; 2]) -> f64) -> Result<Vec<f64>, Str
         if !(h > 0.0 && h.is_finite()) {
             let p = at(t);
             return Err(format!("the element size at ({:e}, {:e}) m is {h}: expected a positive number of metres", p[0], p[1]));
+        }
+        if table.len() > 4 * max_points {
+            return Err(format!(
+                "the element sizes ask for more than {max_points} points along one boundary run (the size is {h:e} m there): larger sizes or fewer divisions"
+            ));
         }
         let dt = (0.25 * h / len).min(1.0 - t);
         let hm = size(at(t + 0.5 * dt));
@@ -553,7 +589,7 @@ mod tests {
     #[test]
     fn a_graded_run_has_pieces_of_the_local_size() {
         let r = Run { a: [0.0, 0.0], b: [1.0, 0.0] };
-        let ts = graded_steps(&r, &|p| 0.01 + 0.1 * p[0]).unwrap();
+        let ts = graded_steps(&r, &|p| 0.01 + 0.1 * p[0], 1000).unwrap();
         // ∫ dx / (0.01 + 0.1 x) = 10 ln 11 ≈ 23.98 pieces
         assert_eq!(ts.len() - 1, 24);
         for w in ts.windows(2) {

@@ -357,6 +357,11 @@ impl Design {
 
     /// The design's mesh by `mesher`, every size times `size_scale`.
     pub fn mesh(&self, mesher: Mesher, size_scale: f64) -> Result<DesignMesh> {
+        // either mesher is given only sizes of a bounded mesh (the built-in mesher's point
+        // count, a few milliseconds), so that neither runs for hours
+        let size = |p| self.size(p, size_scale);
+        crate::mesh::builtin::point_count(&self.layout(size_scale), &size, &BuiltinParams::default())
+            .map_err(|m| Error::input(&self.path, format!("the mesh sizes: {m}")))?;
         let (mesh, builtin, gmsh, seconds) = match mesher {
             Mesher::Builtin => {
                 let (m, info) = crate::mesh::builtin::mesh(
