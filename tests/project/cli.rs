@@ -146,9 +146,9 @@ fn check_exits_1_on_a_stale_record() {
     let dir = tempfile::tempdir().unwrap();
     for d in ["gmsh", "reference/gmsh/square", "reference/gmsh/valve"] {
         std::fs::create_dir_all(dir.path().join(d)).unwrap();
-        for f in std::fs::read_dir(root().join(d)).unwrap() {
-            let f = f.unwrap();
-            std::fs::copy(f.path(), dir.path().join(d).join(f.file_name())).unwrap();
+        // the files only: gmsh/templates/ is no part of a record
+        for f in std::fs::read_dir(root().join(d)).unwrap().map(|f| f.unwrap().path()).filter(|p| p.is_file()) {
+            std::fs::copy(&f, dir.path().join(d).join(f.file_name().unwrap())).unwrap();
         }
     }
     let geo = dir.path().join("gmsh/valve.geo");
