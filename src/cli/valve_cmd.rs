@@ -117,7 +117,6 @@ const FLUID: &str = "mrf-132dg";
 const VISCOSITY: f64 = 0.112;
 
 pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
-    let t_start = std::time::Instant::now();
     let damper_path = a.damper_data.clone().unwrap_or_else(|| super::output::data_dir(c).join(crate::valve::damper::DATA_FILE));
     if a.design.given() {
         let p = super::valve_design::prepare(c, &a.design, &a.scene)?;
@@ -154,6 +153,7 @@ pub enum Planar<'a> {
 
 /// The planar valve: read every input, run the pipeline, write the outputs and the page.
 pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: Planar) -> Result<ExitCode> {
+    let t_start = std::time::Instant::now();
     let law = super::flow_cmd::fluid_law(a.fluid.as_deref().unwrap_or(FLUID))?;
     let params: Vec<FitParam> = a.fit.iter().map(|s| FitParam::parse(s)).collect::<Result<_>>()?;
     // read every input before computing or writing anything
