@@ -39,6 +39,8 @@ pub struct FlowData {
     pub arrest: Curve,
     /// The duct's error in Q against wall time, per order and mesh.
     pub cost: Vec<CostRun>,
+    /// The exact methods' error in Q against time, far from arrest and near it.
+    pub races: Vec<super::flow_race::Race>,
 }
 
 /// Δp(Q) of every model: the Newtonian slit and, per flux density, the rest.
@@ -141,6 +143,7 @@ pub fn flow_data(root: &Path) -> Result<FlowData> {
         regularisation: regularisation(g, tau)?,
         arrest: arrest(root)?,
         cost: cost(g, tau)?,
+        races: super::flow_race::races(MU)?,
     })
 }
 

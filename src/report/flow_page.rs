@@ -33,7 +33,48 @@ fn render(page: &mut Page, out: &Path, data: &FlowData) -> Result<()> {
     duct_map(page, out, data)?;
     regularisation(page, out, data)?;
     arrest(page, out, data)?;
-    cost(page, out, data)
+    cost(page, out, data)?;
+    races(page, out, data)
+}
+
+/// The exact methods' error against time, one chart per case.
+fn races(page: &mut Page, out: &Path, data: &FlowData) -> Result<()> {
+    page.heading("ALG2 and the interior point: error against time");
+    page.para(
+        "The same discrete problem solved by both exact methods, each run once towards a tolerance of 1e-10 with its flow rate \
+recorded as it goes (ALG2 every 20 iterations, capped at 20 000; the interior point at every Newton step). The error is against \
+the interior point's flow rate at tolerance 1e-10 (its estimated error about 1e-11), and errors below 1e-12 are drawn at 1e-12; \
+the curves start when the first point is recorded, after the Newtonian start and the first factorisation. ALG2's linear rate slows past \
+1e-6 far from arrest and stalls near it, while the interior point, one sparse Cholesky factorisation per Newton step, falls by a \
+decade per barrier level to 1e-10. The table gives where each run ended.",
+    );
+    let mut rows = Vec::new();
+    for (k, r) in data.races.iter().enumerate() {
+        let mut c = Chart::new(&format!("Error in Q against time, {}", r.case), "wall time (s)", "relative error in Q");
+        for m in &r.methods {
+            c = c.series(&m.method, m.points.clone(), Style::Line);
+            let end = m.points.last().copied().unwrap_or((f64::NAN, f64::NAN));
+            rows.push(vec![
+                esc(&r.case),
+                esc(&m.method),
+                m.iterations.to_string(),
+                if m.converged { "yes".into() } else { "no (cap)".into() },
+                format!("{:.3e}", end.0),
+                format!("{:.1e}", end.1),
+            ]);
+        }
+        c.log_x = true;
+        c.log_y = true;
+        figure(
+            page,
+            out,
+            &format!("flow_race_{k}.png"),
+            &c,
+            &format!("{} DOFs, {:.0} % of the section unyielded.", r.dofs, 100.0 * r.unyielded_fraction),
+        )?;
+    }
+    page.table(&["case", "method", "iterations", "reached 1e-10", "time (s)", "last error in Q"], &rows);
+    Ok(())
 }
 
 fn ladder(page: &mut Page, out: &Path, data: &FlowData) -> Result<()> {

@@ -10,6 +10,7 @@ mod field_page;
 pub mod fillers;
 mod flow_data;
 mod flow_page;
+mod flow_race;
 pub mod html;
 pub mod plot;
 pub mod valve_page;

@@ -34,11 +34,13 @@ pub struct Alg2Params {
     pub max_iterations: usize,
     /// How many times r may be rebalanced (0: fixed r).
     pub max_r_changes: usize,
+    /// Record (time, Q) in [`SolveInfo::trace`] every this many iterations (0: never).
+    pub trace_every: usize,
 }
 
 impl Default for Alg2Params {
     fn default() -> Self {
-        Alg2Params { r_factor: 30.0, relaxation: 1.5, tolerance: 1e-6, max_iterations: 50_000, max_r_changes: 8 }
+        Alg2Params { r_factor: 30.0, relaxation: 1.5, tolerance: 1e-6, max_iterations: 50_000, max_r_changes: 8, trace_every: 0 }
     }
 }
 
@@ -57,6 +59,7 @@ impl Duct {
         if !(gradient.is_finite() && gradient >= 0.0) {
             return Err(DuctError::Input(format!("pressure gradient must be finite and ≥ 0 Pa/m, got {gradient}")));
         }
+        let clock = std::time::Instant::now();
         let nq_total = self.weights.len();
         let area = self.area();
         // viscosity scale: μ, or K γ̇ⁿ⁻¹ at the Newtonian-like rate G·√A/K^(1/n)
@@ -91,9 +94,11 @@ impl Duct {
             estimated_error: f64::INFINITY,
             residual: f64::INFINITY,
             converged: false,
+            trace: Vec::new(),
         };
         let ne = self.space.n_elements();
         let mut history = Vec::new();
+        let mut trace = Vec::new();
         let mut r_changes = 0;
         for it in 1..=params.max_iterations {
             // 1. u-step
@@ -148,7 +153,11 @@ impl Duct {
                 estimated_error: est,
                 residual: res2.sqrt() / g2.sqrt().max(floor_g),
                 converged: false,
+                trace: Vec::new(),
             };
+            if params.trace_every > 0 && it % params.trace_every == 0 {
+                trace.push((clock.elapsed().as_secs_f64(), self.flow_rate_of(&u)));
+            }
             if est <= params.tolerance && info.residual <= params.tolerance {
                 info.converged = true;
                 break;
@@ -173,6 +182,7 @@ impl Duct {
             }
         }
         info.factorisations = factorisations;
+        info.trace = trace;
         let unyielded: Vec<bool> = q.iter().map(|v| v[0] == 0.0 && v[1] == 0.0).collect();
         let sol = DuctSolution {
             gradient,

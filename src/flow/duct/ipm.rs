@@ -34,11 +34,13 @@ pub struct IpmParams {
     /// the 1 × 3 duct at Bi 0.2 and the square near arrest (`mrbench bench flow`).
     pub reduction: f64,
     pub max_newton: usize,
+    /// Record (time, Q) in [`SolveInfo::trace`] after every Newton step.
+    pub trace: bool,
 }
 
 impl Default for IpmParams {
     fn default() -> Self {
-        IpmParams { tolerance: 1e-10, reduction: 10.0, max_newton: 1000 }
+        IpmParams { tolerance: 1e-10, reduction: 10.0, max_newton: 1000, trace: false }
     }
 }
 
@@ -130,6 +132,7 @@ impl Duct {
     }
 
     fn ipm(&self, drive: Drive, params: &IpmParams) -> Result<DuctSolution, DuctError> {
+        let clock = std::time::Instant::now();
         let mu = match self.viscous {
             Viscous::Bingham { viscosity } if viscosity > 0.0 => viscosity,
             _ => {
@@ -166,6 +169,7 @@ impl Duct {
             estimated_error: 0.0,
             residual: 0.0,
             converged: true,
+            trace: Vec::new(),
         };
         let area = self.area();
         let gamma_ref = gn / area.sqrt();
@@ -251,6 +255,9 @@ impl Duct {
                 };
                 let alpha = self.step_length(&g, &g_step, s, mu, load_slope);
                 u.iter_mut().zip(&step).for_each(|(u, d)| *u += alpha * d);
+                if params.trace {
+                    info.trace.push((clock.elapsed().as_secs_f64(), dot(&self.load, &u)));
+                }
             }
             // one barrier value done: how far from the last one
             let full = self.expand(&u);

@@ -86,6 +86,10 @@ pub struct SolveInfo {
     /// ∫(μ|∇u|² + τ0|∇u|).
     pub residual: f64,
     pub converged: bool,
+    /// (seconds since the solve began, flow rate in m³/s) as the solve went, when its
+    /// parameters ask for it: what the flow page's error-against-time chart draws.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trace: Vec<(f64, f64)>,
 }
 
 /// Errors of the duct solvers.

@@ -40,6 +40,7 @@ pub fn solve_regularised(
         estimated_error: f64::INFINITY,
         residual: f64::INFINITY,
         converged: false,
+        trace: Vec::new(),
     };
     for it in 1..=params.max_iterations {
         let mut coef = vec![0.0; nqt];
@@ -68,6 +69,7 @@ pub fn solve_regularised(
             estimated_error: rel,
             residual: rel,
             converged: rel <= params.tolerance,
+            trace: Vec::new(),
         };
         if info.converged {
             break;
