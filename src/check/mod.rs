@@ -11,6 +11,7 @@ mod dem_shear_cases;
 mod field_cases;
 mod flow_cases;
 mod mesh_cases;
+mod rheolef_cases;
 mod valve_cases;
 
 use crate::error::Result;
@@ -286,6 +287,7 @@ pub fn registry() -> Vec<Case> {
     let mut cases = Vec::new();
     cases.extend(mesh_cases::cases());
     cases.extend(flow_cases::cases());
+    cases.extend(rheolef_cases::cases());
     cases.extend(field_cases::cases());
     cases.extend(valve_cases::cases());
     cases.extend(dem_cases::cases());

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-fn median(mut v: Vec<f64>) -> f64 {
+pub(super) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
@@ -190,8 +190,9 @@ fn duct_err(e: DuctError) -> Error {
 /// Flow: the 200-point slit Δp(Q) curve per profile kind (accuracy: the worst round trip
 /// |Q(Δp(Q)) − Q|/Q), and the duct at yield number 0.2 by ALG2 against the regularised
 /// (bi-viscous, μ_r/μ = 1000) Picard solver that CFD codes use, on the same mesh, both
-/// measured against a refined ALG2 solution (P2, h = H/48, tolerance 1e-7). No external
-/// code solves these; the comparator is the other method.
+/// measured against a refined ALG2 solution (P2, h = H/48, tolerance 1e-7): there the
+/// comparator is the other method. Last, the duct beside Rheolef, the external code that
+/// solves this problem, at equal accuracy (`bench_rheolef`).
 fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
     let slit = Slit { gap: GAP, width: WIDTH, length: LENGTH, viscosity: MU };
@@ -269,6 +270,7 @@ fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<BenchRow>> {
         });
         pb.inc(1);
     }
+    rows.push(super::bench_rheolef::row(c, a, refined, g, MU, TAU)?);
     pb.finish_and_clear();
     Ok(rows)
 }

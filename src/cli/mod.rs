@@ -3,6 +3,7 @@
 //! rejected with the list of valid ones).
 
 mod bench_cmd;
+mod bench_rheolef;
 mod commands;
 mod dem_cmd;
 mod dem_pair;

@@ -34,6 +34,7 @@
 //! checks every file's hash and the seal over the record's own entries.
 
 mod recipes;
+pub mod rheolef_recipes;
 pub mod seal;
 pub mod shear_recipes;
 

@@ -14,6 +14,7 @@ use std::process::Command;
 pub fn recipes() -> Vec<Recipe> {
     let mut all = listed();
     all.extend(super::shear_recipes::recipes());
+    all.extend(super::rheolef_recipes::recipes());
     all
 }
 

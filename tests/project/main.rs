@@ -1,8 +1,10 @@
 //! The project as a user and CI see it: the accuracy gate against the committed reference
-//! records, the LAMMPS records, the command line, and the house rules of the source tree.
+//! records, the LAMMPS and Rheolef records, the command line, and the house rules of the source
+//! tree.
 
 mod bad_input;
 mod cli;
 mod dem_lammps;
 mod house;
+mod rheolef;
 mod validation;
