@@ -47,7 +47,7 @@ pub fn row(c: &Common, a: &BenchArgs, refined: f64, gradient: f64, mu: f64, tau:
         times.push(t.elapsed().as_secs_f64());
         (q, dofs) = (s.flow_rate, d.dofs());
     }
-    let ours = super::bench_cmd::median(times);
+    let ours = median(times);
     let mut row = BenchRow {
         family: String::new(),
         task: TASK.into(),
@@ -97,7 +97,7 @@ pub fn row(c: &Common, a: &BenchArgs, refined: f64, gradient: f64, mu: f64, tau:
     for _ in 1..a.repeat.clamp(1, 3) {
         times.push(r.run(&geo, &s)?.wall_s);
     }
-    let theirs = super::bench_cmd::median(times);
+    let theirs = median(times);
     row.input = format!("3 × 1 mm, mrbench P2 h = H/{OURS_CELLS}; Rheolef P2 h = H/{cells}, stop {:e}", s.tolerance);
     row.external =
         Some(format!("Rheolef {} Mosolov augmented Lagrangian (P2, r = {EQUAL_R}, loosest stop within 1e-3)", r.version));
@@ -105,6 +105,11 @@ pub fn row(c: &Common, a: &BenchArgs, refined: f64, gradient: f64, mu: f64, tau:
     row.external_error = Some(err);
     row.speedup = Some(theirs / ours);
     Ok(row)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 /// The coarsest mesh of Rheolef's P2 record whose Q* is within [`EQUAL`] of `star`; the

@@ -128,9 +128,10 @@ pub struct Rheolef {
     pub compile_s: f64,
 }
 
-/// Whether Rheolef, its configuration tool and `msh2geo` are on PATH.
+/// Whether Rheolef's configuration tool and `msh2geo` are on PATH.
 pub fn installed() -> bool {
-    crate::reference::installed("rheolef-config") && crate::reference::installed("msh2geo")
+    let on_path = |p: &str| std::env::var_os("PATH").is_some_and(|d| std::env::split_paths(&d).any(|d| d.join(p).is_file()));
+    on_path("rheolef-config") && on_path("msh2geo")
 }
 
 /// Runs `program args`, returning its stdout; an error with its stderr's tail on failure.
@@ -188,11 +189,13 @@ impl Rheolef {
         let t = Instant::now();
         let mut args: Vec<String> = config("--includes")?.split_whitespace().map(str::to_string).collect();
         args.push(format!("-I{}", examples.display()));
-        args.extend(["mosolov_mrbench.cc".into(), "-o".into(), "mosolov_mrbench.part".into()]);
+        // a name of this process's own, so that two builds at once do not write one file
+        let part = format!("mosolov_mrbench.{}.part", std::process::id());
+        args.extend(["mosolov_mrbench.cc".into(), "-o".into(), part.clone()]);
         args.extend(config("--libs")?.split_whitespace().map(str::to_string));
         output(&config("--cxx")?, &args, Some(&dir))?;
         // the finished binary appears under its name only once whole
-        std::fs::rename(dir.join("mosolov_mrbench.part"), &program).map_err(|e| Error::io(&program, e))?;
+        std::fs::rename(dir.join(&part), &program).map_err(|e| Error::io(&program, e))?;
         Ok(Rheolef { program, version, compile_s: t.elapsed().as_secs_f64() })
     }
 

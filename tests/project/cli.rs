@@ -263,13 +263,22 @@ fn bench_flow_reports_time_and_accuracy() {
     let rows = v.as_array().unwrap();
     let slit: Vec<_> = rows.iter().filter(|r| r["task"].as_str().unwrap().starts_with("slit")).collect();
     let duct: Vec<_> = rows.iter().filter(|r| r["task"].as_str().unwrap().starts_with("duct")).collect();
-    assert_eq!((slit.len(), duct.len()), (3, 3));
+    assert_eq!((slit.len(), duct.len()), (3, 4));
     // the slit round trip is exact to round-off amplified by the cubic's conditioning
     assert!(slit.iter().all(|r| r["mrbench_error"].as_f64().unwrap() < 1e-12), "{slit:?}");
-    // every duct row reaches the accuracy its mesh gives (the report's ladder: ≤ 1e-3)
-    for r in &duct {
+    // every duct row reaches the accuracy its mesh gives (the report's ladder: ≤ 1e-3); the
+    // last is beside Rheolef at equal accuracy, timed where Rheolef is installed
+    let (beside, rheolef) = duct.split_at(3);
+    for r in beside {
         assert!(r["mrbench_error"].as_f64().unwrap() < 1e-3, "{r}");
         assert!(r["external_s"].as_f64().unwrap() > 0.0 && r["speedup"].as_f64().unwrap() > 0.0, "{r}");
+    }
+    let r = &rheolef[0];
+    assert!(r["mrbench_error"].as_f64().unwrap() <= 1e-3, "{r}");
+    if mrbench::flow::rheolef::installed() {
+        assert!(r["external_error"].as_f64().unwrap() <= 1e-3 && r["speedup"].as_f64().unwrap() > 0.0, "{r}");
+    } else {
+        assert!(r["external"].as_str().unwrap().contains("not installed") && r["external_s"].is_null(), "{r}");
     }
 }
 
