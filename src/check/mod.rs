@@ -12,6 +12,7 @@ mod design_cases;
 mod field_cases;
 mod flow_cases;
 mod mesh_cases;
+mod rheolef_cases;
 mod valve_cases;
 
 use crate::error::Result;
@@ -287,6 +288,7 @@ pub fn registry() -> Vec<Case> {
     let mut cases = Vec::new();
     cases.extend(mesh_cases::cases());
     cases.extend(flow_cases::cases());
+    cases.extend(rheolef_cases::cases());
     cases.extend(field_cases::cases());
     cases.extend(valve_cases::cases());
     cases.extend(design_cases::cases());
