@@ -2,11 +2,11 @@
 //! method) on the same input, as ratios. One family at a time or all that are built.
 
 use super::output::{Table, emit};
-use super::output::{note, out_dir, progress};
+use super::output::{median, note, out_dir, progress, time_it};
 use super::{BenchArgs, Common, FamilyArg};
 use crate::error::{Error, Result};
 use crate::fem::Order;
-use crate::flow::duct::{Alg2Params, Duct, DuctError, PicardParams, Viscous, solve_regularised};
+use crate::flow::duct::{Alg2Params, Duct, DuctError, IpmParams, PicardParams, Viscous, solve_regularised};
 use crate::flow::rheology::BiViscous;
 use crate::flow::slit::{Slit, YieldProfile};
 use crate::io::write_atomic;
@@ -16,21 +16,6 @@ use crate::report::bench_rows::{self, BenchRow};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-fn time_it(repeat: u32, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
-    let mut t = Vec::new();
-    for _ in 0..repeat {
-        let s = Instant::now();
-        f()?;
-        t.push(s.elapsed().as_secs_f64());
-    }
-    Ok(median(t))
-}
 
 pub fn run(c: &Common, a: BenchArgs) -> Result<ExitCode> {
     let out = out_dir(c, "bench");
@@ -183,7 +168,7 @@ const LENGTH: f64 = 20e-3;
 const MU: f64 = 0.112;
 const TAU: f64 = 19.1e3;
 
-fn duct_err(e: DuctError) -> Error {
+pub(super) fn duct_err(e: DuctError) -> Error {
     Error::solver("flow bench", e)
 }
 
@@ -238,7 +223,12 @@ fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<BenchRow>> {
         let s = d.solve_alg2(g, &Alg2Params { tolerance: tol, ..Default::default() }, None).map_err(duct_err)?;
         Ok((s.flow_rate, t.elapsed().as_secs_f64(), d.dofs()))
     };
-    let (refined, _, _) = solve(Order::P2, 48, 1e-7)?;
+    // the reference: the interior point to 1e-10 on P2 at h = H/48
+    let refined = {
+        let mesh = Mesh::structured_rectangle(WIDTH, GAP, 3 * 48, 48);
+        let d = Duct::new(&mesh, Order::P2, Viscous::Bingham { viscosity: MU }, |_, _| TAU).map_err(duct_err)?;
+        d.solve_ipm(g, &IpmParams::default()).map_err(duct_err)?.flow_rate
+    };
     pb.inc(1);
     let law = BiViscous { viscosity: MU, yield_stress: TAU, ratio: 1e3 };
     for (order, n) in [(Order::P2, 8usize), (Order::P2, 16), (Order::P1, 64)] {
@@ -270,6 +260,7 @@ fn flow_rows(c: &Common, a: &BenchArgs) -> Result<Vec<BenchRow>> {
         });
         pb.inc(1);
     }
+    rows.extend(super::bench_duct::method_rows(a, g, (WIDTH, GAP, MU, TAU))?);
     rows.push(super::bench_rheolef::row(c, a, refined, g, MU, TAU)?);
     pb.finish_and_clear();
     Ok(rows)

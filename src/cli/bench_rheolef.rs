@@ -8,7 +8,7 @@
 
 use super::BenchArgs;
 use super::Common;
-use super::output::note;
+use super::output::{median, note};
 use crate::error::{Error, Result};
 use crate::fem::Order;
 use crate::flow::duct::{Alg2Params, Duct, Viscous};
@@ -105,11 +105,6 @@ pub fn row(c: &Common, a: &BenchArgs, refined: f64, gradient: f64, mu: f64, tau:
     row.external_error = Some(err);
     row.speedup = Some(theirs / ours);
     Ok(row)
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// The coarsest mesh of Rheolef's P2 record whose Q* is within [`EQUAL`] of `star`; the

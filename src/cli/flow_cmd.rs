@@ -4,7 +4,7 @@ use super::output::{Table, digits_for, emit, sig};
 use super::{Common, DuctArgs, FlowCommand, FlowCommon, SlitArgs};
 use crate::error::{Error, Result};
 use crate::fem::Order;
-use crate::flow::duct::{Alg2Params, Duct, DuctError, Viscous};
+use crate::flow::duct::{Alg2Params, Duct, DuctError, IpmParams, Viscous};
 use crate::flow::fluid::{CarlsonJolly, TableLaw, YieldLaw};
 use crate::flow::slit::{ProfileKind, ProfilePoint, Slit, YieldProfile};
 use crate::limits;
@@ -220,19 +220,27 @@ fn slit(c: &Common, a: SlitArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `mrbench flow duct --method`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum DuctMethod {
+    Ipm,
+    Alg2,
+}
+
 #[derive(Serialize)]
 struct DuctOut {
     model: &'static str,
     flow_rate_m3_s: f64,
     pressure_drop_pa: f64,
     plug_fraction: f64,
-    /// ALG2 iterations in all (over every solve of a flow-rate target).
+    /// ALG2 iterations in all (over every solve of a flow-rate target), or Newton steps.
     iterations: usize,
     residual: f64,
     estimated_error: f64,
     dofs: usize,
     order: u8,
     mesh_size_m: f64,
+    /// Solves of the duct problem (ALG2 at a set flow rate: the root search's).
     alg2_solves: usize,
 }
 
@@ -277,25 +285,39 @@ fn duct(c: &Common, a: DuctArgs) -> Result<ExitCode> {
         )));
     }
     let params = Alg2Params { tolerance: tol, max_iterations: a.max_iterations as usize, ..Default::default() };
-    let (sol, solves, iterations, dp) = match given(&a.flow)? {
-        Given::Dp(dp) => {
-            let s = d.solve_alg2(dp / len, &params, None).map_err(fail)?;
-            let n = s.info.iterations;
-            (s, 1, n, dp)
-        }
-        Given::Q(0.0) => {
+    let ipm = IpmParams { tolerance: tol, max_newton: a.max_iterations as usize, ..Default::default() };
+    let (sol, solves, iterations, dp) = match (given(&a.flow)?, a.method) {
+        (Given::Q(0.0), _) => {
             return Err(Error::Usage(
                 "--flow-rate 0: the duct's arrest pressure drop is not unique on a mesh; give Q > 0".into(),
             ));
         }
-        Given::Q(q) => {
+        (Given::Dp(dp), DuctMethod::Ipm) => {
+            let s = d.solve_ipm(dp / len, &ipm).map_err(fail)?;
+            let n = s.info.iterations;
+            (s, 1, n, dp)
+        }
+        (Given::Q(q), DuctMethod::Ipm) => {
+            let s = d.solve_ipm_flow_rate(q, &ipm).map_err(fail)?;
+            let (n, dp) = (s.info.iterations, s.gradient * len);
+            (s, 1, n, dp)
+        }
+        (Given::Dp(dp), DuctMethod::Alg2) => {
+            let s = d.solve_alg2(dp / len, &params, None).map_err(fail)?;
+            let n = s.info.iterations;
+            (s, 1, n, dp)
+        }
+        (Given::Q(q), DuctMethod::Alg2) => {
             let (s, n, its) = d.solve_for_flow_rate(q, &params, 10.0 * tol).map_err(fail)?;
             let dp = s.gradient * len;
             (s, n, its, dp)
         }
     };
     let out = DuctOut {
-        model: "duct-bingham-alg2",
+        model: match a.method {
+            DuctMethod::Ipm => "duct-bingham-ipm",
+            DuctMethod::Alg2 => "duct-bingham-alg2",
+        },
         flow_rate_m3_s: sol.flow_rate,
         pressure_drop_pa: dp,
         plug_fraction: sol.unyielded_fraction,

@@ -3,6 +3,7 @@
 //! rejected with the list of valid ones).
 
 mod bench_cmd;
+mod bench_duct;
 mod bench_rheolef;
 mod commands;
 mod dem_cmd;
@@ -557,10 +558,13 @@ pub struct DuctArgs {
     /// Finite-element order, 1 or 2
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(1..=2))]
     pub order: u8,
-    /// ALG2 tolerance (estimated velocity error and strain-rate residual, relative)
+    /// The solver: ipm (the interior point, at a set flow rate directly) or alg2 (Fortin–Glowinski)
+    #[arg(long, value_enum, default_value = "ipm")]
+    pub method: flow_cmd::DuctMethod,
+    /// Solver tolerance (estimated relative error of u; for alg2 also the strain-rate residual)
     #[arg(long, allow_hyphen_values = true, default_value_t = 1e-6)]
     pub tolerance: f64,
-    /// ALG2 iteration cap
+    /// ALG2 iteration cap, or the interior point's cap on Newton steps
     #[arg(long, default_value_t = 50_000, allow_hyphen_values = true, value_parser = |s: &str| limits::ITERATIONS.parse(s))]
     pub max_iterations: u64,
 }

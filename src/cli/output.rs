@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 use serde::Serialize;
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::time::Instant;
 
 /// Output format of results on stdout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -118,4 +119,21 @@ pub(super) fn progress(c: &Common, len: u64, what: &str) -> indicatif::ProgressB
     }
     pb.set_message(what.to_string());
     pb
+}
+
+/// The median of `v` (the middle one of an odd count, the upper middle of an even one).
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The median wall time of `repeat` runs of `f`, s (the benches' timer).
+pub fn time_it(repeat: u32, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut t = Vec::new();
+    for _ in 0..repeat {
+        let s = Instant::now();
+        f()?;
+        t.push(s.elapsed().as_secs_f64());
+    }
+    Ok(median(t))
 }

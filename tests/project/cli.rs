@@ -263,12 +263,17 @@ fn bench_flow_reports_time_and_accuracy() {
     let rows = v.as_array().unwrap();
     let slit: Vec<_> = rows.iter().filter(|r| r["task"].as_str().unwrap().starts_with("slit")).collect();
     let duct: Vec<_> = rows.iter().filter(|r| r["task"].as_str().unwrap().starts_with("duct")).collect();
-    assert_eq!((slit.len(), duct.len()), (3, 4));
+    assert_eq!((slit.len(), duct.len()), (3, 6));
     // the slit round trip is exact to round-off amplified by the cubic's conditioning
     assert!(slit.iter().all(|r| r["mrbench_error"].as_f64().unwrap() < 1e-12), "{slit:?}");
     // every duct row reaches the accuracy its mesh gives (the report's ladder: ≤ 1e-3); the
-    // last is beside Rheolef at equal accuracy, timed where Rheolef is installed
-    let (beside, rheolef) = duct.split_at(3);
+    // two set the interior point against ALG2 to the same 1e-6 (far from arrest, near it) and
+    // both reach it; the last is beside Rheolef at equal accuracy, timed where it is installed
+    let (beside, rest) = duct.split_at(3);
+    let (methods, rheolef) = rest.split_at(2);
+    for r in methods {
+        assert!(r["mrbench_error"].as_f64().unwrap() <= 1e-5 && r["external_error"].as_f64().unwrap() <= 1e-4, "{r}");
+    }
     for r in beside {
         assert!(r["mrbench_error"].as_f64().unwrap() < 1e-3, "{r}");
         assert!(r["external_s"].as_f64().unwrap() > 0.0 && r["speedup"].as_f64().unwrap() > 0.0, "{r}");
