@@ -30,8 +30,9 @@ pub struct IpmParams {
     /// [`ARREST_FLOOR`] times the Newtonian ‖u_N‖), of G at a set flow rate, and the
     /// duality-gap bound relative to the dissipation ∫(μ|∇u|² + τ0|∇u|) are all below this.
     pub tolerance: f64,
-    /// Barrier reduction σ per level (s ← s/σ). 10 took the fewest Newton steps in all on
-    /// the 1 × 3 duct at Bi 0.2 and the square near arrest (`mrbench bench flow`).
+    /// Barrier reduction σ per level (s ← s/σ): 10, a decade of the error per level, which
+    /// takes 3–15 Newton steps a level on the 1 × 3 duct at Bi 0.2 and on the square near
+    /// arrest (33–125 steps to 1e-10 in all; other values of σ are not measured).
     pub reduction: f64,
     pub max_newton: usize,
     /// Record (time, Q) in [`SolveInfo::trace`] after every Newton step.
@@ -56,8 +57,8 @@ enum Drive {
 const SMALLEST_BARRIER: f64 = 1e-18;
 
 /// Newton steps at one barrier value before the solve is declared stalled: a level takes
-/// 3–4 steps on the ducts measured (`mrbench bench flow`) until round-off stops the decrement
-/// from falling (below s ≈ 1e-12 γ_ref on the square), where it would go on forever.
+/// 3–15 steps on the ducts measured (tests/models/flow_duct.rs) until round-off stops the
+/// decrement from falling (below s ≈ 1e-15 γ_ref on the square), where it would go on forever.
 const MAX_STEPS_PER_LEVEL: usize = 50;
 
 /// One point's state at barrier s: ρ, √(s² + ρ²), t.
