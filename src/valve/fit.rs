@@ -180,7 +180,7 @@ pub fn calibrate(run: &ValveRun, data: &[DataSet], params: &[FitParam], model: &
     let Some(reading) = m.reading() else {
         return Err(Error::invalid(
             "fit.model",
-            format!("{model}: only the slit models are calibrated (a duct model costs an ALG2 solve per point and iteration)"),
+            format!("{model}: only the slit models are calibrated (a duct model costs a duct solve per point and iteration)"),
         ));
     };
     let mut currents: Vec<f64> = data.iter().flat_map(DataSet::currents).collect();

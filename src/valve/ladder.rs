@@ -14,7 +14,8 @@
 //! For each reading: (a) constant τ0 at the gap-centre B, (b) constant τ0 at the gap-mean B,
 //! (c) the paper's modified Buckingham, τ0 = c0 + c2 s² fitted by least squares to the τ0
 //! profile across the gap, (d) the exact profile (piecewise linear through the sampled τ0).
-//! Then the cross-section models on the w_x × h_y duct (ALG2, [`crate::flow::duct`]):
+//! Then the cross-section models on the w_x × h_y duct (the interior point at each set flow rate,
+//! [`crate::flow::duct`]):
 //! (e) uniform τ0 (the area mean of τ0 over the section), (f) τ0(x, y) from the field at
 //! every quadrature point — the most complete model, the reference of the others.
 

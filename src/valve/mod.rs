@@ -67,7 +67,7 @@ pub struct ValveConfig {
     /// metre), element order.
     pub duct_cells: usize,
     pub duct_order: Order,
-    /// ALG2 tolerance and the flow-rate match of the duct models.
+    /// Tolerance of the duct models' interior point (the estimated relative error of u and G).
     pub duct_tolerance: f64,
     /// Points along each half-gap profile.
     pub profile_points: usize,
