@@ -133,8 +133,8 @@ impl Duct {
                 }
             }
             let diff: Vec<f64> = unew.iter().zip(&u).map(|(a, b)| a - b).collect();
-            let (_, du) = self.norms(&diff);
-            let (_, unorm) = self.norms(&unew);
+            let du = self.l2(&diff);
+            let unorm = self.l2(&unew);
             u = unew;
             let inc = du / unorm.max(floor_u);
             history.push(inc);

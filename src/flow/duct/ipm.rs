@@ -240,8 +240,8 @@ impl Duct {
                 }
                 step.iter_mut().for_each(|v| *v = -*v);
                 let decrement = -dot(&grad, &step);
-                let (_, step_norm) = self.norms(&self.expand(&step));
-                let (_, unorm) = self.norms(&self.expand(&u));
+                let step_norm = self.l2(&self.expand(&step));
+                let unorm = self.l2(&self.expand(&u));
                 // done at this s when the decrement is a small part of the gap and the step is
                 // below what the barrier's O(s) error and the tolerance call for, or has stopped
                 // contracting (the round-off floor of the plugs' τ0/2s entries)
@@ -262,7 +262,7 @@ impl Duct {
             }
             // one barrier value done: how far from the last one
             let full = self.expand(&u);
-            let (_, unorm) = self.norms(&full);
+            let unorm = self.l2(&full);
             let scale = unorm.max(floor_u);
             let dissipation: f64 = self
                 .gradients(&full)
@@ -276,7 +276,7 @@ impl Duct {
             info.residual = gap / dissipation.max(ARREST_FLOOR * dissipation_n);
             if let Some((u_prev, g_prev)) = &previous {
                 let diff: Vec<f64> = u.iter().zip(u_prev).map(|(a, b)| a - b).collect();
-                let (_, du) = self.norms(&self.expand(&diff));
+                let du = self.l2(&self.expand(&diff));
                 info.velocity_increment = du / scale;
                 let est_u = info.velocity_increment / (params.reduction - 1.0);
                 let est_g = match drive {

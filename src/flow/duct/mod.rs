@@ -235,6 +235,12 @@ impl Duct {
         u.iter().zip(&self.lumped).map(|(a, b)| a * b).sum()
     }
 
+    /// L2 norm of a DOF vector (the lumped weights of [`Self::flow_rate_of`]), without the
+    /// gradient pass of [`Self::norms`].
+    fn l2(&self, u: &[f64]) -> f64 {
+        u.iter().zip(&self.lumped).map(|(a, b)| a * a * b).sum::<f64>().sqrt()
+    }
+
     /// L2 norm of a DOF vector's gradient, and of the vector (via the quadrature).
     fn norms(&self, u: &[f64]) -> (f64, f64) {
         let (mut g2, mut u2) = (0.0, 0.0);
