@@ -33,7 +33,7 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
 
 /// serde's names of the primitive types, in the words of a message (`expected i64` is
 /// `expected a whole number`).
-fn in_words(msg: &str) -> String {
+pub(crate) fn in_words(msg: &str) -> String {
     let mut m = msg.to_string();
     for (ty, words) in [
         ("i64", "a whole number"),

@@ -18,7 +18,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Field(f) => super::field_cmd::run(c, f),
         Command::Flow(f) => super::flow_cmd::run(c, f),
         Command::Dem(d) => super::dem_cmd::run(c, d),
-        Command::Valve(a) => super::valve_cmd::run(c, a),
+        Command::Valve(a) => super::valve_cmd::run(c, *a),
         Command::Check(a) => check_cmd(c, a),
         Command::Report => report(c),
         Command::Bench(a) => super::bench_cmd::run(c, a),

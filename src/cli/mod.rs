@@ -13,6 +13,7 @@ pub mod output;
 mod readme;
 mod valve_cmd;
 mod valve_design;
+mod valve_sweep;
 
 use crate::error::Error;
 use crate::limits;
@@ -117,7 +118,7 @@ reports/valve/index.html (charts, tables), valve.json, conclusion.json (the run 
         after_help = "Examples:\n  mrbench valve\n  mrbench valve --currents 0,1,2,3 --flow-rates 5e-6,1e-5,2e-5 --format json\n  \
 mrbench valve --data my_valve.csv --fit viscosity,yield-scale"
     )]
-    Valve(valve_cmd::ValveArgs),
+    Valve(Box<valve_cmd::ValveArgs>),
     /// Run the accuracy gate: every validation case against its reference; exit 1 on any failure
     #[command(
         long_about = "Runs every registered validation case, compares each quantity with its reference (exact solution, \

@@ -71,6 +71,8 @@ pub struct ValveArgs {
     pub particle_tau0_kind: Tau0KindArg,
     #[command(flatten)]
     pub design: super::valve_design::DesignArgs,
+    #[command(flatten)]
+    pub sweep: super::valve_sweep::SweepArgs,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -117,6 +119,30 @@ const FLUID: &str = "mrf-132dg";
 const VISCOSITY: f64 = 0.112;
 
 pub fn run(c: &Common, a: ValveArgs) -> Result<ExitCode> {
+    if a.sweep.given() {
+        let d = &a.design;
+        let flags = super::valve_sweep::ValveFlags {
+            fluid: a.fluid.clone(),
+            default_fluid: FLUID,
+            viscosity: a.viscosity,
+            cfg: config(&a),
+            not_for_a_map: [
+                ("--scene", a.scene != "planar"),
+                ("--gap-mm", d.gap_mm.is_some()),
+                ("--width-mm", d.width_mm.is_some()),
+                ("--length-mm", d.length_mm.is_some()),
+                ("--write-mesh", d.write_mesh.is_some()),
+                ("--length", a.length.is_some()),
+                ("--data", !a.data.is_empty()),
+                ("--fit", !a.fit.is_empty()),
+                ("--particle-tau0", a.particle_tau0.is_some()),
+            ]
+            .into_iter()
+            .filter_map(|(f, on)| on.then_some(f))
+            .collect(),
+        };
+        return super::valve_sweep::run(c, &a.sweep, &a.design, &flags);
+    }
     let damper_path = a.damper_data.clone().unwrap_or_else(|| super::output::data_dir(c).join(crate::valve::damper::DATA_FILE));
     if a.design.given() {
         let p = super::valve_design::prepare(c, &a.design, &a.scene)?;
@@ -151,6 +177,20 @@ pub enum Planar<'a> {
     Design { design: &'a Design, scene: Box<Scene>, mesh: MeshRecord },
 }
 
+/// The valve settings of the flags (no measured points yet).
+fn config(a: &ValveArgs) -> ValveConfig {
+    ValveConfig {
+        viscosity: a.viscosity.unwrap_or(VISCOSITY),
+        length: a.length,
+        flow_rates: a.flow_rates.clone(),
+        currents: a.currents.clone(),
+        target_b: a.target_b,
+        tolerance: a.tolerance,
+        duct_cells: a.duct_cells,
+        ..Default::default()
+    }
+}
+
 /// The planar valve: read every input, run the pipeline, write the outputs and the page.
 pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: Planar) -> Result<ExitCode> {
     let t_start = std::time::Instant::now();
@@ -167,16 +207,7 @@ pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: 
         Planar::Design { design, scene, mesh } => (*scene, Some((design, mesh))),
     };
     let particle = particle_table(a, &scene)?;
-    let mut cfg = ValveConfig {
-        viscosity: a.viscosity.unwrap_or(VISCOSITY),
-        length: a.length,
-        flow_rates: a.flow_rates.clone(),
-        currents: a.currents.clone(),
-        target_b: a.target_b,
-        tolerance: a.tolerance,
-        duct_cells: a.duct_cells,
-        ..Default::default()
-    };
+    let mut cfg = config(a);
     cfg.data_points = data.iter().flat_map(|d| d.points.iter().map(|p| (p.current_a, p.flow_rate_m3_s))).collect();
     if !(a.tolerance > 0.0 && a.tolerance < 1.0) {
         return Err(Error::Usage(format!("--tolerance must be in (0, 1), got {}", a.tolerance)));

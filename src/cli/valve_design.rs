@@ -51,7 +51,7 @@ impl DesignArgs {
     }
 
     /// The mesher: auto is gmsh where it is on PATH, else the built-in one.
-    fn mesher(&self) -> Result<Mesher> {
+    pub(super) fn mesher(&self) -> Result<Mesher> {
         let gmsh = crate::mesh::gmsh::available();
         match self.mesher {
             MesherArg::Builtin => Ok(Mesher::Builtin),

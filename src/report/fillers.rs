@@ -17,6 +17,7 @@ use super::html::esc;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Filler {
     Valve,
+    ValveSweep,
     DemStudy,
     DemWholeTest,
     BenchDem,
@@ -43,6 +44,9 @@ impl Filler {
     pub fn command(self) -> &'static str {
         match self {
             Filler::Valve => "mrbench valve",
+            Filler::ValveSweep => {
+                "mrbench valve --design reference/designs/wide_core.toml --sweep channel.gap_mm=0.5,1,2,3 --sweep channel.width_mm=2,5,10,20"
+            }
             Filler::DemStudy => "mrbench dem study",
             Filler::DemWholeTest => "mrbench dem whole-test --seeds 6",
             Filler::BenchDem => "mrbench bench dem",
@@ -57,6 +61,7 @@ impl Filler {
     pub fn duration(self) -> &'static str {
         match self {
             Filler::Valve => "about 30 s on 2 cores",
+            Filler::ValveSweep => "about 3½ min on 2 cores; --shard K/N spreads the designs over N machines",
             Filler::DemStudy => {
                 "about 7½ min on 2 cores; <code>mrbench dem study --quick</code>, about 25 s, fills the same sections with coarser sweeps and shorter runs"
             }
@@ -91,6 +96,7 @@ mod tests {
     fn every_sentence_names_its_command_and_a_time() {
         for f in [
             Filler::Valve,
+            Filler::ValveSweep,
             Filler::DemStudy,
             Filler::DemWholeTest,
             Filler::BenchDem,

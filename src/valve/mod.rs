@@ -24,6 +24,7 @@ pub mod design;
 pub mod fit;
 pub mod ladder;
 pub mod particle;
+pub mod sweep;
 
 use crate::error::{Error, Result};
 use crate::fem::Order;

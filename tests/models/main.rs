@@ -15,3 +15,4 @@ mod snapshots;
 mod two_spheres;
 mod valve;
 mod valve_design;
+mod valve_sweep;

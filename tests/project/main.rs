@@ -5,4 +5,5 @@ mod bad_input;
 mod cli;
 mod dem_lammps;
 mod house;
+mod sweep;
 mod validation;

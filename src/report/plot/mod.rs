@@ -12,8 +12,10 @@ use std::sync::Once;
 
 mod layout;
 mod mesh_map;
+mod tile_map;
 
 pub use mesh_map::{LengthUnit, MeshColour, MeshMap};
+pub use tile_map::{Tile, TileMap};
 
 static FONT: &[u8] = include_bytes!("../../../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();

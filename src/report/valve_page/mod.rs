@@ -17,11 +17,13 @@ use std::path::{Path, PathBuf};
 
 mod annular;
 mod design;
+mod map;
 mod particle;
 #[cfg(test)]
 mod tests;
 
 pub use annular::{damper_section, write_annular};
+pub use map::write_sweep;
 
 fn colour_of(m: Model) -> (usize, Style) {
     let ladder = Model::ladder();
@@ -67,7 +69,12 @@ pub fn write(root: &Path, out: &Path, run: &ValveRun, outcome: &Outcome, damper:
     let mut page = Page::new(
         "The valve, end to end",
         &stamp,
-        &[("index.html", "Valve"), ("annular.html", "Annular valve (--scene annular)"), ("../index.html", "Full report")],
+        &[
+            ("index.html", "Valve"),
+            ("annular.html", "Annular valve (--scene annular)"),
+            ("sweep.html", "Design map (--sweep)"),
+            ("../index.html", "Full report"),
+        ],
     );
     let head = headline_current(run);
     intro(&mut page, run, made_from.is_some());
@@ -80,6 +87,7 @@ pub fn write(root: &Path, out: &Path, run: &ValveRun, outcome: &Outcome, damper:
     pressure_drop(&mut page, out, run, head, data)?;
     error_cost(&mut page, out, run)?;
     model_choice(&mut page, run);
+    map::section(&mut page, out);
     particle::section(&mut page, out, run, particle)?;
     measurements(&mut page, out, run, data, errors, damper.is_ok())?;
     if let Some(cal) = cal {

@@ -59,7 +59,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Which program makes a design's mesh.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mesher {
     /// gmsh on the family's `.geo` template filled with the design (gmsh/templates/).
@@ -275,6 +275,30 @@ impl Design {
         let d = Design { path: path.to_path_buf(), family, fluid_law: fluid.law, viscosity: fluid.viscosity_pa_s };
         d.check()?;
         Ok(d)
+    }
+
+    /// A planar design from the keys of a design file as a TOML table (a sweep's base design
+    /// with swept keys replaced, [`crate::valve::sweep`]), read as [`Design::read`] reads the
+    /// file and checked; `path` is the file it came from, `dir` the folder its material
+    /// tables are relative to. A message names the key (a table has no lines to name).
+    pub fn planar_from_table(table: toml::Table, path: &Path, dir: &Path, root: &Path) -> std::result::Result<Design, String> {
+        if table.get("family").and_then(|f| f.as_str()) != Some("planar") {
+            return Err("family: expected family = \"planar\" (the design map runs the planar valve's ladder)".into());
+        }
+        let f: planar::PlanarFile =
+            toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| crate::toml_file::in_words(e.message().trim()))?;
+        if let Some(mu) = f.fluid.viscosity_pa_s {
+            limits::VISCOSITY.check(mu).map_err(|m| format!("fluid.viscosity_pa_s: {m}"))?;
+        }
+        let fluid = f.fluid.clone();
+        let planar = planar::Planar::from_file(f, dir, root)?;
+        planar.check()?;
+        Ok(Design {
+            path: path.to_path_buf(),
+            family: Family::Planar(planar),
+            fluid_law: fluid.law,
+            viscosity: fluid.viscosity_pa_s,
+        })
     }
 
     /// The design's dimensions checked against one another (each error names the key).
