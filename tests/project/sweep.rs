@@ -116,7 +116,11 @@ fn two_shards_merged_are_the_run_of_every_design_and_bad_shard_sets_are_refused(
         text.lines().map(|l| keep.iter().map(|&k| l.split(',').nth(k).unwrap()).collect::<Vec<_>>().join(",")).collect()
     };
     assert_eq!(points(whole), points(merged));
-    assert!(merged.join("sweep.html").exists());
+    let page = std::fs::read_to_string(merged.join("sweep.html")).unwrap();
+    for part in ["What the map finds", "sweep_map.png", "sweep_dp_off.png", "The designs", "merged from 2 shards"] {
+        assert!(page.contains(part), "sweep.html has no {part:?}");
+    }
+    assert!(merged.join("sweep_map.png").exists());
 
     // a shard missing, a shard twice, a shard of another sweep
     let a0 = a.join("sweep-shard-0-of-2.json");

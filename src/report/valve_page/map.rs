@@ -97,7 +97,7 @@ choice: {:.0} % of the reference (f), the duct with τ0(x, y) from the field. Sw
         &run.sweep_id[..12.min(run.sweep_id.len())],
         run.merged_shards.map_or(String::new(), |n| format!(", merged from {n} shards")),
         run.seconds,
-        if run.merged_shards.is_some() { " summed over the shards" } else { " on this machine, designs two at a time" }
+        if run.merged_shards.is_some() { " summed over the shards" } else { " on this machine, the designs in parallel" }
     ));
     page.para(
         "<b>Definitions.</b> The section's <b>aspect ratio</b> is gap / width, the gap h pole to pole (along the field) and the \

@@ -9,12 +9,18 @@
 //!   ([`Design::planar_from_table`]), so a swept value meets the checks a written one does.
 //! * **Per design**: [`crate::valve::run`] over the currents and flow rates, then per
 //!   operating point the model it chose, every model's error and cost, the Bingham number,
-//!   and the designer's figures of merit ([`merit`]).
-//! * **Shards.** `--shard k/n` runs the designs whose index ≡ k (mod n); every design is
-//!   solved the same way whichever run holds it (its own mesh, field and duct solves, in
-//!   element order), so [`merge`] of the n shard files is the single run's result, timings
-//!   aside. A shard file carries the sweep's [`SweepSpec`] and its hash: files of different
-//!   sweeps are refused.
+//!   and the designer's figures of merit ([`merit`]). The field mesh is the base design's
+//!   sizes (gap / `mesh.gap_divisions` in the gap); its error is not measured again per
+//!   design (a `--design` run does: 3.0e-4 of B at the centre for 0.5 × 20 mm and 2.3e-3
+//!   for 3 × 1 mm at gap / 30 in `reference/designs/wide_core.toml`), the duct reference's
+//!   is ([`merit::Solved::reference_error`], the map's hollow points).
+//! * **Shards.** `--shard k/n` runs the designs whose index ≡ k (mod n); a design's run does
+//!   not depend on which run holds it or what runs beside it (its own mesh, field and duct
+//!   solves), so [`merge`] of the n shard files is the single run's result, timings aside, to
+//!   round-off: the field's parallel assembly and factorisation are not bit for bit the same
+//!   from run to run (measured: 273 of 3198 numbers of a four-design sweep differ, by at most
+//!   2.2e-16 relative). A shard file carries the sweep's [`SweepSpec`] and its hash: files of
+//!   different sweeps are refused.
 
 pub mod map;
 pub mod merit;
@@ -284,22 +290,26 @@ pub fn run(
     })
 }
 
-/// One design: meshed by the spec's mesher, its scene built, the valve run; a solver that
-/// fails is the design's outcome, an error of the input the sweep's.
+/// One design: meshed by the spec's mesher, its scene built, the valve run. Every input was
+/// checked before the sweep began, so what fails here (a mesher, a solver) fails for this
+/// design: it is the design's outcome, and the other designs run on.
 fn run_design(spec: &SweepSpec, index: usize, d: &Design, law: &dyn YieldLaw, cfg: &ValveConfig) -> Result<DesignResult> {
     let t = Instant::now();
     let crate::valve::design::Family::Planar(p) = &d.family else {
         return Err(Error::input(&d.path, "the design map runs planar designs only"));
     };
     let (gap, width, length) = (p.g, p.wc, p.length);
-    let made = d.mesh(spec.mesher, 1.0)?;
-    let (nodes, triangles) = (made.record.nodes, made.record.triangles);
-    let scene = d.scene(made.mesh, "design.msh")?;
     let cfg = ValveConfig { viscosity: spec.viscosity_flag_pa_s.or(d.viscosity).unwrap_or(cfg.viscosity), ..cfg.clone() };
-    let outcome = match crate::valve::run(&scene, law, &cfg, &|_, _, _| {}) {
-        Ok(run) => Outcome::Solved(Box::new(merit::solved(&run, nodes, triangles, spec.target_dp_pa))),
-        Err(e @ Error::Solver { .. }) => Outcome::Failed(e.to_string()),
-        Err(e) => return Err(e),
+    let solve = || -> Result<Solved> {
+        let made = d.mesh(spec.mesher, 1.0)?;
+        let (nodes, triangles) = (made.record.nodes, made.record.triangles);
+        let scene = d.scene(made.mesh, "design.msh")?;
+        let run = crate::valve::run(&scene, law, &cfg, &|_, _, _| {})?;
+        Ok(merit::solved(&run, nodes, triangles, spec.target_dp_pa))
+    };
+    let outcome = match solve() {
+        Ok(s) => Outcome::Solved(Box::new(s)),
+        Err(e) => Outcome::Failed(e.to_string()),
     };
     Ok(DesignResult {
         index,
