@@ -149,7 +149,9 @@ impl Base {
     /// A design file, read as [`Design::read`] reads it (every error names the file, the line
     /// and the key), and kept as its table.
     pub fn read(path: &Path, root: &Path) -> Result<Base> {
-        Design::read(path, root)?;
+        if Design::read(path, root)?.family_name() != "planar" {
+            return Err(Error::input(path, "family: the design map runs the planar valve's ladder; this is an annular design"));
+        }
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let table: toml::Table = crate::toml_file::parse_toml(&text, path)?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
