@@ -7,4 +7,5 @@ mod cli;
 mod dem_lammps;
 mod house;
 mod rheolef;
+mod sweep;
 mod validation;
