@@ -282,7 +282,7 @@ pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: 
         ..Default::default()
     };
     let annular_run = crate::valve::annular::run(&annular_scene, law.as_ref(), &annular_cfg)?;
-    crate::report::valve_page::write_annular(&c.root, &out, &annular_run, damper_page)?;
+    crate::report::valve_page::write_annular(&c.root, &out, &annular_run, damper_page, None)?;
     let annular_s = t_annular.elapsed().as_secs_f64();
     folder.finish()?;
     print(c, &run, &outcome, damper.as_ref(), &report.display().to_string())?;
@@ -459,7 +459,7 @@ pub fn annular(
     let out = super::output::out_dir(c, "valve");
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     super::valve_design::write_record(&out, record.as_ref())?;
-    let page = crate::report::valve_page::write_annular(&c.root, &out, &field, d.as_ref().ok_or(damper_path))?;
+    let page = crate::report::valve_page::write_annular(&c.root, &out, &field, d.as_ref().ok_or(damper_path), record.as_ref())?;
     let mut table =
         Table::new(&["current_a", "b_max_t", "tau_mean_pa", "flow_rate_m3_s", "dp_reference_pa", "choice", "a_slit_mean_error"]);
     for r in &field.currents {

@@ -100,7 +100,13 @@ what acts in the gap.",
 }
 
 /// `mrbench valve --scene annular`: the annular valve page.
-pub fn write_annular(root: &Path, out: &Path, run: &crate::valve::annular::AnnularRun, d: Damper) -> Result<PathBuf> {
+pub fn write_annular(
+    root: &Path,
+    out: &Path,
+    run: &crate::valve::annular::AnnularRun,
+    d: Damper,
+    design: Option<&crate::valve::design::DesignRecord>,
+) -> Result<PathBuf> {
     use crate::valve::annular::AnnularModel;
     let stamp = Stamp::now(root);
     let mut page = Page::new(
@@ -123,6 +129,7 @@ local τ0(z) integrated along the gap (lubrication approximation).",
         run.field_dofs,
         run.viscosity_pa_s
     ));
+    super::design::section(&mut page, design);
     let mut c = Chart::new("|B| along the gap at mid-gap radius", "axial position z (mm)", "|B| (T)");
     for (k, r) in run.currents.iter().enumerate().filter(|(_, r)| r.current_a > 0.0) {
         c = c.series_in(&format!("{} A", r.current_a), r.b_z.iter().map(|&(z, b)| (z * 1e3, b)).collect(), Style::Line, k);
