@@ -8,6 +8,9 @@
 //! beside LAMMPS on the same scene. The corrected pair model's Verlet step at the 6-diameter
 //! cutoff; and the exact two-sphere force of one configuration to 1e-10 (χ = 5.25 at contact and
 //! at a gap of 0.1a) and the corrected model's whole table at the paper's secant χ = 4.65.
+//! The sheared scene (reference/dem/shear.toml, 2065 spheres at φ = 0.3 between two held layers,
+//! 2353 atoms): one velocity-Verlet step with the top layer moving at the scene's rate, the step
+//! `mrbench bench dem` sets beside LAMMPS on the same start and deck.
 
 use criterion::{Criterion, criterion_group};
 use mrbench::dem::integrate::{AdaptiveHeun, Integrator, Overdamped, OverdampedImplicit, Scheme, VelocityVerlet};
@@ -79,8 +82,27 @@ fn exact_pair(c: &mut Criterion) {
     g.finish();
 }
 
+fn sheared(c: &mut Criterion) {
+    use mrbench::dem::scene::IntegratorKind;
+    use mrbench::dem::shear::{Protocol, setup};
+    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/shear.toml"));
+    let mut sc = Scene::read(path).expect("sheared scene");
+    sc.integrator = IntegratorKind::Verlet;
+    let spec = sc.shear.clone().expect("the sheared scene's [shear] table");
+    let Protocol::Rate { rate } = spec.protocol else { panic!("the sheared scene shears at a rate") };
+    let (p, layer) = setup::start(&sc, &spec, sc.seed()).expect("the sheared start");
+    let mut sys = setup::build_from(&sc, &spec, p, layer).expect("the sheared system");
+    let held = sys.held.as_mut().expect("held layers");
+    let gap = held.gap();
+    held.set_top_velocity(rate * gap, &mut sys.p);
+    sys.compute_forces(VelocityVerlet.terms()).unwrap();
+    let mut g = c.benchmark_group("dem_sheared_2353");
+    g.bench_function("verlet_step_top_layer_moving_cutoff_6d", |b| b.iter(|| VelocityVerlet.step(&mut sys, sc.dt).unwrap()));
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = forces, exact_pair
+    targets = forces, exact_pair, sheared
 }

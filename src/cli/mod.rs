@@ -142,8 +142,9 @@ revision and machine.",
         long_about = "Times mrbench and its comparator on the same input and reports medians (s), accuracy where a \
 reference exists, and the ratio comparator time / mrbench time. mesh: the reader on the committed gmsh meshes and a \
 generated 200k-node mesh against gmsh loading and re-saving them (when installed). flow: the 200-point slit Δp(Q) curve \
-per yield-profile kind (accuracy: worst round trip Q(Δp(Q))), and the 3 × 1 mm duct at yield number 0.2 by ALG2 against \
-the regularised bi-viscous Picard solver on the same mesh (accuracy: Q against a refined ALG2 solution). field: the \
+per yield-profile kind (accuracy: worst round trip Q(Δp(Q))); the 3 × 1 mm duct at yield number 0.2 by ALG2 against the \
+regularised bi-viscous Picard solver on the same mesh, and the interior point against ALG2 far from arrest and near it \
+(accuracy: Q against a refined interior-point solution); the duct beside Rheolef at equal accuracy (when installed). field: the \
 nonlinear valve on gmsh meshes of about --field-dofs DOFs against GetDP on the same mesh (wall time, peak memory, B at the \
 gap centre from both; mrbench the median of --repeat runs, GetDP one run, minutes at 800k DOFs). valve: the default valve run's field and slit stages against GetDP per current plus the same slit formulas, and the whole run (duct models included). dem comes with its solver (LAMMPS). Results also go to \
 OUT/bench.json.",
@@ -623,7 +624,7 @@ pub struct CheckArgs {
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// One family (mesh, flow, field); all built families when left out
+    /// One family; all of them when left out
     #[arg(value_enum)]
     pub family: Option<FamilyArg>,
     /// Repetitions per timing (the median is reported)
