@@ -88,7 +88,7 @@ fn sheared(c: &mut Criterion) {
     let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/shear.toml"));
     let mut sc = Scene::read(path).expect("sheared scene");
     sc.integrator = IntegratorKind::Verlet;
-    let spec = sc.shear.clone().expect("the sheared scene's [shear] table");
+    let spec = sc.shear.expect("the sheared scene's [shear] table");
     let Protocol::Rate { rate } = spec.protocol else { panic!("the sheared scene shears at a rate") };
     let (p, layer) = setup::start(&sc, &spec, sc.seed()).expect("the sheared start");
     let mut sys = setup::build_from(&sc, &spec, p, layer).expect("the sheared system");
