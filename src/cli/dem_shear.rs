@@ -79,7 +79,7 @@ pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
     let mut bar = |k: usize, _n: usize, done: u64, all: u64| pb.set_position(1000 * k as u64 + 1000 * done / all.max(1));
     let points = sweep::sweep(&scene, &a.fields, &a.rates, scaling, a.seed, &mut bar)?;
     pb.finish_and_clear();
-    let mut outs = Vec::new();
+    let mut outs: Vec<PointRecord> = Vec::new();
     let mut t = Table::new(&[
         "H_A_m",
         "rate_1_s",
@@ -108,26 +108,30 @@ pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
         let s = &p.run.summary;
         let end = format!("strain {:.2}, {:.2e} A/m", p.run.samples.last().map_or(0.0, |x| x.strain), p.field_a_per_m);
         let start = format!("start of the shear, {:.2e} A/m", p.field_a_per_m);
-        let snapshots = vec![
-            crate::report::dem_page::slab_png(
-                &out,
-                &scene.sbox,
-                &p.run.initial_state,
-                scene.contact_gap,
-                &format!("{name}_start"),
-                &start,
-                view,
-            )?,
-            crate::report::dem_page::slab_png(
-                &out,
-                &scene.sbox,
-                &p.run.final_state,
-                scene.contact_gap,
-                &format!("{name}_end"),
-                &end,
-                view,
-            )?,
-        ];
+        // a scaled point's configurations are its run's: that run's slabs stand for it
+        let snapshots = match p.scaled_from_point.and_then(|b| outs.get(b)) {
+            Some(run) => run.snapshots.clone(),
+            None => vec![
+                crate::report::dem_page::slab_png(
+                    &out,
+                    &scene.sbox,
+                    &p.run.initial_state,
+                    scene.contact_gap,
+                    &format!("{name}_start"),
+                    &start,
+                    view,
+                )?,
+                crate::report::dem_page::slab_png(
+                    &out,
+                    &scene.sbox,
+                    &p.run.final_state,
+                    scene.contact_gap,
+                    &format!("{name}_end"),
+                    &end,
+                    view,
+                )?,
+            ],
+        };
         t.row(vec![
             format!("{:.4e}", p.field_a_per_m),
             format!("{:.4e}", p.rate_per_s),

@@ -601,6 +601,10 @@ fn dem_shear_sweeps_fields_and_writes_its_files() {
             assert!(dir.path().join(f).exists(), "{f}");
         }
     }
+    // the scaled point has its run's configurations: it names that run's slabs, and writes none
+    assert_eq!(rec.points[0].snapshots.len(), 2);
+    assert_eq!(rec.points[1].snapshots, rec.points[0].snapshots);
+    assert!(!dir.path().join("shear_1_start_slab.png").exists() && dir.path().join("shear_0_start_slab.png").exists());
     let o = mrbench(&["dem", "shear", "reference/dem/paper.toml", "--out", out], &root());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("reference/dem/paper.toml: no [shear] table"), "{}", stderr(&o));

@@ -20,7 +20,8 @@ pub struct PointRecord {
     /// The stress samples' CSV beside shear.json (rows of [`super::StressSample`]).
     pub samples_csv: String,
     /// The run's snapshots beside shear.json: a slab one diameter thick through the middle of
-    /// the box, at the start of the shear and at its end.
+    /// the box, at the start of the shear and at its end (a scaled point names its run's: the
+    /// same configurations).
     pub snapshots: Vec<String>,
     /// The field of the run this point is scaled from by the similarity (not run itself), A/m.
     pub scaled_from_a_per_m: Option<f64>,

@@ -103,6 +103,8 @@ pub struct SweepPoint {
     /// The field of the run this point is scaled from (the similarity, module doc), if it was
     /// not run itself, A/m.
     pub scaled_from_a_per_m: Option<f64>,
+    /// That run's place in the sweep's points: a scaled point has its configurations.
+    pub scaled_from_point: Option<usize>,
 }
 
 /// Whether runs of `scene` at any field are one run scaled (module doc): fixed point dipoles,
@@ -193,12 +195,12 @@ pub fn sweep(
     let mut out = Vec::with_capacity(total);
     // where the similarity is exact, the first field's run at each rate stands for the others
     let similar = exactly_similar(scene, scaling);
-    let mut base: Vec<Option<(ShearRun, f64, f64)>> = vec![None; rates.len()];
+    let mut base: Vec<Option<(ShearRun, f64, f64, usize)>> = vec![None; rates.len()];
     for &h in &fields {
         for (j, &rate) in rates.iter().enumerate() {
             let k = out.len();
             let mut sc = scene_at_field(scene, h, scaling)?;
-            if let Some((b, m0, h0)) = &base[j] {
+            if let Some((b, m0, h0, k0)) = &base[j] {
                 let m = magnetisation(&sc);
                 let mut run = scaled(b, (m / m0).powi(2));
                 run.summary.field_a_per_m = h;
@@ -214,6 +216,7 @@ pub fn sweep(
                     mason,
                     run,
                     scaled_from_a_per_m: Some(*h0),
+                    scaled_from_point: Some(*k0),
                 });
                 continue;
             }
@@ -228,7 +231,7 @@ pub fn sweep(
             let ov = ShearOverrides { seed, rate: None };
             let res = run::run(&sc, &ov, &mut |done, all| progress(k, total, done, all))?;
             if similar {
-                base[j] = Some((res.clone(), magnetisation(&sc), h));
+                base[j] = Some((res.clone(), magnetisation(&sc), h, k));
             }
             let r = match res.spec.protocol {
                 Protocol::Rate { rate } => rate,
@@ -241,6 +244,7 @@ pub fn sweep(
                 mason: mason_number(&sc, r),
                 run: res,
                 scaled_from_a_per_m: None,
+                scaled_from_point: None,
             });
         }
     }

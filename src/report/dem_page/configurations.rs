@@ -57,31 +57,32 @@ fn colours(c: &Config) -> Vec<Option<usize>> {
         .collect()
 }
 
+/// The spheres of `c` on the plane of axes `a`, `b` in µm, coloured by cluster, over the box's
+/// extent; `depth(i)` orders the discs (the nearest drawn last).
+fn sphere_map(sbox: &SimBox, c: &Config, [a, b]: [usize; 2], depth: impl Fn(usize) -> f64, title: String) -> SphereMap {
+    let col = colours(c);
+    let um = 1e6;
+    let axis = ["x", "y", "z"];
+    SphereMap {
+        title,
+        x_label: format!("{} (µm)", axis[a]),
+        y_label: format!("{} (µm)", axis[b]),
+        view: [sbox.lo[a] * um, sbox.hi[a] * um, sbox.lo[b] * um, sbox.hi[b] * um],
+        discs: (0..c.p.len())
+            .map(|i| Disc { x: c.p.x[a][i] * um, y: c.p.x[b][i] * um, r: c.p.radius[i] * um, colour: col[i], depth: depth(i) })
+            .collect(),
+        width: 540,
+    }
+}
+
 /// The x–z and x–y projections of a configuration, spheres coloured by cluster, with the
 /// file stem each is saved under.
 fn projection_maps(sbox: &SimBox, c: &Config, stem: &str, what: &str) -> Vec<(SphereMap, String, String)> {
-    let col = colours(c);
-    let um = 1e6;
     let mut maps = Vec::new();
-    for (a, b, depth, an, bn) in [(0usize, 2usize, 1usize, "x", "z"), (0, 1, 2, "x", "y")] {
-        let discs: Vec<Disc> = (0..c.p.len())
-            .map(|i| Disc {
-                x: c.p.x[a][i] * um,
-                y: c.p.x[b][i] * um,
-                r: c.p.radius[i] * um,
-                colour: col[i],
-                // x–z seen from −y (nearest: smallest y); x–y seen from +z (nearest: largest z)
-                depth: if depth == 1 { -c.p.x[1][i] } else { c.p.x[2][i] },
-            })
-            .collect();
-        let m = SphereMap {
-            title: format!("{what}: {an}–{bn} projection"),
-            x_label: format!("{an} (µm)"),
-            y_label: format!("{bn} (µm)"),
-            view: [sbox.lo[a] * um, sbox.hi[a] * um, sbox.lo[b] * um, sbox.hi[b] * um],
-            discs,
-            width: 540,
-        };
+    for (a, b, an, bn) in [(0usize, 2usize, "x", "z"), (0, 1, "x", "y")] {
+        // x–z seen from −y (nearest: smallest y); x–y seen from +z (nearest: largest z)
+        let depth = |i: usize| if b == 2 { -c.p.x[1][i] } else { c.p.x[2][i] };
+        let m = sphere_map(sbox, c, [a, b], depth, format!("{what}: {an}–{bn} projection"));
         let caption = format!(
             "{what}, projected on {an}–{bn}; one colour per cluster of touching spheres (gap below the scene's contact gap), grey: single spheres."
         );
@@ -110,25 +111,9 @@ pub fn slab_png(out: &Path, sbox: &SimBox, p: &Particles, gap: f64, stem: &str, 
     let pos: Vec<[f64; 3]> = inside.iter().map(|&i| p.position(i)).collect();
     let rad: Vec<f64> = inside.iter().map(|&i| p.radius[i]).collect();
     let c = Config::of(Particles::new(&pos, &rad, 7800.0), sbox, gap);
-    let col = colours(&c);
-    let um = 1e6;
     let axis = ["x", "y", "z"];
-    let m = SphereMap {
-        title: format!("{what}: slab at {} = {:.0} µm", axis[depth], mid * um),
-        x_label: format!("{} (µm)", axis[a]),
-        y_label: format!("{} (µm)", axis[b]),
-        view: [sbox.lo[a] * um, sbox.hi[a] * um, sbox.lo[b] * um, sbox.hi[b] * um],
-        discs: (0..c.p.len())
-            .map(|i| Disc {
-                x: c.p.x[a][i] * um,
-                y: c.p.x[b][i] * um,
-                r: c.p.radius[i] * um,
-                colour: col[i],
-                depth: c.p.x[depth][i],
-            })
-            .collect(),
-        width: 540,
-    };
+    let title = format!("{what}: slab at {} = {:.0} µm", axis[depth], mid * 1e6);
+    let m = sphere_map(sbox, &c, view, |i| c.p.x[depth][i], title);
     let name = format!("{stem}_slab.png");
     m.png(&out.join(&name))?;
     Ok(name)
