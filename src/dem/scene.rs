@@ -737,46 +737,22 @@ pub fn random_insertion(sbox: &SimBox, r: f64, count: usize, seed: u64) -> std::
     }
     // A grid of cells of side ≥ 2r holds the placed spheres.
     let side = 2.0 * r;
-    let n: [usize; 3] = std::array::from_fn(|k| ((sbox.length(k) / side).floor() as usize).max(1));
-    let cell = |p: &Vec3| -> [usize; 3] {
-        std::array::from_fn(|k| ((((p[k] - sbox.lo[k]) / sbox.length(k)) * n[k] as f64) as usize).min(n[k] - 1))
-    };
-    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
+    let mut grid = crate::dem::neighbor::placing::PlacingGrid::new(sbox, side);
     let mut out: Vec<Vec3> = Vec::with_capacity(count);
     let mut rejected = 0usize;
     while out.len() < count {
         let p: Vec3 = std::array::from_fn(|k| lo[k] + (hi[k] - lo[k]) * rng.random::<f64>());
-        let c = cell(&p);
-        let mut ok = true;
-        'search: for off in 0..27isize {
-            let d = [off % 3 - 1, off / 3 % 3 - 1, off / 9 - 1];
-            let mut q = [0usize; 3];
+        let ok = grid.each_near(&p, |j| {
+            let o = &out[j as usize];
+            let mut d2 = 0.0;
             for k in 0..3 {
-                let v = c[k] as isize + d[k];
-                let nk = n[k] as isize;
-                if sbox.faces[k] == Faces::Periodic {
-                    q[k] = v.rem_euclid(nk) as usize;
-                } else if v < 0 || v >= nk {
-                    continue 'search;
-                } else {
-                    q[k] = v as usize;
-                }
+                let dd = sbox.wrap_delta(k, p[k] - o[k]);
+                d2 += dd * dd;
             }
-            for &j in &grid[(q[2] * n[1] + q[1]) * n[0] + q[0]] {
-                let o = &out[j as usize];
-                let mut d2 = 0.0;
-                for k in 0..3 {
-                    let dd = sbox.wrap_delta(k, p[k] - o[k]);
-                    d2 += dd * dd;
-                }
-                if d2 < side * side {
-                    ok = false;
-                    break 'search;
-                }
-            }
-        }
+            d2 >= side * side
+        });
         if ok {
-            grid[(c[2] * n[1] + c[1]) * n[0] + c[0]].push(out.len() as u32);
+            grid.insert(&p, out.len() as u32);
             out.push(p);
         } else {
             rejected += 1;

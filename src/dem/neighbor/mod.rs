@@ -22,6 +22,7 @@ pub mod blocks;
 #[cfg(target_arch = "x86_64")]
 mod build_x86;
 mod cells;
+pub mod placing;
 mod rows;
 #[cfg(test)]
 mod tests;

@@ -11,6 +11,7 @@
 
 use super::ShearSpec;
 use crate::dem::model::particles::{Faces, Particles, SimBox, Vec3, sphere_volume};
+use crate::dem::neighbor::placing::PlacingGrid;
 use crate::dem::scene::{Scene, Start, random_insertion};
 use crate::dem::system::{HeldLayers, System};
 use crate::error::{Error, Result};
@@ -104,59 +105,35 @@ pub fn mobile_start(sbox: &SimBox, spec: &ShearSpec, r: f64, count: usize, seed:
 fn push_apart(x: &mut [Vec3], sbox: &SimBox, normal: usize, r: f64, range: (f64, f64)) -> std::result::Result<(), String> {
     let d = 2.0 * r;
     let target = d * (1.0 + 1e-3);
-    let n: [usize; 3] = std::array::from_fn(|k| ((sbox.length(k) / d).floor() as usize).max(1));
-    let cell_of = |p: &Vec3| -> [usize; 3] {
-        std::array::from_fn(|k| ((((p[k] - sbox.lo[k]) / sbox.length(k)) * n[k] as f64).floor().max(0.0) as usize).min(n[k] - 1))
-    };
+    let mut grid = PlacingGrid::new(sbox, d);
     let mut moves = vec![[0.0f64; 3]; x.len()];
     for _ in 0..MAX_SWEEPS {
-        let mut grid: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
+        grid.clear();
         for (i, p) in x.iter().enumerate() {
-            let c = cell_of(p);
-            grid[(c[2] * n[1] + c[1]) * n[0] + c[0]].push(i as u32);
+            grid.insert(p, i as u32);
         }
         moves.iter_mut().for_each(|m| *m = [0.0; 3]);
         let mut overlaps = 0usize;
         for (i, p) in x.iter().enumerate() {
-            let c = cell_of(p);
-            for off in 0..27isize {
-                let dc = [off % 3 - 1, off / 3 % 3 - 1, off / 9 - 1];
-                let mut q = [0usize; 3];
-                let mut inside = true;
-                for k in 0..3 {
-                    let v = c[k] as isize + dc[k];
-                    if sbox.faces[k] == Faces::Periodic {
-                        q[k] = v.rem_euclid(n[k] as isize) as usize;
-                    } else if v < 0 || v >= n[k] as isize {
-                        inside = false;
-                    } else {
-                        q[k] = v as usize;
+            grid.each_near(p, |j| {
+                let j = j as usize;
+                if j <= i {
+                    return true;
+                }
+                let dx: Vec3 = std::array::from_fn(|k| sbox.wrap_delta(k, p[k] - x[j][k]));
+                let dist = (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt();
+                if dist < d {
+                    overlaps += 1;
+                    // coincident centres part along the normal
+                    let e = if dist > 0.0 { dx.map(|v| v / dist) } else { std::array::from_fn(|k| (k == normal) as u8 as f64) };
+                    let s = 0.5 * (target - dist);
+                    for k in 0..3 {
+                        moves[i][k] += s * e[k];
+                        moves[j][k] -= s * e[k];
                     }
                 }
-                // (a periodic axis of fewer than three cells visits a cell twice: count once)
-                if !inside || (0..off).any(|o| same_cell(o, off, c, n, sbox)) {
-                    continue;
-                }
-                for &j in &grid[(q[2] * n[1] + q[1]) * n[0] + q[0]] {
-                    let j = j as usize;
-                    if j <= i {
-                        continue;
-                    }
-                    let dx: Vec3 = std::array::from_fn(|k| sbox.wrap_delta(k, p[k] - x[j][k]));
-                    let dist = (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt();
-                    if dist < d {
-                        overlaps += 1;
-                        // coincident centres part along the normal
-                        let e =
-                            if dist > 0.0 { dx.map(|v| v / dist) } else { std::array::from_fn(|k| (k == normal) as u8 as f64) };
-                        let s = 0.5 * (target - dist);
-                        for k in 0..3 {
-                            moves[i][k] += s * e[k];
-                            moves[j][k] -= s * e[k];
-                        }
-                    }
-                }
-            }
+                true
+            });
         }
         if overlaps == 0 {
             return Ok(());
@@ -170,14 +147,4 @@ fn push_apart(x: &mut [Vec3], sbox: &SimBox, normal: usize, r: f64, range: (f64,
     Err(format!(
         "particles: the spheres between the layers still overlap after {MAX_SWEEPS} sweeps of pushing apart; lower the volume fraction"
     ))
-}
-
-/// Whether neighbour offsets `o` and `off` of cell `c` name the same cell (periodic axes of
-/// one or two cells).
-fn same_cell(o: isize, off: isize, c: [usize; 3], n: [usize; 3], sbox: &SimBox) -> bool {
-    (0..3).all(|k| {
-        let (a, b) = ([o % 3 - 1, o / 3 % 3 - 1, o / 9 - 1][k], [off % 3 - 1, off / 3 % 3 - 1, off / 9 - 1][k]);
-        let (va, vb) = (c[k] as isize + a, c[k] as isize + b);
-        if sbox.faces[k] == Faces::Periodic { va.rem_euclid(n[k] as isize) == vb.rem_euclid(n[k] as isize) } else { va == vb }
-    })
 }
