@@ -79,6 +79,19 @@ impl Wide {
         d: [std::arch::x86_64::__m512d; 3],
         cm: std::arch::x86_64::__m512d,
     ) -> [std::arch::x86_64::__m512d; 3] {
+        self.forces_kept::<Z>(lanes, d, cm).0
+    }
+
+    /// [`Wide::forces`], with the lanes kept and r², which the corrected pair model reads
+    /// ([`super::corrected_avx512`]).
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    pub(super) fn forces_kept<const Z: bool>(
+        &self,
+        lanes: std::arch::x86_64::__mmask8,
+        d: [std::arch::x86_64::__m512d; 3],
+        cm: std::arch::x86_64::__m512d,
+    ) -> ([std::arch::x86_64::__m512d; 3], std::arch::x86_64::__mmask8, std::arch::x86_64::__m512d) {
         use std::arch::x86_64::*;
         let [dx, dy, dz] = d;
         let [ex, ey, ez] = self.e;
@@ -101,13 +114,14 @@ impl Wide {
         let cr = _mm512_mul_pd(c, radial);
         let cs = _mm512_mul_pd(c, sdot);
         if Z {
-            return [_mm512_mul_pd(cr, dx), _mm512_mul_pd(cr, dy), _mm512_fmadd_pd(cs, e2z, _mm512_mul_pd(cr, dz))];
+            return ([_mm512_mul_pd(cr, dx), _mm512_mul_pd(cr, dy), _mm512_fmadd_pd(cs, e2z, _mm512_mul_pd(cr, dz))], keep, r2);
         }
-        [
+        let f = [
             _mm512_fmadd_pd(cs, e2x, _mm512_mul_pd(cr, dx)),
             _mm512_fmadd_pd(cs, e2y, _mm512_mul_pd(cr, dy)),
             _mm512_fmadd_pd(cs, e2z, _mm512_mul_pd(cr, dz)),
-        ]
+        ];
+        (f, keep, r2)
     }
 }
 
@@ -141,15 +155,18 @@ pub(super) fn row_of(k: &Parallel, i: usize) -> [f64; 4] {
 /// are transposed back into [fx, fy, fz, 0] rows and subtracted from the j rows of `buf`. The
 /// transposes order the lanes as `ORDER` (a fixed permutation of the chunk).
 ///
-/// With `FULL` the list holds each pair from both ends and nothing is written to j.
+/// With `FULL` the list holds each pair from both ends and nothing is written to j. With
+/// `CORR` the loop adds the corrected pair model's corrections ([`Parallel::corrected`]) of
+/// the pairs within its r_out ([`super::corrected_avx512`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool>(
+pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool, const CORR: bool>(
     k: &Parallel,
     part: &Part,
     list: &crate::dem::neighbor::Csr,
     buf: &mut [Acc],
 ) {
+    use super::corrected_avx512::{NEAR_FLUSH, NearChunks, NearModel};
     use std::arch::x86_64::*;
     /// Lane l of the transposed vectors holds chunk entry ORDER[l].
     const ORDER: [usize; LANES] = [0, 1, 4, 5, 2, 3, 6, 7];
@@ -158,6 +175,14 @@ pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool>(
     let w = Wide::of(k);
     let zero = _mm512_setzero_pd();
     let (rows_ptr, buf_ptr) = (k.xyzm.as_ptr() as *const f64, buf.as_mut_ptr() as *mut f64);
+    let model = match k.corrected {
+        Some(c) if CORR => Some(NearModel::of(c)),
+        _ => None,
+    };
+    let r_out2 = _mm512_set1_pd(model.as_ref().map_or(0.0, |m| m.r_out2));
+    // the chunks noted in `near` (each with a near lane) and their near lanes
+    let mut near = NearChunks::new();
+    let (mut noted, mut pairs) = (0, 0);
     for pos in part.range.clone() {
         let (i, dst, js) = list_row::<FULL>(part, list, pos);
         let [xi, yi, zi, c0] = row_of(k, i).map(|v| _mm512_set1_pd(v));
@@ -165,7 +190,7 @@ pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool>(
         let mut ay = zero;
         let mut az = zero;
         debug_assert!(js.len().is_multiple_of(LANES), "rows padded to neighbor::pad(Isa::Avx512)");
-        for ch in js.chunks_exact(LANES) {
+        for (at, ch) in js.chunks_exact(LANES).enumerate() {
             debug_assert!(ch.iter().all(|&j| (j as usize) < n));
             // SAFETY: every index in the list is < n = xyzm.len() ≤ buf.len() (the list was
             // built for these particles), so each 32-byte row read or written is inside its
@@ -186,46 +211,61 @@ pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool>(
                 let yj = _mm512_shuffle_f64x2::<0b10_00_10_00>(u1, u3);
                 let mj = _mm512_shuffle_f64x2::<0b11_01_11_01>(u1, u3);
                 let d = [_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)];
-                let [fx, fy, fz] = w.forces::<Z>(0xff, d, _mm512_mul_pd(c0, mj));
+                let cm = _mm512_mul_pd(c0, mj);
+                let ([fx, fy, fz], keep, r2) = w.forces_kept::<Z>(0xff, d, cm);
                 ax = _mm512_add_pd(ax, fx);
                 ay = _mm512_add_pd(ay, fy);
                 az = _mm512_add_pd(az, fz);
-                if FULL {
-                    continue;
-                }
-                // Back to rows: v0 = fx fy at even lanes, v1 at odd lanes, v2/v3 fz 0.
-                let v0 = _mm512_unpacklo_pd(fx, fy);
-                let v1 = _mm512_unpackhi_pd(fx, fy);
-                let v2 = _mm512_unpacklo_pd(fz, zero);
-                let v3 = _mm512_unpackhi_pd(fz, zero);
-                // [v0.b0, v0.b1, v2.b0, v2.b1] then blocks (0, 2, 1, 3): rows of lanes 0 and 2.
-                let w = |a: __m512d, b: __m512d, hi: bool| {
-                    let s = if hi {
-                        _mm512_shuffle_f64x2::<0b11_10_11_10>(a, b)
-                    } else {
-                        _mm512_shuffle_f64x2::<0b01_00_01_00>(a, b)
+                if !FULL {
+                    // Back to rows: v0 = fx fy at even lanes, v1 at odd lanes, v2/v3 fz 0.
+                    let v0 = _mm512_unpacklo_pd(fx, fy);
+                    let v1 = _mm512_unpackhi_pd(fx, fy);
+                    let v2 = _mm512_unpacklo_pd(fz, zero);
+                    let v3 = _mm512_unpackhi_pd(fz, zero);
+                    // [v0.b0, v0.b1, v2.b0, v2.b1] then blocks (0, 2, 1, 3): rows of lanes 0 and 2.
+                    let w = |a: __m512d, b: __m512d, hi: bool| {
+                        let s = if hi {
+                            _mm512_shuffle_f64x2::<0b11_10_11_10>(a, b)
+                        } else {
+                            _mm512_shuffle_f64x2::<0b01_00_01_00>(a, b)
+                        };
+                        _mm512_shuffle_f64x2::<0b11_01_10_00>(s, s)
                     };
-                    _mm512_shuffle_f64x2::<0b11_01_10_00>(s, s)
-                };
-                let p02 = w(v0, v2, false); // lanes 0, 2
-                let p13 = w(v1, v3, false); // lanes 1, 3
-                let p46 = w(v0, v2, true); // lanes 4, 6
-                let p57 = w(v1, v3, true); // lanes 5, 7
-                let sub = |lane: usize, f: __m256d| {
-                    let ptr = buf_ptr.add(4 * ch[ORDER[lane]] as usize);
-                    _mm256_storeu_pd(ptr, _mm256_sub_pd(_mm256_loadu_pd(ptr), f));
-                };
-                sub(0, _mm512_castpd512_pd256(p02));
-                sub(2, _mm512_extractf64x4_pd::<1>(p02));
-                sub(1, _mm512_castpd512_pd256(p13));
-                sub(3, _mm512_extractf64x4_pd::<1>(p13));
-                sub(4, _mm512_castpd512_pd256(p46));
-                sub(6, _mm512_extractf64x4_pd::<1>(p46));
-                sub(5, _mm512_castpd512_pd256(p57));
-                sub(7, _mm512_extractf64x4_pd::<1>(p57));
+                    let p02 = w(v0, v2, false); // lanes 0, 2
+                    let p13 = w(v1, v3, false); // lanes 1, 3
+                    let p46 = w(v0, v2, true); // lanes 4, 6
+                    let p57 = w(v1, v3, true); // lanes 5, 7
+                    let sub = |lane: usize, f: __m256d| {
+                        let ptr = buf_ptr.add(4 * ch[ORDER[lane]] as usize);
+                        _mm256_storeu_pd(ptr, _mm256_sub_pd(_mm256_loadu_pd(ptr), f));
+                    };
+                    sub(0, _mm512_castpd512_pd256(p02));
+                    sub(2, _mm512_extractf64x4_pd::<1>(p02));
+                    sub(1, _mm512_castpd512_pd256(p13));
+                    sub(3, _mm512_extractf64x4_pd::<1>(p13));
+                    sub(4, _mm512_castpd512_pd256(p46));
+                    sub(6, _mm512_extractf64x4_pd::<1>(p46));
+                    sub(5, _mm512_castpd512_pd256(p57));
+                    sub(7, _mm512_extractf64x4_pd::<1>(p57));
+                }
+                if let Some(model) = &model {
+                    // noted after the j rows' stores, whose offsets then leave the registers
+                    let lanes = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(keep, r2, r_out2);
+                    near.note(noted, lanes, i, dst, LANES * at);
+                    noted += (lanes != 0) as usize;
+                    pairs += lanes.count_ones() as usize;
+                    if pairs >= NEAR_FLUSH {
+                        near.flush::<FULL, Z>(noted, model, k.e, list, k.xyzm, buf_ptr);
+                        (noted, pairs) = (0, 0);
+                    }
+                }
             }
         }
         add_row_sums(&mut buf[dst], [ax, ay, az]);
+    }
+    if let Some(model) = &model {
+        // SAFETY: as each flush's in the loop: every dst and j is an entry of `buf`.
+        unsafe { near.flush::<FULL, Z>(noted, model, k.e, list, k.xyzm, buf_ptr) };
     }
 }
 
@@ -301,4 +341,28 @@ pub(super) fn parallel_all_avx512<const FULL: bool, const Z: bool>(k: &Parallel,
         }
         add_row_sums(&mut buf[dst], [ax, ay, az]);
     }
+}
+
+/// [`parallel_list_avx512`] without the corrected pair model.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+pub(super) fn parallel_list_avx512_plain<const FULL: bool, const Z: bool>(
+    k: &Parallel,
+    part: &Part,
+    list: &crate::dem::neighbor::Csr,
+    buf: &mut [Acc],
+) {
+    parallel_list_avx512::<FULL, Z, false>(k, part, list, buf)
+}
+
+/// [`parallel_list_avx512`] with the corrected pair model.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+pub(super) fn parallel_list_avx512_corrected<const FULL: bool, const Z: bool>(
+    k: &Parallel,
+    part: &Part,
+    list: &crate::dem::neighbor::Csr,
+    buf: &mut [Acc],
+) {
+    parallel_list_avx512::<FULL, Z, true>(k, part, list, buf)
 }

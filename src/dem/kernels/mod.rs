@@ -26,6 +26,8 @@
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+#[cfg(target_arch = "x86_64")]
+mod corrected_avx512;
 mod portable;
 mod rows4;
 mod sums;
@@ -75,6 +77,10 @@ pub struct Parallel<'a> {
     pub xyzm: &'a [[f64; 4]],
     /// The instruction set to run (at most [`Isa::best`]; a wider one runs the best).
     pub isa: Isa,
+    /// The corrected pair model, added by the loop itself to the pairs within its r_out: only
+    /// where [`parallel_list_fuses_correction`] says the loop can, and its r_out within the
+    /// cutoff (`None`: point dipoles, or the caller adds the corrections itself).
+    pub corrected: Option<&'a crate::dem::model::pair_correction::CorrectedPairs>,
 }
 
 /// General moments (the mutual model).
@@ -278,6 +284,18 @@ pub fn parallel_list_prunes(isa: Isa, period: Vec3) -> bool {
     }
 }
 
+/// Whether [`parallel_block`] over list rows for `isa` in a box with the `period` given adds the
+/// corrected pair model ([`Parallel::corrected`]) itself: the AVX-512 list loop does.
+pub fn parallel_list_fuses_correction(isa: Isa, period: Vec3) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return matches!(vector_for(isa, period), Some(Vector::Avx512));
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (isa, period);
+        false
+    }
+}
+
 /// The fixed parallel-moment pair loop over a part, adding into `buf`.
 pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
@@ -298,13 +316,18 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
             // SAFETY: the CPU has AVX-512F (`vector_for`).
             (Vector::Avx512, Rows::All(n)) => unsafe { pick_fz!(parallel_all_avx512, k, part, n, buf) },
             // SAFETY: as above.
-            (Vector::Avx512, Rows::List(list)) => unsafe { pick_fz!(parallel_list_avx512, k, part, list, buf) },
+            (Vector::Avx512, Rows::List(list)) if k.corrected.is_some() => unsafe {
+                pick_fz!(parallel_list_avx512_corrected, k, part, list, buf)
+            },
+            // SAFETY: as above.
+            (Vector::Avx512, Rows::List(list)) => unsafe { pick_fz!(parallel_list_avx512_plain, k, part, list, buf) },
             // SAFETY: the CPU has AVX2 and FMA (`vector_for`).
             (Vector::Avx2, Rows::All(n)) => unsafe { pick_fz!(parallel_all_avx2, k, part, n, buf) },
             // SAFETY: as above.
             (Vector::Avx2, Rows::List(list)) => unsafe { pick_fz!(parallel_list_avx2, k, part, list, buf) },
         };
     }
+    assert!(k.corrected.is_none(), "only the AVX-512 list loop adds the corrected pair model");
     let n = k.xyzm.len();
     assert!(k.x.len() == n && k.y.len() == n && k.z.len() == n && k.m.len() == n, "the portable loops read x, y, z and m");
     parallel_block_any(k, part, buf)

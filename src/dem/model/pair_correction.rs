@@ -51,7 +51,10 @@ pub type Factors = [f64; 3];
 /// paper's scene at 8 ms (`mrbench dem pair-error`) the model's rms force error against the
 /// exact pair forces is 1.5e-3 of the touching-pair force with 2.0 / 2.5 d (8.3e-3 with 1.5 /
 /// 2.0 d, 4.8e-4 with 2.5 / 3.0 d), below the 6-diameter cutoff's own 6e-3; a run then costs
-/// 2.0–2.1× fixed dipoles (1.6× and 2.2×; `mrbench bench dem`, `cargo bench --bench suite -- corrected`).
+/// 1.24–1.29× fixed dipoles (1.15× and 1.46×), where the AVX-512 dipole loop adds the corrections
+/// itself, and 1.73–1.75× (1.44×, 2.13×) with the separate pass the other paths run (one thread,
+/// the models alternating in one process; `mrbench bench dem`, `cargo bench --bench suite --
+/// verlet_step_`).
 pub const DEFAULT_FULL_DIAMETERS: f64 = 2.0;
 pub const DEFAULT_OUT_DIAMETERS: f64 = 2.5;
 

@@ -6,15 +6,41 @@ use super::*;
 /// 85 034 pairs; 78/72 × 85 034 / 9182 ≈ 10.
 pub(super) const CORRECTED_PAIR_COST: u64 = 10;
 
+/// What the corrections cost where the dipole loop adds them, in dipole pair terms per hundred
+/// listed pairs: a Verlet step on the paper's start at 6 d takes 1.24–1.29× one of fixed
+/// dipoles (the models alternating in one process, one thread; `cargo bench --bench suite --
+/// verlet_step_` compares them too), so about a quarter of a step more.
+pub(super) const CORRECTED_IN_LOOP_PERCENT: u64 = 25;
+
 impl System {
-    /// The corrected pair model's additions to `self.f`: for each pair within its r_out, what
-    /// the correction functions add to the point-dipole force of the fixed moments along the
+    /// Whether the dipole loop over `rc2` (m², rin2 the far part's inner bound) adds the
+    /// corrected pair model itself ([`kernels::Parallel::corrected`]): fixed moments along a
+    /// uniform field over a cutoff list that holds every pair within r_out, no split loop, and
+    /// a loop that can ([`kernels::parallel_list_fuses_correction`]). Otherwise
+    /// [`System::add_pair_corrections`] runs its own pass.
+    pub(super) fn correction_in_loop(&self, rc2: f64, rin2: f64) -> bool {
+        let Some(model) = self.inter.corrected.as_deref() else { return false };
+        rin2 == 0.0
+            && self.inter.far.is_none()
+            && self.inter.cutoff.is_some()
+            && model.r_out * model.r_out <= rc2
+            && self.parallel_direction().is_some()
+            && kernels::parallel_list_fuses_correction(self.list.isa(), self.period())
+    }
+
+    /// The corrected pair model's additions to `self.f` where the dipole loop has not added
+    /// them ([`System::correction_in_loop`]): for each pair within its r_out, what the
+    /// correction functions add to the point-dipole force of the fixed moments along the
     /// field, +ΔF on i and −ΔF on j. The pairs come from a list of their own (contact candidates
     /// at reach r_out, rebuilt by the same Verlet criterion), so the dipole loop and the contact
     /// pass keep their own reach; the loop runs in list order on one thread, so the sums do not
     /// depend on the thread count.
     pub(super) fn add_pair_corrections(&mut self) {
         let Some(model) = self.inter.corrected.clone() else { return };
+        if self.correction_in_loop(self.inter.cutoff.map_or(f64::INFINITY, |rc| rc * rc), 0.0) {
+            self.pair_evaluations += CORRECTED_IN_LOOP_PERCENT * self.list.dipole_pairs(self.p.len()) as u64 / 100;
+            return;
+        }
         let h = self.inter.h_ext;
         let hn = norm(h);
         if hn == 0.0 {
@@ -171,14 +197,25 @@ mod tests {
 
     #[test]
     fn the_vector_path_agrees_with_the_scalar_one() {
-        // walled and periodic, at a start with near contacts; every path the CPU has against
-        // the portable one, to round-off of the largest force
-        for faces in [[Faces::Walls; 3], [Faces::Periodic; 3]] {
+        // walled and periodic, at a start with near contacts, the field along z and tilted,
+        // half rows and full; every path the CPU has (on AVX-512 in a walled box, the
+        // corrections inside the dipole loop) against the portable one, to round-off of the
+        // largest force
+        let tilted = [0.6e5, -0.4e5, -1.8e5];
+        for (faces, h, full) in [
+            ([Faces::Walls; 3], None, false),
+            ([Faces::Walls; 3], None, true),
+            ([Faces::Walls; 3], Some(tilted), false),
+            ([Faces::Periodic; 3], None, false),
+        ] {
             let sbox = SimBox { faces, ..SimBox::walled_cube(40e-6) };
             let pos = crate::dem::scene::random_insertion(&sbox, A, 150, 3).unwrap();
             let forces = |isa: Isa| {
                 let p = Particles::new(&pos, &vec![A; pos.len()], 7800.0);
-                let mut sys = System::new(p, sbox, inter(Some(7.0 * A))).unwrap();
+                let mut inter = inter(Some(7.0 * A));
+                inter.h_ext = h.unwrap_or(inter.h_ext);
+                let mut sys = System::new(p, sbox, inter).unwrap();
+                sys.list.full = full;
                 sys.set_isa(isa);
                 sys.compute_forces(ForceTerms { drag: false, contact_damping: false }).unwrap();
                 sys.f
@@ -188,11 +225,56 @@ mod tests {
             for isa in Isa::available() {
                 for (a, b) in forces(isa).iter().zip(&reference) {
                     for k in 0..3 {
-                        assert!((a[k] - b[k]).abs() <= 1e-12 * scale, "{isa:?} {faces:?}: {a:?} vs portable {b:?}");
+                        assert!(
+                            (a[k] - b[k]).abs() <= 1e-12 * scale,
+                            "{isa:?} {faces:?} field {h:?} full {full}: {a:?} vs portable {b:?}"
+                        );
                     }
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_corrections_in_the_dipole_loop_are_the_separate_pass() {
+        // where the dipole loop adds the corrections (AVX-512 in a walled box), its forces
+        // against the dipole loop without them plus the separate pass of the same instruction
+        // set, which holds each pair's addition on its own: round-off of the largest force.
+        if !Isa::available().contains(&Isa::Avx512) {
+            return;
+        }
+        let sbox = SimBox::walled_cube(40e-6);
+        let pos = crate::dem::scene::random_insertion(&sbox, A, 150, 5).unwrap();
+        let system = |corrected: bool| {
+            let mut inter = inter(Some(7.0 * A));
+            if !corrected {
+                inter.corrected = None;
+            }
+            let mut sys = System::new(Particles::new(&pos, &vec![A; pos.len()], 7800.0), sbox, inter).unwrap();
+            sys.set_isa(Isa::Avx512);
+            sys
+        };
+        let mut fused = system(true);
+        assert!(fused.correction_in_loop(49.0 * A * A, 0.0));
+        fused.magnetic_forces().unwrap();
+        // the point dipoles' forces, then the separate pass over the same spheres
+        let mut apart = system(false);
+        apart.magnetic_forces().unwrap();
+        apart.inter.corrected = fused.inter.corrected.clone();
+        // (without a cutoff the dipole loop cannot hold the corrections: the pass runs)
+        apart.inter.cutoff = None;
+        assert!(!apart.correction_in_loop(f64::INFINITY, 0.0));
+        apart.add_pair_corrections();
+        let scale = fused.f.iter().map(|f| norm(*f)).fold(0.0, f64::max);
+        let mut largest = 0.0f64;
+        for (a, b) in fused.f.iter().zip(&apart.f) {
+            for k in 0..3 {
+                largest = largest.max((a[k] - b[k]).abs() / scale);
+            }
+        }
+        // per sphere some tens of terms below the largest force, summed in another order
+        // (3.3e-15 measured)
+        assert!(largest <= 64.0 * f64::EPSILON, "largest difference {largest:e} of the largest force");
     }
 
     #[test]

@@ -187,6 +187,7 @@ impl System {
             |bufs: &mut kernels::BlockBufs, out: &mut [Vec3], work: &(dyn Fn(&kernels::Part, &mut [kernels::Acc]) + Sync)| {
                 kernels::pair_loop(list, bufs, out, work)
             };
+        let corrected = if self.correction_in_loop(rc2, rin2) { self.inter.corrected.as_deref() } else { None };
         let p = &self.p;
         match (&self.inter.dipoles, self.parallel_direction()) {
             (_, Some(e)) => {
@@ -214,7 +215,7 @@ impl System {
                     }
                 }
                 let (x, y, z, m): (&[f64], &[f64], &[f64], &[f64]) = (&s[0], &s[1], &s[2], &s[3]);
-                let k = Parallel { x, y, z, m, e, rc2, rin2, period: per, xyzm, isa: list.isa() };
+                let k = Parallel { x, y, z, m, e, rc2, rin2, period: per, xyzm, isa: list.isa(), corrected };
                 // The loop that writes pruned rows reads them on the steps after.
                 let mode =
                     if kernels::parallel_list_prunes(list.isa(), per) { list.prune_mode(p, &self.sbox) } else { PruneMode::Off };
