@@ -242,9 +242,12 @@ pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: 
         m => m.to_string(),
     };
     let calibration = if params.is_empty() { None } else { Some(fit::calibrate(&run, &data, &params, &fit_model)?) };
+    let t_damper = std::time::Instant::now();
     let damper =
         damper.map(|d| crate::valve::damper::report(&d, Some(crate::valve::damper::DamperModel::Buckingham))).transpose()?;
+    let damper_s = t_damper.elapsed().as_secs_f64();
 
+    let t_write = std::time::Instant::now();
     let out = super::output::out_dir(c, "valve");
     let folder = crate::run_folder::RunFolder::begin(&out, "valve")?;
     write_outputs(&out, &run, law.as_ref())?;
@@ -270,9 +273,8 @@ pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: 
         particle: particle.as_ref(),
         design: design.as_ref(),
     };
-    let t_report = std::time::Instant::now();
     let report = crate::report::valve_page::write(&c.root, &out, &run, &outcome, damper_page)?;
-    let report_s = t_report.elapsed().as_secs_f64();
+    let report_s = t_write.elapsed().as_secs_f64();
     // the annular valve and the damper set on their own page (a few seconds)
     let t_annular = std::time::Instant::now();
     let annular_scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
@@ -292,7 +294,7 @@ pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: 
     super::output::note(
         c,
         &format!(
-            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.2} s, current search {:.2} s, slit models {:.2} s, duct models {:.2} s, the reference's h/2 check {:.2} s), then the annular valve{} in {:.1} s; inputs read in {:.2} s, report pages written in {:.2} s, {:.1} s in all; report {}",
+            "valve: {} currents × {} flow rates × {} models in {:.1} s (field {:.2} s, current search {:.2} s, slit models {:.2} s, duct models {:.2} s, the reference's h/2 check {:.2} s), {}, then the annular valve in {:.1} s; inputs read in {:.2} s, outputs and report pages written in {:.2} s, {:.1} s in all; report {}",
             run.currents.len(),
             run.flow_rates_m3_s.len(),
             run.currents.first().map_or(0, |r| r.models.len()),
@@ -303,8 +305,8 @@ pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: 
             run.timing.duct_models_s,
             run.timing.reference_check_s,
             match &damper {
-                Some(_) => " and the damper set".to_string(),
-                None => format!(" (the damper set is not in this run: {} is absent; --data-dir)", damper_path.display()),
+                Some(_) => format!("the damper set calibrated in {damper_s:.2} s"),
+                None => format!("no damper set ({} is absent; --data-dir)", damper_path.display()),
             },
             annular_s,
             read_s,
