@@ -275,7 +275,7 @@ pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: 
     };
     let report = crate::report::valve_page::write(&c.root, &out, &run, &outcome, damper_page)?;
     let report_s = t_write.elapsed().as_secs_f64();
-    // the annular valve and the damper set on their own page (a few seconds)
+    // the annular valve on its own page, with the damper set computed above
     let t_annular = std::time::Instant::now();
     let annular_scene = Scene::read(&c.root.join("reference/scenes/annular_valve.toml"))?;
     let annular_cfg = crate::valve::annular::AnnularConfig {
@@ -305,7 +305,7 @@ pub fn planar(c: &Common, a: &ValveArgs, damper_path: &std::path::Path, source: 
             run.timing.duct_models_s,
             run.timing.reference_check_s,
             match &damper {
-                Some(_) => format!("the damper set calibrated in {damper_s:.2} s"),
+                Some(_) => format!("the damper set's errors and calibration in {damper_s:.2} s"),
                 None => format!("no damper set ({} is absent; --data-dir)", damper_path.display()),
             },
             annular_s,

@@ -104,6 +104,7 @@ pub fn run(scene: &Scene, ov: &ShearOverrides, progress: &mut dyn FnMut(u64, u64
         sys: &mut sys,
         scene,
         spec: &spec,
+        integ: integ.as_ref(),
         dt,
         step: 0,
         strain: 0.0,
@@ -232,6 +233,8 @@ struct Driver<'a> {
     sys: &'a mut System,
     scene: &'a Scene,
     spec: &'a ShearSpec,
+    /// The scene's integrator, made once (integrators hold no state: it is in the system).
+    integ: &'a dyn crate::dem::integrate::Integrator,
     dt: f64,
     step: u64,
     strain: f64,
@@ -277,13 +280,12 @@ impl Driver<'_> {
     }
 
     fn stretch(&mut self, until: u64) -> std::result::Result<(), DemError> {
-        let integ = self.scene.integrator.integrator();
         let every = self.spec.sample_every;
         let h = self.sys.held.as_ref().expect("held");
         let rate = h.top_velocity / h.gap();
         while self.step < until {
             self.step += 1;
-            integ.step(self.sys, self.dt)?;
+            self.integ.step(self.sys, self.dt)?;
             self.scene.guard.check(self.sys, self.step, self.dt)?;
             self.strain += rate * self.dt;
             if self.sampling && self.step.is_multiple_of(every) {
@@ -301,7 +303,6 @@ impl Driver<'_> {
         total: u64,
         progress: &mut dyn FnMut(u64, u64),
     ) -> std::result::Result<(), DemError> {
-        let integ = self.scene.integrator.integrator();
         let jumps = (self.spec.strain / step).ceil() as u64;
         self.sampling = false;
         for _ in 0..jumps {
@@ -313,7 +314,7 @@ impl Driver<'_> {
             }
             self.strain += step;
             self.sys.update_list();
-            self.sys.compute_forces(integ.terms()).map_err(DemError::Mutual)?;
+            self.sys.compute_forces(self.integ.terms()).map_err(DemError::Mutual)?;
             self.steps(relax, total, progress)?;
             self.sample();
         }
