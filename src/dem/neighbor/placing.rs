@@ -10,6 +10,8 @@ pub struct PlacingGrid<'a> {
     sbox: &'a SimBox,
     n: [usize; 3],
     cells: Vec<Vec<u32>>,
+    /// A periodic axis of fewer than three cells, where two offsets can name one cell.
+    repeats: bool,
 }
 
 impl<'a> PlacingGrid<'a> {
@@ -17,7 +19,8 @@ impl<'a> PlacingGrid<'a> {
     /// least `side`.
     pub fn new(sbox: &'a SimBox, side: f64) -> Self {
         let n: [usize; 3] = std::array::from_fn(|k| ((sbox.length(k) / side).floor() as usize).max(1));
-        PlacingGrid { sbox, n, cells: vec![Vec::new(); n[0] * n[1] * n[2]] }
+        let repeats = (0..3).any(|k| sbox.faces[k] == Faces::Periodic && n[k] < 3);
+        PlacingGrid { sbox, n, cells: vec![Vec::new(); n[0] * n[1] * n[2]], repeats }
     }
 
     fn cell(&self, p: &Vec3) -> [usize; 3] {
@@ -47,7 +50,7 @@ impl<'a> PlacingGrid<'a> {
         let c = self.cell(p);
         for off in 0..27isize {
             let Some(q) = self.neighbour(c, off) else { continue };
-            if (0..off).any(|o| self.neighbour(c, o) == Some(q)) {
+            if self.repeats && (0..off).any(|o| self.neighbour(c, o) == Some(q)) {
                 continue;
             }
             for &j in &self.cells[self.index(q)] {
