@@ -82,7 +82,7 @@ impl NearChunks {
 
     /// Notes, as the loop's `noted`-th chunk with a near lane, the chunk at `at` of row `i`
     /// (its forces on i go to entry `dst`) with the lanes `near` (lane l is the row's entry
-    /// at + ORDER[l]); the loop counts it only if `near` has a lane, and adds the pairs
+    /// `at + ORDER[l]`); the loop counts it only if `near` has a lane, and adds the pairs
     /// ([`NearChunks::flush`]) once they are [`NEAR_FLUSH`] or more, so `noted` <
     /// [`NEAR_FLUSH`] (every chunk counted has a lane).
     #[inline(always)]
