@@ -57,7 +57,7 @@ pub fn write_sweep(root: &Path, out: &Path, run: &SweepRun) -> Result<PathBuf> {
     intro(&mut page, run);
     page.heading("What the map finds");
     page.list(&map::findings(run).iter().map(|l| esc(l)).collect::<Vec<_>>());
-    map_figure(&mut page, out, run)?;
+    map_figure(&mut page, out, run, "sweep_map.png")?;
     slit_error(&mut page, out, run)?;
     merit_charts(&mut page, out, run)?;
     design_table(&mut page, run);
@@ -111,7 +111,8 @@ current that gives the target Δp, linear between the currents run.",
 }
 
 /// The tile map of the chosen model over (gap/width, Bi).
-fn map_figure(page: &mut Page, out: &Path, run: &SweepRun) -> Result<()> {
+/// The map as a figure saved as `png` under `out`.
+fn map_figure(page: &mut Page, out: &Path, run: &SweepRun, png: &str) -> Result<()> {
     page.heading("The map: the cheapest adequate model");
     let points: Vec<MapPoint> = map::points(run);
     let ladder = Model::ladder();
@@ -142,7 +143,7 @@ fn map_figure(page: &mut Page, out: &Path, run: &SweepRun) -> Result<()> {
     figure(
         page,
         out,
-        "sweep_map.png",
+        png,
         &m,
         "Each dot an operating point (design, current, flow rate) at its gap/width and Bingham number, coloured by the model \
 chosen there; each tile reaches halfway to its neighbours in log space, and a black line is drawn where two touching tiles \
@@ -368,7 +369,8 @@ pub fn section(page: &mut Page, out: &Path) -> Result<()> {
                 esc(&run.spec.base)
             ));
             page.list(&map::findings(&run).iter().map(|l| esc(l)).collect::<Vec<_>>());
-            map_figure(page, out, &run)?;
+            // under its own name: sweep_map.png is the sweep's, listed in its manifest
+            map_figure(page, out, &run, "valve_sweep_map.png")?;
         }
     }
     Ok(())
