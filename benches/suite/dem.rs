@@ -83,21 +83,12 @@ fn exact_pair(c: &mut Criterion) {
 }
 
 fn sheared(c: &mut Criterion) {
-    use mrbench::dem::scene::IntegratorKind;
-    use mrbench::dem::shear::{Protocol, setup};
     let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/shear.toml"));
-    let mut sc = Scene::read(path).expect("sheared scene");
-    sc.integrator = IntegratorKind::Verlet;
-    let spec = sc.shear.expect("the sheared scene's [shear] table");
-    let Protocol::Rate { rate } = spec.protocol else { panic!("the sheared scene shears at a rate") };
-    let (p, layer) = setup::start(&sc, &spec, sc.seed()).expect("the sheared start");
-    let mut sys = setup::build_from(&sc, &spec, p, layer).expect("the sheared system");
-    let held = sys.held.as_mut().expect("held layers");
-    let gap = held.gap();
-    held.set_top_velocity(rate * gap, &mut sys.p);
-    sys.compute_forces(VelocityVerlet.terms()).unwrap();
+    let bench = mrbench::dem::shear::setup::StepBench::read(path).expect("the sheared scene");
+    let mut sys = bench.system().expect("the sheared system");
     let mut g = c.benchmark_group("dem_sheared_2353");
-    g.bench_function("verlet_step_top_layer_moving_cutoff_6d", |b| b.iter(|| VelocityVerlet.step(&mut sys, sc.dt).unwrap()));
+    let dt = bench.scene.dt;
+    g.bench_function("verlet_step_top_layer_moving_cutoff_6d", |b| b.iter(|| VelocityVerlet.step(&mut sys, dt).unwrap()));
     g.finish();
 }
 

@@ -678,35 +678,24 @@ fn corrected_row(a: &BenchArgs, scene: &crate::dem::scene::Scene) -> Result<Benc
 /// The scene runs overdamped, which LAMMPS has no fix for, so both sides take Verlet here: the
 /// per-step work (dipole pairs, contacts, held layers, drag) is the same.
 fn sheared_rows(c: &Common, a: &BenchArgs, lmp: bool) -> Result<Vec<BenchRow>> {
-    use crate::dem::shear::{Protocol, lammps as shear_lammps, setup};
-    let path = c.root.join("reference/dem/shear.toml");
-    let mut scene = crate::dem::scene::Scene::read(&path)?;
-    scene.integrator = crate::dem::scene::IntegratorKind::Verlet;
-    let spec = scene.shear.ok_or_else(|| Error::input(&path, "the sheared bench scene has no [shear] table"))?;
-    let Protocol::Rate { rate } = spec.protocol else {
-        return Err(Error::input(&path, "the sheared bench scene shears at a rate"));
-    };
+    use crate::dem::shear::{lammps as shear_lammps, setup::StepBench};
+    let bench = StepBench::read(&c.root.join("reference/dem/shear.toml"))?;
+    let (scene, spec) = (&bench.scene, &bench.spec);
     let steps = 1000;
     // one start for both codes and every repeat; the deck is written once and run each time
-    let (p, layer) = setup::start(&scene, &spec, scene.seed())?;
-    let atoms = p.len();
+    let atoms = bench.p.len();
     let deck_dir = if lmp {
-        let mut deck = shear_lammps::ShearDeck::of(&scene, &spec)?;
+        let mut deck = shear_lammps::ShearDeck::of(scene, spec)?;
         (deck.rest_steps, deck.shear_steps, deck.dump_every) = (0, steps, steps);
         let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
-        shear_lammps::export(&scene, &spec, &p, &layer, dir.path(), &deck, scene.seed())?;
+        shear_lammps::export(scene, spec, &bench.p, &bench.layer, dir.path(), &deck, scene.seed())?;
         Some(dir)
     } else {
         None
     };
     let (mut ours, mut serial, mut np2) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..a.repeat.clamp(1, 3) {
-        let mut sys = setup::build_from(&scene, &spec, p.clone(), layer.clone())?;
-        let held = sys.held.as_mut().expect("a sheared system holds its layers");
-        let gap = held.gap();
-        held.set_top_velocity(rate * gap, &mut sys.p);
-        sys.compute_forces(crate::dem::system::ForceTerms { drag: true, contact_damping: true })
-            .map_err(|e| Error::solver("bench dem, sheared scene", e))?;
+        let mut sys = bench.system()?;
         ours.push(crate::dem::bench::time_steps(&mut sys, scene.dt, steps)?);
         if let Some(dir) = &deck_dir {
             for (np, into) in [(1, &mut serial), (2, &mut np2)] {

@@ -11,9 +11,9 @@
 //!
 //! The paths agree to round-off: the contact pass and the Verlet halves bit for bit, the pair
 //! loops to a few ulp per pair (fused multiply-adds, and on AVX-512 a reciprocal square root
-//! refined by Newton steps). The hand-vectorised loops run in walled boxes only: a periodic box
-//! runs the portable loops, compiled for the instruction set (on AVX-512 with its reciprocal
-//! square root).
+//! refined by Newton steps). The hand-vectorised loops run in walled boxes, and the AVX-512
+//! dipole list loop in periodic boxes too; the other loops of a periodic box are the portable
+//! ones, compiled for the instruction set (on AVX-512 with its reciprocal square root).
 
 use std::fmt;
 use std::str::FromStr;

@@ -47,6 +47,9 @@ pub(super) struct Wide {
     /// max(rin2, the least positive normal f64): one compare leaves out r = 0 (padding, and i
     /// itself in full rows) and the near pairs of a split loop's far part.
     pub(super) rin2: std::arch::x86_64::__m512d,
+    /// The box length L and 1/L per axis for the minimum image (0 and 0 on a walled axis).
+    pub(super) period: [std::arch::x86_64::__m512d; 3],
+    pub(super) inv_period: [std::arch::x86_64::__m512d; 3],
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -59,7 +62,31 @@ impl Wide {
             e: k.e.map(|v| _mm512_set1_pd(v)),
             rc2: _mm512_set1_pd(k.rc2),
             rin2: _mm512_set1_pd(k.rin2.max(f64::MIN_POSITIVE)),
+            period: images(k.period).map(|(l, _)| _mm512_set1_pd(l)),
+            inv_period: images(k.period).map(|(_, inv)| _mm512_set1_pd(inv)),
         }
+    }
+
+    /// With `PERIODIC`, the separations `d` put to their minimum image, d − L·round(d/L) per
+    /// axis as the portable loops' [`image`] has it (a product, then a difference: no fused
+    /// multiply-add, so the same value), except that `vroundpd` rounds halves to even where
+    /// `f64::round` rounds them away from zero: the two differ only at |d| = L/2, beyond the
+    /// cutoff (below half the box), where the pair is left out either way. A walled axis
+    /// (L = 1/L = 0) keeps d exactly. Without `PERIODIC`, `d` as it is.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    pub(super) fn image<const PERIODIC: bool>(&self, d: [std::arch::x86_64::__m512d; 3]) -> [std::arch::x86_64::__m512d; 3] {
+        use std::arch::x86_64::*;
+        if !PERIODIC {
+            return d;
+        }
+        std::array::from_fn(|k| {
+            let turns = _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(_mm512_mul_pd(
+                d[k],
+                self.inv_period[k],
+            ));
+            _mm512_sub_pd(d[k], _mm512_mul_pd(self.period[k], turns))
+        })
     }
 
     /// The forces on i of eight j at r = (dx, dy, dz), with c0·mj = 3(μ0/4π)·mᵢmⱼ; lanes
@@ -148,7 +175,7 @@ pub(super) fn row_of(k: &Parallel, i: usize) -> [f64; 4] {
     [x, y, z, 3.0 * MU0_4PI * m]
 }
 
-/// The parallel-moment loop over a padded half list with AVX-512 (walled boxes): the
+/// The parallel-moment loop over a padded half list with AVX-512 (walled or periodic boxes): the
 /// expression of [`parallel_block_impl`] with `rsqrt_avx512`, in explicit vectors and with
 /// fused multiply-adds (so it differs from the portable loops by round-off). Each chunk
 /// loads eight [x, y, z, m] rows and transposes them into four vectors; the eight pair forces
@@ -157,10 +184,11 @@ pub(super) fn row_of(k: &Parallel, i: usize) -> [f64; 4] {
 ///
 /// With `FULL` the list holds each pair from both ends and nothing is written to j. With
 /// `CORR` the loop adds the corrected pair model's corrections ([`Parallel::corrected`]) of
-/// the pairs within its r_out ([`super::corrected_avx512`]).
+/// the pairs within its r_out ([`super::corrected_avx512`]). With `PERIODIC` each separation
+/// goes to its minimum image ([`Wide::image`]) before anything else reads it.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool, const CORR: bool>(
+pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool, const CORR: bool, const PERIODIC: bool>(
     k: &Parallel,
     part: &Part,
     list: &crate::dem::neighbor::Csr,
@@ -210,7 +238,7 @@ pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool, const CORR: 
                 let zj = _mm512_shuffle_f64x2::<0b11_01_11_01>(u0, u2);
                 let yj = _mm512_shuffle_f64x2::<0b10_00_10_00>(u1, u3);
                 let mj = _mm512_shuffle_f64x2::<0b11_01_11_01>(u1, u3);
-                let d = [_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)];
+                let d = w.image::<PERIODIC>([_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)]);
                 let cm = _mm512_mul_pd(c0, mj);
                 let ([fx, fy, fz], keep, r2) = w.forces_kept::<Z>(0xff, d, cm);
                 ax = _mm512_add_pd(ax, fx);
@@ -255,7 +283,7 @@ pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool, const CORR: 
                     noted += (lanes != 0) as usize;
                     pairs += lanes.count_ones() as usize;
                     if pairs >= NEAR_FLUSH {
-                        near.flush::<FULL, Z>(noted, model, k.e, list, k.xyzm, buf_ptr);
+                        near.flush::<FULL, Z, PERIODIC>(noted, model, &w, list, k.xyzm, buf_ptr);
                         (noted, pairs) = (0, 0);
                     }
                 }
@@ -265,7 +293,7 @@ pub(super) fn parallel_list_avx512<const FULL: bool, const Z: bool, const CORR: 
     }
     if let Some(model) = &model {
         // SAFETY: as each flush's in the loop: every dst and j is an entry of `buf`.
-        unsafe { near.flush::<FULL, Z>(noted, model, k.e, list, k.xyzm, buf_ptr) };
+        unsafe { near.flush::<FULL, Z, PERIODIC>(noted, model, &w, list, k.xyzm, buf_ptr) };
     }
 }
 
@@ -346,23 +374,23 @@ pub(super) fn parallel_all_avx512<const FULL: bool, const Z: bool>(k: &Parallel,
 /// [`parallel_list_avx512`] without the corrected pair model.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-pub(super) fn parallel_list_avx512_plain<const FULL: bool, const Z: bool>(
+pub(super) fn parallel_list_avx512_plain<const FULL: bool, const Z: bool, const PERIODIC: bool>(
     k: &Parallel,
     part: &Part,
     list: &crate::dem::neighbor::Csr,
     buf: &mut [Acc],
 ) {
-    parallel_list_avx512::<FULL, Z, false>(k, part, list, buf)
+    parallel_list_avx512::<FULL, Z, false, PERIODIC>(k, part, list, buf)
 }
 
 /// [`parallel_list_avx512`] with the corrected pair model.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-pub(super) fn parallel_list_avx512_corrected<const FULL: bool, const Z: bool>(
+pub(super) fn parallel_list_avx512_corrected<const FULL: bool, const Z: bool, const PERIODIC: bool>(
     k: &Parallel,
     part: &Part,
     list: &crate::dem::neighbor::Csr,
     buf: &mut [Acc],
 ) {
-    parallel_list_avx512::<FULL, Z, true>(k, part, list, buf)
+    parallel_list_avx512::<FULL, Z, true, PERIODIC>(k, part, list, buf)
 }

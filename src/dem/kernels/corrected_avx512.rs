@@ -100,11 +100,11 @@ impl NearChunks {
     /// `xyzm` ([`Parallel::xyzm`]), with every `dst` and (unless `FULL`) every j an entry of it.
     #[target_feature(enable = "avx512f,avx2,fma")]
     #[inline(never)]
-    pub(super) unsafe fn flush<const FULL: bool, const Z: bool>(
+    pub(super) unsafe fn flush<const FULL: bool, const Z: bool, const PERIODIC: bool>(
         &self,
         noted: usize,
         model: &NearModel,
-        e: Vec3,
+        wide: &Wide,
         list: &crate::dem::neighbor::Csr,
         xyzm: &[[f64; 4]],
         buf: *mut f64,
@@ -123,7 +123,7 @@ impl NearChunks {
             }
         }
         // SAFETY: the caller's contract, and every i and j indexes `xyzm` (the list's).
-        unsafe { pairs.add::<FULL, Z>(model, e, xyzm, buf) };
+        unsafe { pairs.add::<FULL, Z, PERIODIC>(model, wide, xyzm, buf) };
     }
 }
 
@@ -159,11 +159,18 @@ impl NearPairs {
     /// # Safety
     /// `buf` as in [`NearChunks::flush`]; every i and j below the length of `xyzm`.
     #[target_feature(enable = "avx512f,avx2,fma")]
-    unsafe fn add<const FULL: bool, const Z: bool>(&self, model: &NearModel, e: Vec3, xyzm: &[[f64; 4]], buf: *mut f64) {
+    unsafe fn add<const FULL: bool, const Z: bool, const PERIODIC: bool>(
+        &self,
+        model: &NearModel,
+        wide: &Wide,
+        xyzm: &[[f64; 4]],
+        buf: *mut f64,
+    ) {
         use std::arch::x86_64::*;
         let count = self.len;
         let one = _mm512_set1_pd(1.0);
-        let e = e.map(|v| _mm512_set1_pd(v));
+        // the field's direction and the box's periods, as the loop has them
+        let e = wide.e;
         let coef = model.coef.as_ptr() as *const f64;
         let rows_ptr = xyzm.as_ptr() as *const f64;
         let last = _mm256_set1_epi32(model.coef.len() as i32 - 1);
@@ -189,8 +196,10 @@ impl NearPairs {
                 let row = |idx: &[u32; NEAR_CAP], l: usize| _mm256_loadu_pd(rows_ptr.add(4 * idx[start + l] as usize));
                 let ri = transpose8x4(std::array::from_fn(|l| row(&self.i, l)));
                 let rj = transpose8x4(std::array::from_fn(|l| row(&self.j, l)));
-                // as the loop has them: xᵢ − xⱼ, and (3(μ0/4π)·mᵢ)·mⱼ
+                // as the loop has them: xᵢ − xⱼ (its minimum image in a periodic box), and
+                // (3(μ0/4π)·mᵢ)·mⱼ
                 let dv = [_mm512_sub_pd(ri[0], rj[0]), _mm512_sub_pd(ri[1], rj[1]), _mm512_sub_pd(ri[2], rj[2])];
+                let dv = wide.image::<PERIODIC>(dv);
                 let cmv = _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(3.0 * MU0_4PI), ri[3]), rj[3]);
                 let r2 = _mm512_fmadd_pd(dv[2], dv[2], _mm512_fmadd_pd(dv[1], dv[1], _mm512_mul_pd(dv[0], dv[0])));
                 // 1/r as the dipole force has it (rsqrt14 and two Newton steps); lanes off the

@@ -8,9 +8,10 @@
 //!
 //! Inside a row the pairs go side by side in vector lanes, on the instruction set the system
 //! runs ([`crate::dem::isa::Isa`], at most the CPU's best). The fixed-moment loops in a walled
-//! box have explicit-vector forms; periodic boxes and the mutual model take the portable loops
-//! (`LANES` pairs on whole arrays, which the compiler vectorises), compiled for that
-//! instruction set. The inverse powers of r come from:
+//! box have explicit-vector forms, and the AVX-512 list loop also runs periodic boxes (the
+//! minimum image in its vectors); the other loops of periodic boxes and the mutual model take
+//! the portable loops (`LANES` pairs on whole arrays, which the compiler vectorises), compiled
+//! for that instruction set. The inverse powers of r come from:
 //! - AVX-512F: `vrsqrt14pd` refined by two Newton steps (relative error about 2⁻⁵², a few
 //!   ulp), in the explicit-vector loops and in the portable loops compiled for AVX-512;
 //! - AVX2 with FMA: the explicit-vector loops form 1/r⁵ as (1/r²)³·√r² from a correctly
@@ -238,8 +239,10 @@ fn along_z(e: Vec3) -> bool {
     e[0] == 0.0 && e[1] == 0.0 && e[2].abs() == 1.0
 }
 
-/// The vector loop [`parallel_block`] runs (`None`: the portable loops): in walled boxes only,
-/// for `isa` or the CPU's best if that is narrower.
+/// The vector loop [`parallel_block`] runs (`None`: the portable loops), for `isa` or the
+/// CPU's best if that is narrower: in walled boxes any of them; in periodic boxes the AVX-512
+/// list loop alone (`list`: the part's rows are a neighbour list), which puts each separation
+/// to its minimum image itself.
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
 enum Vector {
@@ -248,14 +251,12 @@ enum Vector {
 }
 
 #[cfg(target_arch = "x86_64")]
-fn vector_for(isa: Isa, period: Vec3) -> Option<Vector> {
-    if !period.iter().all(|&l| l == 0.0) {
-        return None;
-    }
+fn vector_for(isa: Isa, period: Vec3, list: bool) -> Option<Vector> {
+    let walled = period.iter().all(|&l| l == 0.0);
     match isa.at_most_best() {
-        Isa::Avx512 => Some(Vector::Avx512),
-        Isa::Avx2 => Some(Vector::Avx2),
-        Isa::Portable => None,
+        Isa::Avx512 if walled || list => Some(Vector::Avx512),
+        Isa::Avx2 if walled => Some(Vector::Avx2),
+        _ => None,
     }
 }
 
@@ -264,7 +265,7 @@ fn vector_for(isa: Isa, period: Vec3) -> Option<Vector> {
 /// y, z and m may be left empty.
 pub fn parallel_list_reads_rows_only(isa: Isa, period: Vec3) -> bool {
     #[cfg(target_arch = "x86_64")]
-    return vector_for(isa, period).is_some();
+    return vector_for(isa, period, true).is_some();
     #[cfg(not(target_arch = "x86_64"))]
     {
         let _ = (isa, period);
@@ -276,7 +277,7 @@ pub fn parallel_list_reads_rows_only(isa: Isa, period: Vec3) -> bool {
 /// writes the pruned rows its parts carry ([`Prune`]): the AVX2 list loop does.
 pub fn parallel_list_prunes(isa: Isa, period: Vec3) -> bool {
     #[cfg(target_arch = "x86_64")]
-    return matches!(vector_for(isa, period), Some(Vector::Avx2));
+    return matches!(vector_for(isa, period, true), Some(Vector::Avx2));
     #[cfg(not(target_arch = "x86_64"))]
     {
         let _ = (isa, period);
@@ -288,7 +289,7 @@ pub fn parallel_list_prunes(isa: Isa, period: Vec3) -> bool {
 /// corrected pair model ([`Parallel::corrected`]) itself: the AVX-512 list loop does.
 pub fn parallel_list_fuses_correction(isa: Isa, period: Vec3) -> bool {
     #[cfg(target_arch = "x86_64")]
-    return matches!(vector_for(isa, period), Some(Vector::Avx512));
+    return matches!(vector_for(isa, period, true), Some(Vector::Avx512));
     #[cfg(not(target_arch = "x86_64"))]
     {
         let _ = (isa, period);
@@ -299,8 +300,9 @@ pub fn parallel_list_fuses_correction(isa: Isa, period: Vec3) -> bool {
 /// The fixed parallel-moment pair loop over a part, adding into `buf`.
 pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
     #[cfg(target_arch = "x86_64")]
-    if let Some(vector) = vector_for(k.isa, k.period) {
+    if let Some(vector) = vector_for(k.isa, k.period, matches!(part.rows, Rows::List(_))) {
         let z = along_z(k.e);
+        let periodic = k.period.iter().any(|&l| l > 0.0);
         // The vector loop `$f` of these rows, its (full, along z) instance.
         macro_rules! pick_fz {
             ($f:ident, $($a:expr),*) => {
@@ -312,16 +314,31 @@ pub fn parallel_block(k: &Parallel, part: &Part, buf: &mut [Acc]) {
                 }
             };
         }
+        // The same with the (periodic) instances of the AVX-512 list loops.
+        macro_rules! pick_fzp {
+            ($f:ident, $($a:expr),*) => {
+                match (part.full, z, periodic) {
+                    (true, true, true) => $f::<true, true, true>($($a),*),
+                    (true, false, true) => $f::<true, false, true>($($a),*),
+                    (false, true, true) => $f::<false, true, true>($($a),*),
+                    (false, false, true) => $f::<false, false, true>($($a),*),
+                    (true, true, false) => $f::<true, true, false>($($a),*),
+                    (true, false, false) => $f::<true, false, false>($($a),*),
+                    (false, true, false) => $f::<false, true, false>($($a),*),
+                    (false, false, false) => $f::<false, false, false>($($a),*),
+                }
+            };
+        }
         return match (vector, part.rows) {
-            // SAFETY: the CPU has AVX-512F (`vector_for`).
+            // SAFETY: the CPU has AVX-512F (`vector_for`; all-pair rows: walled boxes only).
             (Vector::Avx512, Rows::All(n)) => unsafe { pick_fz!(parallel_all_avx512, k, part, n, buf) },
-            // SAFETY: as above.
+            // SAFETY: the CPU has AVX-512F (`vector_for`).
             (Vector::Avx512, Rows::List(list)) if k.corrected.is_some() => unsafe {
-                pick_fz!(parallel_list_avx512_corrected, k, part, list, buf)
+                pick_fzp!(parallel_list_avx512_corrected, k, part, list, buf)
             },
             // SAFETY: as above.
-            (Vector::Avx512, Rows::List(list)) => unsafe { pick_fz!(parallel_list_avx512_plain, k, part, list, buf) },
-            // SAFETY: the CPU has AVX2 and FMA (`vector_for`).
+            (Vector::Avx512, Rows::List(list)) => unsafe { pick_fzp!(parallel_list_avx512_plain, k, part, list, buf) },
+            // SAFETY: the CPU has AVX2 and FMA (`vector_for`; walled boxes only).
             (Vector::Avx2, Rows::All(n)) => unsafe { pick_fz!(parallel_all_avx2, k, part, n, buf) },
             // SAFETY: as above.
             (Vector::Avx2, Rows::List(list)) => unsafe { pick_fz!(parallel_list_avx2, k, part, list, buf) },

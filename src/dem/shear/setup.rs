@@ -73,6 +73,46 @@ pub fn build_from(scene: &Scene, spec: &ShearSpec, p: Particles, layer: Vec<u8>)
     Ok(sys)
 }
 
+/// The sheared step that `mrbench bench dem` and the criterion bench `dem_sheared_2353` time:
+/// a sheared scene read with the velocity-Verlet integrator, its start from the scene's seed
+/// (one start for every repeat, and for LAMMPS' deck), and its shear rate.
+pub struct StepBench {
+    pub scene: Scene,
+    pub spec: ShearSpec,
+    /// The top layer's shear rate, 1/s.
+    pub rate: f64,
+    /// The start ([`start`]): the particles and each sphere's layer.
+    pub p: Particles,
+    pub layer: Vec<u8>,
+}
+
+impl StepBench {
+    /// The scene at `path`, which must have a `[shear]` table that shears at a rate.
+    pub fn read(path: &std::path::Path) -> Result<StepBench> {
+        let mut scene = Scene::read(path)?;
+        scene.integrator = crate::dem::scene::IntegratorKind::Verlet;
+        let spec = scene.shear.ok_or_else(|| Error::input(path, "the sheared bench scene has no [shear] table"))?;
+        let super::Protocol::Rate { rate } = spec.protocol else {
+            return Err(Error::input(path, "the sheared bench scene shears at a rate"));
+        };
+        let (p, layer) = start(&scene, &spec, scene.seed())?;
+        Ok(StepBench { scene, spec, rate, p, layer })
+    }
+
+    /// A system at the start with the top layer moving at the rate times the gap and its forces
+    /// computed, ready for velocity-Verlet steps.
+    pub fn system(&self) -> Result<System> {
+        use crate::dem::integrate::{Integrator, VelocityVerlet};
+        let mut sys = build_from(&self.scene, &self.spec, self.p.clone(), self.layer.clone())?;
+        let held = sys.held.as_mut().expect("build_from holds the layers");
+        let gap = held.gap();
+        held.set_top_velocity(self.rate * gap, &mut sys.p);
+        sys.compute_forces(VelocityVerlet.terms())
+            .map_err(|e| Error::solver(format!("{}: the sheared step's first forces", self.scene.path.display()), e))?;
+        Ok(sys)
+    }
+}
+
 /// `count` spheres of radius `r` between the layers (centres at least 2r from each layer's
 /// plane), none overlapping, drawn from `seed` (see the module's doc).
 pub fn mobile_start(sbox: &SimBox, spec: &ShearSpec, r: f64, count: usize, seed: u64) -> std::result::Result<Vec<Vec3>, String> {

@@ -198,8 +198,8 @@ mod tests {
     #[test]
     fn the_vector_path_agrees_with_the_scalar_one() {
         // walled and periodic, at a start with near contacts, the field along z and tilted,
-        // half rows and full; every path the CPU has (on AVX-512 in a walled box, the
-        // corrections inside the dipole loop) against the portable one, to round-off of the
+        // half rows and full; every path the CPU has (on AVX-512, the corrections inside the
+        // dipole loop) against the portable one, to round-off of the
         // largest force
         let tilted = [0.6e5, -0.4e5, -1.8e5];
         for (faces, h, full) in [
@@ -237,44 +237,46 @@ mod tests {
 
     #[test]
     fn the_corrections_in_the_dipole_loop_are_the_separate_pass() {
-        // where the dipole loop adds the corrections (AVX-512 in a walled box), its forces
+        // where the dipole loop adds the corrections (AVX-512, walled or periodic), its forces
         // against the dipole loop without them plus the separate pass of the same instruction
         // set, which holds each pair's addition on its own: round-off of the largest force.
         if !Isa::available().contains(&Isa::Avx512) {
             return;
         }
-        let sbox = SimBox::walled_cube(40e-6);
-        let pos = crate::dem::scene::random_insertion(&sbox, A, 150, 5).unwrap();
-        let system = |corrected: bool| {
-            let mut inter = inter(Some(7.0 * A));
-            if !corrected {
-                inter.corrected = None;
+        for faces in [[Faces::Walls; 3], [Faces::Periodic; 3]] {
+            let sbox = SimBox { faces, ..SimBox::walled_cube(40e-6) };
+            let pos = crate::dem::scene::random_insertion(&sbox, A, 150, 5).unwrap();
+            let system = |corrected: bool| {
+                let mut inter = inter(Some(7.0 * A));
+                if !corrected {
+                    inter.corrected = None;
+                }
+                let mut sys = System::new(Particles::new(&pos, &vec![A; pos.len()], 7800.0), sbox, inter).unwrap();
+                sys.set_isa(Isa::Avx512);
+                sys
+            };
+            let mut fused = system(true);
+            assert!(fused.correction_in_loop(49.0 * A * A, 0.0), "{faces:?}");
+            fused.magnetic_forces().unwrap();
+            // the point dipoles' forces, then the separate pass over the same spheres
+            let mut apart = system(false);
+            apart.magnetic_forces().unwrap();
+            apart.inter.corrected = fused.inter.corrected.clone();
+            // (without a cutoff the dipole loop cannot hold the corrections: the pass runs)
+            apart.inter.cutoff = None;
+            assert!(!apart.correction_in_loop(f64::INFINITY, 0.0));
+            apart.add_pair_corrections();
+            let scale = fused.f.iter().map(|f| norm(*f)).fold(0.0, f64::max);
+            let mut largest = 0.0f64;
+            for (a, b) in fused.f.iter().zip(&apart.f) {
+                for k in 0..3 {
+                    largest = largest.max((a[k] - b[k]).abs() / scale);
+                }
             }
-            let mut sys = System::new(Particles::new(&pos, &vec![A; pos.len()], 7800.0), sbox, inter).unwrap();
-            sys.set_isa(Isa::Avx512);
-            sys
-        };
-        let mut fused = system(true);
-        assert!(fused.correction_in_loop(49.0 * A * A, 0.0));
-        fused.magnetic_forces().unwrap();
-        // the point dipoles' forces, then the separate pass over the same spheres
-        let mut apart = system(false);
-        apart.magnetic_forces().unwrap();
-        apart.inter.corrected = fused.inter.corrected.clone();
-        // (without a cutoff the dipole loop cannot hold the corrections: the pass runs)
-        apart.inter.cutoff = None;
-        assert!(!apart.correction_in_loop(f64::INFINITY, 0.0));
-        apart.add_pair_corrections();
-        let scale = fused.f.iter().map(|f| norm(*f)).fold(0.0, f64::max);
-        let mut largest = 0.0f64;
-        for (a, b) in fused.f.iter().zip(&apart.f) {
-            for k in 0..3 {
-                largest = largest.max((a[k] - b[k]).abs() / scale);
-            }
+            // per sphere some tens of terms below the largest force, summed in another order
+            // (3.3e-15 measured, walled)
+            assert!(largest <= 64.0 * f64::EPSILON, "{faces:?}: largest difference {largest:e} of the largest force");
         }
-        // per sphere some tens of terms below the largest force, summed in another order
-        // (3.3e-15 measured)
-        assert!(largest <= 64.0 * f64::EPSILON, "largest difference {largest:e} of the largest force");
     }
 
     #[test]
