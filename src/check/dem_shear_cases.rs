@@ -10,6 +10,9 @@
 //!   fraction over the Carlson–Jolly curve the valve uses, held to its recorded baseline
 //!   (`data/mrf132dg_dem_yield`): a model change that moves it further from the measured curve
 //!   fails.
+//! * `dem/shear_mason_collapse`: runs at two fields and one Mason number with the fluid's own
+//!   contacts (`Scaling::Mason`): their steady stress over μ0M² the same within the seeds'
+//!   spread, as the Mason number's definition says where the contacts are hard enough.
 //! * `dem/lammps_shear_forces`: every sphere's force at the start of the shear against LAMMPS'
 //!   `run 0` of the exported deck (`reference/lammps/shear_forces`).
 //! * `dem/lammps_shear_stress`: the layers' stress–strain curve of mrbench's run from seed 1
@@ -38,6 +41,12 @@ pub fn cases() -> Vec<Case> {
             family: Family::Dem,
             description: "The static yield stress of reference/dem/shear_mrf132dg.toml (φ = 0.32) over the Carlson–Jolly curve of MRF-132DG at the same field (5e4, 1e5, 2e5 A/m fixed point dipoles, 2e5 A/m the corrected pair model): |ln(τ0_DEM/τ0_measured)| may not exceed the recorded baseline.",
             run: yield_measured,
+        },
+        Case {
+            name: "dem/shear_mason_collapse",
+            family: Family::Dem,
+            description: "reference/dem/shear_mrf132dg.toml to a strain of 2 at 1e5 and 2e5 A/m and one Mason number (4000 1/s at 2e5 A/m, 1194 1/s at 1e5 A/m), the scene's contact stiffness at both (--scaling mason), seeds 1–3: the steady stress over μ0M² of the two fields within three standard errors of their difference.",
+            run: mason_collapse,
         },
         Case {
             name: "dem/lammps_shear_forces",
@@ -141,6 +150,65 @@ fn wall_virial(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
         s.wall_minus_virial_pa.abs() / (3.0 * s.wall_minus_virial_stderr_pa),
         1.0,
         "the difference is the inertia's d/dt Σ z m vˣ, which averages to zero; ten block means give its error",
+        Source::Exact,
+    );
+    Ok(())
+}
+
+/// The fields of `dem/shear_mason_collapse` (the scene's last), its rate at the scene's field
+/// (1/s), strain and seeds. At 4000 1/s (Mn = 4.1e-3) the stress is on its plateau from a strain
+/// of about 0.5 (the steady stress is the mean over strains 1–2) and no seed chatters at the
+/// scene's step. At 1000 1/s (Mn = 1.0e-3) seed 3 chatters at it at both fields, and seeds 1
+/// and 2 give steady stresses over μ0M² 10 % apart, higher at 1e5 A/m, whose contacts are the
+/// stiffer against its dipole forces.
+const MASON_FIELDS: [f64; 2] = [1e5, 2e5];
+const MASON_RATE: f64 = 4000.0;
+const MASON_STRAIN: f64 = 2.0;
+const MASON_SEEDS: [u64; 3] = [1, 2, 3];
+
+fn mason_collapse(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
+    use crate::dem::shear::sweep::{Scaling, sweep};
+    let mut scene = Scene::read(&ctx.root.join(crate::reference::shear_recipes::YIELD_SCENE))?;
+    let spec = scene.shear.as_mut().ok_or_else(|| Error::input(&scene.path, "no [shear]"))?;
+    spec.strain = MASON_STRAIN;
+    // per field, each seed's steady stress over μ0M², and the field's Mason number
+    let mut reduced = [(); 2].map(|_| Vec::new());
+    let mut mason = [0.0; 2];
+    for seed in MASON_SEEDS {
+        let points = sweep(&scene, &MASON_FIELDS, &[MASON_RATE], Scaling::Mason, Some(seed), &mut |_, _, _, _| {})?;
+        for (k, p) in points.iter().enumerate() {
+            if let Some(e) = &p.run.stopped {
+                return Err(Error::solver(format!("the sheared run at {} A/m, seed {seed}", p.field_a_per_m), e.clone()));
+            }
+            reduced[k].push(p.run.summary.steady_pa / (crate::units::MU0 * p.magnetisation_a_per_m.powi(2)));
+            mason[k] = p.mason;
+        }
+    }
+    let stats = |v: &[f64]| {
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        (mean, (var / n).sqrt())
+    };
+    let ((m0, e0), (m1, e1)) = (stats(&reduced[0]), stats(&reduced[1]));
+    rows.notes.push(format!(
+        "τ_steady/(μ0M²) = {m0:.4e} ± {e0:.1e} at {:.0e} A/m and {m1:.4e} ± {e1:.1e} at {:.0e} A/m (Mn {:.3e} and {:.3e}, seeds {MASON_SEEDS:?})",
+        MASON_FIELDS[0], MASON_FIELDS[1], mason[0], mason[1]
+    ));
+    rows.compare(
+        "Mason number at 1e5 A/m over that at 2e5 A/m",
+        "1",
+        mason[0] / mason[1],
+        1.0,
+        &Tolerance { abs: None, rel: Some(1e-12), why: "the rate scaled by (M(H)/M(H_scene))²: round-off".into() },
+        Source::Exact,
+    );
+    rows.at_most(
+        "|τ*(1e5 A/m) − τ*(2e5 A/m)| over three standard errors, τ* = τ_steady/(μ0M²)",
+        "1",
+        (m0 - m1).abs() / (3.0 * (e0 * e0 + e1 * e1).sqrt()),
+        1.0,
+        "one Mason number, so one reduced stress where the contacts are hard enough; the seeds' spread gives the error",
         Source::Exact,
     );
     Ok(())

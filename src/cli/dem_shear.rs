@@ -25,7 +25,8 @@ pub struct DemShearArgs {
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub rates: Vec<f64>,
     /// How each field's contact stiffness, step and rate are set: similar (scaled by
-    /// (M(H)/M(H_scene))², the scene's Mason number at every field) or none (the scene's)
+    /// (M(H)/M(H_scene))², the scene's Mason number at every field), none (the scene's), or
+    /// mason (the scene's Mason number with the scene's contacts: the collapse test)
     #[arg(long, default_value = "similar")]
     pub scaling: ScalingArg,
     /// Seed of the random start [default: the scene's]
@@ -52,6 +53,7 @@ pub struct DemShearStabilityArgs {
 pub enum ScalingArg {
     Similar,
     None,
+    Mason,
 }
 
 pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
@@ -71,6 +73,7 @@ pub fn shear(c: &Common, a: DemShearArgs) -> Result<ExitCode> {
     let scaling = match a.scaling {
         ScalingArg::Similar => Scaling::Similar,
         ScalingArg::None => Scaling::None,
+        ScalingArg::Mason => Scaling::Mason,
     };
     let out = out_dir(c, "dem-shear");
     let folder = crate::run_folder::RunFolder::begin(&out, "dem shear")?;

@@ -22,6 +22,16 @@
 //! instead (dt/√s at a stronger field, the scene's at a weaker one: `scene_at_field`). With the scene's stiffness, step and
 //! rate at every field (`Scaling::None`), a weaker field runs at a larger Mason number and a
 //! stronger one with deeper contacts.
+//!
+//! **The Mason-number collapse.** A real fluid keeps its contact law at every field, so runs at
+//! one Mason number fall on one curve of τ/(μ0M²) only as far as the contacts are hard: with
+//! fixed dipoles and the overdamped step the similarity says that the run at H with stiffness
+//! k_n is the run at the scene's field with k_n/s, so at one Mason number the field enters
+//! through k_n/(μ0M²R) alone. `Scaling::Mason` runs each field at the scene's Mason number (rate
+//! ×s) with the scene's k_n, and the step as the scene's at a weaker field and dt/s at a
+//! stronger one (the strain per step the scene's there; the contacts' own step limits do not
+//! change with the field); `check` case `dem/shear_mason_collapse` measures how far the
+//! fields fall apart.
 
 use super::run::{ShearOverrides, ShearRun};
 use super::{Protocol, run};
@@ -38,6 +48,10 @@ pub enum Scaling {
     Similar,
     /// The scene's at every field.
     None,
+    /// The Mason number kept (the rate times (M(H)/M(H_scene))²) with the scene's contact law:
+    /// a fluid whose contacts are a material property, the Mason-number collapse's test
+    /// (module doc).
+    Mason,
 }
 
 /// The spheres' magnetisation in the scene's field, A/m.
@@ -71,6 +85,16 @@ pub fn scene_at_field(scene: &Scene, h: f64, scaling: Scaling) -> Result<Scene> 
         )
         .map_err(|e| Error::solver(format!("{}: the corrected pair table at {h} A/m", scene.path.display()), e))?;
         sc.inter.corrected = Some(Arc::new(model));
+    }
+    if scaling == Scaling::Mason {
+        let s = (magnetisation(&sc) / m0).powi(2);
+        sc.dt /= s.max(1.0);
+        sc.guard.max_speed *= s.max(1.0);
+        if let Some(spec) = sc.shear.as_mut()
+            && let Protocol::Rate { rate } = spec.protocol
+        {
+            spec.protocol = Protocol::Rate { rate: rate * s };
+        }
     }
     if scaling == Scaling::Similar {
         let m = magnetisation(&sc);

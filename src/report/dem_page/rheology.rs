@@ -45,8 +45,8 @@ pub(super) fn section(page: &mut Page, out: &Path, data_dir: &Path) -> Result<()
     let record: Record<ShearRecord> = read_json(&file, "a sheared run (dem::shear::record::ShearRecord)");
     let missing = format!(
         "<b>Not in this folder yet.</b> <code>mrbench dem shear reference/dem/shear.toml --fields 2.5e4,5e4,1e5,2e5,4e5,8e5</code> \
-         (about 2½ min on 2 cores: fixed dipoles, overdamped, so one run is scaled to every field; add \
-         <code>--rates 250,1000,4000</code> for the Mason-number plot and the Bingham fits: three runs, about 12 min, most of it \
+         (about 1½ min on 2 cores: fixed dipoles, overdamped, so one run is scaled to every field; add \
+         <code>--rates 250,1000,4000</code> for the Mason-number plot and the Bingham fits: three runs, about 8 min, most of it \
          the lowest rate's) writes <code>{}</code>.",
         esc(&file.display().to_string())
     );
@@ -220,7 +220,10 @@ fn yield_curve(page: &mut Page, out: &Path, r: &ShearRecord, data_dir: &Path) ->
          fluid's saturation (Carlson–Jolly: {:.0} kPa at φ = {:.2}). Ginder & Davis (Appl. Phys. Lett. 65, 1994) trace both to \
          the contacts: the field concentrates in the gap between touching spheres, which saturate there first — what point \
          dipoles cannot have and the corrected pair model (exact linear two-sphere factors) only half has: it raises τ0 at \
-         2e5 A/m from 0.221 to 0.570 of Carlson–Jolly's at φ = 0.32 (check <code>dem/shear_yield_measured</code>). {measured_note}",
+         2e5 A/m from 0.221 to 0.570 of Carlson–Jolly's at φ = 0.32 (check <code>dem/shear_yield_measured</code>). Mutual \
+         dipoles (each moment in the field of all the others) reach at least 0.32 of it there: 13.1 kPa at a strain of 0.5, still \
+         rising, at half the scene's step (the full step chatters), for 105× the cost of fixed dipoles (one seed; \
+         <code>model = \"mutual\"</code>). {measured_note}",
         plateau * 1e-3,
         affine_chain_peak_strain(),
         at_phi.yield_stress_h(1e9) * 1e-3,
@@ -271,9 +274,15 @@ fn mason(page: &mut Page, out: &Path, r: &ShearRecord) -> Result<()> {
         if exact {
             "Here the fields are scaled from one run by the similarity that is exact for fixed dipoles without inertia, so their \
              curves fall on one by construction: the chart shows the model's curve over Mn, and the collapse across fields is a \
-             test only for a run without that scaling (<code>--scaling none</code>) or with inertia."
+             test only for a run with the fluid's own contacts at every field (<code>--scaling mason</code>) or with inertia. \
+             With the scene's k_n at 1e5 and 2e5 A/m (check <code>dem/shear_mason_collapse</code>, φ = 0.32, seeds 1–3) the \
+             steady stress over μ0M² is 0.0103 ± 0.0005 and 0.0107 ± 0.0002 at Mn = 4.1e-3, one curve within the seeds; at \
+             Mn = 1.0e-3 the weaker field's is 10 % higher, its contacts being the stiffer against its dipole forces."
         } else {
-            "Every point here was run, so curves that fall on one show the Mason number as the one parameter of the model."
+            "Every point here was run, so curves that fall on one show the Mason number as the one parameter of the model; \
+             with <code>--scaling mason</code> the contacts are the scene's at every field, so a field's curve parts from the \
+             others where the contacts' stiffness against the dipole forces matters (10 % between 1e5 and 2e5 A/m at Mn = \
+             1.0e-3 on the φ = 0.32 box, within the seeds at 4.1e-3: check <code>dem/shear_mason_collapse</code>)."
         }
     ));
     Ok(())
