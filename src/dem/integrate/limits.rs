@@ -136,10 +136,16 @@ impl StepEstimates {
         }
     }
 
-    /// One line for messages.
+    /// One line for messages. The overdamped step's *alternating* bound γ/(μ_k k_n), half its
+    /// stability limit, is where the highest linear contact mode starts to decay with a sign
+    /// flip on every step. Slow and quasi-static shear of `reference/dem/shear_mrf132dg.toml`
+    /// trips the chatter guard below both bounds: at 4e-9 s (stable below 7.4e-9 s, alternating
+    /// above 3.7e-9 s with 8 contacts on a sphere) and at 2e-9 s, the tripping contact's overlap
+    /// 6e-8 R against about 1e-4 R for the loaded ones; the linear modes do not explain these
+    /// trips.
     pub fn describe(&self) -> String {
         format!(
-            "drag relaxation m/(6πμR) = {:.3e} s, √(m/k_n) = {:.3e} s; long chain: verlet stable < {:.3e} s, chatter > {:.3e} s, overdamped < {:.3e} s; present contacts (up to {} spheres + {} walls on one sphere): verlet stable < {:.3e} s, chatter > {:.3e} s, overdamped < {:.3e} s",
+            "drag relaxation m/(6πμR) = {:.3e} s, √(m/k_n) = {:.3e} s; long chain: verlet stable < {:.3e} s, chatter > {:.3e} s, overdamped < {:.3e} s; present contacts (up to {} spheres + {} walls on one sphere): verlet stable < {:.3e} s, chatter > {:.3e} s, overdamped < {:.3e} s, alternating > {:.3e} s",
             self.drag_relaxation_s,
             self.contact_time_s,
             self.chain_verlet_s,
@@ -149,7 +155,8 @@ impl StepEstimates {
             self.max_contacts.1,
             self.graph.verlet_stable_s,
             self.graph.verlet_chatter_s,
-            self.graph.overdamped_stable_s
+            self.graph.overdamped_stable_s,
+            self.graph.overdamped_alternate_s
         )
     }
 }
