@@ -221,9 +221,11 @@ fn yield_curve(page: &mut Page, out: &Path, r: &ShearRecord, data_dir: &Path) ->
          the contacts: the field concentrates in the gap between touching spheres, which saturate there first — what point \
          dipoles cannot have and the corrected pair model (exact linear two-sphere factors) only half has: it raises τ0 at \
          2e5 A/m from 0.221 to 0.570 of Carlson–Jolly's at φ = 0.32 (check <code>dem/shear_yield_measured</code>). Mutual \
-         dipoles (each moment in the field of all the others) reach at least 0.32 of it there: 13.1 kPa at a strain of 0.5, still \
-         rising, at half the scene's step (the full step chatters), for 105× the cost of fixed dipoles (one seed; \
-         <code>model = \"mutual\"</code>). {measured_note}",
+         dipoles (each moment in the field of all the others) reach 0.40 of it there: a peak of 16.4 kPa at a strain of 0.86 \
+         (steady 12.8 kPa over strains 0.5–1; fixed dipoles from the same start and step give 9.2 and 7.6 kPa), at half the \
+         scene's step (the full step chatters), for about 100× the cost of fixed dipoles (537 s against 5.1 s to a strain of 0.5; one seed, \
+         <code>model = \"mutual\"</code>). \
+         {measured_note}",
         plateau * 1e-3,
         affine_chain_peak_strain(),
         at_phi.yield_stress_h(1e9) * 1e-3,
