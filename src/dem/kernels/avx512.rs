@@ -69,10 +69,10 @@ impl Wide {
 
     /// With `PERIODIC`, the separations `d` put to their minimum image, d − L·round(d/L) per
     /// axis as the portable loops' [`image`] has it (a product, then a difference: no fused
-    /// multiply-add, so the same value), except that `vroundpd` rounds halves to even where
-    /// `f64::round` rounds them away from zero: the two differ only at |d| = L/2, beyond the
-    /// cutoff (below half the box), where the pair is left out either way. A walled axis
-    /// (L = 1/L = 0) keeps d exactly. Without `PERIODIC`, `d` as it is.
+    /// multiply-add, so the same value), except that `vrndscalepd` rounds halves to even where
+    /// `f64::round` rounds them away from zero: the two differ only where d/L is a half-integer,
+    /// whose image lies L/2 away, beyond the cutoff (below half the box), so the pair is left out
+    /// either way. A walled axis (L = 1/L = 0) keeps d exactly. Without `PERIODIC`, `d` as it is.
     #[target_feature(enable = "avx512f,avx2,fma")]
     #[inline]
     pub(super) fn image<const PERIODIC: bool>(&self, d: [std::arch::x86_64::__m512d; 3]) -> [std::arch::x86_64::__m512d; 3] {
