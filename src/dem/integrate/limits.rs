@@ -142,7 +142,8 @@ impl StepEstimates {
     /// trips the chatter guard below both bounds: at 4e-9 s (stable below 7.4e-9 s, alternating
     /// above 3.7e-9 s with 8 contacts on a sphere) and at 2e-9 s, the tripping contact's overlap
     /// 6e-8 R against about 1e-4 R for the loaded ones; the linear modes do not explain these
-    /// trips.
+    /// trips. They are transient: with `guard.chatter_steps = 64` the same runs go through (the
+    /// quasi-static ones with 64, 128 and 256 µs of relaxation per 0.01 of strain, seeds 1–3).
     pub fn describe(&self) -> String {
         format!(
             "drag relaxation m/(6πμR) = {:.3e} s, √(m/k_n) = {:.3e} s; long chain: verlet stable < {:.3e} s, chatter > {:.3e} s, overdamped < {:.3e} s; present contacts (up to {} spheres + {} walls on one sphere): verlet stable < {:.3e} s, chatter > {:.3e} s, overdamped < {:.3e} s, alternating > {:.3e} s",
