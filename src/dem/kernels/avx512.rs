@@ -57,13 +57,14 @@ impl Wide {
     #[target_feature(enable = "avx512f,avx2,fma")]
     pub(super) fn of(k: &Parallel) -> Wide {
         use std::arch::x86_64::*;
+        let img = images(k.period);
         Wide {
             e2: k.e.map(|v| _mm512_set1_pd(2.0 * v)),
             e: k.e.map(|v| _mm512_set1_pd(v)),
             rc2: _mm512_set1_pd(k.rc2),
             rin2: _mm512_set1_pd(k.rin2.max(f64::MIN_POSITIVE)),
-            period: images(k.period).map(|(l, _)| _mm512_set1_pd(l)),
-            inv_period: images(k.period).map(|(_, inv)| _mm512_set1_pd(inv)),
+            period: img.map(|(l, _)| _mm512_set1_pd(l)),
+            inv_period: img.map(|(_, inv)| _mm512_set1_pd(inv)),
         }
     }
 

@@ -86,32 +86,32 @@ pub fn scene_at_field(scene: &Scene, h: f64, scaling: Scaling) -> Result<Scene> 
         .map_err(|e| Error::solver(format!("{}: the corrected pair table at {h} A/m", scene.path.display()), e))?;
         sc.inter.corrected = Some(Arc::new(model));
     }
-    if scaling == Scaling::Mason {
-        let s = (magnetisation(&sc) / m0).powi(2);
-        sc.dt /= s.max(1.0);
-        sc.guard.max_speed *= s.max(1.0);
-        if let Some(spec) = sc.shear.as_mut()
-            && let Protocol::Rate { rate } = spec.protocol
-        {
-            spec.protocol = Protocol::Rate { rate: rate * s };
+    // s = (M(H)/M(H_scene))², the dipole forces' factor; the rate times s keeps the Mason number
+    let s = (magnetisation(&sc) / m0).powi(2);
+    match scaling {
+        Scaling::None => return Ok(sc),
+        Scaling::Similar => {
+            sc.inter.contact.kn *= s;
+            // Overdamped, every time scale of the model goes as 1/s, so the step does too (the
+            // similarity). With inertia the drag relaxation m/(6πμR) does not scale and the
+            // contact period √(m/k_n) goes as 1/√s: a step stretched by 1/s at a weaker field
+            // outgrows both (the small Verlet scene at 1e5 A/m, s = 0.30, chattered at step 12),
+            // so it shrinks with the contact period at a stronger field and stays the scene's at
+            // a weaker one.
+            sc.dt /= if sc.integrator == IntegratorKind::Verlet { s.sqrt().max(1.0) } else { s };
+            sc.guard.max_speed *= s;
+        }
+        Scaling::Mason => {
+            // the contacts' own step limits do not change with the field: the scene's step at a
+            // weaker field, dt/s (the scene's strain per step) at a stronger one
+            sc.dt /= s.max(1.0);
+            sc.guard.max_speed *= s.max(1.0);
         }
     }
-    if scaling == Scaling::Similar {
-        let m = magnetisation(&sc);
-        let s = (m / m0).powi(2);
-        sc.inter.contact.kn *= s;
-        // Overdamped, every time scale of the model goes as 1/s, so the step does too (the
-        // similarity). With inertia the drag relaxation m/(6πμR) does not scale and the contact
-        // period √(m/k_n) goes as 1/√s: a step stretched by 1/s at a weaker field outgrows both
-        // (the small Verlet scene at 1e5 A/m, s = 0.30, chattered at step 12), so it shrinks
-        // with the contact period at a stronger field and stays the scene's at a weaker one.
-        sc.dt /= if sc.integrator == IntegratorKind::Verlet { s.sqrt().max(1.0) } else { s };
-        sc.guard.max_speed *= s;
-        if let Some(spec) = sc.shear.as_mut()
-            && let Protocol::Rate { rate } = spec.protocol
-        {
-            spec.protocol = Protocol::Rate { rate: rate * s };
-        }
+    if let Some(spec) = sc.shear.as_mut()
+        && let Protocol::Rate { rate } = spec.protocol
+    {
+        spec.protocol = Protocol::Rate { rate: rate * s };
     }
     Ok(sc)
 }

@@ -110,8 +110,7 @@ current that gives the target Δp, linear between the currents run.",
     );
 }
 
-/// The tile map of the chosen model over (gap/width, Bi).
-/// The map as a figure saved as `png` under `out`.
+/// The tile map of the chosen model over (gap/width, Bi), a figure saved as `png` under `out`.
 fn map_figure(page: &mut Page, out: &Path, run: &SweepRun, png: &str) -> Result<()> {
     page.heading("The map: the cheapest adequate model");
     let points: Vec<MapPoint> = map::points(run);
