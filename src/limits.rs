@@ -129,6 +129,14 @@ pub const SHORT_INTERVAL: Count = Count::new(
           what the setting describes",
 );
 
+/// The chatter test's dead band, a fraction of the touching force (`guard.chatter_band_f_touch`).
+pub const CHATTER_BAND: Range = Range::new(
+    "",
+    0.0,
+    1.0,
+    "a fraction of the touching force: 0 counts every flip, and at 1 a chain's loaded contacts could chatter unseen",
+);
+
 /// Iterations of an iterative solver that a user caps (`dipoles.mutual_max_iterations`,
 /// `flow duct --max-iterations`).
 pub const ITERATIONS: Count =

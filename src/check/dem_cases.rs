@@ -13,7 +13,6 @@ use super::{Case, Ctx, Family, Rows, Source, fresh_record};
 use crate::dem::analysis::Metrics;
 use crate::dem::lammps_files;
 use crate::dem::lammps_files::DumpFrame;
-use crate::dem::model::dipole::MU0_4PI;
 use crate::dem::model::particles::Vec3;
 use crate::dem::run::{self, Overrides};
 use crate::dem::scene::Scene;
@@ -50,13 +49,6 @@ fn scene_of(ctx: &Ctx, rec: &LoadedRecord) -> Result<(Scene, u64)> {
     let rel = rec.record.inputs.first().map(|f| f.path.clone()).ok_or_else(|| Error::input(&rec.path, "no inputs"))?;
     let seed = rec.value("seed").map(|(v, _)| v as u64).unwrap_or(1);
     Ok((Scene::read(&ctx.root.join(rel))?, seed))
-}
-
-/// The force between two touching spheres on the field's axis, 6(μ0/4π)m²/(2R)⁴, N.
-pub(super) fn touching_force(scene: &Scene) -> f64 {
-    let m = scene.inter.fixed_moment(scene.radius);
-    let m2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
-    6.0 * MU0_4PI * m2 / (2.0 * scene.radius).powi(4)
 }
 
 pub(super) fn dist(a: Vec3, b: Vec3) -> f64 {
@@ -122,7 +114,7 @@ fn paper_forces(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     );
     sys.compute_forces(scene.integrator.integrator().terms())
         .map_err(|e| Error::solver(format!("{}: the forces at the start", scene.path.display()), e))?;
-    let ft = touching_force(&scene);
+    let ft = scene.touching_force();
     let diff = |path: &Path| -> Result<f64> {
         let f = single_frame(path, n)?.vectors(["fx", "fy", "fz"], path)?;
         Ok((0..n).map(|i| dist(sys.f[i], f[i])).fold(0.0, f64::max) / ft)

@@ -220,7 +220,7 @@ fn lammps_forces(ctx: &Ctx, rows: &mut Rows) -> Result<()> {
     let scene = Scene::read(&ctx.root.join(SHEAR_SCENE))?;
     let spec = scene.shear.ok_or_else(|| Error::input(&scene.path, "no [shear]"))?;
     let ours = crate::dem::shear::lammps::start_forces(&scene, &spec, Some(1))?;
-    let touching = super::dem_cases::touching_force(&scene);
+    let touching = scene.touching_force();
     let diff = |path: &Path| -> Result<f64> {
         let f = super::dem_cases::single_frame(path, ours.len())?.vectors(["fx", "fy", "fz"], path)?;
         Ok(ours.iter().zip(&f).map(|(a, b)| super::dem_cases::dist(*a, *b)).fold(0.0, f64::max) / touching)

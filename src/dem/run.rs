@@ -53,6 +53,7 @@ pub fn build(scene: &Scene, seed: Option<u64>) -> Result<System> {
     let p = sc.particles()?;
     let mut sys = System::new(p, sc.sbox, sc.inter.clone())
         .map_err(|e| Error::solver(format!("{}: the moments at the start", scene.path.display()), e))?;
+    sys.set_chatter_band(scene.chatter_band());
     if sc.gradient.is_some() {
         sys.set_gradient(sc.gradient)
             .map_err(|e| Error::solver(format!("{}: the moments in the field gradient", scene.path.display()), e))?;

@@ -202,6 +202,8 @@ struct RunFile {
 struct GuardFile {
     max_overlap_r: Option<f64>,
     chatter_steps: Option<i64>,
+    /// The chatter test's dead band, a fraction of the touching force.
+    chatter_band_f_touch: Option<f64>,
     max_speed_m_s: Option<f64>,
     enabled: Option<bool>,
 }
@@ -334,6 +336,19 @@ pub struct LawSpec {
 }
 
 impl Scene {
+    /// The force between two touching spheres of the scene on the field's axis with its fixed
+    /// moments, 6(μ0/4π)m²/(2R)⁴, N (0 without a field).
+    pub fn touching_force(&self) -> f64 {
+        let m = self.inter.fixed_moment(self.radius);
+        let m2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
+        6.0 * crate::dem::model::dipole::MU0_4PI * m2 / (2.0 * self.radius).powi(4)
+    }
+
+    /// The guard's chatter dead band in newtons: its fraction of [`Self::touching_force`].
+    pub fn chatter_band(&self) -> f64 {
+        self.guard.chatter_band * self.touching_force()
+    }
+
     /// Read and check a scene file.
     pub fn read(path: &Path) -> Result<Self> {
         let file: SceneFile = crate::toml_file::read_toml(path)?;
@@ -574,6 +589,9 @@ impl Scene {
         }
         if let Some(c) = f.guard.chatter_steps {
             guard.chatter_steps = count("guard.chatter_steps", c, &limits::SHORT_INTERVAL)? as u32;
+        }
+        if let Some(b) = f.guard.chatter_band_f_touch {
+            guard.chatter_band = limits::CHATTER_BAND.check(b).map_err(|m| bad("guard.chatter_band_f_touch", m))?;
         }
         if let Some(s) = f.guard.max_speed_m_s {
             guard.max_speed = positive("guard.max_speed_m_s", s)?;

@@ -81,6 +81,7 @@ pub(super) unsafe fn block_avx2<const DIP: bool>(
     let xi = _mm256_set1_pd(law.xi);
     let half_kn = _mm256_set1_pd(0.5 * law.kn);
     let zero = _mm256_setzero_pd();
+    let band = _mm256_set1_pd(c.band);
     let one = _mm256_set1_pd(1.0);
     let lane = _mm256_setr_epi64x(0, 1, 2, 3);
     let bit = _mm256_setr_epi64x(1, 2, 4, 8);
@@ -156,11 +157,15 @@ pub(super) unsafe fn block_avx2<const DIP: bool>(
             let shift = 4 * (qd % 2);
             let closed_bits = _mm256_movemask_pd(closed) as u8;
             let pushing_bits = _mm256_movemask_pd(_mm256_and_pd(closed, _mm256_cmp_pd::<_CMP_GT_OQ>(raw, zero))) as u8;
+            // |raw| by clearing the sign bit.
+            let magnitude = _mm256_andnot_pd(_mm256_set1_pd(-0.0), raw);
+            let felt_bits = _mm256_movemask_pd(_mm256_and_pd(lanes, _mm256_cmp_pd::<_CMP_GT_OQ>(magnitude, band))) as u8;
             if shift == 0 {
-                (b.closed[qd / 2], b.pushing[qd / 2]) = (closed_bits, pushing_bits);
+                (b.closed[qd / 2], b.pushing[qd / 2], b.felt[qd / 2]) = (closed_bits, pushing_bits, felt_bits);
             } else {
                 b.closed[qd / 2] |= closed_bits << 4;
                 b.pushing[qd / 2] |= pushing_bits << 4;
+                b.felt[qd / 2] |= felt_bits << 4;
             }
             // ½ k g² as ((0.5 k) g) g, the scalar loop's order; open lanes add 0.
             let g = _mm256_and_pd(g, closed);

@@ -11,6 +11,7 @@ pub(super) unsafe fn block_avx512(law: &ContactLaw, c: &Candidates, pairs: &[(u3
     let xi = _mm512_set1_pd(law.xi);
     let half_kn = _mm512_set1_pd(0.5 * law.kn);
     let zero = _mm512_setzero_pd();
+    let band = _mm512_set1_pd(c.band);
     let mut energy = zero;
     let mut contacts = 0;
     // Per lane: the largest ratio so far and its candidate (the first, as comparisons are strict).
@@ -82,6 +83,7 @@ pub(super) unsafe fn block_avx512(law: &ContactLaw, c: &Candidates, pairs: &[(u3
             }
             out.closed[ch] = closed;
             out.pushing[ch] = closed & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(raw, zero);
+            out.felt[ch] = lanes & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_abs_pd(raw), band);
             contacts += closed.count_ones() as usize;
             // ½ k g² as ((0.5 k) g) g, the scalar loop's order; open lanes add 0.
             let g = _mm512_maskz_mov_pd(closed, g);

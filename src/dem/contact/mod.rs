@@ -35,6 +35,9 @@ pub struct ContactState {
     pub(crate) sign: i8,
     /// Consecutive steps on which the sign flipped.
     pub(crate) run: u32,
+    /// Whether the unclipped force of the last step it was followed on was outside the
+    /// chatter dead band ([`Candidates::band`]).
+    pub(crate) felt: bool,
 }
 
 /// Bit `c` of a plane of eight candidates a byte (the closed, pushing, near and state bits).
@@ -45,7 +48,7 @@ pub(crate) fn bit(bits: &[u8], c: usize) -> bool {
 
 /// The contact states of the candidates (one per candidate, as [`ContactState`]), in bit
 /// planes of eight candidates a byte, as [`CandidateForces`]' closed and pushing bits: signed
-/// (sign ≠ 0), positive (sign +1) and running (run > 0), with the runs beside them. A step
+/// (sign ≠ 0), positive (sign +1), running (run > 0) and felt, with the runs beside them. A step
 /// takes eight candidates at a time through the planes, and one at a time only those that
 /// flip or have a run.
 #[derive(Clone, Debug, Default)]
@@ -53,6 +56,7 @@ pub struct ContactStates {
     signed: Vec<u8>,
     positive: Vec<u8>,
     running: Vec<u8>,
+    felt: Vec<u8>,
     run: Vec<u32>,
 }
 
@@ -60,7 +64,13 @@ impl ContactStates {
     /// `len` unsigned states with no run (no candidate ever closed).
     pub fn new(len: usize) -> Self {
         let bytes = len.div_ceil(8);
-        ContactStates { signed: vec![0; bytes], positive: vec![0; bytes], running: vec![0; bytes], run: vec![0; len] }
+        ContactStates {
+            signed: vec![0; bytes],
+            positive: vec![0; bytes],
+            running: vec![0; bytes],
+            felt: vec![0; bytes],
+            run: vec![0; len],
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -74,13 +84,19 @@ impl ContactStates {
             (true, true) => 1,
             (true, false) => -1,
         };
-        ContactState { sign, run: self.run[c] }
+        ContactState { sign, run: self.run[c], felt: bit(&self.felt, c) }
     }
 
     /// Set the state of candidate `c`.
     pub fn set(&mut self, c: usize, s: ContactState) {
         let (byte, bit) = (c / 8, 1u8 << (c % 8));
-        for (plane, on) in [(&mut self.signed, s.sign != 0), (&mut self.positive, s.sign > 0), (&mut self.running, s.run > 0)] {
+        let planes = [
+            (&mut self.signed, s.sign != 0),
+            (&mut self.positive, s.sign > 0),
+            (&mut self.running, s.run > 0),
+            (&mut self.felt, s.felt),
+        ];
+        for (plane, on) in planes {
             plane[byte] = if on { plane[byte] | bit } else { plane[byte] & !bit };
         }
         self.run[c] = s.run;
@@ -102,6 +118,9 @@ pub struct CandidateForces {
     pub closed: Vec<u8>,
     /// Bit c % 8 of entry c / 8: candidate c is closed and its unclipped force pushes (> 0).
     pub pushing: Vec<u8>,
+    /// Bit c % 8 of entry c / 8: candidate c's unclipped force is outside the chatter dead band
+    /// (|f| > [`Candidates::band`]).
+    pub felt: Vec<u8>,
     /// Closed candidates.
     pub contacts: usize,
     /// ½ k_n g² over the closed candidates, J.
@@ -136,6 +155,11 @@ impl CandidateForces {
     pub fn pushing(&self, c: usize) -> bool {
         bit(&self.pushing, c)
     }
+    #[inline]
+    #[cfg(test)]
+    pub fn felt(&self, c: usize) -> bool {
+        bit(&self.felt, c)
+    }
     fn resize(&mut self, candidates: usize) {
         let padded = candidates.div_ceil(8) * 8;
         for v in self.f.iter_mut() {
@@ -143,6 +167,7 @@ impl CandidateForces {
         }
         self.closed.resize(padded / 8, 0);
         self.pushing.resize(padded / 8, 0);
+        self.felt.resize(padded / 8, 0);
     }
 }
 
@@ -156,6 +181,9 @@ pub struct Candidates<'a> {
     pub cu: &'a [f64],
     /// The near part of a split dipole loop, summed with the contacts in the same pass.
     pub dipoles: Option<NearDipoles<'a>>,
+    /// The chatter dead band, N: a change of sign between two steps on which the unclipped
+    /// force is within ±band is not a flip (0: every change counts, forces of exactly 0 aside).
+    pub band: f64,
 }
 
 /// Parallel fixed moments for [`Candidates::dipoles`]: each candidate whose bit in `near` is
@@ -209,11 +237,12 @@ struct BlockStats {
 struct Block<'a> {
     start: usize,
     f: [&'a mut [f64]; 3],
-    /// The block's parts of the states' planes (signed, positive, running) and runs.
-    planes: [&'a mut [u8]; 3],
+    /// The block's parts of the states' planes (signed, positive, running, felt) and runs.
+    planes: [&'a mut [u8]; 4],
     run: &'a mut [u32],
     closed: &'a mut [u8],
     pushing: &'a mut [u8],
+    felt: &'a mut [u8],
     stats: BlockStats,
 }
 
@@ -282,7 +311,7 @@ pub fn evaluate(
             row.0 = [x[i], y[i], z[i], r[i], vx[i], vy[i], vz[i], m.map_or(0.0, |m| m[i])];
         }
     }
-    let CandidateForces { f: [fx, fy, fz], closed, pushing, rows, placement, .. } = out;
+    let CandidateForces { f: [fx, fy, fz], closed, pushing, felt, rows, placement, .. } = out;
     let rows = &rows[..];
     let mut blocks: Vec<Block> = fx
         .chunks_mut(BLOCK)
@@ -291,14 +320,16 @@ pub fn evaluate(
         .zip(closed.chunks_mut(BLOCK / 8).zip(pushing.chunks_mut(BLOCK / 8)))
         .zip(states.signed.chunks_mut(BLOCK / 8).zip(states.positive.chunks_mut(BLOCK / 8)))
         .zip(states.running.chunks_mut(BLOCK / 8).zip(states.run.chunks_mut(BLOCK)))
+        .zip(felt.chunks_mut(BLOCK / 8).zip(states.felt.chunks_mut(BLOCK / 8)))
         .enumerate()
-        .map(|(b, (((((x, y), z), (closed, pushing)), (signed, positive)), (running, run)))| Block {
+        .map(|(b, ((((((x, y), z), (closed, pushing)), (signed, positive)), (running, run)), (felt, felt_before)))| Block {
             start: b * BLOCK,
             f: [x, y, z],
-            planes: [signed, positive, running],
+            planes: [signed, positive, running, felt_before],
             run,
             closed,
             pushing,
+            felt,
             stats: BlockStats::default(),
         })
         .collect();
@@ -343,19 +374,36 @@ pub fn evaluate(
     }
 }
 
-/// A block's contact states taken to this step, from its closed and pushing bits, in list
-/// order (the earliest longest run of the block), eight candidates at a time: with `sign` +1
-/// for a pushing candidate and −1 otherwise, a candidate is tracked if it is closed or was
-/// signed; a tracked candidate takes that sign, and its run grows by one if it was signed with
-/// the other sign (a flip) and is 0 otherwise; an untracked one keeps its state. Only the
-/// candidates that flip or have a run are visited one at a time.
+/// A block's contact states taken to this step, from its closed, pushing and felt bits, in
+/// list order (the earliest longest run of the block), eight candidates at a time: with `sign`
+/// +1 for a pushing candidate and −1 otherwise, a candidate is tracked if it is closed or was
+/// signed; a tracked candidate takes that sign and its felt bit, and its run grows by one if
+/// it was signed with the other sign and was felt on this step or the last (a flip), stays if
+/// it changed sign with neither felt, and is 0 otherwise; an untracked one keeps its state.
+/// Only the candidates that flip or have a run are visited one at a time.
+///
+/// The dead band keeps a contact that carries next to no force from counting: in a relaxed
+/// cluster stepped past the overdamped alternating bound γ/(μ_k k_n), a sphere that rests on a
+/// neighbour with no load can alternate between a slight overlap and a slight gap on every
+/// step (about a loaded contact the alternation decays; about zero load it crosses zero on
+/// every step). The force a flip swings between is what counts: a loaded contact that chatters
+/// swings from its load or more to a gap (or a pull), and a mode that grows leaves the band
+/// within a few steps, so either still trips the guard.
 fn track_block(pairs: &[(u32, u32)], b: &mut Block) {
     let (mut flips, mut worst) = (0, (0, 0, 0));
-    let [signed, positive, running] = &mut b.planes;
-    let bytes = b.closed.iter().zip(b.pushing.iter()).zip(signed.iter_mut().zip(positive.iter_mut())).zip(running.iter_mut());
-    for (byte, (((&closed, &pushing), (signed, positive)), running)) in bytes.enumerate() {
+    let [signed, positive, running, felt_before] = &mut b.planes;
+    let bytes = b
+        .closed
+        .iter()
+        .zip(b.pushing.iter())
+        .zip(b.felt.iter())
+        .zip(signed.iter_mut().zip(positive.iter_mut()))
+        .zip(running.iter_mut().zip(felt_before.iter_mut()));
+    for (byte, ((((&closed, &pushing), &felt), (signed, positive)), (running, felt_before))) in bytes.enumerate() {
         let tracked = closed | *signed;
-        let flip = *signed & (pushing ^ *positive);
+        let changed = *signed & (pushing ^ *positive);
+        let flip = changed & (felt | *felt_before);
+        let reset = tracked & !changed;
         let mut visit = flip | *running;
         while visit != 0 {
             let l = visit.trailing_zeros() as usize;
@@ -365,7 +413,7 @@ fn track_block(pairs: &[(u32, u32)], b: &mut Block) {
             let run = &mut b.run[q];
             if flip & bit != 0 {
                 *run += 1;
-            } else if tracked & bit != 0 {
+            } else if reset & bit != 0 {
                 *run = 0;
             }
             *running = if *run > 0 { *running | bit } else { *running & !bit };
@@ -375,6 +423,7 @@ fn track_block(pairs: &[(u32, u32)], b: &mut Block) {
         }
         flips += flip.count_ones() as usize;
         *positive = (pushing & tracked) | (*positive & !tracked);
+        *felt_before = (felt & tracked) | (*felt_before & !tracked);
         *signed = tracked;
     }
     (b.stats.flips, b.stats.worst_run) = (flips, worst);

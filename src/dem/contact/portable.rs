@@ -10,6 +10,7 @@ pub(super) fn block_scalar(
 ) -> BlockStats {
     b.closed.fill(0);
     b.pushing.fill(0);
+    b.felt.fill(0);
     let mut s = BlockStats::default();
     for (l, &(i, j)) in pairs.iter().enumerate() {
         let q = b.start + l;
@@ -52,6 +53,7 @@ pub(super) fn block_scalar(
         }
         b.closed[l / 8] |= (closed as u8) << (l % 8);
         b.pushing[l / 8] |= ((closed && raw > 0.0) as u8) << (l % 8);
+        b.felt[l / 8] |= ((raw.abs() > c.band) as u8) << (l % 8);
         s.contacts += closed as usize;
         s.energy[l % 8] += 0.5 * law.kn * g * g;
         let ratio = g / c.radius[i].min(c.radius[j]);

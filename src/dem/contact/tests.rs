@@ -39,11 +39,12 @@ fn vector_paths() -> Vec<Path> {
     Isa::available().into_iter().map(|i| Path::of(i, false)).filter(|&p| p != Path::Scalar).collect()
 }
 
-/// Contact states of every kind: unsigned, pushing and pulling before, with runs of 0–4.
+/// Contact states of every kind: unsigned, pushing and pulling before, with runs of 0–4,
+/// felt or not on their last step.
 fn states_for(candidates: usize) -> ContactStates {
     let mut s = ContactStates::new(candidates);
     for q in 0..candidates {
-        s.set(q, ContactState { sign: [0, 1, -1][q % 3], run: (q % 5) as u32 });
+        s.set(q, ContactState { sign: [0, 1, -1][q % 3], run: (q % 5) as u32, felt: q % 7 < 4 });
     }
     s
 }
@@ -52,18 +53,19 @@ fn assert_same_states(a: &ContactStates, b: &ContactStates, what: &str) {
     assert_eq!(a.len(), b.len());
     for q in 0..a.len() {
         let (a, b) = (a.get(q), b.get(q));
-        assert_eq!((a.sign, a.run), (b.sign, b.run), "state of candidate {q}, {what}");
+        assert_eq!((a.sign, a.run, a.felt), (b.sign, b.run, b.felt), "state of candidate {q}, {what}");
     }
 }
 
 /// One candidate at a time: a closed or signed candidate as `system::track` takes a wall's
-/// state (sign −1 when open or pulling), an unsigned open one kept, and every candidate's
-/// run, a kept one too, weighed for the worst (where `system::track_open` skips an unsigned
-/// wall). The planes' eight at a time must give the same states, flips and worst run.
+/// state (sign −1 when open or pulling; a change of sign a flip if this step or the last was
+/// outside the dead band, else its run kept), an unsigned open one kept, and every
+/// candidate's run, a kept one too, weighed for the worst (where `system::track_open` skips
+/// an unsigned wall). The planes' eight at a time must give the same states, flips and worst
+/// run.
 fn track_one(
     state: &mut ContactState,
-    closed: bool,
-    pushing: bool,
+    (closed, pushing, felt): (bool, bool, bool),
     flips: &mut usize,
     worst: &mut (usize, usize, u32),
     ij: (u32, u32),
@@ -71,12 +73,14 @@ fn track_one(
     let sign: i8 = if pushing { 1 } else { -1 };
     if closed || state.sign != 0 {
         if state.sign != 0 && sign != state.sign {
-            state.run += 1;
-            *flips += 1;
+            if felt || state.felt {
+                state.run += 1;
+                *flips += 1;
+            }
         } else {
             state.run = 0;
         }
-        state.sign = sign;
+        (state.sign, state.felt) = (sign, felt);
     }
     if state.run > worst.2 {
         *worst = (ij.0 as usize, ij.1 as usize, state.run);
@@ -88,7 +92,7 @@ fn assert_same_bits(a: &CandidateForces, b: &CandidateForces, pairs: usize, what
         for k in 0..3 {
             assert_eq!(a.f[k][q].to_bits(), b.f[k][q].to_bits(), "candidate {q}, axis {k}, {what}");
         }
-        assert_eq!((a.closed(q), a.pushing(q)), (b.closed(q), b.pushing(q)), "candidate {q}, {what}");
+        assert_eq!((a.closed(q), a.pushing(q), a.felt(q)), (b.closed(q), b.pushing(q), b.felt(q)), "candidate {q}, {what}");
     }
     assert_eq!((a.contacts, a.max_at), (b.contacts, b.max_at), "{what}");
     assert_eq!(a.elastic_energy.to_bits(), b.elastic_energy.to_bits(), "{what}");
@@ -124,8 +128,11 @@ fn every_path_gives_the_same_bits() {
         }
         let near = NearDipoles { m: &m, e: [0.36, -0.48, 0.8], near: &bits };
         let laws = [ContactLaw { kn: 200.0, xi: 0.3, no_tension: true }, ContactLaw { kn: 200.0, xi: 0.9, no_tension: false }];
-        for (law, dipoles) in laws.into_iter().flat_map(|l| [(l, None), (l, Some(near))]) {
-            let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles };
+        // No dead band, and one of 1e-5 N, about a fifth of the largest force here (k_n g ≤
+        // 200 · 2e-7 N, c vₙ ≤ 2e-4 · 0.2 N).
+        let cases = laws.into_iter().flat_map(|l| [(l, None), (l, Some(near))]).flat_map(|(l, d)| [(l, d, 0.0), (l, d, 1e-5)]);
+        for (law, dipoles, band) in cases {
+            let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles, band };
             let mut plain = CandidateForces::default();
             let mut plain_states = states_for(pairs.len());
             evaluate(Path::Scalar, &law, &c, |_, d| d, &mut plain_states, &mut plain, true);
@@ -134,7 +141,7 @@ fn every_path_gives_the_same_bits() {
             let (mut flips, mut worst) = (0, (0, 0, 0));
             for (q, &ij) in pairs.iter().enumerate() {
                 let mut one = before.get(q);
-                track_one(&mut one, plain.closed(q), plain.pushing(q), &mut flips, &mut worst, ij);
+                track_one(&mut one, (plain.closed(q), plain.pushing(q), plain.felt(q)), &mut flips, &mut worst, ij);
                 let got = plain_states.get(q);
                 assert_eq!((got.sign, got.run), (one.sign, one.run), "state of candidate {q}");
             }
@@ -145,12 +152,20 @@ fn every_path_gives_the_same_bits() {
             assert!(closed > pairs.len() / 4 && closed < pairs.len(), "{closed} of {} closed", pairs.len());
             assert!(law.xi < 0.5 || pulling > 0, "no closed candidate pulls: the case does not test the flags");
             assert_eq!(plain.contacts, closed);
+            // In the band on both steps: candidates that change sign and keep their run.
+            let kept = (0..pairs.len())
+                .filter(|&q| {
+                    let (b, a) = (before.get(q), plain_states.get(q));
+                    !plain.felt(q) && !b.felt && b.sign != 0 && a.sign != b.sign && a.run == b.run && b.run > 0
+                })
+                .count();
+            assert_eq!(kept > 0, band > 0.0, "{kept} candidates in the band of {band} N kept a run");
             assert!(plain.max_ratio > 0.0 && plain.elastic_energy > 0.0);
             for path in vector_paths() {
                 let mut wide = CandidateForces::default();
                 let mut states = states_for(pairs.len());
                 evaluate(path, &law, &c, |_, d| d, &mut states, &mut wide, true);
-                let what = format!("{path:?}, near dipoles {}", dipoles.is_some());
+                let what = format!("{path:?}, near dipoles {}, band {band} N", dipoles.is_some());
                 assert_same_bits(&wide, &plain, pairs.len(), &what);
                 assert_same_states(&states, &plain_states, &what);
             }
@@ -172,7 +187,7 @@ fn the_blocks_give_the_same_bits_on_one_thread_and_two() {
     let (x, v, radius, pairs, cu) = pressed(600, 7);
     assert!(pairs.len() > 3 * BLOCK);
     let law = ContactLaw { kn: 200.0, xi: 0.3, no_tension: true };
-    let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles: None };
+    let c = Candidates { x: &x, v: &v, radius: &radius, pairs: &pairs, cu: &cu, dipoles: None, band: 0.0 };
     // The longest run in the third block and later, on two open candidates (whose state an
     // evaluation keeps): the first of them is the worst.
     let mut probe = CandidateForces::default();
@@ -181,7 +196,7 @@ fn the_blocks_give_the_same_bits_on_one_thread_and_two() {
     assert_eq!(open.len(), 2, "the case should have open candidates in its third block");
     let mut before = states_for(pairs.len());
     for &q in &open {
-        before.set(q, ContactState { sign: 0, run: 40 });
+        before.set(q, ContactState { sign: 0, run: 40, felt: false });
     }
     let on = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();

@@ -41,6 +41,12 @@ pub struct GuardParams {
     pub max_overlap: f64,
     /// Stop when a contact's force flips sign on this many consecutive steps.
     pub chatter_steps: u32,
+    /// The chatter test's dead band, a fraction of the touching force F_touch of the scene's
+    /// fixed moments ([`crate::dem::scene::Scene::touching_force`]): a contact's change of sign
+    /// between two steps on which its unclipped force is within ±band·F_touch is not a flip
+    /// (and does not end its run). 0.01: a hundredth of what a chain's contact carries; a
+    /// loaded contact that chatters swings by its load, and a growing mode leaves the band.
+    pub chatter_band: f64,
     /// Stop when a speed exceeds this, m/s (∞: off).
     pub max_speed: f64,
     /// Whether the guard checks at all: when on, every limit is checked after every step; off
@@ -50,7 +56,7 @@ pub struct GuardParams {
 
 impl Default for GuardParams {
     fn default() -> Self {
-        GuardParams { max_overlap: 0.1, chatter_steps: 8, max_speed: f64::INFINITY, enabled: true }
+        GuardParams { max_overlap: 0.1, chatter_steps: 8, chatter_band: 0.01, max_speed: f64::INFINITY, enabled: true }
     }
 }
 

@@ -138,12 +138,12 @@ impl StepEstimates {
 
     /// One line for messages. The overdamped step's *alternating* bound γ/(μ_k k_n), half its
     /// stability limit, is where the highest linear contact mode starts to decay with a sign
-    /// flip on every step. Slow and quasi-static shear of `reference/dem/shear_mrf132dg.toml`
-    /// trips the chatter guard below both bounds: at 4e-9 s (stable below 7.4e-9 s, alternating
-    /// above 3.7e-9 s with 8 contacts on a sphere) and at 2e-9 s, the tripping contact's overlap
-    /// 6e-8 R against about 1e-4 R for the loaded ones; the linear modes do not explain these
-    /// trips. They are transient: with `guard.chatter_steps = 64` the same runs go through (the
-    /// quasi-static ones with 64, 128 and 256 µs of relaxation per 0.01 of strain, seeds 1–3).
+    /// flip on every step. Above it a contact with no load can cross zero on every step while
+    /// its sphere's loaded contacts decay: slow and quasi-static shear of
+    /// `reference/dem/shear_mrf132dg.toml` at 4e-9 s (alternating above 3.7e-9 s with 8
+    /// contacts on a sphere) tripped a guard without a dead band on such a contact, at 6e-8 R of
+    /// overlap against about 1e-4 R for the loaded ones; with the guard's dead band
+    /// ([`crate::dem::integrate::GuardParams::chatter_band`]) those runs go through.
     pub fn describe(&self) -> String {
         format!(
             "drag relaxation m/(6πμR) = {:.3e} s, √(m/k_n) = {:.3e} s; long chain: verlet stable < {:.3e} s, chatter > {:.3e} s, overdamped < {:.3e} s; present contacts (up to {} spheres + {} walls on one sphere): verlet stable < {:.3e} s, chatter > {:.3e} s, overdamped < {:.3e} s, alternating > {:.3e} s",

@@ -66,6 +66,7 @@ pub fn build(scene: &Scene, spec: &ShearSpec, seed: Option<u64>) -> Result<Syste
 pub fn build_from(scene: &Scene, spec: &ShearSpec, p: Particles, layer: Vec<u8>) -> Result<System> {
     let mut sys = System::new(p, scene.sbox, scene.inter.clone())
         .map_err(|e| Error::solver(format!("{}: the moments at the start", scene.path.display()), e))?;
+    sys.set_chatter_band(scene.chatter_band());
     let (zb, zt) = spec.layer_planes(&scene.sbox, scene.radius);
     let mut held = HeldLayers::new(layer, spec.axis, spec.normal, zb, zt);
     held.affine_drag = spec.affine_drag;

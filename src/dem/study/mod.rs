@@ -203,6 +203,9 @@ pub struct Study {
     pub material: Material,
     pub guard_speed_bound_m_s: f64,
     pub guard_chatter_steps: u32,
+    /// The chatter test's dead band, a fraction of F_touch (a study written without it: 0).
+    #[serde(default)]
+    pub guard_chatter_band: f64,
     pub guard_max_overlap_r: f64,
     pub paper_dt_s: f64,
     pub stability: Vec<StabilityRow>,
@@ -225,6 +228,7 @@ pub fn run_study(scene: &Scene, prm: &StudyParams, progress: Progress) -> Result
         material: mat,
         guard_speed_bound_m_s: guard.max_speed,
         guard_chatter_steps: guard.chatter_steps,
+        guard_chatter_band: guard.chatter_band,
         guard_max_overlap_r: guard.max_overlap,
         paper_dt_s: scene.dt,
         stability,

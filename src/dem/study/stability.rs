@@ -27,7 +27,9 @@ pub fn chain_system(scene: &Scene, n: usize, walls: bool, contact: ContactLaw, k
     inter.contact = contact;
     inter.cutoff = None;
     inter.dipoles = DipoleModel::Fixed;
-    System::new(p, sbox, inter).expect("fixed dipoles need no solve")
+    let mut sys = System::new(p, sbox, inter).expect("fixed dipoles need no solve");
+    sys.set_chatter_band(scene.chatter_band());
+    sys
 }
 
 /// One short run.

@@ -17,8 +17,9 @@ impl System {
             moments_along(p, e, m);
         }
         let dipoles = near.map(|e| NearDipoles { m, e, near: &self.far.near });
+        let band = self.chatter_band;
         let candidates =
-            Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &self.list.contact, cu: &self.contact_cu, dipoles };
+            Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &self.list.contact, cu: &self.contact_cu, dipoles, band };
         let periodic = sbox.faces.contains(&Faces::Periodic);
         let states = &mut self.states;
         if !evaluated {
@@ -51,21 +52,21 @@ impl System {
             let (wall, sign) = if side == 0 { (self.sbox.lo[k], 1.0) } else { (self.sbox.hi[k], -1.0) };
             let state = &mut self.wall_states[i][face];
             let g = p.radius[i] - sign * (p.x[k][i] - wall);
+            let vn = -sign * p.v[k][i];
+            let (f, raw) = law.force_with(g, vn, law.xi * self.wall_cu[i]);
             if g <= 0.0 {
                 // Within the skin of the wall the state is kept, as for spheres.
                 if g > -self.inter.skin {
-                    track_open(state, &mut st, i, usize::MAX);
+                    track_open(state, raw, band, &mut st, i, usize::MAX);
                 } else {
                     *state = ContactState::default();
                 }
                 continue;
             }
-            let vn = -sign * p.v[k][i];
-            let (f, raw) = law.force_with(g, vn, law.xi * self.wall_cu[i]);
             self.f[i][k] += sign * f;
             st.wall_contacts += 1;
             st.elastic_energy += 0.5 * law.kn * g * g;
-            track(state, raw, &mut st, i, usize::MAX);
+            track(state, raw > 0.0, raw.abs() > band, &mut st, i, usize::MAX);
             let ratio = g / p.radius[i];
             if ratio > st.max_overlap_ratio {
                 st.max_overlap_ratio = ratio;
@@ -121,7 +122,10 @@ impl System {
 
 /// Follow one contact's sign of force from step to step: +1 while the unclipped force
 /// compresses, −1 while it would pull (clipped to zero) *or the contact is open*. A flip is a
-/// change between the two; `run` counts flips on consecutive steps.
+/// change between the two on which the unclipped force was outside the dead band ±`band` on
+/// one of the two steps at least (the contact pass's `track_block` takes the candidates'
+/// states the same way); `run` counts flips on consecutive steps, and a change with the force
+/// inside the band on both steps leaves it as it is.
 ///
 /// Open contacts must count: with no tension, an unstable contact mode saturates into a
 /// contact that closes and opens on alternate steps (the clip stops the growth), and the
@@ -129,11 +133,11 @@ impl System {
 /// the contact opens would make exactly that chatter invisible to the guard: the study's
 /// chains would run at up to twice their linear stability limit (overdamped) and 1.3×
 /// (verlet, ξ = 0.1) without a trip, and the paper's scene at ξ = 0.7 would run clean.
-pub(super) fn track_open(state: &mut ContactState, st: &mut ContactStats, i: usize, j: usize) {
+pub(super) fn track_open(state: &mut ContactState, raw: f64, band: f64, st: &mut ContactStats, i: usize, j: usize) {
     if state.sign == 0 {
         return;
     }
-    track(state, -1.0, st, i, j);
+    track(state, false, raw.abs() > band, st, i, j);
 }
 
 /// Per sphere into `out`: the Stokes drag −6πμR v with `drag` (μ, else zero), then each
@@ -179,16 +183,19 @@ pub(super) fn sum_in_list_order(pairs: &[(u32, u32)], cf: &[Vec<f64>; 3], f: &mu
     }
 }
 
-/// See [`track_open`].
-pub(super) fn track(state: &mut ContactState, raw: f64, st: &mut ContactStats, i: usize, j: usize) {
-    let sign: i8 = if raw > 0.0 { 1 } else { -1 };
+/// See [`track_open`]: `pushing`, whether the contact is closed and its unclipped force
+/// compresses; `felt`, whether that force is outside the dead band.
+pub(super) fn track(state: &mut ContactState, pushing: bool, felt: bool, st: &mut ContactStats, i: usize, j: usize) {
+    let sign: i8 = if pushing { 1 } else { -1 };
     if state.sign != 0 && sign != state.sign {
-        state.run += 1;
-        st.flips += 1;
+        if felt || state.felt {
+            state.run += 1;
+            st.flips += 1;
+        }
     } else {
         state.run = 0;
     }
-    state.sign = sign;
+    (state.sign, state.felt) = (sign, felt);
     if state.run > st.worst_run.2 {
         st.worst_run = (i, j, state.run);
     }

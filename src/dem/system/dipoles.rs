@@ -224,13 +224,13 @@ impl System {
                 let contact_pass = laws.map(|(law, drag)| {
                     (law, drag, Mutex::new((&mut self.states, &mut self.candidate_forces, &mut self.contact_sums)))
                 });
-                let (sbox, cu) = (&self.sbox, &self.contact_cu);
+                let (sbox, cu, band) = (&self.sbox, &self.contact_cu, self.chatter_band);
                 let periodic = sbox.faces.contains(&Faces::Periodic);
                 let beside = contact_pass.as_ref().map(|(law, drag, cell)| {
                     move || {
                         let mut held = cell.lock().unwrap_or_else(|e| e.into_inner());
                         let (states, forces, sums) = &mut *held;
-                        let c = Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &list.contact, cu, dipoles: None };
+                        let c = Candidates { x: &p.x, v: &p.v, radius: &p.radius, pairs: &list.contact, cu, dipoles: None, band };
                         contact::evaluate(
                             contact::Path::of(list.isa(), periodic),
                             law,

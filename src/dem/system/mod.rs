@@ -120,6 +120,8 @@ pub struct System {
     pub stats: ContactStats,
     pub mutual: Option<MutualInfo>,
     states: ContactStates,
+    /// The chatter dead band, N ([`System::set_chatter_band`]).
+    chatter_band: f64,
     /// Per contact candidate, 2√(m_eff k_n): its dashpot is ξ times this (kept from the build).
     contact_cu: Vec<f64>,
     /// The candidates' forces of the last contact loop (a buffer kept between steps).
@@ -224,6 +226,7 @@ impl System {
             stats: ContactStats::default(),
             mutual: None,
             states: ContactStates::default(),
+            chatter_band: 0.0,
             contact_cu: Vec::new(),
             candidate_forces: CandidateForces::default(),
             contact_sums: Vec::new(),
@@ -252,6 +255,13 @@ impl System {
             s.solve_moments()?;
         }
         Ok(s)
+    }
+
+    /// The chatter dead band, N: a contact whose unclipped force is within ±`band` keeps its
+    /// sign and its run of flips on that step, so a contact that carries next to no load does
+    /// not count toward the guard's chatter test (0, the default: every step counts).
+    pub fn set_chatter_band(&mut self, band: f64) {
+        self.chatter_band = band;
     }
 
     /// Moments from the external field alone (the fixed model; the mutual model's start).

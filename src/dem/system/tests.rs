@@ -505,3 +505,27 @@ fn the_fixed_moment_follows_h_where_its_square_overflows_or_underflows() {
     let s = sphere_volume(r) * law.magnetization(plain) / plain;
     assert_eq!(inter(h).fixed_moment(r), [s * h[0], s * h[1], s * h[2]]);
 }
+
+#[test]
+fn a_contact_flips_only_by_a_force_outside_the_dead_band() {
+    use super::contacts::{track, track_open};
+    let band = 1e-6;
+    let mut st = ContactStats::default();
+    let mut s = ContactState { sign: 1, run: 3, felt: false };
+    // From a push inside the band to a gap inside it: the sign changes, the run stays, and it is
+    // still weighed for the worst.
+    track_open(&mut s, -0.9e-6, band, &mut st, 4, 5);
+    assert_eq!((s.sign, s.run, st.flips, st.worst_run), (-1, 3, 0, (4, 5, 3)));
+    // A push past the band: a flip; back to a gap inside it: a flip too (the last step was felt).
+    track(&mut s, true, true, &mut st, 4, 5);
+    assert_eq!((s.sign, s.run, st.flips, st.worst_run), (1, 4, 1, (4, 5, 4)));
+    track_open(&mut s, -0.5e-6, band, &mut st, 4, 5);
+    assert_eq!((s.sign, s.run, st.flips), (-1, 5, 2));
+    // Open again: no change of sign, the run ends.
+    track_open(&mut s, -2e-6, band, &mut st, 4, 5);
+    assert_eq!((s.sign, s.run, s.felt), (-1, 0, true));
+    // An unsigned open contact stays unsigned, however far it is.
+    let mut u = ContactState::default();
+    track_open(&mut u, -1.0, band, &mut st, 4, 5);
+    assert_eq!((u.sign, u.run), (0, 0));
+}

@@ -67,6 +67,7 @@ pub(super) fn section(page: &mut Page, out: &Path, data_dir: &Path) -> Result<()
     stress_strain(page, out, &dir, r)?;
     yield_curve(page, out, r, data_dir)?;
     mason(page, out, r)?;
+    flow_curve(page, out, r)?;
     snapshots(page, r);
     cost(page, r);
     Ok(())
@@ -287,6 +288,53 @@ fn mason(page: &mut Page, out: &Path, r: &ShearRecord) -> Result<()> {
              1.0e-3 on the φ = 0.32 box, within the seeds at 4.1e-3: check <code>dem/shear_mason_collapse</code>)."
         }
     ));
+    Ok(())
+}
+
+/// The steady stress against the shear rate at each field with two rates or more, its
+/// Bingham fit drawn through them, and the peaks beside.
+fn flow_curve(page: &mut Page, out: &Path, r: &ShearRecord) -> Result<()> {
+    let fitted: Vec<_> = r.yield_stress.iter().filter_map(|f| f.bingham.map(|b| (f, b))).collect();
+    if fitted.is_empty() {
+        page.para(
+            "No field here has two rates or more, so there is no flow curve: <code>--rates</code> runs the scene at several \
+             shear rates and fits τ = τ_d + η_p γ̇ to the steady stresses of each field.",
+        );
+        return Ok(());
+    }
+    let mut c = Chart::new("Shear stress against the shear rate, one colour per field", "shear rate γ̇ (1/s)", "τ (kPa)");
+    for (k, (f, b)) in fitted.iter().enumerate() {
+        let at: Vec<_> = r.points.iter().filter(|p| p.summary.field_a_per_m == f.field_a_per_m).collect();
+        let mut steady: Vec<(f64, f64)> =
+            at.iter().map(|p| (p.summary.rate_per_s, (p.summary.steady_pa + p.summary.viscous_pa) * 1e-3)).collect();
+        steady.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let peaks: Vec<(f64, f64)> = at.iter().map(|p| (p.summary.rate_per_s, p.summary.peak_pa * 1e-3)).collect();
+        let top = steady.last().map_or(0.0, |p| p.0);
+        let line = |g: f64| (g, (b.yield_stress_pa + b.plastic_viscosity_pa_s * g) * 1e-3);
+        let h = f.field_a_per_m;
+        c = c.series_in(&format!("{h:.3e} A/m: steady τ + ηγ̇"), steady, Style::Points, k);
+        c = c.series_in(&format!("{h:.3e} A/m: Bingham fit"), vec![line(0.0), line(top)], Style::Dashed, k);
+        c = c.series_in(&format!("{h:.3e} A/m: peak"), peaks, Style::LinePoints, k);
+    }
+    c.legend = Legend::Right;
+    c.size = (1000, 480);
+    figure(
+        page,
+        out,
+        "dem_shear_flow_curve.png",
+        &c,
+        "Each field's steady stress (the particles' mean over the second half of the strain plus the carrier's ηγ̇) at each rate, \
+         the Bingham line τ_d + η_p γ̇ fitted to them (dashed, drawn from γ̇ = 0: its intercept is the dynamic yield stress), and \
+         the peak of each run's stress–strain curve.",
+    )?;
+    page.para(
+        "The dynamic yield stress τ_d is the Bingham line's intercept, an extrapolation to zero rate; the static one is the peak \
+         at the lowest rate, or of a quasi-static run (<code>strain_step</code> and <code>relax_steps</code> in the scene's \
+         <code>[shear]</code>). They differ, as in a rheometer: on the φ = 0.32 box at 2e5 A/m (3 seeds, 4e-9 s) the peak falls \
+         from 9.1 kPa at 1000 1/s to 7.6 at 250 and 6.5 at 62.5 1/s, and quasi-statically to 5.9 ± 0.2 kPa (64 to 256 µs of \
+         relaxation per 0.01 of strain, no trend). The excess over the static value falls as γ̇^0.5–0.75, not as γ̇, so a \
+         Bingham line through the higher rates lies above the static yield stress.",
+    );
     Ok(())
 }
 

@@ -32,7 +32,7 @@ pub(super) fn section(page: &mut Page, out: &Path, study: &Record<Study>) -> Res
     let rows = &s.stability;
     let paper_dt = s.paper_dt_s;
     page.para(&format!(
-        "Found by runs: bisection on dt with runs of {} steps, stable meaning the guard does not trip (NaN, overlap > {:?} R, speed > {:.2} m/s = {:?}·F_touch/(6πμR), chatter: a contact force flipping sign on {} consecutive steps), \
+        "Found by runs: bisection on dt with runs of {} steps, stable meaning the guard does not trip (NaN, overlap > {:?} R, speed > {:.2} m/s = {:?}·F_touch/(6πμR), chatter: a contact force flipping sign on {} consecutive steps, by more than {}·F_touch on one side of each flip), \
 on straight chains of touching spheres along the field kicked by seeded velocities of the drift speed F_touch/(6πμR) = {:.3} m/s. \
 Estimates (dashed): the linear analysis of the chain's highest mode in <code>dem::integrate::ModeLimits</code> — velocity Verlet stable for \
 h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>).",
@@ -41,6 +41,7 @@ h &lt; 4/(λ + √(λ² + 4ω²)), overdamped for h &lt; 2γ/(μk<sub>n</sub>)."
         s.guard_speed_bound_m_s,
         s.params.speed_bound,
         s.guard_chatter_steps,
+        s.guard_chatter_band,
         s.material.v_ref
     ));
     let sel = |sweep: &str, integ: &str| -> Vec<&StabilityRow> {

@@ -79,6 +79,7 @@ fn small_study(scene: &Scene) -> Study {
         material: Material::of(scene),
         guard_speed_bound_m_s: 3.02,
         guard_chatter_steps: 8,
+        guard_chatter_band: 0.01,
         guard_max_overlap_r: 0.1,
         paper_dt_s: scene.dt,
         stability: vec![row],
@@ -186,4 +187,60 @@ fn charts_the_recorded_whole_test_runs() {
     let html = page.finish();
     assert!(html.contains("<td>heun 75×</td><td>1 of 3</td><td>1</td><td>2, 3</td><td>3.9–4.2</td>"), "{html}");
     assert_eq!(&std::fs::read(out.path().join("dem_whole_test.png")).unwrap()[1..4], b"PNG");
+}
+
+/// A sheared record with two rates at one field and one at another: the flow curve is drawn
+/// for the first (its points, its Bingham line, its peaks) and not for the second; a record
+/// with one rate a field says how to get one.
+#[test]
+fn the_flow_curve_draws_the_fields_with_two_rates() {
+    use crate::dem::shear::Summary;
+    use crate::dem::shear::record::{FieldRecord, PointRecord, ShearRecord};
+    use crate::dem::shear::sweep::{Scaling, bingham_fit};
+    let (root, out) = scene_root();
+    let dir = out.path().join("dem-shear");
+    std::fs::create_dir_all(&dir).unwrap();
+    let point = |h: f64, rate: f64, steady: f64| PointRecord {
+        magnetisation_a_per_m: 9e5,
+        mason_number: 1e-6 * rate,
+        summary: Summary { field_a_per_m: h, rate_per_s: rate, peak_pa: 1.2 * steady, steady_pa: steady, ..Summary::default() },
+        stopped: None,
+        samples_csv: "absent.csv".into(),
+        snapshots: Vec::new(),
+        scaled_from_a_per_m: None,
+    };
+    let field = |h: f64, pts: &[(f64, f64)]| FieldRecord {
+        field_a_per_m: h,
+        magnetisation_a_per_m: 9e5,
+        static_yield_stress_pa: 1.2 * pts[0].1,
+        static_yield_strain: 0.3,
+        lowest_rate_per_s: pts[0].0,
+        mason_number: 1e-6 * pts[0].0,
+        bingham: bingham_fit(pts),
+    };
+    let (two, one) = ([(250.0, 7000.0), (1000.0, 8000.0)], [(1000.0, 2000.0)]);
+    let mut record = ShearRecord {
+        scene: "shear.toml".into(),
+        seed: Some(1),
+        scaling: Scaling::Similar,
+        dipoles: "fixed".into(),
+        saturation_magnetisation_a_per_m: 1.67e6,
+        mobile_spheres: 150,
+        layer_spheres: 72,
+        volume_fraction: 0.32,
+        points: vec![point(2e5, 250.0, 7000.0), point(2e5, 1000.0, 8000.0), point(1e5, 1000.0, 2000.0)],
+        yield_stress: vec![field(2e5, &two), field(1e5, &one)],
+    };
+    let write = |r: &ShearRecord| std::fs::write(dir.join("shear.json"), serde_json::to_vec(r).unwrap()).unwrap();
+    write(&record);
+    let html = page_of(root.path(), out.path());
+    assert!(html.contains("dem_shear_flow_curve.png") && html.contains("Bingham line"), "{html}");
+    assert_eq!(&std::fs::read(out.path().join("dem_shear_flow_curve.png")).unwrap()[1..4], b"PNG");
+    assert!(!html.contains("there is no flow curve"));
+    assert_eq!(crate::report::plot::tests::layout_faults(), Vec::<String>::new(), "the page's charts keep the layout rules");
+    record.points.truncate(1);
+    record.yield_stress = vec![field(2e5, &two[..1])];
+    write(&record);
+    let html = page_of(root.path(), out.path());
+    assert!(html.contains("there is no flow curve") && !html.contains("dem_shear_flow_curve.png"), "{html}");
 }
