@@ -327,14 +327,27 @@ fn flow_curve(page: &mut Page, out: &Path, r: &ShearRecord) -> Result<()> {
          the Bingham line τ_d + η_p γ̇ fitted to them (dashed, drawn from γ̇ = 0: its intercept is the dynamic yield stress), and \
          the peak of each run's stress–strain curve.",
     )?;
-    page.para(
-        "The dynamic yield stress τ_d is the Bingham line's intercept, an extrapolation to zero rate; the static one is the peak \
-         at the lowest rate, or of a quasi-static run (<code>strain_step</code> and <code>relax_steps</code> in the scene's \
-         <code>[shear]</code>). They differ, as in a rheometer: on the φ = 0.32 box at 2e5 A/m (3 seeds, 4e-9 s) the peak falls \
-         from 9.1 kPa at 1000 1/s to 7.6 at 250 and 6.5 at 62.5 1/s, and quasi-statically to 5.9 ± 0.2 kPa (64 to 256 µs of \
-         relaxation per 0.01 of strain, no trend). The excess over the static value falls as γ̇^0.5–0.75, not as γ̇, so a \
-         Bingham line through the higher rates lies above the static yield stress.",
-    );
+    let ratios: Vec<String> = fitted
+        .iter()
+        .map(|(f, b)| {
+            format!(
+                "{:.2} at {:.3e} A/m (τ0 the peak at {} 1/s)",
+                b.yield_stress_pa / f.static_yield_stress_pa,
+                f.field_a_per_m,
+                f.lowest_rate_per_s
+            )
+        })
+        .collect();
+    page.para(&format!(
+        "The dynamic yield stress τ_d is the Bingham line's intercept, an extrapolation of the steady stresses to zero rate; \
+         the static one τ0 is the peak of the stress–strain curve at the lowest rate, or of a quasi-static run \
+         (<code>strain_step</code> and <code>relax_steps</code> in the scene's <code>[shear]</code>). Here τ_d/τ0 = {}. The \
+         peak itself carries a viscous excess: on the φ = 0.32 box at 2e5 A/m (3 seeds, 4e-9 s) it falls from 9.1 kPa at \
+         1000 1/s to 7.6 at 250 and 6.5 at 62.5 1/s, and quasi-statically to 5.9 ± 0.2 kPa (64 to 256 µs of relaxation per \
+         0.01 of strain, no trend); the excess falls as γ̇^0.5–0.75, not as γ̇, so a straight line through the peaks of the \
+         higher rates would put the static yield stress too high.",
+        ratios.join(", ")
+    ));
     Ok(())
 }
 
