@@ -221,17 +221,25 @@ fn yield_curve(page: &mut Page, out: &Path, r: &ShearRecord, data_dir: &Path) ->
          fluid's saturation (Carlson–Jolly: {:.0} kPa at φ = {:.2}). Ginder & Davis (Appl. Phys. Lett. 65, 1994) trace both to \
          the contacts: the field concentrates in the gap between touching spheres, which saturate there first — what point \
          dipoles cannot have and the corrected pair model (exact linear two-sphere factors) only half has: it raises τ0 at \
-         2e5 A/m from 0.221 to 0.570 of Carlson–Jolly's at φ = 0.32 (check <code>dem/shear_yield_measured</code>). Mutual \
-         dipoles (each moment in the field of all the others) reach 0.40 of it there: a peak of 16.4 kPa at a strain of 0.86 \
-         (steady 12.8 kPa over strains 0.5–1; fixed dipoles from the same start and step give 9.2 and 7.6 kPa), at half the \
-         scene's step (the full step chatters), for about 100× the cost of fixed dipoles (537 s against 5.1 s to a strain of 0.5; one seed, \
-         <code>model = \"mutual\"</code>). \
+         2e5 A/m from 0.221 to 0.570 of Carlson–Jolly's at φ = 0.32 (check <code>dem/shear_yield_measured</code>). \
          {measured_note}",
         plateau * 1e-3,
         affine_chain_peak_strain(),
         at_phi.yield_stress_h(1e9) * 1e-3,
         r.volume_fraction
     ));
+    page.para(
+        "Mutual dipoles (each moment in the field of all the others, on the φ = 0.32 box) reach 0.40 of Carlson–Jolly at \
+         2e5 A/m: a peak of 16.4 kPa at a strain of 0.86 \
+         (steady 12.8 kPa over strains 0.5–1; fixed dipoles from the same start and step give 9.2 and 7.6 kPa), at half the \
+         scene's step (the full step chatters), for about 100× the cost of fixed dipoles (537 s against 5.1 s to a strain of 0.5; one seed, \
+         <code>model = \"mutual\"</code>). At 1e5 A/m they give 6.4 kPa at a strain of 0.74, 0.24 of Carlson–Jolly against \
+         0.10 for fixed dipoles: the mutual gain grows from 1.8× to 2.3× as the spheres saturate less, and τ0 rises as H^1.4 \
+         between the two fields (fixed dipoles: H^1.7; the measured curve: H^0.6). At 5e4 A/m the mutual solve does not \
+         converge at the start within 1000 iterations (its residual falls by 0.9 % an iteration, 8.7e-7 at the last): near \
+         linear magnetisation (χ = 5.25, no demagnetisation) a long touching chain's coupling 4ζ(3)β(a/d)³ is 1.05 (β = χ/3), so \
+         the fixed-point iteration contracts only as far as the clusters are short.",
+    );
     Ok(())
 }
 
