@@ -129,6 +129,16 @@ pub const SHORT_INTERVAL: Count = Count::new(
           what the setting describes",
 );
 
+/// Anderson acceleration's depth, the iterates it mixes (`dipoles.mutual_anderson`): 0 is the
+/// relaxed fixed-point iteration alone.
+pub const ANDERSON_DEPTH: Count = Count::new(
+    "iterates",
+    0,
+    50,
+    "each is a vector of every moment kept and a column of a least-squares problem; beyond a few tens the columns are \
+          nearly dependent",
+);
+
 /// The chatter test's dead band, a fraction of the touching force (`guard.chatter_band_f_touch`).
 pub const CHATTER_BAND: Range = Range::new(
     "",

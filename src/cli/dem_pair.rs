@@ -88,7 +88,7 @@ pub fn pair_force(
         sphere: sphere.clone(),
         h_ext: [0.0, 0.0, -field],
         dipoles: if mutual {
-            DipoleModel::Mutual(MutualParams { tol: 1e-15, max_iter: 2000, relaxation: 0.7 })
+            DipoleModel::Mutual(MutualParams { tol: 1e-15, max_iter: 2000, relaxation: 0.7, anderson: 0 })
         } else {
             DipoleModel::Fixed
         },

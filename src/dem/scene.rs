@@ -171,6 +171,8 @@ struct DipolesFile {
     mutual_tolerance: Option<f64>,
     mutual_relaxation: Option<f64>,
     mutual_max_iterations: Option<i64>,
+    /// Anderson acceleration's depth (0: the relaxed fixed-point iteration alone).
+    mutual_anderson: Option<i64>,
     correction_full_diameters: Option<f64>,
     correction_out_diameters: Option<f64>,
 }
@@ -497,6 +499,9 @@ impl Scene {
         }
         if let Some(n) = d.mutual_max_iterations {
             mp.max_iter = count("dipoles.mutual_max_iterations", n, &limits::ITERATIONS)? as usize;
+        }
+        if let Some(a) = d.mutual_anderson {
+            mp.anderson = count("dipoles.mutual_anderson", a, &limits::ANDERSON_DEPTH)? as usize;
         }
         let dipoles = match d.model {
             ModelName::Fixed | ModelName::Corrected => DipoleModel::Fixed,

@@ -143,7 +143,10 @@ fn two_body_ratio(sphere: &Sphere, d_over_a: f64, theta: f64) -> Option<f64> {
         sys.compute_forces(ForceTerms { drag: false, contact_damping: false }).ok()?;
         Some(sys.f[1].iter().map(|x| x * x).sum::<f64>().sqrt())
     };
-    Some(force(DipoleModel::Mutual(MutualParams { tol: 1e-13, max_iter: 5000, relaxation: 0.7 }))? / force(DipoleModel::Fixed)?)
+    Some(
+        force(DipoleModel::Mutual(MutualParams { tol: 1e-13, max_iter: 5000, relaxation: 0.7, anderson: 0 }))?
+            / force(DipoleModel::Fixed)?,
+    )
 }
 
 /// The two-body ratios at d/a = 2 … 6 along and across the field, for a linear law with and

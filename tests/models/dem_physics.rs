@@ -87,7 +87,7 @@ fn fixed_pair_force_matches_the_closed_form() {
 fn mutual_pair_matches_the_two_sphere_closed_forms() {
     // Linear law, m = 4πa³βH_local: along the line of centres F/F_fixed = 1/(1 − 2β(a/d)³)²,
     // across it 1/(1 + β(a/d)³)²; β = χ/3 without demagnetisation, χ/(χ + 3) with it.
-    let params = MutualParams { tol: 1e-15, max_iter: 5000, relaxation: 0.7 };
+    let params = MutualParams { tol: 1e-15, max_iter: 5000, relaxation: 0.7, anderson: 0 };
     for demag in [Demagnetisation::None, Demagnetisation::Sphere] {
         let s = Sphere { law: Arc::new(Linear { chi: 5.25 }), demag };
         let beta = s.beta();
@@ -135,7 +135,7 @@ fn forces_sum_to_zero_without_drag_and_walls() {
     for (model, cutoff) in [
         (DipoleModel::Fixed, None),
         (DipoleModel::Fixed, Some(6.0 * 2.0 * R)),
-        (DipoleModel::Mutual(MutualParams { tol: 1e-12, max_iter: 1000, relaxation: 0.5 }), Some(6.0 * 2.0 * R)),
+        (DipoleModel::Mutual(MutualParams { tol: 1e-12, max_iter: 1000, relaxation: 0.5, anderson: 0 }), Some(6.0 * 2.0 * R)),
     ] {
         let mut p = Particles::new(&pos, &vec![R; pos.len()], 7800.0);
         for i in 0..p.len() {

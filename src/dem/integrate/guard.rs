@@ -46,6 +46,8 @@ pub struct GuardParams {
     /// between two steps on which its unclipped force is within ±band·F_touch is not a flip
     /// (and does not end its run). 0.01: a hundredth of what a chain's contact carries; a
     /// loaded contact that chatters swings by its load, and a growing mode leaves the band.
+    /// The contacts' states are taken by the system, so a system built from a scene carries the
+    /// scene's band ([`crate::dem::scene::Scene::chatter_band`], `System::set_chatter_band`).
     pub chatter_band: f64,
     /// Stop when a speed exceeds this, m/s (∞: off).
     pub max_speed: f64,

@@ -100,7 +100,7 @@ pub(super) fn point_dipole_scene(scene: &Scene, spec: &ModelSpec) -> Scene {
         sc.inter.sphere.demag = Demagnetisation::Sphere;
     }
     if spec.mutual {
-        sc.inter.dipoles = DipoleModel::Mutual(MutualParams { tol: 1e-6, max_iter: 500, relaxation: 0.5 });
+        sc.inter.dipoles = DipoleModel::Mutual(MutualParams { tol: 1e-6, max_iter: 500, relaxation: 0.5, anderson: 0 });
     }
     sc.inter.far =
         spec.far.map(|(near, every, linear)| crate::dem::system::FarField { near: near * 2.0 * scene.radius, every, linear });

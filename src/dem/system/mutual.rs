@@ -4,7 +4,8 @@
 //! mᵢ = Vᵢ M(|Hᵢ|) Hᵢ/|Hᵢ|,   Hᵢ = H_ext + Σⱼ H_dip(mⱼ, xᵢ − xⱼ),
 //!
 //! a 3N nonlinear system (linear for a linear law) solved each step by relaxed fixed-point
-//! (Jacobi) iteration, warm-started from the last step's moments. The iteration converges when
+//! (Jacobi) iteration, warm-started from the last step's moments, optionally accelerated by
+//! Anderson mixing (Walker & Ni, SIAM J. Numer. Anal. 49, 1715, 2011; `anderson` > 0). The iteration converges when
 //! the dipole coupling is weak enough: for a linear law on a straight chain the contraction is
 //! about 4ζ(3)β(a/d)³ — for the paper's χ = 5.25 without demagnetisation (β = 1.75) that is
 //! above 1 at contact, so a long chain has no bounded linear solution; the tanh law's saturation
@@ -24,11 +25,18 @@ pub struct MutualParams {
     pub max_iter: usize,
     /// Relaxation factor ω in m ← (1 − ω) m + ω F(m).
     pub relaxation: f64,
+    /// Anderson acceleration's depth: with a > 0 each step mixes the last a + 1 iterates,
+    /// m ← m + ω g − (ΔM + ω ΔG) γ with g = F(m) − m and γ the least-squares fit of g by the
+    /// differences ΔG of the last residuals (ΔM of the iterates); 0: the relaxed step alone.
+    /// Depth 5 sheared `shear_mrf132dg.toml` with mutual dipoles at 1e5 A/m to a strain of 1 in
+    /// 946 s against 1984 s (one thread each, on a shared machine), and converges at 5e4 A/m,
+    /// where the relaxed step contracts by 0.991 an iteration at the start.
+    pub anderson: usize,
 }
 
 impl Default for MutualParams {
     fn default() -> Self {
-        MutualParams { tol: 1e-10, max_iter: 200, relaxation: 0.7 }
+        MutualParams { tol: 1e-10, max_iter: 200, relaxation: 0.7, anderson: 0 }
     }
 }
 
@@ -72,6 +80,7 @@ pub fn solve(
     for k in 0..3 {
         list.to_positions(&p.x[k], &mut sorted[k]);
     }
+    let mut anderson = (params.anderson > 0).then(|| Anderson::new(params.anderson));
     for it in 1..=params.max_iter {
         for k in 0..3 {
             list.to_positions(&p.m[k], &mut sorted[3 + k]);
@@ -94,11 +103,15 @@ pub fn solve(
         let mut dmax: f64 = 0.0;
         let mut mmax: f64 = 0.0;
         let w = params.relaxation;
+        let mixed = anderson.as_mut().and_then(|a| a.step(p, &next, w));
         for (i, t) in next.iter().enumerate() {
             let mut d2 = 0.0;
             let mut m2 = 0.0;
             for c in 0..3 {
-                let new = (1.0 - w) * p.m[c][i] + w * t[c];
+                let new = match &mixed {
+                    Some(x) => x[3 * i + c],
+                    None => (1.0 - w) * p.m[c][i] + w * t[c],
+                };
                 d2 += (t[c] - p.m[c][i]).powi(2);
                 m2 += new * new;
                 p.m[c][i] = new;
@@ -122,4 +135,98 @@ pub fn solve(
         tol: params.tol,
         history: history[tail..].to_vec(),
     })
+}
+
+/// Anderson mixing's history: the last iterates and residuals (3N each, by sphere then axis).
+struct Anderson {
+    depth: usize,
+    /// The previous iterate and residual, and the differences to them, oldest first.
+    last: Option<(Vec<f64>, Vec<f64>)>,
+    dm: std::collections::VecDeque<Vec<f64>>,
+    dg: std::collections::VecDeque<Vec<f64>>,
+    /// The smallest residual norm since the history was last cleared.
+    best: f64,
+}
+
+impl Anderson {
+    fn new(depth: usize) -> Self {
+        Anderson { depth, last: None, dm: Default::default(), dg: Default::default(), best: f64::INFINITY }
+    }
+
+    /// The next iterate from the moments `p.m` and their map `f`: the mixed one, or `None` for
+    /// the relaxed step (the first, and after a restart). The history restarts when the residual
+    /// grows past 10× its smallest since the last restart (the mixing has left the basin where
+    /// the map is near linear) or the least-squares fit is not finite.
+    fn step(&mut self, p: &Particles, f: &[Vec3], w: f64) -> Option<Vec<f64>> {
+        let n = f.len();
+        let m: Vec<f64> = (0..3 * n).map(|q| p.m[q % 3][q / 3]).collect();
+        let g: Vec<f64> = (0..3 * n).map(|q| f[q / 3][q % 3] - m[q]).collect();
+        let norm = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm > 10.0 * self.best {
+            (self.last, self.best) = (None, f64::INFINITY);
+            self.dm.clear();
+            self.dg.clear();
+        }
+        self.best = self.best.min(norm);
+        if let Some((m0, g0)) = self.last.take() {
+            self.dm.push_back(m.iter().zip(&m0).map(|(a, b)| a - b).collect());
+            self.dg.push_back(g.iter().zip(&g0).map(|(a, b)| a - b).collect());
+            if self.dm.len() > self.depth {
+                self.dm.pop_front();
+                self.dg.pop_front();
+            }
+        }
+        self.last = Some((m.clone(), g.clone()));
+        if self.dg.is_empty() {
+            return None;
+        }
+        let k = self.dg.len();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        // The normal equations of the fit, ΔGᵀΔG γ = ΔGᵀ g, with a ridge of 1e-12 of the
+        // diagonal's mean against nearly dependent columns.
+        let mut gram: Vec<Vec<f64>> = (0..k).map(|r| (0..k).map(|c| dot(&self.dg[r], &self.dg[c])).collect()).collect();
+        let ridge = 1e-12 * (0..k).map(|r| gram[r][r]).sum::<f64>() / k as f64;
+        for (r, row) in gram.iter_mut().enumerate() {
+            row[r] += ridge;
+        }
+        let rhs: Vec<f64> = (0..k).map(|r| dot(&self.dg[r], &g)).collect();
+        let gamma = solve_small(gram, rhs);
+        if !gamma.iter().all(|x| x.is_finite()) {
+            (self.last, self.best) = (None, f64::INFINITY);
+            self.dm.clear();
+            self.dg.clear();
+            return None;
+        }
+        Some(
+            (0..3 * n)
+                .map(|q| m[q] + w * g[q] - (0..k).map(|c| gamma[c] * (self.dm[c][q] + w * self.dg[c][q])).sum::<f64>())
+                .collect(),
+        )
+    }
+}
+
+/// The solution of the k×k system `a x = b` by Gaussian elimination with partial pivoting
+/// (NaN where it is singular). Written out: k is at most [`crate::limits::ANDERSON_DEPTH`]'s 50,
+/// and a fixed order of operations keeps the moments independent of any thread setting.
+fn solve_small(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
+    let k = b.len();
+    for col in 0..k {
+        let piv = (col..k).max_by(|&x, &y| a[x][col].abs().total_cmp(&a[y][col].abs())).unwrap_or(col);
+        a.swap(col, piv);
+        b.swap(col, piv);
+        let d = a[col][col];
+        for r in col + 1..k {
+            let f = a[r][col] / d;
+            for c in col..k {
+                a[r][c] -= f * a[col][c];
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = vec![0.0; k];
+    for r in (0..k).rev() {
+        let s: f64 = (r + 1..k).map(|c| a[r][c] * x[c]).sum();
+        x[r] = (b[r] - s) / a[r][r];
+    }
+    x
 }

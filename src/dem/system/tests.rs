@@ -529,3 +529,32 @@ fn a_contact_flips_only_by_a_force_outside_the_dead_band() {
     track_open(&mut u, -1.0, band, &mut st, 4, 5);
     assert_eq!((u.sign, u.run), (0, 0));
 }
+
+#[test]
+fn anderson_mixing_finds_the_relaxed_iterations_moments_in_fewer_iterations() {
+    // The paper's spheres at 5e4 A/m, where the tanh law is near linear and the relaxed
+    // iteration contracts slowly (β = χ/3 = 1.75 without demagnetisation).
+    let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/dem/paper.toml"));
+    let mut sc = crate::dem::bench::with_cutoff(&Scene::read(path).unwrap(), Some(4.0));
+    sc.start = crate::dem::scene::Start::Random { count: 300, seed: 7 };
+    sc.inter.h_ext = [0.0, 0.0, 5e4];
+    let solve = |anderson: usize, tol: f64| {
+        let mut sys = crate::dem::run::build(&sc, None).unwrap();
+        sys.inter.dipoles = DipoleModel::Mutual(MutualParams { tol, max_iter: 100_000, relaxation: 0.7, anderson });
+        sys.solve_moments().unwrap();
+        (sys.p.m.clone(), sys.mutual.unwrap())
+    };
+    let (plain, _) = solve(0, 1e-14);
+    let (_, pi) = solve(0, 1e-12);
+    let (mixed, mi) = solve(5, 1e-12);
+    let scale = plain.iter().flatten().fold(0.0_f64, |a, v| a.max(v.abs()));
+    for k in 0..3 {
+        for (a, b) in plain[k].iter().zip(&mixed[k]) {
+            // The mixed solve stops at a change ≤ 1e-12 of the largest moment; the remaining
+            // error is of that order (the reference is 100× tighter).
+            assert!((a - b).abs() <= 10.0 * 1e-12 * scale, "{a:e} vs {b:e}");
+        }
+    }
+    // Fewer than about half the relaxed iteration's at the same tolerance.
+    assert!(2 * mi.iterations < pi.iterations + 8, "{} mixed against {} relaxed iterations", mi.iterations, pi.iterations);
+}

@@ -233,12 +233,17 @@ fn yield_curve(page: &mut Page, out: &Path, r: &ShearRecord, data_dir: &Path) ->
          2e5 A/m: a peak of 16.4 kPa at a strain of 0.86 \
          (steady 12.8 kPa over strains 0.5–1; fixed dipoles from the same start and step give 9.2 and 7.6 kPa), at half the \
          scene's step (the full step chatters), for about 100× the cost of fixed dipoles (537 s against 5.1 s to a strain of 0.5; one seed, \
-         <code>model = \"mutual\"</code>). At 1e5 A/m they give 6.4 kPa at a strain of 0.74, 0.24 of Carlson–Jolly against \
-         0.10 for fixed dipoles: the mutual gain grows from 1.8× to 2.3× as the spheres saturate less, and τ0 rises as H^1.4 \
-         between the two fields (fixed dipoles: H^1.7; the measured curve: H^0.6). At 5e4 A/m the mutual solve does not \
-         converge at the start within 1000 iterations (its residual falls by 0.9 % an iteration, 8.7e-7 at the last): near \
-         linear magnetisation (χ = 5.25, no demagnetisation) a long touching chain's coupling 4ζ(3)β(a/d)³ is 1.05 (β = χ/3), so \
-         the fixed-point iteration contracts only as far as the clusters are short.",
+         <code>model = \"mutual\"</code>). At 1e5 A/m two runs from the same start, whose moments differ only within the \
+         solve's tolerance (1e-10; the relaxed iteration, and Anderson mixing of depth 5 at half its cost), give peaks of 6.4 \
+         and 7.7 kPa (at strains 0.74 and 0.90) and the same steady stress, 5.17 ± 0.18 and 5.24 ± 0.29 kPa: the path, not \
+         the solver, decides a single run's peak, which is 0.24–0.29 of Carlson–Jolly against 0.10 for fixed dipoles. The \
+         mutual gain grows from 1.8× to 2.3–2.8× as the spheres saturate less, and τ0 rises as H^1.1–1.4 between the two \
+         fields (fixed dipoles: H^1.7; the measured curve: H^0.6). At 5e4 A/m the relaxed iteration does not converge at the \
+         start within 1000 iterations (its residual falls by 0.9 % an iteration, 8.7e-7 at the last): near linear \
+         magnetisation (χ = 5.25, no demagnetisation) a long touching chain's coupling 4ζ(3)β(a/d)³ is 1.05 (β = χ/3), so it \
+         contracts only as far as the clusters are short. Anderson mixing (<code>mutual_anderson = 5</code>) converges there, \
+         but the contacts that keep the Mason number and the overlaps of fixed dipoles (k_n ∝ M²) are too soft for the mutual \
+         forces: the overlap passes 0.1 R at step 28.",
     );
     Ok(())
 }
